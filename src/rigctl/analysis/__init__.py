@@ -1,0 +1,1 @@
+"""Post-run analysis: report, compare, friction-law identification, plots."""

@@ -1,0 +1,1 @@
+"""Anti-skid (wheel slide protection) controllers behind one interface, and their bench."""

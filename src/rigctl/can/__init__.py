@@ -1,0 +1,1 @@
+"""The bus: factory from config, bus-fault detection, DBC loading and frame validation."""

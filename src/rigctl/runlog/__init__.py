@@ -1,0 +1,1 @@
+"""Run logs: MCAP writer and schemas, Rerun live view, log reader."""
