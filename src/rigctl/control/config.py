@@ -1,15 +1,49 @@
-"""Loop and safety sections of the rig config."""
+"""Loop and safety sections of the rig config (``loop:`` and ``safety:`` in configs/rig.yaml)."""
 
 from __future__ import annotations
+
+from typing import Literal
 
 from pydantic import Field
 
 from rigctl.configbase import StrictModel
 
 
+class RealtimeSettings(StrictModel):
+    """Optional OS real-time settings, off by default (need privileges; see docs/safety.md)."""
+
+    sched_fifo_priority: int | None = Field(None, ge=1, le=99, description="SCHED_FIFO priority, None = off")
+    mlockall: bool = False
+    cpu_affinity: list[int] | None = Field(None, description="CPUs the control thread may run on")
+
+
 class LoopConfig(StrictModel):
-    rate_hz: float = Field(1000.0, gt=0, le=10_000)
+    rate_hz: float = Field(1000.0, ge=10.0, le=10_000.0, description="control rate")
+    overrun_trip_s: float = Field(
+        0.02, gt=0.0, le=1.0, description="loop watchdog: a cycle this late trips the safe state"
+    )
+    realtime: RealtimeSettings = Field(default_factory=RealtimeSettings)
+    gil_switch_interval_s: float = Field(
+        0.0005, gt=0.0, le=0.01, description="sys.setswitchinterval for realtime runs (other threads yield sooner)"
+    )
 
 
 class SafetyConfig(StrictModel):
-    """Placeholder until the runner issue lands."""
+    """What a fault does, and the limits no controller can change."""
+
+    fail_safe_brake: Literal["apply", "vent", "hold"] = Field(
+        "apply",
+        description="brake on a fault: apply fail_safe_pressure_bar, vent, or hold the last pressure command",
+    )
+    fail_safe_pressure_bar: float = Field(3.0, ge=1.0, le=8.0)
+    stale_factor: float = Field(
+        2.5, ge=1.5, le=20.0, description="an input is stale after this many of its DBC cycle times"
+    )
+    max_speed_kmh: float = Field(400.0, gt=0, le=400.0, description="rig design limit, full scale")
+    max_axle_load_t: float = Field(25.0, gt=0, le=25.0, description="rig design limit, full scale")
+    overspeed_margin: float = Field(0.10, ge=0.0, le=0.5, description="trip above (1+margin)·V0")
+    preflight_timeout_s: float = Field(3.0, gt=0, le=60)
+    preflight_max_speed_mps: float = Field(0.05, gt=0, description="rig must stand still at pre-flight")
+    preflight_max_pressure_bar: float = Field(0.3, gt=0, description="valve must be vented at pre-flight")
+    tare_s: float = Field(0.2, gt=0, le=5, description="force beam tare averaging time at zero pressure")
+    stop_hold_s: float = Field(0.05, ge=0, le=5, description="roller below stop speed this long counts as stopped")

@@ -1,0 +1,50 @@
+"""The one small interface every anti-skid controller implements: state and dt in, pressure command out.
+
+Controllers never see the bus or the drivers; the loop hands them a :class:`RigState` (which carries the
+measured ``dt_s``) and the pressure the manoeuvre's law demands now. Interlocks run after the controller, so
+a controller cannot command what the rig must not do, but a good controller respects the valve's range
+itself (vented, or 1–8 bar) so that it knows what is really applied.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from rigctl.control.state import RigState
+
+
+@dataclass(frozen=True)
+class ControllerContext:
+    """Rig constants a controller may rely on (from the rig config), fixed for one run."""
+
+    wheel_radius_m: float
+    wheel_inertia_kgm2: float
+    braking_radius_m: float
+    pad_mu: float
+    mass_kg: float
+    valve_min_bar: float = 1.0
+    valve_max_bar: float = 8.0
+    valve_time_constant_s: float = 0.05
+    valve_dead_time_s: float = 0.01
+    rate_hz: float = 1000.0
+
+
+@dataclass
+class ControllerOutput:
+    pressure_cmd_bar: float
+    """0 = vent; otherwise the regulated range 1–8 bar (interlocks enforce it anyway)."""
+    active: bool
+    """True while the controller is modifying the demand (dumping, holding, regulating)."""
+    internals: dict[str, float] = field(default_factory=dict)
+    """Numbers worth logging under /control/<name> (thresholds, mode, estimates)."""
+
+
+class AntiskidController(Protocol):
+    name: str
+
+    def reset(self, ctx: ControllerContext) -> None:
+        """Start of a brake application."""
+        ...
+
+    def update(self, state: RigState, demand_bar: float) -> ControllerOutput: ...

@@ -1,0 +1,67 @@
+"""Interlocks: the last stage before the drivers, which no controller can bypass.
+
+They are pure functions of the requested command and what the rig reports, so they are tested alone. The
+rules (docs/safety.md):
+  1. pressure is never above 8 bar; NaN/inf or negative → vent;
+  2. pressure between 0 and 1 bar is never commanded (the valve cannot regulate there) → vent;
+  3. no pressure while the drive drives (enabled with torque on, commanded or reported);
+  4. in the safe state the motor torque is off whatever was requested.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+VALVE_MIN_BAR = 1.0
+VALVE_MAX_BAR = 8.0
+
+
+def limit_pressure_bar(p_bar: float) -> float:
+    """The valve's feasible set: 0 (vent) or [1, 8] bar."""
+    if not math.isfinite(p_bar) or p_bar < VALVE_MIN_BAR:
+        return 0.0
+    return min(p_bar, VALVE_MAX_BAR)
+
+
+@dataclass
+class InterlockCounters:
+    clamped_high: int = 0
+    vented_low: int = 0
+    blocked_by_drive: int = 0
+    reasons: dict[str, int] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class Demand:
+    """What the phase logic and the controller ask for this cycle."""
+
+    pressure_bar: float
+    drive_enable: bool
+    drive_speed_setpoint_mps: float
+    drive_torque_off: bool
+
+
+def apply_interlocks(
+    demand: Demand, *, drive_reports_torque: bool, safe_state: bool, counters: InterlockCounters
+) -> Demand:
+    """Return the command that may go to the rig."""
+    p = demand.pressure_bar
+    if math.isfinite(p) and p > VALVE_MAX_BAR:
+        counters.clamped_high += 1
+    elif math.isfinite(p) and 0.0 < p < VALVE_MIN_BAR:
+        counters.vented_low += 1
+    p = limit_pressure_bar(p)
+
+    drive_enable = demand.drive_enable and not safe_state
+    torque_off = demand.drive_torque_off or safe_state
+    drive_driving = (drive_enable and not torque_off) or drive_reports_torque
+    if p > 0.0 and drive_driving:
+        counters.blocked_by_drive += 1
+        p = 0.0
+    return Demand(
+        pressure_bar=p,
+        drive_enable=drive_enable,
+        drive_speed_setpoint_mps=demand.drive_speed_setpoint_mps if drive_enable else 0.0,
+        drive_torque_off=torque_off,
+    )

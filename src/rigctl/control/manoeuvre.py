@@ -1,0 +1,75 @@
+"""The manoeuvre file an operator runs (``configs/manoeuvres/*.yaml``): schema, validation, loading.
+
+Speeds and loads are given at FULL scale (what the test stands for); the runner converts them to the rig's
+1:5 similitude values. Limits are the rig's design limits (400 km/h, 25 t/axle full scale), enforced here at
+load time and again by the interlocks at run time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field, field_validator
+
+from rigctl.config import read_yaml, validate_data
+from rigctl.configbase import StrictModel
+
+MAX_SPEED_KMH = 400.0
+MAX_AXLE_LOAD_T = 25.0
+VALVE_MIN_BAR = 1.0
+VALVE_MAX_BAR = 8.0
+
+
+class BrakeLaw(StrictModel):
+    """Demanded caliper pressure: a linear ramp from vent to ``pressure_bar`` over ``ramp_s``, then held.
+
+    The valve cannot regulate between 0 and 1 bar, so the first ``ramp_s / pressure_bar`` seconds of the ramp
+    are commanded as vent by the interlocks (documented in docs/safety.md).
+    """
+
+    pressure_bar: float = Field(8.0, description="demanded caliper pressure, 1–8 bar")
+    ramp_s: float = Field(1.0, ge=0.0, le=10.0, description="time from vent to the demanded pressure")
+    hold_after_stop_s: float = Field(0.5, ge=0.0, le=10.0, description="brake held after stop, then released")
+
+    @field_validator("pressure_bar")
+    @classmethod
+    def _valve_range(cls, v: float) -> float:
+        if not VALVE_MIN_BAR <= v <= VALVE_MAX_BAR:
+            raise ValueError(f"must be within the valve's regulated range {VALVE_MIN_BAR}–{VALVE_MAX_BAR} bar")
+        return v
+
+
+class AntiskidSpec(StrictModel):
+    enabled: bool = False
+    controller: str = Field("default", min_length=1, description="name from rigctl.antiskid's registry")
+
+
+class SpinUp(StrictModel):
+    """Getting the rig to speed with the motor drive, then letting it settle before the drive lets go."""
+
+    timeout_s: float = Field(60.0, gt=0, le=600, description="spin-up must reach V0 within this time")
+    tolerance: float = Field(0.01, gt=0, le=0.1, description="relative speed band around V0 that counts as reached")
+    settle_s: float = Field(0.5, ge=0, le=30, description="time held within the band before torque off")
+    coast_s: float = Field(0.1, ge=0, le=10, description="coast after torque off before the brake is applied")
+
+
+class Manoeuvre(StrictModel):
+    """One braking test. Required: v0_kmh, axle_load_t; the rest has documented defaults."""
+
+    name: str = Field("manoeuvre", pattern=r"^[A-Za-z0-9_.-]+$", description="used in the log file name")
+    description: str = ""
+    v0_kmh: float = Field(gt=0.0, le=MAX_SPEED_KMH, description="full-scale initial speed")
+    axle_load_t: float = Field(gt=0.0, le=MAX_AXLE_LOAD_T, description="full-scale axle load")
+    brake: BrakeLaw = Field(default_factory=BrakeLaw)
+    antiskid: AntiskidSpec = Field(default_factory=AntiskidSpec)
+    spinup: SpinUp = Field(default_factory=SpinUp)
+    max_brake_s: float = Field(120.0, gt=0, le=1200, description="brake phase longer than this is a fault")
+
+
+def load_manoeuvre(path: str | Path) -> Manoeuvre:
+    """Load and validate; a file without ``name`` takes its file stem."""
+    p = Path(path)
+    data = read_yaml(p)
+    if isinstance(data, dict) and "name" not in data:
+        data = {**data, "name": p.stem}
+    return validate_data(Manoeuvre, data, str(p))
