@@ -1,0 +1,169 @@
+"""The manoeuvre's phases as a small state machine: what to demand of the rig in each, and when to move on.
+
+preflight → spinup → settle → coast → brake → release → done, and from anywhere → safe.
+It decides only from plain values (speeds, drive status, pre-flight verdict), so it is tested without a bus.
+The brake's start is the first cycle of ``brake``: every summary metric counts from there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+from rigctl.control.interlocks import Demand
+from rigctl.control.manoeuvre import Manoeuvre
+
+
+class Phase(StrEnum):
+    PREFLIGHT = "preflight"
+    SPINUP = "spinup"
+    SETTLE = "settle"
+    COAST = "coast"
+    BRAKE = "brake"
+    RELEASE = "release"
+    DONE = "done"
+    SAFE = "safe"
+
+
+@dataclass(frozen=True, slots=True)
+class PhaseInputs:
+    t_s: float
+    roller_speed_mps: float
+    drive_torque_on: bool
+    """The drive reports it is producing torque (enabled and not in torque-off)."""
+    preflight_ok: bool
+    """Every pre-flight check holds this cycle (nodes, plausibility, valve vented, tare done)."""
+    pressure_bar: float
+
+
+@dataclass(frozen=True, slots=True)
+class PhaseOutput:
+    demand: Demand
+    brake_demand_bar: float
+    """The pressure the manoeuvre's law demands now (before anti-skid); 0 outside the brake phase."""
+    transition: str | None
+    """Text of a phase change that happened this cycle (for /events), else None."""
+
+
+class Sequencer:
+    """Phase logic of one manoeuvre; ``trip`` moves it to ``safe`` and it never leaves."""
+
+    def __init__(
+        self,
+        manoeuvre: Manoeuvre,
+        *,
+        v0_mps: float,
+        stop_speed_mps: float,
+        stop_hold_s: float,
+        preflight_timeout_s: float,
+        release_vented_bar: float = 0.3,
+    ) -> None:
+        self.m = manoeuvre
+        self.v0_mps = v0_mps
+        self.stop_speed_mps = stop_speed_mps
+        self.stop_hold_s = stop_hold_s
+        self.preflight_timeout_s = preflight_timeout_s
+        self.release_vented_bar = release_vented_bar
+        self.phase = Phase.PREFLIGHT
+        self.t_phase_s: float | None = None
+        self.brake_start_s: float | None = None
+        self.stop_s: float | None = None
+        self._band_since_s: float | None = None
+        self._slow_since_s: float | None = None
+        self.fault: str | None = None
+        """Set when the sequence itself fails (pre-flight, spin-up timeout, brake too long)."""
+
+    # -- helpers ---------------------------------------------------------------------------------------
+    def _enter(self, phase: Phase, t_s: float) -> str:
+        old = self.phase
+        self.phase = phase
+        self.t_phase_s = t_s
+        return f"phase {old.value} -> {phase.value}"
+
+    def trip(self, t_s: float) -> str | None:
+        if self.phase is Phase.SAFE:
+            return None
+        return self._enter(Phase.SAFE, t_s)
+
+    def brake_law_bar(self, t_s: float) -> float:
+        """The manoeuvre's pressure law: linear ramp to pressure_bar over ramp_s from brake application."""
+        if self.brake_start_s is None:
+            return 0.0
+        tau = t_s - self.brake_start_s
+        ramp = self.m.brake.ramp_s
+        frac = 1.0 if ramp <= 0 else min(1.0, max(0.0, tau / ramp))
+        return self.m.brake.pressure_bar * frac
+
+    # -- one cycle -------------------------------------------------------------------------------------
+    def step(self, inp: PhaseInputs) -> PhaseOutput:
+        t = inp.t_s
+        if self.t_phase_s is None:
+            self.t_phase_s = t
+        transition: str | None = None
+        elapsed = t - self.t_phase_s
+        v = inp.roller_speed_mps
+
+        if self.phase is Phase.PREFLIGHT:
+            if inp.preflight_ok:
+                transition = self._enter(Phase.SPINUP, t)
+            elif elapsed > self.preflight_timeout_s:
+                self.fault = "pre-flight checks did not pass"
+        elif self.phase is Phase.SPINUP:
+            if abs(v - self.v0_mps) <= self.m.spinup.tolerance * self.v0_mps:
+                self._band_since_s = t
+                transition = self._enter(Phase.SETTLE, t)
+            elif elapsed > self.m.spinup.timeout_s:
+                self.fault = f"spin-up did not reach {self.v0_mps:.2f} m/s in {self.m.spinup.timeout_s:g} s"
+        elif self.phase is Phase.SETTLE:
+            in_band = abs(v - self.v0_mps) <= 2.0 * self.m.spinup.tolerance * self.v0_mps
+            if not in_band:
+                self._band_since_s = None
+            elif self._band_since_s is None:
+                self._band_since_s = t
+            if self._band_since_s is not None and t - self._band_since_s >= self.m.spinup.settle_s:
+                transition = self._enter(Phase.COAST, t)
+            elif elapsed > self.m.spinup.timeout_s:
+                self.fault = "speed did not settle"
+        elif self.phase is Phase.COAST:
+            if not inp.drive_torque_on and elapsed >= self.m.spinup.coast_s:
+                self.brake_start_s = t
+                transition = self._enter(Phase.BRAKE, t)
+            elif elapsed > 5.0 + self.m.spinup.coast_s:
+                self.fault = "drive did not confirm torque off"
+        elif self.phase is Phase.BRAKE:
+            if v < self.stop_speed_mps:
+                if self._slow_since_s is None:
+                    self._slow_since_s = t
+                if t - self._slow_since_s >= self.stop_hold_s:
+                    self.stop_s = self._slow_since_s
+                    transition = self._enter(Phase.RELEASE, t)
+            else:
+                self._slow_since_s = None
+            if self.phase is Phase.BRAKE and elapsed > self.m.max_brake_s:
+                self.fault = f"no stop within max_brake_s = {self.m.max_brake_s:g} s"
+        elif self.phase is Phase.RELEASE:
+            if elapsed >= self.m.brake.hold_after_stop_s and inp.pressure_bar < self.release_vented_bar:
+                transition = self._enter(Phase.DONE, t)
+
+        return PhaseOutput(self._demand(t), self._brake_demand(t), transition)
+
+    def _brake_demand(self, t_s: float) -> float:
+        if self.phase is Phase.BRAKE:
+            return self.brake_law_bar(t_s)
+        if self.phase is Phase.RELEASE and self.t_phase_s is not None:
+            if t_s - self.t_phase_s < self.m.brake.hold_after_stop_s:
+                return self.m.brake.pressure_bar
+        return 0.0
+
+    def _demand(self, t_s: float) -> Demand:
+        driving = self.phase in (Phase.SPINUP, Phase.SETTLE)
+        return Demand(
+            pressure_bar=self._brake_demand(t_s),
+            drive_enable=driving,
+            drive_speed_setpoint_mps=self.v0_mps if driving else 0.0,
+            drive_torque_off=not driving,
+        )
+
+    @property
+    def finished(self) -> bool:
+        return self.phase is Phase.DONE
