@@ -46,4 +46,7 @@ class SafetyConfig(StrictModel):
     preflight_max_speed_mps: float = Field(0.05, gt=0, description="rig must stand still at pre-flight")
     preflight_max_pressure_bar: float = Field(0.3, gt=0, description="valve must be vented at pre-flight")
     tare_s: float = Field(0.2, gt=0, le=5, description="force beam tare averaging time at zero pressure")
+    stuck_force_frames: int = Field(
+        40, ge=0, le=10_000, description="identical force-beam ADC values for this many frames = frozen; 0 = off"
+    )
     stop_hold_s: float = Field(0.05, ge=0, le=5, description="roller below stop speed this long counts as stopped")

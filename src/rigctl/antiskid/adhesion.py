@@ -1,0 +1,260 @@
+"""``adhesion``: an adhesion-seeking regulator that brakes at the creep-force peak it observes.
+
+Why this shape. On this rig the creep force rises steeply with creepage, saturates at ~0.05 % and peaks at
+0.1–0.3 % (paper, Tables 4–5); past the peak the force falls with sliding velocity (3–4 % of μ0 per cm/s),
+which makes the wheel's slip mode *unstable* with a time constant of a few ms — far faster than the valve
+(≈10 ms dead time + 50 ms lag). No pressure loop can hold the wheel on the falling side; it can only stay on
+the rising side, close to the top, and get back quickly when it falls over. So the regulator works on the
+*force* axis, not the creepage axis:
+
+1. **Observer.** F̂ = (T_brake + J_w·dω/dt)/r from the force beam and the encoder (both wheels), low-passed
+   over a few ms. This is the contact force actually transmitted, whatever the friction law.
+2. **Peak tracking.** A force target F* (what the contact can carry) is learned: while the wheel rolls, F*
+   creeps upward (probing) — fast while the creepage is far below the learned peak creepage, slowly once it
+   is near it, and it stops rising when the creepage reaches ``knee`` × peak creepage (the local gradient
+   dF/dξ is small there: more torque buys almost no force). When the wheel nevertheless falls over the peak
+   (slide velocity above the trip threshold), the largest F̂ seen since the slide began *is* the peak: F* is
+   set just below it, the creepage at that moment becomes the learned peak creepage, and the caliper is
+   vented until the wheel re-accelerates.
+3. **Torque and pressure.** The brake torque that transmits F* with the wheel decelerating at the roller's
+   rate is T* = F*·r − J_w·a/r. It is turned into pressure with a gain learned on line (measured torque over
+   measured pressure, which absorbs pad-μ and piston-area uncertainty), trimmed by an integrator on the
+   measured torque.
+4. **Valve.** Below 1 bar the valve cannot regulate, so the wanted pressure is produced by pulse-density
+   modulation between vent and 1 bar (:class:`ValveShaper`); the caliper's lag averages the pulses.
+
+Before the first slide (and after a demand change) F* is unknown and the demand passes, limited by the knee
+test. A sudden drop of adhesion is just a slide that teaches a much lower F*; recovery after a low-adhesion
+patch is the fast probing when the creepage is small.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+from rigctl.antiskid.base import ControllerContext, ControllerOutput
+from rigctl.antiskid.common import (
+    LowPass,
+    RecentPeak,
+    ReferenceSpeed,
+    ValveShaper,
+    effective_wheel_mass_kg,
+    observed_adhesion_force_n,
+)
+from rigctl.control.state import RigState
+
+
+class AdhesionMode(IntEnum):
+    FOLLOW = 0
+    """Demand passes (limited by the knee test) until the first slide teaches F*."""
+    TRACK = 1
+    """Braking at F*, probing upward."""
+    DUMP = 2
+    """Wheel fell over the peak: vented until it re-accelerates."""
+
+
+@dataclass(frozen=True)
+class AdhesionParams:
+    reference: str = "roller"
+    """``roller`` (the rig's roller speed) or ``wheel`` (estimated from the wheel alone)."""
+    observer_tau_s: float = 0.004
+    slip_tau_s: float = 0.003
+    trip_creepage: float = 0.006
+    """A slide is declared above max(trip_slide_min_mps, trip_creepage·v_ref) of slide velocity."""
+    trip_slide_min_mps: float = 0.04
+    recover_fraction: float = 0.4
+    """Dump ends when the slide velocity is back under this fraction of the trip threshold."""
+    reapply_lead_s: float = 0.03
+    """Re-apply when the re-accelerating wheel will have recovered within this time (valve dead time + rise)."""
+    onset_fraction: float = 0.5
+    """A slide 'began' when the slide velocity last was under this fraction of the trip threshold."""
+    onset_lookback_s: float = 0.03
+    """The peak is searched from this long before the onset (the force peaks just before the slip grows)."""
+    peak_creepage_bounds: tuple[float, float] = (0.0003, 0.006)
+    backoff: float = 0.95
+    """F* after a slide, as a fraction of the peak force just observed."""
+    refall_accel_mps2: float = 5.0
+    """While recovering, a wheel decelerating this much faster than the roller is sliding again."""
+    probe_reached: float = 0.97
+    """F* rises only once the observed force has reached this fraction of it (not during the valve's lag)."""
+    probe_fast_per_s: float = 0.6
+    """F* rate while the creepage is under ``linear_fraction`` of the peak creepage (far below the peak)."""
+    linear_fraction: float = 0.35
+    probe_medium_per_s: float = 0.1
+    """F* rate up to ``backoff`` × the last observed peak force."""
+    probe_slow_per_s: float = 0.01
+    """F* rate above that: the peak only drifts with speed, so creep up on it (a crossing costs a slide)."""
+    knee_backoff_per_s: float = 0.02
+    knee: float = 0.85
+    """Probing stops when creepage reaches this fraction of the learned peak creepage."""
+    peak_creepage_prior: float = 0.003
+    """Peak creepage assumed before the first slide: the dry-rail end (paper, Table 4: 0.17–0.26 %; the
+    model's heavier axles a little more). Lower real peaks are found by the first slide."""
+    knee_tau_s: float = 0.02
+    """Filter of the creepage used by the knee test and the probing rate."""
+    torque_trim_tau_s: float = 0.15
+    trim_settled_bar: float = 0.15
+    """The trim integrates only while the caliper pressure has reached the command (not during the valve's lag)."""
+    gain_tau_s: float = 0.05
+    torque_per_bar_prior_nm: float = 9.0
+    """Brake torque per bar before the on-line estimate has data (2 calipers, Brembo P32G size)."""
+    min_speed_mps: float = 0.3
+    max_dump_s: float = 1.0
+    """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force)."""
+
+
+@dataclass
+class AdhesionSeeker:
+    params: AdhesionParams = field(default_factory=AdhesionParams)
+    name: str = "adhesion"
+
+    def reset(self, ctx: ControllerContext) -> None:
+        p = self.params
+        self.ctx = ctx
+        self.m_w_kg = effective_wheel_mass_kg(ctx)
+        self.mode = AdhesionMode.FOLLOW
+        self.t_mode_s = 0.0
+        self.f_target_n = math.inf
+        self.f_peak_n = math.inf
+        self.peak_creepage = p.peak_creepage_prior
+        self.force = LowPass(p.observer_tau_s)
+        self.slide = LowPass(p.slip_tau_s)
+        self.creep_slow = LowPass(p.knee_tau_s)
+        self.gain_nm_bar = LowPass(p.gain_tau_s, p.torque_per_bar_prior_nm)
+        self.trim_bar = 0.0
+        self.window = RecentPeak(0.5)
+        self.t_onset_s = 0.0
+        self.ref = ReferenceSpeed(source=p.reference, mass_kg=ctx.mass_kg)
+        self.valve = ValveShaper(
+            min_bar=ctx.valve_min_bar, max_bar=ctx.valve_max_bar, tau_s=ctx.valve_time_constant_s
+        )
+        self.last_cmd_bar = 0.0
+        self.slides = 0
+        self.recovering = False
+
+    def _enter(self, mode: AdhesionMode) -> None:
+        if mode != self.mode:
+            self.mode = mode
+            self.t_mode_s = 0.0
+
+    def update(self, state: RigState, demand_bar: float) -> ControllerOutput:
+        p = self.params
+        dt = state.dt_s
+        if not state.valid:
+            # Hold what was last commanded; the loop's watchdogs decide about the safe state.
+            return ControllerOutput(self.last_cmd_bar, True, {"mode": float(self.mode), "valid": 0.0})
+        f_raw = observed_adhesion_force_n(self.ctx, state)
+        f_n = self.force.update(f_raw, dt)
+        v_ref = self.ref.update(state, f_n)
+        slide_mps = self.slide.update(v_ref - state.wheel_speed_mps, dt)
+        creepage = slide_mps / v_ref if v_ref > p.min_speed_mps else 0.0
+        # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
+        creepage_slow = self.creep_slow.update(creepage, dt)
+        if state.pressure_bar > 1.2 and state.brake_torque_nm > 0.0:
+            self.gain_nm_bar.update(state.brake_torque_nm / state.pressure_bar, dt)
+        gain = max(self.gain_nm_bar.value, 0.5)
+
+        if demand_bar <= 0.0 or v_ref < p.min_speed_mps:
+            # Not braking, or too slow for creepage to mean anything: the demand passes.
+            self._enter(AdhesionMode.FOLLOW)
+            self.trim_bar = 0.0
+            cmd = self.valve.command(demand_bar, dt)
+            self.last_cmd_bar = cmd
+            return ControllerOutput(cmd, False, self._internals(f_n, slide_mps, v_ref, demand_bar))
+
+        trip_mps = max(p.trip_slide_min_mps, p.trip_creepage * v_ref)
+        if slide_mps < p.onset_fraction * trip_mps:
+            self.t_onset_s = state.t_s
+        self.window.push(state.t_s, f_n, creepage)
+        self.t_mode_s += dt
+
+        a_rel = state.wheel_accel_mps2 - state.roller_accel_mps2
+        if self.recovering and (slide_mps < p.recover_fraction * trip_mps or a_rel < -p.refall_accel_mps2):
+            self.recovering = False
+        if self.mode != AdhesionMode.DUMP and slide_mps > trip_mps and not self.recovering:
+            # Fell over the peak: the largest force since the slide began is the peak of the curve.
+            f_peak, xi_peak = self.window.peak_since(self.t_onset_s - p.onset_lookback_s)
+            if not math.isfinite(f_peak):
+                f_peak, xi_peak = f_n, creepage
+            lo, hi = p.peak_creepage_bounds
+            self.peak_creepage = min(max(xi_peak, lo), hi)
+            self.f_peak_n = f_peak
+            self.f_target_n = p.backoff * f_peak
+            self.slides += 1
+            self._enter(AdhesionMode.DUMP)
+        elif self.mode == AdhesionMode.DUMP:
+            # Re-apply once the slide is gone, or will be gone before the valve can act (dead time + lag).
+            soon = a_rel > 0.0 and slide_mps < a_rel * p.reapply_lead_s
+            recovered = slide_mps < p.recover_fraction * trip_mps or soon
+            if recovered or self.t_mode_s > p.max_dump_s:
+                if not recovered:
+                    self.f_target_n = p.backoff * max(f_n, 0.0)
+                self.recovering = True
+                self._enter(AdhesionMode.TRACK)
+        elif self.mode == AdhesionMode.FOLLOW and creepage_slow > p.knee * self.peak_creepage:
+            # Near the expected peak already on the first application: stop following the demand here.
+            self.f_target_n = f_n
+            self._enter(AdhesionMode.TRACK)
+
+        if self.mode == AdhesionMode.TRACK:
+            self.f_target_n *= 1.0 + self._probe_rate(creepage_slow, f_n) * dt
+
+        if self.mode == AdhesionMode.DUMP:
+            wanted = 0.0
+            self.trim_bar = 0.0
+        elif self.mode == AdhesionMode.FOLLOW:
+            wanted = demand_bar
+        else:
+            # T* = F*·r − J_w·a/r (a ≈ the roller's deceleration: the wheel follows it while it rolls).
+            t_target = self.f_target_n * self.ctx.wheel_radius_m - self.m_w_kg * state.roller_accel_mps2 * (
+                self.ctx.wheel_radius_m
+            )
+            base_bar = t_target / gain
+            err_bar = (t_target - state.brake_torque_nm) / gain
+            settled = abs(state.pressure_bar - self.last_cmd_bar) < p.trim_settled_bar
+            if settled and base_bar + self.trim_bar < demand_bar:
+                self.trim_bar += err_bar * dt / p.torque_trim_tau_s
+                self.trim_bar = max(-1.0, min(1.0, self.trim_bar))
+            wanted = min(demand_bar, max(base_bar + self.trim_bar, 0.0))
+            if wanted >= demand_bar - 1e-9 and self.f_target_n > 4.0 * max(f_n, 1.0):
+                # The target runs away above what the demand delivers: keep it meaningful.
+                self.f_target_n = 4.0 * max(f_n, 1.0)
+        cmd = self.valve.command(wanted, dt)
+        self.last_cmd_bar = cmd
+        active = self.mode != AdhesionMode.FOLLOW and wanted < demand_bar - 1e-9
+        return ControllerOutput(cmd, bool(active), self._internals(f_n, slide_mps, v_ref, wanted))
+
+    def _probe_rate(self, creepage: float, f_n: float) -> float:
+        """Relative rate (1/s) at which F* moves: the peak tracker's step along the creep-force curve.
+
+        Far below the learned peak creepage the curve is steep (more torque → more force): climb fast. Past the
+        knee the gradient dF/dξ is small and the cliff is near: back away. In between, climb at a medium rate
+        up to the peak force last observed, then only slowly (the peak drifts as the speed falls).
+        """
+        p = self.params
+        if self.recovering or f_n < p.probe_reached * self.f_target_n:
+            return 0.0
+        x = creepage / max(self.peak_creepage, 1e-5)
+        if x < p.linear_fraction:
+            return p.probe_fast_per_s
+        if x > p.knee:
+            return -p.knee_backoff_per_s
+        if self.f_target_n < p.backoff * self.f_peak_n:
+            return p.probe_medium_per_s
+        return p.probe_slow_per_s
+
+    def _internals(self, f_n: float, slide_mps: float, v_ref: float, wanted_bar: float) -> dict[str, float]:
+        return {
+            "mode": float(self.mode),
+            "force_est_n": f_n,
+            "force_target_n": self.f_target_n if math.isfinite(self.f_target_n) else -1.0,
+            "slide_mps": slide_mps,
+            "v_ref_mps": v_ref,
+            "peak_creepage": self.peak_creepage,
+            "torque_per_bar_nm": float(self.gain_nm_bar.value),
+            "trim_bar": self.trim_bar,
+            "wanted_bar": wanted_bar,
+            "slides": float(self.slides),
+        }

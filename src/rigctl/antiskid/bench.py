@@ -1,0 +1,222 @@
+"""The anti-skid bench: every controller (and none) over a matrix of rail conditions, speeds and loads.
+
+Each cell is one braking from V0 with 8 bar demanded (1 s ramp), judged against the oracle's ideal stop
+(``oracle.py``): stop distance, ideal distance, their ratio, wheel-lock time (wheel below 10 % of the roller
+speed while the roller is above 0.5 m/s, as the run summary counts it), peak creepage, and valve activity
+(caliper pressure travel Σ|Δp|, an air-use proxy). Cells run in parallel processes (one per core).
+
+Two plants: ``stack`` — the full stack in lockstep (simulated plant on the in-process bus, drivers,
+estimator, loop, interlocks: ``rigctl.control`` runner); ``model`` — the fast harness of ``harness.py``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import os
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from rigctl.antiskid import get_controller
+from rigctl.antiskid.harness import AdhesionStep, BrakeCase, run_brake
+from rigctl.antiskid.oracle import ideal_stop
+from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
+
+MU0S = (0.4, 0.2, 0.14, 0.07)
+V0S_KMH = (50.0, 100.0, 150.0, 200.0)
+LOADS_T = (12.0, 16.0, 22.5)
+DEMAND_BAR = 8.0
+RATIO_LIMIT = 1.10
+RATIO_AIM = 1.05
+LOCK_LIMIT_S = 0.1
+
+
+@dataclass(frozen=True)
+class BenchCell:
+    """One braking condition at full scale (the rig runs its similitude values)."""
+
+    name: str
+    v0_kmh: float
+    axle_load_t: float
+    mu0: float
+    law: str = "fingberg"
+    adhesion: tuple[AdhesionStep, ...] = ()
+
+    def case(self, max_brake_s: float = 120.0) -> BrakeCase:
+        return BrakeCase(
+            v0_mps=kmh_to_rig_mps(self.v0_kmh),
+            mass_kg=axle_load_t_to_rig_kg(self.axle_load_t),
+            mu0=self.mu0,
+            law=self.law,
+            adhesion=self.adhesion,
+            demand_bar=DEMAND_BAR,
+            max_brake_s=max_brake_s,
+        )
+
+
+def _dry_ideal_distance_m(v0_kmh: float, load_t: float) -> float:
+    return ideal_stop(BenchCell("probe", v0_kmh, load_t, 0.4).case()).s_stop_m
+
+
+def drop_cell(v0_kmh: float, load_t: float) -> BenchCell:
+    """Dry rail, then μ0 0.4 → 0.07 from 30 % of the dry ideal stop distance to the end (mid-brake drop)."""
+    at = round(0.3 * _dry_ideal_distance_m(v0_kmh, load_t), 2)
+    return BenchCell(
+        f"drop {v0_kmh:.0f}km/h {load_t:g}t", v0_kmh, load_t, 0.4, adhesion=(AdhesionStep(at, None, 0.07),)
+    )
+
+
+def patch_cell(v0_kmh: float, load_t: float) -> BenchCell:
+    """Dry rail with a very-low-adhesion patch (μ0 0.07) over 15–45 % of the dry ideal stop distance."""
+    s = _dry_ideal_distance_m(v0_kmh, load_t)
+    return BenchCell(
+        f"patch {v0_kmh:.0f}km/h {load_t:g}t",
+        v0_kmh,
+        load_t,
+        0.4,
+        adhesion=(AdhesionStep(round(0.15 * s, 2), round(0.45 * s, 2), 0.07),),
+    )
+
+
+def bench_matrix(quick: bool = False) -> list[BenchCell]:
+    """The issue's matrix (μ0 × V0 × load) plus drop and patch cells; ``quick`` is a 6-cell subset."""
+    if quick:
+        cells = [
+            BenchCell(f"mu{mu0:g} {v:.0f}km/h {t:g}t", v, t, mu0) for mu0 in (0.4, 0.07) for v in (50.0, 200.0)
+            for t in (12.0,)
+        ]
+        return [*cells, drop_cell(100.0, 16.0), patch_cell(100.0, 16.0)]
+    cells = [
+        BenchCell(f"mu{mu0:g} {v:.0f}km/h {t:g}t", v, t, mu0) for mu0 in MU0S for v in V0S_KMH for t in LOADS_T
+    ]
+    extra = [f(v, 16.0) for f in (drop_cell, patch_cell) for v in (100.0, 200.0)]
+    return [*cells, *extra]
+
+
+@dataclass
+class CellResult:
+    cell: str
+    controller: str
+    v0_kmh: float
+    axle_load_t: float
+    mu0: float
+    t_stop_s: float
+    s_stop_m: float
+    ideal_s_m: float
+    ratio: float
+    wheel_lock_s: float
+    max_creepage: float
+    valve_travel_bar: float
+    stopped: bool
+    extra: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        return self.stopped and self.ratio <= RATIO_LIMIT and self.wheel_lock_s <= LOCK_LIMIT_S
+
+
+def _stack_runner() -> Callable[..., dict[str, Any]] | None:
+    """The full-stack cell runner of ``rigctl.control`` when it exists (it lands with the manoeuvre runner)."""
+    try:
+        mod = importlib.import_module("rigctl.antiskid.stack")
+    except ImportError:
+        return None
+    fn = getattr(mod, "run_cell_stack", None)
+    return fn if callable(fn) else None
+
+
+def stack_available() -> bool:
+    return _stack_runner() is not None
+
+
+def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResult:
+    """Run one cell with one controller on ``plant`` (``model`` or ``stack``) and judge it."""
+    case = cell.case()
+    ideal = ideal_stop(case)
+    if plant == "stack":
+        runner = _stack_runner()
+        if runner is None:
+            raise RuntimeError("the full-stack runner is not available (rigctl.antiskid.stack)")
+        m = runner(cell, controller)
+    else:
+        m, _ = run_brake(case, get_controller(controller))
+    s = float(m["s_stop_m"])
+    return CellResult(
+        cell=cell.name,
+        controller=controller,
+        v0_kmh=cell.v0_kmh,
+        axle_load_t=cell.axle_load_t,
+        mu0=cell.mu0,
+        t_stop_s=float(m["t_stop_s"]),
+        s_stop_m=s,
+        ideal_s_m=ideal.s_stop_m,
+        ratio=s / ideal.s_stop_m if ideal.s_stop_m > 0 else math.inf,
+        wheel_lock_s=float(m["wheel_lock_s"]),
+        max_creepage=float(m["max_creepage"]),
+        valve_travel_bar=float(m["valve_travel_bar"]),
+        stopped=bool(m.get("stopped", True)),
+    )
+
+
+def _run_job(job: tuple[BenchCell, str, str]) -> CellResult:
+    return run_cell(*job)
+
+
+def run_bench(
+    cells: Iterable[BenchCell],
+    controllers: Iterable[str],
+    plant: str = "model",
+    jobs: int | None = None,
+    progress: Callable[[CellResult], None] | None = None,
+) -> list[CellResult]:
+    """Every (cell, controller) pair, in ``jobs`` processes (default: the CPU count); results in job order."""
+    work = [(c, name, plant) for c in cells for name in controllers]
+    n = jobs or os.cpu_count() or 1
+    results: list[CellResult] = []
+    if n <= 1:
+        for job in work:
+            r = _run_job(job)
+            results.append(r)
+            if progress:
+                progress(r)
+        return results
+    with ProcessPoolExecutor(max_workers=n) as pool:
+        for r in pool.map(_run_job, work, chunksize=1):
+            results.append(r)
+            if progress:
+                progress(r)
+    return results
+
+
+def summarise(results: list[CellResult]) -> dict[str, dict[str, Any]]:
+    """Per controller: worst and mean ratio, worst lock time, cells passing, and the acceptance verdict."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in dict.fromkeys(r.controller for r in results):
+        rs = [r for r in results if r.controller == name]
+        out[name] = {
+            "cells": len(rs),
+            "max_ratio": max(r.ratio for r in rs),
+            "mean_ratio": sum(r.ratio for r in rs) / len(rs),
+            "max_wheel_lock_s": max(r.wheel_lock_s for r in rs),
+            "cells_passed": sum(r.passed for r in rs),
+            "pass": all(r.passed for r in rs),
+        }
+    return out
+
+
+def results_json(results: list[CellResult], plant: str) -> dict[str, Any]:
+    rows = []
+    for r in results:
+        d = asdict(r)
+        d.pop("extra")
+        d["pass"] = r.passed
+        rows.append(d)
+    return {
+        "plant": plant,
+        "demand_bar": DEMAND_BAR,
+        "limits": {"ratio": RATIO_LIMIT, "ratio_aim": RATIO_AIM, "wheel_lock_s": LOCK_LIMIT_S},
+        "results": rows,
+        "summary": summarise(results),
+    }

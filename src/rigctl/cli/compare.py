@@ -1,0 +1,51 @@
+"""``rigctl compare A.mcap B.mcap ... [--json] [--plots DIR]``: several runs' metrics side by side."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from rigctl.cli.exitcodes import EXIT_OK
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = subparsers.add_parser(
+        "compare",
+        help="metrics of several runs side by side, plots overlaid",
+        description="The `rigctl report` metrics of each run side by side; with --plots, the standard plots "
+        "with every run overlaid.",
+    )
+    p.add_argument("logs", type=Path, nargs="+", metavar="RUN.mcap")
+    p.add_argument("--json", action="store_true", help='print only {"runs": [report, ...]} as JSON on stdout')
+    p.add_argument("--plots", type=Path, metavar="DIR", help="write overlaid PNG plots into DIR")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rigctl.analysis.plots import write_plots
+    from rigctl.analysis.report import build_report, dumps, format_value
+    from rigctl.runlog.reader import read_run
+
+    runs = [read_run(path) for path in args.logs]
+    reports = [build_report(r) for r in runs]
+    if args.plots:
+        for path in write_plots(runs, args.plots):
+            print(f"wrote {path}", file=sys.stderr)
+    if args.json:
+        print(dumps({"runs": reports}))
+        return EXIT_OK
+    from rich.console import Console
+    from rich.table import Table
+
+    keys: list[str] = []
+    for rep in reports:
+        keys.extend(k for k in rep if k not in keys and k != "log")
+    table = Table(show_header=True)
+    table.add_column("metric")
+    for r in runs:
+        table.add_column(r.path.stem, justify="right")
+    for key in keys:
+        table.add_row(key, *(format_value(rep.get(key)) for rep in reports))
+    Console().print(table)
+    return EXIT_OK

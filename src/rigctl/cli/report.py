@@ -1,0 +1,54 @@
+"""``rigctl report RUN.mcap [--json] [--plots DIR] [--csv FILE]``: a run's summary recomputed from its log."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from rigctl.cli.exitcodes import EXIT_OK
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = subparsers.add_parser(
+        "report",
+        help="metrics of a run recomputed from its MCAP log, plots, CSV",
+        description="The run summary's metrics recomputed from the log (same keys as `rigctl run --json`), "
+        "plus adhesion_utilisation where the log has ground truth (/sim/truth).",
+    )
+    p.add_argument("log", type=Path, metavar="RUN.mcap", help="a run log (a truncated one is read as far as it goes)")
+    p.add_argument("--json", action="store_true", help="print only the report as JSON on stdout")
+    p.add_argument("--plots", type=Path, metavar="DIR", help="write PNG plots into DIR")
+    p.add_argument("--csv", type=Path, metavar="FILE", help="write /rig/state as CSV to FILE")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rigctl.analysis.plots import write_plots
+    from rigctl.analysis.report import build_report, dumps, format_value, write_state_csv
+    from rigctl.runlog.reader import read_run
+
+    log = read_run(args.log)
+    if log.truncated:
+        print(f"rigctl report: {args.log} ends early (run killed?); read up to the last complete chunk",
+              file=sys.stderr)
+    report = build_report(log)
+    if args.csv:
+        write_state_csv(log, args.csv)
+        print(f"wrote {args.csv}", file=sys.stderr)
+    if args.plots:
+        for path in write_plots([log], args.plots):
+            print(f"wrote {path}", file=sys.stderr)
+    if args.json:
+        print(dumps(report))
+        return EXIT_OK
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=str(args.log), show_header=True)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in report.items():
+        table.add_row(key, format_value(value))
+    Console().print(table)
+    return EXIT_OK

@@ -1,0 +1,323 @@
+"""One manoeuvre end to end: open the backend, run the loop, log everything, return the summary.
+
+This is the manager of the ros2_control picture: it picks the hardware (the rig's bus, or the simulated
+plant on an in-process bus), the clock (lockstep or realtime), the controller, and the run log, then hands
+them to :class:`~rigctl.control.loop.ControlLoop`. ``rigctl run`` and the anti-skid bench both call
+:func:`run_manoeuvre`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from rigctl.analysis.metrics import STOP_SPEED_MPS, compute_summary
+from rigctl.antiskid import get_controller
+from rigctl.antiskid.base import AntiskidController
+from rigctl.cli.exitcodes import EXIT_ABORTED, EXIT_FAULT, EXIT_OK
+from rigctl.clock import Clock, LockstepClock, RealtimeClock
+from rigctl.config import RigConfig
+from rigctl.control.loop import ControlLoop, LoopResult
+from rigctl.control.manoeuvre import Manoeuvre
+from rigctl.control.phases import Phase
+from rigctl.drivers.hardware import RigHardware
+from rigctl.errors import ConfigError
+from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
+from rigctl.sim.scenario import Scenario
+
+Backend = Literal["sim", "can"]
+ClockKind = Literal["lockstep", "realtime"]
+
+
+@dataclass
+class RunOptions:
+    backend: Backend = "sim"
+    interface: str | None = None
+    channel: str | None = None
+    scenario: Scenario | None = None
+    scenario_path: Path | None = None
+    clock: ClockKind = "realtime"
+    log_dir: Path | None = None
+    """Where the MCAP goes; None = no log file."""
+    rerun: str = "off"
+    seed: int | None = None
+    controller: str | None = None
+    """Override the manoeuvre's anti-skid controller (the bench uses it); "none" disables it."""
+    safe_max_s: float = 60.0
+    on_cycle: Callable[[ControlLoop], None] | None = None
+    """Called from the loop thread after each cycle (cheap: the console only reads a snapshot)."""
+    extra_metadata: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class RunResult:
+    summary: dict[str, Any]
+    exit_code: int
+    loop: LoopResult
+    log_path: Path | None
+
+
+def _controller_for(m: Manoeuvre, opts: RunOptions) -> AntiskidController | None:
+    name = opts.controller
+    if name is None:
+        if not m.antiskid.enabled:
+            return None
+        name = m.antiskid.controller
+    if name == "none":
+        return None
+    return get_controller(name)
+
+
+def _check_limits(m: Manoeuvre, rig: RigConfig) -> None:
+    """The rig's design limits, as configured (never above 400 km/h, 25 t): an interlock at set-up time."""
+    s = rig.safety
+    if m.v0_kmh > s.max_speed_kmh:
+        raise ConfigError(f"manoeuvre: v0_kmh: {m.v0_kmh:g} exceeds the rig limit safety.max_speed_kmh = {s.max_speed_kmh:g}")
+    if m.axle_load_t > s.max_axle_load_t:
+        raise ConfigError(
+            f"manoeuvre: axle_load_t: {m.axle_load_t:g} exceeds the rig limit safety.max_axle_load_t = {s.max_axle_load_t:g}"
+        )
+
+
+def _plain(obj: Any) -> Any:
+    if hasattr(obj, "model_dump"):
+        return obj.model_dump(mode="json")
+    return obj
+
+
+def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) -> RunResult:
+    """Run ``m`` on the backend ``opts`` names; never raises for what happens on the rig (faults end in the
+    safe state and a non-zero exit code), only for invalid input (ConfigError) or a bus that cannot open."""
+    opts = opts or RunOptions()
+    _check_limits(m, rig)
+    v0_mps = kmh_to_rig_mps(m.v0_kmh)
+    mass_kg = axle_load_t_to_rig_kg(m.axle_load_t)
+    controller = _controller_for(m, opts)
+    scenario = opts.scenario
+    if opts.backend == "sim" and scenario is None:
+        from rigctl.paths import sim_dir
+        from rigctl.sim.scenario import load_scenario
+
+        scenario = load_scenario(sim_dir() / "scenarios" / "dry.yaml")
+
+    start_wall_ns = time.time_ns()
+    log = None
+    log_path: Path | None = None
+    if opts.log_dir is not None:
+        from rigctl.runlog.writer import RunLog, default_log_path
+
+        log_path = default_log_path(Path(opts.log_dir), m.name, start_wall_ns)
+        rerun_spec = None
+        if opts.rerun and opts.rerun != "off":
+            from rigctl.runlog.live import parse_rerun_spec
+
+            rerun_spec = parse_rerun_spec(opts.rerun)
+        log = RunLog(log_path, rerun=rerun_spec)
+
+    plant = None
+    plant_thread: threading.Thread | None = None
+    stop_evt = threading.Event()
+    clock: Clock
+    hw: RigHardware
+    tap = None
+
+    def _frame_tap(msg: Any, direction: str) -> None:
+        if log is not None:
+            log.frame(clock.wall_ns(clock.now_s()), msg, direction)
+
+    if log is not None:
+        tap = _frame_tap
+
+    def _truth_sink(truth: Any, extras: dict[str, Any]) -> None:
+        if log is not None:
+            rec = {k: v for k, v in dataclasses.asdict(truth).items()}
+            rec.update({k: v for k, v in extras.items() if isinstance(v, (int, float, bool))})
+            log.truth(clock.wall_ns(truth.t_s), rec)
+
+    try:
+        if opts.backend == "sim":
+            assert scenario is not None
+            from rigctl.sim.plant import SimPlant, make_lockstep
+
+            if opts.clock == "lockstep":
+                lock_plant, lock_clock, bus = make_lockstep(
+                    rig, scenario, mass_kg=mass_kg, seed=opts.seed, truth_sink=_truth_sink if log else None
+                )
+                lock_clock = LockstepClock(lock_plant.advance_to, start_wall_ns=start_wall_ns)
+                plant, clock = lock_plant, lock_clock
+            else:
+                from rigctl.sim.bus import open_virtual_pair
+
+                plant_bus, bus = open_virtual_pair()
+                rt_clock = RealtimeClock()
+                clock = rt_clock
+                plant = SimPlant(rig, scenario, plant_bus, mass_kg=mass_kg, seed=opts.seed,
+                                 truth_sink=_truth_sink if log else None)
+                plant_thread = threading.Thread(
+                    target=plant.run_realtime, args=(stop_evt, rt_clock), name="sim-plant", daemon=True
+                )
+            hw = RigHardware(
+                bus,
+                calibration=rig.can.calibration,
+                on_frame=tap,
+                stale_factor=rig.safety.stale_factor,
+                encoder=rig.can.encoder,
+                valve_rate_limit_bar_per_s=rig.can.valve_rate_limit_bar_per_s,
+            )
+        else:
+            can_cfg = rig.can.model_copy(
+                update={k: v for k, v in (("interface", opts.interface), ("channel", opts.channel)) if v}
+            )
+            clock = RealtimeClock()
+            hw = RigHardware.open(can_cfg, stale_factor=rig.safety.stale_factor, on_frame=tap)
+
+        if log is not None:
+            log.metadata("manoeuvre", {k: str(v) for k, v in m.model_dump(mode="json").items()})
+            log.metadata("rig_config", {"yaml": _json(rig.model_dump(mode="json"))})
+            log.metadata("scenario", {"yaml": _json(_plain(scenario)) if scenario else "", "path": str(opts.scenario_path or "")})
+            log.metadata("calibration", {"json": _json(_plain(hw.calibration))})
+            log.metadata("run", {
+                "backend": opts.backend, "clock": opts.clock, "seed": str(opts.seed),
+                "controller": controller.name if controller else "none",
+                "v0_mps": repr(v0_mps), "mass_kg": repr(mass_kg), "start_wall_ns": str(start_wall_ns),
+                **{k: str(v) for k, v in opts.extra_metadata.items()},
+            })
+
+        loop = ControlLoop(
+            rig, m, hw, clock, v0_mps=v0_mps, mass_kg=mass_kg, controller=controller,
+            stop_speed_mps=STOP_SPEED_MPS,
+            on_state=log.state if log else None,
+            on_control=log.control if log else None,
+            on_event=(lambda ns, lvl, text: log.event(ns, lvl, text)) if log else None,
+            safe_max_s=opts.safe_max_s,
+        )
+        runner_state["loop"] = loop
+        if not clock.lockstep:
+            _realtime_setup(rig)
+        if plant_thread is not None:
+            plant_thread.start()
+        loop.on_cycle = opts.on_cycle
+        try:
+            res = loop.run()
+        except KeyboardInterrupt:
+            loop.request_abort("operator abort (Ctrl-C)")
+            res = loop.run(max_cycles=1)
+        # After the run: keep the rig safe — torque off, and vent only once stopped.
+        _leave_safe(loop, hw, clock)
+    finally:
+        stop_evt.set()
+        if plant_thread is not None and plant_thread.is_alive():
+            plant_thread.join(timeout=2.0)
+        with contextlib.suppress(Exception):
+            hw.close()
+        if plant is not None:
+            with contextlib.suppress(Exception):
+                plant.bus.shutdown()
+        runner_state.pop("loop", None)
+
+    summary = make_summary(res, loop, m, opts, v0_mps, mass_kg, log_path, controller)
+    if log is not None:
+        log.summary({k: v for k, v in summary.items() if not isinstance(v, dict)})
+        log.close()
+    return RunResult(summary=summary, exit_code=int(summary["exit_code"]), loop=res, log_path=log_path)
+
+
+runner_state: dict[str, ControlLoop] = {}
+"""The loop of the run in progress (for signal handlers that must reach it)."""
+
+
+def _json(obj: Any) -> str:
+    import json
+
+    return json.dumps(obj, default=str, sort_keys=True)
+
+
+def _realtime_setup(rig: RigConfig) -> None:
+    """Optional OS real-time settings (off by default) and a short GIL switch interval."""
+    import os
+
+    sys.setswitchinterval(rig.loop.gil_switch_interval_s)
+    rt = rig.loop.realtime
+    try:
+        if rt.cpu_affinity:
+            os.sched_setaffinity(0, set(rt.cpu_affinity))
+        if rt.sched_fifo_priority:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt.sched_fifo_priority))
+        if rt.mlockall:
+            import ctypes
+
+            libc = ctypes.CDLL("libc.so.6", use_errno=True)
+            if libc.mlockall(3) != 0:  # MCL_CURRENT | MCL_FUTURE
+                raise OSError(ctypes.get_errno(), "mlockall failed")
+    except (OSError, AttributeError) as exc:
+        print(f"rigctl: real-time settings not applied: {exc}", file=sys.stderr)
+
+
+def _leave_safe(loop: ControlLoop, hw: RigHardware, clock: Clock) -> None:
+    from rigctl.drivers.hardware import RigCommand
+    from rigctl.drivers.safety import ControllerState
+
+    st = loop.last_state
+    stopped = st is None or abs(st.roller_speed_mps) < loop.stop_speed_mps
+    p = 0.0 if stopped else loop._safe_demand().pressure_bar
+    state = ControllerState.DONE if loop.seq.phase is Phase.DONE else ControllerState.SAFE
+    with contextlib.suppress(Exception):  # the bus may be gone, which may be why we are here
+        hw.write(RigCommand(pressure_cmd_bar=p, controller_state=int(state)), clock.now_s())
+
+
+def make_summary(
+    res: LoopResult,
+    loop: ControlLoop,
+    m: Manoeuvre,
+    opts: RunOptions,
+    v0_mps: float,
+    mass_kg: float,
+    log_path: Path | None,
+    controller: AntiskidController | None,
+) -> dict[str, Any]:
+    cols = {k: np.asarray(v) for k, v in res.columns.items()}
+    metrics = compute_summary(cols)
+    if res.phase is Phase.DONE:
+        result, code = "ok", EXIT_OK
+    elif loop.aborted:
+        result, code = "aborted", EXIT_ABORTED
+    else:
+        result, code = "fault", EXIT_FAULT
+    summary: dict[str, Any] = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in metrics.items()}
+    summary.update(
+        {
+            "overruns": int(res.stats["overruns"]),
+            "log": str(log_path) if log_path else None,
+            "result": result,
+            "exit_code": code,
+            "cause": res.cause,
+            "phase": res.phase.value,
+            "manoeuvre": m.name,
+            "v0_kmh": m.v0_kmh,
+            "axle_load_t": m.axle_load_t,
+            "v0_mps": v0_mps,
+            "mass_kg": mass_kg,
+            "controller": controller.name if controller else "none",
+            "backend": opts.backend,
+            "clock": opts.clock,
+            "trip_t_s": res.trip_t_s,
+            "cycles": int(res.stats["cycles"]),
+            "loop": {k: v for k, v in res.stats.items()},
+            "interlocks": {
+                "clamped_high": res.interlocks.clamped_high,
+                "vented_low": res.interlocks.vented_low,
+                "blocked_by_drive": res.interlocks.blocked_by_drive,
+            },
+        }
+    )
+    return summary

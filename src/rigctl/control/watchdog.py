@@ -1,0 +1,215 @@
+"""Watchdogs: every input, the bus, the e-stop and the loop itself; the first cause found trips the safe state.
+
+The drivers already flag each reading ``stale`` (no frame within ``stale_factor`` × its DBC cycle time) or
+``invalid`` (DLC, counter, range, node status bits). On top of that this module checks what only makes sense
+across signals or over time — plausibility:
+  * encoder plausibility: the speed may not change faster than ``max_accel_mps2`` (a spike or a count frozen
+    at speed does; a locking wheel, about 100 m/s² here, does not);
+  * force beam: a stuck-at value (identical raw ADC counts for ``stuck_force_frames`` frames: a live 24-bit
+    amplifier always shows at least 1 LSB of noise) and noise bursts (≥ ``burst_jumps`` frame-to-frame jumps
+    above ``burst_jump_n`` within ``burst_window`` frames);
+  * valve tracking: the measured pressure departs from what the valve's lag and dead time predict from the
+    commands by more than ``tracking_error_bar`` for ``tracking_time_s`` (stuck or slow valve);
+  * overspeed, unknown-ID flood, transmit failures, bus-off / bus gone, node heartbeats, e-stop, loop lateness.
+Nothing here touches the bus or raises: it returns a cause string or None.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from rigctl.drivers.encoder import EncoderReading
+from rigctl.drivers.hardware import RigReadings
+
+
+@dataclass(frozen=True, slots=True)
+class WatchdogParams:
+    overspeed_mps: float
+    roller_radius_m: float
+    overrun_trip_s: float = 0.02
+    wheel_radius_m: float = 0.092
+    max_accel_mps2: float = 500.0
+    min_dt_s: float = 0.001
+    stuck_force_frames: int = 40
+    burst_jump_n: float = 150.0
+    burst_jumps: int = 4
+    burst_window: int = 20
+    valve_time_constant_s: float = 0.05
+    valve_dead_time_s: float = 0.015
+    tracking_error_bar: float = 1.0
+    tracking_time_s: float = 0.15
+    unknown_ids_per_cycle: int = 10
+    tx_fail_cycles: int = 3
+
+
+class _EncoderCheck:
+    """Speed-step plausibility on one encoder's speed estimate (which uses node timestamps, so bus jitter does
+    not enter it): between two readings the surface speed may change by at most ``max_accel_mps2`` × Δt.
+    A spike (hundreds of counts in one frame) or a count that freezes at speed breaks this at once; a locking
+    wheel (about 100 m/s² on this rig) does not."""
+
+    def __init__(self, name: str, radius_m: float, p: WatchdogParams) -> None:
+        self.name = name
+        self.radius_m = radius_m
+        self.p = p
+        self._v: float | None = None
+        self._t = 0.0
+
+    def reset(self) -> None:
+        self._v = None
+
+    def check(self, r: EncoderReading, t_s: float) -> str | None:
+        if not r.valid or not math.isfinite(r.omega_radps):
+            self.reset()
+            return None
+        v = r.omega_radps * self.radius_m
+        if self._v is None:
+            self._v, self._t = v, t_s
+            return None
+        dt = max(t_s - self._t, self.p.min_dt_s)
+        accel = (v - self._v) / dt
+        self._v, self._t = v, t_s
+        if abs(accel) > self.p.max_accel_mps2:
+            return f"{self.name} implausible: speed step {accel:+.0f} m/s² (limit {self.p.max_accel_mps2:g})"
+        return None
+
+
+class Watchdog:
+    def __init__(self, p: WatchdogParams) -> None:
+        self.p = p
+        self.wheel = _EncoderCheck("wheel_encoder", p.wheel_radius_m, p)
+        self.roller = _EncoderCheck("roller_encoder", p.roller_radius_m, p)
+        self._force_frames = -1
+        self._force_raw: int | None = None
+        self._force_same = 0
+        self._force_last_n: float | None = None
+        self._jumps: deque[bool] = deque(maxlen=p.burst_window)
+        self._unknown = 0
+        self._tx_full = 0
+        self._tx_fail_run = 0
+        self._cmd_hist: deque[tuple[float, float]] = deque()
+        self._p_expected = 0.0
+        self._t_prev: float | None = None
+        self._track_bad_since: float | None = None
+        self.p_expected_bar = 0.0
+
+    # ------------------------------------------------------------------ valve model
+    def note_command(self, t_s: float, pressure_cmd_bar: float) -> None:
+        """Feed the command actually sent this cycle, for the valve-tracking prediction."""
+        self._cmd_hist.append((t_s, pressure_cmd_bar))
+
+    def _expected_pressure(self, t_s: float) -> float:
+        p = self.p
+        cutoff = t_s - p.valve_dead_time_s
+        target = 0.0
+        while len(self._cmd_hist) > 1 and self._cmd_hist[1][0] <= cutoff:
+            self._cmd_hist.popleft()
+        if self._cmd_hist and self._cmd_hist[0][0] <= cutoff:
+            target = self._cmd_hist[0][1]
+        dt = 0.0 if self._t_prev is None else t_s - self._t_prev
+        self._t_prev = t_s
+        if dt > 0:
+            k = dt / (p.valve_time_constant_s + dt)
+            self._p_expected += k * (target - self._p_expected)
+        self.p_expected_bar = self._p_expected
+        return self._p_expected
+
+    # ------------------------------------------------------------------ checks
+    def always(self, r: RigReadings, lateness_s: float) -> str | None:
+        """Checks that hold in every phase, pre-flight included."""
+        if r.safety.estop:
+            return "e-stop"
+        b = r.bus
+        if b.bus_gone:
+            return f"bus fault: bus gone ({b.last_error})"
+        if b.bus_off:
+            return "bus fault: bus-off"
+        if b.tx_buffer_full > self._tx_full or b.tx_errors > self._tx_full:
+            self._tx_fail_run += 1
+        else:
+            self._tx_fail_run = 0
+        self._tx_full = max(b.tx_buffer_full, b.tx_errors)
+        if self._tx_fail_run >= self.p.tx_fail_cycles:
+            return f"bus fault: transmit failing ({b.last_error or 'ENOBUFS'})"
+        unknown = b.unknown_ids - self._unknown
+        self._unknown = b.unknown_ids
+        if unknown >= self.p.unknown_ids_per_cycle:
+            return f"bus fault: unknown-ID flood ({unknown} frames in one cycle, last 0x{b.last_unknown_id or 0:03X})"
+        if lateness_s > self.p.overrun_trip_s:
+            return f"loop watchdog: cycle {lateness_s * 1e3:.1f} ms late"
+        return None
+
+    def armed(self, r: RigReadings, t_s: float, pressure_meas_ok: bool = True) -> str | None:
+        """Checks once the manoeuvre runs (after pre-flight): every input fresh, valid and plausible."""
+        for name, rd in (
+            ("wheel_encoder", r.wheel),
+            ("roller_encoder", r.roller),
+            ("force_beam", r.force),
+            ("valve", r.valve),
+            ("drive", r.drive),
+        ):
+            if rd.stale:
+                return f"{name} stale"
+            if not rd.valid:
+                return f"{name} invalid"
+        if r.safety.stale:
+            return "safety node stale"
+        dead = [n for n, alive in r.safety.heartbeats.items() if not alive]
+        if dead:
+            return f"heartbeat lost: {', '.join(sorted(dead))}"
+        if r.drive.fault:
+            return "drive fault"
+        if r.valve.fault:
+            return "valve fault"
+        v_roller = r.roller.omega_radps * self.p.roller_radius_m
+        if v_roller > self.p.overspeed_mps:
+            return f"overspeed: roller {v_roller:.2f} m/s > {self.p.overspeed_mps:.2f} m/s"
+        for chk, rd in ((self.wheel, r.wheel), (self.roller, r.roller)):
+            cause = chk.check(rd, t_s)
+            if cause:
+                return cause
+        cause = self._force(r)
+        if cause:
+            return cause
+        return self._tracking(r, t_s) if pressure_meas_ok else None
+
+    def _force(self, r: RigReadings) -> str | None:
+        f = r.force
+        if self._force_frames < 0 or f.frames < self._force_frames:
+            self._force_frames = f.frames
+            return None
+        if f.frames == self._force_frames:
+            return None
+        self._force_frames = f.frames
+        p = self.p
+        if p.stuck_force_frames > 0:
+            if f.raw_counts == self._force_raw:
+                self._force_same += 1
+                if self._force_same >= p.stuck_force_frames:
+                    return f"force_beam frozen: raw value {f.raw_counts} for {self._force_same} frames"
+            else:
+                self._force_same = 0
+        self._force_raw = f.raw_counts
+        if self._force_last_n is not None:
+            self._jumps.append(abs(f.force_n - self._force_last_n) > p.burst_jump_n)
+            if sum(self._jumps) >= p.burst_jumps:
+                return f"force_beam implausible: {sum(self._jumps)} jumps > {p.burst_jump_n:g} N in {len(self._jumps)} frames"
+        self._force_last_n = f.force_n
+        return None
+
+    def _tracking(self, r: RigReadings, t_s: float) -> str | None:
+        expected = self._expected_pressure(t_s)
+        err = r.valve.pressure_bar - expected
+        if not math.isfinite(err) or abs(err) > self.p.tracking_error_bar:
+            if self._track_bad_since is None:
+                self._track_bad_since = t_s
+            if t_s - self._track_bad_since >= self.p.tracking_time_s:
+                return (
+                    f"valve not tracking: measured {r.valve.pressure_bar:.2f} bar, "
+                    f"expected {expected:.2f} bar for {t_s - self._track_bad_since:.2f} s"
+                )
+        else:
+            self._track_bad_since = None
+        return None

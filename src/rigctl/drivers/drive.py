@@ -1,0 +1,106 @@
+"""Motor drive on the left roller (``DRIVE_CMD`` out, ``DRIVE_STATUS`` in).
+
+The set-point is the roller surface speed (m/s, R = 0.18 m), clamped to [0, 50] m/s (the DBC's limits; the
+rig's design limit, 400 km/h full scale = 49.7 m/s, is the interlock's job). ``torque_off`` (coast / safe
+torque off) overrides ``enable``; a NaN set-point commands torque off.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import can
+from cantools.database.can import Database
+
+from rigctl.can.dbc import DRIVE_CMD, DRIVE_STATUS
+from rigctl.can.tx import TxChannel
+from rigctl.can.validate import RxChannel
+
+
+@dataclass(slots=True)
+class DriveReading:
+    t_s: float
+    speed_mps: float
+    """Roller surface speed from the drive's own encoder (NaN before the first frame)."""
+    torque_nm: float
+    enabled: bool
+    torque_off: bool
+    at_speed: bool
+    fault: bool
+    """Any fault bit, or the drive's own command timeout."""
+    fault_overcurrent: bool
+    fault_overtemp: bool
+    fault_encoder: bool
+    fault_dc_link: bool
+    cmd_timeout: bool
+    valid: bool
+    stale: bool
+    counter_error: bool
+    frames: int
+    errors: int
+    counter_errors: int
+
+
+class Drive:
+    def __init__(self, db: Database, *, stale_factor: float = 2.5) -> None:
+        self.rx = RxChannel(db.get_message_by_name(DRIVE_STATUS), stale_factor=stale_factor)
+        self.tx = TxChannel(db.get_message_by_name(DRIVE_CMD))
+        self._speed = math.nan
+        self._torque = math.nan
+        self._bits = (False,) * 8
+        self.last_command: tuple[bool, float, bool] = (False, 0.0, True)
+        """(enable, speed set-point m/s, torque off) as last framed."""
+
+    def frame(self, enable: bool, speed_mps: float, torque_off: bool, now_s: float) -> can.Message:
+        if speed_mps != speed_mps:
+            enable, speed_mps, torque_off = False, 0.0, True
+        tx = self.tx
+        tx.set("SpeedSetpoint", speed_mps)
+        tx.values["Enable"] = 1 if enable else 0
+        tx.values["TorqueOff"] = 1 if torque_off else 0
+        self.last_command = (enable, float(tx.values["SpeedSetpoint"]), torque_off)
+        return tx.build(now_s)
+
+    def handle(self, msg: can.Message, now_s: float) -> None:
+        v = self.rx.accept(msg, now_s)
+        if v is None:
+            return
+        self._speed = float(v["Speed"])
+        self._torque = float(v["Torque"])
+        self._bits = (
+            bool(v["Enabled"]),
+            bool(v["TorqueOffActive"]),
+            bool(v["AtSpeed"]),
+            bool(v["FaultOvercurrent"]),
+            bool(v["FaultOvertemp"]),
+            bool(v["FaultEncoder"]),
+            bool(v["FaultDcLink"]),
+            bool(v["CmdTimeout"]),
+        )
+
+    def reading(self, now_s: float) -> DriveReading:
+        rx = self.rx
+        st = rx.stats
+        stale = rx.is_stale(now_s)
+        en, toff, at, oc, ot, enc, dc, tmo = self._bits
+        return DriveReading(
+            t_s=st.last_rx_s,
+            speed_mps=self._speed,
+            torque_nm=self._torque,
+            enabled=en,
+            torque_off=toff,
+            at_speed=at,
+            fault=oc or ot or enc or dc or tmo,
+            fault_overcurrent=oc,
+            fault_overtemp=ot,
+            fault_encoder=enc,
+            fault_dc_link=dc,
+            cmd_timeout=tmo,
+            valid=not stale and not enc,
+            stale=stale,
+            counter_error=rx.counter_jump,
+            frames=st.frames,
+            errors=st.rejected,
+            counter_errors=st.counter_errors,
+        )

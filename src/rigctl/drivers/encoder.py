@@ -1,0 +1,219 @@
+"""Incremental encoders (wheelset ``WHEEL_ENC`` and roller ``ROLLER_ENC``): angle and robust speed.
+
+Each frame carries a 32-bit count latched at a node timestamp (µs, 24 bits), so speed is Δcount/Δt_node and
+bus jitter does not enter it. Both wrap: differences are taken modulo 2^32 and 2^24.
+
+Speed estimator (adaptive window, "minimum counts or maximum time"): over the newest frames, take the
+shortest window that is at least ``min_window_s`` long and holds at least ``min_counts`` counts, or
+``max_window_s`` if none does; ω = 2π·Δcount / (cpr·Δt), and |ω| is capped by one count over the time since
+the count last changed (an upper bound that never binds while the count moves, so a wheel that locks reads
+below 1 count/ms one frame later instead of decaying over the window). At speed the window is ``min_window_s`` (4 ms):
+latency ≈ half the window, and quantisation noise ≈ 0.41 count over the window's counts (the difference of
+two uniform latch errors), 0.015 % at 6.2 m/s on the wheel. At low speed the window grows until it holds
+``min_counts``, so relative noise stays ≤ 1/(√6·min_counts); no count change over ``max_window_s`` is 0
+(standstill is detected within ``max_window_s``). Speed is computed once per ``reading()``, not per frame.
+A count jump faster than ``max_speed_radps`` (node reboot) or a node clock jump restarts the history; the
+angle stays continuous across it (bridged with the last speed over the frame gap).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from cantools.database.can import Database
+
+import can
+from rigctl.can.config import EncoderEstimatorConfig
+from rigctl.can.dbc import counts_per_rev
+from rigctl.can.validate import RxChannel
+
+_TWO_PI = 2.0 * math.pi
+_C_MOD = 1 << 32
+_C_HALF = 1 << 31
+_T_MOD = 1 << 24
+
+
+@dataclass(slots=True)
+class EncoderReading:
+    t_s: float
+    """Caller's clock when the last accepted frame was read (NaN before the first)."""
+    count: int
+    """Last raw count (wrapping)."""
+    angle_rad: float
+    """Angle since the first frame, unwrapped (continuous across count wrap and node restarts)."""
+    omega_radps: float
+    """Estimated angular speed (signed; NaN when not yet known)."""
+    direction: int
+    """+1 forward, -1 reverse, 0 standstill (from the estimate)."""
+    window_s: float
+    """Estimator window used (latency ≈ half of it)."""
+    valid: bool
+    """Fresh, accepted, no fault bit, speed known."""
+    stale: bool
+    signal_fault: bool
+    count_error: bool
+    overspeed: bool
+    counter_error: bool
+    """The last frame's counter was not previous + 1 (lost frames or a node reboot)."""
+    frames: int
+    errors: int
+    """Frames rejected so far (DLC, range, repeated counter, decode)."""
+    counter_errors: int
+    resets: int
+    """Times the speed history restarted (implausible count or clock jump)."""
+
+
+class IncrementalEncoder:
+    """Driver of one encoder node. ``handle`` per frame (cheap); ``reading`` once per cycle."""
+
+    def __init__(
+        self,
+        db: Database,
+        message_name: str,
+        *,
+        cfg: EncoderEstimatorConfig | None = None,
+        stale_factor: float = 2.5,
+    ) -> None:
+        self.cfg = cfg or EncoderEstimatorConfig()
+        self.rx = RxChannel(db.get_message_by_name(message_name), stale_factor=stale_factor)
+        self.counts_per_rev = counts_per_rev(db, message_name)
+        self._rad_per_count = _TWO_PI / self.counts_per_rev
+        self._max_counts_per_s = self.cfg.max_speed_radps / self._rad_per_count
+        n = math.ceil(self.cfg.max_window_s / self.rx.cycle_s) + 3
+        self._t: list[float] = [0.0] * n  # node time, s, unwrapped
+        self._c: list[int] = [0] * n  # count, unwrapped
+        self._n = n
+        self._head = -1  # index of the newest sample
+        self._size = 0
+        self._raw_count = 0
+        self._raw_ts = 0
+        self._count0: int | None = None
+        self._unwrapped = 0
+        self._node_t_s = 0.0
+        self._last_arrival_s = math.nan
+        self._t_change_s = 0.0
+        self._flags = (False, False, False)
+        self.resets = 0
+
+    def handle(self, msg: can.Message, now_s: float) -> None:
+        v = self.rx.accept(msg, now_s)
+        if v is None:
+            return
+        count = int(v["Count"])
+        ts = int(v["TimestampUs"])
+        self._flags = (bool(v["SignalFault"]), bool(v["CountError"]), bool(v["Overspeed"]))
+        if self._count0 is None:
+            self._count0 = count
+            self._restart(count, ts, now_s, first=True)
+            return
+        dc = ((count - self._raw_count + _C_HALF) % _C_MOD) - _C_HALF
+        dt_s = ((ts - self._raw_ts) % _T_MOD) * 1e-6
+        arrival_dt = now_s - self._last_arrival_s
+        plausible = (
+            (dt_s > 0.0 or dc == 0)
+            and abs(dc) <= self._max_counts_per_s * max(dt_s, 1e-6) + 2
+            and abs(dt_s - arrival_dt) < 1.0
+        )
+        if not plausible:
+            self._restart(count, ts, now_s, first=False)
+            return
+        self._unwrapped += dc
+        self._node_t_s += dt_s
+        self._raw_count = count
+        self._raw_ts = ts
+        self._last_arrival_s = now_s
+        if dt_s == 0.0:
+            return
+        if dc != 0:
+            self._t_change_s = self._node_t_s
+        self._push(self._node_t_s, self._unwrapped)
+
+    def _restart(self, count: int, ts: int, now_s: float, *, first: bool) -> None:
+        if not first:
+            self.resets += 1
+            # bridge the angle over the unknown jump with the last speed (the count itself restarted)
+            omega, _ = self.estimate()
+            gap_s = now_s - self._last_arrival_s
+            if omega == omega and gap_s == gap_s and 0.0 < gap_s < 1.0:
+                bridge = round(omega * gap_s / self._rad_per_count)
+                self._unwrapped += bridge
+                self._node_t_s += gap_s
+        self._raw_count = count
+        self._raw_ts = ts
+        self._last_arrival_s = now_s
+        self._size = 0
+        self._head = -1
+        self._t_change_s = self._node_t_s
+        self._push(self._node_t_s, self._unwrapped)
+
+    def _push(self, t_s: float, c: int) -> None:
+        h = (self._head + 1) % self._n
+        self._t[h] = t_s
+        self._c[h] = c
+        self._head = h
+        if self._size < self._n:
+            self._size += 1
+
+    def estimate(self) -> tuple[float, float]:
+        """(ω rad/s, window s) from the history; (NaN, 0) with fewer than two samples."""
+        if self._size < 2:
+            return math.nan, 0.0
+        cfg = self.cfg
+        t, c, n = self._t, self._c, self._n
+        h = self._head
+        tn, cn = t[h], c[h]
+        dt = 0.0
+        dc = 0
+        for i in range(1, self._size):
+            j = (h - i) % n
+            dt = tn - t[j]
+            dc = cn - c[j]
+            if dt >= cfg.max_window_s or (dt >= cfg.min_window_s and abs(dc) >= cfg.min_counts):
+                break
+        if dt <= 0.0:
+            return math.nan, 0.0
+        omega = dc * self._rad_per_count / dt
+        since_change = tn - self._t_change_s
+        if since_change > 0.0:
+            # no count for since_change: |ω| < 1 count / since_change (a locked wheel reads ~0 within ms)
+            cap = self._rad_per_count / since_change
+            if omega > cap:
+                omega = cap
+            elif omega < -cap:
+                omega = -cap
+        return omega, dt
+
+    def zero_angle(self) -> None:
+        """Make the current angle 0 (e.g. at brake application, for the braking distance)."""
+        offset = self._unwrapped
+        self._unwrapped = 0
+        c = self._c
+        for k in range(self._n):
+            c[k] -= offset
+
+    def reading(self, now_s: float) -> EncoderReading:
+        rx = self.rx
+        st = rx.stats
+        stale = rx.is_stale(now_s)
+        omega, window = self.estimate()
+        sf, ce, ov = self._flags
+        known = omega == omega
+        return EncoderReading(
+            t_s=st.last_rx_s,
+            count=self._raw_count,
+            angle_rad=self._unwrapped * self._rad_per_count,
+            omega_radps=omega,
+            direction=(1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,
+            window_s=window,
+            valid=known and not stale and not (sf or ce or ov),
+            stale=stale,
+            signal_fault=sf,
+            count_error=ce,
+            overspeed=ov,
+            counter_error=rx.counter_jump,
+            frames=st.frames,
+            errors=st.rejected,
+            counter_errors=st.counter_errors,
+            resets=self.resets,
+        )

@@ -1,0 +1,112 @@
+"""Strain-gauge brake-force beam (``FORCE_BEAM``): raw ADC counts → newtons, with calibration and tare.
+
+``force_n = (raw - offset_counts) * span_n_per_count - tare_n``. The calibration (offset, span) is the
+amplifier's, from the calibration file; the tare is the run's, taken at zero pressure before braking
+(``begin_tare`` … ``end_tare``), because the beam's zero drifts with temperature between calibrations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import can
+from cantools.database.can import Database
+
+from rigctl.can.dbc import FORCE_BEAM
+from rigctl.can.validate import RxChannel
+from rigctl.drivers.calibration import ForceBeamCalibration
+
+
+@dataclass(slots=True)
+class ForceReading:
+    t_s: float
+    force_n: float
+    """Calibrated and tared brake force (NaN before the first frame)."""
+    raw_counts: int
+    tare_n: float
+    valid: bool
+    """Fresh, accepted, no status bit, and within ±1.5 × the beam's rated load."""
+    stale: bool
+    overload: bool
+    amp_fault: bool
+    adc_saturated: bool
+    implausible: bool
+    counter_error: bool
+    frames: int
+    errors: int
+    counter_errors: int
+
+
+class ForceBeam:
+    def __init__(
+        self, db: Database, calibration: ForceBeamCalibration | None = None, *, stale_factor: float = 2.5
+    ) -> None:
+        self.rx = RxChannel(db.get_message_by_name(FORCE_BEAM), stale_factor=stale_factor)
+        self.set_calibration(calibration or ForceBeamCalibration())
+        self.tare_n = 0.0
+        self._raw = 0
+        self._force_untared_n = math.nan
+        self._flags = (False, False, False)
+        self._tare_sum = 0.0
+        self._tare_n_samples = 0
+        self._taring = False
+
+    def set_calibration(self, cal: ForceBeamCalibration) -> None:
+        self.calibration = cal
+        self._offset = cal.offset_counts
+        self._span = cal.span_n_per_count
+        self._limit_n = 1.5 * cal.rated_load_n
+
+    def handle(self, msg: can.Message, now_s: float) -> None:
+        v = self.rx.accept(msg, now_s)
+        if v is None:
+            return
+        self._raw = raw = int(v["RawCounts"])
+        self._force_untared_n = f = (raw - self._offset) * self._span
+        self._flags = (bool(v["Overload"]), bool(v["AmpFault"]), bool(v["AdcSaturated"]))
+        if self._taring:
+            self._tare_sum += f
+            self._tare_n_samples += 1
+
+    def begin_tare(self) -> None:
+        """Start averaging the force (call at zero caliper pressure)."""
+        self._taring = True
+        self._tare_sum = 0.0
+        self._tare_n_samples = 0
+
+    def end_tare(self) -> float | None:
+        """Set the tare to the mean force since ``begin_tare``; None (tare unchanged) if no frame came."""
+        self._taring = False
+        if self._tare_n_samples == 0:
+            return None
+        self.tare_n = self._tare_sum / self._tare_n_samples
+        return self.tare_n
+
+    @property
+    def tare_samples(self) -> int:
+        return self._tare_n_samples
+
+    def reading(self, now_s: float) -> ForceReading:
+        rx = self.rx
+        st = rx.stats
+        stale = rx.is_stale(now_s)
+        ov, af, sat = self._flags
+        f = self._force_untared_n - self.tare_n
+        implausible = not abs(f) <= self._limit_n
+        return ForceReading(
+            t_s=st.last_rx_s,
+            force_n=f,
+            raw_counts=self._raw,
+            tare_n=self.tare_n,
+            valid=not (stale or ov or af or sat or implausible),
+            stale=stale,
+            overload=ov,
+            amp_fault=af,
+            adc_saturated=sat,
+            implausible=implausible and f == f,
+            counter_error=rx.counter_jump,
+            frames=st.frames,
+            errors=st.rejected,
+            counter_errors=st.counter_errors,
+        )

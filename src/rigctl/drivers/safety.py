@@ -1,0 +1,134 @@
+"""Safety chain and heartbeats: the e-stop state (``SAFETY_ESTOP``), every node's ``HB_<node>``, and
+rigctl's own ``RIGCTL_HEARTBEAT`` (its state and an e-stop request), by which nodes detect a dead controller.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import can
+from cantools.database.can import Database
+
+from rigctl.can.dbc import HEARTBEAT_NODES, RIGCTL_HEARTBEAT, SAFETY_ESTOP, heartbeat_message
+from rigctl.can.tx import TxChannel
+from rigctl.can.validate import RxChannel
+
+
+class ControllerState(enum.IntEnum):
+    """rigctl's state as its heartbeat says it (RIGCTL_HEARTBEAT.State, the DBC's VAL_ table)."""
+
+    IDLE = 0
+    PREFLIGHT = 1
+    SPINUP = 2
+    SETTLE = 3
+    BRAKING = 4
+    RELEASE = 5
+    DONE = 6
+    SAFE = 7
+    CALIBRATING = 8
+
+
+class NodeState(enum.IntEnum):
+    """A node's state in its HB_<node> heartbeat."""
+
+    BOOT = 0
+    OK = 1
+    DEGRADED = 2
+    FAULT = 3
+
+
+class ControllerError(enum.IntFlag):
+    """RIGCTL_HEARTBEAT.Errors bits."""
+
+    NONE = 0
+    LOOP_OVERRUN = 1
+    BUS_FAULT = 2
+    INPUT_STALE = 4
+    IMPLAUSIBLE_INPUT = 8
+
+
+@dataclass(frozen=True, slots=True)
+class EstopSources:
+    button: bool = False
+    guard: bool = False
+    rigctl: bool = False
+    watchdog: bool = False
+
+
+@dataclass(slots=True)
+class SafetyReading:
+    t_s: float
+    estop: bool
+    """E-stop latched by the safety chain (last known value; see ``valid``/``stale``)."""
+    sources: EstopSources
+    valid: bool
+    stale: bool
+    heartbeats: dict[str, bool] = field(default_factory=dict)
+    """Node → alive (heartbeat accepted within stale_factor × its cycle time)."""
+    node_states: dict[str, int] = field(default_factory=dict)
+    node_errors: dict[str, int] = field(default_factory=dict)
+    counter_errors: int = 0
+    errors: int = 0
+
+    @property
+    def all_alive(self) -> bool:
+        return all(self.heartbeats.values())
+
+
+class Safety:
+    def __init__(self, db: Database, *, stale_factor: float = 2.5) -> None:
+        self.rx = RxChannel(db.get_message_by_name(SAFETY_ESTOP), stale_factor=stale_factor)
+        self.tx = TxChannel(db.get_message_by_name(RIGCTL_HEARTBEAT))
+        self.hb = {
+            node: RxChannel(db.get_message_by_name(heartbeat_message(node)), stale_factor=stale_factor)
+            for node in HEARTBEAT_NODES
+        }
+        self.hb_by_id = {ch.frame_id: (node, ch) for node, ch in self.hb.items()}
+        self._estop = False
+        self._sources = EstopSources()
+        self._states = dict.fromkeys(HEARTBEAT_NODES, int(NodeState.BOOT))
+        self._errors = dict.fromkeys(HEARTBEAT_NODES, 0)
+        self.last_sent: tuple[int, bool] = (int(ControllerState.IDLE), False)
+
+    def handle(self, msg: can.Message, now_s: float) -> None:
+        v = self.rx.accept(msg, now_s)
+        if v is None:
+            return
+        self._estop = bool(v["EstopActive"])
+        self._sources = EstopSources(
+            bool(v["SrcButton"]), bool(v["SrcGuard"]), bool(v["SrcRigctl"]), bool(v["SrcWatchdog"])
+        )
+
+    def handle_heartbeat(self, msg: can.Message, now_s: float) -> None:
+        node, ch = self.hb_by_id[msg.arbitration_id]
+        v = ch.accept(msg, now_s)
+        if v is None:
+            return
+        self._states[node] = int(v["State"])
+        self._errors[node] = int(v["Errors"])
+
+    def frame(self, state: int, estop_request: bool, errors: int, now_s: float) -> can.Message:
+        tx = self.tx
+        tx.set("State", int(state))
+        tx.values["EstopRequest"] = 1 if estop_request else 0
+        tx.set("Errors", int(errors) & 0xFF)
+        self.last_sent = (int(state), bool(estop_request))
+        return tx.build(now_s)
+
+    def reading(self, now_s: float) -> SafetyReading:
+        rx = self.rx
+        stale = rx.is_stale(now_s)
+        alive = {node: not ch.is_stale(now_s) for node, ch in self.hb.items()}
+        return SafetyReading(
+            t_s=rx.stats.last_rx_s,
+            estop=self._estop,
+            sources=self._sources,
+            valid=not stale,
+            stale=stale,
+            heartbeats=alive,
+            node_states=dict(self._states),
+            node_errors=dict(self._errors),
+            counter_errors=rx.stats.counter_errors + sum(ch.stats.counter_errors for ch in self.hb.values()),
+            errors=rx.stats.rejected + sum(ch.stats.rejected for ch in self.hb.values()),
+        )

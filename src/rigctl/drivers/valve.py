@@ -1,0 +1,158 @@
+"""Proportional pressure valve (``VALVE_CMD`` out, ``VALVE_STATUS`` in).
+
+The valve regulates 1–8 bar or vents; it cannot regulate in between. So a command is clamped and validated
+here, whatever the controller asked: above 8 bar → 8; below 1 bar (including 0, negative or NaN) → vent.
+An optional slew limit applies to rising and falling set-points within the regulated range; venting is never
+limited (it is the safe direction). With a measured characteristic in the calibration file the set-point is
+the one that gives the asked-for pressure (linear interpolation of the inverse).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from cantools.database.can import Database
+
+import can
+from rigctl.can.dbc import VALVE_CMD, VALVE_STATUS
+from rigctl.can.tx import TxChannel
+from rigctl.can.validate import RxChannel
+from rigctl.drivers.calibration import ValveCalibration
+
+MAX_PRESSURE_BAR = 8.0
+MIN_REGULATED_BAR = 1.0
+
+
+@dataclass(slots=True)
+class ValveReading:
+    t_s: float
+    pressure_bar: float
+    """Measured caliper pressure (NaN before the first frame)."""
+    supply_ok: bool
+    vented: bool
+    fault: bool
+    """Any fault bit (coil, sensor, tracking) or the valve's own command timeout."""
+    fault_coil: bool
+    fault_sensor: bool
+    fault_tracking: bool
+    cmd_timeout: bool
+    valid: bool
+    stale: bool
+    counter_error: bool
+    frames: int
+    errors: int
+    counter_errors: int
+
+
+@dataclass(frozen=True, slots=True)
+class ValveSetpoint:
+    setpoint_bar: float
+    """What is sent: 0 when venting, else within [1, 8]."""
+    vent: bool
+    clamped: bool
+    """The request was changed (clamped to 8, vented from (0, 1), NaN, or slew-limited)."""
+
+
+def clamp_pressure_command(p_bar: float) -> ValveSetpoint:
+    """The rig's valve law, without slew limit: never above 8 bar; below 1 bar (or NaN) vents."""
+    if not p_bar >= MIN_REGULATED_BAR:  # NaN, negative, 0, (0, 1)
+        return ValveSetpoint(0.0, True, clamped=p_bar != 0.0)
+    if p_bar > MAX_PRESSURE_BAR:
+        return ValveSetpoint(MAX_PRESSURE_BAR, False, clamped=True)
+    return ValveSetpoint(p_bar, False, clamped=False)
+
+
+class Valve:
+    def __init__(
+        self,
+        db: Database,
+        calibration: ValveCalibration | None = None,
+        *,
+        rate_limit_bar_per_s: float | None = None,
+        stale_factor: float = 2.5,
+    ) -> None:
+        self.rx = RxChannel(db.get_message_by_name(VALVE_STATUS), stale_factor=stale_factor)
+        self.tx = TxChannel(db.get_message_by_name(VALVE_CMD))
+        self.rate_limit_bar_per_s = rate_limit_bar_per_s
+        self._inv: tuple[np.ndarray, np.ndarray] | None = None
+        if calibration is not None and calibration.characteristic:
+            pts = calibration.characteristic
+            self._inv = (
+                np.array([p.measured_bar for p in pts]),
+                np.array([p.setpoint_bar for p in pts]),
+            )
+        self.last = ValveSetpoint(0.0, True, clamped=False)
+        self._last_t_s = math.nan
+        self.clamp_events = 0
+        self._p = math.nan
+        self._flags = (False, False, False, False, False, False)
+
+    # ---- command side
+    def shape(self, p_bar: float, now_s: float) -> ValveSetpoint:
+        """Clamp, characteristic and slew limit: the set-point that will be sent at ``now_s``."""
+        sp = clamp_pressure_command(p_bar)
+        if not sp.vent and self._inv is not None:
+            meas, cmd = self._inv
+            target = float(np.interp(sp.setpoint_bar, meas, cmd))
+            sp = ValveSetpoint(min(max(target, MIN_REGULATED_BAR), MAX_PRESSURE_BAR), False, sp.clamped)
+        r = self.rate_limit_bar_per_s
+        if r is not None and not sp.vent:
+            dt = now_s - self._last_t_s
+            prev = self.last.setpoint_bar if not self.last.vent else 0.0
+            step = r * dt if dt == dt and dt > 0.0 else 0.0  # first call: start from vent
+            p = sp.setpoint_bar
+            limited = min(max(p, prev - step), prev + step)
+            if limited != p:
+                sp = ValveSetpoint(max(limited, MIN_REGULATED_BAR), False, clamped=True)
+        if sp.clamped:
+            self.clamp_events += 1
+        self.last = sp
+        self._last_t_s = now_s
+        return sp
+
+    def frame(self, sp: ValveSetpoint, now_s: float) -> can.Message:
+        tx = self.tx
+        tx.set("PressureSetpoint", sp.setpoint_bar)
+        tx.values["Vent"] = 1 if sp.vent else 0
+        return tx.build(now_s)
+
+    # ---- status side
+    def handle(self, msg: can.Message, now_s: float) -> None:
+        v = self.rx.accept(msg, now_s)
+        if v is None:
+            return
+        self._p = float(v["Pressure"])
+        self._flags = (
+            bool(v["SupplyOk"]),
+            bool(v["Vented"]),
+            bool(v["FaultCoil"]),
+            bool(v["FaultSensor"]),
+            bool(v["FaultTracking"]),
+            bool(v["CmdTimeout"]),
+        )
+
+    def reading(self, now_s: float) -> ValveReading:
+        rx = self.rx
+        st = rx.stats
+        stale = rx.is_stale(now_s)
+        supply, vented, coil, sensor, tracking, timeout = self._flags
+        fault = coil or sensor or tracking or timeout
+        return ValveReading(
+            t_s=st.last_rx_s,
+            pressure_bar=self._p,
+            supply_ok=supply,
+            vented=vented,
+            fault=fault,
+            fault_coil=coil,
+            fault_sensor=sensor,
+            fault_tracking=tracking,
+            cmd_timeout=timeout,
+            valid=not stale and not coil and not sensor,
+            stale=stale,
+            counter_error=rx.counter_jump,
+            frames=st.frames,
+            errors=st.rejected,
+            counter_errors=st.counter_errors,
+        )

@@ -1,0 +1,395 @@
+"""The run log writer: the control thread enqueues, a writer thread serialises and writes MCAP.
+
+Why this shape: a Python ``json.dumps`` plus an MCAP ``add_message`` costs several µs per message, and a 1 kHz
+cycle logs about eight messages, so nothing but an append may happen on the control thread. Every public
+method below is one ``collections.deque.append`` of a tuple (atomic in CPython, no lock, no I/O, no
+serialisation); the writer thread wakes every few ms, drains the deque, encodes JSON, and writes. The deque is
+unbounded, so nothing is dropped; the bench (``bench/bench_runlog.py``) shows the writer keeps up with far more
+than 1 kHz.
+
+Crash safety: MCAP chunks are kept small and the writer flushes the chunk in progress every ``flush_s``
+seconds, so a SIGKILLed run leaves every chunk written up to about ``flush_s`` before the kill on disk;
+``rigctl.runlog.reader.read_run`` reads such a truncated file.
+
+Objects passed in (``can.Message``, record dicts) are owned by the log after the call: do not mutate them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import re
+import subprocess
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Mapping
+from datetime import UTC, datetime
+from pathlib import Path
+from types import TracebackType
+from typing import IO, TYPE_CHECKING, Any
+
+from mcap.writer import CompressionType, Writer
+
+from rigctl.errors import RigctlError
+from rigctl.runlog import schemas
+
+if TYPE_CHECKING:
+    import can
+
+    from rigctl.runlog.live import LiveView, RerunSpec
+
+DEFAULT_CHUNK_SIZE = 128 * 1024
+"""Uncompressed bytes per MCAP chunk: about 0.1 s of a 1 kHz run, so a kill loses little."""
+DEFAULT_FLUSH_S = 0.5
+"""Longest time a message waits in memory before it is on disk (the crash-safety window)."""
+_POLL_S = 0.005
+_BATCH = 256
+"""Messages encoded between voluntary GIL releases, so the control thread never waits long for the GIL."""
+
+_FRAME = 0
+_STATE = 1
+_CONTROL = 2
+_TRUTH = 3
+_EVENT = 4
+_META = 5
+
+Record = Mapping[str, float | int | str | bool]
+
+
+def default_log_path(log_dir: Path, manoeuvre_name: str, start_wall_ns: int) -> Path:
+    """``<log_dir>/<UTC timestamp>-<manoeuvre name>.mcap``, e.g. ``logs/20250314T101502Z-brake-100kmh.mcap``.
+
+    The name is made file-safe; if the file already exists (two runs in one second) ``-1``, ``-2``... is
+    appended so a run never overwrites another.
+    """
+    stamp = datetime.fromtimestamp(start_wall_ns / 1e9, tz=UTC).strftime("%Y%m%dT%H%M%SZ")
+    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", manoeuvre_name).strip("_") or "run"
+    path = Path(log_dir) / f"{stamp}-{safe}.mcap"
+    n = 1
+    while path.exists():
+        path = Path(log_dir) / f"{stamp}-{safe}-{n}.mcap"
+        n += 1
+    return path
+
+
+def encode_metadata_value(value: object) -> str:
+    """Metadata values are strings in MCAP: strings stay as they are, anything else is written as JSON text.
+
+    ``rigctl.runlog.reader.decode_metadata_value`` reverses it, so numbers in the summary keep their type.
+    """
+    if isinstance(value, str):
+        return value
+    return json.dumps(_plain(value), allow_nan=False) if _finite(value) else "null"
+
+
+def _finite(value: object) -> bool:
+    return not (isinstance(value, float) and not math.isfinite(value))
+
+
+def _plain(value: object) -> object:
+    """numpy scalars and other number-likes to plain Python numbers (json's ``default`` hook)."""
+    if isinstance(value, bool | int | float | str) or value is None:
+        return value
+    item = getattr(value, "item", None)
+    if callable(item):
+        return item()
+    if hasattr(value, "__float__"):
+        return float(value)
+    return str(value)
+
+
+def _json_default(value: object) -> object:
+    out = _plain(value)
+    if out is value:
+        raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+    return out
+
+
+def _dumps(rec: Mapping[str, Any]) -> bytes:
+    """JSON bytes of a record; NaN and ±inf (invalid JSON, which Foxglove rejects) become null."""
+    try:
+        return json.dumps(rec, default=_json_default, allow_nan=False, separators=(",", ":")).encode()
+    except ValueError:
+        clean = {k: _finite_or_none(_plain(v)) for k, v in rec.items()}
+        return json.dumps(clean, separators=(",", ":")).encode()
+
+
+def _finite_or_none(value: object) -> object:
+    return None if isinstance(value, float) and not math.isfinite(value) else value
+
+
+def _time(ns: int) -> dict[str, int]:
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def versions_metadata() -> dict[str, str]:
+    """The ``versions`` metadata record: rigctl and its main libraries, Python, and the git commit (if any)."""
+    from importlib import metadata as md
+
+    import rigctl
+
+    out = {"rigctl": rigctl.__version__, "python": sys.version.split()[0]}
+    for dist in ("numpy", "scipy", "python-can", "cantools", "mcap", "rerun-sdk", "pydantic"):
+        with contextlib.suppress(md.PackageNotFoundError):
+            out[dist] = md.version(dist)
+    out.update(_git_info())
+    return out
+
+
+def _git_info() -> dict[str, str]:
+    from rigctl.paths import project_root
+
+    root = project_root()
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return {"git_commit": "unknown"}
+    return {"git_commit": commit, "git_dirty": "true" if dirty else "false"}
+
+
+class RunLog:
+    """One run's MCAP file. A context manager; every public method except ``close`` is a cheap enqueue.
+
+    Topics: ``/can/frames`` (raw frames, rx and tx), ``/rig/state`` (one per cycle), ``/control/<name>``,
+    ``/sim/truth``, ``/events`` (``foxglove.Log``); plus metadata records. See ``docs/log-format.md``.
+    With ``rerun`` set (and not ``off``), the writer thread also forwards state, control, truth and events to a
+    live Rerun view (its own thread, batched ``send_columns``).
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        *,
+        rerun: RerunSpec | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        flush_s: float = DEFAULT_FLUSH_S,
+        compression: str = "zstd",
+    ) -> None:
+        self.path = Path(path)
+        self._flush_s = flush_s
+        self._queue: deque[tuple[Any, ...]] = deque()
+        self._stop = threading.Event()
+        self._closed = False
+        self._error: BaseException | None = None
+        self.messages_written = 0
+        """Messages encoded and handed to the MCAP writer so far (written by the writer thread)."""
+        self.states_flushed = 0
+        """``/rig/state`` messages known to be on disk (as of the last flush): what a crash cannot lose."""
+        self._states_written = 0
+        self.max_queue_depth = 0
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        except OSError as exc:
+            raise RigctlError(f"cannot create run log {self.path}: {exc}") from exc
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[compression]
+        self._mcap = Writer(self._file, chunk_size=chunk_size, compression=comp)
+        import rigctl
+
+        self._mcap.start(profile="", library=f"rigctl {rigctl.__version__}")
+        self._channels: dict[str, int] = {}
+        self._seq: dict[int, int] = {}
+        self._frames_ch = self._register(schemas.TOPIC_FRAMES, schemas.CAN_FRAME_SCHEMA)
+        self._events_ch = self._register(schemas.TOPIC_EVENTS, schemas.FOXGLOVE_LOG_SCHEMA)
+        self._live: LiveView | None = None
+        if rerun is not None and rerun.mode != "off":
+            from rigctl.runlog.live import LiveView
+
+            self._live = LiveView(rerun, recording_name=self.path.stem)
+        self._thread = threading.Thread(target=self._run, name="rigctl-runlog", daemon=True)
+        self._thread.start()
+
+    # ---- the control thread's side: enqueue only -------------------------------------------------------
+    def metadata(self, name: str, data: Mapping[str, object]) -> None:
+        """A metadata record (``manoeuvre``, ``rig_config``, ``scenario``, ``calibration``, ``versions``,
+        ``summary``). Non-string values are stored as JSON text (see ``encode_metadata_value``)."""
+        self._queue.append((_META, name, data))
+
+    def summary(self, data: Mapping[str, object]) -> None:
+        """The run summary (what ``rigctl run --json`` prints) as metadata ``summary``; ``rigctl report``
+        takes ``overruns`` and ``log`` from it."""
+        self._queue.append((_META, "summary", data))
+
+    def frame(self, log_time_ns: int, msg: can.Message, direction: str) -> None:
+        """One CAN frame, ``direction`` ``"rx"`` or ``"tx"``."""
+        self._queue.append((_FRAME, log_time_ns, msg, direction))
+
+    def state(self, log_time_ns: int, rec: Record) -> None:
+        """One ``/rig/state`` record (the schema is taken from the first record's keys and types)."""
+        self._queue.append((_STATE, log_time_ns, rec))
+
+    def control(self, log_time_ns: int, name: str, rec: Mapping[str, float]) -> None:
+        """One record of controller internals on ``/control/<name>``."""
+        self._queue.append((_CONTROL, log_time_ns, name, rec))
+
+    def truth(self, log_time_ns: int, rec: Mapping[str, float | bool]) -> None:
+        """One ``/sim/truth`` record (simulated plant only)."""
+        self._queue.append((_TRUTH, log_time_ns, rec))
+
+    def event(self, log_time_ns: int, level: str, text: str, name: str = "rigctl") -> None:
+        """A log line on ``/events`` (``foxglove.Log``); ``level`` debug|info|warning|error|fatal.
+
+        Events are rare, so this one also records the caller's file and line.
+        """
+        frame = sys._getframe(1)
+        self._queue.append((_EVENT, log_time_ns, level, text, name, frame.f_code.co_filename, frame.f_lineno))
+
+    # ---- lifecycle ---------------------------------------------------------------------------------------
+    def close(self) -> None:
+        """Drain the queue, finish the file (summary section and indexes) and stop the live view."""
+        if self._closed:
+            return
+        self._closed = True
+        self._stop.set()
+        self._thread.join()
+        try:
+            if self._error is None:
+                self._mcap.finish()
+        except Exception as exc:
+            self._error = exc
+        finally:
+            self._file.close()
+            if self._live is not None:
+                self._live.close()
+        if self._error is not None:
+            raise RigctlError(f"run log {self.path}: writing failed: {self._error}") from self._error
+
+    def __enter__(self) -> RunLog:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    @property
+    def queue_depth(self) -> int:
+        return len(self._queue)
+
+    # ---- the writer thread -------------------------------------------------------------------------------
+    def _register(self, topic: str, schema: Mapping[str, Any]) -> int:
+        sid = self._mcap.register_schema(
+            name=str(schema["title"]), encoding=schemas.SCHEMA_ENCODING, data=json.dumps(schema).encode()
+        )
+        cid = self._mcap.register_channel(topic=topic, message_encoding=schemas.MESSAGE_ENCODING, schema_id=sid)
+        self._channels[topic] = cid
+        self._seq[cid] = 0
+        return cid
+
+    def _record_channel(self, topic: str, title: str, description: str, first: Record) -> int:
+        cid = self._channels.get(topic)
+        if cid is None:
+            cid = self._register(topic, schemas.record_schema(title, description, first))
+        return cid
+
+    def _write(self, cid: int, log_time_ns: int, data: bytes) -> None:
+        seq = self._seq[cid]
+        self._seq[cid] = seq + 1
+        self._mcap.add_message(cid, log_time=log_time_ns, data=data, publish_time=log_time_ns, sequence=seq)
+        self.messages_written += 1
+
+    def _run(self) -> None:
+        last_flush = time.monotonic()
+        try:
+            while True:
+                stopping = self._stop.is_set()
+                depth = len(self._queue)
+                if depth > self.max_queue_depth:
+                    self.max_queue_depth = depth
+                n = self._drain()
+                now = time.monotonic()
+                if now - last_flush >= self._flush_s:
+                    self._flush()
+                    last_flush = now
+                if stopping and not self._queue:
+                    return
+                if n == 0:
+                    self._stop.wait(_POLL_S)
+        except BaseException as exc:
+            self._error = exc
+
+    def _flush(self) -> None:
+        written = self._states_written
+        self._mcap.flush()
+        self.states_flushed = written
+
+    def _drain(self) -> int:
+        n = 0
+        queue = self._queue
+        while queue:
+            self._handle(queue.popleft())
+            n += 1
+            if n % _BATCH == 0:
+                time.sleep(0)  # let the control thread take the GIL
+        return n
+
+    def _handle(self, item: tuple[Any, ...]) -> None:
+        kind = item[0]
+        live = self._live
+        if kind == _FRAME:
+            _, t_ns, msg, direction = item
+            bus_ns = round(float(msg.timestamp) * 1e9)
+            data = {
+                "timestamp": _time(max(bus_ns, 0)),
+                "bus_timestamp_s": float(msg.timestamp),
+                "id": int(msg.arbitration_id),
+                "extended": bool(msg.is_extended_id),
+                "dlc": int(msg.dlc),
+                "data": list(msg.data),
+                "direction": direction,
+                "error_frame": bool(msg.is_error_frame),
+                "remote_frame": bool(msg.is_remote_frame),
+            }
+            self._write(self._frames_ch, t_ns, json.dumps(data, separators=(",", ":")).encode())
+        elif kind == _STATE:
+            _, t_ns, rec = item
+            cid = self._record_channel(schemas.TOPIC_STATE, schemas.STATE_TITLE, schemas.STATE_DESCRIPTION, rec)
+            self._write(cid, t_ns, _dumps(rec))
+            self._states_written += 1
+            if live is not None:
+                live.state(t_ns, rec)
+        elif kind == _CONTROL:
+            _, t_ns, name, rec = item
+            topic = schemas.CONTROL_PREFIX + name
+            cid = self._record_channel(
+                topic, f"{schemas.CONTROL_TITLE}.{name}", schemas.CONTROL_DESCRIPTION, rec
+            )
+            self._write(cid, t_ns, _dumps(rec))
+            if live is not None:
+                live.control(t_ns, name, rec)
+        elif kind == _TRUTH:
+            _, t_ns, rec = item
+            cid = self._record_channel(schemas.TOPIC_TRUTH, schemas.TRUTH_TITLE, schemas.TRUTH_DESCRIPTION, rec)
+            self._write(cid, t_ns, _dumps(rec))
+            if live is not None:
+                live.truth(t_ns, rec)
+        elif kind == _EVENT:
+            _, t_ns, level, text, name, file, line = item
+            level_no = schemas.LOG_LEVELS.get(str(level).lower(), 0)
+            data = {
+                "timestamp": _time(t_ns),
+                "level": level_no,
+                "message": text,
+                "name": name,
+                "file": file,
+                "line": int(line),
+            }
+            self._write(self._events_ch, t_ns, json.dumps(data, separators=(",", ":")).encode())
+            if live is not None:
+                live.event(t_ns, level_no, text)
+        elif kind == _META:
+            _, name, data = item
+            self._mcap.add_metadata(name, {str(k): encode_metadata_value(v) for k, v in data.items()})

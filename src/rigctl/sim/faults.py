@@ -1,0 +1,199 @@
+"""Fault injection: turns a scenario's fault list into start/stop actions on the nodes and the model's valve.
+
+Each fault has a window [start, end) on the run's time base. ``time_base: brake`` faults are placed when the
+plant reports brake application (the first non-vent valve set-point); ``time_base: run`` faults from the
+start. Every start and stop is recorded as an event (kind, target, t_s) for the ground-truth log.
+
+What each kind does on the bus (docs/sim.md has the table):
+  sensor_dropout  target node sends nothing (heartbeat included) for duration_s
+  frozen_value    target keeps sending with a rolling counter, its measured values stop changing
+  noise_burst     Gaussian noise of ``amplitude`` on the target's main signal for duration_s
+  spike           one frame of the target's main signal offset by ``amplitude``
+  counter_reset   target reboots: silent for duration_s (default 50 ms), then counters/position/uptime from 0
+  stuck_valve     the caliper pressure stays at ``value_bar`` (default: where it is) whatever is commanded
+  slow_valve      the valve's lag and dead time multiplied by ``factor``
+  unknown_id_flood frames with IDs the DBC does not define at ``rate_hz``
+  estop           the e-stop button is pressed (released after duration_s; the latch stays until reset)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import can
+
+from rigctl.sim.nodes.base import SimNode
+from rigctl.sim.nodes.safety import SafetyNode
+from rigctl.sim.scenario import Fault
+
+DEFAULT_REBOOT_S = 0.05
+_EPS = 1e-9
+
+
+class ValveModel(Protocol):
+    """The model valve's attributes the injector changes (``RealtimeStepper.valve``)."""
+
+    time_constant_s: float
+    dead_time_s: float
+    stuck_bar: float | None
+
+
+@dataclass
+class ActiveFault:
+    fault: Fault
+    index: int
+    start_s: float | None = None
+    end_s: float | None = None
+    started: bool = False
+    ended: bool = False
+    saved: dict[str, Any] = field(default_factory=dict)
+    next_flood_s: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class FaultEvent:
+    t_s: float
+    index: int
+    kind: str
+    target: str | None
+    action: str
+    """``start`` or ``end``."""
+
+
+class FaultInjector:
+    """Applies the scenario's faults as simulated time passes; call :meth:`update` once per model frame."""
+
+    def __init__(
+        self,
+        faults: list[Fault],
+        nodes: dict[str, SimNode],
+        safety: SafetyNode,
+        valve: ValveModel,
+        unknown_ids: list[int],
+    ) -> None:
+        self.nodes = nodes
+        self.safety = safety
+        self.valve = valve
+        self.unknown_ids = unknown_ids or [0x7F0]
+        self.faults = [ActiveFault(f, i) for i, f in enumerate(faults)]
+        self.events: list[FaultEvent] = []
+        self._flood_seq = 0
+        for af in self.faults:
+            if af.fault.time_base == "run":
+                self._place(af, 0.0)
+
+    @staticmethod
+    def _place(af: ActiveFault, origin_s: float) -> None:
+        af.start_s = origin_s + af.fault.at_s
+        dur = af.fault.duration_s
+        if af.fault.kind == "counter_reset":
+            dur = None  # the reboot is instantaneous; its duration is the boot (silent) time
+        elif af.fault.kind == "spike":
+            dur = None
+        af.end_s = None if dur is None else af.start_s + dur
+
+    def on_brake_applied(self, t_s: float) -> None:
+        for af in self.faults:
+            if af.fault.time_base == "brake" and af.start_s is None:
+                self._place(af, t_s)
+
+    @property
+    def active(self) -> list[str]:
+        """Kinds (with target) of the faults active now, for the truth log."""
+        return [
+            f"{af.fault.kind}:{af.fault.target}" if af.fault.target else af.fault.kind
+            for af in self.faults
+            if af.started and not af.ended
+        ]
+
+    def update(self, t_s: float, caliper_pressure_bar: float) -> None:
+        for af in self.faults:
+            if af.start_s is None or af.ended:
+                continue
+            if not af.started and t_s >= af.start_s - _EPS:
+                af.started = True
+                self._start(af, t_s, caliper_pressure_bar)
+                self.events.append(FaultEvent(t_s, af.index, af.fault.kind, af.fault.target, "start"))
+                if af.fault.kind in ("spike", "counter_reset"):
+                    af.ended = True
+                    continue
+            if af.started and af.end_s is not None and t_s >= af.end_s - _EPS:
+                af.ended = True
+                self._end(af)
+                self.events.append(FaultEvent(t_s, af.index, af.fault.kind, af.fault.target, "end"))
+
+    def _node(self, af: ActiveFault) -> SimNode:
+        assert af.fault.target is not None
+        return self.nodes[af.fault.target]
+
+    def _start(self, af: ActiveFault, t_s: float, caliper_pressure_bar: float) -> None:
+        f = af.fault
+        kind = f.kind
+        if kind == "sensor_dropout":
+            self._node(af).silent = True
+        elif kind == "frozen_value":
+            self._node(af).freeze()
+        elif kind == "noise_burst":
+            node = self._node(af)
+            node.noise_amplitude = f.amplitude if f.amplitude is not None else node.default_amplitude(kind)
+        elif kind == "spike":
+            node = self._node(af)
+            node.spike_amplitude = f.amplitude if f.amplitude is not None else node.default_amplitude(kind)
+        elif kind == "counter_reset":
+            self._node(af).reboot(t_s, f.duration_s if f.duration_s is not None else DEFAULT_REBOOT_S)
+        elif kind == "stuck_valve":
+            af.saved["stuck_bar"] = self.valve.stuck_bar
+            self.valve.stuck_bar = f.value_bar if f.value_bar is not None else caliper_pressure_bar
+        elif kind == "slow_valve":
+            af.saved["time_constant_s"] = self.valve.time_constant_s
+            af.saved["dead_time_s"] = self.valve.dead_time_s
+            self.valve.time_constant_s *= f.factor
+            self.valve.dead_time_s *= f.factor
+        elif kind == "unknown_id_flood":
+            af.next_flood_s = t_s
+        elif kind == "estop":
+            self.safety.press()
+
+    def _end(self, af: ActiveFault) -> None:
+        kind = af.fault.kind
+        if kind == "sensor_dropout":
+            self._node(af).silent = False
+        elif kind == "frozen_value":
+            self._node(af).unfreeze()
+        elif kind == "noise_burst":
+            self._node(af).noise_amplitude = 0.0
+        elif kind == "stuck_valve":
+            self.valve.stuck_bar = af.saved.get("stuck_bar")
+        elif kind == "slow_valve":
+            self.valve.time_constant_s = af.saved["time_constant_s"]
+            self.valve.dead_time_s = af.saved["dead_time_s"]
+        elif kind == "estop":
+            self.safety.release()
+
+    def flood_frames(self, t_s: float, out: list[tuple[int, can.Message]]) -> None:
+        """Frames of unknown IDs due by ``t_s`` from every active flood (evenly spaced at ``rate_hz``)."""
+        for af in self.faults:
+            if af.fault.kind != "unknown_id_flood" or not af.started or af.ended:
+                continue
+            period = 1.0 / af.fault.rate_hz
+            while af.next_flood_s <= t_s + _EPS:
+                can_id = af.fault.can_id
+                if can_id is None:
+                    can_id = self.unknown_ids[self._flood_seq % len(self.unknown_ids)]
+                payload = bytes((self._flood_seq >> (8 * i)) & 0xFF for i in range(8))
+                self._flood_seq += 1
+                out.append(
+                    (
+                        can_id,
+                        can.Message(
+                            timestamp=t_s,
+                            arbitration_id=can_id,
+                            is_extended_id=False,
+                            dlc=8,
+                            data=payload,
+                            check=False,
+                        ),
+                    )
+                )
+                af.next_flood_s += period

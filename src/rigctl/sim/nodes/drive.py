@@ -1,0 +1,115 @@
+"""Motor drive on the left roller: a PI speed loop with a torque limit, acting on the roller shaft.
+
+Enable (and not TorqueOff) → the drive ramps its reference to the set-point (``ramp_mps2``) and the PI loop
+spins the roller up within ``torque_limit_nm``; TorqueOff, a lost RIGCTL (heartbeat or DRIVE_CMD older than
+the timeout) or an open e-stop chain remove the torque at once and the roller coasts. The current loop is a
+first-order lag on the applied torque. Speed is read from the drive's own motor encoder (the true roller
+speed here).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from rigctl.sim.nodes.base import ERR_FAULT, NodeContext, Signals, SimNode, TxSchedule
+
+_AT_SPEED_TOL_MPS = 0.05
+_AT_SPEED_TOL_REL = 0.01
+
+
+class DriveNode(SimNode):
+    dbc_name = "DRIVE"
+    target = "drive"
+
+    def __init__(self, ctx: NodeContext) -> None:
+        super().__init__(ctx)
+        real = ctx.sim.drive
+        self.torque_limit_nm = real.torque_limit_nm
+        self.kp = real.speed_kp_nms
+        self.ki = real.speed_ki_nm
+        self.tau_s = real.torque_time_constant_s
+        self.ramp_mps2 = real.ramp_mps2
+        self.radius_m = ctx.roller_radius_m
+        self.enable_cmd = False
+        self.torque_off_cmd = True
+        self.setpoint_mps = 0.0
+        self.last_cmd_s: float | None = None
+        self.estop = False
+        self.enabled = False
+        self.cmd_timeout = True
+        self.reference_mps = 0.0
+        self.integral_nm = 0.0
+        self.torque_nm = 0.0
+        self.speed_mps = 0.0
+
+    def on_command(self, name: str, signals: Signals, t_s: float) -> None:
+        if name == "DRIVE_CMD":
+            self.enable_cmd = bool(signals.get("Enable", 0))
+            self.torque_off_cmd = bool(signals.get("TorqueOff", 1))
+            self.setpoint_mps = float(signals.get("SpeedSetpoint", 0.0))
+            self.last_cmd_s = t_s
+
+    def main_signal(self, message_name: str) -> str | None:
+        return "Speed" if message_name == "DRIVE_STATUS" else None
+
+    def default_amplitude(self, kind: str) -> float:
+        return 0.5 if kind == "noise_burst" else 5.0
+
+    def update(self, t_s: float, roller_omega_radps: float, dt_s: float) -> float:
+        """Torque on the roller shaft for the next model frame, N·m."""
+        timeout_s = self.ctx.sim.timing.heartbeat_timeout_s
+        cmd_fresh = self.last_cmd_s is not None and t_s - self.last_cmd_s <= timeout_s
+        self.cmd_timeout = not (cmd_fresh and self.rigctl_alive(t_s))
+        self.speed_mps = roller_omega_radps * self.radius_m
+        run = self.enable_cmd and not self.torque_off_cmd and not self.cmd_timeout and not self.estop
+        if not run:
+            # Safe torque off: no torque at once (STO), the loop restarts from the actual speed next time.
+            self.enabled = False
+            self.torque_nm = 0.0
+            self.integral_nm = 0.0
+            self.reference_mps = self.speed_mps
+            return 0.0
+        if not self.enabled:
+            self.enabled = True
+            self.reference_mps = self.speed_mps
+        step = self.ramp_mps2 * dt_s
+        err_ref = self.setpoint_mps - self.reference_mps
+        self.reference_mps += max(-step, min(step, err_ref))
+        err_radps = (self.reference_mps - self.speed_mps) / self.radius_m
+        demand = self.kp * err_radps + self.integral_nm
+        limit = self.torque_limit_nm
+        # Integrate only while not saturated in the direction of the error (anti-windup by clamping).
+        if not ((demand >= limit and err_radps > 0) or (demand <= -limit and err_radps < 0)):
+            self.integral_nm += self.ki * err_radps * dt_s
+            self.integral_nm = max(-limit, min(limit, self.integral_nm))
+        demand = max(-limit, min(limit, self.kp * err_radps + self.integral_nm))
+        if self.tau_s > 0.0:
+            self.torque_nm += (demand - self.torque_nm) * (1.0 - math.exp(-dt_s / self.tau_s))
+        else:
+            self.torque_nm = demand
+        return self.torque_nm
+
+    def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
+        speed = float(truth.roller_speed_mps)
+        at_speed = self.enabled and abs(speed - self.setpoint_mps) <= max(
+            _AT_SPEED_TOL_MPS, _AT_SPEED_TOL_REL * abs(self.setpoint_mps)
+        )
+        return {
+            "Speed": speed,
+            "Torque": self.torque_nm,
+            "Enabled": 1 if self.enabled else 0,
+            "TorqueOffActive": 0 if self.enabled else 1,
+            "AtSpeed": 1 if at_speed else 0,
+            "FaultOvercurrent": 0,
+            "FaultOvertemp": 0,
+            "FaultEncoder": 0,
+            "FaultDcLink": 0,
+            "CmdTimeout": 1 if self.cmd_timeout else 0,
+        }
+
+    def state_and_errors(self, t_s: float) -> tuple[int, int]:
+        state, errors = super().state_and_errors(t_s)
+        if self.estop:
+            errors |= ERR_FAULT
+        return state, errors

@@ -1,0 +1,86 @@
+"""Strain-gauge brake-force beam and its 24-bit amplifier: raw ADC counts, as the real amplifier reports them.
+
+The beam sees the true pad–disk friction force; the amplifier adds its zero offset, span error, a first-order
+low-pass and white noise, then converts to counts with the calibration the drivers use
+(``force_n = (RawCounts − offset_counts) · span_n_per_count``, configs/calibration.yaml). With the realism
+offset at 0 and span error at 0, rigctl's calibrated reading equals the filtered true force plus noise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from rigctl.sim.nodes.base import NodeContext, Signals, SimNode, TxSchedule
+
+_ADC_MIN, _ADC_MAX = -(1 << 23), (1 << 23) - 1
+
+
+@dataclass(frozen=True)
+class AmplifierCalibration:
+    """What the calibration file says about the amplifier (the sim's amplifier is built to match it)."""
+
+    offset_counts: float = 0.0
+    span_n_per_count: float = 0.001
+    rated_load_n: float = 2000.0
+    """Above it the amplifier sets ``Overload``."""
+
+
+class ForceBeamNode(SimNode):
+    dbc_name = "FORCE_BEAM"
+    target = "force_beam"
+    self_limited = frozenset({"State", "Errors", "RawCounts"})
+
+    def __init__(self, ctx: NodeContext, calibration: AmplifierCalibration | None = None) -> None:
+        super().__init__(ctx)
+        self.cal = calibration or AmplifierCalibration()
+        real = ctx.sim.force_beam
+        self.noise_n = real.noise_n
+        self.offset_n = real.offset_n
+        self.gain = 1.0 + real.span_error
+        self.bandwidth_hz = real.bandwidth_hz
+        self.rated_load_n = self.cal.rated_load_n
+        self.filtered_n = 0.0
+        self._last_t_s: float | None = None
+
+    def main_signal(self, message_name: str) -> str | None:
+        return "RawCounts" if message_name == "FORCE_BEAM" else None
+
+    def default_amplitude(self, kind: str) -> float:
+        # In counts of the main signal: 200 N rms burst, 2000 N spike at the calibrated span.
+        return (200.0 if kind == "noise_burst" else 2000.0) / self.cal.span_n_per_count
+
+    def on_reboot(self, t_s: float) -> None:
+        self.filtered_n = 0.0
+        self._last_t_s = None
+
+    def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
+        force_n = float(truth.brake_force_n)
+        if self.bandwidth_hz > 0.0 and self._last_t_s is not None:
+            dt = t_s - self._last_t_s
+            alpha = 1.0 - math.exp(-2.0 * math.pi * self.bandwidth_hz * dt)
+            self.filtered_n += alpha * (force_n - self.filtered_n)
+        else:
+            self.filtered_n = force_n
+        self._last_t_s = t_s
+        measured_n = self.gain * self.filtered_n + self.offset_n
+        if self.noise_n > 0.0:
+            measured_n += self.rng.gauss(0.0, self.noise_n)
+        raw = self.cal.offset_counts + measured_n / self.cal.span_n_per_count
+        return {
+            "RawCounts": raw,
+            "Overload": 1 if abs(force_n) > self.rated_load_n else 0,
+            "AmpFault": 0,
+            "AdcSaturated": 0,
+        }
+
+    def postprocess(self, tx: TxSchedule, values: Signals) -> None:
+        raw = values.get("RawCounts")
+        if raw is None:
+            return
+        counts = round(raw)
+        if counts <= _ADC_MIN or counts >= _ADC_MAX:
+            values["AdcSaturated"] = 1
+            counts = max(_ADC_MIN, min(_ADC_MAX, counts))
+        values["RawCounts"] = counts

@@ -1,0 +1,95 @@
+"""Proportional pressure valve controller of the caliper: set-point in, measured caliper pressure out.
+
+The pressure dynamics (first-order lag, dead time, the 1–8 bar regulation range, venting below 1 bar) are the
+model's valve (``RealtimeStepper.valve``); this node is its controller board: it decodes VALVE_CMD, applies
+the fail-safe when RIGCTL (its heartbeat or its command) is lost or the e-stop chain is open, reports the
+pressure from its own sensor (with noise) and the status bits, including a tracking fault when the pressure
+does not follow the set-point (a stuck or slow valve).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rigctl.sim.nodes.base import ERR_FAULT, NodeContext, Signals, SimNode, TxSchedule
+
+REGULATION_MIN_BAR = 1.0
+REGULATION_MAX_BAR = 8.0
+
+
+class ValveNode(SimNode):
+    dbc_name = "VALVE"
+    target = "valve"
+
+    def __init__(self, ctx: NodeContext) -> None:
+        super().__init__(ctx)
+        real = ctx.sim.valve
+        self.noise_bar = real.pressure_noise_bar
+        self.failsafe = real.failsafe
+        self.tracking_error_bar = real.tracking_error_bar
+        self.tracking_timeout_s = real.tracking_timeout_s
+        self.setpoint_bar = 0.0
+        self.vent_cmd = True
+        self.last_cmd_s: float | None = None
+        self.estop = False
+        self.applied_bar = 0.0
+        """The set-point the valve regulates to now (0 = vented), after fail-safe and e-stop."""
+        self._tracking_since_s: float | None = None
+        self.tracking_fault = False
+        self.cmd_timeout = True
+
+    def on_command(self, name: str, signals: Signals, t_s: float) -> None:
+        if name == "VALVE_CMD":
+            self.setpoint_bar = float(signals.get("PressureSetpoint", 0.0))
+            self.vent_cmd = bool(signals.get("Vent", 1))
+            self.last_cmd_s = t_s
+
+    def main_signal(self, message_name: str) -> str | None:
+        return "Pressure" if message_name == "VALVE_STATUS" else None
+
+    def default_amplitude(self, kind: str) -> float:
+        return 0.5 if kind == "noise_burst" else 3.0
+
+    def update(self, t_s: float, caliper_pressure_bar: float) -> float:
+        """The valve's effective set-point for the next model frame (0 = vent); also tracks its own faults."""
+        timeout_s = self.ctx.sim.timing.heartbeat_timeout_s
+        cmd_fresh = self.last_cmd_s is not None and t_s - self.last_cmd_s <= timeout_s
+        self.cmd_timeout = not (cmd_fresh and self.rigctl_alive(t_s))
+        if self.estop:
+            target = 0.0
+        elif self.cmd_timeout:
+            target = self.applied_bar if self.failsafe == "hold" else 0.0
+        elif self.vent_cmd or self.setpoint_bar < REGULATION_MIN_BAR:
+            target = 0.0
+        else:
+            target = min(self.setpoint_bar, REGULATION_MAX_BAR)
+        self.applied_bar = target
+        if abs(caliper_pressure_bar - target) > self.tracking_error_bar:
+            if self._tracking_since_s is None:
+                self._tracking_since_s = t_s
+            elif t_s - self._tracking_since_s > self.tracking_timeout_s:
+                self.tracking_fault = True
+        else:
+            self._tracking_since_s = None
+            self.tracking_fault = False
+        return target
+
+    def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
+        pressure = float(truth.caliper_pressure_bar)
+        if self.noise_bar > 0.0:
+            pressure += self.rng.gauss(0.0, self.noise_bar)
+        return {
+            "Pressure": pressure,
+            "SupplyOk": 1,
+            "Vented": 1 if self.applied_bar <= 0.0 else 0,
+            "FaultCoil": 0,
+            "FaultSensor": 0,
+            "FaultTracking": 1 if self.tracking_fault else 0,
+            "CmdTimeout": 1 if self.cmd_timeout else 0,
+        }
+
+    def state_and_errors(self, t_s: float) -> tuple[int, int]:
+        state, errors = super().state_and_errors(t_s)
+        if self.tracking_fault:
+            errors |= ERR_FAULT
+        return state, errors

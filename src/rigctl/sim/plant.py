@@ -1,0 +1,307 @@
+"""The simulated plant: the model's real-time stepper behind one node object per DBC node, on a python-can bus.
+
+One model frame (``sim.frame_s``, 1 ms) is: read the commands that have arrived → the safety chain, valve
+controller and motor drive turn them into model inputs → the stepper advances the physics → the scenario's
+adhesion and faults act → every message due now (its DBC ``GenMsgCycleTime``) is sent, in CAN-ID order.
+
+Two clocks drive the same frame function. ``advance_to`` (lockstep) runs frames up to a target time as fast
+as the CPU allows, frames stamped with simulated time: the same inputs and seed give the same bytes.
+``run_realtime`` paces frames on the wall clock and adds frame-timing jitter. Ground truth goes to
+``truth_sink``, never onto the bus.
+"""
+
+from __future__ import annotations
+
+import random
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import can
+import cantools.database
+
+from rigctl.can.dbc import load_dbc
+from rigctl.clock import Clock, LockstepClock, RealtimeClock
+from rigctl.config import RigConfig
+from rigctl.drivers.calibration import load_calibration
+from rigctl.model.friction import FrictionLaw, make_law
+from rigctl.model.plant import PlantInputs, PlantTruth
+from rigctl.model.stepper import RealtimeStepper
+from rigctl.sim.bus import open_virtual_pair
+from rigctl.sim.faults import FaultEvent, FaultInjector
+from rigctl.sim.nodes import (
+    AmplifierCalibration,
+    DriveNode,
+    ForceBeamNode,
+    NodeContext,
+    RollerEncoderNode,
+    SafetyNode,
+    SimNode,
+    ValveNode,
+    WheelEncoderNode,
+)
+from rigctl.sim.scenario import Scenario
+
+TruthSink = Callable[[PlantTruth, dict[str, Any]], None]
+RIGCTL = "RIGCTL"
+_UNKNOWN_ID_CANDIDATES = (0x050, 0x3F0, 0x555, 0x7E0)
+"""IDs an unknown-ID flood uses (those the DBC does not define); 0x050 outranks every sensor frame."""
+
+
+class SimPlant:
+    """The rig's nodes in software (see the module docstring). Not thread-safe: one thread drives it."""
+
+    def __init__(
+        self,
+        rig: RigConfig,
+        scenario: Scenario,
+        bus: can.BusABC,
+        *,
+        mass_kg: float,
+        seed: int | None = None,
+        truth_sink: TruthSink | None = None,
+        initial_speed_mps: float = 0.0,
+        dbc: cantools.database.Database | None = None,
+        calibration_path: str | Path | None = None,
+    ) -> None:
+        self.rig = rig
+        self.scenario = scenario
+        self.bus = bus
+        self.mass_kg = mass_kg
+        self.truth_sink = truth_sink
+        self.dbc = dbc or load_dbc(rig.can.dbc)
+        self.seed = rig.sim.seed if seed is None else seed
+        seed = self.seed
+        self.frame_s = rig.sim.frame_s
+        self._laws: dict[float, FrictionLaw] = {}
+        self.mu0 = scenario.mu0
+        self.stepper = RealtimeStepper(rig.plant, mass_kg, self._law(scenario.mu0), frame_s=self.frame_s)
+        valve = self.stepper.valve
+        if rig.sim.valve.time_constant_s is not None:
+            valve.time_constant_s = rig.sim.valve.time_constant_s
+        if rig.sim.valve.dead_time_s is not None:
+            valve.dead_time_s = rig.sim.valve.dead_time_s
+        self._truth = self.stepper.reset(initial_speed_mps, 0.0)
+        self._k = 0
+        self.roller_radius_m = rig.plant.geometry.roller_radius_m
+
+        cal = load_calibration(calibration_path or rig.can.calibration).force_beam
+        ctx = NodeContext(
+            dbc=self.dbc,
+            sim=rig.sim,
+            seed=seed,
+            roller_radius_m=self.roller_radius_m,
+            wheel_radius_m=rig.plant.geometry.wheel_radius_m,
+        )
+        self.wheel_encoder = WheelEncoderNode(ctx)
+        self.roller_encoder = RollerEncoderNode(ctx)
+        self.force_beam = ForceBeamNode(
+            ctx, AmplifierCalibration(cal.offset_counts, cal.span_n_per_count, cal.rated_load_n)
+        )
+        self.valve = ValveNode(ctx)
+        self.drive = DriveNode(ctx)
+        self.safety = SafetyNode(ctx)
+        self.nodes: list[SimNode] = [
+            self.safety,
+            self.wheel_encoder,
+            self.force_beam,
+            self.roller_encoder,
+            self.valve,
+            self.drive,
+        ]
+        by_target = {n.target: n for n in self.nodes}
+        # Who consumes each RIGCTL frame: the heartbeat goes to every node, commands to their node.
+        self._rx: dict[int, tuple[cantools.database.Message, list[SimNode]]] = {}
+        for msg in self.dbc.messages:
+            if RIGCTL in msg.senders:
+                receivers = {r for s in msg.signals for r in s.receivers}
+                self._rx[msg.frame_id] = (msg, [n for n in self.nodes if n.dbc_name in receivers])
+        self._hb_id = self.dbc.get_message_by_name("RIGCTL_HEARTBEAT").frame_id
+        defined = {m.frame_id for m in self.dbc.messages}
+        self.faults = FaultInjector(
+            list(scenario.faults),
+            by_target,
+            self.safety,
+            valve,
+            [i for i in _UNKNOWN_ID_CANDIDATES if i not in defined],
+        )
+        self.brake_t_s: float | None = None
+        self._brake_angle_rad = 0.0
+        self.distance_since_brake_m: float | None = None
+        self.drive_torque_nm = 0.0
+        self.valve_setpoint_bar = 0.0
+        self.estop = False
+        self.frames_sent = 0
+        self.commands_received = 0
+        self.late_frames = 0
+        self._realtime = False
+        self._rt_clock: Clock | None = None
+        self._jitter_rng = random.Random(f"{seed}:jitter")
+        self._out: list[tuple[int, can.Message]] = []
+
+    # ---- public ---------------------------------------------------------------------------------------------
+    @property
+    def truth(self) -> PlantTruth:
+        return self._truth
+
+    @property
+    def t_s(self) -> float:
+        return self._k * self.frame_s
+
+    @property
+    def fault_events(self) -> list[FaultEvent]:
+        return self.faults.events
+
+    def advance_to(self, t_s: float) -> None:
+        """Lockstep: take in the commands sent so far, then run model frames up to ``t_s`` (inclusive of a
+        frame ending within 1 ns of it), publishing every frame due on the way stamped with simulated time."""
+        frame = self.frame_s
+        while (self._k + 1) * frame <= t_s + 1e-9:
+            self._frame()
+
+    def run_realtime(self, stop: threading.Event, clock: Clock | None = None) -> None:
+        """Wall clock: one model frame per ``frame_s`` until ``stop`` is set. Frames are sent at their
+        schedule plus a half-normal jitter (``sim.timing.jitter_s``), stamped with ``time.time()`` as the
+        kernel would. A frame that starts late is run at once (the physics keeps wall time) and counted."""
+        self._realtime = True
+        # No spinning: in one process a spinning plant thread would hold the GIL the control loop needs.
+        rt = clock or RealtimeClock(spin_s=0.0)
+        self._rt_clock = rt
+        t0 = rt.now_s() - self.t_s
+        jitter = self.rig.sim.timing.jitter_s
+        try:
+            while not stop.is_set():
+                due = t0 + (self._k + 1) * self.frame_s
+                if rt.now_s() > due + self.frame_s:
+                    self.late_frames += 1
+                else:
+                    extra = abs(self._jitter_rng.gauss(0.0, jitter)) if jitter > 0.0 else 0.0
+                    rt.sleep_until(due + extra)
+                self._frame()
+        finally:
+            self._realtime = False
+
+    # ---- one model frame ----------------------------------------------------------------------------------
+    def _law(self, mu0: float) -> FrictionLaw:
+        law = self._laws.get(mu0)
+        if law is None:
+            law = make_law(self.scenario.friction_law, mu0, self.scenario.velocity_scale_mps)
+            self._laws[mu0] = law
+        return law
+
+    def _drain(self, t_s: float) -> None:
+        recv = self.bus.recv
+        rx = self._rx
+        while True:
+            msg = recv(0.0)
+            if msg is None:
+                return
+            entry = rx.get(msg.arbitration_id)
+            if entry is None or msg.is_error_frame or msg.is_remote_frame:
+                continue
+            message, consumers = entry
+            if msg.dlc != message.length:
+                continue  # a real node drops a frame of the wrong length
+            try:
+                signals = message.decode(bytes(msg.data), decode_choices=False, scaling=True)
+            except Exception:  # cantools raises several error types on malformed data
+                continue
+            self.commands_received += 1
+            values: dict[str, float] = {k: float(v) for k, v in signals.items()}  # type: ignore[arg-type]
+            if msg.arbitration_id == self._hb_id:
+                for node in consumers:
+                    node.on_rigctl_heartbeat(values, t_s)
+            else:
+                for node in consumers:
+                    node.on_command(message.name, values, t_s)
+
+    def _frame(self) -> None:
+        t_now = self._k * self.frame_s
+        self._drain(t_now)
+        truth = self._truth
+        estop = self.safety.update(t_now)
+        self.estop = estop
+        self.valve.estop = estop
+        self.drive.estop = estop
+        setpoint = self.valve.update(t_now, truth.caliper_pressure_bar)
+        self.valve_setpoint_bar = setpoint
+        if self.brake_t_s is None and setpoint > 0.0:
+            self.brake_t_s = t_now
+            self._brake_angle_rad = truth.roller_angle_rad
+            self.distance_since_brake_m = 0.0
+            self.faults.on_brake_applied(t_now)
+        torque = self.drive.update(t_now, truth.roller_omega_radps, self.frame_s)
+        self.drive_torque_nm = torque
+        truth = self.stepper.step(PlantInputs(pressure_cmd_bar=setpoint, roller_drive_torque_nm=torque))
+        self._truth = truth
+        self._k += 1
+        t_s = self._k * self.frame_s
+
+        if self.brake_t_s is not None:
+            self.distance_since_brake_m = (truth.roller_angle_rad - self._brake_angle_rad) * self.roller_radius_m
+        mu0 = self.scenario.mu0_at(self.distance_since_brake_m) if self.scenario.adhesion else self.mu0
+        if mu0 != self.mu0:
+            self.mu0 = mu0
+            self.stepper.set_law(self._law(mu0))
+        self.faults.update(t_s, truth.caliper_pressure_bar)
+
+        out = self._out
+        out.clear()
+        for node in self.nodes:
+            node.collect_due(t_s, truth, out)
+        self.faults.flood_frames(t_s, out)
+        if out:
+            out.sort(key=lambda item: item[0])  # arbitration: lowest ID first (sort is stable)
+            stamp = time.time() if self._realtime else None
+            send = self.bus.send
+            for _, frame in out:
+                if stamp is not None:
+                    frame.timestamp = stamp
+                send(frame)
+            self.frames_sent += len(out)
+        if self.truth_sink is not None:
+            self.truth_sink(truth, self._extras(t_s))
+
+    def _extras(self, t_s: float) -> dict[str, Any]:
+        """Simulator-side truth beside the model's: what the nodes did and what the scenario is doing."""
+        return {
+            "t_s": t_s,
+            "brake_applied": self.brake_t_s is not None,
+            "brake_t_s": self.brake_t_s,
+            "distance_since_brake_m": self.distance_since_brake_m,
+            "mu0": self.mu0,
+            "valve_setpoint_bar": self.valve_setpoint_bar,
+            "drive_torque_nm": self.drive_torque_nm,
+            "drive_enabled": self.drive.enabled,
+            "estop": self.estop,
+            "faults_active": self.faults.active,
+        }
+
+
+def make_lockstep(
+    rig: RigConfig,
+    scenario: Scenario,
+    *,
+    mass_kg: float,
+    seed: int | None = None,
+    truth_sink: TruthSink | None = None,
+    initial_speed_mps: float = 0.0,
+    channel: str | None = None,
+) -> tuple[SimPlant, LockstepClock, can.BusABC]:
+    """A plant on a fresh in-process ``virtual`` bus (unique channel, preserved timestamps) and a lockstep
+    clock whose waits advance it. Returns (plant, clock, the bus rigctl uses). Shut both buses down after
+    use: ``rigctl_bus.shutdown(); plant.bus.shutdown()``."""
+    plant_bus, rigctl_bus = open_virtual_pair(channel)
+    plant = SimPlant(
+        rig,
+        scenario,
+        plant_bus,
+        mass_kg=mass_kg,
+        seed=seed,
+        truth_sink=truth_sink,
+        initial_speed_mps=initial_speed_mps,
+    )
+    clock = LockstepClock(plant.advance_to)
+    return plant, clock, rigctl_bus

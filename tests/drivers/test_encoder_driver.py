@@ -1,0 +1,146 @@
+"""Encoder driver: wrap-around of count and node timestamp, speed estimation at speed and at low speed,
+standstill, node reboot, direction."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from drivers_backend import Backend, wheel_count
+
+from rigctl.can.config import EncoderEstimatorConfig
+from rigctl.can.dbc import counts_per_rev, load_dbc
+from rigctl.drivers.encoder import IncrementalEncoder
+from rigctl.drivers.hardware import RigHardware
+
+CPR = 65536
+
+
+def feed(backend: Backend, hw_enc_name: str, omegas: list[float], *, t0: float = 0.0, count0: int = 0,
+         ts0_us: int = 0, dt: float = 0.001, hw: RigHardware | None = None) -> list[float]:
+    """Send one frame per ``dt`` with the true angle integrated from ``omegas``; returns true angles."""
+    angle = count0 / CPR * 2 * math.pi
+    out = []
+    for k, w in enumerate(omegas):
+        angle += w * dt
+        t = t0 + (k + 1) * dt
+        ts = (ts0_us + round((k + 1) * dt * 1e6)) % (1 << 24)
+        backend.send(hw_enc_name, t, Count=wheel_count(angle), TimestampUs=ts)
+        if hw is not None:
+            hw.read(t)
+        out.append(angle)
+    return out
+
+
+def test_counts_per_rev_from_dbc() -> None:
+    db = load_dbc()
+    assert counts_per_rev(db, "WHEEL_ENC") == CPR == counts_per_rev(db, "ROLLER_ENC")
+
+
+def test_speed_at_paper_speed_resolves_0p1_percent(backend: Backend) -> None:
+    hw = backend.hardware()
+    omega = 6.21 / 0.092  # 50 km/h full scale at rig scale, wheel r = 0.092 m
+    rng = np.random.default_rng(1)
+    angle = rng.uniform(0, 2 * math.pi)
+    errs = []
+    for k in range(40):
+        angle += omega * 0.001
+        ts = round((k + 1) * 1000 + rng.uniform(-0.5, 0.5))  # latch-time quantisation
+        backend.send("WHEEL_ENC", k * 0.001, Count=wheel_count(angle), TimestampUs=ts)
+        r = hw.read(k * 0.001)
+        if k >= 5:
+            errs.append(r.wheel.omega_radps / omega - 1)
+    assert r.wheel.valid and r.wheel.direction == 1
+    assert r.wheel.window_s == pytest.approx(0.004, abs=1.5e-6)
+    assert max(abs(e) for e in errs) < 0.0005  # well inside 0.1 % creepage
+
+
+def test_count_and_timestamp_wrap(backend: Backend) -> None:
+    hw = backend.hardware()
+    omega = 100.0
+    count0 = (1 << 32) - 20_000  # wraps within 20 frames
+    ts0 = (1 << 24) - 5_500  # node clock wraps too
+    angles = []
+    angle = count0 / CPR * 2 * math.pi
+    for k in range(30):
+        angle += omega * 0.001
+        angles.append(angle)
+        backend.send("WHEEL_ENC", k * 0.001, Count=wheel_count(angle),
+                     TimestampUs=(ts0 + (k + 1) * 1000) % (1 << 24))
+        r = hw.read(k * 0.001)
+    assert r.wheel.count < 100_000  # it did wrap
+    assert r.wheel.resets == 0
+    assert r.wheel.angle_rad == pytest.approx(angles[-1] - angles[0], abs=2 * 2 * math.pi / CPR)
+    assert r.wheel.omega_radps == pytest.approx(omega, rel=1e-3)
+
+
+def test_reverse_direction(backend: Backend) -> None:
+    hw = backend.hardware()
+    feed(backend, "ROLLER_ENC", [-20.0] * 10, dt=0.002, count0=1000)
+    r = hw.read(0.02)
+    assert r.roller.direction == -1 and r.roller.omega_radps == pytest.approx(-20.0, rel=2e-3)
+    assert r.roller.angle_rad < 0
+
+
+@pytest.mark.parametrize("omega", [0.05, 0.3, 2.0])
+def test_low_speed_estimate(backend: Backend, omega: float) -> None:
+    """Down to 0.05 rad/s (0.5 count/ms, 5 mm/s at the wheel): within the stated noise bound."""
+    hw = backend.hardware()
+    n = 300
+    feed(backend, "WHEEL_ENC", [omega] * n)
+    r = hw.read(n * 0.001)
+    assert r.wheel.valid
+    counts_in_window = abs(omega) * r.wheel.window_s * CPR / (2 * math.pi)
+    cfg = EncoderEstimatorConfig()
+    assert counts_in_window >= min(cfg.min_counts - 1, omega * cfg.max_window_s * CPR / (2 * math.pi) - 1)
+    # error bound: one count over the window's counts
+    assert r.wheel.omega_radps == pytest.approx(omega, rel=1.0 / max(counts_in_window, 1) + 1e-3)
+
+
+def test_standstill_reads_zero_within_max_window(backend: Backend) -> None:
+    hw = backend.hardware()
+    feed(backend, "WHEEL_ENC", [50.0] * 20 + [0.0] * 120)
+    r = hw.read(0.14)
+    assert r.wheel.omega_radps == 0.0 and r.wheel.direction == 0 and r.wheel.valid
+
+
+def test_wheel_lock_decays_fast() -> None:
+    """A wheel that locks at speed reads below 1 count/ms (0.1 rad/s) 2 ms later."""
+    db = load_dbc()
+    enc = IncrementalEncoder(db, "WHEEL_ENC")
+    m = db.get_message_by_name("WHEEL_ENC")
+    import can
+
+    angle = 0.0
+    base = {s.name: 0 for s in m.signals}
+    for k in range(60):
+        if k < 30:
+            angle += 67.0 * 0.001
+        sig = dict(base, Count=wheel_count(angle), TimestampUs=(k + 1) * 1000, Counter=k % 16)
+        enc.handle(can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False), k * 0.001)
+        if k == 29:
+            assert enc.reading(k * 0.001).omega_radps == pytest.approx(67.0, rel=1e-3)
+        if k >= 31:
+            assert 0.0 <= enc.reading(k * 0.001).omega_radps < 2 * math.pi / CPR / 0.001 + 1e-9
+
+
+def test_node_reboot_restarts_history_without_spike(backend: Backend) -> None:
+    hw = backend.hardware()
+    feed(backend, "WHEEL_ENC", [30.0] * 20, count0=5_000_000, hw=hw)
+    before = hw.read(0.02).wheel
+    # node reboots: count and clock restart from 0, counter restarts; 5 ms without frames
+    backend.counters["WHEEL_ENC"] = -1
+    feed(backend, "WHEEL_ENC", [30.0] * 10, t0=0.025, count0=0, ts0_us=0, hw=hw)
+    r = hw.read(0.03).wheel
+    assert r.resets == 1 and r.counter_errors >= 1
+    assert r.omega_radps == pytest.approx(30.0, rel=2e-3)  # no spike from the count jump
+    assert r.angle_rad == pytest.approx(before.angle_rad + 15 * 0.030, abs=0.01)
+
+
+def test_status_bits_invalidate(backend: Backend) -> None:
+    hw = backend.hardware()
+    feed(backend, "WHEEL_ENC", [10.0] * 5)
+    backend.send("WHEEL_ENC", 0.006, Count=wheel_count(0.06), TimestampUs=6000, SignalFault=1)
+    r = hw.read(0.006)
+    assert r.wheel.signal_fault and not r.wheel.valid
