@@ -7,9 +7,9 @@ source: /work/shared/paper/bosso-gugliotta-soma-braking-roller-rig.md
 table1:
   title: "Table 1: braking times calculated analytically and numerically"
   note: >-
-    A different configuration: a single 0.1 kg m² inertia braked by one pad pair, maximum braking force
-    100 N (μ_pad 0.4 → 40 N friction) at r_b 0.0725 m reached by a 1 s ramp; no wheel–roller contact.
-    The "rpm" column reads as deg/s; times from the start of the ramp.
+    A different configuration: a single 0.1 kg m² inertia braked by the two calipers (pad μ 0.4, r_b
+    0.0725 m), pad normal force ramped to 100 N in 1 s (5.8 Nm); no wheel–roller contact. The "rpm"
+    column reads as deg/s; times from the start of the ramp; ta is the analytical ramp-then-constant result.
   inertia_kgm2: 0.1
   max_normal_force_n: 100.0
   ramp_s: 1.0

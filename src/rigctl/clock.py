@@ -30,7 +30,7 @@ class Clock(Protocol):
 class RealtimeClock:
     """Wall-clock time; ``sleep_until`` sleeps to an absolute monotonic deadline (short spin for the last bit)."""
 
-    def __init__(self, spin_s: float = 0.0002) -> None:
+    def __init__(self, spin_s: float = 0.0) -> None:
         self._spin_s = spin_s
         self._t0_mono = time.monotonic()
         self._t0_wall_ns = time.time_ns()

@@ -53,7 +53,7 @@ def test_identifies_the_law_from_a_run_log(tmp_path: Path, law: str) -> None:
         result = identify_runs([run], source=source)
         assert result.best == law
         assert result.fits[0].mu0 == pytest.approx(0.3, rel=1e-3)
-        assert result.fits[0].velocity_scale_mps == pytest.approx(DEFAULT_VELOCITY_SCALE_MPS, rel=1e-3)
+        assert result.fits[0].velocity_scale_mps == pytest.approx(make_law(law, 0.3).velocity_scale_mps, rel=1e-3)
         assert result.v_max_mps > 11.0 and result.v_min_mps < 0.3
 
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from rigctl.analysis.metrics import compute_summary
-from rigctl.analysis.report import REPORT_KEYS
 from rigctl.analysis.plots import PLOT_FILES
+from rigctl.analysis.report import REPORT_KEYS
 from rigctl.runlog.reader import records_to_columns
 from rigctl.runlog.synthetic import SyntheticRun, write_log
 

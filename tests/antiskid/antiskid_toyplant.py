@@ -35,7 +35,7 @@ class ToyPlant:
     mu_slope_per_mps: float = 6.15
     """μ = μ0·(a + (1 − a)/(1 + c·v_slide)): falls 4 % of μ0 per cm/s near zero (like the paper's tables)
     towards a·μ0 in full sliding (Fingberg's 0.134/0.4)."""
-    torque_per_bar_nm: float = 9.3
+    torque_per_bar_nm: float = 4.66
     valve_tau_s: float = 0.05
     valve_dead_s: float = 0.01
     substeps: int = 20

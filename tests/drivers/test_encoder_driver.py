@@ -35,7 +35,8 @@ def feed(backend: Backend, hw_enc_name: str, omegas: list[float], *, t0: float =
 
 def test_counts_per_rev_from_dbc() -> None:
     db = load_dbc()
-    assert counts_per_rev(db, "WHEEL_ENC") == CPR == counts_per_rev(db, "ROLLER_ENC")
+    assert counts_per_rev(db, "WHEEL_ENC") == CPR
+    assert counts_per_rev(db, "ROLLER_ENC") == 2 * CPR
 
 
 def test_speed_at_paper_speed_resolves_0p1_percent(backend: Backend) -> None:
@@ -77,10 +78,21 @@ def test_count_and_timestamp_wrap(backend: Backend) -> None:
 
 def test_reverse_direction(backend: Backend) -> None:
     hw = backend.hardware()
-    feed(backend, "ROLLER_ENC", [-20.0] * 10, dt=0.002, count0=1000)
-    r = hw.read(0.02)
-    assert r.roller.direction == -1 and r.roller.omega_radps == pytest.approx(-20.0, rel=2e-3)
-    assert r.roller.angle_rad < 0
+    feed(backend, "WHEEL_ENC", [-20.0] * 10, dt=0.001, count0=1000)
+    r = hw.read(0.01)
+    assert r.wheel.direction == -1 and r.wheel.omega_radps == pytest.approx(-20.0, rel=2e-3)
+    assert r.wheel.angle_rad < 0
+
+
+def test_roller_speed_and_distance(backend: Backend) -> None:
+    hw = backend.hardware()
+    angle = 0.0
+    for k in range(50):
+        angle += 69.0 * 0.002  # 12.42 m/s at R = 0.18 m
+        backend.send("ROLLER_ENC", k * 0.002, Count=wheel_count(angle, 2 * CPR), TimestampUs=(k + 1) * 2000)
+    r = hw.read(0.1).roller
+    assert r.omega_radps == pytest.approx(69.0, rel=2e-4) and r.valid
+    assert r.angle_rad * 0.18 == pytest.approx((angle - 69.0 * 0.002) * 0.18, abs=1e-4)
 
 
 @pytest.mark.parametrize("omega", [0.05, 0.3, 2.0])

@@ -7,12 +7,12 @@ import math
 import threading
 from pathlib import Path
 
-import can
 import jsonschema
 import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+import can
 from rigctl.runlog import schemas
 from rigctl.runlog.reader import read_run
 from rigctl.runlog.synthetic import SyntheticRun, write_log
@@ -50,7 +50,7 @@ def test_every_topic_has_a_json_schema_and_messages_validate(synthetic_log: tupl
 def test_events_use_foxglove_log_schema_exactly(synthetic_log: tuple[Path, SyntheticRun, int]) -> None:
     path, _, _ = synthetic_log
     with open(path, "rb") as f:
-        for schema, channel, message in make_reader(f).iter_messages(topics=["/events"]):
+        for schema, _channel, message in make_reader(f).iter_messages(topics=["/events"]):
             assert schema is not None and schema.name == "foxglove.Log"
             body = json.loads(schema.data)
             assert set(body["properties"]) == {"timestamp", "level", "message", "name", "file", "line"}
@@ -107,9 +107,13 @@ def test_truncated_file_is_read_up_to_the_last_complete_chunk(
     assert 0 < got < n
     # what was read is an exact prefix of the run
     np.testing.assert_array_equal(run.state["t_s"], [float(s["t_s"]) for s, _ in list(spec.cycles())[:got]])
-    with open(cut, "rb") as f:  # the library's default reader needs the summary this file lacks
-        with pytest.raises(Exception):  # noqa: B017 - any error is fine, we only show it cannot read it
-            list(make_reader(f).iter_messages())
+    # the library's default reader needs the summary this file lacks: it fails or yields less than we read
+    with open(cut, "rb") as f:
+        try:
+            default_count = sum(1 for _ in make_reader(f).iter_messages(topics=["/rig/state"]))
+        except Exception:
+            default_count = 0
+    assert default_count < got
 
 
 def test_many_threads_enqueue_without_loss(tmp_path: Path) -> None:
@@ -162,3 +166,15 @@ def test_frame_schema_fields(tmp_path: Path) -> None:
     }
     assert schema is not None
     jsonschema.validate(body, json.loads(schema.data))
+
+
+def test_a_log_killed_before_its_first_flush_reads_as_empty(tmp_path: Path) -> None:
+    from rigctl.errors import RigctlError
+
+    for name, content in {"empty.mcap": b"", "magic.mcap": b"\x89MCAP0\r\n", "half.mcap": b"\x89MC"}.items():
+        (tmp_path / name).write_bytes(content)
+        run = read_run(tmp_path / name)
+        assert run.truncated and len(run.state.get("t_s", ())) == 0 and len(run.frames) == 0
+    (tmp_path / "text.mcap").write_bytes(b"not a log at all")
+    with pytest.raises(RigctlError, match="not an MCAP run log"):
+        read_run(tmp_path / "text.mcap")

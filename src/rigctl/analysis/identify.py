@@ -34,7 +34,6 @@ from rigctl.runlog.reader import Run
 
 PAPER_LAWS: tuple[str, ...] = ("constant", "kraft", "fingberg", "periard", "galton")
 DEFAULT_MIN_CREEPAGE = 0.02
-STANDARD_GRAVITY = 9.80665
 _SCALE_BOUNDS = (1e-3, 1e3)
 _MU0_BOUNDS = (1e-4, 2.0)
 
@@ -144,25 +143,6 @@ def identify_samples(
     return Identification(best.law, fits, int(v.size), float(v.min()), float(v.max()), bins)
 
 
-def normal_force_n(run: Run) -> float | None:
-    """The wheelset's total normal force: from ``/rig/state`` or ``/sim/truth`` ``normal_force_n``, else from
-    the rig's braked mass in metadata (``rig_config`` ``mass_kg`` or ``manoeuvre`` ``mass_kg``) times g."""
-    for cols in (run.state, run.truth):
-        if "normal_force_n" in cols and len(cols["normal_force_n"]):
-            value = float(np.nanmedian(cols["normal_force_n"]))
-            if math.isfinite(value) and value > 0:
-                return value
-    for name in ("manoeuvre", "rig_config"):
-        meta = run.metadata.get(name, {})
-        for key in ("mass_kg", "rig_mass_kg"):
-            if key in meta:
-                try:
-                    return float(meta[key]) * STANDARD_GRAVITY
-                except ValueError:
-                    continue
-    return None
-
-
 def samples_from_run(
     run: Run, *, source: str = "measured", min_creepage: float = DEFAULT_MIN_CREEPAGE,
     normal_force: float | None = None,
@@ -179,7 +159,7 @@ def samples_from_run(
     missing = [k for k in needed if k not in cols]
     if missing:
         raise RigctlError(f"{run.path}: /rig/state lacks {', '.join(missing)}")
-    n_force = normal_force if normal_force is not None else normal_force_n(run)
+    n_force = normal_force if normal_force is not None else run.total_normal_force_n()
     if n_force is None:
         raise RigctlError(f"{run.path}: no normal force in the log; give --normal-force-n")
     sel = (np.abs(cols["creepage"]) >= min_creepage) & (cols["roller_speed_mps"] > STOP_SPEED_MPS)

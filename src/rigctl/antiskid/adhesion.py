@@ -87,19 +87,26 @@ class AdhesionParams:
     probe_slow_per_s: float = 0.01
     """F* rate above that: the peak only drifts with speed, so creep up on it (a crossing costs a slide)."""
     knee_backoff_per_s: float = 0.02
+    quiet_s: float = 1.0
+    """Above the last observed peak force, fast probing needs this long without a slide (a patch has ended,
+    or the learned peak creepage was too small): it keeps a noisy creepage from pushing F* over the top."""
     knee: float = 0.85
     """Probing stops when creepage reaches this fraction of the learned peak creepage."""
     peak_creepage_prior: float = 0.003
     """Peak creepage assumed before the first slide: the dry-rail end (paper, Table 4: 0.17–0.26 %; the
     model's heavier axles a little more). Lower real peaks are found by the first slide."""
+    peak_creepage_memory_s: float = 2.0
+    """Time constant with which a learned peak creepage relaxes back to the prior."""
     knee_tau_s: float = 0.02
     """Filter of the creepage used by the knee test and the probing rate."""
     torque_trim_tau_s: float = 0.15
     trim_settled_bar: float = 0.15
     """The trim integrates only while the caliper pressure has reached the command (not during the valve's lag)."""
     gain_tau_s: float = 0.05
-    torque_per_bar_prior_nm: float = 9.0
-    """Brake torque per bar before the on-line estimate has data (2 calipers, Brembo P32G size)."""
+    gain_min_bar: float = 0.5
+    """Torque per bar is learned from measured torque / measured pressure above this pressure."""
+    torque_per_bar_prior_nm: float = 4.7
+    """Brake torque per bar before the on-line estimate has data (2 calipers × μ_pad 0.4 × r_b 0.0725 m × one 32 mm piston: 4.66 Nm/bar)."""
     min_speed_mps: float = 0.3
     max_dump_s: float = 1.0
     """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force)."""
@@ -133,6 +140,7 @@ class AdhesionSeeker:
         self.last_cmd_bar = 0.0
         self.slides = 0
         self.recovering = False
+        self.t_since_slide_s = 0.0
 
     def _enter(self, mode: AdhesionMode) -> None:
         if mode != self.mode:
@@ -152,7 +160,11 @@ class AdhesionSeeker:
         creepage = slide_mps / v_ref if v_ref > p.min_speed_mps else 0.0
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
-        if state.pressure_bar > 1.2 and state.brake_torque_nm > 0.0:
+        # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
+        # back at larger creepage, and only a larger estimate lets the probing climb fast again.
+        relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
+        self.peak_creepage += relax * (p.peak_creepage_prior - self.peak_creepage)
+        if state.pressure_bar > p.gain_min_bar and state.brake_torque_nm > 0.0:
             self.gain_nm_bar.update(state.brake_torque_nm / state.pressure_bar, dt)
         gain = max(self.gain_nm_bar.value, 0.5)
 
@@ -169,6 +181,7 @@ class AdhesionSeeker:
             self.t_onset_s = state.t_s
         self.window.push(state.t_s, f_n, creepage)
         self.t_mode_s += dt
+        self.t_since_slide_s += dt
 
         a_rel = state.wheel_accel_mps2 - state.roller_accel_mps2
         if self.recovering and (slide_mps < p.recover_fraction * trip_mps or a_rel < -p.refall_accel_mps2):
@@ -183,6 +196,7 @@ class AdhesionSeeker:
             self.f_peak_n = f_peak
             self.f_target_n = p.backoff * f_peak
             self.slides += 1
+            self.t_since_slide_s = 0.0
             self._enter(AdhesionMode.DUMP)
         elif self.mode == AdhesionMode.DUMP:
             # Re-apply once the slide is gone, or will be gone before the valve can act (dead time + lag).
@@ -237,11 +251,13 @@ class AdhesionSeeker:
         if self.recovering or f_n < p.probe_reached * self.f_target_n:
             return 0.0
         x = creepage / max(self.peak_creepage, 1e-5)
-        if x < p.linear_fraction:
-            return p.probe_fast_per_s
         if x > p.knee:
             return -p.knee_backoff_per_s
-        if self.f_target_n < p.backoff * self.f_peak_n:
+        below_known_peak = self.f_target_n < p.backoff * self.f_peak_n
+        quiet = self.t_since_slide_s > p.quiet_s
+        if x < p.linear_fraction and (below_known_peak or quiet):
+            return p.probe_fast_per_s
+        if below_known_peak:
             return p.probe_medium_per_s
         return p.probe_slow_per_s
 

@@ -6,11 +6,8 @@ bench's ``--plant model`` option: the same physics as the simulated plant, the s
 the sensors imitated at the contract's resolution, but no bus, no nodes and no phase logic — some ten times
 faster than the full stack, so a whole matrix can be iterated on while tuning.
 
-Plant. The model's real-time stepper when it is available (``rigctl.model.plant.RealtimeStepper``);
-otherwise a reduced plant written here from the model's own contact and friction functions: roller and
-wheelset inertias, per-wheel creep force (eq. 5), valve dead time + first-order lag with the vent-or-1–8-bar
-range, and a brake torque proportional to caliper pressure (pad dynamics neglected). The slip mode is stiff
-(eigenvalue ~1e4 1/s), so each 1 ms frame is advanced in sub-steps that are implicit in the creep force.
+Plant: the model's real-time stepper (``rigctl.model.stepper.RealtimeStepper``, the one the simulated plant
+runs), with μ0 switched along the roller distance as the scenario's adhesion changes say.
 
 Sensors (defaults of ``configs/rig.yaml``'s ``sim:`` section and of ``drivers/rig.dbc``): encoders with
 65536 counts per revolution (wheel every 1 ms, roller every 2 ms) and 0.3 count of interpolation noise, read
@@ -29,11 +26,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
+from rigctl.config import load_rig_config
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import limit_pressure_bar
-from rigctl.model.contact import creep_force, creepage, hertz_contact
 from rigctl.model.friction import FrictionLaw, make_law
 from rigctl.model.params import PlantParams
+from rigctl.model.plant import PlantInputs
+from rigctl.model.stepper import RealtimeStepper
 
 GRAVITY_MPS2 = 9.81
 LOCK_FRACTION = 0.1
@@ -76,38 +75,6 @@ class BrakeCase:
         return self.demand_bar * min(t_s / self.ramp_s, 1.0)
 
 
-def brake_torque_per_bar_nm(params: PlantParams) -> float:
-    """Brake torque per bar of caliper pressure once the pads touch: each caliper squeezes its disk with
-    p·A_p from both sides, so count × 2 faces × μ_pad × p·A_p × r_b."""
-    c = params.caliper
-    return c.count * 2.0 * c.pad_mu * 1e5 * c.piston_area_m2 * c.braking_radius_m
-
-
-def roller_equivalent_mass_kg(params: PlantParams, mass_kg: float) -> float:
-    """Mass the roller surface decelerates like: the braked mass (flywheel by eq. 1) plus the fixed parts."""
-    i = params.inertia
-    r = params.geometry.roller_radius_m
-    fixed = i.roller_inertia_kgm2 + i.drive_inertia_kgm2 + i.gearbox_inertia_kgm2 * i.gear_ratio**2
-    if i.flywheel_inertia_kgm2 is None:
-        flywheel_on_roller = mass_kg * r * r
-    else:
-        flywheel_on_roller = i.flywheel_inertia_kgm2 * i.gear_ratio**2
-    return (fixed + flywheel_on_roller) / (r * r)
-
-
-def wheel_f11_n(params: PlantParams, mass_kg: float) -> float:
-    """Kalker f11 of one wheel at the static wheel load (or the configured override)."""
-    c = params.contact
-    if c.f11_override_n is not None:
-        return c.f11_override_n
-    n = mass_kg * c.gravity_mps2 / 2.0
-    g = params.geometry
-    return hertz_contact(
-        n, g.wheel_radius_m, g.roller_radius_m, c.wheel_transverse_radius_m, c.roller_crown_radius_m,
-        c.young_modulus_pa, c.poisson_ratio,
-    ).f11_n
-
-
 def controller_context(params: PlantParams, mass_kg: float, rate_hz: float = 1000.0) -> ControllerContext:
     """The constants a controller may know, from the rig config (what the loop hands ``reset``)."""
     return ControllerContext(
@@ -134,39 +101,21 @@ class PlantSample:
     roller_angle_rad: float
     wheel_angle_rad: float
     brake_force_n: float
-    """Tangential pad force, total of all pads (what the beam measures): torque / r_b."""
+    """Brake force as the beam measures it (the model's ``brake_force_n``)."""
     pressure_bar: float
     creepage: float
     distance_m: float
 
 
-class ReducedPlant:
-    """Roller + wheelset + valve + proportional brake, implicit in the stiff creep force (see module doc)."""
+class StepperPlant:
+    """The model's :class:`~rigctl.model.stepper.RealtimeStepper` with the case's μ0 along the distance."""
 
-    def __init__(self, params: PlantParams, case: BrakeCase, frame_s: float = 1e-3, substeps: int = 8) -> None:
-        self.p = params
+    def __init__(self, params: PlantParams, case: BrakeCase, frame_s: float = 1e-3) -> None:
         self.case = case
-        self.frame_s = frame_s
-        self.substeps = substeps
-        self.r_w = params.geometry.wheel_radius_m
-        self.r_r = params.geometry.roller_radius_m
-        self.m_w = params.inertia.wheelset_inertia_kgm2 / self.r_w**2
-        self.m_r = roller_equivalent_mass_kg(params, case.mass_kg)
-        self.normal_n = case.mass_kg * params.contact.gravity_mps2 / 2.0
-        self.f11 = wheel_f11_n(params, case.mass_kg)
-        self.n_exp = params.contact.saturation_exponent
-        self.floor = params.contact.creepage_speed_floor_mps
-        self.k_t = brake_torque_per_bar_nm(params)
         self._laws: dict[float, FrictionLaw] = {}
-        self._dead = deque([0.0] * max(round(params.valve.dead_time_s / frame_s), 0))
-        self.tau = params.valve.time_constant_s
-        self.t_s = 0.0
-        self.v_r = case.v0_mps
-        self.v_w = case.v0_mps
-        self.th_r = 0.0
-        self.th_w = 0.0
-        self.p_bar = 0.0
-        self.s_m = 0.0
+        self.stepper = RealtimeStepper(params, case.mass_kg, self.law(case.mu0), frame_s=frame_s)
+        self.stepper.reset(case.v0_mps)
+        self._theta_r0 = 0.0
 
     def law(self, mu0: float) -> FrictionLaw:
         law = self._laws.get(mu0)
@@ -174,52 +123,21 @@ class ReducedPlant:
             law = self._laws[mu0] = make_law(self.case.law, mu0)
         return law
 
-    def _force_pair(self, v_w: float, v_r: float, law: FrictionLaw) -> float:
-        """Total creep force of both wheels (N), positive when braking."""
-        xi = creepage(v_w, v_r, self.floor)
-        return 2.0 * creep_force(xi, v_r - v_w, self.f11, self.normal_n, law, self.n_exp)
-
     def step(self, cmd_bar: float) -> PlantSample:
-        cmd = limit_pressure_bar(cmd_bar)
-        self._dead.append(cmd)
-        target = self._dead.popleft()
-        h = self.frame_s / self.substeps
-        a = 1.0 - math.exp(-h / self.tau) if self.tau > 0 else 1.0
-        law = self.law(self.case.mu0_at(self.s_m))
-        torque = 0.0
-        for _ in range(self.substeps):
-            self.p_bar += a * (target - self.p_bar)
-            t_brake = self.k_t * self.p_bar
-            f = self._force_pair(self.v_w, self.v_r, law)
-            # Linearise F in the slide velocity (v_r − v_w) for an implicit step of the stiff slip mode.
-            eps = 1e-6
-            dfds = (self._force_pair(self.v_w - eps, self.v_r, law) - f) / eps
-            drive_w = f - t_brake / self.r_w
-            acc_r = -f / self.m_r
-            # Slide s = v_r − v_w: ds/dt = −f/m_r − (f − T/r)/m_w, with df = dfds·ds.
-            inv = 1.0 / self.m_r + 1.0 / self.m_w
-            ds = h * (acc_r - drive_w / self.m_w) / (1.0 + h * dfds * inv)
-            df = dfds * ds
-            v_r_new = max(self.v_r + h * (-(f + df) / self.m_r), 0.0)
-            v_w_new = self.v_w + h * (f + df - t_brake / self.r_w) / self.m_w
-            if v_w_new < 0.0 or (self.v_w <= 0.0 and t_brake / self.r_w >= f):
-                v_w_new = 0.0  # the brake holds a stopped wheel (stick)
-            self.th_r += 0.5 * h * (self.v_r + v_r_new) / self.r_r
-            self.th_w += 0.5 * h * (self.v_w + v_w_new) / self.r_w
-            self.s_m += 0.5 * h * (self.v_r + v_r_new)
-            self.v_r, self.v_w = v_r_new, v_w_new
-            torque = t_brake if self.v_w > 0.0 else min(t_brake, f * self.r_w)
-        self.t_s += self.frame_s
+        k = self.stepper.k
+        tr = self.stepper.truth
+        self.stepper.set_law(self.law(self.case.mu0_at(tr.roller_angle_rad * k.roller_radius_m)))
+        tr = self.stepper.step(PlantInputs(pressure_cmd_bar=limit_pressure_bar(cmd_bar)))
         return PlantSample(
-            t_s=self.t_s,
-            roller_speed_mps=self.v_r,
-            wheel_speed_mps=self.v_w,
-            roller_angle_rad=self.th_r,
-            wheel_angle_rad=self.th_w,
-            brake_force_n=torque / self.p.caliper.braking_radius_m,
-            pressure_bar=self.p_bar,
-            creepage=creepage(self.v_w, self.v_r, self.floor),
-            distance_m=self.s_m,
+            t_s=tr.t_s,
+            roller_speed_mps=tr.roller_speed_mps,
+            wheel_speed_mps=tr.wheel_speed_mps,
+            roller_angle_rad=tr.roller_angle_rad,
+            wheel_angle_rad=tr.wheel_angle_rad,
+            brake_force_n=tr.brake_force_n,
+            pressure_bar=tr.caliper_pressure_bar,
+            creepage=tr.creepage,
+            distance_m=tr.roller_angle_rad * k.roller_radius_m,
         )
 
 
@@ -291,10 +209,10 @@ def run_brake(
     keep_trace: bool = False,
 ) -> tuple[dict[str, float], RunTrace | None]:
     """Brake ``case`` with ``controller`` from brake application to roller stop; metrics (and the trace)."""
-    params = params or PlantParams()
+    params = params or load_rig_config().plant
     sensors = sensors or HarnessSensors()
     rng = np.random.default_rng(case.seed)
-    plant = ReducedPlant(params, case, frame_s)
+    plant = StepperPlant(params, case, frame_s)
     ctx = controller_context(params, case.mass_kg, 1.0 / frame_s)
     controller.reset(ctx)
     est = Estimator(

@@ -100,6 +100,10 @@ class RxChannel:
     def stale_after_s(self) -> float:
         return self._stale_after_s
 
+    def set_stale_floor(self, floor_s: float) -> None:
+        """Never stale sooner than ``floor_s`` (wall-clock runs on a non-RT OS; see SafetyConfig)."""
+        self._stale_after_s = max(self._stale_after_s, floor_s)
+
     def accept(self, msg: can.Message, now_s: float) -> dict[str, float] | None:
         """Decoded physical values of ``msg`` if it passes every check, else None (and the reason counted)."""
         st = self.stats

@@ -20,7 +20,7 @@ class RealtimeSettings(StrictModel):
 class LoopConfig(StrictModel):
     rate_hz: float = Field(1000.0, ge=10.0, le=10_000.0, description="control rate")
     overrun_trip_s: float = Field(
-        0.02, gt=0.0, le=1.0, description="loop watchdog: a cycle this late trips the safe state"
+        0.1, gt=0.0, le=1.0, description="loop watchdog: a cycle this late trips the safe state (0.005 on an RT PC)"
     )
     realtime: RealtimeSettings = Field(default_factory=RealtimeSettings)
     gil_switch_interval_s: float = Field(
@@ -38,6 +38,13 @@ class SafetyConfig(StrictModel):
     fail_safe_pressure_bar: float = Field(3.0, ge=1.0, le=8.0)
     stale_factor: float = Field(
         2.5, ge=1.5, le=20.0, description="an input is stale after this many of its DBC cycle times"
+    )
+    stale_floor_realtime_s: float = Field(
+        0.1,
+        ge=0.0,
+        le=5.0,
+        description="on wall-clock runs no input is stale sooner than this: a loaded non-RT OS deschedules a "
+        "thread (the simulated plant's too) for tens of ms; set 0 on a PREEMPT_RT rig PC",
     )
     max_speed_kmh: float = Field(400.0, gt=0, le=400.0, description="rig design limit, full scale")
     max_axle_load_t: float = Field(25.0, gt=0, le=25.0, description="rig design limit, full scale")

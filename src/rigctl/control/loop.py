@@ -268,7 +268,10 @@ class ControlLoop:
     def cycle(self, t_s: float, lateness_s: float) -> bool:
         """Run one cycle at ``t_s``; returns False when the run is over."""
         hw = self.hw
-        r = hw.read(t_s)
+        # Freshness is judged at the cycle's deadline, not at its (late) start: a stall of this process (which
+        # on the simulated plant stalls the plant thread too) must not make every input look stale at once.
+        # The loop watchdog judges the lateness itself.
+        r = hw.read(t_s - lateness_s)
         self.last_readings = r
         g = self.rig.plant.geometry
         inputs_valid = r.wheel.valid and r.roller.valid and r.force.valid and r.valve.valid
@@ -290,7 +293,7 @@ class ControlLoop:
         if phase is not Phase.SAFE:
             cause = self._abort or self.wd.always(r, lateness_s)
             if cause is None and phase not in (Phase.PREFLIGHT, Phase.DONE):
-                cause = self.wd.armed(r, t_s)
+                cause = self.wd.loop_late(lateness_s) or self.wd.armed(r, t_s)
             if cause is None and self.seq.fault is not None:
                 cause = self.seq.fault
             if cause is not None:

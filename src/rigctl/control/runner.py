@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import gc
 import math
 import sys
 import threading
@@ -144,6 +145,8 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             rec.update({k: v for k, v in extras.items() if isinstance(v, (int, float, bool))})
             log.truth(clock.wall_ns(truth.t_s), rec)
 
+    lockstep = opts.backend == "sim" and opts.clock == "lockstep"
+    stale_factor = rig.safety.stale_factor
     try:
         if opts.backend == "sim":
             assert scenario is not None
@@ -170,7 +173,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
                 bus,
                 calibration=rig.can.calibration,
                 on_frame=tap,
-                stale_factor=rig.safety.stale_factor,
+                stale_factor=stale_factor,
                 encoder=rig.can.encoder,
                 valve_rate_limit_bar_per_s=rig.can.valve_rate_limit_bar_per_s,
             )
@@ -179,8 +182,10 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
                 update={k: v for k, v in (("interface", opts.interface), ("channel", opts.channel)) if v}
             )
             clock = RealtimeClock()
-            hw = RigHardware.open(can_cfg, stale_factor=rig.safety.stale_factor, on_frame=tap)
+            hw = RigHardware.open(can_cfg, stale_factor=stale_factor, on_frame=tap)
 
+        if not lockstep:
+            _apply_stale_floor(hw, rig.safety.stale_floor_realtime_s)
         if log is not None:
             log.metadata("manoeuvre", {k: str(v) for k, v in m.model_dump(mode="json").items()})
             log.metadata("rig_config", {"yaml": _json(rig.model_dump(mode="json"))})
@@ -207,11 +212,21 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         if plant_thread is not None:
             plant_thread.start()
         loop.on_cycle = opts.on_cycle
+        # The cyclic garbage collector's full passes stop every thread for tens of ms once a run has built up
+        # its objects; the loop makes no reference cycles, so freeze what exists and collect after the run.
+        gc_was_enabled = gc.isenabled()
+        gc.collect()
+        gc.freeze()
+        gc.disable()
         try:
             res = loop.run()
         except KeyboardInterrupt:
             loop.request_abort("operator abort (Ctrl-C)")
             res = loop.run(max_cycles=1)
+        finally:
+            gc.unfreeze()
+            if gc_was_enabled:
+                gc.enable()
         # After the run: keep the rig safe — torque off, and vent only once stopped.
         _leave_safe(loop, hw, clock)
     finally:
@@ -240,6 +255,14 @@ def _json(obj: Any) -> str:
     import json
 
     return json.dumps(obj, default=str, sort_keys=True)
+
+
+def _apply_stale_floor(hw: RigHardware, floor_s: float) -> None:
+    """No input counts as stale sooner than ``floor_s`` on a wall-clock run (see SafetyConfig)."""
+    channels = [hw.wheel.rx, hw.roller.rx, hw.force.rx, hw.valve.rx, hw.drive.rx, hw.safety.rx]
+    channels += [ch for _, ch in hw.safety.hb_by_id.values()]
+    for ch in channels:
+        ch.set_stale_floor(floor_s)
 
 
 def _realtime_setup(rig: RigConfig) -> None:

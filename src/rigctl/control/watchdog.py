@@ -28,7 +28,7 @@ from rigctl.drivers.hardware import RigReadings
 class WatchdogParams:
     overspeed_mps: float
     roller_radius_m: float
-    overrun_trip_s: float = 0.02
+    overrun_trip_s: float = 0.1
     wheel_radius_m: float = 0.092
     max_accel_mps2: float = 500.0
     min_dt_s: float = 0.001
@@ -120,7 +120,10 @@ class Watchdog:
     def always(self, r: RigReadings, lateness_s: float) -> str | None:
         """Checks that hold in every phase, pre-flight included."""
         if r.safety.estop:
-            return "e-stop"
+            src = r.safety.sources
+            why = [n for n, on in (("button", src.button), ("guard", src.guard), ("rigctl request", src.rigctl),
+                                   ("rigctl heartbeat lost", src.watchdog)) if on]
+            return f"e-stop ({', '.join(why)})" if why else "e-stop"
         b = r.bus
         if b.bus_gone:
             return f"bus fault: bus gone ({b.last_error})"
@@ -137,6 +140,10 @@ class Watchdog:
         self._unknown = b.unknown_ids
         if unknown >= self.p.unknown_ids_per_cycle:
             return f"bus fault: unknown-ID flood ({unknown} frames in one cycle, last 0x{b.last_unknown_id or 0:03X})"
+        return None
+
+    def loop_late(self, lateness_s: float) -> str | None:
+        """The loop watchdog (armed after pre-flight: start-up hiccups while the rig stands still are harmless)."""
         if lateness_s > self.p.overrun_trip_s:
             return f"loop watchdog: cycle {lateness_s * 1e3:.1f} ms late"
         return None

@@ -21,9 +21,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import can
 from cantools.database.can import Database
 
-import can
 from rigctl.can.config import EncoderEstimatorConfig
 from rigctl.can.dbc import counts_per_rev
 from rigctl.can.validate import RxChannel

@@ -12,10 +12,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import can
 import numpy as np
 from cantools.database.can import Database
 
-import can
 from rigctl.can.dbc import VALVE_CMD, VALVE_STATUS
 from rigctl.can.tx import TxChannel
 from rigctl.can.validate import RxChannel

@@ -3,6 +3,8 @@
 Every law is a shape ``μ0 · f(|v| / velocity_scale_mps)``: the published laws come from full-scale tests
 with v in m/s, and Jaschinski's similitude scales velocities by 1/√5, so by default a rig sliding velocity is
 converted to the full-scale sliding velocity before the law is evaluated (``velocity_scale_mps = 1/√5``).
+Eq. 9 (Fingberg) states no unit for v; its default scale (0.65 m/s of rig sliding) is calibrated on the
+μ0 = 0.4, 96 kg rows of Tables 3–4 (the paper's withheld rows are not used).
 
 The printed Fingberg law (eq. 9) gives μ(0) = 0 and never exceeds 0.435·μ0, so it cannot produce the creep
 forces of the paper's Tables 3–6. The default ``fingberg`` flips the sign of its second term, which gives
@@ -30,6 +32,19 @@ FloatArray = npt.NDArray[np.float64]
 
 DEFAULT_VELOCITY_SCALE_MPS: float = 1.0 / math.sqrt(5.0)
 """Rig sliding velocity that corresponds to 1 m/s of full-scale sliding (similitude speed factor 1/√5)."""
+
+FINGBERG_VELOCITY_SCALE_MPS: float = 0.65
+"""Default velocity unit of the Fingberg law (eq. 9 does not state it): the value that reproduces the
+speed dependence of the optimum in Tables 3 and 4 at μ0 0.4, 96 kg (docs/model.md, "calibration")."""
+
+LAW_DEFAULT_VELOCITY_SCALE_MPS: dict[str, float] = {
+    "constant": DEFAULT_VELOCITY_SCALE_MPS,
+    "kraft": DEFAULT_VELOCITY_SCALE_MPS,
+    "fingberg": FINGBERG_VELOCITY_SCALE_MPS,
+    "periard": DEFAULT_VELOCITY_SCALE_MPS,
+    "galton": DEFAULT_VELOCITY_SCALE_MPS,
+    "fingberg_printed": FINGBERG_VELOCITY_SCALE_MPS,
+}
 
 # Each shape is (f(u), f'(u)) for u = |v| / scale >= 0, written with math for scalar speed.
 _Shape = tuple[Callable[[float], float], Callable[[float], float]]
@@ -139,13 +154,16 @@ class FrictionLaw:
 
     name: str
     mu0: float
-    velocity_scale_mps: float = DEFAULT_VELOCITY_SCALE_MPS
+    velocity_scale_mps: float = math.nan
+    """NaN (the default) means the law's default scale, ``LAW_DEFAULT_VELOCITY_SCALE_MPS[name]``."""
     _f: Callable[[float], float] = field(init=False, repr=False, compare=False)
     _df: Callable[[float], float] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.name not in _SHAPES:
             raise ConfigError(f"friction law {self.name!r}: unknown name (valid: {', '.join(LAW_NAMES)})")
+        if math.isnan(self.velocity_scale_mps):
+            object.__setattr__(self, "velocity_scale_mps", LAW_DEFAULT_VELOCITY_SCALE_MPS[self.name])
         if not (self.mu0 >= 0.0 and math.isfinite(self.mu0)):
             raise ConfigError(f"friction law {self.name}: mu0 must be a finite number >= 0 (got {self.mu0})")
         if not (self.velocity_scale_mps > 0.0 and math.isfinite(self.velocity_scale_mps)):
@@ -181,12 +199,13 @@ class FrictionLaw:
 
 
 def make_law(name: str, mu0: float, velocity_scale_mps: float | None = None) -> FrictionLaw:
-    """The law ``name`` at static coefficient ``mu0``; ``velocity_scale_mps=None`` uses the similitude default.
+    """The law ``name`` at static coefficient ``mu0``; ``velocity_scale_mps=None`` uses the law's default
+    (``LAW_DEFAULT_VELOCITY_SCALE_MPS``: the similitude 1/√5 m/s, or for Fingberg its calibrated unit).
 
     An unknown name raises :class:`ConfigError` listing the valid names.
     """
     key = name.strip().lower()
     if key not in _SHAPES:
         raise ConfigError(f"friction law {name!r}: unknown name (valid: {', '.join(LAW_NAMES)})")
-    scale = DEFAULT_VELOCITY_SCALE_MPS if velocity_scale_mps is None else float(velocity_scale_mps)
+    scale = LAW_DEFAULT_VELOCITY_SCALE_MPS[key] if velocity_scale_mps is None else float(velocity_scale_mps)
     return FrictionLaw(key, float(mu0), scale)

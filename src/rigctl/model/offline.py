@@ -16,6 +16,7 @@ docs/model.md for why the two origins differ).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -23,7 +24,13 @@ import numpy as np
 import numpy.typing as npt
 from scipy.integrate import solve_ivp
 
-from rigctl.model.caliper import BAR_PA, pad_force_for_torque, pad_friction_force, pad_friction_slope, piston_rate
+from rigctl.model.caliper import (
+    BAR_PA,
+    pad_force_for_torque,
+    pad_friction_force,
+    pad_friction_slope,
+    piston_rate,
+)
 from rigctl.model.friction import FrictionLaw
 from rigctl.model.params import PlantParams
 from rigctl.model.plant import RigConstants, rig_constants, wheel_roller_forces
@@ -184,7 +191,7 @@ def simulate_brake(
     slide_time: float | None = None
     stopped = False
     y = np.asarray(y0, dtype=float)
-    for a, b in zip(corners[:-1], corners[1:], strict=True):
+    for a, b in itertools.pairwise(corners):
         if b <= a:
             continue
         sol = solve_ivp(
@@ -241,3 +248,90 @@ def simulate_brake(
 def constants(params: PlantParams, mass_kg: float) -> RigConstants:
     """Re-export for callers that want the resolved constants next to a result."""
     return rig_constants(params, mass_kg)
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """The optimal adhesion condition of a braking from V0 (paper Tables 2, 4, 5, 6)."""
+
+    torque_nm: float
+    """Largest brake torque (after the paper's ramp) that does not make the wheel slide."""
+    creepage_pct: float
+    """Creepage at the creep-force peak, in %."""
+    creep_force_n: float
+    """Peak creep force per wheel (N)."""
+    force_ratio: float
+    """F / (μ N) at the peak, μ at the peak's sliding velocity."""
+    speed_mps: float
+    """Rolling speed at which the optimum is reached: the end of the ramp, where the demand first peaks."""
+
+    def as_json(self) -> dict[str, float]:
+        """The contract keys of ``rigctl model optimum --json``."""
+        return {
+            "torque_nm": self.torque_nm,
+            "creepage_pct": self.creepage_pct,
+            "creep_force_n": self.creep_force_n,
+            "force_ratio": self.force_ratio,
+        }
+
+
+def optimum(params: PlantParams, mass_kg: float, law: FrictionLaw, v0_mps: float) -> Optimum:
+    """Optimal adhesion for a braking from ``v0_mps`` with the paper's torque ramp (quasi-static).
+
+    In steady braking the wheelset and roller decelerate together, so the brake torque C and the creep
+    force per wheel F satisfy C = 2·F·(r + J_w/(M_eff·r)) (the "lever"). The creep-force demand is largest,
+    and the peak available F_peak(V) (falling with speed) smallest, at the end of the ramp, at speed
+    V1 = V0 − a·ramp/2 with a = C/(lever·M_eff). The optimum torque solves C = 2·lever·F_peak(V1(C)) (a
+    fixed point, contracting fast since F_peak varies slowly with V); tests check it against the dynamic
+    sliding threshold of :func:`simulate_brake`.
+    """
+    from rigctl.model.contact import creep_peak
+
+    k = rig_constants(params, mass_kg)
+    lever, m_eff = k.lever_m, k.effective_mass_kg
+    ramp = params.counting.ramp_s
+    v1 = v0_mps
+    pk = creep_peak(v1, k.f11_n, k.normal_force_n, law, k.saturation_exponent)
+    for _ in range(30):
+        c = 2.0 * lever * pk.force_n
+        v1_new = max(v0_mps - 0.5 * ramp * c / (lever * m_eff), 0.0)
+        converged = abs(v1_new - v1) < 1e-9
+        v1 = v1_new
+        pk = creep_peak(v1, k.f11_n, k.normal_force_n, law, k.saturation_exponent)
+        if converged:
+            break
+    return Optimum(
+        torque_nm=2.0 * lever * pk.force_n,
+        creepage_pct=100.0 * pk.creepage,
+        creep_force_n=pk.force_n,
+        force_ratio=pk.force_ratio,
+        speed_mps=v1,
+    )
+
+
+def sliding_threshold_nm(
+    params: PlantParams,
+    mass_kg: float,
+    law: FrictionLaw,
+    v0_mps: float,
+    lo_nm: float | None = None,
+    hi_nm: float | None = None,
+    rel_tol: float = 1e-4,
+) -> float:
+    """The dynamic sliding threshold: bisection on ``simulate_brake(...).slid`` over the brake torque."""
+    guess = optimum(params, mass_kg, law, v0_mps).torque_nm
+    lo = lo_nm if lo_nm is not None else 0.9 * guess
+    hi = hi_nm if hi_nm is not None else 1.1 * guess
+    if simulate_brake(params, mass_kg, law, v0_mps, torque_nm=lo).slid:
+        lo = 0.0
+    while not simulate_brake(params, mass_kg, law, v0_mps, torque_nm=hi).slid:
+        lo, hi = hi, hi * 1.5
+        if hi > 1e4:
+            return math.inf
+    while hi - lo > rel_tol * hi:
+        mid = 0.5 * (lo + hi)
+        if simulate_brake(params, mass_kg, law, v0_mps, torque_nm=mid).slid:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)

@@ -7,7 +7,7 @@ they are arguments of the model functions, so one config serves every axle load.
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from rigctl.configbase import StrictModel
 
@@ -51,10 +51,12 @@ class ContactParams(StrictModel):
         None, gt=0.0, description="wheel profile radius across the rolling direction; null = conical (flat)"
     )
     roller_crown_radius_m: float = Field(
-        0.06, gt=0.0, description="roller head radius across the rolling direction (1:5 of a 300 mm rail crown)"
+        18.0,
+        gt=0.0,
+        description="roller head radius across the rolling direction: near-cylindrical (fit to Table 4, see docs)",
     )
     saturation_exponent: float = Field(
-        5.0, ge=1.0, le=20.0, description="n of eq. 5 (root 1/n, so F saturates at μN); see docs/model.md"
+        2.0, ge=1.0, le=20.0, description="n of eq. 5 (root 1/n, so F saturates at μN; 2 = eq. 5 as printed)"
     )
     f11_override_n: float | None = Field(
         None, gt=0.0, description="fix Kalker f11 per wheel instead of computing it from Hertz contact"
@@ -97,13 +99,19 @@ class ValveParams(StrictModel):
     min_regulated_bar: float = Field(1.0, ge=0.0, description="below this the valve vents (paper section 4)")
     max_regulated_bar: float = Field(8.0, gt=0.0, description="upper end of linear regulation (paper section 4)")
 
+    @model_validator(mode="after")
+    def _range_ordered(self) -> ValveParams:
+        if self.max_regulated_bar <= self.min_regulated_bar:
+            raise ValueError("max_regulated_bar must be greater than min_regulated_bar")
+        return self
+
 
 class CountingParams(StrictModel):
     """How the paper counts a braking manoeuvre (Tables 2, 3, 6): ramp, origins, stop and slide criteria."""
 
     ramp_s: float = Field(1.0, ge=0.0, description="brake force reaches its final value after this ramp")
     time_origin_before_ramp_s: float = Field(
-        0.75, ge=0.0, description="t_stop is counted from this long before the ramp starts (fit to Table 3)"
+        0.76, ge=0.0, description="t_stop is counted from this long before the ramp starts (fit to Table 3)"
     )
     distance_origin_before_ramp_s: float = Field(
         1.20, ge=0.0, description="s_stop is counted from this long before the ramp starts (fit to Table 3)"

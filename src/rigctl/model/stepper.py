@@ -6,9 +6,12 @@ stable and chatter-free at standstill and when the wheel locks:
 
 * the creepage denominator is sqrt(V² + V_floor²), so the creep force is a finite (stiff, implicitly
   integrated) viscous coupling near zero speed instead of a 0/0;
-* the brake's regularised friction (eq. 4, χ = 1e6) is linearised with the larger of its tangent and its
-  secant through the origin, so an implicit step cannot carry the wheel through zero speed when the pads
-  slide (the brake's stick state at standstill is the regularised one of eq. 4, reached without overshoot).
+* both saturating forces are linearised with their secant where it is steeper than the tangent: the
+  brake's regularised friction (eq. 4, χ = 1e6) with the larger of its tangent and its secant through the
+  origin, the creep force's saturation with F/u instead of dF/du below ``SECANT_BELOW_MPS``. An implicit step then cannot carry the
+  wheel through zero speed when the pads slide, nor across the creep curve's linear region when the roller
+  drags a braked wheel near standstill — the two ways a tangent-linearised step chatters. (A linearly
+  implicit Euler step stays first-order consistent for any such matrix: it is a W-method.)
 
 Everything is plain ``math``: numpy's per-call overhead on 2-element arrays would exceed the frame budget.
 """
@@ -25,6 +28,9 @@ from rigctl.model.plant import PlantInputs, PlantTruth, rig_constants
 from rigctl.model.valve import Valve
 
 DEFAULT_SUBSTEPS = 4
+SECANT_BELOW_MPS = 1.0
+"""Below this roller speed the creep saturation is linearised with its secant (no chatter near standstill);
+above, with its tangent, which integrates the onset of a slide accurately."""
 
 
 class RealtimeStepper:
@@ -110,6 +116,7 @@ class RealtimeStepper:
         n_cal, rb, pmu, chi = self._n_cal, self._rb, self._pad_mu, self._chi
         mu_f, dmu_f = self.law.mu_scalar, self.law.dmu_dv_scalar
         tdrive = inputs.roller_drive_torque_nm
+        v_secant = SECANT_BELOW_MPS
         ww, wr = self._ww, self._wr
         thw, thr = self._thw, self._thr
         for i in range(1, m + 1):
@@ -124,12 +131,14 @@ class RealtimeStepper:
             if w > 0.0:
                 q = abs(u / w) ** nexp
                 base = 1.0 + q
-                f = u / base**inv_n
-                g1 = f / (u * base) if u != 0.0 else 1.0
-                dfdw = g1 * u * q / w
+                sec = base**-inv_n  # F/u
+                f = u * sec
+                if vr > v_secant or vr < -v_secant:
+                    sec /= base  # tangent dF/du = (1+q)^(-1/n-1) away from standstill: accurate slide onset
+                dfdw = f * q / (base * w)
                 dmu = dmu_f(s) * nload
-                dfvw = -g1 * f11 / d - dfdw * dmu
-                dfvr = g1 * f11 * (1.0 / d - s * vr / (d2 * d)) + dfdw * dmu
+                dfvw = -sec * f11 / d - dfdw * dmu
+                dfvr = sec * f11 * (1.0 / d - s * vr / (d2 * d)) + dfdw * dmu
             else:
                 f = dfvw = dfvr = 0.0
             # brake (eq. 4) with secant-limited slope

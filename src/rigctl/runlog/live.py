@@ -10,8 +10,8 @@ like the live view (Rerun's own MCAP importer does not plot JSON channels).
 Entities (timelines ``run_time``, seconds since the first message, and ``log_time``, Unix-epoch):
 ``speeds/roller``, ``speeds/wheel``, ``creepage``, ``pressure/cmd``, ``pressure/measured``, ``force/brake``,
 ``force/adhesion``, ``adhesion/vs_creepage`` (points: x = creepage in %, y = −adhesion; the 2-D view's y axis
-points down, so up is more adhesion; adhesion is μ in % when ``/rig/state`` has ``normal_force_n``, else the
-adhesion force in N), ``events`` and ``phase`` (text logs), ``state/<field>`` (the other numeric state
+points down, so up is more adhesion; adhesion is μ in % when the normal force is known — from the ``run``
+metadata's ``mass_kg`` — else the adhesion force in N), ``events`` and ``phase`` (text logs), ``state/<field>`` (the other numeric state
 fields), ``control/<name>/<field>``, ``truth/<field>``.
 """
 
@@ -184,8 +184,13 @@ def send_scalar_columns(
     rec.send_columns(entity, indexes=_indexes(log_time_ns[ok], t0_ns), columns=rr.Scalars.columns(scalars=values[ok]))
 
 
-def send_state_columns(rec: rr.RecordingStream, cols: Mapping[str, np.ndarray], t0_ns: int) -> None:
-    """Send ``/rig/state`` columns: the dashboard series, the adhesion scatter, phase changes, the rest."""
+def send_state_columns(
+    rec: rr.RecordingStream, cols: Mapping[str, np.ndarray], t0_ns: int, normal_force_n: float | None = None
+) -> None:
+    """Send ``/rig/state`` columns: the dashboard series, the adhesion scatter, the other numeric fields.
+
+    The scatter's adhesion is μ in % when the total normal force is known (``normal_force_n`` in the record
+    or given here), else the adhesion force in N."""
     import rerun as rr
 
     t_ns = np.asarray(cols["log_time_ns"], dtype=np.int64)
@@ -199,6 +204,8 @@ def send_state_columns(rec: rr.RecordingStream, cols: Mapping[str, np.ndarray], 
         adh = np.asarray(cols["adhesion_force_n"], dtype=np.float64)
         if "normal_force_n" in cols:
             adh = 100.0 * adh / np.asarray(cols["normal_force_n"], dtype=np.float64)
+        elif normal_force_n:
+            adh = 100.0 * adh / normal_force_n
         ok = np.isfinite(creep) & np.isfinite(adh)
         if np.any(ok):
             pos = np.column_stack([100.0 * creep[ok], -adh[ok]])
@@ -257,7 +264,7 @@ def send_run(rec: rr.RecordingStream, run: Run) -> None:
     """A finished run log, in full, with the live view's entities (``rigctl view``)."""
     t0 = run.start_ns
     if "log_time_ns" in run.state and len(run.state["log_time_ns"]):
-        send_state_columns(rec, run.state, t0)
+        send_state_columns(rec, run.state, t0, run.total_normal_force_n())
         if "phase" in run.state:
             send_phase_changes(rec, run.state["log_time_ns"], [str(p) for p in run.state["phase"]], t0)
     for name, cols in run.control.items():
@@ -278,6 +285,7 @@ class LiveView:
         self._batch_s = batch_s
         self._t0_ns: int | None = None
         self._last_phase: str | None = None
+        self._normal_force_n: float | None = None
         self.error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="rigctl-rerun", daemon=True)
         self._thread.start()
@@ -293,6 +301,18 @@ class LiveView:
 
     def event(self, log_time_ns: int, level: int, text: str) -> None:
         self._queue.append(("e", log_time_ns, level, text))
+
+    def metadata(self, name: str, data: Mapping[str, object]) -> None:
+        """Metadata as the run log writes it; the braked ``mass_kg`` gives the normal force for μ."""
+        mass = data.get("mass_kg")
+        try:
+            value = float(mass)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return
+        if value > 0:
+            from rigctl.runlog.reader import STANDARD_GRAVITY_MPS2
+
+            self._normal_force_n = value * STANDARD_GRAVITY_MPS2
 
     def close(self) -> None:
         """Send what is left, then flush and disconnect the recording."""
@@ -348,7 +368,7 @@ class LiveView:
         rec = self._rec
         if state_t:
             cols = _columns(state_t, state_r)
-            send_state_columns(rec, cols, t0)
+            send_state_columns(rec, cols, t0, self._normal_force_n)
             if "phase" in cols:
                 self._send_phases(cols["log_time_ns"], [str(p) for p in cols["phase"]], t0)
         if truth_t:

@@ -9,6 +9,7 @@ complete chunks (all but the last ``flush_s`` or so of the run) is read.
 from __future__ import annotations
 
 import json
+import math
 import struct
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -80,19 +81,43 @@ class Run:
         return min(firsts) if firsts else 0
 
 
+    def total_normal_force_n(self) -> float | None:
+        """The wheelset's total normal force (both wheels), from what the log holds, or None.
+
+        In order: ``/rig/state`` ``normal_force_n`` (total, if the runner logs it); twice ``/sim/truth``
+        ``normal_force_n`` (the plant's truth is per wheel); the braked mass ``mass_kg`` of the ``run``,
+        ``manoeuvre`` or ``summary`` metadata times standard gravity.
+        """
+        for cols, factor in ((self.state, 1.0), (self.truth, 2.0)):
+            if "normal_force_n" in cols and len(cols["normal_force_n"]):
+                value = float(np.nanmedian(cols["normal_force_n"])) * factor
+                if math.isfinite(value) and value > 0:
+                    return value
+        for name in ("run", "manoeuvre", "summary"):
+            text = self.metadata.get(name, {}).get("mass_kg")
+            mass = decode_metadata_value(text) if text is not None else None
+            if isinstance(mass, int | float) and not isinstance(mass, bool) and mass > 0:
+                return float(mass) * STANDARD_GRAVITY_MPS2
+        return None
+
+
+STANDARD_GRAVITY_MPS2 = 9.80665
+
+
 def _n(cols: Columns) -> int:
     return len(cols.get("log_time_ns", ()))
 
 
 def decode_metadata_value(text: str) -> Any:
-    """Inverse of ``writer.encode_metadata_value``: JSON numbers, booleans and null come back typed."""
+    """Inverse of ``writer.encode_metadata_value``: JSON numbers, booleans, null, lists and objects come back
+    typed; anything else is the string itself."""
     try:
         value = json.loads(text)
     except (ValueError, TypeError):
         return text
-    if value is None or isinstance(value, bool | int | float):
-        return value
-    return text
+    if isinstance(value, str):
+        return text  # a JSON string literal was written as a plain string: keep the text as it is
+    return value
 
 
 def records_to_columns(times: Sequence[int], records: Sequence[Mapping[str, Any]]) -> Columns:
@@ -117,6 +142,16 @@ def records_to_columns(times: Sequence[int], records: Sequence[Mapping[str, Any]
     return cols
 
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def _is_mcap_start(path: Path) -> bool:
+    """True for an empty file or one that starts with (a prefix of) the MCAP magic."""
+    with open(path, "rb") as f:
+        head = f.read(len(MCAP_MAGIC))
+    return MCAP_MAGIC.startswith(head)
+
+
 def _iter_records(path: Path) -> tuple[list[Any], bool]:
     """All records of the file in order, and whether the file was cut short."""
     out: list[Any] = []
@@ -129,9 +164,10 @@ def _iter_records(path: Path) -> tuple[list[Any], bool]:
                 if isinstance(rec, Footer):
                     truncated = False
         except (McapError, EOFError, struct.error, ValueError, OSError, RuntimeError) as exc:
-            # a cut-off record raises one of these (zstandard/lz4 raise their own subclasses of them)
-            if not out:
-                raise RigctlError(f"{path}: not an MCAP run log ({exc})") from exc
+            # a cut-off record raises one of these (zstandard/lz4 raise their own subclasses of them);
+            # a run killed before its first flush leaves the magic alone, or nothing: an empty, cut-short log
+            if not out and not _is_mcap_start(path):
+                raise RigctlError(f"{path}: not an MCAP run log ({exc or type(exc).__name__})") from exc
     return out, truncated
 
 

@@ -81,17 +81,21 @@ CAN_FRAME_SCHEMA: dict[str, Any] = {
 }
 
 
-def json_type(value: object) -> str:
-    """The JSON Schema type of one record value (bool before int: bool is an int in Python)."""
+NUMBER: list[str] = ["number", "null"]
+"""Numbers may be null: the writer writes NaN and ±inf (not valid JSON) as null."""
+
+
+def json_type(value: object) -> str | list[str]:
+    """The JSON Schema type of one record value (bool before int: bool is an int in Python).
+
+    None (a quantity not known yet, e.g. ``brake_t_s`` before the brake) counts as a number that may be null.
+    """
     if isinstance(value, bool):
         return "boolean"
-    if isinstance(value, int | float):
-        return "number"
     if isinstance(value, str):
         return "string"
-    # numpy scalars and anything float-like are written as numbers by the writer
-    if hasattr(value, "__float__"):
-        return "number"
+    if value is None or isinstance(value, int | float) or hasattr(value, "__float__"):
+        return NUMBER  # numpy scalars and anything float-like are written as numbers
     return "string"
 
 

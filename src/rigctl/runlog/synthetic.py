@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import can
-
+from rigctl.runlog.reader import STANDARD_GRAVITY_MPS2
 from rigctl.runlog.writer import RunLog
 
 PHASE_BRAKE = "brake"
@@ -38,6 +38,7 @@ class SyntheticRun:
     law: str = "constant"
     velocity_scale_mps: float | None = None
     normal_force_n: float = 941.0
+    """Total on the wheelset (both wheels)."""
     stop_speed_mps: float = 0.05
 
     def brake_to_stop_s(self) -> float:
@@ -56,7 +57,7 @@ class SyntheticRun:
     def cycles(self) -> Iterator[tuple[dict[str, float | str | bool], dict[str, float | bool]]]:
         """(state record, truth record) per control cycle."""
         t_end = self.coast_s + self.v0_mps / self.decel_mps2 + self.after_stop_s
-        n = int(round(t_end / self.dt_s)) + 1
+        n = round(t_end / self.dt_s) + 1
         stopped = False
         for i in range(n):
             t = i * self.dt_s
@@ -92,7 +93,6 @@ class SyntheticRun:
                 "antiskid_active": bool(locked),
                 "adhesion_force_n": force,
                 "slide_velocity_mps": slide,
-                "normal_force_n": self.normal_force_n,
             }
             truth: dict[str, float | bool] = {
                 "t_s": t,
@@ -100,9 +100,9 @@ class SyntheticRun:
                 "slide_velocity_mps": slide,
                 "mu": mu_now,
                 "mu_peak": mu_peak,
-                "creep_force_n": force,
-                "adhesion_limit_n": mu_peak * self.normal_force_n,
-                "normal_force_n": self.normal_force_n,
+                "creep_force_n": force / 2,  # the plant's truth is per wheel
+                "adhesion_limit_n": mu_peak * self.normal_force_n / 2,
+                "normal_force_n": self.normal_force_n / 2,
                 "sliding": bool(locked),
             }
             yield state, truth
@@ -123,7 +123,8 @@ def write_log(path: Path, spec: SyntheticRun, start_wall_ns: int, *, summary: di
     """Write a whole synthetic run to ``path``; return the number of cycles."""
     n = 0
     with RunLog(path) as log:
-        log.metadata("manoeuvre", {"name": "synthetic", "v0_mps": spec.v0_mps, "mass_kg": spec.normal_force_n / 9.80665})
+        log.metadata("manoeuvre", {"name": "synthetic"})
+        log.metadata("run", {"v0_mps": spec.v0_mps, "mass_kg": spec.normal_force_n / STANDARD_GRAVITY_MPS2})
         log.event(start_wall_ns, "info", "synthetic run start")
         for i, (state, truth) in enumerate(spec.cycles()):
             t_ns = start_wall_ns + round(float(state["t_s"]) * 1e9)

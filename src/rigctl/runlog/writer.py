@@ -38,7 +38,6 @@ from rigctl.runlog import schemas
 
 if TYPE_CHECKING:
     import can
-
     from rigctl.runlog.live import LiveView, RerunSpec
 
 DEFAULT_CHUNK_SIZE = 128 * 1024
@@ -200,6 +199,7 @@ class RunLog:
         import rigctl
 
         self._mcap.start(profile="", library=f"rigctl {rigctl.__version__}")
+        self._file.flush()  # the magic and header on disk at once: even a run killed now leaves an MCAP file
         self._channels: dict[str, int] = {}
         self._seq: dict[int, int] = {}
         self._frames_ch = self._register(schemas.TOPIC_FRAMES, schemas.CAN_FRAME_SCHEMA)
@@ -393,3 +393,5 @@ class RunLog:
         elif kind == _META:
             _, name, data = item
             self._mcap.add_metadata(name, {str(k): encode_metadata_value(v) for k, v in data.items()})
+            if live is not None:
+                live.metadata(name, data)

@@ -79,7 +79,7 @@ class TimingRealism(StrictModel):
 
     jitter_s: float = Field(50e-6, ge=0.0, le=1e-3)
     """Standard deviation of each frame's send time around its schedule, realtime only."""
-    heartbeat_timeout_s: float = Field(0.1, gt=0.0, le=5.0)
+    heartbeat_timeout_s: float = Field(0.25, gt=0.0, le=5.0)
     """A node declares RIGCTL lost when its heartbeat has not been seen for this long (and before the first)."""
 
 

@@ -79,6 +79,7 @@ class FaultInjector:
         self.faults = [ActiveFault(f, i) for i, f in enumerate(faults)]
         self.events: list[FaultEvent] = []
         self._flood_seq = 0
+        self._k = 0
         for af in self.faults:
             if af.fault.time_base == "run":
                 self._place(af, 0.0)
@@ -107,7 +108,9 @@ class FaultInjector:
             if af.started and not af.ended
         ]
 
-    def update(self, t_s: float, caliper_pressure_bar: float) -> None:
+    def update(self, k: int, t_s: float, caliper_pressure_bar: float) -> None:
+        """Start and end the faults whose time has come at frame ``k`` (time ``t_s``)."""
+        self._k = k
         for af in self.faults:
             if af.start_s is None or af.ended:
                 continue
@@ -141,7 +144,7 @@ class FaultInjector:
             node = self._node(af)
             node.spike_amplitude = f.amplitude if f.amplitude is not None else node.default_amplitude(kind)
         elif kind == "counter_reset":
-            self._node(af).reboot(t_s, f.duration_s if f.duration_s is not None else DEFAULT_REBOOT_S)
+            self._node(af).reboot(self._k, f.duration_s if f.duration_s is not None else DEFAULT_REBOOT_S)
         elif kind == "stuck_valve":
             af.saved["stuck_bar"] = self.valve.stuck_bar
             self.valve.stuck_bar = f.value_bar if f.value_bar is not None else caliper_pressure_bar

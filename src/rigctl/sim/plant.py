@@ -221,7 +221,7 @@ class SimPlant:
         t_now = self._k * self.frame_s
         self._drain(t_now)
         truth = self._truth
-        estop = self.safety.update(t_now)
+        estop = self.safety.update(self._k, t_now)
         self.estop = estop
         self.valve.estop = estop
         self.drive.estop = estop
@@ -245,12 +245,14 @@ class SimPlant:
         if mu0 != self.mu0:
             self.mu0 = mu0
             self.stepper.set_law(self._law(mu0))
-        self.faults.update(t_s, truth.caliper_pressure_bar)
+        k = self._k
+        self.faults.update(k, t_s, truth.caliper_pressure_bar)
 
         out = self._out
         out.clear()
         for node in self.nodes:
-            node.collect_due(t_s, truth, out)
+            if node.next_due_k <= k:
+                node.collect_due(k, truth, out)
         self.faults.flood_frames(t_s, out)
         if out:
             out.sort(key=lambda item: item[0])  # arbitration: lowest ID first (sort is stable)

@@ -1,8 +1,10 @@
 """What every simulated node shares: its DBC messages on their cycle times, the rolling counter, the heartbeat,
 the watch on RIGCTL's heartbeat, and the hooks the fault injector pulls (silence, freeze, noise, spike, reboot).
 
-A node never sees the bus object: :meth:`SimNode.collect_due` returns the frames due at this instant and the
-plant sends them in CAN-ID order (arbitration), so the frame stream is deterministic.
+Schedules count whole model frames (``k``, of ``sim.frame_s``), not float seconds, so a message due every 2
+frames is due every 2 frames after an hour too, and two runs agree to the bit. A node never sees the bus:
+:meth:`SimNode.collect_due` appends the frames due at this instant and the plant sends them in CAN-ID order
+(arbitration), so the frame stream is deterministic.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Any
 import can
 import cantools.database
 
+from rigctl.errors import ConfigError
 from rigctl.sim.config import SimConfig
 
 Signals = dict[str, float]
@@ -23,21 +26,23 @@ STATE_BOOT, STATE_OK, STATE_DEGRADED, STATE_FAULT = 0, 1, 2, 3
 ERR_FAULT, ERR_CMD_TIMEOUT, ERR_REBOOTED = 0x01, 0x02, 0x04
 """Heartbeat ``Errors`` bits every node uses: a status fault is set, RIGCTL lost, rebooted since power-up."""
 
-_BOOT_STATE_S = 0.1
+BOOT_STATE_S = 0.1
 """After a reboot a node reports State BOOT for this long (one heartbeat), then OK."""
 
 
 @dataclass
 class TxSchedule:
-    """One message a node sends: its DBC definition, its cycle, when it is next due, its rolling counter."""
+    """One message a node sends: its DBC definition, its cycle in frames, when it is next due, its counter."""
 
     message: cantools.database.Message
-    period_s: float
-    next_due_s: float
+    period_k: int
+    next_due_k: int
     counter: int = 0
+    counter_max: int = 15
     frozen: Signals | None = None
     last: Signals | None = None
-    counter_max: int = 15
+    scaled: bool = True
+    """False when every signal has scale 1 and offset 0: cantools can skip its scaling step."""
     clamps: list[tuple[str, float, float]] = field(default_factory=list)
     """(signal, min, max) of the multi-bit signals a node must saturate (bits and the counter cannot leave
     their range; signals a node wraps itself are left out)."""
@@ -66,6 +71,17 @@ def signal_clamps(message: cantools.database.Message, exclude: frozenset[str]) -
     return out
 
 
+def period_frames(message: cantools.database.Message, frame_s: float) -> int:
+    """The message's GenMsgCycleTime in model frames; it must be a whole number of them."""
+    period_s = (message.cycle_time or 0) / 1000.0
+    k = round(period_s / frame_s)
+    if k < 1 or abs(k * frame_s - period_s) > 1e-9:
+        raise ConfigError(
+            f"sim.frame_s: {frame_s} s does not divide the {message.cycle_time} ms cycle of {message.name}"
+        )
+    return k
+
+
 class SimNode:
     """Base of one simulated DBC node. Subclasses fill :meth:`signals` for their data messages."""
 
@@ -73,38 +89,36 @@ class SimNode:
     """The node's name in the DBC (``BU_``)."""
     target: str = ""
     """The node's name as a scenario fault ``target``."""
-    self_limited: frozenset[str] = frozenset({"State", "Errors"})
-    """Signals the node keeps in range itself (wrapped counts, heartbeat fields): not saturated."""
+    self_limited: frozenset[str] = frozenset()
+    """Signals the node keeps in range itself (wrapped counts): not saturated."""
 
     def __init__(self, ctx: NodeContext) -> None:
         self.ctx = ctx
+        self.frame_s = ctx.sim.frame_s
         self.rng = random.Random(f"{ctx.seed}:{self.dbc_name}")
-        self.tx: list[TxSchedule] = []
-        for message in sorted(ctx.dbc.messages, key=lambda m: m.frame_id):
-            if self.dbc_name in message.senders:
-                period_s = (message.cycle_time or 0) / 1000.0
-                if period_s <= 0:
-                    continue
-                counter_sig = next((s for s in message.signals if s.name == COUNTER_SIGNAL), None)
-                cmax = int(counter_sig.maximum) if counter_sig is not None and counter_sig.maximum else 15
-                self.tx.append(
-                    TxSchedule(
-                        message,
-                        period_s,
-                        period_s,
-                        counter_max=cmax,
-                        clamps=signal_clamps(message, self.self_limited | {"UptimeS"}),
-                    )
-                )
         self.heartbeat_name = f"HB_{self.dbc_name}"
-        self.next_due_s = min((tx.next_due_s for tx in self.tx), default=float("inf"))
-        """Earliest time any of this node's messages is due (the plant skips the node until then)."""
+        self.tx: list[TxSchedule] = []
+        exclude = self.self_limited | {"State", "Errors", "UptimeS"}
+        for message in sorted(ctx.dbc.messages, key=lambda m: m.frame_id):
+            if self.dbc_name not in message.senders or not message.cycle_time:
+                continue
+            counter_sig = next((s for s in message.signals if s.name == COUNTER_SIGNAL), None)
+            cmax = int(counter_sig.maximum) if counter_sig is not None and counter_sig.maximum else 15
+            pk = period_frames(message, self.frame_s)
+            scaled = any(sig.scale != 1 or sig.offset != 0 for sig in message.signals)
+            self.tx.append(
+                TxSchedule(
+                    message, pk, pk, counter_max=cmax, scaled=scaled, clamps=signal_clamps(message, exclude)
+                )
+            )
+        self.next_due_k = min((tx.next_due_k for tx in self.tx), default=1 << 62)
+        """Earliest frame at which any of this node's messages is due (the plant skips the node until then)."""
         self.boot_t_s = 0.0
         self.rebooted = False
-        self.silent_until_s: float | None = None
-        """While set (and in the future), the node sends nothing (dropout, or booting after a reboot)."""
+        self.silent_until_k: int | None = None
+        """While set (and not reached), the node sends nothing: it is booting after a reboot."""
         self.silent = False
-        self.frozen = False
+        """Set by a dropout fault: the node sends nothing."""
         self.noise_amplitude = 0.0
         self.spike_amplitude = 0.0
         self.rigctl_hb_last_s: float | None = None
@@ -120,7 +134,7 @@ class SimNode:
     def rigctl_alive(self, t_s: float) -> bool:
         """RIGCTL's heartbeat seen within the timeout. Never seen counts as lost: a node waits for a controller."""
         last = self.rigctl_hb_last_s
-        return last is not None and t_s - last <= self.ctx.sim.timing.heartbeat_timeout_s
+        return last is not None and t_s - last <= self.ctx.sim.timing.heartbeat_timeout_s + 1e-9
 
     def on_command(self, name: str, signals: Signals, t_s: float) -> None:
         """A frame addressed to this node (decoded). Default: nothing."""
@@ -143,39 +157,49 @@ class SimNode:
         errors = ERR_REBOOTED if self.rebooted else 0
         if not self.rigctl_alive(t_s):
             errors |= ERR_CMD_TIMEOUT
-        state = STATE_BOOT if self.rebooted and t_s - self.boot_t_s < _BOOT_STATE_S else STATE_OK
+        state = STATE_BOOT if self.rebooted and t_s - self.boot_t_s < BOOT_STATE_S else STATE_OK
         return state, errors
 
     def postprocess(self, tx: TxSchedule, values: Signals) -> None:
         """Last touch before saturation (an encoder wraps its count). Default: nothing."""
+
+    def refresh_frozen(self, tx: TxSchedule, values: Signals, t_s: float, truth: Any) -> None:
+        """Signals that keep changing while the value is frozen (an encoder's latch timestamp). Default: none."""
 
     def on_reboot(self, t_s: float) -> None:
         """Node-specific state lost on a reboot (encoder position, filters...)."""
 
     # ---- fault hooks ----------------------------------------------------------------------------------------
     def freeze(self) -> None:
-        self.frozen = True
+        """Keep sending (counter rolling) the values of the last frame of each data message."""
         for tx in self.tx:
             if tx.message.name != self.heartbeat_name and tx.last is not None:
                 tx.frozen = dict(tx.last)
 
     def unfreeze(self) -> None:
-        self.frozen = False
         for tx in self.tx:
             tx.frozen = None
 
-    def reboot(self, t_s: float, boot_time_s: float) -> None:
-        """Power cycle: silent for ``boot_time_s``, then counters, uptime and node state restart from zero."""
-        self.silent_until_s = t_s + boot_time_s
-        self.boot_t_s = t_s + boot_time_s
+    def reboot(self, k: int, boot_time_s: float) -> None:
+        """Power cycle at frame ``k``: silent for ``boot_time_s``, then counters, uptime, node state from zero."""
+        boot_k = k + max(1, round(boot_time_s / self.frame_s))
+        self.silent_until_k = boot_k
+        self.boot_t_s = boot_k * self.frame_s
         self.rebooted = True
         for tx in self.tx:
             tx.counter = 0
             tx.frozen = None
             tx.last = None
-            tx.next_due_s = self.boot_t_s + tx.period_s
-        self.next_due_s = min((tx.next_due_s for tx in self.tx), default=float("inf"))
+            tx.next_due_k = boot_k
+        self.next_due_k = boot_k
         self.on_reboot(self.boot_t_s)
+
+    def send_now(self, message_name: str, k: int) -> None:
+        """Make ``message_name`` due at frame ``k`` (an event-triggered send)."""
+        for tx in self.tx:
+            if tx.message.name == message_name:
+                tx.next_due_k = min(tx.next_due_k, k)
+        self.next_due_k = min(self.next_due_k, k)
 
     # ---- publishing -----------------------------------------------------------------------------------------
     def _heartbeat(self, t_s: float) -> Signals:
@@ -183,14 +207,15 @@ class SimNode:
         return {"State": state, "Errors": errors, "UptimeS": int(max(0.0, t_s - self.boot_t_s)) % 65536}
 
     def _finish(self, tx: TxSchedule, values: Signals) -> Signals:
-        """Apply noise/spike to the main signal and saturate every signal at its DBC limits."""
-        main = self.main_signal(tx.message.name)
-        if main is not None:
-            if self.noise_amplitude > 0.0:
-                values[main] += self.rng.gauss(0.0, self.noise_amplitude)
-            if self.spike_amplitude != 0.0:
-                values[main] += self.spike_amplitude
-                self.spike_amplitude = 0.0
+        """Apply noise/spike to the main signal and saturate the signals at their DBC limits."""
+        if self.noise_amplitude > 0.0 or self.spike_amplitude != 0.0:
+            main = self.main_signal(tx.message.name)
+            if main is not None:
+                if self.noise_amplitude > 0.0:
+                    values[main] += self.rng.gauss(0.0, self.noise_amplitude)
+                if self.spike_amplitude != 0.0:
+                    values[main] += self.spike_amplitude
+                    self.spike_amplitude = 0.0
         self.postprocess(tx, values)
         for name, lo, hi in tx.clamps:
             v = values[name]
@@ -200,30 +225,19 @@ class SimNode:
                 values[name] = hi
         return values
 
-    def collect_due(self, t_s: float, truth: Any, out: list[tuple[int, can.Message]]) -> None:
-        """Append (frame_id, frame) for each message due at ``t_s``; advance schedules and counters."""
-        eps = 1e-9
-        if self.next_due_s > t_s + eps:
+    def collect_due(self, k: int, truth: Any, out: list[tuple[int, can.Message]]) -> None:
+        """Append (frame_id, frame) for each message due at frame ``k``; advance schedules and counters."""
+        if self.next_due_k > k:
             return
-        try:
-            self._collect(t_s, truth, out, eps)
-        finally:
-            self.next_due_s = min(tx.next_due_s for tx in self.tx)
-
-    def _collect(self, t_s: float, truth: Any, out: list[tuple[int, can.Message]], eps: float) -> None:
-        if self.silent_until_s is not None:
-            if t_s < self.silent_until_s - eps:
-                for tx in self.tx:
-                    while tx.next_due_s <= t_s + eps:
-                        tx.next_due_s += tx.period_s
-                return
-            self.silent_until_s = None
+        t_s = k * self.frame_s
+        booting = self.silent_until_k is not None and k < self.silent_until_k
+        if not booting:
+            self.silent_until_k = None
         for tx in self.tx:
-            if tx.next_due_s > t_s + eps:
+            if tx.next_due_k > k:
                 continue
-            while tx.next_due_s <= t_s + eps:
-                tx.next_due_s += tx.period_s
-            if self.silent:
+            tx.next_due_k = k + tx.period_k
+            if booting or self.silent:
                 continue
             if tx.message.name == self.heartbeat_name:
                 values = self._heartbeat(t_s)
@@ -232,12 +246,11 @@ class SimNode:
                 self.refresh_frozen(tx, values, t_s, truth)
                 self.postprocess(tx, values)
             else:
-                values = self.signals(tx, t_s, truth)
-                tx.last = dict(values)
-                values = self._finish(tx, values)
+                values = self._finish(tx, self.signals(tx, t_s, truth))
+                tx.last = values  # what was sent last: a frozen sensor repeats it (signals() builds a new dict)
             values[COUNTER_SIGNAL] = tx.counter
             tx.counter = tx.counter + 1 if tx.counter < tx.counter_max else 0
-            data = tx.message.encode(values, scaling=True, padding=False, strict=False)
+            data = tx.message.encode(values, scaling=tx.scaled, padding=False, strict=False)
             out.append(
                 (
                     tx.message.frame_id,
@@ -251,6 +264,4 @@ class SimNode:
                     ),
                 )
             )
-
-    def refresh_frozen(self, tx: TxSchedule, values: Signals, t_s: float, truth: Any) -> None:
-        """Signals that keep changing while the value is frozen (an encoder's latch timestamp). Default: none."""
+        self.next_due_k = min(tx.next_due_k for tx in self.tx)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from rigctl.can.dbc import counts_per_rev
 from rigctl.sim.nodes.base import NodeContext, Signals, SimNode, TxSchedule
 
 _COUNT_MOD = 1 << 32
@@ -28,9 +29,7 @@ class EncoderNode(SimNode):
 
     def __init__(self, ctx: NodeContext) -> None:
         super().__init__(ctx)
-        msg = ctx.dbc.get_message_by_name(self.message_name)
-        attr = msg.dbc.attributes.get("EncCountsPerRev") if msg.dbc is not None else None
-        self.counts_per_rev = int(attr.value) if attr is not None else 65536
+        self.counts_per_rev = counts_per_rev(ctx.dbc, self.message_name)
         self.counts_per_rad = self.counts_per_rev / (2.0 * math.pi)
         self.count_origin = 0.0
         """Counts subtracted from the shaft's absolute count (set at a reboot: the count restarts at 0)."""

@@ -38,8 +38,9 @@ class SafetyNode(SimNode):
     def release(self) -> None:
         self.button_pressed = False
 
-    def update(self, t_s: float) -> bool:
-        """Evaluate the chain at ``t_s``; True while the e-stop is latched."""
+    def update(self, k: int, t_s: float) -> bool:
+        """Evaluate the chain at frame ``k`` (time ``t_s``); True while the e-stop is latched. A change is
+        published with the frame that ends this model step (``k + 1``)."""
         alive = self.rigctl_alive(t_s)
         if alive:
             self._armed = True
@@ -55,10 +56,7 @@ class SafetyNode(SimNode):
             self.latched = False
             self.src_button = self.src_rigctl = self.src_watchdog = False
         if self.latched != was:
-            for tx in self.tx:
-                if tx.message.name == "SAFETY_ESTOP":
-                    tx.next_due_s = t_s
-            self.next_due_s = t_s
+            self.send_now("SAFETY_ESTOP", k + 1)
         return self.latched
 
     def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:

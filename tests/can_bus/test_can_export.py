@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import can
+
 from rigctl.can.dbc import load_dbc
 from rigctl.can.export import CandumpExporter, decode_candump, export_candump
 from rigctl.can.faults import CAN_ERR_BUSOFF, make_error_frame

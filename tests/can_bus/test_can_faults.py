@@ -5,9 +5,9 @@ from __future__ import annotations
 import errno
 import itertools
 
+import can
 import pytest
 
-import can
 from rigctl.can.bus import consumed_frame_ids, filters_for, open_bus
 from rigctl.can.config import BusConfig
 from rigctl.can.dbc import load_dbc

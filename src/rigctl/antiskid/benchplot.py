@@ -1,0 +1,82 @@
+"""Presentation of bench results: the terminal tables (rich) and the PNG (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rigctl.antiskid.bench import LOCK_LIMIT_S, RATIO_AIM, RATIO_LIMIT, CellResult
+
+
+def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], plant: str) -> None:
+    """One row per cell, ratio / lock time / peak creepage / valve travel per controller; then a summary."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    table = Table(title=f"anti-skid bench ({plant} plant, demand 8 bar)")
+    for col in ("cell", "controller", "stop m", "ideal m", "ratio", "lock s", "ξmax %", "Σ|Δp| bar"):
+        table.add_column(col, justify="left" if col in ("cell", "controller") else "right")
+    last = None
+    for r in results:
+        style = "green" if r.passed else "red"
+        table.add_row(
+            r.cell if r.cell != last else "",
+            r.controller,
+            f"{r.s_stop_m:.2f}{'' if r.stopped else '*'}",
+            f"{r.ideal_s_m:.2f}",
+            f"[{style}]{r.ratio:.3f}[/{style}]",
+            f"{r.wheel_lock_s:.2f}",
+            f"{100 * r.max_creepage:.2f}",
+            f"{r.valve_travel_bar:.0f}",
+            end_section=False,
+        )
+        last = r.cell
+    console.print(table)
+    st = Table(title=f"summary (pass: ratio ≤ {RATIO_LIMIT} and lock ≤ {LOCK_LIMIT_S} s in every cell)")
+    for col in ("controller", "cells", "max ratio", "mean ratio", "max lock s", "passed", "verdict"):
+        st.add_column(col, justify="right")
+    for n, s in summary.items():
+        st.add_row(
+            n,
+            str(s["cells"]),
+            f"{s['max_ratio']:.3f}",
+            f"{s['mean_ratio']:.3f}",
+            f"{s['max_wheel_lock_s']:.2f}",
+            f"{s['cells_passed']}/{s['cells']}",
+            "[green]PASS[/green]" if s["pass"] else "[red]FAIL[/red]",
+        )
+    console.print(st)
+    console.print("* = did not stop within the brake time limit (distance at the limit)")
+
+
+def plot_bench(results: list[CellResult], path: str) -> None:
+    """Distance ratio (log scale) and wheel-lock time per cell, one marker series per controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(r.controller for r in results))
+    cells = list(dict.fromkeys(r.cell for r in results))
+    x = {c: i for i, c in enumerate(cells)}
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(max(10.0, 0.22 * len(cells) + 4), 8), sharex=True)
+    for n in names:
+        rs = [r for r in results if r.controller == n]
+        ax1.plot([x[r.cell] for r in rs], [r.ratio for r in rs], "o", label=n, markersize=4)
+        ax2.plot([x[r.cell] for r in rs], [r.wheel_lock_s for r in rs], "o", label=n, markersize=4)
+    ax1.axhline(RATIO_LIMIT, color="r", lw=0.8, ls="--", label=f"limit {RATIO_LIMIT}")
+    ax1.axhline(RATIO_AIM, color="g", lw=0.8, ls=":", label=f"aim {RATIO_AIM}")
+    ax1.set_yscale("log")
+    ax1.set_ylabel("stop / ideal distance")
+    ax1.legend(fontsize=8, ncol=3)
+    ax1.grid(True, which="both", alpha=0.3)
+    ax2.axhline(LOCK_LIMIT_S, color="r", lw=0.8, ls="--")
+    ax2.set_yscale("symlog", linthresh=0.1)
+    ax2.set_ylabel("wheel lock s")
+    ax2.set_xticks(range(len(cells)))
+    ax2.set_xticklabels(cells, rotation=90, fontsize=7)
+    ax2.grid(True, alpha=0.3)
+    fig.suptitle("anti-skid bench: demand 8 bar")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

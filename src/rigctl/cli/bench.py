@@ -1,0 +1,90 @@
+"""``rigctl bench antiskid``: every anti-skid controller over the bench matrix, against the ideal stop.
+
+Prints a table (rich) to the terminal, or only JSON on stdout with ``--json``; ``--plot FILE`` writes a PNG.
+The acceptance verdict (``summary.<controller>.pass``) is data, not an exit code: exit codes keep their
+product meaning (0 done, 2 invalid input).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from rigctl.cli.exitcodes import EXIT_INVALID_INPUT
+
+DEFAULT_CONTROLLERS = "none,wsp,adhesion-wheelref,default"
+
+
+def add_parser(subparsers: Any) -> None:
+    p = subparsers.add_parser("bench", help="benches of the control software (anti-skid)")
+    sub = p.add_subparsers(dest="bench_command", metavar="BENCH")
+    a = sub.add_parser(
+        "antiskid",
+        help="anti-skid controllers over μ0 × V0 × axle load, drop and patch, demand 8 bar",
+        description="Stop distance against the ideal (oracle) stop, wheel-lock time, peak creepage and valve "
+        "activity for each controller and cell.",
+    )
+    a.add_argument("--controllers", default=DEFAULT_CONTROLLERS, help=f"comma-separated (default {DEFAULT_CONTROLLERS})")
+    a.add_argument("--json", action="store_true", help="print only JSON on stdout")
+    a.add_argument("--plot", metavar="FILE", help="write a PNG of ratio and lock time per cell")
+    a.add_argument("--quick", action="store_true", help="a 6-cell subset (dry/very low × 50/200 km/h, drop, patch)")
+    a.add_argument(
+        "--plant",
+        choices=("stack", "model"),
+        default="stack",
+        help="stack: full stack in lockstep on the simulated plant (default); model: the fast harness",
+    )
+    a.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPU count)")
+    a.set_defaults(func=run)
+    p.set_defaults(func=lambda args: _no_bench(p))
+
+
+def _no_bench(p: argparse.ArgumentParser) -> int:
+    p.print_help(sys.stderr)
+    return EXIT_INVALID_INPUT
+
+
+def run(args: argparse.Namespace) -> int:
+    from rigctl.antiskid import controller_names
+    from rigctl.antiskid.bench import bench_matrix, results_json, run_bench, stack_available
+
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    unknown = [n for n in names if n not in controller_names()]
+    if unknown or not names:
+        print(
+            f"rigctl bench antiskid: error: unknown controller(s) {', '.join(unknown) or '(none given)'} "
+            f"(one of: {', '.join(controller_names())})",
+            file=sys.stderr,
+        )
+        return EXIT_INVALID_INPUT
+    plant = args.plant
+    if plant == "stack" and not stack_available():
+        print("rigctl bench antiskid: full-stack runner not available; using --plant model", file=sys.stderr)
+        plant = "model"
+    cells = bench_matrix(quick=args.quick)
+    total = len(cells) * len(names)
+    done = [0]
+
+    def progress(r: Any) -> None:
+        done[0] += 1
+        print(
+            f"[{done[0]}/{total}] {r.cell:24s} {r.controller:18s} ratio {r.ratio:6.3f} lock {r.wheel_lock_s:5.2f}s",
+            file=sys.stderr,
+        )
+
+    results = run_bench(cells, names, plant=plant, jobs=args.jobs, progress=progress)
+    data = results_json(results, plant)
+    if args.plot:
+        from rigctl.antiskid.benchplot import plot_bench
+
+        plot_bench(results, args.plot)
+        data["plot"] = args.plot
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        from rigctl.antiskid.benchplot import print_tables
+
+        print_tables(results, data["summary"], plant)
+    return 0

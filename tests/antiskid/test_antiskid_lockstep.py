@@ -1,0 +1,47 @@
+"""Each controller on a few bench cells in lockstep on the full stack (simulated plant on the virtual bus).
+
+Assertions are on what the bench judges: stop distance against the oracle's ideal stop, and wheel-lock time
+(wheel below 10 % of the roller speed while the roller is above 0.5 m/s, as the run summary counts it).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from rigctl.antiskid.bench import BenchCell, run_cell
+
+DRY_50 = BenchCell("mu0.4 50km/h 12t", 50.0, 12.0, 0.4)
+WET_100 = BenchCell("mu0.2 100km/h 16t", 100.0, 16.0, 0.2)
+LOW_50 = BenchCell("mu0.07 50km/h 12t", 50.0, 12.0, 0.07)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cell", [DRY_50, WET_100, LOW_50], ids=lambda c: c.name)
+def test_default_brakes_near_the_ideal_without_locking(cell: BenchCell) -> None:
+    r = run_cell(cell, "default", plant="stack")
+    assert r.stopped
+    assert r.wheel_lock_s <= 0.1
+    assert r.ratio <= 1.10
+
+
+@pytest.mark.slow
+def test_adhesion_without_roller_signal_brakes_without_locking() -> None:
+    r = run_cell(WET_100, "adhesion-wheelref", plant="stack")
+    assert r.stopped and r.wheel_lock_s <= 0.1
+    assert r.ratio <= 1.20
+
+
+@pytest.mark.slow
+def test_wsp_prevents_lock_but_brakes_further_than_the_adhesion_seeker() -> None:
+    wsp = run_cell(DRY_50, "wsp", plant="stack")
+    best = run_cell(DRY_50, "default", plant="stack")
+    assert wsp.stopped and wsp.wheel_lock_s <= 0.1
+    assert wsp.ratio <= 1.6
+    assert best.s_stop_m < wsp.s_stop_m
+
+
+@pytest.mark.slow
+def test_no_antiskid_locks_the_wheel_at_low_adhesion() -> None:
+    r = run_cell(BenchCell("mu0.14 50km/h 12t", 50.0, 12.0, 0.14), "none", plant="stack")
+    assert r.wheel_lock_s > 1.0
+    assert r.ratio > 1.5

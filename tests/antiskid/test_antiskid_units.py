@@ -1,0 +1,214 @@
+"""Controller unit tests on synthetic state sequences and on a small closed-loop toy plant (no bus, no model)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from antiskid_toyplant import CTX, ToyPlant, run_closed_loop
+
+from rigctl.antiskid import controller_names, get_controller
+from rigctl.antiskid.common import LowPass, RecentPeak, ReferenceSpeed, ValveShaper, observed_adhesion_force_n
+from rigctl.antiskid.wsp import WheelSlideProtection, WspMode
+from rigctl.control.state import RigState
+from rigctl.errors import ConfigError
+
+
+def _state(t_s: float, v_ref: float, v_wheel: float, **kw: float) -> RigState:
+    base = dict(
+        t_s=t_s, dt_s=1e-3, wheel_speed_mps=v_wheel, roller_speed_mps=v_ref, wheel_accel_mps2=0.0,
+        roller_accel_mps2=0.0, creepage=(v_ref - v_wheel) / v_ref, slide_velocity_mps=v_ref - v_wheel,
+        brake_force_n=300.0, brake_torque_nm=21.75, pressure_bar=4.0, pressure_cmd_bar=4.0,
+        adhesion_force_n=230.0, distance_m=0.0, valid=True,
+    )
+    base.update(kw)
+    return RigState(**base)  # type: ignore[arg-type]
+
+
+def test_registry_names_and_unknown_name() -> None:
+    names = controller_names()
+    assert {"none", "wsp", "adhesion", "adhesion-wheelref", "default"} <= set(names)
+    for n in names:
+        c = get_controller(n)
+        c.reset(CTX)
+        assert c.update(_state(0.0, 10.0, 10.0), 3.0).pressure_cmd_bar >= 0.0
+    with pytest.raises(ConfigError, match="unknown anti-skid controller 'nope'"):
+        get_controller("nope")
+
+
+def test_none_passes_the_demand() -> None:
+    c = get_controller("none")
+    c.reset(CTX)
+    out = c.update(_state(0.0, 10.0, 2.0), 8.0)
+    assert out.pressure_cmd_bar == 8.0 and not out.active
+
+
+def test_lowpass_first_order_step() -> None:
+    f = LowPass(0.01)
+    f.update(0.0, 1e-3)
+    for _ in range(10):
+        y = f.update(1.0, 1e-3)
+    assert y == pytest.approx(1.0 - math.exp(-1.0), rel=1e-9)
+
+
+def test_observer_recovers_a_known_force() -> None:
+    """F = T/r + (J_w/r²)·a: a wheel decelerating at 20 m/s² under 30 Nm transmits less than T/r."""
+    f_true = 150.0
+    a_w = -20.0
+    m_w = CTX.wheel_inertia_kgm2 / CTX.wheel_radius_m**2
+    torque = (f_true - m_w * a_w) * CTX.wheel_radius_m
+    st = _state(0.0, 10.0, 9.0, brake_torque_nm=torque, wheel_accel_mps2=a_w)
+    assert observed_adhesion_force_n(CTX, st) == pytest.approx(f_true, rel=1e-12)
+
+
+def test_recent_peak_takes_first_point_on_the_plateau() -> None:
+    rp = RecentPeak(1.0)
+    for k, (f, xi) in enumerate([(100, 0.001), (198, 0.002), (200, 0.003), (150, 0.01)]):
+        rp.push(k * 0.01, f, xi)
+    f_max, xi = rp.peak_since(0.0)
+    assert f_max == 200 and xi == 0.002
+    assert math.isnan(rp.peak_since(1.0)[0])
+
+
+@pytest.mark.parametrize("wanted", [0.2, 0.45, 0.8])
+def test_valve_shaper_modulates_vent_and_one_bar_to_the_mean(wanted: float) -> None:
+    vs = ValveShaper()
+    cmds = np.array([vs.command(wanted, 1e-3) for _ in range(2000)])
+    assert set(np.unique(cmds)) <= {0.0, 1.0}
+    assert cmds[500:].mean() == pytest.approx(wanted, abs=0.03)
+    # a first-order caliper (50 ms) driven by the pulses sits at the wanted pressure with small ripple
+    p = 0.0
+    ps = []
+    for c in cmds:
+        p += (c - p) * (1 - math.exp(-1e-3 / 0.05))
+        ps.append(p)
+    tail = np.array(ps[1000:])
+    assert tail.mean() == pytest.approx(wanted, abs=0.03)
+    assert tail.max() - tail.min() < 0.12
+
+
+def test_valve_shaper_regulated_range_and_vent() -> None:
+    vs = ValveShaper()
+    assert vs.command(3.5, 1e-3) == 3.5
+    assert vs.command(9.0, 1e-3) == 8.0
+    assert vs.command(0.01, 1e-3) == 0.0
+    assert vs.command(float("nan"), 1e-3) == 0.0
+
+
+def test_wheel_reference_speed_does_not_follow_a_sliding_wheel() -> None:
+    ref = ReferenceSpeed(source="wheel", mass_kg=96.0)
+    v = 10.0
+    for k in range(200):  # rolling, vehicle decelerating 3 m/s² (F/M = 288 N / 96 kg)
+        v -= 3.0e-3
+        out = ref.update(_state(k * 1e-3, v, v, roller_speed_mps=v), 288.0)
+    assert out == pytest.approx(v, abs=1e-9)
+    v_w = v
+    for k in range(100):  # the wheel falls away at 40 m/s² while the vehicle keeps 3 m/s²
+        v -= 3.0e-3
+        v_w -= 40e-3
+        out = ref.update(_state(0.2 + k * 1e-3, v, v_w, roller_speed_mps=v), 288.0)
+    assert v_w < out and abs(out - v) < 0.06
+
+
+def _slip_ramp(ctrl: WheelSlideProtection, slips: list[float], v_ref: float = 10.0) -> list[tuple[int, float]]:
+    ctrl.reset(CTX)
+    modes = []
+    for k, slip in enumerate(slips):
+        st = _state(k * 1e-3, v_ref, v_ref * (1 - slip))
+        out = ctrl.update(st, 8.0)
+        modes.append((int(ctrl.mode), out.pressure_cmd_bar))
+    return modes
+
+
+def test_wsp_holds_then_dumps_on_a_slip_ramp_then_reapplies_with_hysteresis() -> None:
+    ctrl = WheelSlideProtection()
+    p = ctrl.params
+    up = list(np.linspace(0.0, 0.06, 600))  # slip ramps 0 → 6 % in 0.6 s
+    down = list(np.linspace(0.06, 0.0, 300)) + [0.0] * 400
+    modes = _slip_ramp(ctrl, up + down)
+    v_ref = 10.0
+    first_hold = next(k for k, (m, _) in enumerate(modes) if m == WspMode.HOLD)
+    first_dump = next(k for k, (m, _) in enumerate(modes) if m == WspMode.DUMP)
+    hold_at = max(p.hold_dv_min_mps, p.hold_slip * v_ref) / v_ref
+    dump_at = max(p.dump_dv_min_mps, p.dump_slip * v_ref) / v_ref
+    assert up[first_hold] >= hold_at - 1e-4 and up[first_hold - 1] < hold_at + 1e-4
+    assert up[first_dump] >= dump_at - 1e-4 and up[first_dump - 1] < dump_at + 1e-4
+    assert modes[first_dump][1] == 0.0
+    # no re-application while the slip is still above the hold threshold on the way down
+    slips = up + down
+    for k in range(first_dump, len(modes)):
+        if modes[k][0] == WspMode.APPLY:
+            assert slips[k] < p.release_fraction * hold_at + 1e-9
+            break
+    else:
+        pytest.fail("never re-applied")
+    # re-application is gradual: the command rises by at most the re-apply rate per cycle
+    k_apply = k
+    cmds = [c for _, c in modes[k_apply:]]
+    steps = np.diff(cmds)
+    assert steps.max() <= p.reapply_rate_bar_s * 1e-3 + 1e-9 or cmds[-1] == 8.0
+
+
+def test_wsp_release_time_limit_reapplies_even_if_slip_persists() -> None:
+    ctrl = WheelSlideProtection()
+    modes = _slip_ramp(ctrl, [0.2] * 3000)
+    limit = round(ctrl.params.max_release_s / 1e-3)
+    assert all(m != WspMode.APPLY for m, _ in modes[5:limit - 5])
+    assert any(m == WspMode.APPLY and c > 0 for m, c in modes[limit:limit + 10])
+
+
+def test_adhesion_trips_on_a_slide_and_learns_the_peak() -> None:
+    """A slide after the force peaked at 300 N: dump, and the target set just below the observed peak."""
+    c = get_controller("adhesion")
+    c.reset(CTX)
+    v = 10.0
+    m_w = CTX.wheel_inertia_kgm2 / CTX.wheel_radius_m**2
+    out = None
+    for k in range(400):
+        t = k * 1e-3
+        if k < 300:
+            f, slide, acc = 300.0 * k / 300, 0.01 * k / 300, 0.0
+        else:
+            f, slide, acc = 250.0, 0.01 + 2.0 * (k - 300) * 1e-3, -2.0
+        torque = (f - m_w * acc) * CTX.wheel_radius_m
+        st = _state(t, v, v - slide, brake_torque_nm=torque, wheel_accel_mps2=acc, pressure_bar=4.0)
+        out = c.update(st, 8.0)
+        if out.internals["mode"] == 2:
+            break
+    assert out is not None and out.pressure_cmd_bar == 0.0
+    assert out.internals["force_target_n"] == pytest.approx(0.95 * 300.0, rel=0.03)
+
+
+@pytest.mark.parametrize("mu0", [0.4, 0.2])
+def test_adhesion_converges_on_the_peak_of_a_synthetic_curve(mu0: float) -> None:
+    plant = ToyPlant(mu0=mu0)
+    peak = plant.peak_force_n()
+    tr = run_closed_loop(get_controller("adhesion"), plant, 4.0, 8.0)
+    f = np.array(tr.force_n[1000:])
+    # the toy's peak is sharper than the rig model's (stiffer contact): 85 % of it on average, where no
+    # anti-skid transmits ~3 % (locked) and the service WSP ~55 %
+    assert f.mean() > 0.85 * peak
+    assert min(tr.wheel_mps) > 0.5 * plant.speed_mps  # never near a lock
+
+
+def test_adhesion_modulates_vent_and_one_bar_where_the_optimum_is_below_one_bar() -> None:
+    plant = ToyPlant(mu0=0.07, torque_per_bar_nm=9.3)  # a stronger caliper: 1 bar is too much here
+    peak = plant.peak_force_n()
+    # the optimum needs less torque than 1 bar gives
+    assert peak * 0.092 < plant.torque_per_bar_nm
+    tr = run_closed_loop(get_controller("adhesion"), plant, 4.0, 8.0)
+    cmds = np.array(tr.cmd_bar[1000:])
+    assert set(np.unique(cmds)) <= {0.0, 1.0}
+    assert 0.2 < cmds.mean() < 0.9
+    assert np.mean(tr.force_n[1000:]) > 0.9 * peak
+    assert min(tr.wheel_mps) > 0.5 * plant.speed_mps
+
+
+def test_invalid_state_holds_the_last_command() -> None:
+    c = get_controller("adhesion")
+    c.reset(CTX)
+    c.update(_state(0.0, 10.0, 10.0, pressure_bar=0.0), 3.0)
+    out = c.update(replace(_state(1e-3, 10.0, 10.0), valid=False), 3.0)
+    assert out.pressure_cmd_bar == 3.0

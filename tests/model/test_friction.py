@@ -1,0 +1,103 @@
+"""Friction laws against hand-computed values (eqs. 7, 9–11), scaling, evenness, derivatives, names."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rigctl.errors import ConfigError
+from rigctl.model.friction import (
+    DEFAULT_VELOCITY_SCALE_MPS,
+    FINGBERG_VELOCITY_SCALE_MPS,
+    LAW_NAMES,
+    FrictionLaw,
+    make_law,
+)
+
+# (law, u = |v|/scale, hand value of mu/mu0)
+HAND = [
+    ("constant", 3.0, 1.0),
+    ("kraft", 0.0, 1.0),
+    ("kraft", 1.0, 1.0 - 0.5 * math.exp(-0.138) - 0.5 * math.exp(-6.9)),  # 0.563950...
+    ("kraft", 10.0, 1.0 - 0.5 * 0.98629529 - 0.5 * 0.50157607),
+    ("fingberg", 0.0, 1.0),
+    ("fingberg", 1.0, 50 / 101 + 0.1 / 1.2),  # 0.578383
+    ("fingberg", 10.0, 0.25 + 0.1 / 10.2),
+    ("fingberg_printed", 0.0, 0.0),
+    ("fingberg_printed", 1.0, 50 / 101 - 0.1 / 1.2),  # 0.411716
+    ("periard", 10.0, 1 / 1.3),
+    ("galton", 10.0, 1.18 / 1.97),
+]
+
+
+@pytest.mark.parametrize(("name", "u", "expected"), HAND)
+def test_law_matches_hand_value(name: str, u: float, expected: float) -> None:
+    law = make_law(name, 0.4, velocity_scale_mps=0.5)
+    assert law.mu(u * 0.5) == pytest.approx(0.4 * expected, rel=1e-7)
+    assert law.mu(-u * 0.5) == pytest.approx(0.4 * expected, rel=1e-7)  # even in v
+
+
+def test_hand_values_spot_check_numbers() -> None:
+    # the literals, so a wrong formula in both places cannot hide
+    assert make_law("kraft", 1.0, 1.0).mu(1.0) == pytest.approx(0.56395, abs=1e-5)
+    assert make_law("fingberg", 1.0, 1.0).mu(1.0) == pytest.approx(0.578383, abs=1e-6)
+    assert make_law("fingberg_printed", 1.0, 1.0).mu(1.0) == pytest.approx(0.411716, abs=1e-6)
+    assert make_law("galton", 1.0, 1.0).mu(1e6) == pytest.approx(0.018 / 0.097, rel=1e-3)
+
+
+def test_printed_fingberg_cannot_give_the_tables() -> None:
+    """NOTES: the printed eq. 9 gives μ(0) = 0 and never exceeds 0.435·μ0."""
+    u = np.linspace(0.0, 50.0, 20001)
+    f = make_law("fingberg_printed", 1.0, 1.0).mu(u)
+    assert f[0] == 0.0
+    assert 0.43 < float(np.max(f)) < 0.436
+
+
+def test_vectorised_equals_scalar() -> None:
+    v = np.linspace(-5.0, 5.0, 41)
+    for name in LAW_NAMES:
+        law = make_law(name, 0.3)
+        arr = law.mu(v)
+        assert isinstance(arr, np.ndarray)
+        assert np.allclose(arr, [law.mu_scalar(float(x)) for x in v], rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("name", LAW_NAMES)
+def test_derivative_matches_finite_difference(name: str) -> None:
+    law = make_law(name, 0.4)
+    for v in (0.003, 0.05, 0.4, 3.0, -0.2):
+        h = 1e-7
+        fd = (law.mu_scalar(v + h) - law.mu_scalar(v - h)) / (2 * h)
+        assert law.dmu_dv_scalar(v) == pytest.approx(fd, rel=1e-4, abs=1e-9)
+
+
+def test_default_scales() -> None:
+    assert DEFAULT_VELOCITY_SCALE_MPS == pytest.approx(1 / math.sqrt(5))
+    assert make_law("periard", 0.4).velocity_scale_mps == pytest.approx(DEFAULT_VELOCITY_SCALE_MPS)
+    assert make_law("fingberg", 0.4).velocity_scale_mps == FINGBERG_VELOCITY_SCALE_MPS
+    assert FrictionLaw("fingberg", 0.4).velocity_scale_mps == FINGBERG_VELOCITY_SCALE_MPS
+    # the scale stretches the velocity axis
+    a, b = make_law("periard", 0.4, 1.0), make_law("periard", 0.4, 2.0)
+    assert a.mu(1.0) == pytest.approx(b.mu(2.0))
+
+
+def test_fingberg_default_falls_like_the_tables_need() -> None:
+    """NOTES: the tables need μ to fall ≈ 3.5–4 % of μ0 per cm/s near zero sliding; our default ≈ 3.8 %."""
+    law = make_law("fingberg", 1.0)
+    drop_per_cm_s = 1.0 - law.mu(0.01)
+    assert 0.03 < drop_per_cm_s < 0.045
+
+
+def test_unknown_name_lists_valid_names() -> None:
+    with pytest.raises(ConfigError, match="unknown name.*constant, kraft, fingberg, periard, galton"):
+        make_law("coulomb", 0.4)
+    with pytest.raises(ConfigError, match="mu0"):
+        make_law("constant", -0.1)
+    with pytest.raises(ConfigError, match="velocity_scale"):
+        make_law("constant", 0.4, 0.0)
+
+
+def test_names_are_case_insensitive() -> None:
+    assert make_law(" Fingberg ", 0.4).name == "fingberg"

@@ -1,0 +1,33 @@
+"""Jaschinski 1:5 similitude against the paper's numbers (NOTES: 12 t → 96 kg, 100 km/h → 12.42 m/s)."""
+
+from __future__ import annotations
+
+import pytest
+
+from rigctl.model import similitude as sim
+
+
+@pytest.mark.parametrize(("kmh", "mps"), [(50, 6.21), (100, 12.42), (150, 18.63)])
+def test_speed(kmh: float, mps: float) -> None:
+    assert sim.kmh_to_rig_mps(kmh) == pytest.approx(mps, abs=0.005)
+    assert sim.rig_mps_to_kmh(sim.kmh_to_rig_mps(kmh)) == pytest.approx(kmh)
+
+
+@pytest.mark.parametrize(("t", "kg"), [(12, 96), (16, 128), (22.5, 180), (25, 200)])
+def test_mass(t: float, kg: float) -> None:
+    assert sim.axle_load_t_to_rig_kg(t) == pytest.approx(kg)
+    assert sim.rig_kg_to_axle_load_t(kg) == pytest.approx(t)
+
+
+def test_derived_factors() -> None:
+    assert sim.TIME_FACTOR == pytest.approx(5**-0.5)
+    assert sim.ACCELERATION_FACTOR == 1.0
+    assert sim.FORCE_FACTOR == pytest.approx(1 / 125)
+    assert sim.TORQUE_FACTOR == pytest.approx(1 / 625)
+    assert sim.INERTIA_FACTOR == pytest.approx(1 / 3125)
+    # acceleration = speed / time is preserved
+    assert sim.SPEED_FACTOR / sim.TIME_FACTOR == pytest.approx(1.0)
+    assert sim.rig_to_full_time_s(sim.full_to_rig_time_s(10.0)) == pytest.approx(10.0)
+    assert sim.full_to_rig_distance_m(500.0) == pytest.approx(100.0)
+    assert sim.rig_to_full_force_n(1.0) == pytest.approx(125.0)
+    assert sim.full_to_rig_torque_nm(625.0) == pytest.approx(1.0)

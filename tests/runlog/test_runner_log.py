@@ -1,0 +1,136 @@
+"""The run log of real manoeuvres on the simulated plant (the issue's acceptance tests).
+
+A lockstep run's MCAP has every topic with schemas; every /can/frames message decodes with drivers/rig.dbc;
+`rigctl report` equals the run summary; `identify` recovers the law and μ0 of the plant from a sliding run;
+a SIGKILLed realtime run's file is read by `rigctl report`.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import cantools
+import jsonschema
+import pytest
+from mcap.reader import make_reader
+
+from rigctl.analysis.identify import identify_runs
+from rigctl.paths import configs_dir, dbc_path
+from rigctl.runlog.reader import read_run
+
+pytestmark = pytest.mark.slow
+MANOEUVRE = "paper-50kmh-12t.yaml"
+
+
+def lockstep_run(log_dir: Path, scenario: dict[str, Any] | None = None, controller: str | None = None) -> Any:
+    from rigctl.config import load_rig_config, validate_data
+    from rigctl.control.manoeuvre import load_manoeuvre
+    from rigctl.control.runner import RunOptions, run_manoeuvre
+    from rigctl.sim.scenario import Scenario
+
+    sc = validate_data(Scenario, scenario, "test scenario") if scenario else None
+    opts = RunOptions(clock="lockstep", log_dir=log_dir, seed=1, scenario=sc, controller=controller)
+    return run_manoeuvre(load_manoeuvre(configs_dir() / "manoeuvres" / MANOEUVRE), load_rig_config(), opts)
+
+
+@pytest.fixture(scope="module")
+def dry_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    return lockstep_run(tmp_path_factory.mktemp("dry"))
+
+
+def test_every_topic_is_there_with_a_schema(dry_run: Any) -> None:
+    path = dry_run.log_path
+    checked: dict[str, int] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        topics = {ch.topic for ch in summary.channels.values()}
+        assert {"/can/frames", "/rig/state", "/sim/truth", "/events"} <= topics
+        assert any(t.startswith("/control/") for t in topics)
+        for schema, channel, message in reader.iter_messages():
+            assert schema is not None and schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            if checked.get(channel.topic, 0) < 20:
+                jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+                checked[channel.topic] = checked.get(channel.topic, 0) + 1
+        names = {rec.name for rec in reader.iter_metadata()}
+    assert {"manoeuvre", "rig_config", "scenario", "calibration", "summary"} <= names
+    state = read_run(path).state
+    for field in ("t_s", "phase", "roller_speed_mps", "wheel_speed_mps", "creepage", "distance_m",
+                  "brake_force_n", "pressure_cmd_bar", "pressure_bar", "antiskid_active"):
+        assert field in state
+
+
+def test_every_can_frame_decodes_with_the_dbc(dry_run: Any) -> None:
+    db = cantools.database.load_file(str(dbc_path()))
+    frames = read_run(dry_run.log_path).frames
+    assert len(frames) > 1000
+    assert set(frames.direction) == {"rx", "tx"}
+    for arb_id, data in zip(frames.arbitration_id, frames.data, strict=True):
+        db.decode_message(int(arb_id), data)
+
+
+def test_report_equals_the_run_summary(dry_run: Any, cli: Callable[[list[str]], int],
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli(["report", str(dry_run.log_path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    expected = json.loads(json.dumps({k: v for k, v in dry_run.summary.items() if not isinstance(v, dict)}))
+    assert {k: report[k] for k in expected} == expected
+    assert 0.0 < report["adhesion_utilisation"] <= 1.0
+
+
+def test_identify_recovers_the_plants_law_from_a_sliding_run(tmp_path: Path) -> None:
+    # no anti-skid at low adhesion: the wheel locks and slides on the roller over the whole speed range
+    res = lockstep_run(tmp_path, {"friction_law": "galton", "mu0": 0.1}, controller="none")
+    assert res.summary["wheel_lock_s"] > 1.0
+    result = identify_runs([read_run(res.log_path)])
+    assert result.best == "galton"
+    assert result.fits[0].mu0 == pytest.approx(0.1, rel=0.03)
+    from rigctl.model.friction import make_law
+
+    assert result.fits[0].velocity_scale_mps == pytest.approx(make_law("galton", 0.1).velocity_scale_mps, rel=0.05)
+
+
+CHILD = """
+import sys
+from pathlib import Path
+from rigctl.config import load_rig_config
+from rigctl.control.manoeuvre import load_manoeuvre
+from rigctl.control.runner import RunOptions, run_manoeuvre
+run_manoeuvre(load_manoeuvre(sys.argv[1]), load_rig_config(), RunOptions(clock="realtime", log_dir=Path(sys.argv[2])))
+"""
+
+
+def test_sigkilled_realtime_run_is_read_by_report(tmp_path: Path, cli: Callable[[list[str]], int],
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    manoeuvre = configs_dir() / "manoeuvres" / MANOEUVRE
+    child = subprocess.Popen([sys.executable, "-c", CHILD, str(manoeuvre), str(tmp_path)],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    states = 0
+    give_up = time.monotonic() + 60.0  # a guard against a hung child, not a timing assertion
+    try:
+        while states < 500 and time.monotonic() < give_up and child.poll() is None:
+            time.sleep(0.1)
+            files = glob.glob(str(tmp_path / "*.mcap"))
+            if files:
+                states = len(read_run(files[0]).state.get("t_s", ()))
+    finally:
+        os.kill(child.pid, signal.SIGKILL)
+        child.wait(timeout=30)
+    assert child.returncode == -signal.SIGKILL
+    assert states >= 500
+    (path,) = glob.glob(str(tmp_path / "*.mcap"))
+    run = read_run(path)
+    assert run.truncated and len(run.state["t_s"]) >= states
+    assert cli(["report", path, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["log"] == path and report["overruns"] is None
