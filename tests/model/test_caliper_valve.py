@@ -91,4 +91,5 @@ def test_valve_stuck_and_live_retuning() -> None:
     v.stuck_bar = None
     v.dead_time_s = 0.005
     v.time_constant_s = 0.02
-    assert v.step(0.0) == pytest.approx(4.0)  # delayed command is still the old 4 bar target
+    # healthy again: the caliper vents from the stuck 4 bar with the new time constant
+    assert v.step(0.0) == pytest.approx(4.0 * math.exp(-1e-3 / 0.02))

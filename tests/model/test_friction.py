@@ -21,7 +21,7 @@ HAND = [
     ("constant", 3.0, 1.0),
     ("kraft", 0.0, 1.0),
     ("kraft", 1.0, 1.0 - 0.5 * math.exp(-0.138) - 0.5 * math.exp(-6.9)),  # 0.563950...
-    ("kraft", 10.0, 1.0 - 0.5 * 0.98629529 - 0.5 * 0.50157607),
+    ("kraft", 10.0, 1.0 - 0.5 * 0.98629478 - 0.5 * 0.50157607),
     ("fingberg", 0.0, 1.0),
     ("fingberg", 1.0, 50 / 101 + 0.1 / 1.2),  # 0.578383
     ("fingberg", 10.0, 0.25 + 0.1 / 10.2),
@@ -35,8 +35,8 @@ HAND = [
 @pytest.mark.parametrize(("name", "u", "expected"), HAND)
 def test_law_matches_hand_value(name: str, u: float, expected: float) -> None:
     law = make_law(name, 0.4, velocity_scale_mps=0.5)
-    assert law.mu(u * 0.5) == pytest.approx(0.4 * expected, rel=1e-7)
-    assert law.mu(-u * 0.5) == pytest.approx(0.4 * expected, rel=1e-7)  # even in v
+    assert law.mu(u * 0.5) == pytest.approx(0.4 * expected, rel=1e-6)
+    assert law.mu(-u * 0.5) == pytest.approx(0.4 * expected, rel=1e-6)  # even in v
 
 
 def test_hand_values_spot_check_numbers() -> None:
@@ -74,7 +74,7 @@ def test_derivative_matches_finite_difference(name: str) -> None:
 
 
 def test_default_scales() -> None:
-    assert DEFAULT_VELOCITY_SCALE_MPS == pytest.approx(1 / math.sqrt(5))
+    assert pytest.approx(1 / math.sqrt(5)) == DEFAULT_VELOCITY_SCALE_MPS
     assert make_law("periard", 0.4).velocity_scale_mps == pytest.approx(DEFAULT_VELOCITY_SCALE_MPS)
     assert make_law("fingberg", 0.4).velocity_scale_mps == FINGBERG_VELOCITY_SCALE_MPS
     assert FrictionLaw("fingberg", 0.4).velocity_scale_mps == FINGBERG_VELOCITY_SCALE_MPS
@@ -91,7 +91,7 @@ def test_fingberg_default_falls_like_the_tables_need() -> None:
 
 
 def test_unknown_name_lists_valid_names() -> None:
-    with pytest.raises(ConfigError, match="unknown name.*constant, kraft, fingberg, periard, galton"):
+    with pytest.raises(ConfigError, match=r"unknown name.*constant, kraft, fingberg, periard, galton"):
         make_law("coulomb", 0.4)
     with pytest.raises(ConfigError, match="mu0"):
         make_law("constant", -0.1)

@@ -20,13 +20,13 @@ def test_mass(t: float, kg: float) -> None:
 
 
 def test_derived_factors() -> None:
-    assert sim.TIME_FACTOR == pytest.approx(5**-0.5)
+    assert pytest.approx(5**-0.5) == sim.TIME_FACTOR
     assert sim.ACCELERATION_FACTOR == 1.0
-    assert sim.FORCE_FACTOR == pytest.approx(1 / 125)
-    assert sim.TORQUE_FACTOR == pytest.approx(1 / 625)
-    assert sim.INERTIA_FACTOR == pytest.approx(1 / 3125)
+    assert pytest.approx(1 / 125) == sim.FORCE_FACTOR
+    assert pytest.approx(1 / 625) == sim.TORQUE_FACTOR
+    assert pytest.approx(1 / 3125) == sim.INERTIA_FACTOR
     # acceleration = speed / time is preserved
-    assert sim.SPEED_FACTOR / sim.TIME_FACTOR == pytest.approx(1.0)
+    assert pytest.approx(1.0) == sim.SPEED_FACTOR / sim.TIME_FACTOR
     assert sim.rig_to_full_time_s(sim.full_to_rig_time_s(10.0)) == pytest.approx(10.0)
     assert sim.full_to_rig_distance_m(500.0) == pytest.approx(100.0)
     assert sim.rig_to_full_force_n(1.0) == pytest.approx(125.0)

@@ -7,12 +7,12 @@ import math
 import threading
 from pathlib import Path
 
+import can
 import jsonschema
 import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-import can
 from rigctl.runlog import schemas
 from rigctl.runlog.reader import read_run
 from rigctl.runlog.synthetic import SyntheticRun, write_log

@@ -3,6 +3,7 @@ their fail-safe when RIGCTL's heartbeat is lost."""
 
 from __future__ import annotations
 
+import itertools
 import statistics
 
 import pytest
@@ -67,9 +68,9 @@ def test_frozen_value_keeps_counter_rolling_with_a_stuck_count() -> None:
     assert len(frozen) == 500
     assert len({d["Count"] for d in frozen}) == 1
     stamps = [d["TimestampUs"] for d in frozen]
-    assert all((b - a) % (1 << 24) == 1000 for a, b in zip(stamps, stamps[1:], strict=False))
+    assert all((b - a) % (1 << 24) == 1000 for a, b in itertools.pairwise(stamps))
     counters = [d["Counter"] for d in frozen]
-    assert all((b - a) % 16 == 1 for a, b in zip(counters, counters[1:], strict=False))
+    assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(counters))
     after = [f.decode()["Count"] for f in window(run.stub.of("WHEEL_ENC"), t0 + 0.5, t0 + 0.6)]
     assert len(set(after)) > 50  # moving again
     roller = [f.decode()["Count"] for f in window(run.stub.of("ROLLER_ENC"), t0, t0 + 0.5)]
@@ -100,7 +101,7 @@ def test_spike_is_one_frame_off_by_its_amplitude() -> None:
     counts = [(f.t_s, f.decode()["Count"]) for f in window(run.stub.of("WHEEL_ENC"), BRAKE_AT_S + 0.9, BRAKE_AT_S + 1.1)]
     # Deviation of each count from the mean of its neighbours (smooth motion: a few counts at most).
     dev = [(counts[i][0], counts[i][1] - (counts[i - 1][1] + counts[i + 1][1]) / 2) for i in range(1, len(counts) - 1)]
-    spikes = [(t, d) for t, d in dev if abs(d) > 100]
+    spikes = [(t, d) for t, d in dev if abs(d) > 400]  # its neighbours see half of it
     assert len(spikes) == 1
     t, d = spikes[0]
     assert t == pytest.approx(BRAKE_AT_S + 1.0, abs=1.5e-3)
@@ -128,7 +129,8 @@ def test_stuck_valve_ignores_the_command_and_reports_tracking_fault() -> None:
     status = [f.decode() for f in window(run.stub.of("VALVE_STATUS"), 1.0, 2.0)]
     assert max(abs(s["Pressure"] - 3.0) for s in status) < 0.1
     faulted = [f.t_s for f in window(run.stub.of("VALVE_STATUS"), 1.0, 2.0) if f.decode()["FaultTracking"]]
-    assert faulted and 1.25 < faulted[0] < 1.45  # tracking timeout 0.3 s after the 6 bar demand
+    timeout = run.plant.rig.sim.valve.tracking_timeout_s
+    assert faulted and faulted[0] == pytest.approx(1.0 + timeout, abs=0.005)  # after the 6 bar demand
     healthy = run_scenario("dry", 2.0, pressure_bar=lambda t: 0.0 if t < BRAKE_AT_S else (3.0 if t < 1.0 else 6.0))
     late = [f.decode() for f in window(healthy.stub.of("VALVE_STATUS"), 1.5, 2.0)]
     assert min(s["Pressure"] for s in late) > 5.8 and not any(s["FaultTracking"] for s in late)
@@ -184,14 +186,15 @@ def test_lost_rigctl_heartbeat_sends_every_node_to_its_failsafe() -> None:
         run.run_until(1.0)
     finally:
         run.close()
-    # The last heartbeat is at 0.49 s; the timeout is 0.1 s.
+    # The last heartbeat is at 0.49 s.
+    lost_at = 0.49 + run.plant.rig.sim.timing.heartbeat_timeout_s + 0.002
     ok = [f.decode() for f in window(run.stub.of("VALVE_STATUS"), 0.3, 0.5)]
     assert not any(v["CmdTimeout"] or v["Vented"] for v in ok)
-    lost = [f.decode() for f in window(run.stub.of("VALVE_STATUS"), 0.6, 1.0)]
-    assert all(v["CmdTimeout"] and v["Vented"] for v in lost)
-    drive = [f.decode() for f in window(run.stub.of("DRIVE_STATUS"), 0.6, 1.0)]
-    assert all(d["CmdTimeout"] and not d["Enabled"] and d["Torque"] == 0 for d in drive)
-    estop = [f.decode() for f in window(run.stub.of("SAFETY_ESTOP"), 0.6, 1.0)]
-    assert all(e["EstopActive"] and e["SrcWatchdog"] for e in estop)
-    hb = [f.decode() for f in window(run.stub.of("HB_VALVE"), 0.6, 1.0)]
-    assert all(int(h["Errors"]) & 0x02 for h in hb)
+    lost = [f.decode() for f in window(run.stub.of("VALVE_STATUS"), lost_at, 1.0)]
+    assert lost and all(v["CmdTimeout"] and v["Vented"] for v in lost)
+    drive = [f.decode() for f in window(run.stub.of("DRIVE_STATUS"), lost_at + 0.01, 1.0)]
+    assert drive and all(d["CmdTimeout"] and not d["Enabled"] and d["Torque"] == 0 for d in drive)
+    estop = [f.decode() for f in window(run.stub.of("SAFETY_ESTOP"), lost_at, 1.0)]
+    assert estop and all(e["EstopActive"] and e["SrcWatchdog"] for e in estop)
+    hb = [f.decode() for f in window(run.stub.of("HB_VALVE"), lost_at, 1.0)]
+    assert hb and all(int(h["Errors"]) & 0x02 for h in hb)

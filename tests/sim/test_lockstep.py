@@ -3,16 +3,17 @@ every message on its DBC cycle time; ground truth beside, never on, the bus."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
+from sim_helpers import DB, start
 
 from rigctl.can.dbc import counts_per_rev, load_dbc
 from rigctl.config import load_rig_config
 from rigctl.model.friction import make_law
 from rigctl.model.offline import simulate_brake
 from rigctl.sim.scenario import Scenario, load_scenario
-from sim_helpers import DB, start
 
 BRAKE_AT_S = 0.1
 
@@ -63,10 +64,10 @@ def test_every_message_at_its_dbc_cycle_time() -> None:
         frames = run.stub.of(msg.name)
         expected = round(1.0 / (msg.cycle_time / 1000.0))
         assert len(frames) == expected, msg.name
-        gaps = {round(b.t_s - a.t_s, 9) for a, b in zip(frames, frames[1:], strict=False)}
+        gaps = {round(b.t_s - a.t_s, 9) for a, b in itertools.pairwise(frames)}
         assert gaps == {msg.cycle_time / 1000.0}, msg.name
         counters = [f.decode()["Counter"] for f in frames]
-        assert all((b - a) % 16 == 1 for a, b in zip(counters, counters[1:], strict=False)), msg.name
+        assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(counters)), msg.name
     # Nothing but DBC frames of the plant's nodes, and no truth on the bus.
     plant_ids = {m.frame_id for m in db.messages if "RIGCTL" not in m.senders}
     assert {f.frame_id for f in run.stub.frames} == plant_ids

@@ -41,8 +41,9 @@ def _fmt(v: float) -> str:
 
 def render(snap: dict[str, Any]) -> Group:
     t = Table(title=f"CAN bus — {snap['frames']} frames, load {100 * snap['bus_load']:.1f} % (worst-case stuffing)")
-    for col in ("ID", "message", "sender", "Hz", "expected", "frames", "ctr err", "errors", "age s", "last values"):
-        t.add_column(col, overflow="fold")
+    for col in ("ID", "message", "sender", "Hz", "expected", "frames", "ctr err", "errors", "age s"):
+        t.add_column(col, no_wrap=True)
+    t.add_column("last values", overflow="fold", min_width=20)
     for name, m in snap["messages"].items():
         bad = m["counter_errors"] or m["errors"] or m["stale"]
         style = "red" if bad else ("dim" if not m["frames"] else "")
@@ -105,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
             if args.json:
                 sys.stdout.write(json.dumps(snap, indent=2) + "\n")
             else:
-                Console().print(render(snap))
+                Console(width=None if sys.stdout.isatty() else 160).print(render(snap))
         else:
             with Live(render(monitor.snapshot(0.0)), console=Console(), refresh_per_second=8) as live:
                 try:

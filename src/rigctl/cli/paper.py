@@ -21,7 +21,7 @@ from rigctl.model.paper import PaperTable, reproduce
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "paper",
-        help="reproduce the paper's tables with the model (paper vs model, % error)",
+        help="reproduce the paper's tables with the model (paper vs model, %% error)",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -118,7 +118,7 @@ class ControlLoop:
         on_state: Sink | None = None,
         on_control: Callable[[int, str, dict[str, float]], None] | None = None,
         on_event: Callable[[int, str, str], None] | None = None,
-        safe_max_s: float = 60.0,
+        safe_max_s: float = 10.0,
     ) -> None:
         self.rig = rig
         self.m = manoeuvre
@@ -291,7 +291,7 @@ class ControlLoop:
 
         # watchdogs: the first cause trips the safe state in this very cycle
         if phase is not Phase.SAFE:
-            cause = self._abort or self.wd.always(r, lateness_s)
+            cause = self._abort or self.wd.always(r, t_s)
             if cause is None and phase not in (Phase.PREFLIGHT, Phase.DONE):
                 cause = self.wd.loop_late(lateness_s) or self.wd.armed(r, t_s)
             if cause is None and self.seq.fault is not None:

@@ -54,7 +54,8 @@ class RunOptions:
     seed: int | None = None
     controller: str | None = None
     """Override the manoeuvre's anti-skid controller (the bench uses it); "none" disables it."""
-    safe_max_s: float = 60.0
+    safe_max_s: float = 10.0
+    """After a trip, hold the safe state until the rig stops or this long, then end the run."""
     on_cycle: Callable[[ControlLoop], None] | None = None
     """Called from the loop thread after each cycle (cheap: the console only reads a snapshot)."""
     extra_metadata: dict[str, Any] = field(default_factory=dict)
@@ -187,6 +188,9 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         if not lockstep:
             _apply_stale_floor(hw, rig.safety.stale_floor_realtime_s)
         if log is not None:
+            from rigctl.runlog.writer import versions_metadata
+
+            log.metadata("versions", versions_metadata())
             log.metadata("manoeuvre", {k: str(v) for k, v in m.model_dump(mode="json").items()})
             log.metadata("rig_config", {"yaml": _json(rig.model_dump(mode="json"))})
             log.metadata("scenario", {"yaml": _json(_plain(scenario)) if scenario else "", "path": str(opts.scenario_path or "")})
@@ -242,7 +246,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
 
     summary = make_summary(res, loop, m, opts, v0_mps, mass_kg, log_path, controller)
     if log is not None:
-        log.summary({k: v for k, v in summary.items() if not isinstance(v, dict)})
+        log.summary(summary)
         log.close()
     return RunResult(summary=summary, exit_code=int(summary["exit_code"]), loop=res, log_path=log_path)
 

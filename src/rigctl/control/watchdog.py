@@ -40,7 +40,9 @@ class WatchdogParams:
     valve_dead_time_s: float = 0.015
     tracking_error_bar: float = 1.0
     tracking_time_s: float = 0.15
-    unknown_ids_per_cycle: int = 10
+    unknown_id_window_s: float = 0.1
+    unknown_id_max: int = 20
+    """More frames with IDs outside the contract than this within the window = a flood (a stray frame is not)."""
     tx_fail_cycles: int = 3
 
 
@@ -87,6 +89,7 @@ class Watchdog:
         self._force_last_n: float | None = None
         self._jumps: deque[bool] = deque(maxlen=p.burst_window)
         self._unknown = 0
+        self._unknown_hist: deque[tuple[float, int]] = deque()
         self._tx_full = 0
         self._tx_fail_run = 0
         self._cmd_hist: deque[tuple[float, float]] = deque()
@@ -117,7 +120,7 @@ class Watchdog:
         return self._p_expected
 
     # ------------------------------------------------------------------ checks
-    def always(self, r: RigReadings, lateness_s: float) -> str | None:
+    def always(self, r: RigReadings, t_s: float) -> str | None:
         """Checks that hold in every phase, pre-flight included."""
         if r.safety.estop:
             src = r.safety.sources
@@ -136,10 +139,18 @@ class Watchdog:
         self._tx_full = max(b.tx_buffer_full, b.tx_errors)
         if self._tx_fail_run >= self.p.tx_fail_cycles:
             return f"bus fault: transmit failing ({b.last_error or 'ENOBUFS'})"
-        unknown = b.unknown_ids - self._unknown
+        new = b.unknown_ids - self._unknown
         self._unknown = b.unknown_ids
-        if unknown >= self.p.unknown_ids_per_cycle:
-            return f"bus fault: unknown-ID flood ({unknown} frames in one cycle, last 0x{b.last_unknown_id or 0:03X})"
+        if new > 0:
+            self._unknown_hist.append((t_s, new))
+        while self._unknown_hist and self._unknown_hist[0][0] < t_s - self.p.unknown_id_window_s:
+            self._unknown_hist.popleft()
+        n_win = sum(n for _, n in self._unknown_hist)
+        if n_win > self.p.unknown_id_max:
+            return (
+                f"bus fault: unknown-ID flood ({n_win} frames in {self.p.unknown_id_window_s * 1e3:.0f} ms, "
+                f"last 0x{b.last_unknown_id or 0:03X})"
+            )
         return None
 
     def loop_late(self, lateness_s: float) -> str | None:

@@ -62,7 +62,8 @@ class RealtimeStepper:
         self._area = cp.piston_area_m2
         self._stop_speed = params.counting.stop_speed_mps
         self.law = law
-        self._adhesion = AdhesionTable(law, self.k.f11_n, self.k.normal_force_n, self.k.saturation_exponent)
+        self._tables: dict[FrictionLaw, AdhesionTable] = {}
+        self._adhesion = self._table(law)
         self._piston = PistonState()
         self._fn = 0.0
         self._t = 0.0
@@ -89,7 +90,17 @@ class RealtimeStepper:
         """Change adhesion mid-run (μ0 patches): takes effect from the next frame."""
         if law != self.law:
             self.law = law
-            self._adhesion = AdhesionTable(law, self.k.f11_n, self.k.normal_force_n, self.k.saturation_exponent)
+            self._adhesion = self._table(law)
+
+    def _table(self, law: FrictionLaw) -> AdhesionTable:
+        """The (lazy) adhesion table of ``law``, cached: scenarios switch between a few μ0 values."""
+        table = self._tables.get(law)
+        if table is None:
+            if len(self._tables) >= 64:
+                self._tables.pop(next(iter(self._tables)))
+            table = AdhesionTable(law, self.k.f11_n, self.k.normal_force_n, self.k.saturation_exponent)
+            self._tables[law] = table
+        return table
 
     @property
     def truth(self) -> PlantTruth:

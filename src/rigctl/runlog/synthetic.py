@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import can
+
 from rigctl.runlog.reader import STANDARD_GRAVITY_MPS2
 from rigctl.runlog.writer import RunLog
 

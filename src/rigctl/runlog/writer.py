@@ -38,6 +38,7 @@ from rigctl.runlog import schemas
 
 if TYPE_CHECKING:
     import can
+
     from rigctl.runlog.live import LiveView, RerunSpec
 
 DEFAULT_CHUNK_SIZE = 128 * 1024

@@ -15,6 +15,7 @@ import itertools
 import os
 import queue
 import time
+from typing import Any
 
 import can
 from can.interfaces.virtual import VirtualBus
@@ -24,7 +25,15 @@ _channel_counter = itertools.count(1)
 
 class LeanVirtualBus(VirtualBus):
     """A ``VirtualBus`` whose ``send`` copies messages shallowly and whose non-blocking receive skips the
-    queue's condition variable (see the module docstring)."""
+    queue's condition variable (see the module docstring).
+
+    ``single_thread=True`` (lockstep: the plant and rigctl take turns in one thread, nobody ever blocks in
+    ``recv``) lets :meth:`send_owned` append to the receivers' queues without their lock and notify.
+    """
+
+    def __init__(self, *args: Any, single_thread: bool = False, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.single_thread = single_thread
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         if timeout == 0.0:
@@ -36,6 +45,60 @@ class LeanVirtualBus(VirtualBus):
             except IndexError:
                 return None, False
         return super()._recv_internal(timeout)
+
+    def recv_nowait(self) -> can.Message | None:
+        """``recv(0)`` without BusABC's generic loop (timing, logging): the plant's per-frame drain."""
+        self._check_if_open()
+        q = self.queue.queue
+        while q:
+            try:
+                msg = q.popleft()
+            except IndexError:
+                return None
+            if self._filters is None or self._matches_filters(msg):
+                return msg
+        return None
+
+    def send_owned(self, msg: can.Message) -> None:
+        """Send a message the caller hands over and never touches again (the plant's fresh frames): the
+        first receiver gets ``msg`` itself, every further receiver a copy, as :meth:`send` gives."""
+        self._check_if_open()
+        first = True
+        for bus_queue in self.channel:
+            if bus_queue is self.queue and not self.receive_own_messages:
+                continue
+            if first:
+                first = False
+                out = msg
+                out.channel = self.channel_id
+                out.is_rx = bus_queue is not self.queue
+                if not self.preserve_timestamps:
+                    out.timestamp = time.time()
+                if self.single_thread:
+                    bus_queue.queue.append(out)
+                else:
+                    bus_queue.put(out)
+            else:
+                self._put_copy(bus_queue, msg, msg.timestamp)
+
+    def _put_copy(self, bus_queue: queue.Queue[can.Message], msg: can.Message, timestamp: float) -> None:
+        bus_queue.put(
+            can.Message(
+                timestamp=timestamp,
+                arbitration_id=msg.arbitration_id,
+                is_extended_id=msg.is_extended_id,
+                is_remote_frame=msg.is_remote_frame,
+                is_error_frame=msg.is_error_frame,
+                channel=self.channel_id,
+                dlc=msg.dlc,
+                data=bytearray(msg.data),
+                is_fd=msg.is_fd,
+                is_rx=bus_queue is not self.queue,
+                bitrate_switch=msg.bitrate_switch,
+                error_state_indicator=msg.error_state_indicator,
+                check=False,
+            )
+        )
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self._check_if_open()
@@ -72,9 +135,12 @@ def unique_channel(prefix: str = "rigctl-sim") -> str:
     return f"{prefix}-{os.getpid()}-{next(_channel_counter)}"
 
 
-def open_virtual_pair(channel: str | None = None) -> tuple[LeanVirtualBus, LeanVirtualBus]:
-    """Two ends of one in-process bus with preserved timestamps: (plant side, rigctl side)."""
+def open_virtual_pair(
+    channel: str | None = None, *, single_thread: bool = False
+) -> tuple[LeanVirtualBus, LeanVirtualBus]:
+    """Two ends of one in-process bus with preserved timestamps: (plant side, rigctl side).
+    ``single_thread``: both ends are driven from one thread (lockstep), see :class:`LeanVirtualBus`."""
     name = channel or unique_channel()
-    plant_bus = LeanVirtualBus(channel=name, preserve_timestamps=True)
-    rigctl_bus = LeanVirtualBus(channel=name, preserve_timestamps=True)
+    plant_bus = LeanVirtualBus(channel=name, preserve_timestamps=True, single_thread=single_thread)
+    rigctl_bus = LeanVirtualBus(channel=name, preserve_timestamps=True, single_thread=single_thread)
     return plant_bus, rigctl_bus

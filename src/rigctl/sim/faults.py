@@ -94,6 +94,15 @@ class FaultInjector:
             dur = None
         af.end_s = None if dur is None else af.start_s + dur
 
+    @property
+    def pending(self) -> bool:
+        """Some fault has not ended yet (the plant skips :meth:`update` otherwise)."""
+        return any(not af.ended for af in self.faults)
+
+    @property
+    def flooding(self) -> bool:
+        return any(af.fault.kind == "unknown_id_flood" and af.started and not af.ended for af in self.faults)
+
     def on_brake_applied(self, t_s: float) -> None:
         for af in self.faults:
             if af.fault.time_base == "brake" and af.start_s is None:
@@ -137,12 +146,13 @@ class FaultInjector:
             self._node(af).silent = True
         elif kind == "frozen_value":
             self._node(af).freeze()
-        elif kind == "noise_burst":
+        elif kind in ("noise_burst", "spike"):
             node = self._node(af)
-            node.noise_amplitude = f.amplitude if f.amplitude is not None else node.default_amplitude(kind)
-        elif kind == "spike":
-            node = self._node(af)
-            node.spike_amplitude = f.amplitude if f.amplitude is not None else node.default_amplitude(kind)
+            amplitude = f.amplitude if f.amplitude is not None else node.default_amplitude(kind)
+            if kind == "noise_burst":
+                node.noise_amplitude = amplitude * node.amplitude_scale
+            else:
+                node.spike_amplitude = amplitude * node.amplitude_scale
         elif kind == "counter_reset":
             self._node(af).reboot(self._k, f.duration_s if f.duration_s is not None else DEFAULT_REBOOT_S)
         elif kind == "stuck_valve":

@@ -12,6 +12,7 @@ as the CPU allows, frames stamped with simulated time: the same inputs and seed 
 
 from __future__ import annotations
 
+import operator
 import random
 import threading
 import time
@@ -29,7 +30,7 @@ from rigctl.drivers.calibration import load_calibration
 from rigctl.model.friction import FrictionLaw, make_law
 from rigctl.model.plant import PlantInputs, PlantTruth
 from rigctl.model.stepper import RealtimeStepper
-from rigctl.sim.bus import open_virtual_pair
+from rigctl.sim.bus import LeanVirtualBus, open_virtual_pair
 from rigctl.sim.faults import FaultEvent, FaultInjector
 from rigctl.sim.nodes import (
     AmplifierCalibration,
@@ -44,6 +45,8 @@ from rigctl.sim.nodes import (
 )
 from rigctl.sim.scenario import Scenario
 
+_DECODE_CACHE_SIZE = 4096
+_frame_id = operator.itemgetter(0)
 TruthSink = Callable[[PlantTruth, dict[str, Any]], None]
 RIGCTL = "RIGCTL"
 _UNKNOWN_ID_CANDIDATES = (0x050, 0x3F0, 0x555, 0x7E0)
@@ -140,6 +143,15 @@ class SimPlant:
         self._rt_clock: Clock | None = None
         self._jitter_rng = random.Random(f"{seed}:jitter")
         self._out: list[tuple[int, can.Message]] = []
+        self._decoded: dict[tuple[int, bytes], dict[str, float]] = {}
+        """Decoded command payloads: rigctl repeats the same few set-points (16 counter values each)."""
+        # The lean in-process bus offers a copy-free send of the plant's fresh frames and a cheap poll.
+        if isinstance(bus, LeanVirtualBus):
+            self._send: Callable[[can.Message], None] = bus.send_owned
+            self._poll: Callable[[], can.Message | None] = bus.recv_nowait
+        else:
+            self._send = bus.send
+            self._poll = lambda: bus.recv(0.0)
 
     # ---- public ---------------------------------------------------------------------------------------------
     @property
@@ -166,19 +178,23 @@ class SimPlant:
         schedule plus a half-normal jitter (``sim.timing.jitter_s``), stamped with ``time.time()`` as the
         kernel would. A frame that starts late is run at once (the physics keeps wall time) and counted."""
         self._realtime = True
-        # No spinning: in one process a spinning plant thread would hold the GIL the control loop needs.
-        rt = clock or RealtimeClock(spin_s=0.0)
+        rt = clock or RealtimeClock()
         self._rt_clock = rt
         t0 = rt.now_s() - self.t_s
         jitter = self.rig.sim.timing.jitter_s
         try:
             while not stop.is_set():
                 due = t0 + (self._k + 1) * self.frame_s
-                if rt.now_s() > due + self.frame_s:
+                now = rt.now_s()
+                if now > due + self.frame_s:
                     self.late_frames += 1
                 else:
                     extra = abs(self._jitter_rng.gauss(0.0, jitter)) if jitter > 0.0 else 0.0
-                    rt.sleep_until(due + extra)
+                    # Plain sleep, never the clock's spin: in one process a spinning plant thread would
+                    # hold the GIL the control loop needs (the OS wake-up latency is frame jitter too).
+                    remaining = due + extra - now
+                    if remaining > 0.0:
+                        time.sleep(remaining)
                 self._frame()
         finally:
             self._realtime = False
@@ -192,10 +208,10 @@ class SimPlant:
         return law
 
     def _drain(self, t_s: float) -> None:
-        recv = self.bus.recv
+        poll = self._poll
         rx = self._rx
         while True:
-            msg = recv(0.0)
+            msg = poll()
             if msg is None:
                 return
             entry = rx.get(msg.arbitration_id)
@@ -204,12 +220,19 @@ class SimPlant:
             message, consumers = entry
             if msg.dlc != message.length:
                 continue  # a real node drops a frame of the wrong length
-            try:
-                signals = message.decode(bytes(msg.data), decode_choices=False, scaling=True)
-            except Exception:  # cantools raises several error types on malformed data
-                continue
+            key = (msg.arbitration_id, bytes(msg.data))
+            values = self._decoded.get(key)
+            if values is None:
+                try:
+                    signals = message.decode(key[1], decode_choices=False, scaling=True)
+                except Exception:  # cantools raises several error types on malformed data
+                    continue
+                assert isinstance(signals, dict)
+                values = {k: float(v) for k, v in signals.items()}  # type: ignore[arg-type]
+                if len(self._decoded) >= _DECODE_CACHE_SIZE:
+                    self._decoded.clear()
+                self._decoded[key] = values
             self.commands_received += 1
-            values: dict[str, float] = {k: float(v) for k, v in signals.items()}  # type: ignore[arg-type]
             if msg.arbitration_id == self._hb_id:
                 for node in consumers:
                     node.on_rigctl_heartbeat(values, t_s)
@@ -246,18 +269,22 @@ class SimPlant:
             self.mu0 = mu0
             self.stepper.set_law(self._law(mu0))
         k = self._k
-        self.faults.update(k, t_s, truth.caliper_pressure_bar)
+        faults = self.faults
+        if faults.pending:
+            faults.update(k, t_s, truth.caliper_pressure_bar)
 
         out = self._out
         out.clear()
         for node in self.nodes:
             if node.next_due_k <= k:
                 node.collect_due(k, truth, out)
-        self.faults.flood_frames(t_s, out)
+        if faults.flooding:
+            faults.flood_frames(t_s, out)
         if out:
-            out.sort(key=lambda item: item[0])  # arbitration: lowest ID first (sort is stable)
+            if len(out) > 1:
+                out.sort(key=_frame_id)  # arbitration: lowest ID first (sort is stable)
             stamp = time.time() if self._realtime else None
-            send = self.bus.send
+            send = self._send
             for _, frame in out:
                 if stamp is not None:
                     frame.timestamp = stamp
@@ -295,7 +322,7 @@ def make_lockstep(
     """A plant on a fresh in-process ``virtual`` bus (unique channel, preserved timestamps) and a lockstep
     clock whose waits advance it. Returns (plant, clock, the bus rigctl uses). Shut both buses down after
     use: ``rigctl_bus.shutdown(); plant.bus.shutdown()``."""
-    plant_bus, rigctl_bus = open_virtual_pair(channel)
+    plant_bus, rigctl_bus = open_virtual_pair(channel, single_thread=True)
     plant = SimPlant(
         rig,
         scenario,

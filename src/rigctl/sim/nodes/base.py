@@ -18,6 +18,7 @@ import cantools.database
 
 from rigctl.errors import ConfigError
 from rigctl.sim.config import SimConfig
+from rigctl.sim.encode import FrameEncoder
 
 Signals = dict[str, float]
 
@@ -30,19 +31,22 @@ BOOT_STATE_S = 0.1
 """After a reboot a node reports State BOOT for this long (one heartbeat), then OK."""
 
 
-@dataclass
+@dataclass(slots=True)
 class TxSchedule:
     """One message a node sends: its DBC definition, its cycle in frames, when it is next due, its counter."""
 
     message: cantools.database.Message
     period_k: int
     next_due_k: int
+    encoder: FrameEncoder
     counter: int = 0
     counter_max: int = 15
     frozen: Signals | None = None
     last: Signals | None = None
-    scaled: bool = True
-    """False when every signal has scale 1 and offset 0: cantools can skip its scaling step."""
+    is_heartbeat: bool = False
+    frame_id: int = 0
+    extended: bool = False
+    length: int = 8
     clamps: list[tuple[str, float, float]] = field(default_factory=list)
     """(signal, min, max) of the multi-bit signals a node must saturate (bits and the counter cannot leave
     their range; signals a node wraps itself are left out)."""
@@ -105,10 +109,18 @@ class SimNode:
             counter_sig = next((s for s in message.signals if s.name == COUNTER_SIGNAL), None)
             cmax = int(counter_sig.maximum) if counter_sig is not None and counter_sig.maximum else 15
             pk = period_frames(message, self.frame_s)
-            scaled = any(sig.scale != 1 or sig.offset != 0 for sig in message.signals)
             self.tx.append(
                 TxSchedule(
-                    message, pk, pk, counter_max=cmax, scaled=scaled, clamps=signal_clamps(message, exclude)
+                    message,
+                    pk,
+                    pk,
+                    encoder=FrameEncoder(message),
+                    counter_max=cmax,
+                    is_heartbeat=message.name == self.heartbeat_name,
+                    frame_id=message.frame_id,
+                    extended=message.is_extended_frame,
+                    length=message.length,
+                    clamps=signal_clamps(message, exclude),
                 )
             )
         self.next_due_k = min((tx.next_due_k for tx in self.tx), default=1 << 62)
@@ -149,8 +161,12 @@ class SimNode:
         return None
 
     def default_amplitude(self, kind: str) -> float:
-        """Noise standard deviation / spike offset when the scenario does not give one."""
+        """Noise standard deviation / spike offset when the scenario does not give one (scenario units)."""
         return 0.0
+
+    amplitude_scale: float = 1.0
+    """Main-signal units per scenario ``amplitude`` unit (the force beam's amplitude is in N, its signal in
+    ADC counts)."""
 
     def state_and_errors(self, t_s: float) -> tuple[int, int]:
         """Heartbeat State and Errors bits."""
@@ -233,13 +249,19 @@ class SimNode:
         booting = self.silent_until_k is not None and k < self.silent_until_k
         if not booting:
             self.silent_until_k = None
+        mute = booting or self.silent
+        next_due = 1 << 62
         for tx in self.tx:
             if tx.next_due_k > k:
+                if tx.next_due_k < next_due:
+                    next_due = tx.next_due_k
                 continue
-            tx.next_due_k = k + tx.period_k
-            if booting or self.silent:
+            tx.next_due_k = due = k + tx.period_k
+            if due < next_due:
+                next_due = due
+            if mute:
                 continue
-            if tx.message.name == self.heartbeat_name:
+            if tx.is_heartbeat:
                 values = self._heartbeat(t_s)
             elif tx.frozen is not None:
                 values = dict(tx.frozen)
@@ -248,20 +270,20 @@ class SimNode:
             else:
                 values = self._finish(tx, self.signals(tx, t_s, truth))
                 tx.last = values  # what was sent last: a frozen sensor repeats it (signals() builds a new dict)
-            values[COUNTER_SIGNAL] = tx.counter
-            tx.counter = tx.counter + 1 if tx.counter < tx.counter_max else 0
-            data = tx.message.encode(values, scaling=tx.scaled, padding=False, strict=False)
+            c = tx.counter
+            values[COUNTER_SIGNAL] = c
+            tx.counter = c + 1 if c < tx.counter_max else 0
             out.append(
                 (
-                    tx.message.frame_id,
+                    tx.frame_id,
                     can.Message(
                         timestamp=t_s,
-                        arbitration_id=tx.message.frame_id,
-                        is_extended_id=tx.message.is_extended_frame,
-                        dlc=tx.message.length,
-                        data=data,
+                        arbitration_id=tx.frame_id,
+                        is_extended_id=tx.extended,
+                        dlc=tx.length,
+                        data=tx.encoder.encode(values),
                         check=False,
                     ),
                 )
             )
-        self.next_due_k = min(tx.next_due_k for tx in self.tx)
+        self.next_due_k = next_due

@@ -35,6 +35,7 @@ class ForceBeamNode(SimNode):
     def __init__(self, ctx: NodeContext, calibration: AmplifierCalibration | None = None) -> None:
         super().__init__(ctx)
         self.cal = calibration or AmplifierCalibration()
+        self.amplitude_scale = 1.0 / self.cal.span_n_per_count
         real = ctx.sim.force_beam
         self.noise_n = real.noise_n
         self.offset_n = real.offset_n
@@ -48,8 +49,7 @@ class ForceBeamNode(SimNode):
         return "RawCounts" if message_name == "FORCE_BEAM" else None
 
     def default_amplitude(self, kind: str) -> float:
-        # In counts of the main signal: 200 N rms burst, 2000 N spike at the calibrated span.
-        return (200.0 if kind == "noise_burst" else 2000.0) / self.cal.span_n_per_count
+        return 200.0 if kind == "noise_burst" else 2000.0
 
     def on_reboot(self, t_s: float) -> None:
         self.filtered_n = 0.0

@@ -1,0 +1,51 @@
+"""Every fault kind the simulated plant can inject ends in the safe state, with its cause reported, and the
+safe command leaves in the very cycle the cause is detected (the issue asks within 3 cycles)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from rigctl.control.manoeuvre import Manoeuvre
+from rigctl.control.runner import RunResult
+from rigctl.paths import sim_dir
+from rigctl.sim.scenario import load_scenario
+
+FAULT_SCENARIOS = sorted((sim_dir() / "scenarios").glob("fault-*.yaml"))
+
+EXPECTED_CAUSE = {
+    "sensor_dropout": ("stale",),
+    "counter_reset": ("stale", "implausible", "invalid"),
+    "frozen_value": ("frozen", "implausible"),
+    "noise_burst": ("implausible",),
+    "spike": ("implausible",),
+    "stuck_valve": ("valve",),
+    "slow_valve": ("valve",),
+    "unknown_id_flood": ("unknown-ID flood",),
+    "estop": ("e-stop",),
+}
+
+
+@pytest.mark.parametrize("path", FAULT_SCENARIOS, ids=[p.stem for p in FAULT_SCENARIOS])
+def test_fault_ends_in_safe_state(
+    path: object, run_lockstep: Callable[..., RunResult], manoeuvre: Callable[..., Manoeuvre]
+) -> None:
+    scenario = load_scenario(path)  # type: ignore[arg-type]
+    fault = scenario.faults[0]
+    res = run_lockstep(manoeuvre(antiskid={"enabled": True, "controller": "default"}), path)
+    s = res.summary
+    assert s["result"] == "fault" and s["exit_code"] == 1, s
+    assert s["phase"] == "safe"
+    assert any(word in s["cause"] for word in EXPECTED_CAUSE[fault.kind]), s["cause"]
+    loop = res.loop
+    assert loop.brake_start_s is not None and loop.trip_t_s is not None and loop.trip_cycle is not None
+    assert loop.trip_t_s >= loop.brake_start_s + fault.at_s - 1e-9, "tripped before the fault"
+    cols = {k: np.asarray(v) for k, v in loop.columns.items()}
+    k = loop.trip_cycle
+    assert cols["phase"][k] == "safe"
+    assert cols["phase"][k - 1] != "safe"
+    # the fail-safe command (default policy: apply 3 bar, torque off) from the trip cycle on
+    assert np.all(cols["pressure_cmd_bar"][k:] == 3.0)
+    assert any(e.level == "error" and s["cause"] in e.text for e in loop.events)

@@ -1,0 +1,112 @@
+"""Node behaviour beyond faults: drive spin-up and coast, valve range and fail-safe, encoder and force-beam
+readings against the truth, heartbeats."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from sim_helpers import DB, start
+
+from rigctl.can.dbc import counts_per_rev
+from rigctl.config import load_rig_config
+from rigctl.drivers.calibration import load_calibration
+from rigctl.sim.scenario import load_scenario
+
+
+def test_drive_spins_the_roller_up_within_its_torque_limit_then_coasts() -> None:
+    rig = load_rig_config()
+    target = 12.42
+    run = start(
+        load_scenario(),
+        rig=rig,
+        initial_speed_mps=0.0,
+        keep_truth=True,
+        drive=lambda t: (True, target, False) if t < 7.0 else (False, 0.0, True),
+    )
+    try:
+        run.run_until(7.5)
+    finally:
+        run.close()
+    status = [(f.t_s, f.decode()) for f in run.stub.of("DRIVE_STATUS")]
+    limit = rig.sim.drive.torque_limit_nm
+    assert max(abs(d["Torque"]) for _, d in status) <= limit + 0.01
+    # The set-point ramp (3 m/s² by default) sets the spin-up time: ~4.1 s to 12.42 m/s.
+    at_speed = next(t for t, d in status if d["AtSpeed"])
+    assert at_speed == pytest.approx(target / rig.sim.drive.ramp_mps2, abs=0.5)
+    settled = [d for t, d in status if 5.5 < t < 7.0]
+    assert all(abs(d["Speed"] - target) < 0.05 and d["Enabled"] for d in settled)
+    # The wheelset follows the roller through the contact (no slip to speak of while driving).
+    tr = next(x for x in run.truths if x.t_s >= 6.0)
+    assert tr.wheel_speed_mps == pytest.approx(tr.roller_speed_mps, rel=1e-3)
+    # Torque off: no torque, the roller coasts (only contact losses: slowly).
+    coast = [d for t, d in status if t > 7.02]
+    assert coast and all(d["Torque"] == 0 and d["TorqueOffActive"] and not d["Enabled"] for d in coast)
+    assert coast[-1]["Speed"] == pytest.approx(target, abs=0.1)
+
+
+def test_drive_ignores_enable_without_rigctl_heartbeat() -> None:
+    run = start(
+        load_scenario(),
+        initial_speed_mps=0.0,
+        drive=lambda t: (True, 5.0, False),
+        heartbeat=lambda t: False,
+    )
+    try:
+        run.run_until(0.5)
+    finally:
+        run.close()
+    status = [f.decode() for f in run.stub.of("DRIVE_STATUS")]
+    assert all(d["CmdTimeout"] and not d["Enabled"] and d["Speed"] == 0 for d in status)
+
+
+def test_valve_vents_below_one_bar_and_regulates_up_to_eight() -> None:
+    run = start(load_scenario(), keep_truth=True, pressure_bar=lambda t: 0.8 if t < 0.5 else 8.0)
+    try:
+        run.run_until(1.0)
+    finally:
+        run.close()
+    status = [(f.t_s, f.decode()) for f in run.stub.of("VALVE_STATUS")]
+    assert all(d["Vented"] and d["Pressure"] < 0.1 for t, d in status if t < 0.5)
+    assert all(not d["Vented"] for t, d in status if t > 0.51)
+    assert status[-1][1]["Pressure"] == pytest.approx(8.0, abs=0.05)
+    assert run.plant.brake_t_s == pytest.approx(0.5)  # 0.8 bar is a vent, not a brake application
+
+
+def test_encoders_and_force_beam_read_the_truth() -> None:
+    rig = load_rig_config()
+    run = start(load_scenario(), rig=rig, keep_truth=True, pressure_bar=lambda t: 3.0)
+    try:
+        run.run_until(1.0)
+    finally:
+        run.close()
+    truth = {round(t.t_s, 6): t for t in run.truths}
+    for name, angle in (("WHEEL_ENC", "wheel_angle_rad"), ("ROLLER_ENC", "roller_angle_rad")):
+        cpr = counts_per_rev(DB, name)
+        frames = run.stub.of(name)
+        first, last = frames[0], frames[-1]
+        dc = (last.decode()["Count"] - first.decode()["Count"]) % (1 << 32)
+        dt_us = (last.decode()["TimestampUs"] - first.decode()["TimestampUs"]) % (1 << 24)
+        true_angle = getattr(truth[round(last.t_s, 6)], angle) - getattr(truth[round(first.t_s, 6)], angle)
+        assert dc / cpr * 2 * math.pi == pytest.approx(true_angle, abs=3 * 2 * math.pi / cpr)
+        assert dt_us == round((last.t_s - first.t_s) * 1e6)
+    cal = load_calibration().force_beam
+    late = [f for f in run.stub.of("FORCE_BEAM") if f.t_s > 0.8]
+    readings = [(f.decode()["RawCounts"] - cal.offset_counts) * cal.span_n_per_count for f in late]
+    true_mean = sum(truth[round(f.t_s, 6)].brake_force_n for f in late) / len(late)
+    mean = sum(readings) / len(readings)
+    assert mean == pytest.approx(true_mean + rig.sim.force_beam.offset_n, abs=1.0)  # offset until tared
+    assert true_mean > 100.0
+
+
+def test_heartbeats_report_state_ok_and_uptime() -> None:
+    run = start(load_scenario())
+    try:
+        run.run_until(2.05)
+    finally:
+        run.close()
+    for node in ("WHEEL_ENC", "ROLLER_ENC", "FORCE_BEAM", "VALVE", "DRIVE", "SAFETY"):
+        hb = [f.decode() for f in run.stub.of(f"HB_{node}")]
+        assert len(hb) == 20
+        assert all(h["State"] == 1 for h in hb)
+        assert hb[-1]["UptimeS"] == 2
