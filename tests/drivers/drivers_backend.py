@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import can
+
 from rigctl.can.bus import open_bus
 from rigctl.can.config import BusConfig
 from rigctl.can.dbc import load_dbc

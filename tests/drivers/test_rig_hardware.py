@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 
+import can
 import pytest
 from drivers_backend import Backend
 
-import can
 from rigctl.can.dbc import HEARTBEAT_NODES, heartbeat_message
 from rigctl.drivers.hardware import RigCommand
 from rigctl.drivers.safety import ControllerState

@@ -150,3 +150,15 @@ def test_brake_holds_against_the_drive_at_standstill() -> None:
     # the brake carries the drive torque through the contact: T_b = 2·F·r = T_drive·r/R
     k = st.k
     assert tail[-1].brake_torque_nm == pytest.approx(20.0 * k.wheel_radius_m / k.roller_radius_m, rel=1e-3)
+
+
+def test_printed_fingberg_runs_and_slides() -> None:
+    """μ(0) = 0 (eq. 9 as printed): the contact is fully saturated at zero slip; no errors, no NaN, and the
+    weak law (at most 0.435·μ0) cannot carry 25 Nm (2·μ·N·r needs μ ≥ 0.29)."""
+    st = RealtimeStepper(P, 96.0, make_law("fingberg_printed", 0.4))
+    st.reset(12.42)
+    out = _run(st, PlantInputs(brake_torque_cmd_nm=25.0), 3000)
+    assert all(tr.creep_force_n == tr.creep_force_n for tr in out)  # no NaN
+    assert any(tr.creepage > 0.05 for tr in out)
+    ref = simulate_brake(P, 96.0, make_law("fingberg_printed", 0.4), 12.42, torque_nm=25.0, t_max_s=5.0)
+    assert ref.slid

@@ -198,3 +198,23 @@ def test_lost_rigctl_heartbeat_sends_every_node_to_its_failsafe() -> None:
     assert estop and all(e["EstopActive"] and e["SrcWatchdog"] for e in estop)
     hb = [f.decode() for f in window(run.stub.of("HB_VALVE"), lost_at, 1.0)]
     assert hb and all(int(h["Errors"]) & 0x02 for h in hb)
+
+
+def test_safety_node_dropout_and_reboot_are_allowed_but_not_noise() -> None:
+    from rigctl.config import validate_data
+    from rigctl.errors import ConfigError
+    from rigctl.sim.scenario import Scenario
+
+    sc = validate_data(
+        Scenario, {"faults": [{"at_s": 0.1, "kind": "sensor_dropout", "target": "safety", "time_base": "run"}]}
+    )
+    run = start(sc)
+    try:
+        run.run_until(0.5)
+    finally:
+        run.close()
+    assert window(run.stub.frames, 0.1, 0.5) and not [
+        f for f in window(run.stub.frames, 0.101, 0.5) if f.frame_id in node_ids("SAFETY")
+    ]
+    with pytest.raises(ConfigError, match="needs target"):
+        validate_data(Scenario, {"faults": [{"at_s": 0, "kind": "spike", "target": "safety"}]})

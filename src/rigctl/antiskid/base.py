@@ -28,6 +28,12 @@ class ControllerContext:
     valve_time_constant_s: float = 0.05
     valve_dead_time_s: float = 0.01
     rate_hz: float = 1000.0
+    brake_torque_per_bar_nm: float = 4.66
+    """Brake torque per bar of caliper pressure (both calipers, sliding pads): the model's caliper law."""
+    creep_stiffness_n: float = 0.0
+    """Kalker f11 per wheel (N per unit creepage): the slope of the creep-force curve at zero creepage."""
+    normal_force_n: float = 0.0
+    """Wheel–roller normal load per wheel."""
 
 
 @dataclass

@@ -88,8 +88,15 @@ class LoopResult:
 
 
 def controller_context(rig: RigConfig, mass_kg: float) -> ControllerContext:
+    from rigctl.model.caliper import torque_for_pressure_nm
+    from rigctl.model.plant import rig_constants
+
     p = rig.plant
+    k = rig_constants(p, mass_kg)
     return ControllerContext(
+        brake_torque_per_bar_nm=torque_for_pressure_nm(1.0, p.caliper),
+        creep_stiffness_n=k.f11_n,
+        normal_force_n=k.normal_force_n,
         wheel_radius_m=p.geometry.wheel_radius_m,
         wheel_inertia_kgm2=p.inertia.wheelset_inertia_kgm2,
         braking_radius_m=p.caliper.braking_radius_m,

@@ -13,7 +13,6 @@ import dataclasses
 import gc
 import math
 import sys
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,8 +25,9 @@ from rigctl.analysis.metrics import STOP_SPEED_MPS, compute_summary
 from rigctl.antiskid import get_controller
 from rigctl.antiskid.base import AntiskidController
 from rigctl.cli.exitcodes import EXIT_ABORTED, EXIT_FAULT, EXIT_OK
-from rigctl.clock import Clock, LockstepClock, RealtimeClock
+from rigctl.clock import Clock
 from rigctl.config import RigConfig
+from rigctl.control.backend import open_backend
 from rigctl.control.loop import ControlLoop, LoopResult
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.phases import Phase
@@ -126,67 +126,44 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             rerun_spec = parse_rerun_spec(opts.rerun)
         log = RunLog(log_path, rerun=rerun_spec)
 
-    plant = None
-    plant_thread: threading.Thread | None = None
-    stop_evt = threading.Event()
-    clock: Clock
-    hw: RigHardware
-    tap = None
+    clock_ref: list[Clock] = []
+
+    def _now_ns() -> int:
+        c = clock_ref[0]
+        return c.wall_ns(c.now_s())
 
     def _frame_tap(msg: Any, direction: str) -> None:
         if log is not None:
-            log.frame(clock.wall_ns(clock.now_s()), msg, direction)
-
-    if log is not None:
-        tap = _frame_tap
+            log.frame(_now_ns(), msg, direction)
 
     def _truth_sink(truth: Any, extras: dict[str, Any]) -> None:
         if log is not None:
-            rec = {k: v for k, v in dataclasses.asdict(truth).items()}
+            rec = dict(dataclasses.asdict(truth))
             rec.update({k: v for k, v in extras.items() if isinstance(v, (int, float, bool))})
-            log.truth(clock.wall_ns(truth.t_s), rec)
+            log.truth(clock_ref[0].wall_ns(truth.t_s), rec)
 
-    lockstep = opts.backend == "sim" and opts.clock == "lockstep"
-    stale_factor = rig.safety.stale_factor
     try:
-        if opts.backend == "sim":
-            assert scenario is not None
-            from rigctl.sim.plant import SimPlant, make_lockstep
-
-            if opts.clock == "lockstep":
-                lock_plant, lock_clock, bus = make_lockstep(
-                    rig, scenario, mass_kg=mass_kg, seed=opts.seed, truth_sink=_truth_sink if log else None
-                )
-                lock_clock = LockstepClock(lock_plant.advance_to, start_wall_ns=start_wall_ns)
-                plant, clock = lock_plant, lock_clock
-            else:
-                from rigctl.sim.bus import open_virtual_pair
-
-                plant_bus, bus = open_virtual_pair()
-                rt_clock = RealtimeClock()
-                clock = rt_clock
-                plant = SimPlant(rig, scenario, plant_bus, mass_kg=mass_kg, seed=opts.seed,
-                                 truth_sink=_truth_sink if log else None)
-                plant_thread = threading.Thread(
-                    target=plant.run_realtime, args=(stop_evt, rt_clock), name="sim-plant", daemon=True
-                )
-            hw = RigHardware(
-                bus,
-                calibration=rig.can.calibration,
-                on_frame=tap,
-                stale_factor=stale_factor,
-                encoder=rig.can.encoder,
-                valve_rate_limit_bar_per_s=rig.can.valve_rate_limit_bar_per_s,
-            )
-        else:
-            can_cfg = rig.can.model_copy(
-                update={k: v for k, v in (("interface", opts.interface), ("channel", opts.channel)) if v}
-            )
-            clock = RealtimeClock()
-            hw = RigHardware.open(can_cfg, stale_factor=stale_factor, on_frame=tap)
-
-        if not lockstep:
-            _apply_stale_floor(hw, rig.safety.stale_floor_realtime_s)
+        backend = open_backend(
+            rig,
+            kind=opts.backend,
+            clock=opts.clock,
+            scenario=scenario,
+            mass_kg=mass_kg,
+            seed=opts.seed,
+            interface=opts.interface,
+            channel=opts.channel,
+            on_frame=_frame_tap if log is not None else None,
+            truth_sink=_truth_sink if log is not None else None,
+            start_wall_ns=start_wall_ns,
+        )
+    except BaseException:
+        if log is not None:
+            log.close()
+        raise
+    clock = backend.clock
+    clock_ref.append(clock)
+    hw = backend.hw
+    try:
         if log is not None:
             from rigctl.runlog.writer import versions_metadata
 
@@ -213,8 +190,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         runner_state["loop"] = loop
         if not clock.lockstep:
             _realtime_setup(rig)
-        if plant_thread is not None:
-            plant_thread.start()
+        backend.start()
         loop.on_cycle = opts.on_cycle
         # The cyclic garbage collector's full passes stop every thread for tens of ms once a run has built up
         # its objects; the loop makes no reference cycles, so freeze what exists and collect after the run.
@@ -233,15 +209,14 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
                 gc.enable()
         # After the run: keep the rig safe — torque off, and vent only once stopped.
         _leave_safe(loop, hw, clock)
+    except BaseException as exc:
+        # A bug must not lose the log: record it and finish the file before the error propagates.
+        if log is not None:
+            log.event(clock.wall_ns(clock.now_s()), "fatal", f"rigctl crashed: {exc!r}")
+            log.close()
+        raise
     finally:
-        stop_evt.set()
-        if plant_thread is not None and plant_thread.is_alive():
-            plant_thread.join(timeout=2.0)
-        with contextlib.suppress(Exception):
-            hw.close()
-        if plant is not None:
-            with contextlib.suppress(Exception):
-                plant.bus.shutdown()
+        backend.close()
         runner_state.pop("loop", None)
 
     summary = make_summary(res, loop, m, opts, v0_mps, mass_kg, log_path, controller)
@@ -259,14 +234,6 @@ def _json(obj: Any) -> str:
     import json
 
     return json.dumps(obj, default=str, sort_keys=True)
-
-
-def _apply_stale_floor(hw: RigHardware, floor_s: float) -> None:
-    """No input counts as stale sooner than ``floor_s`` on a wall-clock run (see SafetyConfig)."""
-    channels = [hw.wheel.rx, hw.roller.rx, hw.force.rx, hw.valve.rx, hw.drive.rx, hw.safety.rx]
-    channels += [ch for _, ch in hw.safety.hb_by_id.values()]
-    for ch in channels:
-        ch.set_stale_floor(floor_s)
 
 
 def _realtime_setup(rig: RigConfig) -> None:
@@ -302,6 +269,19 @@ def _leave_safe(loop: ControlLoop, hw: RigHardware, clock: Clock) -> None:
         hw.write(RigCommand(pressure_cmd_bar=p, controller_state=int(state)), clock.now_s())
 
 
+def _valve_travel(cols: dict[str, np.ndarray]) -> dict[str, float]:
+    """Pressure travel Σ|Δp| from brake application to the end of the brake phase: the air-use proxy."""
+    phase = cols.get("phase")
+    if phase is None or not len(phase):
+        return {"valve_travel_bar": 0.0, "pressure_travel_bar": 0.0}
+    in_brake = phase == "brake"
+    out = {}
+    for key, col in (("valve_travel_bar", "pressure_cmd_bar"), ("pressure_travel_bar", "pressure_bar")):
+        x = np.asarray(cols[col], dtype=float)[in_brake]
+        out[key] = float(np.abs(np.diff(x)).sum()) if x.size > 1 else 0.0
+    return out
+
+
 def make_summary(
     res: LoopResult,
     loop: ControlLoop,
@@ -321,6 +301,7 @@ def make_summary(
     else:
         result, code = "fault", EXIT_FAULT
     summary: dict[str, Any] = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in metrics.items()}
+    summary.update(_valve_travel(cols))
     summary.update(
         {
             "overruns": int(res.stats["overruns"]),

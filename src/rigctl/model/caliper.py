@@ -23,7 +23,10 @@ def pad_friction_force(v_disk_mps: float, normal_force_n: float, pad_mu: float, 
     if lim <= 0.0:
         return 0.0
     z = v_disk_mps * chi
-    return z * lim / math.sqrt(lim * lim + z * z)
+    den = lim * lim + z * z
+    if den <= 0.0:  # both underflow: no motion, no force
+        return 0.0
+    return z * lim / math.sqrt(den)
 
 
 def pad_friction_slope(v_disk_mps: float, normal_force_n: float, pad_mu: float, chi: float) -> float:
@@ -33,6 +36,8 @@ def pad_friction_slope(v_disk_mps: float, normal_force_n: float, pad_mu: float, 
         return 0.0
     z = v_disk_mps * chi
     d = lim * lim + z * z
+    if d <= 0.0:
+        return chi
     return chi * lim**3 / (d * math.sqrt(d))
 
 

@@ -144,8 +144,10 @@ def saturated_force(u_n: float, limit_n: float, n: float) -> float:
     """u / (1 + |u/limit|^n)^(1/n): linear f11·ξ for small ξ, saturating at ±limit (eq. 5)."""
     if limit_n <= 0.0:
         return 0.0
-    q = abs(u_n / limit_n) ** n
-    return u_n / (1.0 + q) ** (1.0 / n)
+    ratio = abs(u_n / limit_n)
+    if ratio >= 1e8:  # fully saturated; also keeps ratio**n from overflowing
+        return math.copysign(limit_n, u_n)
+    return u_n / (1.0 + ratio**n) ** (1.0 / n)
 
 
 def creep_force(xi: float, v_slide_mps: float, f11_n: float, normal_force_n: float, law: FrictionLaw, n: float) -> float:

@@ -158,12 +158,15 @@ def wheel_roller_forces(vw: float, vr: float, k: RigConstants, law: FrictionLaw)
     u = k.f11_n * xi
     if w <= 0.0:
         return ContactForces(xi, s, mu, 0.0, 0.0, 0.0)
+    dmu = law.dmu_dv_scalar(s) * k.normal_force_n
+    if abs(u / w) >= 1e8:  # fully saturated: F = ±μN
+        sign = 1.0 if u > 0.0 else -1.0
+        return ContactForces(xi, s, mu, sign * w, -sign * dmu, sign * dmu)
     q = abs(u / w) ** n
     base = 1.0 + q
     f = u / base ** (1.0 / n)
     g1 = base ** (-1.0 / n - 1.0)
     dfdw = g1 * u * q / w
-    dmu = law.dmu_dv_scalar(s) * k.normal_force_n
     dxi_dvr = 1.0 / d - s * vr / (d2 * d)
     dF_dvw = -g1 * k.f11_n / d - dfdw * dmu
     dF_dvr = g1 * k.f11_n * dxi_dvr + dfdw * dmu

@@ -21,7 +21,8 @@ from __future__ import annotations
 import math
 
 from rigctl.model.adhesion import AdhesionTable
-from rigctl.model.caliper import BAR_PA, PistonState, pad_force_for_torque, piston_step
+from rigctl.model.caliper import BAR_PA, PistonState, pad_force_for_torque, pad_friction_force, piston_step
+from rigctl.model.contact import saturated_force
 from rigctl.model.friction import FrictionLaw
 from rigctl.model.params import PlantParams
 from rigctl.model.plant import PlantInputs, PlantTruth, rig_constants
@@ -139,8 +140,9 @@ class RealtimeStepper:
             d = math.sqrt(d2)
             u = f11 * s / d
             w = mu_f(s) * nload
-            if w > 0.0:
-                q = abs(u / w) ** nexp
+            ratio = abs(u / w) if w > 0.0 else 0.0
+            if w > 0.0 and ratio < 1e8:
+                q = ratio**nexp
                 base = 1.0 + q
                 sec = base**-inv_n  # F/u
                 f = u * sec
@@ -150,13 +152,18 @@ class RealtimeStepper:
                 dmu = dmu_f(s) * nload
                 dfvw = -sec * f11 / d - dfdw * dmu
                 dfvr = sec * f11 * (1.0 / d - s * vr / (d2 * d)) + dfdw * dmu
+            elif w > 0.0:  # fully saturated (μ ≈ 0): F = ±μN, no dependence on ξ
+                f = math.copysign(w, u)
+                dmu = dmu_f(s) * nload * (1.0 if u > 0.0 else -1.0)
+                dfvw = -dmu
+                dfvr = dmu
             else:
                 f = dfvw = dfvr = 0.0
             # brake (eq. 4) with secant-limited slope
             lim = pmu * fn
-            if lim > 0.0:
-                z = ww * rb * chi
-                den = lim * lim + z * z
+            z = ww * rb * chi
+            den = lim * lim + z * z
+            if lim > 0.0 and den > 0.0:
                 sq = math.sqrt(den)
                 ff = z * lim / sq
                 tb = n_cal * rb * ff
@@ -194,18 +201,9 @@ class RealtimeStepper:
         xi = s / d
         mu = self.law.mu_scalar(s)
         w = mu * k.normal_force_n
-        if w > 0.0:
-            u = k.f11_n * xi
-            f = u / (1.0 + abs(u / w) ** k.saturation_exponent) ** (1.0 / k.saturation_exponent)
-        else:
-            f = 0.0
+        f = saturated_force(k.f11_n * xi, w, k.saturation_exponent)
         fn = self._fn
-        lim = self._pad_mu * fn
-        if lim > 0.0:
-            z = self._ww * self._rb * self._chi
-            ff = z * lim / math.sqrt(lim * lim + z * z)
-        else:
-            ff = 0.0
+        ff = pad_friction_force(self._ww * self._rb, fn, self._pad_mu, self._chi)
         moving = abs(vr) > self._stop_speed
         return PlantTruth(
             t_s=self._t,

@@ -63,42 +63,46 @@ class LeanVirtualBus(VirtualBus):
         """Send a message the caller hands over and never touches again (the plant's fresh frames): the
         first receiver gets ``msg`` itself, every further receiver a copy, as :meth:`send` gives."""
         self._check_if_open()
+        if not self.preserve_timestamps:
+            msg.timestamp = time.time()
         first = True
         for bus_queue in self.channel:
             if bus_queue is self.queue and not self.receive_own_messages:
                 continue
             if first:
                 first = False
-                out = msg
-                out.channel = self.channel_id
-                out.is_rx = bus_queue is not self.queue
-                if not self.preserve_timestamps:
-                    out.timestamp = time.time()
-                if self.single_thread:
-                    bus_queue.queue.append(out)
-                else:
-                    bus_queue.put(out)
+                msg.channel = self.channel_id
+                msg.is_rx = bus_queue is not self.queue
+                self._put(bus_queue, msg, None)
             else:
-                self._put_copy(bus_queue, msg, msg.timestamp)
+                self._put(bus_queue, self._copy(msg, bus_queue, msg.timestamp), None)
 
-    def _put_copy(self, bus_queue: queue.Queue[can.Message], msg: can.Message, timestamp: float) -> None:
-        bus_queue.put(
-            can.Message(
-                timestamp=timestamp,
-                arbitration_id=msg.arbitration_id,
-                is_extended_id=msg.is_extended_id,
-                is_remote_frame=msg.is_remote_frame,
-                is_error_frame=msg.is_error_frame,
-                channel=self.channel_id,
-                dlc=msg.dlc,
-                data=bytearray(msg.data),
-                is_fd=msg.is_fd,
-                is_rx=bus_queue is not self.queue,
-                bitrate_switch=msg.bitrate_switch,
-                error_state_indicator=msg.error_state_indicator,
-                check=False,
-            )
+    def _copy(self, msg: can.Message, bus_queue: queue.Queue[can.Message], timestamp: float) -> can.Message:
+        return can.Message(
+            timestamp=timestamp,
+            arbitration_id=msg.arbitration_id,
+            is_extended_id=msg.is_extended_id,
+            is_remote_frame=msg.is_remote_frame,
+            is_error_frame=msg.is_error_frame,
+            channel=self.channel_id,
+            dlc=msg.dlc,
+            data=bytearray(msg.data),
+            is_fd=msg.is_fd,
+            is_rx=bus_queue is not self.queue,
+            bitrate_switch=msg.bitrate_switch,
+            error_state_indicator=msg.error_state_indicator,
+            check=False,
         )
+
+    def _put(self, bus_queue: queue.Queue[can.Message], msg: can.Message, timeout: float | None) -> bool:
+        if self.single_thread and bus_queue.maxsize == 0:
+            bus_queue.queue.append(msg)
+            return True
+        try:
+            bus_queue.put(msg, block=True, timeout=timeout)
+        except queue.Full:
+            return False
+        return True
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self._check_if_open()
@@ -107,24 +111,7 @@ class LeanVirtualBus(VirtualBus):
         for bus_queue in self.channel:
             if bus_queue is self.queue and not self.receive_own_messages:
                 continue
-            msg_copy = can.Message(
-                timestamp=timestamp,
-                arbitration_id=msg.arbitration_id,
-                is_extended_id=msg.is_extended_id,
-                is_remote_frame=msg.is_remote_frame,
-                is_error_frame=msg.is_error_frame,
-                channel=self.channel_id,
-                dlc=msg.dlc,
-                data=bytearray(msg.data),
-                is_fd=msg.is_fd,
-                is_rx=bus_queue is not self.queue,
-                bitrate_switch=msg.bitrate_switch,
-                error_state_indicator=msg.error_state_indicator,
-                check=False,
-            )
-            try:
-                bus_queue.put(msg_copy, block=True, timeout=timeout)
-            except queue.Full:
+            if not self._put(bus_queue, self._copy(msg, bus_queue, timestamp), timeout):
                 all_sent = False
         if not all_sent:
             raise can.CanOperationError("Could not send message to one or more recipients")

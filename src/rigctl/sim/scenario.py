@@ -31,7 +31,10 @@ FaultKind = Literal[
 NodeTarget = Literal["wheel_encoder", "roller_encoder", "force_beam", "valve", "drive", "safety"]
 
 SENSOR_TARGETS: tuple[str, ...] = ("wheel_encoder", "roller_encoder", "force_beam", "valve", "drive")
-"""Targets a node-level fault (dropout, frozen value, noise, spike, reboot) may name."""
+"""Nodes with a measured main signal: targets of every node-level fault (dropout, frozen value, noise, spike,
+reboot)."""
+NODE_TARGETS: tuple[str, ...] = (*SENSOR_TARGETS, "safety")
+"""The safety node may also drop out, freeze or reboot (it has no main signal for noise or spikes)."""
 
 _NEEDS_TARGET = {"sensor_dropout", "frozen_value", "noise_burst", "spike", "counter_reset"}
 _NO_TARGET = {"stuck_valve", "slow_valve", "unknown_id_flood", "estop"}
@@ -77,8 +80,9 @@ class Fault(StrictModel):
     @model_validator(mode="after")
     def _target_fits_kind(self) -> Fault:
         if self.kind in _NEEDS_TARGET:
-            if self.target is None or self.target not in SENSOR_TARGETS:
-                raise ValueError(f"kind {self.kind} needs target, one of {', '.join(SENSOR_TARGETS)}")
+            valid = SENSOR_TARGETS if self.kind in ("noise_burst", "spike") else NODE_TARGETS
+            if self.target is None or self.target not in valid:
+                raise ValueError(f"kind {self.kind} needs target, one of {', '.join(valid)}")
         elif self.kind in _NO_TARGET and self.target is not None:
             raise ValueError(f"kind {self.kind} takes no target (got {self.target})")
         return self

@@ -1,0 +1,129 @@
+"""What the loop talks to: the rig's bus, or the simulated plant on an in-process bus — behind one object.
+
+``open_backend`` returns the hardware interface, the clock and (on the simulated plant) the plant itself.
+``rigctl run``, ``rigctl check`` and ``rigctl calibrate`` all use it, so the three see the rig identically.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from rigctl.clock import Clock, LockstepClock, RealtimeClock
+from rigctl.config import RigConfig
+from rigctl.drivers.hardware import FrameTap, RigHardware
+from rigctl.sim.scenario import Scenario
+
+BackendKind = Literal["sim", "can"]
+ClockKind = Literal["lockstep", "realtime"]
+TruthSink = Callable[[Any, dict[str, Any]], None]
+
+
+@dataclass
+class Backend:
+    hw: RigHardware
+    clock: Clock
+    plant: Any | None = None
+    """The :class:`~rigctl.sim.plant.SimPlant` on the simulated backend, else None."""
+    kind: BackendKind = "sim"
+    _thread: threading.Thread | None = None
+    _stop: threading.Event = field(default_factory=threading.Event)
+
+    @property
+    def lockstep(self) -> bool:
+        return self.clock.lockstep
+
+    def start(self) -> None:
+        """Start the plant thread of a realtime simulated backend (no-op otherwise)."""
+        if self._thread is not None and not self._thread.is_alive():
+            self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None and self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        with contextlib.suppress(Exception):
+            self.hw.close()
+        if self.plant is not None:
+            with contextlib.suppress(Exception):
+                self.plant.bus.shutdown()
+
+    def __enter__(self) -> Backend:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def apply_stale_floor(hw: RigHardware, floor_s: float) -> None:
+    """No input counts as stale sooner than ``floor_s`` on a wall-clock run (see SafetyConfig)."""
+    channels = [hw.wheel.rx, hw.roller.rx, hw.force.rx, hw.valve.rx, hw.drive.rx, hw.safety.rx]
+    channels += [ch for _, ch in hw.safety.hb_by_id.values()]
+    for ch in channels:
+        ch.set_stale_floor(floor_s)
+
+
+def open_backend(
+    rig: RigConfig,
+    *,
+    kind: BackendKind = "sim",
+    clock: ClockKind = "realtime",
+    scenario: Scenario | None = None,
+    mass_kg: float = 96.0,
+    seed: int | None = None,
+    interface: str | None = None,
+    channel: str | None = None,
+    on_frame: FrameTap | None = None,
+    truth_sink: TruthSink | None = None,
+    start_wall_ns: int | None = None,
+) -> Backend:
+    """Open the rig (``kind="can"``) or a simulated plant (``kind="sim"``, lockstep or realtime)."""
+    start_wall_ns = time.time_ns() if start_wall_ns is None else start_wall_ns
+    stale_factor = rig.safety.stale_factor
+    if kind == "can":
+        if clock == "lockstep":
+            from rigctl.errors import ConfigError
+
+            raise ConfigError("--clock lockstep needs the simulated plant (--backend sim)")
+        cfg = rig.can.model_copy(update={k: v for k, v in (("interface", interface), ("channel", channel)) if v})
+        hw = RigHardware.open(cfg, stale_factor=stale_factor, on_frame=on_frame)
+        apply_stale_floor(hw, rig.safety.stale_floor_realtime_s)
+        return Backend(hw=hw, clock=RealtimeClock(), kind="can")
+
+    from rigctl.sim.plant import SimPlant, make_lockstep
+    from rigctl.sim.scenario import load_scenario
+
+    scenario = scenario or load_scenario(None)
+    if clock == "lockstep":
+        plant, _, bus = make_lockstep(rig, scenario, mass_kg=mass_kg, seed=seed, truth_sink=truth_sink)
+        clk: Clock = LockstepClock(plant.advance_to, start_wall_ns=start_wall_ns)
+        thread = None
+    else:
+        from rigctl.sim.bus import open_virtual_pair
+
+        plant_bus, bus = open_virtual_pair()
+        rt = RealtimeClock()
+        clk = rt
+        plant = SimPlant(rig, scenario, plant_bus, mass_kg=mass_kg, seed=seed, truth_sink=truth_sink)
+        thread = None
+    hw = RigHardware(
+        bus,
+        calibration=rig.can.calibration,
+        on_frame=on_frame,
+        stale_factor=stale_factor,
+        encoder=rig.can.encoder,
+        valve_rate_limit_bar_per_s=rig.can.valve_rate_limit_bar_per_s,
+    )
+    backend = Backend(hw=hw, clock=clk, plant=plant, kind="sim")
+    if clock == "realtime":
+        apply_stale_floor(hw, rig.safety.stale_floor_realtime_s)
+        thread = threading.Thread(
+            target=plant.run_realtime, args=(backend._stop, clk), name="sim-plant", daemon=True
+        )
+        backend._thread = thread
+    return backend
