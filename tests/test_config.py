@@ -22,7 +22,7 @@ def test_unknown_field_is_named() -> None:
 
 
 def test_out_of_range_value_names_field_and_rule() -> None:
-    with pytest.raises(ConfigError, match=r"x.yaml: loop\.rate_hz: .*greater than 0.*got -1"):
+    with pytest.raises(ConfigError, match=r"x.yaml: loop\.rate_hz: .*greater than or equal to 10.*got -1"):
         validate_data(RigConfig, {"loop": {"rate_hz": -1}}, "x.yaml")
 
 

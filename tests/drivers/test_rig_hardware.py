@@ -163,3 +163,12 @@ def test_on_frame_tap_sees_rx_and_tx(backend: Backend) -> None:
     hw.write(RigCommand(), 0.0)
     assert (0x210, "rx") in seen
     assert {fid for fid, d in seen if d == "tx"} == {0x018, 0x100, 0x110}
+
+
+def test_stale_floor_delays_staleness(backend: Backend) -> None:
+    hw = backend.hardware(stale_factor=2.5)
+    hw.valve.rx.set_stale_floor(0.02)
+    backend.send("VALVE_STATUS", Pressure=1.5)
+    hw.read(1.0)
+    assert not hw.read(1.019).valve.stale
+    assert hw.read(1.0201).valve.stale

@@ -4,7 +4,7 @@
 multiplexers, choice strings, NamedSignalValue checks) the plant never needs; the packing itself is
 ``bitstruct.c`` and takes 0.4 µs. :class:`FrameEncoder` builds the same compiled formats with cantools'
 ``create_encode_decode_formats`` and converts only the scaled signals, so the bytes are cantools' bytes
-(``tests/sim/test_encode.py`` checks them against ``Message.encode``) at a fraction of the cost — the
+(``tests/sim/test_sim_encode_bus.py`` checks them against ``Message.encode``) at a fraction of the cost — the
 difference between ~10× and ~20× real time for the plant in lockstep.
 
 Signals with scale 1 and offset 0 must be given as ``int``; any value bitstruct refuses (a float, a value

@@ -50,6 +50,8 @@ def test_phases_in_order_and_brake_only_after_torque_off(
         assert p == 0.0 or 1.0 <= p <= 8.0
         if ph in ("spinup", "settle"):
             assert p == 0.0
+        if p > 0.0:
+            assert abs(torque) < 1e-6, "brake applied while the drive still drives"
     assert res.loop.interlocks.blocked_by_drive == 0
 
 
