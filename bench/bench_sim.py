@@ -28,7 +28,10 @@ from can.interfaces.virtual import VirtualBus
 from rigctl.can.dbc import load_dbc
 from rigctl.clock import LockstepClock
 from rigctl.config import load_rig_config
+from rigctl.model.friction import make_law
+from rigctl.model.plant import PlantInputs
 from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
+from rigctl.model.stepper import RealtimeStepper
 from rigctl.sim.bus import LeanVirtualBus, unique_channel
 from rigctl.sim.plant import SimPlant
 from rigctl.sim.scenario import load_scenario
@@ -144,6 +147,19 @@ def plant_only(seconds: float, mass_kg: float, v0_mps: float) -> float:
     return cpu / round(seconds / plant.frame_s) * 1e6
 
 
+def stepper_only(seconds: float, mass_kg: float, v0_mps: float, p_bar: float) -> float:
+    """CPU µs per frame of the model's RealtimeStepper alone, braking at ``p_bar`` (the part not the plant's)."""
+    rig = load_rig_config()
+    stepper = RealtimeStepper(rig.plant, mass_kg, make_law("fingberg", 0.4), frame_s=rig.sim.frame_s)
+    stepper.reset(v0_mps)
+    inputs = PlantInputs(pressure_cmd_bar=p_bar)
+    n = round(seconds / rig.sim.frame_s)
+    cpu0 = time.process_time()
+    for _ in range(n):
+        stepper.step(inputs)
+    return (time.process_time() - cpu0) / n * 1e6
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--v0-kmh", type=float, default=100.0)
@@ -156,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     lean = [manoeuvre(LeanVirtualBus, v0, mass, args.pressure_bar) for _ in range(args.repeat)]
     stock = [manoeuvre(VirtualBus, v0, mass, args.pressure_bar) for _ in range(max(1, args.repeat // 2))]
     only = [plant_only(5.0, mass, v0) for _ in range(args.repeat)]
+    model = [stepper_only(3.0, mass, v0, args.pressure_bar) for _ in range(args.repeat)]
     best = max(lean, key=lambda r: r["realtime_factor"])
     out = {
         "manoeuvre": f"{args.v0_kmh:g} km/h, {args.axle_load_t:g} t ({mass:.0f} kg), {args.pressure_bar:g} bar",
@@ -167,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         "cpu_us_per_frame_best": round(best["cpu_us_per_frame"], 1),
         "stock_virtualbus_realtime_factor": round(max(r["realtime_factor"] for r in stock), 1),
         "plant_only_cpu_us_per_frame": round(min(only), 1),
+        "model_stepper_cpu_us_per_frame": round(min(model), 1),
     }
     if args.json:
         print(json.dumps(out))

@@ -73,7 +73,6 @@ def test_every_message_at_its_dbc_cycle_time() -> None:
     assert {f.frame_id for f in run.stub.frames} == plant_ids
 
 
-@pytest.mark.slow
 def test_open_loop_braking_matches_the_offline_model() -> None:
     """Fixed 3 bar by the paper's 1 s ramp from 100 km/h (12.42 m/s) at 96 kg: stop time and distance
     within 1 % of the offline stiff solver, from the truth and from the roller encoder's counts on the bus."""

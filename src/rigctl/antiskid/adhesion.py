@@ -88,8 +88,20 @@ class AdhesionParams:
     """F* rate above that: the peak only drifts with speed, so creep up on it (a crossing costs a slide)."""
     knee_backoff_per_s: float = 0.02
     quiet_s: float = 1.0
-    """Above the last observed peak force, fast probing needs this long without a slide (a patch has ended,
-    or the learned peak creepage was too small): it keeps a noisy creepage from pushing F* over the top."""
+    """Without a creep stiffness in the context only: above the last observed peak force, fast probing needs
+    this long without a slide (it keeps a noisy creepage from pushing F* over the top)."""
+    stiffness_linear: float = 0.6
+    """Stiffness test: while σ = F̂/(f11·ξ) (observed force per wheel over what the linear contact would give at
+    the observed creepage) is above this, the contact is on the steep part of its curve, below ~90 % of the
+    peak whatever μ0 is (σ is 0.1–0.3 at the peak of every curve of the model, 0.6 at 85–92 % of it)."""
+    probe_linear_per_s: float = 3.0
+    """F* rate on the steep part (σ above ``stiffness_linear``): the valve, not the probe, limits the climb."""
+    linear_lead_max: float = 0.3
+    """On the steep part F* may lead the observed force by up to this fraction (from σ = ``stiffness_full_lead``
+    on, none at ``stiffness_linear``): the valve's lag needs a lead to climb at more than ~0.6 /s."""
+    stiffness_full_lead: float = 0.8
+    """σ from which the full lead is allowed: the encoders' lag reads the creepage a little high while
+    decelerating, so a truly linear contact shows σ ≈ 0.7–0.9, not 1."""
     knee: float = 0.85
     """Probing stops when creepage reaches this fraction of the learned peak creepage."""
     peak_creepage_prior: float = 0.003
@@ -129,7 +141,6 @@ class AdhesionSeeker:
         self.force = LowPass(p.observer_tau_s)
         self.slide = LowPass(p.slip_tau_s)
         self.creep_slow = LowPass(p.knee_tau_s)
-        self.gain_nm_bar = LowPass(p.gain_tau_s, p.torque_per_bar_prior_nm)
         self.trim_bar = 0.0
         self.window = RecentPeak(0.5)
         self.t_onset_s = 0.0
@@ -141,6 +152,12 @@ class AdhesionSeeker:
         self.slides = 0
         self.recovering = False
         self.t_since_slide_s = 0.0
+        self.stiffness = math.nan
+        self.linear = False
+        self.f11_n = ctx.creep_stiffness_n
+        self.gain_nm_bar = LowPass(
+            p.gain_tau_s, ctx.brake_torque_per_bar_nm if ctx.brake_torque_per_bar_nm > 0 else p.torque_per_bar_prior_nm
+        )
 
     def _enter(self, mode: AdhesionMode) -> None:
         if mode != self.mode:
@@ -160,6 +177,9 @@ class AdhesionSeeker:
         creepage = slide_mps / v_ref if v_ref > p.min_speed_mps else 0.0
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
+        # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
+        if self.f11_n > 0.0:
+            self.stiffness = 0.5 * f_n / (self.f11_n * max(creepage_slow, 1e-7))
         # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
         # back at larger creepage, and only a larger estimate lets the probing climb fast again.
         relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
@@ -213,6 +233,11 @@ class AdhesionSeeker:
             self._enter(AdhesionMode.TRACK)
 
         if self.mode == AdhesionMode.TRACK:
+            linear = self._linear(f_n)
+            if self.linear and not linear:
+                # Leaving the steep part with F* leading: take the lead back so the valve does not overshoot.
+                self.f_target_n = min(self.f_target_n, f_n / p.probe_reached)
+            self.linear = linear
             self.f_target_n *= 1.0 + self._probe_rate(creepage_slow, f_n) * dt
 
         if self.mode == AdhesionMode.DUMP:
@@ -240,21 +265,46 @@ class AdhesionSeeker:
         active = self.mode != AdhesionMode.FOLLOW and wanted < demand_bar - 1e-9
         return ControllerOutput(cmd, bool(active), self._internals(f_n, slide_mps, v_ref, wanted))
 
+    def _linear(self, f_n: float) -> bool:
+        """On the steep part of the curve (stiffness test), with a meaningful force."""
+        return (
+            not self.recovering
+            and math.isfinite(self.stiffness)
+            and self.stiffness > self.params.stiffness_linear
+            and f_n > 0.0
+        )
+
     def _probe_rate(self, creepage: float, f_n: float) -> float:
         """Relative rate (1/s) at which F* moves: the peak tracker's step along the creep-force curve.
 
-        Far below the learned peak creepage the curve is steep (more torque → more force): climb fast. Past the
-        knee the gradient dF/dξ is small and the cliff is near: back away. In between, climb at a medium rate
-        up to the peak force last observed, then only slowly (the peak drifts as the speed falls).
+        On the steep part (stiffness test: σ = F̂/(f11·ξ) high) more torque surely buys more force: climb as
+        fast as the valve follows, letting F* lead the observed force. A known peak force F* is then already
+        above is stale (a low-adhesion patch has ended): it is forgotten. Past the knee (creepage near the
+        learned peak creepage) the gradient dF/dξ is small and the cliff is near: back away. In between, climb
+        at a medium rate up to the peak force last observed, then only slowly (the peak drifts as speed falls).
+        Without a creep stiffness, the steep part is told by the creepage alone (under ``linear_fraction`` of
+        the learned peak creepage) and above a known peak only after ``quiet_s`` without a slide.
         """
         p = self.params
-        if self.recovering or f_n < p.probe_reached * self.f_target_n:
+        if self.recovering:
+            return 0.0
+        if self.linear:
+            lead = p.linear_lead_max * min(
+                max((self.stiffness - p.stiffness_linear) / (p.stiffness_full_lead - p.stiffness_linear), 0.0), 1.0
+            )
+            if f_n < self.f_target_n * min(p.probe_reached, 1.0 / (1.0 + lead)):
+                return 0.0
+            if f_n > p.backoff * self.f_peak_n:
+                self.f_peak_n = math.inf
+                self.peak_creepage = p.peak_creepage_prior
+            return p.probe_linear_per_s
+        if f_n < p.probe_reached * self.f_target_n:
             return 0.0
         x = creepage / max(self.peak_creepage, 1e-5)
         if x > p.knee:
             return -p.knee_backoff_per_s
         below_known_peak = self.f_target_n < p.backoff * self.f_peak_n
-        quiet = self.t_since_slide_s > p.quiet_s
+        quiet = self.f11_n <= 0.0 and self.t_since_slide_s > p.quiet_s
         if x < p.linear_fraction and (below_known_peak or quiet):
             return p.probe_fast_per_s
         if below_known_peak:
@@ -273,4 +323,6 @@ class AdhesionSeeker:
             "trim_bar": self.trim_bar,
             "wanted_bar": wanted_bar,
             "slides": float(self.slides),
+            "stiffness": self.stiffness if math.isfinite(self.stiffness) else -1.0,
+            "linear": float(self.linear),
         }

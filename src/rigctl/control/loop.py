@@ -179,7 +179,8 @@ class ControlLoop:
         self._torque_off_since: float | None = None
         self._last_pressure_cmd = 0.0
         self._safe_stopped_since: float | None = None
-        self.cols: dict[str, list[Any]] = {k: [] for k in STATE_FIELDS}
+        self.rows: list[tuple[Any, ...]] = []
+        """One row per cycle, in STATE_FIELDS order (a tuple append is the cheapest record there is)."""
         self.events: list[LoopEvent] = []
         self.last_state: RigState | None = None
         self.last_readings: RigReadings | None = None
@@ -335,7 +336,8 @@ class ControlLoop:
             demand = self._safe_demand()
         elif self.seq.phase is Phase.BRAKE and self.controller is not None:
             out = self.controller.update(st, po.brake_demand_bar)
-            demand = replace(demand, pressure_bar=out.pressure_cmd_bar)
+            demand = Demand(out.pressure_cmd_bar, demand.drive_enable, demand.drive_speed_setpoint_mps,
+                            demand.drive_torque_off)
             active = out.active
             if self.on_control is not None:
                 self.on_control(
@@ -379,34 +381,38 @@ class ControlLoop:
         self.wd.note_command(t_s, p_cmd)
         self.est.pressure_cmd_bar = p_cmd
 
-        rec: dict[str, Any] = {
-            "t_s": t_s,
-            "phase": self.seq.phase.value,
-            "roller_speed_mps": st.roller_speed_mps,
-            "wheel_speed_mps": st.wheel_speed_mps,
-            "creepage": st.creepage,
-            "distance_m": st.distance_m,
-            "brake_force_n": st.brake_force_n,
-            "pressure_cmd_bar": p_cmd,
-            "pressure_bar": st.pressure_bar,
-            "antiskid_active": active,
-            "brake_demand_bar": po.brake_demand_bar,
-            "wheel_accel_mps2": st.wheel_accel_mps2,
-            "roller_accel_mps2": st.roller_accel_mps2,
-            "slide_velocity_mps": st.slide_velocity_mps,
-            "adhesion_force_n": st.adhesion_force_n,
-            "brake_torque_nm": st.brake_torque_nm,
-            "valid": st.valid,
-            "drive_speed_mps": r.drive.speed_mps if math.isfinite(r.drive.speed_mps) else 0.0,
-            "drive_torque_nm": r.drive.torque_nm if math.isfinite(r.drive.torque_nm) else 0.0,
-        }
-        cols = self.cols
-        for k, v in rec.items():
-            cols[k].append(v)
+        row = (
+            t_s,
+            self.seq.phase.value,
+            st.roller_speed_mps,
+            st.wheel_speed_mps,
+            st.creepage,
+            st.distance_m,
+            st.brake_force_n,
+            p_cmd,
+            st.pressure_bar,
+            active,
+            po.brake_demand_bar,
+            st.wheel_accel_mps2,
+            st.roller_accel_mps2,
+            st.slide_velocity_mps,
+            st.adhesion_force_n,
+            st.brake_torque_nm,
+            st.valid,
+            r.drive.speed_mps if math.isfinite(r.drive.speed_mps) else 0.0,
+            r.drive.torque_nm if math.isfinite(r.drive.torque_nm) else 0.0,
+        )
+        self.rows.append(row)
         if self.on_state is not None:
-            self.on_state(self.clock.wall_ns(t_s), rec)
+            self.on_state(self.clock.wall_ns(t_s), dict(zip(STATE_FIELDS, row, strict=True)))
         self.cycle_index += 1
         return not self._finished(t_s, st, g.roller_radius_m)
+
+    def columns(self) -> dict[str, list[Any]]:
+        """The per-cycle records as columns (for the summary metrics)."""
+        if not self.rows:
+            return {k: [] for k in STATE_FIELDS}
+        return {k: list(col) for k, col in zip(STATE_FIELDS, zip(*self.rows, strict=True), strict=True)}
 
     def _drive_torque_on(self, r: RigReadings, t_s: float) -> bool:
         """Does the drive (still) drive? Its own status when fresh; when its status is missing, assume it does
@@ -453,7 +459,7 @@ class ControlLoop:
             trip_cycle=self.trip_cycle,
             brake_start_s=self.seq.brake_start_s,
             stop_s=self.seq.stop_s,
-            columns=self.cols,
+            columns=self.columns(),
             stats=sched.stats.summary(),
             interlocks=self.interlocks,
             events=self.events,

@@ -23,10 +23,14 @@ def pad_friction_force(v_disk_mps: float, normal_force_n: float, pad_mu: float, 
     if lim <= 0.0:
         return 0.0
     z = v_disk_mps * chi
-    den = lim * lim + z * z
-    if den <= 0.0:  # both underflow: no motion, no force
+    if z == 0.0:
         return 0.0
-    return z * lim / math.sqrt(den)
+    # scaled so that neither square can underflow or overflow: |F| <= μ|F_N| exactly
+    if abs(z) <= lim:
+        t = z / lim
+        return z / math.sqrt(1.0 + t * t)
+    t = lim / z
+    return math.copysign(lim, z) / math.sqrt(1.0 + t * t)
 
 
 def pad_friction_slope(v_disk_mps: float, normal_force_n: float, pad_mu: float, chi: float) -> float:

@@ -46,6 +46,13 @@ class LeanVirtualBus(VirtualBus):
                 return None, False
         return super()._recv_internal(timeout)
 
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """python-can's ``recv``; a zero timeout (the control loop's non-blocking drain) takes the short path
+        of :meth:`recv_nowait` — same filters, same result, without BusABC's timing loop."""
+        if timeout == 0.0:
+            return self.recv_nowait()
+        return super().recv(timeout)
+
     def recv_nowait(self) -> can.Message | None:
         """``recv(0)`` without BusABC's generic loop (timing, logging): the plant's per-frame drain."""
         self._check_if_open()

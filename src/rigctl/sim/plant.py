@@ -140,9 +140,9 @@ class SimPlant:
         self.commands_received = 0
         self.late_frames = 0
         self._realtime = False
-        self._rt_clock: Clock | None = None
         self._jitter_rng = random.Random(f"{seed}:jitter")
         self._out: list[tuple[int, can.Message]] = []
+        self._inputs = PlantInputs()
         self._decoded: dict[tuple[int, bytes], dict[str, float]] = {}
         """Decoded command payloads: rigctl repeats the same few set-points (16 counter values each)."""
         # The lean in-process bus offers a copy-free send of the plant's fresh frames and a cheap poll.
@@ -179,7 +179,6 @@ class SimPlant:
         kernel would. A frame that starts late is run at once (the physics keeps wall time) and counted."""
         self._realtime = True
         rt = clock or RealtimeClock()
-        self._rt_clock = rt
         t0 = rt.now_s() - self.t_s
         jitter = self.rig.sim.timing.jitter_s
         try:
@@ -257,7 +256,10 @@ class SimPlant:
             self.faults.on_brake_applied(t_now)
         torque = self.drive.update(t_now, truth.roller_omega_radps, self.frame_s)
         self.drive_torque_nm = torque
-        truth = self.stepper.step(PlantInputs(pressure_cmd_bar=setpoint, roller_drive_torque_nm=torque))
+        inputs = self._inputs  # one reused object: the stepper only reads it during step()
+        inputs.pressure_cmd_bar = setpoint
+        inputs.roller_drive_torque_nm = torque
+        truth = self.stepper.step(inputs)
         self._truth = truth
         self._k += 1
         t_s = self._k * self.frame_s
