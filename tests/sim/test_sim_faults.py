@@ -218,3 +218,40 @@ def test_safety_node_dropout_and_reboot_are_allowed_but_not_noise() -> None:
     ]
     with pytest.raises(ConfigError, match="needs target"):
         validate_data(Scenario, {"faults": [{"at_s": 0, "kind": "spike", "target": "safety"}]})
+
+
+def _reboot(target: str, at_s: float = 0.3, boot_s: float = 0.05) -> Run:
+    from rigctl.config import validate_data
+    from rigctl.sim.scenario import Scenario
+
+    sc = validate_data(
+        Scenario,
+        {"faults": [{"at_s": at_s, "kind": "counter_reset", "target": target, "duration_s": boot_s,
+                     "time_base": "run"}]},
+    )
+    run = start(sc, keep_truth=True, pressure_bar=step_to(3.0), drive=lambda t: (True, 12.42, False))
+    try:
+        run.run_until(0.6)
+    finally:
+        run.close()
+    return run
+
+
+def test_rebooting_valve_vents_while_it_boots_then_follows_commands_again() -> None:
+    run = _reboot("valve")
+    p = {round(tr.t_s, 6): tr.caliper_pressure_bar for tr in run.truths}
+    assert p[0.3] > 2.9
+    assert p[0.35] < 0.55 * p[0.3]  # venting during the 50 ms boot (15 ms dead time, then lag 0.05 s)
+    assert p[0.6] == pytest.approx(3.0, abs=0.05)  # regulating again after the next command
+    first = window(run.stub.of("VALVE_STATUS"), 0.35, 0.4)[0].decode()
+    assert first["Counter"] == 0
+
+
+def test_rebooting_drive_removes_torque_and_rebooting_safety_latches() -> None:
+    run = _reboot("drive")
+    assert all(ex["drive_torque_nm"] == 0.0 for tr, ex in zip(run.truths, run.extras, strict=True)
+               if 0.302 < tr.t_s < 0.35)
+    assert any(ex["drive_enabled"] for tr, ex in zip(run.truths, run.extras, strict=True) if tr.t_s > 0.4)
+    safety = _reboot("safety")
+    after = [f.decode() for f in window(safety.stub.of("SAFETY_ESTOP"), 0.35, 0.6)]
+    assert after and all(e["EstopActive"] and e["SrcWatchdog"] for e in after)  # comes up in the safe state

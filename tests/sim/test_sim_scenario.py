@@ -81,3 +81,26 @@ def test_bare_name_and_missing_file(tmp_path: Path) -> None:
     assert load_scenario("wet") == load_scenario(scenarios_dir() / "wet.yaml")
     with pytest.raises(ConfigError, match="file not found"):
         load_scenario(tmp_path / "nope.yaml")
+
+
+def test_sim_section_of_the_rig_config_is_validated() -> None:
+    from rigctl.config import RigConfig, load_rig_config
+
+    sim = load_rig_config().sim
+    assert sim.frame_s == 0.001 and sim.valve.failsafe in ("vent", "hold")
+    with pytest.raises(ConfigError, match=r"sim\.force_beam\.noise_nn: unknown field"):
+        validate_data(RigConfig, {"sim": {"force_beam": {"noise_nn": 1}}}, "rig.yaml")
+    with pytest.raises(ConfigError, match=r"sim\.valve\.failsafe: "):
+        validate_data(RigConfig, {"sim": {"valve": {"failsafe": "apply"}}}, "rig.yaml")
+    with pytest.raises(ConfigError, match=r"sim\.timing\.jitter_s: .*less than or equal"):
+        validate_data(RigConfig, {"sim": {"timing": {"jitter_s": 0.5}}}, "rig.yaml")
+
+
+def test_frame_that_does_not_divide_a_cycle_time_is_refused() -> None:
+    from rigctl.config import RigConfig, load_rig_config
+    from rigctl.sim.plant import make_lockstep
+
+    rig = load_rig_config()
+    bad = RigConfig.model_validate({**rig.model_dump(), "sim": {**rig.sim.model_dump(), "frame_s": 0.003}})
+    with pytest.raises(ConfigError, match=r"sim\.frame_s: .* does not divide"):
+        make_lockstep(bad, load_scenario(), mass_kg=96.0)

@@ -63,7 +63,10 @@ class AdhesionParams:
     slip_tau_s: float = 0.003
     trip_creepage: float = 0.006
     """A slide is declared above max(trip_slide_min_mps, trip_creepage·v_ref) of slide velocity."""
-    trip_slide_min_mps: float = 0.04
+    trip_slide_min_mps: float = 0.015
+    trip_peak_multiple: float = 2.0
+    """Once a peak creepage ξ* is learned, the trip is also capped at this multiple of ξ*·v_ref (0 = off):
+    at low adhesion the peak is at 5–13 mm/s of slide and a trip at 0.6 %·V lets the wheel slide far."""
     recover_fraction: float = 0.4
     """Dump ends when the slide velocity is back under this fraction of the trip threshold."""
     reapply_lead_s: float = 0.03
@@ -94,9 +97,9 @@ class AdhesionParams:
     """Stiffness test: while σ = F̂/(f11·ξ) (observed force per wheel over what the linear contact would give at
     the observed creepage) is above this, the contact is on the steep part of its curve, below ~90 % of the
     peak whatever μ0 is (σ is 0.1–0.3 at the peak of every curve of the model, 0.6 at 85–92 % of it)."""
-    probe_linear_per_s: float = 3.0
+    probe_linear_per_s: float = 6.0
     """F* rate on the steep part (σ above ``stiffness_linear``): the valve, not the probe, limits the climb."""
-    linear_lead_max: float = 0.3
+    linear_lead_max: float = 0.4
     """On the steep part F* may lead the observed force by up to this fraction (from σ = ``stiffness_full_lead``
     on, none at ``stiffness_linear``): the valve's lag needs a lead to climb at more than ~0.6 /s."""
     stiffness_full_lead: float = 0.8
@@ -107,8 +110,17 @@ class AdhesionParams:
     peak_creepage_prior: float = 0.003
     """Peak creepage assumed before the first slide: the dry-rail end (paper, Table 4: 0.17–0.26 %; the
     model's heavier axles a little more). Lower real peaks are found by the first slide."""
-    peak_creepage_memory_s: float = 2.0
-    """Time constant with which a learned peak creepage relaxes back to the prior."""
+    peak_creepage_memory_s: float = 6.0
+    """Time constant with which a learned peak creepage relaxes back to the prior (a peak creepage learned
+    too small would otherwise keep the regulator below the top for the rest of the stop)."""
+    peak_creepage_speed_exponent: float = 0.3
+    """The peak creepage grows as the speed falls (the friction falls with sliding velocity ξ·V): the learned
+    value is carried to the current speed as ξ*·(V_learned/V)^this (the model's curves: 0.25–0.35)."""
+    creep_regulation_per_s: float = 0.15
+    """Above the last observed peak force, F* moves at this rate times (``creep_ref`` − ξ/ξ*): a creepage
+    regulation on the flat top, where the force says little and the creepage tells how near the cliff is."""
+    creep_ref: float = 0.6
+    """Creepage aimed at on the flat top, as a fraction of the peak creepage (≥ 99 % of the peak force)."""
     knee_tau_s: float = 0.02
     """Filter of the creepage used by the knee test and the probing rate."""
     torque_trim_tau_s: float = 0.15
@@ -138,6 +150,8 @@ class AdhesionSeeker:
         self.f_target_n = math.inf
         self.f_peak_n = math.inf
         self.peak_creepage = p.peak_creepage_prior
+        self.xi_learned = p.peak_creepage_prior
+        self.v_learned = math.nan
         self.force = LowPass(p.observer_tau_s)
         self.slide = LowPass(p.slip_tau_s)
         self.creep_slow = LowPass(p.knee_tau_s)
@@ -183,7 +197,15 @@ class AdhesionSeeker:
         # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
         # back at larger creepage, and only a larger estimate lets the probing climb fast again.
         relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
-        self.peak_creepage += relax * (p.peak_creepage_prior - self.peak_creepage)
+        self.xi_learned += relax * (p.peak_creepage_prior - self.xi_learned)
+        lo, hi = p.peak_creepage_bounds
+        if not math.isfinite(self.v_learned) and v_ref > 10.0 * p.min_speed_mps:
+            self.v_learned = v_ref  # the prior holds at the speed the brake is applied at
+        if not math.isfinite(self.v_learned):
+            v_scale = 1.0
+        else:
+            v_scale = (self.v_learned / max(v_ref, p.min_speed_mps)) ** p.peak_creepage_speed_exponent
+        self.peak_creepage = min(max(self.xi_learned * v_scale, lo), hi)
         if state.pressure_bar > p.gain_min_bar and state.brake_torque_nm > 0.0:
             self.gain_nm_bar.update(state.brake_torque_nm / state.pressure_bar, dt)
         gain = max(self.gain_nm_bar.value, 0.5)
@@ -196,7 +218,10 @@ class AdhesionSeeker:
             self.last_cmd_bar = cmd
             return ControllerOutput(cmd, False, self._internals(f_n, slide_mps, v_ref, demand_bar))
 
-        trip_mps = max(p.trip_slide_min_mps, p.trip_creepage * v_ref)
+        trip_creepage = p.trip_creepage
+        if p.trip_peak_multiple > 0.0:
+            trip_creepage = min(trip_creepage, p.trip_peak_multiple * self.peak_creepage)
+        trip_mps = max(p.trip_slide_min_mps, trip_creepage * v_ref)
         if slide_mps < p.onset_fraction * trip_mps:
             self.t_onset_s = state.t_s
         self.window.push(state.t_s, f_n, creepage)
@@ -211,8 +236,9 @@ class AdhesionSeeker:
             f_peak, xi_peak = self.window.peak_since(self.t_onset_s - p.onset_lookback_s)
             if not math.isfinite(f_peak):
                 f_peak, xi_peak = f_n, creepage
-            lo, hi = p.peak_creepage_bounds
-            self.peak_creepage = min(max(xi_peak, lo), hi)
+            self.xi_learned = min(max(xi_peak, lo), hi)
+            self.v_learned = v_ref
+            self.peak_creepage = self.xi_learned
             self.f_peak_n = f_peak
             self.f_target_n = p.backoff * f_peak
             self.slides += 1
@@ -296,7 +322,8 @@ class AdhesionSeeker:
                 return 0.0
             if f_n > p.backoff * self.f_peak_n:
                 self.f_peak_n = math.inf
-                self.peak_creepage = p.peak_creepage_prior
+                self.xi_learned = p.peak_creepage_prior
+                self.v_learned = math.nan
             return p.probe_linear_per_s
         if f_n < p.probe_reached * self.f_target_n:
             return 0.0
@@ -309,7 +336,8 @@ class AdhesionSeeker:
             return p.probe_fast_per_s
         if below_known_peak:
             return p.probe_medium_per_s
-        return p.probe_slow_per_s
+        rate = p.creep_regulation_per_s * (p.creep_ref - x)
+        return min(max(rate, -p.knee_backoff_per_s), p.probe_medium_per_s)
 
     def _internals(self, f_n: float, slide_mps: float, v_ref: float, wanted_bar: float) -> dict[str, float]:
         return {

@@ -109,6 +109,9 @@ class CellResult:
     wheel_lock_s: float
     max_creepage: float
     valve_travel_bar: float
+    """Σ|Δ pressure command| over the brake phase (valve activity)."""
+    pressure_travel_bar: float
+    """Σ|Δ measured caliper pressure| over the brake phase (the air-use proxy)."""
     stopped: bool
     extra: dict[str, float] = field(default_factory=dict)
 
@@ -155,7 +158,8 @@ def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResu
         ratio=s / ideal.s_stop_m if ideal.s_stop_m > 0 else math.inf,
         wheel_lock_s=float(m["wheel_lock_s"]),
         max_creepage=float(m["max_creepage"]),
-        valve_travel_bar=float(m["valve_travel_bar"]),
+        valve_travel_bar=float(m.get("valve_travel_bar", math.nan)),
+        pressure_travel_bar=float(m.get("pressure_travel_bar", math.nan)),
         stopped=bool(m.get("stopped", True)),
     )
 

@@ -14,7 +14,7 @@ def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], 
 
     console = Console()
     table = Table(title=f"anti-skid bench ({plant} plant, demand 8 bar)")
-    for col in ("cell", "controller", "stop m", "ideal m", "ratio", "lock s", "ξmax %", "Σ|Δp| bar"):
+    for col in ("cell", "controller", "stop m", "ideal m", "ratio", "lock s", "ξmax %", "Σ|Δcmd| bar", "Σ|Δp| bar"):
         table.add_column(col, justify="left" if col in ("cell", "controller") else "right")
     last = None
     for r in results:
@@ -28,6 +28,7 @@ def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], 
             f"{r.wheel_lock_s:.2f}",
             f"{100 * r.max_creepage:.2f}",
             f"{r.valve_travel_bar:.0f}",
+            f"{r.pressure_travel_bar:.0f}",
             end_section=False,
         )
         last = r.cell

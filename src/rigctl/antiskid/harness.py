@@ -301,8 +301,8 @@ def run_brake(
         "s_stop_m": sample.distance_m,
         "wheel_lock_s": lock_s,
         "max_creepage": max_creep,
-        "valve_travel_bar": travel_bar,
-        "cmd_travel_bar": cmd_travel_bar,
+        "valve_travel_bar": cmd_travel_bar,
+        "pressure_travel_bar": travel_bar,
         "antiskid_active_s": active_s,
         "stopped": float(stopped),
     }

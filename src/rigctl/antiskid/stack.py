@@ -3,7 +3,8 @@
 Each cell becomes a manoeuvre (V0, axle load, 8 bar by a 1 s ramp, the controller under test) and a
 scenario (friction law, μ0, the adhesion changes along the distance), run by
 :func:`rigctl.control.runner.run_manoeuvre` exactly as ``rigctl run --clock lockstep`` would, without a log
-file. Valve activity is summed from the loop's per-cycle measured caliper pressure.
+file. Valve activity comes from the run summary (command and measured-pressure travel over the brake
+phase).
 """
 
 from __future__ import annotations
@@ -36,25 +37,14 @@ def cell_manoeuvre(cell: BenchCell, controller: str) -> tuple[Manoeuvre, Scenari
 
 
 def run_cell_stack(cell: BenchCell, controller: str, seed: int = 0) -> dict[str, Any]:
-    """Run one cell on the full stack; the run summary's metrics plus ``valve_travel_bar`` and ``stopped``."""
+    """Run one cell on the full stack: the run summary (``s_stop_m``, ``wheel_lock_s``, ``max_creepage``,
+    ``valve_travel_bar`` = Σ|Δ command|, ``pressure_travel_bar`` = Σ|Δ measured pressure| over the brake
+    phase, …) plus ``stopped`` (the manoeuvre ended normally)."""
     rig = load_rig_config()
     m, sc = cell_manoeuvre(cell, controller)
-    travel = [0.0, None]
-
-    def on_cycle(loop: Any) -> None:
-        st = getattr(loop, "state", None)
-        p = getattr(st, "pressure_bar", None)
-        if p is None:
-            return
-        if travel[1] is not None:
-            travel[0] += abs(p - travel[1])
-        travel[1] = p
-
     res = run_manoeuvre(
-        m, rig, RunOptions(backend="sim", clock="lockstep", scenario=sc, controller=controller, seed=seed,
-                           log_dir=None, on_cycle=on_cycle)
+        m, rig, RunOptions(backend="sim", clock="lockstep", scenario=sc, controller=controller, seed=seed, log_dir=None)
     )
     s = dict(res.summary)
-    s.setdefault("valve_travel_bar", travel[0])
     s["stopped"] = res.exit_code == 0
     return s

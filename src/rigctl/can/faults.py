@@ -9,6 +9,7 @@ the transmit queue is full (returned at once), ENETDOWN / ENODEV / ENXIO when th
 from __future__ import annotations
 
 import errno
+import operator
 from dataclasses import dataclass, field
 
 import can
@@ -220,11 +221,11 @@ class BusHealth:
             self.note(f"receive: {exc}")
 
     def snapshot(self) -> BusHealth:
-        """A copy for this cycle's readings (the live object keeps counting)."""
-        return BusHealth(
-            **{name: getattr(self, name) for name in self.__dataclass_fields__ if name != "last_errors"},
-            last_errors=list(self.last_errors),
-        )
+        """A copy for this cycle's readings (the live object keeps counting).
+
+        Built positionally from one C-level attribute fetch: this runs every control cycle."""
+        values = _HEALTH_FIELDS(self)
+        return BusHealth(*values[:-1], list(values[-1]))
 
     def as_dict(self) -> dict[str, object]:
         d: dict[str, object] = {name: getattr(self, name) for name in self.__dataclass_fields__}
@@ -236,3 +237,8 @@ class BusHealth:
 def _closed(exc: BaseException) -> bool:
     text = str(exc).lower()
     return "closed" in text or "shut down" in text or "no such device" in text or "network is down" in text
+
+
+_HEALTH_FIELDS = operator.attrgetter(*BusHealth.__dataclass_fields__)
+"""Every field of BusHealth in declaration order (``last_errors`` last)."""
+assert next(reversed(BusHealth.__dataclass_fields__)) == "last_errors"

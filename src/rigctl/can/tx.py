@@ -12,6 +12,7 @@ import math
 import can
 from cantools.database.can import Message
 
+from rigctl.can.codec import FrameEncoder
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
 
 
@@ -36,7 +37,7 @@ class TxChannel:
         self.frame_id = message.frame_id
         self.cycle_s = cycle_time_s(message)
         self._tol_s = 0.01 * self.cycle_s
-        self._encode = message.encode
+        self._encode = FrameEncoder(message).encode
         self._limits = {
             s.name: (float(s.minimum), float(s.maximum))
             for s in message.signals
@@ -58,7 +59,7 @@ class TxChannel:
 
     def build(self, now_s: float) -> can.Message:
         self.values[COUNTER_SIGNAL] = self.counter
-        data = self._encode(self.values, scaling=True, strict=False)
+        data = self._encode(self.values)
         return can.Message(
             arbitration_id=self.frame_id,
             is_extended_id=False,

@@ -2,7 +2,8 @@
 
 cantools does not range-check on decode, so the limits of each signal (the DBC's ``[min|max]``) are checked
 here; signals whose limits span their whole raw range (a 32-bit count) cannot be out of range and are skipped
-so the per-frame cost stays a couple of microseconds. Nothing here raises on bad data: it is counted and the
+so the per-frame cost stays about a microsecond (decode: :class:`~rigctl.can.codec.FrameDecoder`, cantools'
+compiled layout without its dispatch). Nothing here raises on bad data: it is counted and the
 frame is rejected, and the caller sees ``valid``/``stale`` flags.
 """
 
@@ -10,11 +11,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import cast
-
+from typing import ClassVar
 import can
 from cantools.database.can import Message
 
+from rigctl.can.codec import FrameDecoder
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
 
 
@@ -80,6 +81,10 @@ class RxChannel:
         "stats",
     )
 
+    stale_epoch: ClassVar[int] = 0
+    """Bumped by every ``set_stale_floor``: whoever skips ``is_stale`` calls between frames (the heartbeat
+    group of :class:`~rigctl.drivers.safety.Safety`) re-judges when it changes."""
+
     def __init__(self, message: Message, *, stale_factor: float = 2.5) -> None:
         self.message = message
         self.name = message.name
@@ -88,7 +93,7 @@ class RxChannel:
         self.cycle_s = cycle_time_s(message)
         self._stale_after_s = stale_factor * self.cycle_s
         self._ranged = _ranged_signals(message)
-        self._decode = message.decode
+        self._decode = FrameDecoder(message).decode
         self._has_counter = any(s.name == COUNTER_SIGNAL for s in message.signals)
         self._last_counter = -1
         self._was_stale = True
@@ -103,6 +108,7 @@ class RxChannel:
     def set_stale_floor(self, floor_s: float) -> None:
         """Never stale sooner than ``floor_s`` (wall-clock runs on a non-RT OS; see SafetyConfig)."""
         self._stale_after_s = max(self._stale_after_s, floor_s)
+        RxChannel.stale_epoch += 1
 
     def accept(self, msg: can.Message, now_s: float) -> dict[str, float] | None:
         """Decoded physical values of ``msg`` if it passes every check, else None (and the reason counted)."""
@@ -114,7 +120,7 @@ class RxChannel:
             st.last_error = f"DLC {msg.dlc}, expected {self.length}"
             return None
         try:
-            values = cast("dict[str, float]", self._decode(data, decode_choices=False, scaling=True))  # type: ignore[arg-type]
+            values = self._decode(data)
         except Exception as exc:  # a corrupt frame must never raise into the loop
             st.decode_errors += 1
             st.last_error = f"decode: {exc}"

@@ -1,8 +1,9 @@
 """``rigctl bench antiskid``: every anti-skid controller over the bench matrix, against the ideal stop.
 
 Prints a table (rich) to the terminal, or only JSON on stdout with ``--json``; ``--plot FILE`` writes a PNG.
-The acceptance verdict (``summary.<controller>.pass``) is data, not an exit code: exit codes keep their
-product meaning (0 done, 2 invalid input).
+Exit code: 0 when the bench ran and ``default`` (if benched) meets the acceptance in every cell; 1 when
+``default`` fails it in any cell (the JSON and table are printed all the same: ``summary.default.pass``);
+2 for invalid input. Controllers other than ``default`` never change the exit code.
 """
 
 from __future__ import annotations
@@ -12,7 +13,10 @@ import json
 import sys
 from typing import Any
 
-from rigctl.cli.exitcodes import EXIT_INVALID_INPUT
+from rigctl.cli.exitcodes import EXIT_INVALID_INPUT, EXIT_OK
+
+EXIT_ACCEPTANCE_FAILED = 1
+"""``default`` missed the acceptance (ratio ≤ 1.10 and lock ≤ 0.1 s) in at least one cell."""
 
 DEFAULT_CONTROLLERS = "none,wsp,adhesion-wheelref,default"
 
@@ -87,4 +91,8 @@ def run(args: argparse.Namespace) -> int:
         from rigctl.antiskid.benchplot import print_tables
 
         print_tables(results, data["summary"], plant)
-    return 0
+    verdict = data["summary"].get("default")
+    if verdict is not None and not verdict["pass"]:
+        print("rigctl bench antiskid: `default` fails the acceptance", file=sys.stderr)
+        return EXIT_ACCEPTANCE_FAILED
+    return EXIT_OK

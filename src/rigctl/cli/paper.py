@@ -65,7 +65,7 @@ def _render(tables: list[PaperTable], elapsed_s: float) -> None:
     from rich.table import Table
     from rich.text import Text
 
-    console = Console()
+    console = Console() if sys.stdout.isatty() else Console(width=200)  # piped: do not squeeze the tables
     for t in tables:
         names = []
         for r in t.rows:

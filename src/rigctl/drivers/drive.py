@@ -2,7 +2,8 @@
 
 The set-point is the roller surface speed (m/s, R = 0.18 m), clamped to [0, 50] m/s (the DBC's limits; the
 rig's design limit, 400 km/h full scale = 49.7 m/s, is the interlock's job). ``torque_off`` (coast / safe
-torque off) overrides ``enable``; a NaN set-point commands torque off.
+torque off) overrides ``enable``; a NaN set-point commands torque off. A cycle without a new status frame
+returns the previous reading object with only its staleness re-judged, so treat readings as read-only.
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ class Drive:
         self._bits = (False,) * 8
         self.last_command: tuple[bool, float, bool] = (False, 0.0, True)
         """(enable, speed set-point m/s, torque off) as last framed."""
+        self._cached: DriveReading | None = None
+        self._cached_frames = -1
 
     def frame(self, enable: bool, speed_mps: float, torque_off: bool, now_s: float) -> can.Message:
         if speed_mps != speed_mps:
@@ -83,8 +86,12 @@ class Drive:
         rx = self.rx
         st = rx.stats
         stale = rx.is_stale(now_s)
+        cached = self._cached
+        if cached is not None and self._cached_frames == st.frames and cached.stale == stale:
+            return cached  # no frame since: the same reading (see the module docstring)
         en, toff, at, oc, ot, enc, dc, tmo = self._bits
-        return DriveReading(
+        self._cached_frames = st.frames
+        self._cached = r = DriveReading(
             t_s=st.last_rx_s,
             speed_mps=self._speed,
             torque_nm=self._torque,
@@ -104,3 +111,4 @@ class Drive:
             errors=st.rejected,
             counter_errors=st.counter_errors,
         )
+        return r

@@ -11,7 +11,9 @@ below 1 count/ms one frame later instead of decaying over the window). At speed 
 latency ≈ half the window, and quantisation noise ≈ 0.41 count over the window's counts (the difference of
 two uniform latch errors), 0.015 % at 6.2 m/s on the wheel. At low speed the window grows until it holds
 ``min_counts``, so relative noise stays ≤ 1/(√6·min_counts); no count change over ``max_window_s`` is 0
-(standstill is detected within ``max_window_s``). Speed is computed once per ``reading()``, not per frame.
+(standstill is detected within ``max_window_s``). Speed is computed once per ``reading()``, not per frame, and
+only when a frame came since the last one: a cycle without a new frame returns the previous reading object
+(only its staleness is re-judged), so treat readings as read-only.
 A count jump faster than ``max_speed_radps`` (node reboot) or a node clock jump restarts the history; the
 angle stays continuous across it (bridged with the last speed over the frame gap).
 """
@@ -75,7 +77,10 @@ class IncrementalEncoder:
         cfg: EncoderEstimatorConfig | None = None,
         stale_factor: float = 2.5,
     ) -> None:
-        self.cfg = cfg or EncoderEstimatorConfig()
+        self.cfg = cfg = cfg or EncoderEstimatorConfig()
+        self._min_window_s = cfg.min_window_s
+        self._max_window_s = cfg.max_window_s
+        self._min_counts = cfg.min_counts
         self.rx = RxChannel(db.get_message_by_name(message_name), stale_factor=stale_factor)
         self.counts_per_rev = counts_per_rev(db, message_name)
         self._rad_per_count = _TWO_PI / self.counts_per_rev
@@ -95,6 +100,8 @@ class IncrementalEncoder:
         self._t_change_s = 0.0
         self._flags = (False, False, False)
         self.resets = 0
+        self._cached: EncoderReading | None = None
+        self._cached_frames = -1
 
     def handle(self, msg: can.Message, now_s: float) -> None:
         v = self.rx.accept(msg, now_s)
@@ -159,17 +166,18 @@ class IncrementalEncoder:
         """(ω rad/s, window s) from the history; (NaN, 0) with fewer than two samples."""
         if self._size < 2:
             return math.nan, 0.0
-        cfg = self.cfg
         t, c, n = self._t, self._c, self._n
         h = self._head
         tn, cn = t[h], c[h]
+        max_w, min_w, min_c = self._max_window_s, self._min_window_s, self._min_counts
         dt = 0.0
         dc = 0
-        for i in range(1, self._size):
-            j = (h - i) % n
+        j = h
+        for _ in range(self._size - 1):  # newest to oldest: j = h-1, h-2, ... (mod n)
+            j = j - 1 if j else n - 1
             dt = tn - t[j]
             dc = cn - c[j]
-            if dt >= cfg.max_window_s or (dt >= cfg.min_window_s and abs(dc) >= cfg.min_counts):
+            if dt >= max_w or (dt >= min_w and (dc if dc >= 0 else -dc) >= min_c):
                 break
         if dt <= 0.0:
             return math.nan, 0.0
@@ -188,18 +196,24 @@ class IncrementalEncoder:
         """Make the current angle 0 (e.g. at brake application, for the braking distance)."""
         offset = self._unwrapped
         self._unwrapped = 0
+        self._cached = None
         c = self._c
         for k in range(self._n):
             c[k] -= offset
 
     def reading(self, now_s: float) -> EncoderReading:
+        """This cycle's reading; the previous object again when no frame came and staleness is unchanged."""
         rx = self.rx
         st = rx.stats
         stale = rx.is_stale(now_s)
+        cached = self._cached
+        if cached is not None and self._cached_frames == st.frames and cached.stale == stale:
+            return cached
         omega, window = self.estimate()
         sf, ce, ov = self._flags
         known = omega == omega
-        return EncoderReading(
+        self._cached_frames = st.frames
+        self._cached = r = EncoderReading(
             t_s=st.last_rx_s,
             count=self._raw_count,
             angle_rad=self._unwrapped * self._rad_per_count,
@@ -217,3 +231,4 @@ class IncrementalEncoder:
             counter_errors=st.counter_errors,
             resets=self.resets,
         )
+        return r

@@ -3,6 +3,8 @@
 ``force_n = (raw - offset_counts) * span_n_per_count - tare_n``. The calibration (offset, span) is the
 amplifier's, from the calibration file; the tare is the run's, taken at zero pressure before braking
 (``begin_tare`` … ``end_tare``), because the beam's zero drifts with temperature between calibrations.
+A cycle without a new frame (and no new tare or calibration) returns the previous reading object with only its
+staleness re-judged, so treat readings as read-only.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ class ForceBeam:
         self.rx = RxChannel(db.get_message_by_name(FORCE_BEAM), stale_factor=stale_factor)
         self.set_calibration(calibration or ForceBeamCalibration())
         self.tare_n = 0.0
+        self._cached_key: tuple[int, float] = (-1, 0.0)
         self._raw = 0
         self._force_untared_n = math.nan
         self._flags = (False, False, False)
@@ -54,6 +57,7 @@ class ForceBeam:
 
     def set_calibration(self, cal: ForceBeamCalibration) -> None:
         self.calibration = cal
+        self._cached: ForceReading | None = None
         self._offset = cal.offset_counts
         self._span = cal.span_n_per_count
         self._limit_n = 1.5 * cal.rated_load_n
@@ -81,6 +85,7 @@ class ForceBeam:
         if self._tare_n_samples == 0:
             return None
         self.tare_n = self._tare_sum / self._tare_n_samples
+        self._cached = None
         return self.tare_n
 
     @property
@@ -91,10 +96,15 @@ class ForceBeam:
         rx = self.rx
         st = rx.stats
         stale = rx.is_stale(now_s)
+        cached = self._cached
+        key = (st.frames, self.tare_n)
+        if cached is not None and cached.stale == stale and self._cached_key == key:
+            return cached
         ov, af, sat = self._flags
         f = self._force_untared_n - self.tare_n
         implausible = not abs(f) <= self._limit_n
-        return ForceReading(
+        self._cached_key = key
+        self._cached = r = ForceReading(
             t_s=st.last_rx_s,
             force_n=f,
             raw_counts=self._raw,
@@ -110,3 +120,4 @@ class ForceBeam:
             errors=st.rejected,
             counter_errors=st.counter_errors,
         )
+        return r

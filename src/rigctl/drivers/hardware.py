@@ -6,6 +6,14 @@ it, and returns one :class:`RigReadings`; ``write(cmd, now_s)`` sends the comman
 their DBC cycle times (and at once when a safety-relevant field changes: drive enable / torque off, rigctl's
 state and e-stop request). Nothing here raises into the loop: bus faults go to :class:`BusHealth`, bad
 frames to each driver's counts.
+
+Cost (``bench/bench_can.py``): this runs every 1 ms, so the per-frame path is lean — frames are decoded with
+cantools' compiled layouts (:mod:`rigctl.can.codec`), a device without a new frame returns its previous
+reading object (only staleness re-judged; treat readings as read-only), and a bus that offers
+``recv_nowait()`` (:class:`rigctl.sim.bus.LeanVirtualBus`, the lockstep plant's bus) is drained through it
+instead of python-can's generic ``BusABC.recv`` loop (same frames: used only while the bus has no software
+filters, where ``recv(0.0)`` is exactly "pop the next frame or None"). Any other bus (SocketCAN) is read with
+``recv(0.0)`` unchanged.
 """
 
 from __future__ import annotations
@@ -113,6 +121,8 @@ class RigHardware:
             route[fid] = self.safety.handle_heartbeat
         self._route = route
         self._closed = False
+        nowait = getattr(bus, "recv_nowait", None)
+        self._recv_nowait: Callable[[], can.Message | None] | None = nowait if callable(nowait) else None
 
     @classmethod
     def open(
@@ -142,9 +152,12 @@ class RigHardware:
         n = 0
         if health.bus_gone and self._closed:
             return 0
+        nowait = self._recv_nowait
+        if nowait is not None and bus.filters:
+            nowait = None  # software filters: BusABC.recv's own semantics
         while True:
             try:
-                msg = bus.recv(0.0)
+                msg = nowait() if nowait is not None else bus.recv(0.0)
             except (can.CanError, OSError, ValueError) as exc:
                 health.on_recv_error(exc)
                 break

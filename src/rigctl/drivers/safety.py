@@ -1,10 +1,16 @@
 """Safety chain and heartbeats: the e-stop state (``SAFETY_ESTOP``), every node's ``HB_<node>``, and
 rigctl's own ``RIGCTL_HEARTBEAT`` (its state and an e-stop request), by which nodes detect a dead controller.
+
+``reading`` runs every cycle but its content changes rarely (SAFETY_ESTOP every 10 ms, heartbeats every
+100 ms): it returns the previous :class:`SafetyReading` object until a frame comes or a staleness flips, so
+treat readings (and their dicts) as read-only. The heartbeats' staleness is re-judged only when one could have
+flipped: after a heartbeat frame, a stale-floor change, or once the earliest fresh one reaches its limit.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import can
@@ -85,6 +91,18 @@ class Safety:
             for node in HEARTBEAT_NODES
         }
         self.hb_by_id = {ch.frame_id: (node, ch) for node, ch in self.hb.items()}
+        self._hb_nodes = tuple(self.hb)
+        self._hb_channels = tuple(self.hb.values())
+        self._version = 0
+        """Frames handled (accepted or not): what every field of the reading but the staleness depends on."""
+        self._cached: SafetyReading | None = None
+        self._cached_version = -1
+        self._alive: tuple[bool, ...] = ()
+        self._alive_version = -1
+        self._alive_epoch = -1
+        self._alive_from_s = math.inf
+        self._alive_until_s = -math.inf
+        self._cached_alive: tuple[bool, ...] | None = None
         self._estop = False
         self._sources = EstopSources()
         self._states = dict.fromkeys(HEARTBEAT_NODES, int(NodeState.BOOT))
@@ -92,6 +110,7 @@ class Safety:
         self.last_sent: tuple[int, bool] = (int(ControllerState.IDLE), False)
 
     def handle(self, msg: can.Message, now_s: float) -> None:
+        self._version += 1
         v = self.rx.accept(msg, now_s)
         if v is None:
             return
@@ -102,6 +121,7 @@ class Safety:
 
     def handle_heartbeat(self, msg: can.Message, now_s: float) -> None:
         node, ch = self.hb_by_id[msg.arbitration_id]
+        self._version += 1
         v = ch.accept(msg, now_s)
         if v is None:
             return
@@ -116,19 +136,54 @@ class Safety:
         self.last_sent = (int(state), bool(estop_request))
         return tx.build(now_s)
 
+    def _heartbeats_alive(self, now_s: float) -> tuple[bool, ...]:
+        """Per node (``self.hb`` order): heartbeat fresh at ``now_s``. Judged with ``RxChannel.is_stale``
+        (which counts the stale events) whenever a flip is possible; in between the last judgement stands:
+        without a frame a stale channel stays stale as time goes on, and a fresh one stays fresh until its
+        last frame + its limit (a microsecond's margin keeps that exact under float rounding)."""
+        if (
+            self._alive_version == self._version
+            and self._alive_epoch == RxChannel.stale_epoch
+            and self._alive_from_s <= now_s < self._alive_until_s
+        ):
+            return self._alive
+        alive = tuple([not ch.is_stale(now_s) for ch in self._hb_channels])
+        until = math.inf
+        for ch, ok in zip(self._hb_channels, alive, strict=True):
+            if ok:
+                until = min(until, ch.stats.last_rx_s + ch.stale_after_s - 1e-6)
+        self._alive = alive
+        self._alive_version = self._version
+        self._alive_epoch = RxChannel.stale_epoch
+        self._alive_from_s = now_s
+        self._alive_until_s = until
+        return alive
+
     def reading(self, now_s: float) -> SafetyReading:
         rx = self.rx
         stale = rx.is_stale(now_s)
-        alive = {node: not ch.is_stale(now_s) for node, ch in self.hb.items()}
-        return SafetyReading(
+        alive = self._heartbeats_alive(now_s)
+        cached = self._cached
+        if (
+            cached is not None
+            and self._cached_version == self._version
+            and cached.stale == stale
+            and self._cached_alive == alive
+        ):
+            return cached
+        chans = self._hb_channels
+        self._cached_version = self._version
+        self._cached_alive = alive
+        self._cached = r = SafetyReading(
             t_s=rx.stats.last_rx_s,
             estop=self._estop,
             sources=self._sources,
             valid=not stale,
             stale=stale,
-            heartbeats=alive,
+            heartbeats=dict(zip(self._hb_nodes, alive, strict=True)),
             node_states=dict(self._states),
             node_errors=dict(self._errors),
-            counter_errors=rx.stats.counter_errors + sum(ch.stats.counter_errors for ch in self.hb.values()),
-            errors=rx.stats.rejected + sum(ch.stats.rejected for ch in self.hb.values()),
+            counter_errors=rx.stats.counter_errors + sum(ch.stats.counter_errors for ch in chans),
+            errors=rx.stats.rejected + sum(ch.stats.rejected for ch in chans),
         )
+        return r

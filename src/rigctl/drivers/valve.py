@@ -5,6 +5,9 @@ here, whatever the controller asked: above 8 bar → 8; below 1 bar (including 0
 An optional slew limit applies to rising and falling set-points within the regulated range; venting is never
 limited (it is the safe direction). With a measured characteristic in the calibration file the set-point is
 the one that gives the asked-for pressure (linear interpolation of the inverse).
+
+A cycle without a new status frame returns the previous reading object with only its staleness re-judged, so
+treat readings as read-only.
 """
 
 from __future__ import annotations
@@ -88,6 +91,8 @@ class Valve:
         self.clamp_events = 0
         self._p = math.nan
         self._flags = (False, False, False, False, False, False)
+        self._cached: ValveReading | None = None
+        self._cached_frames = -1
 
     # ---- command side
     def shape(self, p_bar: float, now_s: float) -> ValveSetpoint:
@@ -137,9 +142,13 @@ class Valve:
         rx = self.rx
         st = rx.stats
         stale = rx.is_stale(now_s)
+        cached = self._cached
+        if cached is not None and self._cached_frames == st.frames and cached.stale == stale:
+            return cached  # no frame since: the same reading (see the module docstring)
         supply, vented, coil, sensor, tracking, timeout = self._flags
         fault = coil or sensor or tracking or timeout
-        return ValveReading(
+        self._cached_frames = st.frames
+        self._cached = r = ValveReading(
             t_s=st.last_rx_s,
             pressure_bar=self._p,
             supply_ok=supply,
@@ -156,3 +165,4 @@ class Valve:
             errors=st.rejected,
             counter_errors=st.counter_errors,
         )
+        return r

@@ -1,12 +1,19 @@
-"""The in-process bus of lockstep runs: python-can's ``virtual`` interface, minus a deep copy per frame.
+"""The in-process bus of lockstep runs: python-can's ``virtual`` interface without its per-frame overheads.
 
 python-can's :class:`~can.interfaces.virtual.VirtualBus` deep-copies every message for every receiver
-(about 5 µs per frame here, the largest single cost of the simulated plant). A :class:`can.Message` holds
-only scalars and its ``data`` bytearray, so constructing a new one (``check=False``: the sender's message is
-already valid) with a fresh ``data`` bytearray gives each receiver its own
-independent message at a tenth of the cost. Everything else —
-channels shared with plain ``VirtualBus`` instances, queues, ``preserve_timestamps``, shutdown — is
-python-can's own code: :class:`LeanVirtualBus` is a ``VirtualBus`` and can talk to one.
+(about 5 µs per frame here, once the largest single cost of the simulated plant). :class:`LeanVirtualBus`
+is a ``VirtualBus`` subclass — same channels (it talks to stock ``VirtualBus`` instances), queues,
+``preserve_timestamps``, filters, shutdown — that
+
+* copies a frame by filling a new :class:`can.Message` with a fresh ``data`` bytearray (:func:`data_frame`),
+  so each receiver still gets its own independent message;
+* lets a sender that hands over a fresh frame (:meth:`LeanVirtualBus.send_owned`, the plant) skip the copy
+  for the first receiver;
+* answers ``recv(0)`` — the control loop's non-blocking drain — without BusABC's timing loop;
+* with ``single_thread=True`` (lockstep: plant and loop take turns in one thread, nobody blocks in ``recv``)
+  appends to the receivers' unbounded queues without taking their lock.
+
+Together they double the plant's lockstep speed (``bench/bench_sim.py``).
 """
 
 from __future__ import annotations
@@ -21,6 +28,50 @@ import can
 from can.interfaces.virtual import VirtualBus
 
 _channel_counter = itertools.count(1)
+
+_FIELDS = frozenset(
+    {
+        "timestamp", "arbitration_id", "is_extended_id", "is_remote_frame", "is_error_frame", "channel", "dlc",
+        "data", "is_fd", "is_rx", "bitrate_switch", "error_state_indicator",
+    }
+)
+_FAST_NEW = frozenset(can.Message.__slots__) - {"__weakref__"} == _FIELDS
+"""The fields of python-can 4.x's Message; if a future version adds one, :func:`data_frame` uses the
+constructor instead of filling the slots itself."""
+_new = can.Message.__new__
+
+
+def data_frame(
+    timestamp: float,
+    arbitration_id: int,
+    data: bytes | bytearray,
+    *,
+    dlc: int,
+    is_extended_id: bool = False,
+    channel: can.typechecking.Channel | None = None,
+    is_rx: bool = True,
+) -> can.Message:
+    """A classic CAN data frame, as ``can.Message(..., check=False)`` builds it, at a third of the cost
+    (the plant builds ~3 per millisecond; the constructor's generality is most of its 0.6 µs)."""
+    if not _FAST_NEW:
+        return can.Message(
+            timestamp=timestamp, arbitration_id=arbitration_id, is_extended_id=is_extended_id, channel=channel,
+            dlc=dlc, data=data, is_rx=is_rx, check=False,
+        )
+    m = _new(can.Message)
+    m.timestamp = timestamp
+    m.arbitration_id = arbitration_id
+    m.is_extended_id = is_extended_id
+    m.is_remote_frame = False
+    m.is_error_frame = False
+    m.channel = channel
+    m.dlc = dlc
+    m.data = bytearray(data)
+    m.is_fd = False
+    m.is_rx = is_rx
+    m.bitrate_switch = False
+    m.error_state_indicator = False
+    return m
 
 
 class LeanVirtualBus(VirtualBus):
@@ -85,6 +136,16 @@ class LeanVirtualBus(VirtualBus):
                 self._put(bus_queue, self._copy(msg, bus_queue, msg.timestamp), None)
 
     def _copy(self, msg: can.Message, bus_queue: queue.Queue[can.Message], timestamp: float) -> can.Message:
+        if not (msg.is_remote_frame or msg.is_error_frame or msg.is_fd):
+            return data_frame(
+                timestamp,
+                msg.arbitration_id,
+                msg.data,
+                dlc=msg.dlc,
+                is_extended_id=msg.is_extended_id,
+                channel=self.channel_id,
+                is_rx=bus_queue is not self.queue,
+            )
         return can.Message(
             timestamp=timestamp,
             arbitration_id=msg.arbitration_id,

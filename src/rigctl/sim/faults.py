@@ -80,9 +80,14 @@ class FaultInjector:
         self.events: list[FaultEvent] = []
         self._flood_seq = 0
         self._k = 0
+        self.pending = True
+        """Some fault has not ended yet (the plant skips :meth:`update` otherwise)."""
+        self.flooding = False
+        """An unknown-ID flood is on (the plant calls :meth:`flood_frames`)."""
         for af in self.faults:
             if af.fault.time_base == "run":
                 self._place(af, 0.0)
+        self._refresh_flags()
 
     @staticmethod
     def _place(af: ActiveFault, origin_s: float) -> None:
@@ -94,14 +99,11 @@ class FaultInjector:
             dur = None
         af.end_s = None if dur is None else af.start_s + dur
 
-    @property
-    def pending(self) -> bool:
-        """Some fault has not ended yet (the plant skips :meth:`update` otherwise)."""
-        return any(not af.ended for af in self.faults)
-
-    @property
-    def flooding(self) -> bool:
-        return any(af.fault.kind == "unknown_id_flood" and af.started and not af.ended for af in self.faults)
+    def _refresh_flags(self) -> None:
+        self.pending = any(not af.ended for af in self.faults)
+        self.flooding = any(
+            af.fault.kind == "unknown_id_flood" and af.started and not af.ended for af in self.faults
+        )
 
     def on_brake_applied(self, t_s: float) -> None:
         for af in self.faults:
@@ -120,20 +122,23 @@ class FaultInjector:
     def update(self, k: int, t_s: float, caliper_pressure_bar: float) -> None:
         """Start and end the faults whose time has come at frame ``k`` (time ``t_s``)."""
         self._k = k
+        changed = False
         for af in self.faults:
             if af.start_s is None or af.ended:
                 continue
             if not af.started and t_s >= af.start_s - _EPS:
-                af.started = True
+                af.started = changed = True
                 self._start(af, t_s, caliper_pressure_bar)
                 self.events.append(FaultEvent(t_s, af.index, af.fault.kind, af.fault.target, "start"))
                 if af.fault.kind in ("spike", "counter_reset"):
                     af.ended = True
                     continue
             if af.started and af.end_s is not None and t_s >= af.end_s - _EPS:
-                af.ended = True
+                af.ended = changed = True
                 self._end(af)
                 self.events.append(FaultEvent(t_s, af.index, af.fault.kind, af.fault.target, "end"))
+        if changed:
+            self._refresh_flags()
 
     def _node(self, af: ActiveFault) -> SimNode:
         assert af.fault.target is not None

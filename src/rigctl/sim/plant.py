@@ -325,14 +325,19 @@ def make_lockstep(
     clock whose waits advance it. Returns (plant, clock, the bus rigctl uses). Shut both buses down after
     use: ``rigctl_bus.shutdown(); plant.bus.shutdown()``."""
     plant_bus, rigctl_bus = open_virtual_pair(channel, single_thread=True)
-    plant = SimPlant(
-        rig,
-        scenario,
-        plant_bus,
-        mass_kg=mass_kg,
-        seed=seed,
-        truth_sink=truth_sink,
-        initial_speed_mps=initial_speed_mps,
-    )
+    try:
+        plant = SimPlant(
+            rig,
+            scenario,
+            plant_bus,
+            mass_kg=mass_kg,
+            seed=seed,
+            truth_sink=truth_sink,
+            initial_speed_mps=initial_speed_mps,
+        )
+    except BaseException:
+        rigctl_bus.shutdown()
+        plant_bus.shutdown()
+        raise
     clock = LockstepClock(plant.advance_to)
     return plant, clock, rigctl_bus

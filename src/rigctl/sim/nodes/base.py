@@ -17,6 +17,7 @@ import can
 import cantools.database
 
 from rigctl.errors import ConfigError
+from rigctl.sim.bus import data_frame
 from rigctl.sim.config import SimConfig
 from rigctl.sim.encode import FrameEncoder
 
@@ -139,6 +140,8 @@ class SimNode:
 
     # ---- RIGCTL watch -------------------------------------------------------------------------------------
     def on_rigctl_heartbeat(self, signals: Signals, t_s: float) -> None:
+        if t_s < self.boot_t_s:
+            return  # rebooting: not listening
         self.rigctl_hb_last_s = t_s
         self.rigctl_state = int(signals.get("State", 0))
         self.rigctl_estop_request = bool(signals.get("EstopRequest", 0))
@@ -183,7 +186,8 @@ class SimNode:
         """Signals that keep changing while the value is frozen (an encoder's latch timestamp). Default: none."""
 
     def on_reboot(self, t_s: float) -> None:
-        """Node-specific state lost on a reboot (encoder position, filters...)."""
+        """Node-specific state lost on a reboot (encoder position, filters, commands...). A node neither
+        sends nor listens until ``boot_t_s``."""
 
     # ---- fault hooks ----------------------------------------------------------------------------------------
     def freeze(self) -> None:
@@ -208,6 +212,7 @@ class SimNode:
             tx.last = None
             tx.next_due_k = boot_k
         self.next_due_k = boot_k
+        self.rigctl_hb_last_s = None  # no memory of the controller across a reboot
         self.on_reboot(self.boot_t_s)
 
     def send_now(self, message_name: str, k: int) -> None:
@@ -276,13 +281,8 @@ class SimNode:
             out.append(
                 (
                     tx.frame_id,
-                    can.Message(
-                        timestamp=t_s,
-                        arbitration_id=tx.frame_id,
-                        is_extended_id=tx.extended,
-                        dlc=tx.length,
-                        data=tx.encoder.encode(values),
-                        check=False,
+                    data_frame(
+                        t_s, tx.frame_id, tx.encoder.encode(values), dlc=tx.length, is_extended_id=tx.extended
                     ),
                 )
             )

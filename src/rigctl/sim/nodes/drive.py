@@ -44,6 +44,8 @@ class DriveNode(SimNode):
         self.speed_mps = 0.0
 
     def on_command(self, name: str, signals: Signals, t_s: float) -> None:
+        if t_s < self.boot_t_s:
+            return  # rebooting: not listening
         if name == "DRIVE_CMD":
             self.enable_cmd = bool(signals.get("Enable", 0))
             self.torque_off_cmd = bool(signals.get("TorqueOff", 1))
@@ -62,7 +64,8 @@ class DriveNode(SimNode):
         cmd_fresh = self.last_cmd_s is not None and t_s - self.last_cmd_s <= timeout_s
         self.cmd_timeout = not (cmd_fresh and self.rigctl_alive(t_s))
         self.speed_mps = roller_omega_radps * self.radius_m
-        run = self.enable_cmd and not self.torque_off_cmd and not self.cmd_timeout and not self.estop
+        booting = t_s < self.boot_t_s
+        run = self.enable_cmd and not self.torque_off_cmd and not self.cmd_timeout and not self.estop and not booting
         if not run:
             # Safe torque off: no torque at once (STO), the loop restarts from the actual speed next time.
             self.enabled = False
@@ -89,6 +92,12 @@ class DriveNode(SimNode):
         else:
             self.torque_nm = demand
         return self.torque_nm
+
+    def on_reboot(self, t_s: float) -> None:
+        # A rebooted drive is disabled until the next DRIVE_CMD enables it.
+        self.enable_cmd = False
+        self.torque_off_cmd = True
+        self.last_cmd_s = None
 
     def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
         speed = float(truth.roller_speed_mps)

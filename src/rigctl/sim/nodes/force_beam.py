@@ -40,6 +40,8 @@ class ForceBeamNode(SimNode):
         self.noise_n = real.noise_n
         self.offset_n = real.offset_n
         self.gain = 1.0 + real.span_error
+        self.reference_load_n = 0.0
+        """A known load hung on the beam (``rigctl calibrate force`` on the simulated plant), added to the brake force."""
         self.bandwidth_hz = real.bandwidth_hz
         self.rated_load_n = self.cal.rated_load_n
         self.filtered_n = 0.0
@@ -56,7 +58,7 @@ class ForceBeamNode(SimNode):
         self._last_t_s = None
 
     def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
-        force_n = float(truth.brake_force_n)
+        force_n = float(truth.brake_force_n) + self.reference_load_n
         if self.bandwidth_hz > 0.0 and self._last_t_s is not None:
             dt = t_s - self._last_t_s
             alpha = 1.0 - math.exp(-2.0 * math.pi * self.bandwidth_hz * dt)

@@ -41,6 +41,8 @@ class SafetyNode(SimNode):
     def update(self, k: int, t_s: float) -> bool:
         """Evaluate the chain at frame ``k`` (time ``t_s``); True while the e-stop is latched. A change is
         published with the frame that ends this model step (``k + 1``)."""
+        if t_s < self.boot_t_s:
+            return self.latched  # booting: the chain is open (latched since the reboot)
         alive = self.rigctl_alive(t_s)
         if alive:
             self._armed = True
@@ -58,6 +60,13 @@ class SafetyNode(SimNode):
         if self.latched != was:
             self.send_now("SAFETY_ESTOP", k + 1)
         return self.latched
+
+    def on_reboot(self, t_s: float) -> None:
+        # A safety controller comes up in the safe state: latched, no controller seen since boot. It resets as
+        # any latch does (RIGCTL heartbeat with State IDLE).
+        self.latched = True
+        self.src_watchdog = True
+        self._armed = False
 
     def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
         return {

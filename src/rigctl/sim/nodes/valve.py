@@ -39,6 +39,8 @@ class ValveNode(SimNode):
         self.cmd_timeout = True
 
     def on_command(self, name: str, signals: Signals, t_s: float) -> None:
+        if t_s < self.boot_t_s:
+            return  # rebooting: not listening
         if name == "VALVE_CMD":
             self.setpoint_bar = float(signals.get("PressureSetpoint", 0.0))
             self.vent_cmd = bool(signals.get("Vent", 1))
@@ -55,8 +57,8 @@ class ValveNode(SimNode):
         timeout_s = self.ctx.sim.timing.heartbeat_timeout_s
         cmd_fresh = self.last_cmd_s is not None and t_s - self.last_cmd_s <= timeout_s
         self.cmd_timeout = not (cmd_fresh and self.rigctl_alive(t_s))
-        if self.estop:
-            target = 0.0
+        if self.estop or t_s < self.boot_t_s:
+            target = 0.0  # the chain vents it, or the controller is rebooting (no output while it boots)
         elif self.cmd_timeout:
             target = self.applied_bar if self.failsafe == "hold" else 0.0
         elif self.vent_cmd or self.setpoint_bar < REGULATION_MIN_BAR:
@@ -87,6 +89,14 @@ class ValveNode(SimNode):
             "FaultTracking": 1 if self.tracking_fault else 0,
             "CmdTimeout": 1 if self.cmd_timeout else 0,
         }
+
+    def on_reboot(self, t_s: float) -> None:
+        # A rebooted controller has no set-point: vented until the next VALVE_CMD.
+        self.setpoint_bar = 0.0
+        self.vent_cmd = True
+        self.last_cmd_s = None
+        self._tracking_since_s = None
+        self.tracking_fault = False
 
     def state_and_errors(self, t_s: float) -> tuple[int, int]:
         state, errors = super().state_and_errors(t_s)
