@@ -43,7 +43,7 @@ def test_calibrate_valve_records_the_characteristic(capsys: pytest.CaptureFixtur
     out = tmp_path / "cal.yaml"
     code, res = _json_out(capsys, ["calibrate", "valve", "--backend", "sim", "--clock", "lockstep", "--out", str(out),
                                    "--steps", "1,3,5,8", "--json"])
-    assert code == 0
+    assert code == 0 and res["file"] == str(out)
     pts = load_calibration(out).valve.characteristic
     assert [p.setpoint_bar for p in pts] == [1.0, 3.0, 5.0, 8.0]
     for p in pts:
@@ -55,7 +55,7 @@ def test_calibrate_force_zero_and_span(capsys: pytest.CaptureFixture[str], tmp_p
     out = tmp_path / "cal.yaml"
     code, res = _json_out(capsys, ["calibrate", "force", "--backend", "sim", "--clock", "lockstep", "--load-n", "500",
                                    "--out", str(out), "--json"])
-    assert code == 0
+    assert code == 0 and res["file"] == str(out)
     fb = load_calibration(out).force_beam
     # the simulated amplifier: offset_n of the sim config at the nominal 1 mN/count span
     assert fb.span_n_per_count == pytest.approx(0.001 * (1 + rig.sim.force_beam.span_error), rel=0.01)

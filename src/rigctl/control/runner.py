@@ -168,9 +168,9 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             from rigctl.runlog.writer import versions_metadata
 
             log.metadata("versions", versions_metadata())
-            log.metadata("manoeuvre", {k: str(v) for k, v in m.model_dump(mode="json").items()})
-            log.metadata("rig_config", {"yaml": _json(rig.model_dump(mode="json"))})
-            log.metadata("scenario", {"yaml": _json(_plain(scenario)) if scenario else "", "path": str(opts.scenario_path or "")})
+            log.metadata("manoeuvre", {k: v if isinstance(v, str) else _json(v) for k, v in m.model_dump(mode="json").items()})
+            log.metadata("rig_config", {"json": _json(rig.model_dump(mode="json"))})
+            log.metadata("scenario", {"json": _json(_plain(scenario)) if scenario else "", "path": str(opts.scenario_path or "")})
             log.metadata("calibration", {"json": _json(_plain(hw.calibration))})
             log.metadata("run", {
                 "backend": opts.backend, "clock": opts.clock, "seed": str(opts.seed),
