@@ -1,7 +1,9 @@
 """CPU cost of one anti-skid ``update`` (µs per control cycle), per controller, on the fast harness's states.
 
 Run: ``python bench/bench_antiskid.py``. Prints CPU µs per update (process time) and the harness's CPU µs
-per simulated frame. Never run as a test. The matrix itself is ``rigctl bench antiskid``.
+per simulated frame, then the CPU seconds of one bench cell on each plant (``--plant model`` harness and the
+full stack in lockstep), which set the bench's wall time (cells run one per core). Never run as a test. The
+matrix itself is ``rigctl bench antiskid``.
 """
 
 from __future__ import annotations
@@ -42,6 +44,13 @@ def main() -> None:
             f"{name:18s} update {1e6 * c.cpu_s / c.calls:6.1f} µs CPU   harness frame {1e6 * total / c.calls:6.1f} µs CPU"
             f"   ({c.calls} cycles, s_stop {m['s_stop_m']:.1f} m)"
         )
+    from rigctl.antiskid.bench import BenchCell, run_cell
+
+    cell = BenchCell("mu0.14 100km/h 16t", 100.0, 16.0, 0.14)
+    for plant in ("model", "stack"):
+        t0 = time.process_time()
+        r = run_cell(cell, "default", plant)
+        print(f"one cell ({cell.name}, default) on {plant:5s}: {time.process_time() - t0:5.2f} s CPU  (ratio {r.ratio:.3f})")
 
 
 if __name__ == "__main__":

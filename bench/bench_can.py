@@ -1,8 +1,9 @@
 """CPU cost of the CAN layer per frame and per 1 kHz control cycle (quoted, never asserted).
 
 Figures: decode+validate µs per received frame (RxChannel + the device driver's handle), encode µs per sent
-frame (TxChannel via the driver), one RigHardware read+write cycle with the contract's frame mix, and the raw
-cantools decode/encode the driver work builds on. CPU time is ``time.thread_time`` (not wall time), best of
+frame (TxChannel via the driver), one RigHardware read+write cycle with the contract's frame mix (on a null
+bus, and on the lockstep plant's LeanVirtualBus hot and with the caches evicted between cycles, which is what
+a real lockstep run sees), and the raw cantools decode/encode the driver work started from. CPU time is ``time.thread_time`` (not wall time), best of
 ``--repeat`` runs, so other load on the machine inflates it less.
 
     python bench/bench_can.py [--frames 20000] [--repeat 5] [--json]
@@ -59,6 +60,51 @@ def best_us(fn: Callable[[], int], repeat: int) -> float:
         t0 = time.thread_time()
         n = fn()
         best = min(best, (time.thread_time() - t0) / n * 1e6)
+    return best
+
+
+def lockstep_cycle(n: int, repeat: int, *, evict: bool) -> dict[str, float]:
+    """read and write separately, CPU µs per cycle (best of ``repeat``), on the lockstep plant's bus
+    (``LeanVirtualBus`` pair, single thread: frames arrive by ``send_owned``, rigctl drains with
+    ``recv_nowait`` and sends with ``send_owned``). ``evict``: sweep 8 MB between cycles, as the plant's
+    step does to the caches in a real lockstep run — where read and write cost about this, not the hot
+    figure."""
+    import numpy as np
+
+    from rigctl.sim.bus import open_virtual_pair
+
+    plant, bus = open_virtual_pair(single_thread=True)
+    hw = RigHardware(bus, calibration=Calibration(), dbc=DB)
+    cycles = min(n // 2, 3000 if evict else n // 2)
+    wheel, force = frames_for("WHEEL_ENC", cycles), frames_for("FORCE_BEAM", cycles)
+    roller, valve = frames_for("ROLLER_ENC", cycles), frames_for("VALVE_STATUS", cycles)
+    cmd = RigCommand(pressure_cmd_bar=4.0)
+    junk = np.ones(1 << 20)
+    tt = time.thread_time_ns
+    best = {"read": math.inf, "write": math.inf}
+    for rep in range(repeat):
+        t_read = t_write = 0
+        for k in range(cycles):
+            t = 10.0 * rep + k * 0.001
+            batch = [wheel[k], force[k]] + ([roller[k // 2], valve[k // 2]] if k % 2 == 0 else [])
+            for f in batch:  # a fresh copy each, as the plant builds fresh frames
+                plant.send_owned(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False,
+                                             timestamp=t))
+            if evict:
+                junk.sum()
+            t0 = tt()
+            hw.read(t)
+            t1 = tt()
+            hw.write(cmd, t)
+            t2 = tt()
+            t3 = tt()  # the timer's own cost, subtracted
+            t_read += (t1 - t0) - (t3 - t2)
+            t_write += (t2 - t1) - (t3 - t2)
+            plant.queue.queue.clear()
+        best["read"] = min(best["read"], t_read / cycles / 1e3)
+        best["write"] = min(best["write"], t_write / cycles / 1e3)
+    hw.close()
+    plant.shutdown()
     return best
 
 
@@ -128,6 +174,8 @@ def main() -> None:
 
     res["cycle_us_read_write"] = best_us(cycle, a.repeat)
     res["frames_per_cycle"] = {"rx": 3.0, "tx": 1.2}
+    res["cycle_us_lockstep_bus"] = lockstep_cycle(n, a.repeat, evict=False)
+    res["cycle_us_lockstep_bus_cold"] = lockstep_cycle(n, a.repeat, evict=True)
 
     m = DB.get_message_by_name("WHEEL_ENC")
     data = frames_for("WHEEL_ENC", 1)[0].data
@@ -156,6 +204,9 @@ def main() -> None:
     for k, v in res["encode_us_per_frame"].items():  # type: ignore[attr-defined]
         print(f"  {k:<26} {v:6.2f}")
     print(f"one read+write cycle (3 rx, ~1.2 tx frames + readings): {res['cycle_us_read_write']:.1f} µs CPU")
+    for key, what in (("cycle_us_lockstep_bus", "hot"), ("cycle_us_lockstep_bus_cold", "caches evicted")):
+        c = res[key]
+        print(f"  on the lockstep bus, {what}: read {c['read']:.1f} µs, write {c['write']:.1f} µs")  # type: ignore[index]
     print(f"cantools alone: decode {res['cantools_baseline_us']['decode']:.2f} µs, "  # type: ignore[index]
           f"encode {res['cantools_baseline_us']['encode']:.2f} µs")  # type: ignore[index]
     print(f"bus load at the DBC's cycle times, worst-case stuffing: {100 * res['bus_load_worst_case']:.1f} %")  # type: ignore[operator]

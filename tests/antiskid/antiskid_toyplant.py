@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
@@ -100,11 +101,21 @@ class Trace:
     wheel_mps: list[float] = field(default_factory=list)
 
 
-def run_closed_loop(ctrl: AntiskidController, plant: ToyPlant, duration_s: float, demand_bar: float) -> Trace:
-    ctrl.reset(CTX)
+def run_closed_loop(
+    ctrl: AntiskidController,
+    plant: ToyPlant,
+    duration_s: float,
+    demand_bar: float,
+    ctx: ControllerContext = CTX,
+    mu0_at: Callable[[float], float] | None = None,
+) -> Trace:
+    """Close the loop for ``duration_s``; ``mu0_at(t)`` (if given) changes the toy's μ0 over time."""
+    ctrl.reset(ctx)
     trace = Trace()
     state = plant.step(0.0)
     for _ in range(round(duration_s / 1e-3)):
+        if mu0_at is not None:
+            plant.mu0 = mu0_at(plant.t_s)
         out = ctrl.update(state, demand_bar)
         state = plant.step(out.pressure_cmd_bar)
         trace.force_n.append(state.adhesion_force_n)

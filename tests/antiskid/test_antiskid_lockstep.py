@@ -8,20 +8,24 @@ from __future__ import annotations
 
 import pytest
 
-from rigctl.antiskid.bench import BenchCell, run_cell
+from rigctl.antiskid.bench import BenchCell, patch_cell, run_cell
 
 DRY_50 = BenchCell("mu0.4 50km/h 12t", 50.0, 12.0, 0.4)
 WET_100 = BenchCell("mu0.2 100km/h 16t", 100.0, 16.0, 0.2)
 LOW_50 = BenchCell("mu0.07 50km/h 12t", 50.0, 12.0, 0.07)
+PATCH_100 = patch_cell(100.0, 16.0)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("cell", [DRY_50, WET_100, LOW_50], ids=lambda c: c.name)
+@pytest.mark.parametrize("cell", [WET_100, LOW_50, PATCH_100], ids=lambda c: c.name)
 def test_default_brakes_near_the_ideal_without_locking(cell: BenchCell) -> None:
+    """The acceptance on three cells: wet rail, very low adhesion, and the dry rail with a μ0 0.07 patch
+    (the controller must learn the low peak on the patch and climb back fast when it ends)."""
     r = run_cell(cell, "default", plant="stack")
     assert r.stopped
     assert r.wheel_lock_s <= 0.1
     assert r.ratio <= 1.10
+    assert r.ratio >= 0.999  # the oracle is a bound: nothing stops shorter
 
 
 @pytest.mark.slow

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from antiskid_toyplant import CTX, ToyPlant, run_closed_loop
 
-from rigctl.antiskid import controller_names, get_controller
+from rigctl.antiskid import ControllerContext, controller_names, get_controller
 from rigctl.antiskid.common import LowPass, RecentPeak, ReferenceSpeed, ValveShaper, observed_adhesion_force_n
 from rigctl.antiskid.wsp import WheelSlideProtection, WspMode
 from rigctl.control.state import RigState
@@ -204,6 +204,28 @@ def test_adhesion_modulates_vent_and_one_bar_where_the_optimum_is_below_one_bar(
     assert 0.2 < cmds.mean() < 0.9
     assert np.mean(tr.force_n[1000:]) > 0.9 * peak
     assert min(tr.wheel_mps) > 0.5 * plant.speed_mps
+
+
+def _patch_exit_climb_s(ctx: ControllerContext) -> float:
+    """Seconds after a μ0 0.07 → 0.4 step (a low-adhesion patch ends at t = 2 s) until the toy's force is
+    back at 80 % of the new peak."""
+    plant = ToyPlant(mu0=0.4)
+    peak = plant.peak_force_n()
+    tr = run_closed_loop(get_controller("adhesion"), plant, 5.0, 8.0, ctx=ctx, mu0_at=lambda t: 0.07 if t < 2.0 else 0.4)
+    f = np.array(tr.force_n)
+    assert min(tr.wheel_mps) > 0.5 * plant.speed_mps
+    above = np.nonzero(f[2000:] > 0.8 * peak)[0]
+    return float(above[0]) * 1e-3 if above.size else math.inf
+
+
+def test_adhesion_stiffness_test_finds_the_end_of_a_low_adhesion_patch_fast() -> None:
+    """With the creep stiffness f11 known, the steep part of the new curve is recognised at once (force over
+    creepage far above what it was at the learned low peak) and the target climbs as fast as the valve
+    follows; without it, the regulator must wait ``quiet_s`` and probe at 60 %/s."""
+    with_f11 = _patch_exit_climb_s(replace(CTX, creep_stiffness_n=ToyPlant().f11_n / 2))
+    without = _patch_exit_climb_s(CTX)
+    assert with_f11 < 0.5
+    assert without > 1.0
 
 
 def test_invalid_state_holds_the_last_command() -> None:

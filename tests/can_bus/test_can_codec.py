@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import re
 
+import can
 import cantools
 import pytest
 from cantools.database.can import Database, Message
@@ -15,6 +16,7 @@ from hypothesis import strategies as st
 
 from rigctl.can.codec import FrameDecoder, FrameEncoder
 from rigctl.can.dbc import load_dbc
+from rigctl.can.tx import TxChannel
 
 TEST_DBC = """VERSION ""
 BS_:
@@ -25,6 +27,12 @@ BO_ 100 MIXED: 8 A
  SG_ LitInt : 32|8@1+ (2,10) [10|520] "" B
  SG_ LitChoice : 40|4@1+ (1,0) [0|15] "" B
  SG_ LitNeg : 44|20@1- (0.01,1.5) [-5000|5000] "" B
+BO_ 103 LITTLE: 7 A
+ SG_ USmall : 1|3@1+ (1,0) [0|7] "" B
+ SG_ SNeg : 6|13@1- (0.25,-1.5) [-1025.5|1022.25] "" B
+ SG_ IntLin : 20|8@1+ (2,10) [10|520] "" B
+ SG_ Named : 30|4@1+ (1,0) [0|15] "" B
+ SG_ Wide : 34|21@1- (1,0) [-1048576|1048575] "" B
 BO_ 101 FLOATY: 8 A
  SG_ F32 : 0|32@1- (1,0) [0|0] "" B
  SG_ F32b : 39|32@0- (2,1) [0|0] "" B
@@ -33,6 +41,7 @@ BO_ 102 MUXED: 4 A
  SG_ SigA m0 : 8|8@1+ (1,0) [0|255] "" B
  SG_ SigB m1 : 8|16@1- (0.1,0) [-3276.8|3276.7] "" B
 VAL_ 100 LitChoice 0 "Off" 1 "On" 7 "Seven" ;
+VAL_ 103 Named 2 "Two" 3 "Three" ;
 SIG_VALTYPE_ 101 F32 : 1;
 SIG_VALTYPE_ 101 F32b : 1;
 """
@@ -69,7 +78,13 @@ def test_decode_equals_cantools(message: Message, data: st.DataObject) -> None:
             with pytest.raises(type(exc), match="^" + re.escape(str(exc)) + "$"):
                 FrameDecoder(message).decode(buf)
             continue
-        _same(FrameDecoder(message).decode(buf), expected)
+        dec = FrameDecoder(message)
+        _same(dec.decode(buf), expected)
+        # the sequence form (the drivers' path): the same values in signal order, None where decode has none
+        seq = dec.decode_values(buf)
+        _same({n: v for n, v in zip(dec.names, seq, strict=True) if v is not None}, expected)
+        assert [n for n, v in zip(dec.names, seq, strict=True) if v is None] == [
+            s.name for s in message.signals if s.name not in expected]
 
 
 @pytest.mark.parametrize("message", MESSAGES, ids=IDS)
@@ -121,3 +136,49 @@ def test_encode_falls_back_to_cantools() -> None:
     with pytest.raises(Exception) as theirs:
         mixed.encode(too_big, scaling=True, strict=False)
     assert type(ours.value) is type(theirs.value) and str(ours.value) == str(theirs.value)
+
+
+@pytest.mark.parametrize("name", ["VALVE_CMD", "DRIVE_CMD", "RIGCTL_HEARTBEAT"])
+def test_tx_frame_is_the_keyword_built_message(name: str) -> None:
+    """TxChannel builds its can.Message positionally (cheaper): every field as the keyword form gives."""
+    tx = TxChannel(load_dbc().get_message_by_name(name))
+    tx.counter = 7
+    msg = tx.build(1.25)
+    data = tx.message.encode(tx.values, scaling=True, strict=False)
+    ref = can.Message(arbitration_id=tx.frame_id, is_extended_id=False, data=data, dlc=len(data), timestamp=1.25,
+                      is_rx=False)
+    for attr in can.Message.__slots__:
+        if not attr.startswith("_") and attr != "__weakref__":
+            assert getattr(msg, attr) == getattr(ref, attr), attr
+    assert bytes(msg.data) == data and tx.message.decode(msg.data)["Counter"] == 7
+
+
+@pytest.mark.parametrize(
+    ("name", "bad"),
+    [("VALVE_CMD", {"PressureSetpoint": 70.0}), ("VALVE_CMD", {"PressureSetpoint": -0.5}),
+     ("DRIVE_CMD", {"Counter": 16}), ("DRIVE_CMD", {"Enable": "on"}), ("LITTLE", {"Wide": 1 << 20}),
+     ("LITTLE", {"SNeg": float("nan")}), ("LITTLE", {"Named": "Three"})],
+)
+def test_encode_out_of_range_is_cantools(name: str, bad: dict[str, object]) -> None:
+    """What bitstruct refuses (a raw value that does not fit, NaN, a str) takes cantools' path: the same
+    error, or for a choice name the same bytes."""
+    db = load_dbc() if name != "LITTLE" else _test_db()
+    m = db.get_message_by_name(name)
+    values = {s.name: 0 for s in m.signals} | bad
+    try:
+        expected = m.encode(values, scaling=True, strict=False)
+    except Exception as exc:
+        with pytest.raises(type(exc)) as ours:
+            FrameEncoder(m).encode(values)  # type: ignore[arg-type]
+        assert str(ours.value) == str(exc)
+        return
+    assert FrameEncoder(m).encode(values) == expected  # type: ignore[arg-type]
+
+
+def test_generated_paths_cover_the_layouts() -> None:
+    """The contract and LITTLE use the generated straight-line code; the others fall back (and are equal
+    to cantools all the same, above)."""
+    from rigctl.can.codec import FrameDecoder as D
+
+    fast = {m.name for m in MESSAGES if D(m).values_fn is not None and FrameEncoder(m)._fast is not None}
+    assert fast == {m.name for m in load_dbc().messages} | {"LITTLE"}

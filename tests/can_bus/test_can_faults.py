@@ -140,3 +140,23 @@ def test_open_bus_ignores_python_can_config_files(monkeypatch: pytest.MonkeyPatc
         assert bus.channel_info.startswith("Virtual bus channel rigctl-faults-")
     finally:
         bus.shutdown()
+
+
+def test_snapshot_copies_every_field() -> None:
+    """snapshot() is written out field by field (speed): each field, changed alone, shows in the copy in its
+    own place, and the copy is independent of the live object (its error list included)."""
+    import dataclasses
+
+    for f in dataclasses.fields(BusHealth):
+        h = BusHealth()
+        old = getattr(h, f.name)
+        new: object = ["x"] if f.name == "last_errors" else "x" if f.name == "last_error" else (
+            not old if isinstance(old, bool) else 1234)
+        setattr(h, f.name, new)
+        s = h.snapshot()
+        assert s == h and s is not h and getattr(s, f.name) == new, f.name
+    h = BusHealth(frames_rx=5, last_errors=["a"])
+    s = h.snapshot()
+    h.frames_rx += 1
+    h.note("more")
+    assert s.frames_rx == 5 and s.last_errors == ["a"]

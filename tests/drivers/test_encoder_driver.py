@@ -156,3 +156,59 @@ def test_status_bits_invalidate(backend: Backend) -> None:
     backend.send("WHEEL_ENC", 0.006, Count=wheel_count(0.06), TimestampUs=6000, SignalFault=1)
     r = hw.read(0.006)
     assert r.wheel.signal_fault and not r.wheel.valid
+
+
+def _walk_estimate(enc: IncrementalEncoder) -> tuple[float, float]:
+    """The estimator's window search done the plain way (every sample, newest to oldest), as specified."""
+    if enc._size < 2:
+        return math.nan, 0.0
+    cfg, t, c, n, h = enc.cfg, enc._t, enc._c, enc._n, enc._head
+    dt, dc = 0.0, 0
+    for i in range(1, enc._size):
+        j = (h - i) % n
+        dt, dc = t[h] - t[j], c[h] - c[j]
+        if dt >= cfg.max_window_s or (dt >= cfg.min_window_s and abs(dc) >= cfg.min_counts):
+            break
+    if dt <= 0.0:
+        return math.nan, 0.0
+    omega = dc * enc._rad_per_count / dt
+    since = t[h] - enc._t_change_s
+    if since > 0.0:
+        cap = enc._rad_per_count / since
+        omega = min(max(omega, -cap), cap)
+    return omega, dt
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_estimate_equals_the_plain_window_walk(seed: int) -> None:
+    """The skip over unchanged counts and the bisection give exactly the walk's result: random motion with
+    standstills, creeping, reversals, node reboots, late and repeated frames, and a short window config."""
+    import can
+
+    db = load_dbc()
+    m = db.get_message_by_name("WHEEL_ENC")
+    rng = np.random.default_rng(seed)
+    cfg = EncoderEstimatorConfig(min_window_s=0.003, min_counts=int(rng.integers(1, 40)), max_window_s=0.05)
+    enc = IncrementalEncoder(db, "WHEEL_ENC", cfg=cfg if seed % 2 else None)
+    base = {s.name: 0 for s in m.signals}
+    count, ts_us, t, counter = int(rng.integers(0, 1 << 32)), int(rng.integers(0, 1 << 24)), 0.0, 0
+    mode = "still"
+    for _ in range(3000):
+        if rng.random() < 0.02:
+            mode = str(rng.choice(["still", "creep", "run", "reverse"]))
+        step = {"still": 0, "creep": int(rng.random() < 0.2), "run": int(rng.integers(20, 400)),
+                "reverse": -int(rng.integers(0, 3))}[mode]
+        dt_us = 1000 + int(rng.integers(-3, 4))
+        if rng.random() < 0.01:
+            count, ts_us = int(rng.integers(0, 1000)), 0  # node reboot
+        if rng.random() < 0.01:
+            dt_us *= int(rng.integers(2, 40))  # lost frames
+        count = (count + step) % (1 << 32)
+        ts_us = (ts_us + dt_us) % (1 << 24)
+        t += dt_us * 1e-6
+        counter = (counter + (0 if rng.random() < 0.005 else 1)) % 16  # now and then a repeated counter
+        sig = dict(base, Count=count, TimestampUs=ts_us, Counter=counter)
+        enc.handle(can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False), t)
+        ours, ref = enc.estimate(), _walk_estimate(enc)
+        assert ours == ref or (math.isnan(ours[0]) and math.isnan(ref[0]) and ours[1] == ref[1]), (ours, ref)
+    assert enc.resets > 0

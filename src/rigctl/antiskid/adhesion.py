@@ -9,13 +9,22 @@ the rising side, close to the top, and get back quickly when it falls over. So t
 
 1. **Observer.** F̂ = (T_brake + J_w·dω/dt)/r from the force beam and the encoder (both wheels), low-passed
    over a few ms. This is the contact force actually transmitted, whatever the friction law.
-2. **Peak tracking.** A force target F* (what the contact can carry) is learned: while the wheel rolls, F*
-   creeps upward (probing) — fast while the creepage is far below the learned peak creepage, slowly once it
-   is near it, and it stops rising when the creepage reaches ``knee`` × peak creepage (the local gradient
-   dF/dξ is small there: more torque buys almost no force). When the wheel nevertheless falls over the peak
-   (slide velocity above the trip threshold), the largest F̂ seen since the slide began *is* the peak: F* is
-   set just below it, the creepage at that moment becomes the learned peak creepage, and the caliper is
-   vented until the wheel re-accelerates.
+2. **Peak tracking.** A force target F* (what the contact can carry) is learned. When the wheel falls over
+   the peak (slide velocity above the trip threshold: 0.6 % of V, but at most twice the learned peak
+   creepage, at least 15 mm/s), the largest F̂ seen since the slide began *is* the peak: F* is set just below
+   it, the creepage where the force reached its plateau becomes the learned peak creepage ξ*, and the
+   caliper is vented until the wheel re-accelerates. While the wheel rolls, F* moves along the curve:
+
+   * **stiffness test** (needs the contact's creep stiffness f11 from the context): σ = F̂/(f11·ξ), the
+     observed force over what a linear contact would carry at the observed creepage, is ~1 on the steep part
+     of any curve and 0.1–0.3 at its top, whatever μ0 is. On the steep part F* climbs as fast as the valve
+     follows (it may lead F̂ by up to 80 %), up to the known peak. At the known peak, a σ twice the one
+     measured at that peak, held 50 ms and ≥ 0.3 s after the last slide (re-application transients read
+     stiff), means the curve has changed — a low-adhesion patch has ended — and the peak is forgotten;
+   * below the known peak: +60 %/s far below ξ* (under 0.35 ξ*), else +10 %/s;
+   * at and above it, a **creepage regulation on the flat top**: F* moves at 0.15/s × (0.6 − ξ/ξ*), where the
+     force says little but the creepage tells how near the cliff is; past the knee (0.85 ξ*) −2 %/s. ξ* is
+     carried to the current speed as ξ*·(V_learned/V)^0.3 (the peak moves to larger creepage as V falls).
 3. **Torque and pressure.** The brake torque that transmits F* with the wheel decelerating at the roller's
    rate is T* = F*·r − J_w·a/r. It is turned into pressure with a gain learned on line (measured torque over
    measured pressure, which absorbs pad-μ and piston-area uncertainty), trimmed by an integrator on the
@@ -23,9 +32,10 @@ the rising side, close to the top, and get back quickly when it falls over. So t
 4. **Valve.** Below 1 bar the valve cannot regulate, so the wanted pressure is produced by pulse-density
    modulation between vent and 1 bar (:class:`ValveShaper`); the caliper's lag averages the pulses.
 
-Before the first slide (and after a demand change) F* is unknown and the demand passes, limited by the knee
-test. A sudden drop of adhesion is just a slide that teaches a much lower F*; recovery after a low-adhesion
-patch is the fast probing when the creepage is small.
+Before the first slide F* is unknown and the demand passes, limited by the knee test. A sudden drop of
+adhesion is just a slide that teaches a much lower F*; the end of a low-adhesion patch is found by the
+stiffness test. Without f11 in the context (0), the steep part is told by ξ < 0.35 ξ* alone and a known
+peak may be exceeded quickly only after ``quiet_s`` without a slide (the earlier, slower behaviour).
 """
 
 from __future__ import annotations
@@ -87,30 +97,40 @@ class AdhesionParams:
     linear_fraction: float = 0.35
     probe_medium_per_s: float = 0.1
     """F* rate up to ``backoff`` × the last observed peak force."""
-    probe_slow_per_s: float = 0.01
-    """F* rate above that: the peak only drifts with speed, so creep up on it (a crossing costs a slide)."""
     knee_backoff_per_s: float = 0.02
     quiet_s: float = 1.0
     """Without a creep stiffness in the context only: above the last observed peak force, fast probing needs
     this long without a slide (it keeps a noisy creepage from pushing F* over the top)."""
-    stiffness_linear: float = 0.6
+    stiffness_linear: float = 0.4
     """Stiffness test: while σ = F̂/(f11·ξ) (observed force per wheel over what the linear contact would give at
-    the observed creepage) is above this, the contact is on the steep part of its curve, below ~90 % of the
-    peak whatever μ0 is (σ is 0.1–0.3 at the peak of every curve of the model, 0.6 at 85–92 % of it)."""
-    probe_linear_per_s: float = 6.0
+    the observed creepage) is above this, the contact is on the steep part of its curve whatever μ0 is. True σ
+    is 0.1–0.3 at the peak of every curve of the model and 0.4–0.6 at ~95 % of it; the encoders read a
+    decelerating wheelset's creepage high (the roller's speed is ~1.5 ms older than the wheel's), so on the
+    full stack the steep part reads σ ≈ 0.45–0.6 and the top of a low-adhesion curve 0.15–0.35."""
+    probe_linear_per_s: float = 15.0
     """F* rate on the steep part (σ above ``stiffness_linear``): the valve, not the probe, limits the climb."""
-    linear_lead_max: float = 0.4
+    linear_lead_max: float = 0.8
     """On the steep part F* may lead the observed force by up to this fraction (from σ = ``stiffness_full_lead``
     on, none at ``stiffness_linear``): the valve's lag needs a lead to climb at more than ~0.6 /s."""
-    stiffness_full_lead: float = 0.8
-    """σ from which the full lead is allowed: the encoders' lag reads the creepage a little high while
-    decelerating, so a truly linear contact shows σ ≈ 0.7–0.9, not 1."""
+    stiffness_tau_s: float = 0.02
+    """Filter of the creepage used by the stiffness test."""
+    stiffer_after_slide_s: float = 0.3
+    """The 'curve has changed' test waits this long after a slide (re-application transients read stiff)."""
+    stiffer: float = 2.0
+    """At the known peak force, a stiffness this many times the one measured at that peak means the curve has
+    changed (σ at the top of a low-adhesion curve reads ~0.17, the steep part of a dry one ~0.5)."""
+    stiffer_hold_s: float = 0.05
+    """… held this long at that force: while the force is still rising the filtered creepage lags and σ reads
+    high for a few tens of ms."""
+    stiffness_full_lead: float = 0.6
+    """σ from which the full lead is allowed (the lead grows linearly from ``stiffness_linear``): with the
+    encoders' lag a truly linear contact reads σ ≈ 0.5–0.9, not 1."""
     knee: float = 0.85
     """Probing stops when creepage reaches this fraction of the learned peak creepage."""
     peak_creepage_prior: float = 0.003
     """Peak creepage assumed before the first slide: the dry-rail end (paper, Table 4: 0.17–0.26 %; the
     model's heavier axles a little more). Lower real peaks are found by the first slide."""
-    peak_creepage_memory_s: float = 6.0
+    peak_creepage_memory_s: float = 60.0
     """Time constant with which a learned peak creepage relaxes back to the prior (a peak creepage learned
     too small would otherwise keep the regulator below the top for the rest of the stop)."""
     peak_creepage_speed_exponent: float = 0.3
@@ -155,6 +175,7 @@ class AdhesionSeeker:
         self.force = LowPass(p.observer_tau_s)
         self.slide = LowPass(p.slip_tau_s)
         self.creep_slow = LowPass(p.knee_tau_s)
+        self.creep_stiff = LowPass(p.stiffness_tau_s)
         self.trim_bar = 0.0
         self.window = RecentPeak(0.5)
         self.t_onset_s = 0.0
@@ -167,6 +188,8 @@ class AdhesionSeeker:
         self.recovering = False
         self.t_since_slide_s = 0.0
         self.stiffness = math.nan
+        self.stiffness_at_peak = math.inf
+        self.t_stiffer_s = 0.0
         self.linear = False
         self.f11_n = ctx.creep_stiffness_n
         self.gain_nm_bar = LowPass(
@@ -192,8 +215,9 @@ class AdhesionSeeker:
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
         # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
+        creepage_stiff = self.creep_stiff.update(creepage, dt)
         if self.f11_n > 0.0:
-            self.stiffness = 0.5 * f_n / (self.f11_n * max(creepage_slow, 1e-7))
+            self.stiffness = 0.5 * f_n / (self.f11_n * max(creepage_stiff, 1e-7))
         # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
         # back at larger creepage, and only a larger estimate lets the probing climb fast again.
         relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
@@ -241,6 +265,8 @@ class AdhesionSeeker:
             self.peak_creepage = self.xi_learned
             self.f_peak_n = f_peak
             self.f_target_n = p.backoff * f_peak
+            if self.f11_n > 0.0:
+                self.stiffness_at_peak = 0.5 * f_peak / (self.f11_n * max(xi_peak, 1e-7))
             self.slides += 1
             self.t_since_slide_s = 0.0
             self._enter(AdhesionMode.DUMP)
@@ -264,7 +290,13 @@ class AdhesionSeeker:
                 # Leaving the steep part with F* leading: take the lead back so the valve does not overshoot.
                 self.f_target_n = min(self.f_target_n, f_n / p.probe_reached)
             self.linear = linear
-            self.f_target_n *= 1.0 + self._probe_rate(creepage_slow, f_n) * dt
+            cap = p.backoff * self.f_peak_n
+            below_cap = self.f_target_n < cap
+            self.f_target_n *= 1.0 + self._probe_rate(creepage_slow, f_n, dt) * dt
+            if self.linear and below_cap:
+                # The steep-part climb stops at the known peak (re-application after a slide); going on
+                # above it takes the stiffness test again at that force (``_probe_rate``).
+                self.f_target_n = min(self.f_target_n, cap)
 
         if self.mode == AdhesionMode.DUMP:
             wanted = 0.0
@@ -300,7 +332,7 @@ class AdhesionSeeker:
             and f_n > 0.0
         )
 
-    def _probe_rate(self, creepage: float, f_n: float) -> float:
+    def _probe_rate(self, creepage: float, f_n: float, dt: float) -> float:
         """Relative rate (1/s) at which F* moves: the peak tracker's step along the creep-force curve.
 
         On the steep part (stiffness test: σ = F̂/(f11·ξ) high) more torque surely buys more force: climb as
@@ -320,11 +352,26 @@ class AdhesionSeeker:
             )
             if f_n < self.f_target_n * min(p.probe_reached, 1.0 / (1.0 + lead)):
                 return 0.0
-            if f_n > p.backoff * self.f_peak_n:
+            at_known_peak = self.f_target_n >= p.backoff * self.f_peak_n * (1.0 - 1e-9)
+            if not at_known_peak:
+                self.t_stiffer_s = 0.0
+                return p.probe_linear_per_s
+            if (
+                f_n >= p.probe_reached * self.f_target_n
+                and self.stiffness > p.stiffer * self.stiffness_at_peak
+                and self.t_since_slide_s > p.stiffer_after_slide_s
+            ):
+                self.t_stiffer_s += dt
+            else:
+                self.t_stiffer_s = 0.0
+            if self.t_stiffer_s > p.stiffer_hold_s:
+                # At the force of the known peak the contact is much stiffer than it was at that peak: the
+                # curve has changed (a low-adhesion patch has ended). Forget the peak and climb.
+                self.t_stiffer_s = 0.0
                 self.f_peak_n = math.inf
                 self.xi_learned = p.peak_creepage_prior
                 self.v_learned = math.nan
-            return p.probe_linear_per_s
+                return p.probe_linear_per_s
         if f_n < p.probe_reached * self.f_target_n:
             return 0.0
         x = creepage / max(self.peak_creepage, 1e-5)
@@ -353,4 +400,6 @@ class AdhesionSeeker:
             "slides": float(self.slides),
             "stiffness": self.stiffness if math.isfinite(self.stiffness) else -1.0,
             "linear": float(self.linear),
+            "f_peak_n": self.f_peak_n if math.isfinite(self.f_peak_n) else -1.0,
+            "stiffness_at_peak": self.stiffness_at_peak if math.isfinite(self.stiffness_at_peak) else -1.0,
         }

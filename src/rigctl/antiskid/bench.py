@@ -3,7 +3,8 @@
 Each cell is one braking from V0 with 8 bar demanded (1 s ramp), judged against the oracle's ideal stop
 (``oracle.py``): stop distance, ideal distance, their ratio, wheel-lock time (wheel below 10 % of the roller
 speed while the roller is above 0.5 m/s, as the run summary counts it), peak creepage, and valve activity
-(caliper pressure travel Σ|Δp|, an air-use proxy). Cells run in parallel processes (one per core).
+(Σ|Δ command| and the measured caliper pressure travel Σ|Δp|, an air-use proxy). Cells run in parallel
+processes (one per core).
 
 Two plants: ``stack`` — the full stack in lockstep (simulated plant on the in-process bus, drivers,
 estimator, loop, interlocks: ``rigctl.control`` runner); ``model`` — the fast harness of ``harness.py``.

@@ -12,7 +12,9 @@ runs), with μ0 switched along the roller distance as the scenario's adhesion ch
 Sensors (defaults of ``configs/rig.yaml``'s ``sim:`` section and of ``drivers/rig.dbc``): encoders with
 65536 counts per revolution (wheel every 1 ms, roller every 2 ms) and 0.3 count of interpolation noise, read
 by the drivers' windowed speed estimator (≥ 4 ms and ≥ 32 counts); force beam with 2 N white noise behind a
-200 Hz amplifier; valve pressure sensor with 0.01 bar noise every 2 ms. Then the loop's own
+200 Hz amplifier; valve pressure sensor with 0.01 bar noise every 2 ms; the roller encoder's samples one
+frame older than the wheel's, which reproduces the full stack's apparent slide of a decelerating wheelset
+(|a| × ~1.5 ms: the creepage the controllers see on the stack). Then the loop's own
 :class:`~rigctl.control.estimator.Estimator` builds the ``RigState`` the controller sees. Seeded: the same
 case gives the same result.
 """
@@ -29,9 +31,9 @@ from rigctl.antiskid.base import AntiskidController, ControllerContext
 from rigctl.config import load_rig_config
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import limit_pressure_bar
+from rigctl.model.caliper import torque_for_pressure_nm
 from rigctl.model.friction import FrictionLaw, make_law
 from rigctl.model.params import PlantParams
-from rigctl.model.caliper import torque_for_pressure_nm
 from rigctl.model.plant import PlantInputs, rig_constants
 from rigctl.model.stepper import RealtimeStepper
 
@@ -188,6 +190,10 @@ class HarnessSensors:
     force_noise_n: float = 2.0
     force_bandwidth_hz: float = 200.0
     pressure_noise_bar: float = 0.01
+    roller_delay_frames: int = 1
+    """Extra age of the roller's encoder samples against the wheel's, in model frames. The full stack's
+    roller speed reads older than the wheel's (its frames every 2 ms, their phase and the bus): a rolling,
+    decelerating wheelset shows ~1.5 ms × |a| of slide there; 1 frame here reproduces that."""
 
 
 @dataclass
@@ -243,6 +249,10 @@ def run_brake(
     enc_w._next_s = 0.0
     enc_r._next_s = 0.0
     est.mark_brake_start(0.0)
+    n_delay = sensors.roller_delay_frames
+    roller_hist: deque[float] = deque(
+        [-(n_delay - i) * v0 * frame_s / params.geometry.roller_radius_m for i in range(n_delay)], maxlen=n_delay + 1
+    )
     trace = RunTrace()
     sample = PlantSample(0.0, v0, v0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     max_creep = 0.0
@@ -257,7 +267,8 @@ def run_brake(
     for k in range(n_frames):
         t = k * frame_s
         enc_w.sample(t, sample.wheel_angle_rad)
-        enc_r.sample(t, sample.roller_angle_rad)
+        roller_hist.append(sample.roller_angle_rad)
+        enc_r.sample(t, roller_hist[0])
         beam_n += beam_alpha * (sample.brake_force_n - beam_n)
         if k % 2 == 0:
             p_meas = sample.pressure_bar + rng.normal(0.0, sensors.pressure_noise_bar)

@@ -13,7 +13,8 @@ so errors are cantools' errors too.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import itertools
+from collections.abc import Callable, Mapping, Sequence
 from typing import cast
 
 from cantools.database.can import Message
@@ -21,6 +22,7 @@ from cantools.database.conversion import IdentityConversion, LinearConversion
 from cantools.database.utils import create_encode_decode_formats
 
 DecodedValues = dict[str, float]
+ValuesFn = Callable[[bytes | bytearray], Sequence[float]]
 _IDENTITY_INT, _LINEAR, _OTHER = 0, 1, 2
 
 
@@ -29,15 +31,59 @@ def _simple(message: Message) -> bool:
     return not message.is_container and not message.is_multiplexed()
 
 
-class FrameDecoder:
-    """Payload → ``{signal: physical value}``, equal to ``message.decode(data, decode_choices=False,
-    scaling=True)`` (same values, same types, same key order)."""
+def _flat_little_integer_layout(message: Message) -> bool:
+    """Flat (not multiplexed/container), every signal a little-endian integer, within the payload and not
+    overlapping another: then each signal is plain bits ``start .. start+length`` of the payload read as
+    one little-endian integer, exactly as cantools' compiled format lays it out."""
+    if not _simple(message) or not message.signals:
+        return False
+    if any(s.byte_order == "big_endian" or s.conversion.is_float for s in message.signals):
+        return False
+    spans = sorted((s.start, s.start + s.length) for s in message.signals)
+    if spans[0][0] < 0 or spans[-1][1] > 8 * message.length:
+        return False
+    return all(a_end <= b_start for (_, a_end), (b_start, _) in itertools.pairwise(spans))
 
-    __slots__ = ("_big", "_has_big", "_has_little", "_little", "_plan", "_simple", "length", "message")
+
+def _straight_line_decoder(message: Message, plan: Sequence[tuple[str, object, object]]) -> ValuesFn | None:
+    """A generated function ``payload -> values in signal order`` for a flat message of little-endian integer
+    signals: one ``int.from_bytes`` and a shift, mask (and sign fold) per signal, then cantools' own
+    ``raw * scale + offset`` with the conversion's own scale and offset objects. No per-call loop, no C
+    extension to fault in: with the caches cold (the plant ran since the last cycle) it costs less than half
+    of bitstruct's unpack. None for any other layout (the dict path handles those)."""
+    if not _flat_little_integer_layout(message):
+        return None
+    env: dict[str, object] = {"_from_bytes": int.from_bytes}
+    exprs = []
+    for i, (s, (_, scale, offset)) in enumerate(zip(message.signals, plan, strict=True)):
+        e = f"((x >> {s.start}) & {(1 << s.length) - 1:#x})"
+        if s.is_signed:
+            sign = 1 << (s.length - 1)
+            e = f"(({e} ^ {sign:#x}) - {sign:#x})"
+        if scale is not None:
+            env[f"_s{i}"], env[f"_o{i}"] = scale, offset
+            e = f"{e} * _s{i} + _o{i}"
+        exprs.append(e)
+    src = f"def decode(data):\n    x = _from_bytes(data, 'little')\n    return ({', '.join(exprs)},)\n"
+    exec(compile(src, f"<rigctl.can.codec decoder of {message.name}>", "exec"), env)
+    return cast("ValuesFn", env["decode"])
+
+
+class FrameDecoder:
+    """Payload → physical values, equal to ``message.decode(data, decode_choices=False, scaling=True)``.
+
+    ``decode`` gives cantools' dict (same values, same types, same key order); ``decode_values`` the same
+    values as a sequence in signal order (``names``), without building a dict — the drivers' per-frame path.
+    For the contract's layout (little-endian integer signals) that is a generated straight-line function
+    (``values_fn``, for payloads of exactly ``length`` bytes); anything else takes the dict path."""
+
+    __slots__ = ("_big", "_has_big", "_has_little", "_little", "_plan", "_simple", "length", "message",
+                 "names", "values_fn")
 
     def __init__(self, message: Message) -> None:
         self.message = message
         self.length = message.length
+        self.names = tuple(s.name for s in message.signals)
         self._simple = _simple(message)
         formats = create_encode_decode_formats(message.signals, message.length)
         self._little = formats.little_endian.unpack
@@ -45,8 +91,8 @@ class FrameDecoder:
         self._has_big = any(s.byte_order == "big_endian" for s in message.signals)
         self._has_little = any(s.byte_order != "big_endian" for s in message.signals)
         # (name, scale, offset) in signal order (cantools' key order); scale None: the raw value as is.
-        # A NamedSignalConversion without decode_choices converts as its inner conversion, whose scale and
-        # offset it exposes.
+        # A NamedSignalConversion without decode_choices converts as its inner conversion (its scale and
+        # offset).
         plan: list[tuple[str, object, object]] = []
         for s in message.signals:
             conv = s.conversion
@@ -56,6 +102,8 @@ class FrameDecoder:
             else:
                 plan.append((s.name, inner.scale, inner.offset))
         self._plan = tuple(plan)
+        self.values_fn = _straight_line_decoder(message, plan)
+        """``payload of exactly length bytes -> values in signal order``, or None for other layouts."""
 
     def decode(self, data: bytes | bytearray) -> DecodedValues:
         if not self._simple or len(data) != self.length:
@@ -72,18 +120,66 @@ class FrameDecoder:
         out: DecodedValues = {}
         for name, scale, offset in self._plan:
             v = raw[name]
-            out[name] = v if scale is None else v * scale + offset  # type: ignore[operator]
+            out[name] = v if scale is None else v * scale + offset
         return out
+
+    def decode_values(self, data: bytes | bytearray) -> Sequence[float]:
+        """The values of ``decode`` in signal order; a signal ``decode`` leaves out (multiplexed) is None."""
+        fn = self.values_fn
+        if fn is not None and len(data) == self.length:
+            return fn(data)
+        d = self.decode(data)
+        return [d.get(name) for name in self.names]  # type: ignore[misc]
 
     def _cantools(self, data: bytes | bytearray) -> DecodedValues:
         return cast("DecodedValues", self.message.decode(data, decode_choices=False, scaling=True))  # type: ignore[arg-type]
+
+
+def _straight_line_encoder(message: Message) -> Callable[[Mapping[str, float]], bytes] | None:
+    """The encoding counterpart of :func:`_straight_line_decoder`: cantools' ``numeric_scaled_to_raw`` per
+    signal (inlined for plain integer and linear signals), a range check (what bitstruct refuses raises, and
+    the caller lets cantools decide), shifts and one ``int.to_bytes``."""
+    if not _flat_little_integer_layout(message):
+        return None
+    env: dict[str, object] = {"_num": (int, float), "_int": int, "_round": round}
+    lines = ["def encode(values):"]
+    checks, fields = [], []
+    for i, s in enumerate(message.signals):
+        conv = s.conversion
+        inner = getattr(conv, "_conversion", conv) if conv.choices else conv
+        lines.append(f"    v{i} = values[{s.name!r}]")
+        checks.append(f"isinstance(v{i}, _num)")
+        if type(inner) is IdentityConversion:
+            raw = f"(v{i} if v{i}.__class__ is _int else _round(v{i}))"
+        elif type(inner) is LinearConversion:
+            env[f"_s{i}"], env[f"_o{i}"] = inner.scale, inner.offset
+            raw = f"_round((v{i} - _o{i}) / _s{i})"
+        else:
+            env[f"_f{i}"] = conv.numeric_scaled_to_raw
+            raw = f"_f{i}(v{i})"
+        fields.append((i, s, raw))
+    lines.append(f"    if not ({' and '.join(checks)}):")
+    lines.append("        raise TypeError('not a number')  # a str choice, a NamedSignalValue: cantools' business")
+    ranges = []
+    for i, s, raw in fields:
+        lines.append(f"    r{i} = {raw}")
+        if s.is_signed:
+            ranges.append(f"{-(1 << (s.length - 1))} <= r{i} <= {(1 << (s.length - 1)) - 1}")
+        else:
+            ranges.append(f"0 <= r{i} <= {(1 << s.length) - 1}")
+    lines.append(f"    if not ({' and '.join(ranges)}):")
+    lines.append("        raise OverflowError('a raw value does not fit its field')")
+    terms = [f"((r{i} & {(1 << s.length) - 1:#x}) << {s.start})" for i, s, _ in fields]
+    lines.append(f"    return ({' | '.join(terms)}).to_bytes({message.length}, 'little')")
+    exec(compile("\n".join(lines) + "\n", f"<rigctl.can.codec encoder of {message.name}>", "exec"), env)
+    return cast("Callable[[Mapping[str, float]], bytes]", env["encode"])
 
 
 class FrameEncoder:
     """Physical values (numbers, every signal given) → payload bytes, equal to ``message.encode(values,
     scaling=True, strict=False)``."""
 
-    __slots__ = ("_big", "_has_big", "_little", "_plan", "_simple", "length", "message")
+    __slots__ = ("_big", "_fast", "_has_big", "_little", "_plan", "_simple", "length", "message")
 
     def __init__(self, message: Message) -> None:
         self.message = message
@@ -106,8 +202,15 @@ class FrameEncoder:
             else:
                 plan.append((s.name, _OTHER, None, None, conv.numeric_scaled_to_raw))
         self._plan = tuple(plan)
+        self._fast = _straight_line_encoder(message)
 
     def encode(self, values: Mapping[str, float]) -> bytes:
+        fast = self._fast
+        if fast is not None:
+            try:
+                return fast(values)
+            except Exception:  # out of a field's range, a missing signal...: cantools decides (and raises)
+                return self.message.encode(dict(values), scaling=True, strict=False)
         if self._simple:
             try:
                 raw: dict[str, int | float] = {}

@@ -9,7 +9,6 @@ the transmit queue is full (returned at once), ENETDOWN / ENODEV / ENXIO when th
 from __future__ import annotations
 
 import errno
-import operator
 from dataclasses import dataclass, field
 
 import can
@@ -223,9 +222,37 @@ class BusHealth:
     def snapshot(self) -> BusHealth:
         """A copy for this cycle's readings (the live object keeps counting).
 
-        Built positionally from one C-level attribute fetch: this runs every control cycle."""
-        values = _HEALTH_FIELDS(self)
-        return BusHealth(*values[:-1], list(values[-1]))
+        Written out field by field, positionally: this runs every control cycle, and plain attribute reads
+        (specialised by the interpreter) touch far less memory than a by-name copy (``getattr``/
+        ``attrgetter`` look each name up on the type), which matters with the caches cold after the plant
+        step. ``tests/can_bus/test_can_faults.py`` checks that every field is copied, in order."""
+        return BusHealth(
+            self.frames_rx,
+            self.frames_tx,
+            self.error_frames,
+            self.bus_off,
+            self.bus_off_events,
+            self.error_passive,
+            self.error_passive_events,
+            self.error_warning,
+            self.lost_arbitration,
+            self.no_ack,
+            self.tx_timeouts,
+            self.controller_overflows,
+            self.protocol_errors,
+            self.transceiver_errors,
+            self.restarts,
+            self.tx_error_count,
+            self.rx_error_count,
+            self.tx_buffer_full,
+            self.tx_errors,
+            self.rx_errors,
+            self.bus_gone,
+            self.unknown_ids,
+            self.last_unknown_id,
+            self.last_error,
+            list(self.last_errors),
+        )
 
     def as_dict(self) -> dict[str, object]:
         d: dict[str, object] = {name: getattr(self, name) for name in self.__dataclass_fields__}
@@ -238,7 +265,3 @@ def _closed(exc: BaseException) -> bool:
     text = str(exc).lower()
     return "closed" in text or "shut down" in text or "no such device" in text or "network is down" in text
 
-
-_HEALTH_FIELDS = operator.attrgetter(*BusHealth.__dataclass_fields__)
-"""Every field of BusHealth in declaration order (``last_errors`` last)."""
-assert next(reversed(BusHealth.__dataclass_fields__)) == "last_errors"

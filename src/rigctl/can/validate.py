@@ -10,13 +10,16 @@ frame is rejected, and the caller sees ``valid``/``stale`` flags.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
+
 import can
 from cantools.database.can import Message
 
 from rigctl.can.codec import FrameDecoder
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
+from rigctl.errors import ConfigError
 
 
 @dataclass(slots=True)
@@ -43,10 +46,10 @@ class RxStats:
         return self.dlc_errors + self.repeated + self.range_errors + self.decode_errors
 
 
-def _ranged_signals(message: Message) -> tuple[tuple[str, float, float], ...]:
-    """(name, min, max) of the signals whose DBC limits are narrower than what their bits can carry."""
+def _ranged_signals(message: Message) -> tuple[tuple[int, str, float, float], ...]:
+    """(index, name, min, max) of the signals whose DBC limits are narrower than what their bits can carry."""
     out = []
-    for s in message.signals:
+    for i, s in enumerate(message.signals):
         if s.minimum is None and s.maximum is None:
             continue
         lo = -math.inf if s.minimum is None else float(s.minimum)
@@ -58,7 +61,7 @@ def _ranged_signals(message: Message) -> tuple[tuple[str, float, float], ...]:
         phys = sorted((raw_lo * s.scale + s.offset, raw_hi * s.scale + s.offset))
         if lo <= phys[0] and hi >= phys[1]:
             continue
-        out.append((s.name, lo, hi))
+        out.append((i, s.name, lo, hi))
     return tuple(out)
 
 
@@ -66,8 +69,8 @@ class RxChannel:
     """Validation state of one received message (one per DBC message the drivers consume)."""
 
     __slots__ = (
+        "_counter_idx",
         "_decode",
-        "_has_counter",
         "_last_counter",
         "_ranged",
         "_stale_after_s",
@@ -78,6 +81,7 @@ class RxChannel:
         "length",
         "message",
         "name",
+        "names",
         "stats",
     )
 
@@ -93,8 +97,12 @@ class RxChannel:
         self.cycle_s = cycle_time_s(message)
         self._stale_after_s = stale_factor * self.cycle_s
         self._ranged = _ranged_signals(message)
-        self._decode = FrameDecoder(message).decode
-        self._has_counter = any(s.name == COUNTER_SIGNAL for s in message.signals)
+        decoder = FrameDecoder(message)
+        # accept_values checks the length first, so the generated decoder (if this layout has one) is safe
+        self._decode = decoder.values_fn or decoder.decode_values
+        self.names = decoder.names
+        """Signal names in DBC order: the order of :meth:`accept_values`."""
+        self._counter_idx = self.names.index(COUNTER_SIGNAL) if COUNTER_SIGNAL in self.names else -1
         self._last_counter = -1
         self._was_stale = True
         self.counter_jump = False
@@ -110,14 +118,31 @@ class RxChannel:
         self._stale_after_s = max(self._stale_after_s, floor_s)
         RxChannel.stale_epoch += 1
 
+    def indices(self, *names: str) -> tuple[int, ...]:
+        """Positions of ``names`` in :meth:`accept_values`' sequence (a missing name is a ConfigError)."""
+        missing = [n for n in names if n not in self.names]
+        if missing:
+            raise ConfigError(f"DBC message {self.name} has no signal {', '.join(missing)}")
+        return tuple(self.names.index(n) for n in names)
+
     def accept(self, msg: can.Message, now_s: float) -> dict[str, float] | None:
-        """Decoded physical values of ``msg`` if it passes every check, else None (and the reason counted)."""
+        """Decoded physical values of ``msg`` if it passes every check, else None (and the reason counted).
+        The dict is cantools' (``Message.decode``): same values, same key order."""
+        values = self.accept_values(msg, now_s)
+        if values is None:
+            return None
+        return {name: v for name, v in zip(self.names, values, strict=True) if v is not None}
+
+    def accept_values(self, msg: can.Message, now_s: float) -> Sequence[float] | None:
+        """:meth:`accept` as a sequence in signal order (``names``; pick with :meth:`indices`): the drivers'
+        per-frame path, without building a dict."""
         st = self.stats
         st.frames += 1
         data = msg.data
-        if msg.dlc != self.length or len(data) != self.length:
+        length = self.length
+        if msg.dlc != length or len(data) != length:
             st.dlc_errors += 1
-            st.last_error = f"DLC {msg.dlc}, expected {self.length}"
+            st.last_error = f"DLC {msg.dlc}, expected {length}"
             return None
         try:
             values = self._decode(data)
@@ -125,14 +150,18 @@ class RxChannel:
             st.decode_errors += 1
             st.last_error = f"decode: {exc}"
             return None
-        for name, lo, hi in self._ranged:
-            v = values[name]
+        for i, name, lo, hi in self._ranged:
+            v = values[i]
+            if v is None:  # not in this frame (a multiplexed signal)
+                continue
             if not lo <= v <= hi:  # also catches NaN
                 st.range_errors += 1
                 st.last_error = f"{name}={v} outside [{lo}, {hi}]"
                 return None
-        if self._has_counter:
-            c = int(values[COUNTER_SIGNAL])
+        ci = self._counter_idx
+        raw_c = values[ci] if ci >= 0 else None
+        if raw_c is not None:
+            c = int(raw_c)
             last = self._last_counter
             if last >= 0:
                 if c == last:

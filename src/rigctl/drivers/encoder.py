@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import itemgetter
 
 import can
 from cantools.database.can import Database
@@ -82,6 +83,7 @@ class IncrementalEncoder:
         self._max_window_s = cfg.max_window_s
         self._min_counts = cfg.min_counts
         self.rx = RxChannel(db.get_message_by_name(message_name), stale_factor=stale_factor)
+        self._pick = itemgetter(*self.rx.indices("Count", "TimestampUs", "SignalFault", "CountError", "Overspeed"))
         self.counts_per_rev = counts_per_rev(db, message_name)
         self._rad_per_count = _TWO_PI / self.counts_per_rev
         self._max_counts_per_s = self.cfg.max_speed_radps / self._rad_per_count
@@ -98,18 +100,21 @@ class IncrementalEncoder:
         self._node_t_s = 0.0
         self._last_arrival_s = math.nan
         self._t_change_s = 0.0
+        self._same = 0
+        """How many of the newest samples hold the newest count (the count has not changed since)."""
         self._flags = (False, False, False)
         self.resets = 0
         self._cached: EncoderReading | None = None
         self._cached_frames = -1
 
     def handle(self, msg: can.Message, now_s: float) -> None:
-        v = self.rx.accept(msg, now_s)
+        v = self.rx.accept_values(msg, now_s)
         if v is None:
             return
-        count = int(v["Count"])
-        ts = int(v["TimestampUs"])
-        self._flags = (bool(v["SignalFault"]), bool(v["CountError"]), bool(v["Overspeed"]))
+        count, ts, sf, ce, ov = self._pick(v)
+        count = int(count)
+        ts = int(ts)
+        self._flags = (bool(sf), bool(ce), bool(ov))
         if self._count0 is None:
             self._count0 = count
             self._restart(count, ts, now_s, first=True)
@@ -125,16 +130,27 @@ class IncrementalEncoder:
         if not plausible:
             self._restart(count, ts, now_s, first=False)
             return
-        self._unwrapped += dc
-        self._node_t_s += dt_s
+        self._unwrapped = c = self._unwrapped + dc
+        self._node_t_s = t_s = self._node_t_s + dt_s
         self._raw_count = count
         self._raw_ts = ts
         self._last_arrival_s = now_s
         if dt_s == 0.0:
             return
         if dc != 0:
-            self._t_change_s = self._node_t_s
-        self._push(self._node_t_s, self._unwrapped)
+            self._t_change_s = t_s
+            self._same = 1
+        else:
+            self._same += 1
+        # _push, inlined (once per frame)
+        h = self._head + 1
+        if h == self._n:
+            h = 0
+        self._t[h] = t_s
+        self._c[h] = c
+        self._head = h
+        if self._size < self._n:
+            self._size += 1
 
     def _restart(self, count: int, ts: int, now_s: float, *, first: bool) -> None:
         if not first:
@@ -152,6 +168,7 @@ class IncrementalEncoder:
         self._size = 0
         self._head = -1
         self._t_change_s = self._node_t_s
+        self._same = 1
         self._push(self._node_t_s, self._unwrapped)
 
     def _push(self, t_s: float, c: int) -> None:
@@ -163,8 +180,17 @@ class IncrementalEncoder:
             self._size += 1
 
     def estimate(self) -> tuple[float, float]:
-        """(ω rad/s, window s) from the history; (NaN, 0) with fewer than two samples."""
-        if self._size < 2:
+        """(ω rad/s, window s) from the history; (NaN, 0) with fewer than two samples.
+
+        The window search walks back from the newest sample to the first one that ends the window. At
+        standstill or creeping speed that walk would span the whole ``max_window_s`` (100 samples) every
+        cycle, so the stretch of newest samples that all hold the newest count (``_same``: since the last
+        count change) is skipped in one step — no sample in it can satisfy ``min_counts`` — or, when the
+        ``max_window_s`` limit falls inside it, found by bisection (node times only grow along the history).
+        Same result as the plain walk (``tests/drivers/test_encoder_driver.py`` checks it on random runs).
+        """
+        size = self._size
+        if size < 2:
             return math.nan, 0.0
         t, c, n = self._t, self._c, self._n
         h = self._head
@@ -172,8 +198,37 @@ class IncrementalEncoder:
         max_w, min_w, min_c = self._max_window_s, self._min_window_s, self._min_counts
         dt = 0.0
         dc = 0
-        j = h
-        for _ in range(self._size - 1):  # newest to oldest: j = h-1, h-2, ... (mod n)
+        start = 1
+        same = self._same if self._same < size else size
+        if same > 1 and min_c > 0:
+            j = h - (same - 1)
+            if j < 0:
+                j += n
+            dt = tn - t[j]
+            dc = cn - c[j]  # 0
+            if dt < max_w:
+                start = same  # samples 1 .. same-1: dt < max_w and |dc| = 0 < min_counts, none ends the window
+            else:
+                lo, hi = 1, same - 1  # the first i with dt_i >= max_w, dt_hi >= max_w
+                while lo < hi:
+                    mid = (lo + hi) // 2
+                    j = h - mid
+                    if j < 0:
+                        j += n
+                    if tn - t[j] >= max_w:
+                        hi = mid
+                    else:
+                        lo = mid + 1
+                j = h - lo
+                if j < 0:
+                    j += n
+                dt = tn - t[j]
+                dc = cn - c[j]
+                start = size  # found: no walk
+        j = h - start + 1
+        if j < 0:
+            j += n
+        for _ in range(start, size):  # newest to oldest: j = h-start, h-start-1, ... (mod n)
             j = j - 1 if j else n - 1
             dt = tn - t[j]
             dc = cn - c[j]
@@ -213,22 +268,22 @@ class IncrementalEncoder:
         sf, ce, ov = self._flags
         known = omega == omega
         self._cached_frames = st.frames
-        self._cached = r = EncoderReading(
-            t_s=st.last_rx_s,
-            count=self._raw_count,
-            angle_rad=self._unwrapped * self._rad_per_count,
-            omega_radps=omega,
-            direction=(1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,
-            window_s=window,
-            valid=known and not stale and not (sf or ce or ov),
-            stale=stale,
-            signal_fault=sf,
-            count_error=ce,
-            overspeed=ov,
-            counter_error=rx.counter_jump,
-            frames=st.frames,
-            errors=st.rejected,
-            counter_errors=st.counter_errors,
-            resets=self.resets,
+        self._cached = r = EncoderReading(  # positionally: 3x cheaper than keywords for this many fields
+            st.last_rx_s,  # t_s
+            self._raw_count,  # count
+            self._unwrapped * self._rad_per_count,  # angle_rad
+            omega,  # omega_radps
+            (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,  # direction
+            window,  # window_s
+            known and not stale and not (sf or ce or ov),  # valid
+            stale,  # stale
+            sf,  # signal_fault
+            ce,  # count_error
+            ov,  # overspeed
+            rx.counter_jump,  # counter_error
+            st.frames,  # frames
+            st.rejected,  # errors
+            st.counter_errors,  # counter_errors
+            self.resets,  # resets
         )
         return r

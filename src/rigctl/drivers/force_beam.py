@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import itemgetter
 
 import can
 from cantools.database.can import Database
@@ -45,6 +46,7 @@ class ForceBeam:
         self, db: Database, calibration: ForceBeamCalibration | None = None, *, stale_factor: float = 2.5
     ) -> None:
         self.rx = RxChannel(db.get_message_by_name(FORCE_BEAM), stale_factor=stale_factor)
+        self._pick = itemgetter(*self.rx.indices("RawCounts", "Overload", "AmpFault", "AdcSaturated"))
         self.set_calibration(calibration or ForceBeamCalibration())
         self.tare_n = 0.0
         self._cached_key: tuple[int, float] = (-1, 0.0)
@@ -63,12 +65,13 @@ class ForceBeam:
         self._limit_n = 1.5 * cal.rated_load_n
 
     def handle(self, msg: can.Message, now_s: float) -> None:
-        v = self.rx.accept(msg, now_s)
+        v = self.rx.accept_values(msg, now_s)
         if v is None:
             return
-        self._raw = raw = int(v["RawCounts"])
+        raw, ov, af, sat = self._pick(v)
+        self._raw = raw = int(raw)
         self._force_untared_n = f = (raw - self._offset) * self._span
-        self._flags = (bool(v["Overload"]), bool(v["AmpFault"]), bool(v["AdcSaturated"]))
+        self._flags = (bool(ov), bool(af), bool(sat))
         if self._taring:
             self._tare_sum += f
             self._tare_n_samples += 1
@@ -104,20 +107,20 @@ class ForceBeam:
         f = self._force_untared_n - self.tare_n
         implausible = not abs(f) <= self._limit_n
         self._cached_key = key
-        self._cached = r = ForceReading(
-            t_s=st.last_rx_s,
-            force_n=f,
-            raw_counts=self._raw,
-            tare_n=self.tare_n,
-            valid=not (stale or ov or af or sat or implausible),
-            stale=stale,
-            overload=ov,
-            amp_fault=af,
-            adc_saturated=sat,
-            implausible=implausible and f == f,
-            counter_error=rx.counter_jump,
-            frames=st.frames,
-            errors=st.rejected,
-            counter_errors=st.counter_errors,
+        self._cached = r = ForceReading(  # positionally: 3x cheaper than keywords for this many fields
+            st.last_rx_s,  # t_s
+            f,  # force_n
+            self._raw,  # raw_counts
+            self.tare_n,  # tare_n
+            not (stale or ov or af or sat or implausible),  # valid
+            stale,  # stale
+            ov,  # overload
+            af,  # amp_fault
+            sat,  # adc_saturated
+            implausible and f == f,  # implausible
+            rx.counter_jump,  # counter_error
+            st.frames,  # frames
+            st.rejected,  # errors
+            st.counter_errors,  # counter_errors
         )
         return r

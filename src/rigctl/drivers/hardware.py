@@ -12,8 +12,9 @@ cantools' compiled layouts (:mod:`rigctl.can.codec`), a device without a new fra
 reading object (only staleness re-judged; treat readings as read-only), and a bus that offers
 ``recv_nowait()`` (:class:`rigctl.sim.bus.LeanVirtualBus`, the lockstep plant's bus) is drained through it
 instead of python-can's generic ``BusABC.recv`` loop (same frames: used only while the bus has no software
-filters, where ``recv(0.0)`` is exactly "pop the next frame or None"). Any other bus (SocketCAN) is read with
-``recv(0.0)`` unchanged.
+filters, where ``recv(0.0)`` is exactly "pop the next frame or None"), and, without a frame tap, sent frames
+go through its ``send_owned`` (the receiver gets the frame object itself rather than a copy of it). Any other
+bus (SocketCAN) is read with ``recv(0.0)`` and written with ``send`` unchanged.
 """
 
 from __future__ import annotations
@@ -123,6 +124,8 @@ class RigHardware:
         self._closed = False
         nowait = getattr(bus, "recv_nowait", None)
         self._recv_nowait: Callable[[], can.Message | None] | None = nowait if callable(nowait) else None
+        owned = getattr(bus, "send_owned", None)
+        self._send_owned: Callable[[can.Message], None] | None = owned if callable(owned) else None
 
     @classmethod
     def open(
@@ -180,22 +183,28 @@ class RigHardware:
 
     def read(self, now_s: float) -> RigReadings:
         n = self.poll(now_s)
-        return RigReadings(
-            t_s=now_s,
-            wheel=self.wheel.reading(now_s),
-            roller=self.roller.reading(now_s),
-            force=self.force.reading(now_s),
-            valve=self.valve.reading(now_s),
-            drive=self.drive.reading(now_s),
-            safety=self.safety.reading(now_s),
-            bus=self.health.snapshot(),
-            frames_read=n,
+        return RigReadings(  # positionally (cheaper), in field order
+            now_s,
+            self.wheel.reading(now_s),
+            self.roller.reading(now_s),
+            self.force.reading(now_s),
+            self.valve.reading(now_s),
+            self.drive.reading(now_s),
+            self.safety.reading(now_s),
+            self.health.snapshot(),
+            n,
         )
 
     # ----------------------------------------------------------------- write
     def _send(self, msg: can.Message) -> bool:
+        # A frame nobody else sees after sending (no tap) can be handed to a bus that takes ownership
+        # (LeanVirtualBus.send_owned: the receiver gets this object instead of a copy, as send would give).
+        owned = self._send_owned if self.on_frame is None else None
         try:
-            self.bus.send(msg)
+            if owned is not None:
+                owned(msg)
+            else:
+                self.bus.send(msg)
         except (can.CanError, OSError, ValueError) as exc:
             if isinstance(exc, can.CanError):
                 self.health.on_send_error(exc)

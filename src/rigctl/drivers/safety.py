@@ -12,6 +12,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from operator import itemgetter
 
 import can
 from cantools.database.can import Database
@@ -85,12 +86,14 @@ class SafetyReading:
 class Safety:
     def __init__(self, db: Database, *, stale_factor: float = 2.5) -> None:
         self.rx = RxChannel(db.get_message_by_name(SAFETY_ESTOP), stale_factor=stale_factor)
+        self._pick = itemgetter(*self.rx.indices("EstopActive", "SrcButton", "SrcGuard", "SrcRigctl", "SrcWatchdog"))
         self.tx = TxChannel(db.get_message_by_name(RIGCTL_HEARTBEAT))
         self.hb = {
             node: RxChannel(db.get_message_by_name(heartbeat_message(node)), stale_factor=stale_factor)
             for node in HEARTBEAT_NODES
         }
         self.hb_by_id = {ch.frame_id: (node, ch) for node, ch in self.hb.items()}
+        self._hb_pick = {ch.frame_id: itemgetter(*ch.indices("State", "Errors")) for ch in self.hb.values()}
         self._hb_nodes = tuple(self.hb)
         self._hb_channels = tuple(self.hb.values())
         self._version = 0
@@ -111,22 +114,22 @@ class Safety:
 
     def handle(self, msg: can.Message, now_s: float) -> None:
         self._version += 1
-        v = self.rx.accept(msg, now_s)
+        v = self.rx.accept_values(msg, now_s)
         if v is None:
             return
-        self._estop = bool(v["EstopActive"])
-        self._sources = EstopSources(
-            bool(v["SrcButton"]), bool(v["SrcGuard"]), bool(v["SrcRigctl"]), bool(v["SrcWatchdog"])
-        )
+        active, button, guard, rigctl, watchdog = self._pick(v)
+        self._estop = bool(active)
+        self._sources = EstopSources(bool(button), bool(guard), bool(rigctl), bool(watchdog))
 
     def handle_heartbeat(self, msg: can.Message, now_s: float) -> None:
         node, ch = self.hb_by_id[msg.arbitration_id]
         self._version += 1
-        v = ch.accept(msg, now_s)
+        v = ch.accept_values(msg, now_s)
         if v is None:
             return
-        self._states[node] = int(v["State"])
-        self._errors[node] = int(v["Errors"])
+        state, errors = self._hb_pick[msg.arbitration_id](v)
+        self._states[node] = int(state)
+        self._errors[node] = int(errors)
 
     def frame(self, state: int, estop_request: bool, errors: int, now_s: float) -> can.Message:
         tx = self.tx
@@ -174,16 +177,16 @@ class Safety:
         chans = self._hb_channels
         self._cached_version = self._version
         self._cached_alive = alive
-        self._cached = r = SafetyReading(
-            t_s=rx.stats.last_rx_s,
-            estop=self._estop,
-            sources=self._sources,
-            valid=not stale,
-            stale=stale,
-            heartbeats=dict(zip(self._hb_nodes, alive, strict=True)),
-            node_states=dict(self._states),
-            node_errors=dict(self._errors),
-            counter_errors=rx.stats.counter_errors + sum(ch.stats.counter_errors for ch in chans),
-            errors=rx.stats.rejected + sum(ch.stats.rejected for ch in chans),
+        self._cached = r = SafetyReading(  # positionally: 3x cheaper than keywords for this many fields
+            rx.stats.last_rx_s,  # t_s
+            self._estop,  # estop
+            self._sources,  # sources
+            not stale,  # valid
+            stale,  # stale
+            dict(zip(self._hb_nodes, alive, strict=True)),  # heartbeats
+            dict(self._states),  # node_states
+            dict(self._errors),  # node_errors
+            rx.stats.counter_errors + sum(ch.stats.counter_errors for ch in chans),  # counter_errors
+            rx.stats.rejected + sum(ch.stats.rejected for ch in chans),  # errors
         )
         return r

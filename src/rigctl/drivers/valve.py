@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import itemgetter
 
 import can
 import numpy as np
@@ -58,13 +59,19 @@ class ValveSetpoint:
     """The request was changed (clamped to 8, vented from (0, 1), NaN, or slew-limited)."""
 
 
+_VENT = ValveSetpoint(0.0, True, clamped=False)
+_VENT_CLAMPED = ValveSetpoint(0.0, True, clamped=True)
+_MAX = ValveSetpoint(MAX_PRESSURE_BAR, False, clamped=True)
+# Frozen, so these can be shared: building a frozen dataclass costs ~0.5 µs and this runs every cycle.
+
+
 def clamp_pressure_command(p_bar: float) -> ValveSetpoint:
     """The rig's valve law, without slew limit: never above 8 bar; below 1 bar (or NaN) vents."""
     if not p_bar >= MIN_REGULATED_BAR:  # NaN, negative, 0, (0, 1)
-        return ValveSetpoint(0.0, True, clamped=p_bar != 0.0)
+        return _VENT if p_bar == 0.0 else _VENT_CLAMPED
     if p_bar > MAX_PRESSURE_BAR:
-        return ValveSetpoint(MAX_PRESSURE_BAR, False, clamped=True)
-    return ValveSetpoint(p_bar, False, clamped=False)
+        return _MAX
+    return ValveSetpoint(p_bar, False, False)
 
 
 class Valve:
@@ -77,6 +84,9 @@ class Valve:
         stale_factor: float = 2.5,
     ) -> None:
         self.rx = RxChannel(db.get_message_by_name(VALVE_STATUS), stale_factor=stale_factor)
+        self._pick = itemgetter(*self.rx.indices(
+            "Pressure", "SupplyOk", "Vented", "FaultCoil", "FaultSensor", "FaultTracking", "CmdTimeout"
+        ))
         self.tx = TxChannel(db.get_message_by_name(VALVE_CMD))
         self.rate_limit_bar_per_s = rate_limit_bar_per_s
         self._inv: tuple[np.ndarray, np.ndarray] | None = None
@@ -86,7 +96,7 @@ class Valve:
                 np.array([p.measured_bar for p in pts]),
                 np.array([p.setpoint_bar for p in pts]),
             )
-        self.last = ValveSetpoint(0.0, True, clamped=False)
+        self.last = _VENT
         self._last_t_s = math.nan
         self.clamp_events = 0
         self._p = math.nan
@@ -97,12 +107,23 @@ class Valve:
     # ---- command side
     def shape(self, p_bar: float, now_s: float) -> ValveSetpoint:
         """Clamp, characteristic and slew limit: the set-point that will be sent at ``now_s``."""
+        last = self.last
+        r = self.rate_limit_bar_per_s
+        if (
+            r is None
+            and self._inv is None
+            and p_bar == last.setpoint_bar
+            and type(p_bar) is type(last.setpoint_bar)
+            and not (last.vent or last.clamped)
+        ):
+            # the regulated set-point of last cycle again: clamp_pressure_command would build an equal one
+            self._last_t_s = now_s
+            return last
         sp = clamp_pressure_command(p_bar)
         if not sp.vent and self._inv is not None:
             meas, cmd = self._inv
             target = float(np.interp(sp.setpoint_bar, meas, cmd))
             sp = ValveSetpoint(min(max(target, MIN_REGULATED_BAR), MAX_PRESSURE_BAR), False, sp.clamped)
-        r = self.rate_limit_bar_per_s
         if r is not None and not sp.vent:
             dt = now_s - self._last_t_s
             prev = self.last.setpoint_bar if not self.last.vent else 0.0
@@ -125,18 +146,12 @@ class Valve:
 
     # ---- status side
     def handle(self, msg: can.Message, now_s: float) -> None:
-        v = self.rx.accept(msg, now_s)
+        v = self.rx.accept_values(msg, now_s)
         if v is None:
             return
-        self._p = float(v["Pressure"])
-        self._flags = (
-            bool(v["SupplyOk"]),
-            bool(v["Vented"]),
-            bool(v["FaultCoil"]),
-            bool(v["FaultSensor"]),
-            bool(v["FaultTracking"]),
-            bool(v["CmdTimeout"]),
-        )
+        p, supply, vented, coil, sensor, tracking, timeout = self._pick(v)
+        self._p = float(p)
+        self._flags = (bool(supply), bool(vented), bool(coil), bool(sensor), bool(tracking), bool(timeout))
 
     def reading(self, now_s: float) -> ValveReading:
         rx = self.rx
@@ -148,21 +163,21 @@ class Valve:
         supply, vented, coil, sensor, tracking, timeout = self._flags
         fault = coil or sensor or tracking or timeout
         self._cached_frames = st.frames
-        self._cached = r = ValveReading(
-            t_s=st.last_rx_s,
-            pressure_bar=self._p,
-            supply_ok=supply,
-            vented=vented,
-            fault=fault,
-            fault_coil=coil,
-            fault_sensor=sensor,
-            fault_tracking=tracking,
-            cmd_timeout=timeout,
-            valid=not stale and not coil and not sensor,
-            stale=stale,
-            counter_error=rx.counter_jump,
-            frames=st.frames,
-            errors=st.rejected,
-            counter_errors=st.counter_errors,
+        self._cached = r = ValveReading(  # positionally: 3x cheaper than keywords for this many fields
+            st.last_rx_s,  # t_s
+            self._p,  # pressure_bar
+            supply,  # supply_ok
+            vented,  # vented
+            fault,  # fault
+            coil,  # fault_coil
+            sensor,  # fault_sensor
+            tracking,  # fault_tracking
+            timeout,  # cmd_timeout
+            not stale and not coil and not sensor,  # valid
+            stale,  # stale
+            rx.counter_jump,  # counter_error
+            st.frames,  # frames
+            st.rejected,  # errors
+            st.counter_errors,  # counter_errors
         )
         return r

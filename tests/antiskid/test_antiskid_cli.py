@@ -1,0 +1,48 @@
+"""``rigctl bench antiskid``: JSON only on stdout with ``--json``, and the exit code carries the verdict on
+``default`` (1 when it misses the acceptance in any cell). Runs on the fast harness over two cells."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import rigctl.antiskid.bench as bench
+from rigctl.cli.main import main
+
+CELLS = [bench.BenchCell("mu0.4 50km/h 16t", 50.0, 16.0, 0.4), bench.BenchCell("mu0.14 50km/h 12t", 50.0, 12.0, 0.14)]
+
+
+@pytest.fixture
+def two_cells(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(bench, "bench_matrix", lambda quick=False: list(CELLS))
+
+
+ARGS = ["bench", "antiskid", "--plant", "model", "--jobs", "1", "--json"]
+
+
+@pytest.mark.usefixtures("two_cells")
+def test_bench_json_only_and_exit_zero_when_default_passes(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main([*ARGS, "--controllers", "none,default"])
+    out = capsys.readouterr().out
+    data = json.loads(out)  # stdout is only the JSON
+    assert data["plant"] == "model" and len(data["results"]) == 4
+    assert data["summary"]["default"]["pass"] is True
+    assert data["summary"]["none"]["pass"] is False  # `none` locks at μ0 0.14 but does not set the exit code
+    assert rc == 0
+
+
+@pytest.mark.usefixtures("two_cells")
+def test_bench_exits_one_when_default_fails_the_acceptance(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(bench, "RATIO_LIMIT", 0.5)  # no controller can stop in half the ideal distance
+    rc = main([*ARGS, "--controllers", "default"])
+    data = json.loads(capsys.readouterr().out)
+    assert data["summary"]["default"]["pass"] is False
+    assert rc == 1
+
+
+def test_bench_unknown_controller_is_invalid_input(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "antiskid", "--controllers", "nope"]) == 2
+    assert "unknown controller" in capsys.readouterr().err
