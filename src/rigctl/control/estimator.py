@@ -69,21 +69,7 @@ class Estimator:
         alpha_w = self._a_wheel / p.wheel_radius_m
         f_adh = (torque + p.wheel_inertia_kgm2 * alpha_w) / p.wheel_radius_m
         dist = 0.0 if self._brake_angle0 is None else (roller_angle_rad - self._brake_angle0) * p.roller_radius_m
-        ok = valid and all(math.isfinite(x) for x in (v_w, v_r, brake_force_n, pressure_bar))
-        return RigState(
-            t_s=t_s,
-            dt_s=dt,
-            wheel_speed_mps=v_w,
-            roller_speed_mps=v_r,
-            wheel_accel_mps2=self._a_wheel,
-            roller_accel_mps2=self._a_roller,
-            creepage=creep,
-            slide_velocity_mps=slide,
-            brake_force_n=brake_force_n,
-            brake_torque_nm=torque,
-            pressure_bar=pressure_bar,
-            pressure_cmd_bar=self.pressure_cmd_bar,
-            adhesion_force_n=f_adh,
-            distance_m=dist,
-            valid=ok,
-        )
+        ok = valid and math.isfinite(v_w + v_r + brake_force_n + pressure_bar)
+        # positional: this runs every cycle, and keyword construction of 15 fields costs noticeably more
+        return RigState(t_s, dt, v_w, v_r, self._a_wheel, self._a_roller, creep, slide, brake_force_n, torque,
+                        pressure_bar, self.pressure_cmd_bar, f_adh, dist, ok)

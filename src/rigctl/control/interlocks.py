@@ -32,7 +32,7 @@ class InterlockCounters:
     reasons: dict[str, int] = field(default_factory=dict)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Demand:
     """What the phase logic and the controller ask for this cycle."""
 

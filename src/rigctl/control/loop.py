@@ -29,16 +29,17 @@ from rigctl.control.watchdog import Watchdog, WatchdogParams
 from rigctl.drivers.hardware import RigCommand, RigHardware, RigReadings
 from rigctl.drivers.safety import ControllerError, ControllerState
 
-_HB_STATE = {
-    Phase.PREFLIGHT: ControllerState.PREFLIGHT,
-    Phase.SPINUP: ControllerState.SPINUP,
-    Phase.SETTLE: ControllerState.SETTLE,
-    Phase.COAST: ControllerState.SETTLE,
-    Phase.BRAKE: ControllerState.BRAKING,
-    Phase.RELEASE: ControllerState.RELEASE,
-    Phase.DONE: ControllerState.DONE,
-    Phase.SAFE: ControllerState.SAFE,
+_HB_STATE: dict[Phase, int] = {
+    Phase.PREFLIGHT: int(ControllerState.PREFLIGHT),
+    Phase.SPINUP: int(ControllerState.SPINUP),
+    Phase.SETTLE: int(ControllerState.SETTLE),
+    Phase.COAST: int(ControllerState.SETTLE),
+    Phase.BRAKE: int(ControllerState.BRAKING),
+    Phase.RELEASE: int(ControllerState.RELEASE),
+    Phase.DONE: int(ControllerState.DONE),
+    Phase.SAFE: int(ControllerState.SAFE),
 }
+"""rigctl's heartbeat state per phase (the DBC's VAL_ table has no COAST: it reports SETTLE)."""
 
 STATE_FIELDS = (
     "t_s",
@@ -85,6 +86,19 @@ class LoopResult:
     stats: dict[str, float]
     interlocks: InterlockCounters
     events: list[LoopEvent] = field(default_factory=list)
+
+
+def _error_bits(cause: str) -> int:
+    """RIGCTL_HEARTBEAT.Errors bits for a trip cause (the nodes and the log see why rigctl is SAFE)."""
+    if "stale" in cause or "heartbeat" in cause:
+        return int(ControllerError.INPUT_STALE)
+    if "bus" in cause:
+        return int(ControllerError.BUS_FAULT)
+    if "loop" in cause:
+        return int(ControllerError.LOOP_OVERRUN)
+    if "implausible" in cause or "frozen" in cause or "tracking" in cause:
+        return int(ControllerError.IMPLAUSIBLE_INPUT)
+    return 0
 
 
 def controller_context(rig: RigConfig, mass_kg: float) -> ControllerContext:
@@ -174,6 +188,7 @@ class ControlLoop:
         self.trip_t_s: float | None = None
         self.trip_cycle: int | None = None
         self._abort: str | None = None
+        self._hb_errors = 0
         self._tare_since: float | None = None
         self._tared = False
         self._torque_off_since: float | None = None
@@ -209,6 +224,7 @@ class ControlLoop:
         if self.seq.phase is Phase.SAFE:
             return
         self.cause = cause
+        self._hb_errors = _error_bits(cause)
         self.trip_t_s = t_s
         self.trip_cycle = self.cycle_index
         self.seq.trip(t_s)
@@ -309,15 +325,7 @@ class ControlLoop:
 
         preflight_ok = self._preflight(r, t_s) if self.seq.phase is Phase.PREFLIGHT else True
         drive_torque_on = self._drive_torque_on(r, t_s)
-        po = self.seq.step(
-            PhaseInputs(
-                t_s=t_s,
-                roller_speed_mps=st.roller_speed_mps,
-                drive_torque_on=drive_torque_on,
-                preflight_ok=preflight_ok,
-                pressure_bar=st.pressure_bar,
-            )
-        )
+        po = self.seq.step(PhaseInputs(t_s, st.roller_speed_mps, drive_torque_on, preflight_ok, st.pressure_bar))
         if self.seq.fault is not None and self.seq.phase is not Phase.SAFE:
             self._trip(t_s, self.seq.fault)
             po = replace(po, demand=self._safe_demand())
@@ -354,26 +362,10 @@ class ControlLoop:
             self._torque_off_since = t_s
         elif not cmd.drive_torque_off:
             self._torque_off_since = None
-        errors = ControllerError.NONE
-        if safe and self.cause:
-            c = self.cause
-            if "stale" in c or "heartbeat" in c:
-                errors |= ControllerError.INPUT_STALE
-            elif "bus" in c:
-                errors |= ControllerError.BUS_FAULT
-            elif "loop" in c:
-                errors |= ControllerError.LOOP_OVERRUN
-            elif "implausible" in c or "frozen" in c or "tracking" in c:
-                errors |= ControllerError.IMPLAUSIBLE_INPUT
+        errors = self._hb_errors if safe else 0
         hw.write(
-            RigCommand(
-                pressure_cmd_bar=cmd.pressure_bar,
-                drive_enable=cmd.drive_enable,
-                drive_speed_setpoint_mps=cmd.drive_speed_setpoint_mps,
-                drive_torque_off=cmd.drive_torque_off,
-                controller_state=int(_HB_STATE[self.seq.phase]),
-                controller_errors=int(errors),
-            ),
+            RigCommand(cmd.pressure_bar, cmd.drive_enable, cmd.drive_speed_setpoint_mps, cmd.drive_torque_off,
+                       _HB_STATE[self.seq.phase], False, errors),
             t_s,
         )
         p_cmd = limit_pressure_bar(cmd.pressure_bar)

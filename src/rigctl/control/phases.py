@@ -25,7 +25,7 @@ class Phase(StrEnum):
     SAFE = "safe"
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class PhaseInputs:
     t_s: float
     roller_speed_mps: float
@@ -36,7 +36,7 @@ class PhaseInputs:
     pressure_bar: float
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class PhaseOutput:
     demand: Demand
     brake_demand_bar: float

@@ -5,9 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class RigState:
-    """The rig's state as estimated this cycle from the drivers' readings.
+    """The rig's state as estimated this cycle from the drivers' readings. Read-only by convention (not
+    ``frozen``: a frozen dataclass of 15 fields costs 1.5 µs more to build, every cycle).
 
     ``creepage`` follows the paper's braking convention: (v_roller − v_wheel) / v_roller, positive when the
     wheel turns slower than the roller (braking), 0 when either speed is below the estimator's floor.

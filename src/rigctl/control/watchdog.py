@@ -174,8 +174,8 @@ class Watchdog:
                 return f"{name} invalid"
         if r.safety.stale:
             return "safety node stale"
-        dead = [n for n, alive in r.safety.heartbeats.items() if not alive]
-        if dead:
+        if not r.safety.all_alive:
+            dead = [n for n, alive in r.safety.heartbeats.items() if not alive]
             return f"heartbeat lost: {', '.join(sorted(dead))}"
         if r.drive.fault:
             return "drive fault"
