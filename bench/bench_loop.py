@@ -5,7 +5,8 @@
                          are not counted here); target p99 < 200 µs
   stack_realtime_factor  simulated seconds per CPU second of the whole stack in lockstep (loop + drivers +
                          CAN + plant, no log); target ≥ 10×
-  stack_with_log_factor  the same with the MCAP log written (writer thread's CPU included)
+  stack_wall_factor      the same per wall second (what an engineer waits; the machine's load enters it)
+  stack_with_log_factor  the same with the MCAP log written (writer thread's CPU included), CPU and wall
 
 Usage: python bench/bench_loop.py [--manoeuvre FILE] [--repeat 3] [--json]
 """
@@ -43,8 +44,10 @@ def one_run(manoeuvre: Path, *, log: bool) -> dict[str, float]:
     try:
         with tempfile.TemporaryDirectory() as tmp:
             cpu0 = time.process_time()
+            wall0 = time.perf_counter()
             res = run_manoeuvre(m, rig, RunOptions(clock="lockstep", log_dir=Path(tmp) if log else None))
             cpu = time.process_time() - cpu0
+            wall = time.perf_counter() - wall0
     finally:
         loop_mod.ControlLoop.cycle = orig  # type: ignore[method-assign]
     sim_s = res.summary["cycles"] / rig.loop.rate_hz
@@ -53,6 +56,7 @@ def one_run(manoeuvre: Path, *, log: bool) -> dict[str, float]:
         "sim_s": sim_s,
         "cpu_s": cpu,
         "factor": sim_s / cpu,
+        "wall_factor": sim_s / wall,
         "cycle_p50_us": float(np.percentile(us, 50)),
         "cycle_p99_us": float(np.percentile(us, 99)),
         "cycle_max_us": float(us.max()),
@@ -75,7 +79,9 @@ def main() -> None:
         "cycle_cpu_us_p99": min(r["cycle_p99_us"] for r in runs),
         "stack_realtime_factor_best": best["factor"],
         "stack_realtime_factor_median": float(np.median([r["factor"] for r in runs])),
+        "stack_wall_factor_best": max(r["wall_factor"] for r in runs),
         "stack_with_log_factor": logged["factor"],
+        "stack_with_log_wall_factor": logged["wall_factor"],
     }
     if args.json:
         print(json.dumps(out))

@@ -46,3 +46,16 @@ def test_bench_exits_one_when_default_fails_the_acceptance(
 def test_bench_unknown_controller_is_invalid_input(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "antiskid", "--controllers", "nope"]) == 2
     assert "unknown controller" in capsys.readouterr().err
+
+
+def test_a_run_that_does_not_stop_fails_and_is_null_in_json() -> None:
+    r = bench.CellResult(
+        cell="c", controller="none", v0_kmh=200.0, axle_load_t=12.0, mu0=0.2, t_stop_s=float("nan"),
+        s_stop_m=float("nan"), ideal_s_m=183.0, ratio=float("inf"), wheel_lock_s=60.0, max_creepage=1.0,
+        valve_travel_bar=8.0, pressure_travel_bar=8.0, stopped=False,
+    )
+    assert not r.passed
+    data = bench.results_json([r], "model")
+    json.dumps(data, allow_nan=False)  # strict JSON: no NaN / Infinity
+    assert data["results"][0]["ratio"] is None and data["results"][0]["s_stop_m"] is None
+    assert data["summary"]["none"]["max_ratio"] is None and data["summary"]["none"]["pass"] is False

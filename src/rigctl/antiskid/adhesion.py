@@ -97,6 +97,8 @@ class AdhesionParams:
     linear_fraction: float = 0.35
     probe_medium_per_s: float = 0.1
     """F* rate up to ``backoff`` × the last observed peak force."""
+    probe_slow_per_s: float = 0.01
+    """F* rate above the known peak when the creepage is not measured (wheel reference): creep up on it."""
     knee_backoff_per_s: float = 0.02
     quiet_s: float = 1.0
     """Without a creep stiffness in the context only: above the last observed peak force, fast probing needs
@@ -191,7 +193,10 @@ class AdhesionSeeker:
         self.stiffness_at_peak = math.inf
         self.t_stiffer_s = 0.0
         self.linear = False
-        self.f11_n = ctx.creep_stiffness_n
+        # The stiffness test and the flat-top creepage regulation need the true creepage, which only the
+        # roller's speed gives; a reference estimated from the wheel reads ~0 creepage while the wheel rolls.
+        self.creep_known = p.reference == "roller"
+        self.f11_n = ctx.creep_stiffness_n if self.creep_known else 0.0
         self.gain_nm_bar = LowPass(
             p.gain_tau_s, ctx.brake_torque_per_bar_nm if ctx.brake_torque_per_bar_nm > 0 else p.torque_per_bar_prior_nm
         )
@@ -383,6 +388,8 @@ class AdhesionSeeker:
             return p.probe_fast_per_s
         if below_known_peak:
             return p.probe_medium_per_s
+        if not self.creep_known:
+            return p.probe_slow_per_s
         rate = p.creep_regulation_per_s * (p.creep_ref - x)
         return min(max(rate, -p.knee_backoff_per_s), p.probe_medium_per_s)
 

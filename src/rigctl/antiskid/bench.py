@@ -32,6 +32,9 @@ DEMAND_BAR = 8.0
 RATIO_LIMIT = 1.10
 RATIO_AIM = 1.05
 LOCK_LIMIT_S = 0.1
+MAX_BRAKE_FACTOR = 4.0
+"""A run is given this many times the ideal stop time (plus 10 s) to stop: a locked wheel on wet rail slides
+for minutes (sliding μ at 200 km/h is a few % of μ0), and its distance would only say "far"."""
 
 
 @dataclass(frozen=True)
@@ -135,33 +138,43 @@ def stack_available() -> bool:
     return _stack_runner() is not None
 
 
+def _num(x: Any) -> float:
+    """A summary number, NaN where the run summary has none (``null``: e.g. no stop within the time)."""
+    return math.nan if x is None else float(x)
+
+
 def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResult:
-    """Run one cell with one controller on ``plant`` (``model`` or ``stack``) and judge it."""
-    case = cell.case()
-    ideal = ideal_stop(case)
+    """Run one cell with one controller on ``plant`` (``model`` or ``stack``) and judge it.
+
+    A run that does not stop within ``MAX_BRAKE_FACTOR`` × the ideal stop time (+ 10 s) is not ``stopped``;
+    its ratio is then infinite (JSON ``null``) and the cell fails.
+    """
+    ideal = ideal_stop(cell.case())
+    max_brake_s = MAX_BRAKE_FACTOR * ideal.t_stop_s + 10.0
     if plant == "stack":
         runner = _stack_runner()
         if runner is None:
             raise RuntimeError("the full-stack runner is not available (rigctl.antiskid.stack)")
-        m = runner(cell, controller)
+        m = runner(cell, controller, max_brake_s=max_brake_s)
     else:
-        m, _ = run_brake(case, get_controller(controller))
-    s = float(m["s_stop_m"])
+        m, _ = run_brake(cell.case(max_brake_s), get_controller(controller))
+    stopped = bool(m.get("stopped", True))
+    s = _num(m["s_stop_m"]) if stopped else math.nan
     return CellResult(
         cell=cell.name,
         controller=controller,
         v0_kmh=cell.v0_kmh,
         axle_load_t=cell.axle_load_t,
         mu0=cell.mu0,
-        t_stop_s=float(m["t_stop_s"]),
+        t_stop_s=_num(m["t_stop_s"]) if stopped else math.nan,
         s_stop_m=s,
         ideal_s_m=ideal.s_stop_m,
-        ratio=s / ideal.s_stop_m if ideal.s_stop_m > 0 else math.inf,
-        wheel_lock_s=float(m["wheel_lock_s"]),
-        max_creepage=float(m["max_creepage"]),
-        valve_travel_bar=float(m.get("valve_travel_bar", math.nan)),
-        pressure_travel_bar=float(m.get("pressure_travel_bar", math.nan)),
-        stopped=bool(m.get("stopped", True)),
+        ratio=s / ideal.s_stop_m if stopped and ideal.s_stop_m > 0 else math.inf,
+        wheel_lock_s=_num(m["wheel_lock_s"]),
+        max_creepage=_num(m["max_creepage"]),
+        valve_travel_bar=_num(m.get("valve_travel_bar")),
+        pressure_travel_bar=_num(m.get("pressure_travel_bar")),
+        stopped=stopped,
     )
 
 
@@ -211,17 +224,22 @@ def summarise(results: list[CellResult]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _finite_or_none(d: dict[str, Any]) -> dict[str, Any]:
+    """JSON has no NaN/Infinity: a number the run could not give (no stop) becomes ``null``."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
 def results_json(results: list[CellResult], plant: str) -> dict[str, Any]:
     rows = []
     for r in results:
         d = asdict(r)
         d.pop("extra")
         d["pass"] = r.passed
-        rows.append(d)
+        rows.append(_finite_or_none(d))
     return {
         "plant": plant,
         "demand_bar": DEMAND_BAR,
         "limits": {"ratio": RATIO_LIMIT, "ratio_aim": RATIO_AIM, "wheel_lock_s": LOCK_LIMIT_S},
         "results": rows,
-        "summary": summarise(results),
+        "summary": {k: _finite_or_none(v) for k, v in summarise(results).items()},
     }

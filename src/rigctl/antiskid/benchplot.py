@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from rigctl.antiskid.bench import LOCK_LIMIT_S, RATIO_AIM, RATIO_LIMIT, CellResult
@@ -22,9 +23,9 @@ def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], 
         table.add_row(
             r.cell if r.cell != last else "",
             r.controller,
-            f"{r.s_stop_m:.2f}{'' if r.stopped else '*'}",
+            f"{r.s_stop_m:.2f}" if r.stopped else "—*",
             f"{r.ideal_s_m:.2f}",
-            f"[{style}]{r.ratio:.3f}[/{style}]",
+            f"[{style}]{_fmt(r.ratio)}[/{style}]",
             f"{r.wheel_lock_s:.2f}",
             f"{100 * r.max_creepage:.2f}",
             f"{r.valve_travel_bar:.0f}",
@@ -40,14 +41,22 @@ def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], 
         st.add_row(
             n,
             str(s["cells"]),
-            f"{s['max_ratio']:.3f}",
-            f"{s['mean_ratio']:.3f}",
+            _fmt(s["max_ratio"]),
+            _fmt(s["mean_ratio"]),
             f"{s['max_wheel_lock_s']:.2f}",
             f"{s['cells_passed']}/{s['cells']}",
             "[green]PASS[/green]" if s["pass"] else "[red]FAIL[/red]",
         )
     console.print(st)
-    console.print("* = did not stop within the brake time limit (distance at the limit)")
+    console.print("* = did not stop within the bench's brake time (4 × the ideal stop time + 10 s): ratio ∞")
+
+
+def _fmt(x: float | None) -> str:
+    return "∞" if x is None or not math.isfinite(x) else f"{x:.3f}"
+
+
+RATIO_PLOT_CAP = 10.0
+"""Runs that did not stop are drawn at this ratio (top of the axis)."""
 
 
 def plot_bench(results: list[CellResult], path: str) -> None:
@@ -63,7 +72,7 @@ def plot_bench(results: list[CellResult], path: str) -> None:
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(max(10.0, 0.22 * len(cells) + 4), 8), sharex=True)
     for n in names:
         rs = [r for r in results if r.controller == n]
-        ax1.plot([x[r.cell] for r in rs], [r.ratio for r in rs], "o", label=n, markersize=4)
+        ax1.plot([x[r.cell] for r in rs], [min(r.ratio, RATIO_PLOT_CAP) for r in rs], "o", label=n, markersize=4)
         ax2.plot([x[r.cell] for r in rs], [r.wheel_lock_s for r in rs], "o", label=n, markersize=4)
     ax1.axhline(RATIO_LIMIT, color="r", lw=0.8, ls="--", label=f"limit {RATIO_LIMIT}")
     ax1.axhline(RATIO_AIM, color="g", lw=0.8, ls=":", label=f"aim {RATIO_AIM}")

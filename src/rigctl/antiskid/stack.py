@@ -20,11 +20,12 @@ if TYPE_CHECKING:
     from rigctl.antiskid.bench import BenchCell
 
 
-def cell_manoeuvre(cell: BenchCell, controller: str) -> tuple[Manoeuvre, Scenario]:
+def cell_manoeuvre(cell: BenchCell, controller: str, max_brake_s: float = 120.0) -> tuple[Manoeuvre, Scenario]:
     m = Manoeuvre(
         name="bench",
         v0_kmh=cell.v0_kmh,
         axle_load_t=cell.axle_load_t,
+        max_brake_s=max_brake_s,
         brake=BrakeLaw(pressure_bar=8.0, ramp_s=1.0),
         antiskid=AntiskidSpec(enabled=controller != "none", controller=controller if controller != "none" else "default"),
     )
@@ -36,12 +37,13 @@ def cell_manoeuvre(cell: BenchCell, controller: str) -> tuple[Manoeuvre, Scenari
     return m, sc
 
 
-def run_cell_stack(cell: BenchCell, controller: str, seed: int = 0) -> dict[str, Any]:
+def run_cell_stack(cell: BenchCell, controller: str, seed: int = 0, max_brake_s: float = 120.0) -> dict[str, Any]:
     """Run one cell on the full stack: the run summary (``s_stop_m``, ``wheel_lock_s``, ``max_creepage``,
     ``valve_travel_bar`` = Σ|Δ command|, ``pressure_travel_bar`` = Σ|Δ measured pressure| over the brake
-    phase, …) plus ``stopped`` (the manoeuvre ended normally)."""
+    phase, …) plus ``stopped`` (the manoeuvre ended normally; a brake phase longer than ``max_brake_s`` ends
+    as a fault, with no stop distance)."""
     rig = load_rig_config()
-    m, sc = cell_manoeuvre(cell, controller)
+    m, sc = cell_manoeuvre(cell, controller, max_brake_s)
     res = run_manoeuvre(
         m, rig, RunOptions(backend="sim", clock="lockstep", scenario=sc, controller=controller, seed=seed, log_dir=None)
     )

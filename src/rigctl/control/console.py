@@ -97,4 +97,8 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
             continue
         txt = f"{v:.4g}" if isinstance(v, float) else str(v)
         t.add_row(key, txt)
+    loop = summary.get("loop") or {}
+    if loop and summary.get("clock") == "realtime":
+        t.add_row("late p50/p99/max", f"{loop['late_p50_s'] * 1e3:.2f} / {loop['late_p99_s'] * 1e3:.2f} / "
+                                      f"{loop['late_max_s'] * 1e3:.2f} ms")
     console.print(t)

@@ -10,9 +10,10 @@ frames to each driver's counts.
 Cost (``bench/bench_can.py``): this runs every 1 ms, so the per-frame path is lean — frames are decoded with
 cantools' compiled layouts (:mod:`rigctl.can.codec`), a device without a new frame returns its previous
 reading object (only staleness re-judged; treat readings as read-only), and a bus that offers
-``recv_nowait()`` (:class:`rigctl.sim.bus.LeanVirtualBus`, the lockstep plant's bus) is drained through it
+``drain_nowait()`` (:class:`rigctl.sim.bus.LeanVirtualBus`, the lockstep plant's bus) is drained in one call
 instead of python-can's generic ``BusABC.recv`` loop (same frames: used only while the bus has no software
-filters, where ``recv(0.0)`` is exactly "pop the next frame or None"), and, without a frame tap, sent frames
+filters, where repeated ``recv(0.0)`` is exactly "pop every pending frame"; a bus with only ``recv_nowait()``
+is drained through that), and, without a frame tap, sent frames
 go through its ``send_owned`` (the receiver gets the frame object itself rather than a copy of it). Any other
 bus (SocketCAN) is read with ``recv(0.0)`` and written with ``send`` unchanged.
 """
@@ -124,6 +125,8 @@ class RigHardware:
         self._closed = False
         nowait = getattr(bus, "recv_nowait", None)
         self._recv_nowait: Callable[[], can.Message | None] | None = nowait if callable(nowait) else None
+        drain = getattr(bus, "drain_nowait", None)
+        self._drain_nowait: Callable[[], list[can.Message]] | None = drain if callable(drain) else None
         owned = getattr(bus, "send_owned", None)
         self._send_owned: Callable[[can.Message], None] | None = owned if callable(owned) else None
 
@@ -150,11 +153,25 @@ class RigHardware:
         """Drain and route every pending frame; returns how many were read. ``read`` calls this."""
         bus = self.bus
         health = self.health
+        if health.bus_gone and self._closed:
+            return 0
+        drain = self._drain_nowait
+        if drain is not None and not bus.filters:
+            # LeanVirtualBus without software filters: the whole queue in one call (what recv(0.0) until
+            # None would return, frame by frame).
+            try:
+                frames = drain()
+            except (can.CanError, OSError, ValueError) as exc:
+                health.on_recv_error(exc)
+                return 0
+            if frames:
+                self._route_all(frames, now_s)
+            n = len(frames)
+            health.frames_rx += n
+            return n
         route = self._route
         tap = self.on_frame
         n = 0
-        if health.bus_gone and self._closed:
-            return 0
         nowait = self._recv_nowait
         if nowait is not None and bus.filters:
             nowait = None  # software filters: BusABC.recv's own semantics
@@ -180,6 +197,24 @@ class RigHardware:
             handler(msg, now_s)
         health.frames_rx += n
         return n
+
+    def _route_all(self, frames: list[can.Message], now_s: float) -> None:
+        """The per-frame body of :meth:`poll` for frames already taken off the bus."""
+        health = self.health
+        route = self._route
+        tap = self.on_frame
+        for msg in frames:
+            if tap is not None:
+                tap(msg, "rx")
+            if msg.is_error_frame:
+                health.on_error_frame(msg)
+                continue
+            handler = None if msg.is_extended_id or msg.is_remote_frame else route.get(msg.arbitration_id)
+            if handler is None:
+                health.unknown_ids += 1
+                health.last_unknown_id = msg.arbitration_id
+                continue
+            handler(msg, now_s)
 
     def read(self, now_s: float) -> RigReadings:
         n = self.poll(now_s)

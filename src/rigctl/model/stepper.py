@@ -18,11 +18,12 @@ Everything is plain ``math``: numpy's per-call overhead on 2-element arrays woul
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 
 from rigctl.model.adhesion import AdhesionTable
-from rigctl.model.caliper import BAR_PA, PistonState, pad_force_for_torque, pad_friction_force, piston_step
-from rigctl.model.contact import saturated_force
+from rigctl.model.caliper import BAR_PA, PistonState, pad_force_for_torque, piston_step
 from rigctl.model.friction import FrictionLaw
 from rigctl.model.params import PlantParams
 from rigctl.model.plant import PlantInputs, PlantTruth, rig_constants
@@ -32,6 +33,12 @@ DEFAULT_SUBSTEPS = 4
 SECANT_BELOW_MPS = 1.0
 """Below this roller speed the creep saturation is linearised with its secant (no chatter near standstill);
 above, with its tangent, which integrates the onset of a slide accurately."""
+
+
+def _law_constants(law: FrictionLaw) -> tuple[float, Callable[[float], float], Callable[[float], float], float]:
+    """(μ0, f, f', velocity scale) of ``law``: ``mu_scalar``/``dmu_dv_scalar`` inlined in the sub-step loop
+    (two calls each, eight times a frame) with the law's own shape functions, so the same floats."""
+    return law.mu0, law._f, law._df, law.velocity_scale_mps
 
 
 class RealtimeStepper:
@@ -63,6 +70,7 @@ class RealtimeStepper:
         self._area = cp.piston_area_m2
         self._stop_speed = params.counting.stop_speed_mps
         self.law = law
+        self._law_c = _law_constants(law)
         self._tables: dict[FrictionLaw, AdhesionTable] = {}
         self._adhesion = self._table(law)
         self._piston = PistonState()
@@ -72,6 +80,7 @@ class RealtimeStepper:
         self._wr = 0.0
         self._thw = 0.0
         self._thr = 0.0
+        self._c = self._constants()
         self._truth = self._make_truth(0.0)
 
     # -- public API -------------------------------------------------------------------------------
@@ -91,6 +100,7 @@ class RealtimeStepper:
         """Change adhesion mid-run (μ0 patches): takes effect from the next frame."""
         if law != self.law:
             self.law = law
+            self._law_c = _law_constants(law)
             self._adhesion = self._table(law)
 
     def _table(self, law: FrictionLaw) -> AdhesionTable:
@@ -120,26 +130,32 @@ class RealtimeStepper:
         fn0 = self._fn
         m = self.substeps
         h = h_frame / m
-        k = self.k
-        r, big_r = k.wheel_radius_m, k.roller_radius_m
-        jw, jr = k.wheelset_inertia_kgm2, k.roller_inertia_kgm2
-        f11, nload, nexp, fl2 = k.f11_n, k.normal_force_n, k.saturation_exponent, k.speed_floor_mps**2
-        inv_n = 1.0 / nexp
-        n_cal, rb, pmu, chi = self._n_cal, self._rb, self._pad_mu, self._chi
-        mu_f, dmu_f = self.law.mu_scalar, self.law.dmu_dv_scalar
+        neg_h = -h
+        # One tuple of the frame's constants (see _constants): a single object to fetch, not ~20 attributes.
+        (r, big_r, jw, jr, f11, nload, nexp, fl2, inv_n, _, rb, pmu, chi,
+         nrb, c_slope, c11, c12, c21, c22) = self._c
+        mu0, f_shape, df_shape, vscale = self._law_c  # μ(v) = μ0·f(|v|/scale) inlined (FrictionLaw.mu_scalar)
         tdrive = inputs.roller_drive_torque_nm
         v_secant = SECANT_BELOW_MPS
         ww, wr = self._ww, self._wr
         thw, thr = self._thw, self._thr
+        dfn = fn1 - fn0
         for i in range(1, m + 1):
-            fn = fn0 + (fn1 - fn0) * (i / m)
+            fn = fn0 + dfn * (i / m)
             vw = ww * r
             vr = wr * big_r
             s = vr - vw
             d2 = vr * vr + fl2
             d = math.sqrt(d2)
             u = f11 * s / d
-            w = mu_f(s) * nload
+            us = abs(s) / vscale
+            w = mu0 * f_shape(us) * nload
+            # dμ/dv · N exactly as FrictionLaw.dmu_dv_scalar (0 at v = 0, odd in v) times the load
+            if s == 0.0:
+                dmu_n = 0.0 * nload
+            else:
+                dm = mu0 * df_shape(us) / vscale
+                dmu_n = (dm if s > 0.0 else -dm) * nload
             ratio = abs(u / w) if w > 0.0 else 0.0
             if w > 0.0 and ratio < 1e8:
                 q = ratio**nexp
@@ -149,12 +165,11 @@ class RealtimeStepper:
                 if vr > v_secant or vr < -v_secant:
                     sec /= base  # tangent dF/du = (1+q)^(-1/n-1) away from standstill: accurate slide onset
                 dfdw = f * q / (base * w)
-                dmu = dmu_f(s) * nload
-                dfvw = -sec * f11 / d - dfdw * dmu
-                dfvr = sec * f11 * (1.0 / d - s * vr / (d2 * d)) + dfdw * dmu
+                dfvw = -sec * f11 / d - dfdw * dmu_n
+                dfvr = sec * f11 * (1.0 / d - s * vr / (d2 * d)) + dfdw * dmu_n
             elif w > 0.0:  # fully saturated (μ ≈ 0): F = ±μN, no dependence on ξ
                 f = math.copysign(w, u)
-                dmu = dmu_f(s) * nload * (1.0 if u > 0.0 else -1.0)
+                dmu = dmu_n * (1.0 if u > 0.0 else -1.0)
                 dfvw = -dmu
                 dfvr = dmu
             else:
@@ -166,18 +181,18 @@ class RealtimeStepper:
             if lim > 0.0 and den > 0.0:
                 sq = math.sqrt(den)
                 ff = z * lim / sq
-                tb = n_cal * rb * ff
-                slope_t = n_cal * rb * rb * chi * lim**3 / (den * sq)
+                tb = nrb * ff
+                slope_t = c_slope * lim**3 / (den * sq)
                 slope_s = tb / ww if ww != 0.0 else slope_t
                 db = slope_t if slope_t > slope_s else slope_s
             else:
                 tb = db = 0.0
             fw = (2.0 * f * r - tb) / jw
             fr = (-2.0 * f * big_r + tdrive) / jr
-            a11 = 1.0 - h * (2.0 * r * r * dfvw - db) / jw
-            a12 = -h * (2.0 * r * big_r * dfvr) / jw
-            a21 = -h * (-2.0 * big_r * r * dfvw) / jr
-            a22 = 1.0 + h * (2.0 * big_r * big_r * dfvr) / jr
+            a11 = 1.0 - h * (c11 * dfvw - db) / jw
+            a12 = neg_h * (c12 * dfvr) / jw
+            a21 = neg_h * (c21 * dfvw) / jr
+            a22 = 1.0 + h * (c22 * dfvr) / jr
             det = a11 * a22 - a12 * a21
             dww = h * (a22 * fw - a12 * fr) / det
             dwr = h * (a11 * fr - a21 * fw) / det
@@ -192,37 +207,62 @@ class RealtimeStepper:
         return self._truth
 
     # -- internals --------------------------------------------------------------------------------
-    def _make_truth(self, pressure_bar: float) -> PlantTruth:
+    def _constants(self) -> tuple[float, ...]:
+        """The frame's constants, each computed exactly as the expressions of :meth:`step` group them (the
+        products are left-associative, so ``2.0 * r * r * x`` is ``(2.0 * r * r) * x`` bit for bit)."""
         k = self.k
-        vw = self._ww * k.wheel_radius_m
-        vr = self._wr * k.roller_radius_m
-        s = vr - vw
-        d = math.sqrt(vr * vr + k.speed_floor_mps**2)
-        xi = s / d
-        mu = self.law.mu_scalar(s)
-        w = mu * k.normal_force_n
-        f = saturated_force(k.f11_n * xi, w, k.saturation_exponent)
-        fn = self._fn
-        ff = pad_friction_force(self._ww * self._rb, fn, self._pad_mu, self._chi)
-        moving = abs(vr) > self._stop_speed
-        return PlantTruth(
-            t_s=self._t,
-            wheel_omega_radps=self._ww,
-            roller_omega_radps=self._wr,
-            wheel_angle_rad=self._thw,
-            roller_angle_rad=self._thr,
-            wheel_speed_mps=vw,
-            roller_speed_mps=vr,
-            creepage=xi,
-            slide_velocity_mps=s,
-            mu=mu,
-            mu0=self.law.mu0,
-            creep_force_n=f,
-            normal_force_n=k.normal_force_n,
-            adhesion_limit_n=self._adhesion.peak_force(vr),
-            caliper_pressure_bar=pressure_bar,
-            pad_normal_force_n=fn,
-            brake_force_n=self._n_cal * ff,
-            brake_torque_nm=self._n_cal * self._rb * ff,
-            wheel_locked=moving and abs(vw) < 0.01 * abs(vr),
+        r, big_r = k.wheel_radius_m, k.roller_radius_m
+        n_cal, rb, chi = self._n_cal, self._rb, self._chi
+        return (
+            r, big_r, k.wheelset_inertia_kgm2, k.roller_inertia_kgm2, k.f11_n, k.normal_force_n,
+            k.saturation_exponent, k.speed_floor_mps**2, 1.0 / k.saturation_exponent, n_cal, rb, self._pad_mu,
+            chi, n_cal * rb, n_cal * rb * rb * chi, 2.0 * r * r, 2.0 * r * big_r, -2.0 * big_r * r,
+            2.0 * big_r * big_r,
         )
+
+    def _make_truth(self, pressure_bar: float) -> PlantTruth:
+        # The same arithmetic as saturated_force / pad_friction_force / FrictionLaw.mu_scalar, inlined (the
+        # truth is built every frame); PlantTruth built positionally, in field order (checked at import).
+        r, big_r, _, _, f11, nload, nexp, fl2, _, n_cal, rb, pmu, chi = self._c[:13]
+        mu0, f_shape, _, vscale = self._law_c
+        ww, wr, fn = self._ww, self._wr, self._fn
+        vw = ww * r
+        vr = wr * big_r
+        s = vr - vw
+        d = math.sqrt(vr * vr + fl2)
+        xi = s / d
+        mu = mu0 * f_shape(abs(s) / vscale)
+        w = mu * nload
+        u = f11 * xi
+        if w <= 0.0:
+            f = 0.0
+        else:
+            ratio = abs(u / w)
+            f = math.copysign(w, u) if ratio >= 1e8 else u / (1.0 + ratio**nexp) ** (1.0 / nexp)
+        # eq. 4 (caliper.pad_friction_force)
+        lim = pmu * abs(fn)
+        z = ww * rb * chi
+        if lim <= 0.0 or z == 0.0:
+            ff = 0.0
+        elif abs(z) <= lim:
+            t = z / lim
+            ff = z / math.sqrt(1.0 + t * t)
+        else:
+            t = lim / z
+            ff = math.copysign(lim, z) / math.sqrt(1.0 + t * t)
+        avr = abs(vr)
+        return PlantTruth(
+            self._t, ww, wr, self._thw, self._thr, vw, vr, xi, s, mu, mu0, f, nload,
+            self._adhesion.peak_force(vr), pressure_bar, fn, n_cal * ff, n_cal * rb * ff,
+            avr > self._stop_speed and abs(vw) < 0.01 * avr,
+        )
+
+
+_TRUTH_FIELDS = (
+    "t_s", "wheel_omega_radps", "roller_omega_radps", "wheel_angle_rad", "roller_angle_rad", "wheel_speed_mps",
+    "roller_speed_mps", "creepage", "slide_velocity_mps", "mu", "mu0", "creep_force_n", "normal_force_n",
+    "adhesion_limit_n", "caliper_pressure_bar", "pad_normal_force_n", "brake_force_n", "brake_torque_nm",
+    "wheel_locked",
+)
+if tuple(f.name for f in dataclasses.fields(PlantTruth)) != _TRUTH_FIELDS:  # pragma: no cover - a model change
+    raise ImportError("PlantTruth's fields changed: update RealtimeStepper._make_truth (positional)")

@@ -74,6 +74,26 @@ def data_frame(
     return m
 
 
+def plain_data_frame(timestamp: float, arbitration_id: int, data: bytes, dlc: int, is_extended_id: bool) -> can.Message:
+    """:func:`data_frame` with its defaults (no channel, received), positional: the plant's per-frame call."""
+    if not _FAST_NEW:
+        return data_frame(timestamp, arbitration_id, data, dlc=dlc, is_extended_id=is_extended_id)
+    m = _new(can.Message)
+    m.timestamp = timestamp
+    m.arbitration_id = arbitration_id
+    m.is_extended_id = is_extended_id
+    m.is_remote_frame = False
+    m.is_error_frame = False
+    m.channel = None
+    m.dlc = dlc
+    m.data = bytearray(data)
+    m.is_fd = False
+    m.is_rx = True
+    m.bitrate_switch = False
+    m.error_state_indicator = False
+    return m
+
+
 class LeanVirtualBus(VirtualBus):
     """A ``VirtualBus`` whose ``send`` copies messages shallowly and whose non-blocking receive skips the
     queue's condition variable (see the module docstring).
@@ -117,6 +137,31 @@ class LeanVirtualBus(VirtualBus):
                 return msg
         return None
 
+    def drain_nowait(self) -> list[can.Message]:
+        """Every frame received so far, oldest first, that passes the filters (what ``recv(0)`` repeated until
+        None returns), in one call: the plant's command drain and the drivers' poll take all of it anyway.
+        With ``single_thread`` the queue is taken whole; otherwise frame by frame (a sender may append
+        meanwhile: what arrives during the drain is either in this list or left for the next)."""
+        self._check_if_open()
+        q = self.queue.queue
+        if not q:
+            return []
+        if self.single_thread:
+            frames = list(q)
+            q.clear()
+        else:
+            frames = []
+            pop = q.popleft
+            try:
+                while True:
+                    frames.append(pop())
+            except IndexError:
+                pass
+        if self._filters is not None:
+            match = self._matches_filters
+            frames = [m for m in frames if match(m)]
+        return frames
+
     def send_owned(self, msg: can.Message) -> None:
         """Send a message the caller hands over and never touches again (the plant's fresh frames): the
         first receiver gets ``msg`` itself, every further receiver a copy, as :meth:`send` gives."""
@@ -134,6 +179,29 @@ class LeanVirtualBus(VirtualBus):
                 self._put(bus_queue, msg, None)
             else:
                 self._put(bus_queue, self._copy(msg, bus_queue, msg.timestamp), None)
+
+    def send_owned_many(self, msgs: list[can.Message]) -> None:
+        """:meth:`send_owned` of each message, in order (a model frame's worth in one call). In lockstep
+        (``single_thread``) with one receiver, the common case, the messages are appended to its queue at
+        once; each receiver's queue ends up as repeated ``send_owned`` calls would leave it."""
+        self._check_if_open()
+        if self.single_thread:
+            own = self.queue
+            receivers = [q for q in self.channel if q is not own or self.receive_own_messages]
+            if len(receivers) == 1 and receivers[0].maxsize == 0:
+                target = receivers[0]
+                channel_id = self.channel_id
+                is_rx = target is not own
+                stamp = self.preserve_timestamps
+                for msg in msgs:
+                    if not stamp:
+                        msg.timestamp = time.time()
+                    msg.channel = channel_id
+                    msg.is_rx = is_rx
+                target.queue.extend(msgs)
+                return
+        for msg in msgs:
+            self.send_owned(msg)
 
     def _copy(self, msg: can.Message, bus_queue: queue.Queue[can.Message], timestamp: float) -> can.Message:
         if not (msg.is_remote_frame or msg.is_error_frame or msg.is_fd):

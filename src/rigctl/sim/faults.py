@@ -189,7 +189,7 @@ class FaultInjector:
         elif kind == "estop":
             self.safety.release()
 
-    def flood_frames(self, t_s: float, out: list[tuple[int, can.Message]]) -> None:
+    def flood_frames(self, t_s: float, out: list[can.Message]) -> None:
         """Frames of unknown IDs due by ``t_s`` from every active flood (evenly spaced at ``rate_hz``)."""
         for af in self.faults:
             if af.fault.kind != "unknown_id_flood" or not af.started or af.ended:
@@ -202,16 +202,13 @@ class FaultInjector:
                 payload = bytes((self._flood_seq >> (8 * i)) & 0xFF for i in range(8))
                 self._flood_seq += 1
                 out.append(
-                    (
-                        can_id,
-                        can.Message(
-                            timestamp=t_s,
-                            arbitration_id=can_id,
-                            is_extended_id=False,
-                            dlc=8,
-                            data=payload,
-                            check=False,
-                        ),
+                    can.Message(
+                        timestamp=t_s,
+                        arbitration_id=can_id,
+                        is_extended_id=False,
+                        dlc=8,
+                        data=payload,
+                        check=False,
                     )
                 )
                 af.next_flood_s += period

@@ -17,12 +17,14 @@ import random
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import can
 import cantools.database
 
+from rigctl.can.codec import FrameDecoder
 from rigctl.can.dbc import load_dbc
 from rigctl.clock import Clock, LockstepClock, RealtimeClock
 from rigctl.config import RigConfig
@@ -46,11 +48,29 @@ from rigctl.sim.nodes import (
 from rigctl.sim.scenario import Scenario
 
 _DECODE_CACHE_SIZE = 4096
-_frame_id = operator.itemgetter(0)
+_frame_id = operator.attrgetter("arbitration_id")
 TruthSink = Callable[[PlantTruth, dict[str, Any]], None]
 RIGCTL = "RIGCTL"
 _UNKNOWN_ID_CANDIDATES = (0x050, 0x3F0, 0x555, 0x7E0)
 """IDs an unknown-ID flood uses (those the DBC does not define); 0x050 outranks every sensor frame."""
+
+
+@dataclass(slots=True)
+class _RxEntry:
+    """One RIGCTL message the plant listens to: its layout, its consumers, its decoder and decoded payloads."""
+
+    message: cantools.database.Message
+    consumers: list[SimNode]
+    decode: Callable[[bytes], dict[str, float]]
+    """``rigctl.can.codec.FrameDecoder(message).decode``: cantools' values, its bit layout, less dispatch."""
+    name: str = ""
+    length: int = 0
+    decoded: dict[bytes, dict[str, float]] = field(default_factory=dict)
+    """Decoded payloads: rigctl repeats the same few set-points (16 counter values each)."""
+
+    def __post_init__(self) -> None:
+        self.name = self.message.name
+        self.length = self.message.length
 
 
 class SimPlant:
@@ -116,11 +136,13 @@ class SimPlant:
         ]
         by_target = {n.target: n for n in self.nodes}
         # Who consumes each RIGCTL frame: the heartbeat goes to every node, commands to their node.
-        self._rx: dict[int, tuple[cantools.database.Message, list[SimNode]]] = {}
+        self._rx: dict[int, _RxEntry] = {}
         for msg in self.dbc.messages:
             if RIGCTL in msg.senders:
                 receivers = {r for s in msg.signals for r in s.receivers}
-                self._rx[msg.frame_id] = (msg, [n for n in self.nodes if n.dbc_name in receivers])
+                self._rx[msg.frame_id] = _RxEntry(
+                    msg, [n for n in self.nodes if n.dbc_name in receivers], FrameDecoder(msg).decode
+                )
         self._hb_id = self.dbc.get_message_by_name("RIGCTL_HEARTBEAT").frame_id
         defined = {m.frame_id for m in self.dbc.messages}
         self.faults = FaultInjector(
@@ -141,17 +163,15 @@ class SimPlant:
         self.late_frames = 0
         self._realtime = False
         self._jitter_rng = random.Random(f"{seed}:jitter")
-        self._out: list[tuple[int, can.Message]] = []
+        self._out: list[can.Message] = []
         self._inputs = PlantInputs()
-        self._decoded: dict[tuple[int, bytes], dict[str, float]] = {}
-        """Decoded command payloads: rigctl repeats the same few set-points (16 counter values each)."""
-        # The lean in-process bus offers a copy-free send of the plant's fresh frames and a cheap poll.
+        # The lean in-process bus offers a copy-free send of the plant's fresh frames and a one-call drain.
         if isinstance(bus, LeanVirtualBus):
-            self._send: Callable[[can.Message], None] = bus.send_owned
-            self._poll: Callable[[], can.Message | None] = bus.recv_nowait
+            self._send_all: Callable[[list[can.Message]], None] = bus.send_owned_many
+            self._take: Callable[[], list[can.Message]] = bus.drain_nowait
         else:
-            self._send = bus.send
-            self._poll = lambda: bus.recv(0.0)
+            self._send_all = self._send_each
+            self._take = self._recv_all
 
     # ---- public ---------------------------------------------------------------------------------------------
     @property
@@ -206,38 +226,51 @@ class SimPlant:
             self._laws[mu0] = law
         return law
 
+    def _send_each(self, frames: list[can.Message]) -> None:
+        send = self.bus.send
+        for frame in frames:
+            send(frame)
+
+    def _recv_all(self) -> list[can.Message]:
+        """Every pending frame of a bus without ``drain_nowait`` (python-can's ``recv(0)`` until None)."""
+        frames = []
+        recv = self.bus.recv
+        while (msg := recv(0.0)) is not None:
+            frames.append(msg)
+        return frames
+
     def _drain(self, t_s: float) -> None:
-        poll = self._poll
+        frames = self._take()
+        if not frames:
+            return
         rx = self._rx
-        while True:
-            msg = poll()
-            if msg is None:
-                return
+        hb_id = self._hb_id
+        for msg in frames:
             entry = rx.get(msg.arbitration_id)
             if entry is None or msg.is_error_frame or msg.is_remote_frame:
                 continue
-            message, consumers = entry
-            if msg.dlc != message.length:
+            if msg.dlc != entry.length:
                 continue  # a real node drops a frame of the wrong length
-            key = (msg.arbitration_id, bytes(msg.data))
-            values = self._decoded.get(key)
+            data = bytes(msg.data)
+            cache = entry.decoded
+            values = cache.get(data)
             if values is None:
                 try:
-                    signals = message.decode(key[1], decode_choices=False, scaling=True)
+                    signals = entry.decode(data)
                 except Exception:  # cantools raises several error types on malformed data
                     continue
-                assert isinstance(signals, dict)
-                values = {k: float(v) for k, v in signals.items()}  # type: ignore[arg-type]
-                if len(self._decoded) >= _DECODE_CACHE_SIZE:
-                    self._decoded.clear()
-                self._decoded[key] = values
+                values = {k: float(v) for k, v in signals.items()}
+                if len(cache) >= _DECODE_CACHE_SIZE:
+                    cache.clear()
+                cache[data] = values
             self.commands_received += 1
-            if msg.arbitration_id == self._hb_id:
-                for node in consumers:
+            if msg.arbitration_id == hb_id:
+                for node in entry.consumers:
                     node.on_rigctl_heartbeat(values, t_s)
             else:
-                for node in consumers:
-                    node.on_command(message.name, values, t_s)
+                name = entry.name
+                for node in entry.consumers:
+                    node.on_command(name, values, t_s)
 
     def _frame(self) -> None:
         t_now = self._k * self.frame_s
@@ -285,12 +318,11 @@ class SimPlant:
         if out:
             if len(out) > 1:
                 out.sort(key=_frame_id)  # arbitration: lowest ID first (sort is stable)
-            stamp = time.time() if self._realtime else None
-            send = self._send
-            for _, frame in out:
-                if stamp is not None:
+            if self._realtime:
+                stamp = time.time()
+                for frame in out:
                     frame.timestamp = stamp
-                send(frame)
+            self._send_all(out)
             self.frames_sent += len(out)
         if self.truth_sink is not None:
             self.truth_sink(truth, self._extras(t_s))

@@ -10,18 +10,22 @@ frames is due every 2 frames after an hour too, and two runs agree to the bit. A
 from __future__ import annotations
 
 import random
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import can
 import cantools.database
 
+from rigctl.can.codec import FrameEncoder
 from rigctl.errors import ConfigError
-from rigctl.sim.bus import data_frame
+from rigctl.sim.bus import _FAST_NEW, plain_data_frame
 from rigctl.sim.config import SimConfig
-from rigctl.sim.encode import FrameEncoder
 
 Signals = dict[str, float]
+
+_Message = can.Message
+_new = can.Message.__new__
 
 COUNTER_SIGNAL = "Counter"
 STATE_BOOT, STATE_OK, STATE_DEGRADED, STATE_FAULT = 0, 1, 2, 3
@@ -51,6 +55,15 @@ class TxSchedule:
     clamps: list[tuple[str, float, float]] = field(default_factory=list)
     """(signal, min, max) of the multi-bit signals a node must saturate (bits and the counter cannot leave
     their range; signals a node wraps itself are left out)."""
+    encode: Callable[[Mapping[str, float]], bytes] = field(init=False, repr=False)
+    """``encoder.encode``, bound once."""
+    fast_encode: Callable[[Mapping[str, float]], bytes] = field(init=False, repr=False)
+    """The encoder's generated straight-line function (``encode`` itself for other layouts): called first,
+    ``encode`` on any exception, which is what ``encode`` does (same bytes, same errors)."""
+
+    def __post_init__(self) -> None:
+        self.encode = self.encoder.encode
+        self.fast_encode = self.encoder.straight_line or self.encode
 
 
 @dataclass
@@ -135,6 +148,11 @@ class SimNode:
         self.noise_amplitude = 0.0
         self.spike_amplitude = 0.0
         self.rigctl_hb_last_s: float | None = None
+        self.hb_timeout_s = ctx.sim.timing.heartbeat_timeout_s
+        """``sim.timing.heartbeat_timeout_s`` (the config is frozen), read several times per frame."""
+        self._hb_limit_s = self.hb_timeout_s + 1e-9
+        self._postprocess = None if type(self).postprocess is SimNode.postprocess else self.postprocess
+        """The node's ``postprocess`` if it has one (the base's does nothing: not called per frame)."""
         self.rigctl_state = 0
         self.rigctl_estop_request = False
 
@@ -149,7 +167,7 @@ class SimNode:
     def rigctl_alive(self, t_s: float) -> bool:
         """RIGCTL's heartbeat seen within the timeout. Never seen counts as lost: a node waits for a controller."""
         last = self.rigctl_hb_last_s
-        return last is not None and t_s - last <= self.ctx.sim.timing.heartbeat_timeout_s + 1e-9
+        return last is not None and t_s - last <= self._hb_limit_s
 
     def on_command(self, name: str, signals: Signals, t_s: float) -> None:
         """A frame addressed to this node (decoded). Default: nothing."""
@@ -227,16 +245,21 @@ class SimNode:
         state, errors = self.state_and_errors(t_s)
         return {"State": state, "Errors": errors, "UptimeS": int(max(0.0, t_s - self.boot_t_s)) % 65536}
 
+    def _disturb(self, tx: TxSchedule, values: Signals) -> None:
+        """A noise burst's or a spike's offset on the message's main signal (a spike acts on one frame)."""
+        main = self.main_signal(tx.message.name)
+        if main is not None:
+            if self.noise_amplitude > 0.0:
+                values[main] += self.rng.gauss(0.0, self.noise_amplitude)
+            if self.spike_amplitude != 0.0:
+                values[main] += self.spike_amplitude
+                self.spike_amplitude = 0.0
+
     def _finish(self, tx: TxSchedule, values: Signals) -> Signals:
-        """Apply noise/spike to the main signal and saturate the signals at their DBC limits."""
+        """Apply noise/spike to the main signal and saturate the signals at their DBC limits (what
+        :meth:`collect_due` does, inlined, to a live data message)."""
         if self.noise_amplitude > 0.0 or self.spike_amplitude != 0.0:
-            main = self.main_signal(tx.message.name)
-            if main is not None:
-                if self.noise_amplitude > 0.0:
-                    values[main] += self.rng.gauss(0.0, self.noise_amplitude)
-                if self.spike_amplitude != 0.0:
-                    values[main] += self.spike_amplitude
-                    self.spike_amplitude = 0.0
+            self._disturb(tx, values)
         self.postprocess(tx, values)
         for name, lo, hi in tx.clamps:
             v = values[name]
@@ -246,20 +269,28 @@ class SimNode:
                 values[name] = hi
         return values
 
-    def collect_due(self, k: int, truth: Any, out: list[tuple[int, can.Message]]) -> None:
-        """Append (frame_id, frame) for each message due at frame ``k``; advance schedules and counters."""
+    def collect_due(self, k: int, truth: Any, out: list[can.Message]) -> None:
+        """Append the frame of each message due at frame ``k``; advance schedules and counters.
+
+        The common case (a live data message) is :meth:`_finish` inlined, the hooks a node does not override
+        skipped: this runs ~3 times per model frame, with the caches cold from the control loop's cycle."""
         if self.next_due_k > k:
             return
         t_s = k * self.frame_s
-        booting = self.silent_until_k is not None and k < self.silent_until_k
-        if not booting:
-            self.silent_until_k = None
+        silent_until = self.silent_until_k
+        booting = False
+        if silent_until is not None:
+            booting = k < silent_until
+            if not booting:
+                self.silent_until_k = None
         mute = booting or self.silent
+        post = self._postprocess
         next_due = 1 << 62
         for tx in self.tx:
-            if tx.next_due_k > k:
-                if tx.next_due_k < next_due:
-                    next_due = tx.next_due_k
+            due = tx.next_due_k
+            if due > k:
+                if due < next_due:
+                    next_due = due
                 continue
             tx.next_due_k = due = k + tx.period_k
             if due < next_due:
@@ -271,19 +302,44 @@ class SimNode:
             elif tx.frozen is not None:
                 values = dict(tx.frozen)
                 self.refresh_frozen(tx, values, t_s, truth)
-                self.postprocess(tx, values)
+                if post is not None:
+                    post(tx, values)
             else:
-                values = self._finish(tx, self.signals(tx, t_s, truth))
+                values = self.signals(tx, t_s, truth)
+                if self.noise_amplitude > 0.0 or self.spike_amplitude != 0.0:
+                    self._disturb(tx, values)
+                if post is not None:
+                    post(tx, values)
+                for name, lo, hi in tx.clamps:
+                    v = values[name]
+                    if v < lo:
+                        values[name] = lo
+                    elif v > hi:
+                        values[name] = hi
                 tx.last = values  # what was sent last: a frozen sensor repeats it (signals() builds a new dict)
             c = tx.counter
             values[COUNTER_SIGNAL] = c
             tx.counter = c + 1 if c < tx.counter_max else 0
-            out.append(
-                (
-                    tx.frame_id,
-                    data_frame(
-                        t_s, tx.frame_id, tx.encoder.encode(values), dlc=tx.length, is_extended_id=tx.extended
-                    ),
-                )
-            )
+            try:
+                data = tx.fast_encode(values)
+            except Exception:  # out of a field's range...: the encoder's own fallback (cantools) decides
+                data = tx.encode(values)
+            fid = tx.frame_id
+            if _FAST_NEW:  # rigctl.sim.bus.plain_data_frame, inlined
+                m = _new(_Message)
+                m.timestamp = t_s
+                m.arbitration_id = fid
+                m.is_extended_id = tx.extended
+                m.is_remote_frame = False
+                m.is_error_frame = False
+                m.channel = None
+                m.dlc = tx.length
+                m.data = bytearray(data)
+                m.is_fd = False
+                m.is_rx = True
+                m.bitrate_switch = False
+                m.error_state_indicator = False
+            else:
+                m = plain_data_frame(t_s, fid, data, tx.length, tx.extended)
+            out.append(m)
         self.next_due_k = next_due

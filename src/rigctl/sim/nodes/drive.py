@@ -60,7 +60,7 @@ class DriveNode(SimNode):
 
     def update(self, t_s: float, roller_omega_radps: float, dt_s: float) -> float:
         """Torque on the roller shaft for the next model frame, N·m."""
-        timeout_s = self.ctx.sim.timing.heartbeat_timeout_s
+        timeout_s = self.hb_timeout_s
         cmd_fresh = self.last_cmd_s is not None and t_s - self.last_cmd_s <= timeout_s
         self.cmd_timeout = not (cmd_fresh and self.rigctl_alive(t_s))
         self.speed_mps = roller_omega_radps * self.radius_m

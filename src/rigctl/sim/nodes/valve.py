@@ -54,7 +54,7 @@ class ValveNode(SimNode):
 
     def update(self, t_s: float, caliper_pressure_bar: float) -> float:
         """The valve's effective set-point for the next model frame (0 = vent); also tracks its own faults."""
-        timeout_s = self.ctx.sim.timing.heartbeat_timeout_s
+        timeout_s = self.hb_timeout_s
         cmd_fresh = self.last_cmd_s is not None and t_s - self.last_cmd_s <= timeout_s
         self.cmd_timeout = not (cmd_fresh and self.rigctl_alive(t_s))
         if self.estop or t_s < self.boot_t_s:
