@@ -85,6 +85,8 @@ class AdhesionParams:
     """A slide 'began' when the slide velocity last was under this fraction of the trip threshold."""
     onset_lookback_s: float = 0.03
     """The peak is searched from this long before the onset (the force peaks just before the slip grows)."""
+    peak_plateau: float = 0.99
+    """The learned peak creepage is where the force first came within this fraction of the observed peak."""
     peak_creepage_bounds: tuple[float, float] = (0.0003, 0.006)
     backoff: float = 0.95
     """F* after a slide, as a fraction of the peak force just observed."""
@@ -262,7 +264,7 @@ class AdhesionSeeker:
             self.recovering = False
         if self.mode != AdhesionMode.DUMP and slide_mps > trip_mps and not self.recovering:
             # Fell over the peak: the largest force since the slide began is the peak of the curve.
-            f_peak, xi_peak = self.window.peak_since(self.t_onset_s - p.onset_lookback_s)
+            f_peak, xi_peak = self.window.peak_since(self.t_onset_s - p.onset_lookback_s, p.peak_plateau)
             if not math.isfinite(f_peak):
                 f_peak, xi_peak = f_n, creepage
             self.xi_learned = min(max(xi_peak, lo), hi)

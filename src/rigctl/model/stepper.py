@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from rigctl.model.adhesion import AdhesionTable
 from rigctl.model.caliper import BAR_PA, PistonState, pad_force_for_torque, piston_step
@@ -81,7 +82,11 @@ class RealtimeStepper:
         self._thw = 0.0
         self._thr = 0.0
         self._c = self._constants()
-        self._truth = self._make_truth(0.0)
+        self._pressure = 0.0
+        self.live = LiveState()
+        """The state after the last frame, updated in place: what the simulated nodes read every frame."""
+        self._truth: PlantTruth | None = None
+        self._update_live()
 
     # -- public API -------------------------------------------------------------------------------
     def reset(self, speed_mps: float = 0.0, t_s: float = 0.0) -> PlantTruth:
@@ -93,12 +98,16 @@ class RealtimeStepper:
         self._piston = PistonState()
         self._fn = 0.0
         self.valve.reset(0.0)
-        self._truth = self._make_truth(0.0)
-        return self._truth
+        self._pressure = 0.0
+        self._truth = None
+        self._update_live()
+        return self.truth
 
     def set_law(self, law: FrictionLaw) -> None:
         """Change adhesion mid-run (μ0 patches): takes effect from the next frame."""
         if law != self.law:
+            if self._truth is None:
+                self._truth = self._make_truth()  # the last frame's truth is the old law's
             self.law = law
             self._law_c = _law_constants(law)
             self._adhesion = self._table(law)
@@ -115,10 +124,22 @@ class RealtimeStepper:
 
     @property
     def truth(self) -> PlantTruth:
-        return self._truth
+        """The full ground truth at the end of the last frame, built on first access after a frame (the
+        adhesion peak, creep force and friction coefficient are not needed to advance the plant)."""
+        truth = self._truth
+        if truth is None:
+            truth = self._truth = self._make_truth()
+        return truth
 
     def step(self, inputs: PlantInputs) -> PlantTruth:
         """Advance one frame under ``inputs`` (held over the frame) and return the new truth."""
+        self.advance(inputs)
+        truth = self._truth = self._make_truth()
+        return truth
+
+    def advance(self, inputs: PlantInputs) -> None:
+        """:meth:`step` without building the truth now: ``live`` is updated, :attr:`truth` is built when read
+        (the simulated plant reads ``live`` every frame and the truth only when something logs it)."""
         h_frame = self.frame_s
         if inputs.brake_torque_cmd_nm is not None:
             fn1 = max(pad_force_for_torque(inputs.brake_torque_cmd_nm, self.params.caliper), 0.0)
@@ -203,8 +224,9 @@ class RealtimeStepper:
         self._ww, self._wr, self._thw, self._thr = ww, wr, thw, thr
         self._fn = fn1
         self._t += h_frame
-        self._truth = self._make_truth(pressure)
-        return self._truth
+        self._pressure = pressure
+        self._truth = None
+        self._update_live()
 
     # -- internals --------------------------------------------------------------------------------
     def _constants(self) -> tuple[float, ...]:
@@ -220,14 +242,43 @@ class RealtimeStepper:
             2.0 * big_r * big_r,
         )
 
-    def _make_truth(self, pressure_bar: float) -> PlantTruth:
-        # The same arithmetic as saturated_force / pad_friction_force / FrictionLaw.mu_scalar, inlined (the
-        # truth is built every frame); PlantTruth built positionally, in field order (checked at import).
-        r, big_r, _, _, f11, nload, nexp, fl2, _, n_cal, rb, pmu, chi = self._c[:13]
-        mu0, f_shape, _, vscale = self._law_c
+    def _update_live(self) -> None:
+        """``live`` from the state: speeds and the brake force with the arithmetic of the truth (eq. 4 as
+        ``caliper.pad_friction_force``, inlined), so every shared field equals the truth's."""
+        r, big_r = self._c[0], self._c[1]
+        n_cal, rb, pmu, chi = self._c[9:13]
         ww, wr, fn = self._ww, self._wr, self._fn
-        vw = ww * r
-        vr = wr * big_r
+        lim = pmu * abs(fn)
+        z = ww * rb * chi
+        if lim <= 0.0 or z == 0.0:
+            ff = 0.0
+        elif abs(z) <= lim:
+            t = z / lim
+            ff = z / math.sqrt(1.0 + t * t)
+        else:
+            t = lim / z
+            ff = math.copysign(lim, z) / math.sqrt(1.0 + t * t)
+        live = self.live
+        live.t_s = self._t
+        live.wheel_omega_radps = ww
+        live.roller_omega_radps = wr
+        live.wheel_angle_rad = self._thw
+        live.roller_angle_rad = self._thr
+        live.wheel_speed_mps = ww * r
+        live.roller_speed_mps = wr * big_r
+        live.caliper_pressure_bar = self._pressure
+        live.pad_normal_force_n = fn
+        live.brake_force_n = n_cal * ff
+        live.brake_torque_nm = n_cal * rb * ff
+
+    def _make_truth(self) -> PlantTruth:
+        # The same arithmetic as saturated_force / FrictionLaw.mu_scalar, inlined; the fields ``live`` holds
+        # are taken from it. PlantTruth built positionally, in field order (checked at import).
+        f11, nload, nexp, fl2 = self._c[4:8]
+        mu0, f_shape, _, vscale = self._law_c
+        live = self.live
+        vw = live.wheel_speed_mps
+        vr = live.roller_speed_mps
         s = vr - vw
         d = math.sqrt(vr * vr + fl2)
         xi = s / d
@@ -239,23 +290,31 @@ class RealtimeStepper:
         else:
             ratio = abs(u / w)
             f = math.copysign(w, u) if ratio >= 1e8 else u / (1.0 + ratio**nexp) ** (1.0 / nexp)
-        # eq. 4 (caliper.pad_friction_force)
-        lim = pmu * abs(fn)
-        z = ww * rb * chi
-        if lim <= 0.0 or z == 0.0:
-            ff = 0.0
-        elif abs(z) <= lim:
-            t = z / lim
-            ff = z / math.sqrt(1.0 + t * t)
-        else:
-            t = lim / z
-            ff = math.copysign(lim, z) / math.sqrt(1.0 + t * t)
         avr = abs(vr)
         return PlantTruth(
-            self._t, ww, wr, self._thw, self._thr, vw, vr, xi, s, mu, mu0, f, nload,
-            self._adhesion.peak_force(vr), pressure_bar, fn, n_cal * ff, n_cal * rb * ff,
+            live.t_s, live.wheel_omega_radps, live.roller_omega_radps, live.wheel_angle_rad, live.roller_angle_rad,
+            vw, vr, xi, s, mu, mu0, f, nload, self._adhesion.peak_force(vr), live.caliper_pressure_bar,
+            live.pad_normal_force_n, live.brake_force_n, live.brake_torque_nm,
             avr > self._stop_speed and abs(vw) < 0.01 * avr,
         )
+
+
+@dataclass(slots=True)
+class LiveState:
+    """The stepper's state after its last frame, one object updated in place (no allocation per frame).
+    Each field equals the :class:`PlantTruth` field of the same name for that frame."""
+
+    t_s: float = 0.0
+    wheel_omega_radps: float = 0.0
+    roller_omega_radps: float = 0.0
+    wheel_angle_rad: float = 0.0
+    roller_angle_rad: float = 0.0
+    wheel_speed_mps: float = 0.0
+    roller_speed_mps: float = 0.0
+    caliper_pressure_bar: float = 0.0
+    pad_normal_force_n: float = 0.0
+    brake_force_n: float = 0.0
+    brake_torque_nm: float = 0.0
 
 
 _TRUTH_FIELDS = (

@@ -31,7 +31,7 @@ from rigctl.config import RigConfig
 from rigctl.drivers.calibration import load_calibration
 from rigctl.model.friction import FrictionLaw, make_law
 from rigctl.model.plant import PlantInputs, PlantTruth
-from rigctl.model.stepper import RealtimeStepper
+from rigctl.model.stepper import LiveState, RealtimeStepper
 from rigctl.sim.bus import LeanVirtualBus, open_virtual_pair
 from rigctl.sim.faults import FaultEvent, FaultInjector
 from rigctl.sim.nodes import (
@@ -106,7 +106,7 @@ class SimPlant:
             valve.time_constant_s = rig.sim.valve.time_constant_s
         if rig.sim.valve.dead_time_s is not None:
             valve.dead_time_s = rig.sim.valve.dead_time_s
-        self._truth = self.stepper.reset(initial_speed_mps, 0.0)
+        self.stepper.reset(initial_speed_mps, 0.0)
         self._k = 0
         self.roller_radius_m = rig.plant.geometry.roller_radius_m
 
@@ -176,7 +176,14 @@ class SimPlant:
     # ---- public ---------------------------------------------------------------------------------------------
     @property
     def truth(self) -> PlantTruth:
-        return self._truth
+        """The model's full ground truth at the end of the last frame (built when first read)."""
+        return self.stepper.truth
+
+    @property
+    def state(self) -> LiveState:
+        """The model's state after the last frame (positions, speeds, pressure, brake force): the fields of
+        :attr:`truth` the nodes use, updated in place every frame without building the truth."""
+        return self.stepper.live
 
     @property
     def t_s(self) -> float:
@@ -275,44 +282,44 @@ class SimPlant:
     def _frame(self) -> None:
         t_now = self._k * self.frame_s
         self._drain(t_now)
-        truth = self._truth
+        stepper = self.stepper
+        live = stepper.live  # the nodes read positions, speeds, pressure, force: no PlantTruth per frame
         estop = self.safety.update(self._k, t_now)
         self.estop = estop
         self.valve.estop = estop
         self.drive.estop = estop
-        setpoint = self.valve.update(t_now, truth.caliper_pressure_bar)
+        setpoint = self.valve.update(t_now, live.caliper_pressure_bar)
         self.valve_setpoint_bar = setpoint
         if self.brake_t_s is None and setpoint > 0.0:
             self.brake_t_s = t_now
-            self._brake_angle_rad = truth.roller_angle_rad
+            self._brake_angle_rad = live.roller_angle_rad
             self.distance_since_brake_m = 0.0
             self.faults.on_brake_applied(t_now)
-        torque = self.drive.update(t_now, truth.roller_omega_radps, self.frame_s)
+        torque = self.drive.update(t_now, live.roller_omega_radps, self.frame_s)
         self.drive_torque_nm = torque
-        inputs = self._inputs  # one reused object: the stepper only reads it during step()
+        inputs = self._inputs  # one reused object: the stepper only reads it during advance()
         inputs.pressure_cmd_bar = setpoint
         inputs.roller_drive_torque_nm = torque
-        truth = self.stepper.step(inputs)
-        self._truth = truth
+        stepper.advance(inputs)
         self._k += 1
         t_s = self._k * self.frame_s
 
         if self.brake_t_s is not None:
-            self.distance_since_brake_m = (truth.roller_angle_rad - self._brake_angle_rad) * self.roller_radius_m
+            self.distance_since_brake_m = (live.roller_angle_rad - self._brake_angle_rad) * self.roller_radius_m
         mu0 = self.scenario.mu0_at(self.distance_since_brake_m) if self.scenario.adhesion else self.mu0
         if mu0 != self.mu0:
             self.mu0 = mu0
-            self.stepper.set_law(self._law(mu0))
+            stepper.set_law(self._law(mu0))
         k = self._k
         faults = self.faults
         if faults.pending:
-            faults.update(k, t_s, truth.caliper_pressure_bar)
+            faults.update(k, t_s, live.caliper_pressure_bar)
 
         out = self._out
         out.clear()
         for node in self.nodes:
             if node.next_due_k <= k:
-                node.collect_due(k, truth, out)
+                node.collect_due(k, live, out)
         if faults.flooding:
             faults.flood_frames(t_s, out)
         if out:
@@ -325,7 +332,7 @@ class SimPlant:
             self._send_all(out)
             self.frames_sent += len(out)
         if self.truth_sink is not None:
-            self.truth_sink(truth, self._extras(t_s))
+            self.truth_sink(stepper.truth, self._extras(t_s))
 
     def _extras(self, t_s: float) -> dict[str, Any]:
         """Simulator-side truth beside the model's: what the nodes did and what the scenario is doing."""

@@ -17,10 +17,10 @@ from typing import Any
 import can
 import cantools.database
 
-from rigctl.can.codec import FrameEncoder
 from rigctl.errors import ConfigError
 from rigctl.sim.bus import _FAST_NEW, plain_data_frame
 from rigctl.sim.config import SimConfig
+from rigctl.sim.encode import FrameEncoder
 
 Signals = dict[str, float]
 
@@ -57,13 +57,9 @@ class TxSchedule:
     their range; signals a node wraps itself are left out)."""
     encode: Callable[[Mapping[str, float]], bytes] = field(init=False, repr=False)
     """``encoder.encode``, bound once."""
-    fast_encode: Callable[[Mapping[str, float]], bytes] = field(init=False, repr=False)
-    """The encoder's generated straight-line function (``encode`` itself for other layouts): called first,
-    ``encode`` on any exception, which is what ``encode`` does (same bytes, same errors)."""
 
     def __post_init__(self) -> None:
         self.encode = self.encoder.encode
-        self.fast_encode = self.encoder.straight_line or self.encode
 
 
 @dataclass
@@ -320,10 +316,7 @@ class SimNode:
             c = tx.counter
             values[COUNTER_SIGNAL] = c
             tx.counter = c + 1 if c < tx.counter_max else 0
-            try:
-                data = tx.fast_encode(values)
-            except Exception:  # out of a field's range...: the encoder's own fallback (cantools) decides
-                data = tx.encode(values)
+            data = tx.encode(values)
             fid = tx.frame_id
             if _FAST_NEW:  # rigctl.sim.bus.plain_data_frame, inlined
                 m = _new(_Message)
