@@ -90,3 +90,23 @@ def test_lockstep_cli_json_is_the_only_stdout(tmp_path: Path) -> None:
         assert key in summary
     assert summary["wheel_lock_s"] <= 0.1
     assert Path(summary["log"]).parent == tmp_path
+
+
+def test_a_failing_controller_trips_the_safe_state(
+    run_lockstep: Callable[..., RunResult], manoeuvre: Callable[..., Manoeuvre], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rigctl.antiskid import adhesion
+
+    calls = {"n": 0}
+    orig = adhesion.AdhesionSeeker.update
+
+    def broken(self: adhesion.AdhesionSeeker, state: object, demand_bar: float) -> object:
+        calls["n"] += 1
+        if calls["n"] > 100:
+            raise ZeroDivisionError("bug")
+        return orig(self, state, demand_bar)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(adhesion.AdhesionSeeker, "update", broken)
+    res = run_lockstep(manoeuvre(antiskid={"enabled": True, "controller": "adhesion"}), "dry")
+    assert res.summary["result"] == "fault" and res.exit_code == 1
+    assert "anti-skid controller" in res.summary["cause"] and "ZeroDivisionError" in res.summary["cause"]

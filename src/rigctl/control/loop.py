@@ -343,11 +343,18 @@ class ControlLoop:
         if self.seq.phase is Phase.SAFE:
             demand = self._safe_demand()
         elif self.seq.phase is Phase.BRAKE and self.controller is not None:
-            out = self.controller.update(st, po.brake_demand_bar)
-            demand = Demand(out.pressure_cmd_bar, demand.drive_enable, demand.drive_speed_setpoint_mps,
-                            demand.drive_torque_off)
-            active = out.active
-            if self.on_control is not None:
+            try:
+                out = self.controller.update(st, po.brake_demand_bar)
+            except Exception as exc:  # a controller bug must not take the loop down: safe state instead
+                self._trip(t_s, f"anti-skid controller {self.controller.name!r} failed: {exc!r}")
+                out = None
+            if out is None:
+                demand = self._safe_demand()
+            else:
+                demand = Demand(out.pressure_cmd_bar, demand.drive_enable, demand.drive_speed_setpoint_mps,
+                                demand.drive_torque_off)
+                active = out.active
+            if out is not None and self.on_control is not None:
                 self.on_control(
                     self.clock.wall_ns(t_s),
                     self.controller.name,
