@@ -6,9 +6,11 @@ The rigctl side is a minimal sender (pre-encoded heartbeat, valve and drive comm
 that drains every frame the plant sends, so what is measured is the plant, its nodes and the bus.
 
 Also measured: the same with python-can's stock ``VirtualBus`` (deep copy per frame) instead of
-``LeanVirtualBus``, and the plant's frames alone (no sender, no receiver) for the per-frame budget.
+``LeanVirtualBus``, the plant's frames alone (no sender, no receiver) for the per-frame budget, and each
+plant frame inside a real lockstep ``rigctl run`` (the plant's share of the whole stack).
 
-    python bench/bench_sim.py [--v0-kmh 100] [--axle-load-t 12] [--pressure-bar 3] [--repeat 3] [--json]
+    python bench/bench_sim.py [--v0-kmh 100] [--axle-load-t 12] [--pressure-bar 3] [--repeat 3]
+                              [--stack-manoeuvre paper-100kmh-12t] [--json]
 
 CPU time is ``time.process_time``; quote figures, never assert them (the CI box is shared and loaded).
 """
@@ -103,7 +105,7 @@ def manoeuvre(bus_cls: type[VirtualBus], v0_mps: float, mass_kg: float, p_bar: f
     k = 0
     while True:
         t = k * frame
-        speed = plant.truth.roller_speed_mps
+        speed = plant.state.roller_speed_mps  # (plant.truth would build the full truth every frame)
         if phase == "spinup" and plant.drive.enabled and abs(speed - v0_mps) < 0.01 * v0_mps:
             phase, t_phase, t_spun = "settle", t, t
         elif phase == "settle" and t - t_phase >= SETTLE_S:
@@ -156,8 +158,41 @@ def stepper_only(seconds: float, mass_kg: float, v0_mps: float, p_bar: float) ->
     n = round(seconds / rig.sim.frame_s)
     cpu0 = time.process_time()
     for _ in range(n):
-        stepper.step(inputs)
+        stepper.advance(inputs)  # what the plant calls (step() also builds the full truth)
     return (time.process_time() - cpu0) / n * 1e6
+
+
+def stack_plant_frames(manoeuvre_name: str) -> dict[str, float]:
+    """CPU (``time.thread_time_ns``) of each ``SimPlant._frame`` inside a real ``rigctl run`` in lockstep
+    (control loop, drivers, CAN, no log): the plant's share of the whole stack, with the caches the control
+    cycle leaves behind — about 1.3–1.5× the plant's cost run alone."""
+    from rigctl.control.manoeuvre import load_manoeuvre
+    from rigctl.control.runner import RunOptions, run_manoeuvre
+    from rigctl.paths import configs_dir
+
+    samples: list[int] = []
+    orig = SimPlant._frame
+
+    def timed(self: SimPlant) -> None:
+        c0 = time.thread_time_ns()
+        orig(self)
+        samples.append(time.thread_time_ns() - c0)
+
+    SimPlant._frame = timed  # type: ignore[method-assign]
+    try:
+        rig = load_rig_config()
+        m = load_manoeuvre(configs_dir() / "manoeuvres" / f"{manoeuvre_name}.yaml")
+        cpu0 = time.process_time()
+        res = run_manoeuvre(m, rig, RunOptions(clock="lockstep"))
+        cpu = time.process_time() - cpu0
+    finally:
+        SimPlant._frame = orig  # type: ignore[method-assign]
+    samples.sort()
+    return {
+        "mean_us": sum(samples) / len(samples) / 1000.0,
+        "p50_us": samples[len(samples) // 2] / 1000.0,
+        "stack_factor": res.summary["cycles"] / rig.loop.rate_hz / cpu,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -166,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--axle-load-t", type=float, default=12.0)
     ap.add_argument("--pressure-bar", type=float, default=3.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--stack-manoeuvre", default="paper-100kmh-12t", help="configs/manoeuvres/<name>.yaml")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     v0, mass = kmh_to_rig_mps(args.v0_kmh), axle_load_t_to_rig_kg(args.axle_load_t)
@@ -173,6 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     stock = [manoeuvre(VirtualBus, v0, mass, args.pressure_bar) for _ in range(max(1, args.repeat // 2))]
     only = [plant_only(5.0, mass, v0) for _ in range(args.repeat)]
     model = [stepper_only(3.0, mass, v0, args.pressure_bar) for _ in range(args.repeat)]
+    stack = [stack_plant_frames(args.stack_manoeuvre) for _ in range(args.repeat)]
     best = max(lean, key=lambda r: r["realtime_factor"])
     out = {
         "manoeuvre": f"{args.v0_kmh:g} km/h, {args.axle_load_t:g} t ({mass:.0f} kg), {args.pressure_bar:g} bar",
@@ -185,6 +222,9 @@ def main(argv: list[str] | None = None) -> int:
         "stock_virtualbus_realtime_factor": round(max(r["realtime_factor"] for r in stock), 1),
         "plant_only_cpu_us_per_frame": round(min(only), 1),
         "model_stepper_cpu_us_per_frame": round(min(model), 1),
+        "stack_plant_frame_us_mean": round(min(r["mean_us"] for r in stack), 1),
+        "stack_plant_frame_us_p50": round(min(r["p50_us"] for r in stack), 1),
+        "stack_realtime_factor": round(max(r["stack_factor"] for r in stack), 2),
     }
     if args.json:
         print(json.dumps(out))

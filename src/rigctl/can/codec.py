@@ -204,13 +204,6 @@ class FrameEncoder:
         self._plan = tuple(plan)
         self._fast = _straight_line_encoder(message)
 
-    @property
-    def straight_line(self) -> Callable[[Mapping[str, float]], bytes] | None:
-        """The generated function :meth:`encode` tries first (None for layouts it does not cover). It raises
-        wherever :meth:`encode` falls back to cantools, so a caller on a hot path may call it directly and
-        call :meth:`encode` on any exception (same bytes, same errors)."""
-        return self._fast
-
     def encode(self, values: Mapping[str, float]) -> bytes:
         fast = self._fast
         if fast is not None:

@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from rigctl.model.adhesion import AdhesionTable
-from rigctl.model.caliper import BAR_PA, PistonState, pad_force_for_torque, piston_step
+from rigctl.model.caliper import BAR_PA, pad_force_for_torque
 from rigctl.model.friction import FrictionLaw
 from rigctl.model.params import PlantParams
 from rigctl.model.plant import PlantInputs, PlantTruth, rig_constants
@@ -74,7 +74,8 @@ class RealtimeStepper:
         self._law_c = _law_constants(law)
         self._tables: dict[FrictionLaw, AdhesionTable] = {}
         self._adhesion = self._table(law)
-        self._piston = PistonState()
+        self._x_m = 0.0
+        """Piston travel (``caliper.PistonState.x_m``); the pad force is ``_fn``."""
         self._fn = 0.0
         self._t = 0.0
         self._ww = 0.0
@@ -82,6 +83,10 @@ class RealtimeStepper:
         self._thw = 0.0
         self._thr = 0.0
         self._c = self._constants()
+        self._pc = self._piston_constants()
+        self._h = frame_s / self.substeps
+        self._fracs = tuple(i / self.substeps for i in range(1, self.substeps + 1))
+        self._ff = 0.0
         self._pressure = 0.0
         self.live = LiveState()
         """The state after the last frame, updated in place: what the simulated nodes read every frame."""
@@ -95,7 +100,7 @@ class RealtimeStepper:
         self._ww = speed_mps / self.k.wheel_radius_m
         self._wr = speed_mps / self.k.roller_radius_m
         self._thw = self._thr = 0.0
-        self._piston = PistonState()
+        self._x_m = 0.0
         self._fn = 0.0
         self.valve.reset(0.0)
         self._pressure = 0.0
@@ -146,14 +151,26 @@ class RealtimeStepper:
             pressure = fn1 / self._area / BAR_PA
         else:
             pressure = self.valve.step(inputs.pressure_cmd_bar)
-            self._piston = piston_step(self._piston, pressure, h_frame, self.params.caliper)
-            fn1 = self._piston.pad_force_n
+            # caliper.piston_step inlined, its frame constants precomputed (same expressions, same floats)
+            area, a_c, kgap, den_c, k_pad, c_pad, gap, a_f, den_f = self._pc
+            drive = area * max(pressure, 0.0) * BAR_PA
+            x0 = self._x_m
+            x1 = (a_c * x0 + drive + kgap) / den_c
+            if x1 > gap:
+                fn1 = k_pad * (x1 - gap) + c_pad * (x1 - x0) / h_frame
+                fn1 = max(fn1, 0.0)
+            else:
+                x1 = (a_f * x0 + drive) / den_f
+                if x1 > gap:  # the free step would pass the gap but the contact step would not
+                    x1 = gap
+                x1 = max(x1, 0.0)
+                fn1 = 0.0
+            self._x_m = x1
         fn0 = self._fn
-        m = self.substeps
-        h = h_frame / m
+        h = self._h
         neg_h = -h
         # One tuple of the frame's constants (see _constants): a single object to fetch, not ~20 attributes.
-        (r, big_r, jw, jr, f11, nload, nexp, fl2, inv_n, _, rb, pmu, chi,
+        (r, big_r, jw, jr, f11, nload, nexp, fl2, inv_n, n_cal, rb, pmu, chi,
          nrb, c_slope, c11, c12, c21, c22) = self._c
         mu0, f_shape, df_shape, vscale = self._law_c  # μ(v) = μ0·f(|v|/scale) inlined (FrictionLaw.mu_scalar)
         tdrive = inputs.roller_drive_torque_nm
@@ -161,8 +178,8 @@ class RealtimeStepper:
         ww, wr = self._ww, self._wr
         thw, thr = self._thw, self._thr
         dfn = fn1 - fn0
-        for i in range(1, m + 1):
-            fn = fn0 + dfn * (i / m)
+        for frac in self._fracs:  # i / m for i = 1..m
+            fn = fn0 + dfn * frac
             vw = ww * r
             vr = wr * big_r
             s = vr - vw
@@ -177,22 +194,23 @@ class RealtimeStepper:
             else:
                 dm = mu0 * df_shape(us) / vscale
                 dmu_n = (dm if s > 0.0 else -dm) * nload
-            ratio = abs(u / w) if w > 0.0 else 0.0
-            if w > 0.0 and ratio < 1e8:
-                q = ratio**nexp
-                base = 1.0 + q
-                sec = base**-inv_n  # F/u
-                f = u * sec
-                if vr > v_secant or vr < -v_secant:
-                    sec /= base  # tangent dF/du = (1+q)^(-1/n-1) away from standstill: accurate slide onset
-                dfdw = f * q / (base * w)
-                dfvw = -sec * f11 / d - dfdw * dmu_n
-                dfvr = sec * f11 * (1.0 / d - s * vr / (d2 * d)) + dfdw * dmu_n
-            elif w > 0.0:  # fully saturated (μ ≈ 0): F = ±μN, no dependence on ξ
-                f = math.copysign(w, u)
-                dmu = dmu_n * (1.0 if u > 0.0 else -1.0)
-                dfvw = -dmu
-                dfvr = dmu
+            if w > 0.0:
+                ratio = abs(u / w)
+                if ratio < 1e8:
+                    q = ratio**nexp
+                    base = 1.0 + q
+                    sec = base**-inv_n  # F/u
+                    f = u * sec
+                    if vr > v_secant or vr < -v_secant:
+                        sec /= base  # tangent dF/du = (1+q)^(-1/n-1) away from standstill: accurate slide onset
+                    dfdw = f * q / (base * w)
+                    dfvw = -sec * f11 / d - dfdw * dmu_n
+                    dfvr = sec * f11 * (1.0 / d - s * vr / (d2 * d)) + dfdw * dmu_n
+                else:  # fully saturated (μ ≈ 0): F = ±μN, no dependence on ξ
+                    f = math.copysign(w, u)
+                    dmu = dmu_n * (1.0 if u > 0.0 else -1.0)
+                    dfvw = -dmu
+                    dfvr = dmu
             else:
                 f = dfvw = dfvr = 0.0
             # brake (eq. 4) with secant-limited slope
@@ -226,7 +244,26 @@ class RealtimeStepper:
         self._t += h_frame
         self._pressure = pressure
         self._truth = None
-        self._update_live()
+        # _update_live, inlined (tests/sim/test_sim_speedups.py checks the two agree)
+        lim = pmu * abs(fn1)
+        z = ww * rb * chi
+        if lim <= 0.0 or z == 0.0:
+            ff = 0.0
+        elif abs(z) <= lim:
+            t = z / lim
+            ff = z / math.sqrt(1.0 + t * t)
+        else:
+            t = lim / z
+            ff = math.copysign(lim, z) / math.sqrt(1.0 + t * t)
+        self._ff = ff
+        live = self.live
+        live.wheel_omega_radps = ww
+        live.roller_omega_radps = wr
+        live.wheel_angle_rad = thw
+        live.roller_angle_rad = thr
+        live.roller_speed_mps = wr * big_r
+        live.caliper_pressure_bar = pressure
+        live.brake_force_n = n_cal * ff
 
     # -- internals --------------------------------------------------------------------------------
     def _constants(self) -> tuple[float, ...]:
@@ -242,10 +279,19 @@ class RealtimeStepper:
             2.0 * big_r * big_r,
         )
 
+    def _piston_constants(self) -> tuple[float, ...]:
+        """The constant sub-expressions of ``caliper.piston_step`` over one frame, grouped as it groups them."""
+        p, h_s = self.params.caliper, self.frame_s
+        cs, kr = p.piston_drag_n_s_per_m, p.return_stiffness_n_per_m
+        gap, k, c = p.clearance_m, p.pad_stiffness_n_per_m, p.pad_damping_n_s_per_m
+        return (
+            p.piston_area_m2, (cs + c) / h_s, k * gap, (cs + c) / h_s + kr + k, k, c, gap, cs / h_s, cs / h_s + kr,
+        )
+
     def _update_live(self) -> None:
-        """``live`` from the state: speeds and the brake force with the arithmetic of the truth (eq. 4 as
-        ``caliper.pad_friction_force``, inlined), so every shared field equals the truth's."""
-        r, big_r = self._c[0], self._c[1]
+        """``live`` from the state (:meth:`advance` does the same inline): the roller speed and the brake
+        force with the arithmetic of the truth (eq. 4 as ``caliper.pad_friction_force``, inlined)."""
+        big_r = self._c[1]
         n_cal, rb, pmu, chi = self._c[9:13]
         ww, wr, fn = self._ww, self._wr, self._fn
         lim = pmu * abs(fn)
@@ -258,27 +304,25 @@ class RealtimeStepper:
         else:
             t = lim / z
             ff = math.copysign(lim, z) / math.sqrt(1.0 + t * t)
+        self._ff = ff
         live = self.live
-        live.t_s = self._t
         live.wheel_omega_radps = ww
         live.roller_omega_radps = wr
         live.wheel_angle_rad = self._thw
         live.roller_angle_rad = self._thr
-        live.wheel_speed_mps = ww * r
         live.roller_speed_mps = wr * big_r
         live.caliper_pressure_bar = self._pressure
-        live.pad_normal_force_n = fn
         live.brake_force_n = n_cal * ff
-        live.brake_torque_nm = n_cal * rb * ff
 
     def _make_truth(self) -> PlantTruth:
-        # The same arithmetic as saturated_force / FrictionLaw.mu_scalar, inlined; the fields ``live`` holds
-        # are taken from it. PlantTruth built positionally, in field order (checked at import).
-        f11, nload, nexp, fl2 = self._c[4:8]
+        # The same arithmetic as saturated_force / FrictionLaw.mu_scalar / brake_torque_nm, inlined; the
+        # brake force is live's. PlantTruth built positionally, in field order (checked at import).
+        r, big_r, _, _, f11, nload, nexp, fl2, _, n_cal, rb = self._c[:11]
         mu0, f_shape, _, vscale = self._law_c
         live = self.live
-        vw = live.wheel_speed_mps
-        vr = live.roller_speed_mps
+        ww, wr = self._ww, self._wr
+        vw = ww * r
+        vr = wr * big_r
         s = vr - vw
         d = math.sqrt(vr * vr + fl2)
         xi = s / d
@@ -292,29 +336,24 @@ class RealtimeStepper:
             f = math.copysign(w, u) if ratio >= 1e8 else u / (1.0 + ratio**nexp) ** (1.0 / nexp)
         avr = abs(vr)
         return PlantTruth(
-            live.t_s, live.wheel_omega_radps, live.roller_omega_radps, live.wheel_angle_rad, live.roller_angle_rad,
-            vw, vr, xi, s, mu, mu0, f, nload, self._adhesion.peak_force(vr), live.caliper_pressure_bar,
-            live.pad_normal_force_n, live.brake_force_n, live.brake_torque_nm,
+            self._t, ww, wr, self._thw, self._thr, vw, vr, xi, s, mu, mu0, f, nload,
+            self._adhesion.peak_force(vr), self._pressure, self._fn, live.brake_force_n, n_cal * rb * self._ff,
             avr > self._stop_speed and abs(vw) < 0.01 * avr,
         )
 
 
 @dataclass(slots=True)
 class LiveState:
-    """The stepper's state after its last frame, one object updated in place (no allocation per frame).
-    Each field equals the :class:`PlantTruth` field of the same name for that frame."""
+    """What the simulated nodes read every frame, one object the stepper updates in place (no allocation).
+    Each field equals the :class:`PlantTruth` field of the same name for the last frame."""
 
-    t_s: float = 0.0
     wheel_omega_radps: float = 0.0
     roller_omega_radps: float = 0.0
     wheel_angle_rad: float = 0.0
     roller_angle_rad: float = 0.0
-    wheel_speed_mps: float = 0.0
     roller_speed_mps: float = 0.0
     caliper_pressure_bar: float = 0.0
-    pad_normal_force_n: float = 0.0
     brake_force_n: float = 0.0
-    brake_torque_nm: float = 0.0
 
 
 _TRUTH_FIELDS = (

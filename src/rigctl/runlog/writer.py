@@ -31,10 +31,11 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, TYPE_CHECKING, Any
 
-from mcap.writer import CompressionType, Writer
+import orjson
 
 from rigctl.errors import RigctlError
 from rigctl.runlog import schemas
+from rigctl.runlog.mcapfile import COMPRESSIONS, McapFile
 
 if TYPE_CHECKING:
     import can
@@ -46,8 +47,11 @@ DEFAULT_CHUNK_SIZE = 128 * 1024
 DEFAULT_FLUSH_S = 0.5
 """Longest time a message waits in memory before it is on disk (the crash-safety window)."""
 _POLL_S = 0.005
-_BATCH = 256
-"""Messages encoded between voluntary GIL releases, so the control thread never waits long for the GIL."""
+_HOLD_S = 0.002
+"""Longest the writer works before it yields the GIL (realtime: the control thread never waits longer; lockstep:
+long enough to keep up with a producer that always wants the GIL, whose slices are ``sys.getswitchinterval()``)."""
+_CHECK_EVERY = 64
+"""Messages between looks at the clock (one look costs about what one message costs)."""
 
 _FRAME = 0
 _STATE = 1
@@ -109,12 +113,51 @@ def _json_default(value: object) -> object:
 
 
 def _dumps(rec: Mapping[str, Any]) -> bytes:
-    """JSON bytes of a record; NaN and ±inf (invalid JSON, which Foxglove rejects) become null."""
+    """JSON bytes of a record; NaN and ±inf (invalid JSON, which Foxglove rejects) become null.
+
+    orjson (about 1 µs for a 25-field record, ten times faster than ``json.dumps``) writes NaN and ±inf as
+    null itself, keeps the dict's key order, writes floats as their shortest round-trip form (the same value
+    ``json`` writes) and hands numpy scalars to ``_json_default`` (``.item()``, as before). What it refuses
+    (ints beyond 64 bits, non-string keys) goes through the stdlib path.
+    """
+    try:
+        return _orjson_dumps(rec, default=_json_default)
+    except orjson.JSONEncodeError:
+        return _stdlib_dumps(rec)
+
+
+def _stdlib_dumps(rec: Mapping[str, Any]) -> bytes:
     try:
         return json.dumps(rec, default=_json_default, allow_nan=False, separators=(",", ":")).encode()
     except ValueError:
         clean = {k: _finite_or_none(_plain(v)) for k, v in rec.items()}
         return json.dumps(clean, separators=(",", ":")).encode()
+
+
+_orjson_dumps = orjson.dumps
+
+
+def _frame_json(msg: can.Message, direction: str) -> bytes:
+    """The ``rigctl.CanFrame`` JSON of one frame (field order as in the schema)."""
+    stamp_s = float(msg.timestamp)
+    try:
+        bus_ns = max(round(stamp_s * 1e9), 0)
+    except (ValueError, OverflowError):  # a NaN or infinite bus timestamp: the time field falls back to 0
+        bus_ns = 0
+    return _orjson_dumps(
+        {
+            "timestamp": {"sec": bus_ns // 1_000_000_000, "nsec": bus_ns % 1_000_000_000},
+            "bus_timestamp_s": stamp_s,
+            "id": int(msg.arbitration_id),
+            "extended": bool(msg.is_extended_id),
+            "dlc": int(msg.dlc),
+            "data": list(msg.data),
+            "direction": direction,
+            "error_frame": bool(msg.is_error_frame),
+            "remote_frame": bool(msg.is_remote_frame),
+        },
+        default=_json_default,
+    )
 
 
 def _finite_or_none(value: object) -> object:
@@ -195,14 +238,20 @@ class RunLog:
             self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         except OSError as exc:
             raise RigctlError(f"cannot create run log {self.path}: {exc}") from exc
-        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[compression]
-        self._mcap = Writer(self._file, chunk_size=chunk_size, compression=comp)
+        if compression not in COMPRESSIONS:
+            self._file.close()
+            raise RigctlError(f"run log compression {compression!r}: one of {', '.join(COMPRESSIONS)}")
+        self._mcap = McapFile(self._file, chunk_size=chunk_size, compression=compression)
         import rigctl
 
         self._mcap.start(profile="", library=f"rigctl {rigctl.__version__}")
         self._file.flush()  # the magic and header on disk at once: even a run killed now leaves an MCAP file
         self._channels: dict[str, int] = {}
         self._seq: dict[int, int] = {}
+        self._state_ch = 0
+        self._truth_ch = 0
+        self._control_channels: dict[str, int] = {}
+        self._last_flush = time.monotonic()
         self._frames_ch = self._register(schemas.TOPIC_FRAMES, schemas.CAN_FRAME_SCHEMA)
         self._events_ch = self._register(schemas.TOPIC_EVENTS, schemas.FOXGLOVE_LOG_SCHEMA)
         self._live: LiveView | None = None
@@ -296,14 +345,8 @@ class RunLog:
             cid = self._register(topic, schemas.record_schema(title, description, first))
         return cid
 
-    def _write(self, cid: int, log_time_ns: int, data: bytes) -> None:
-        seq = self._seq[cid]
-        self._seq[cid] = seq + 1
-        self._mcap.add_message(cid, log_time=log_time_ns, data=data, publish_time=log_time_ns, sequence=seq)
-        self.messages_written += 1
-
     def _run(self) -> None:
-        last_flush = time.monotonic()
+        self._last_flush = time.monotonic()
         try:
             while True:
                 stopping = self._stop.is_set()
@@ -311,10 +354,7 @@ class RunLog:
                 if depth > self.max_queue_depth:
                     self.max_queue_depth = depth
                 n = self._drain()
-                now = time.monotonic()
-                if now - last_flush >= self._flush_s:
-                    self._flush()
-                    last_flush = now
+                self._maybe_flush()
                 if stopping and not self._queue:
                     return
                 if n == 0:
@@ -322,62 +362,120 @@ class RunLog:
         except BaseException as exc:
             self._error = exc
 
+    def _maybe_flush(self) -> None:
+        now = time.monotonic()
+        if now - self._last_flush >= self._flush_s:
+            self._flush()
+            self._last_flush = now
+
     def _flush(self) -> None:
         written = self._states_written
         self._mcap.flush()
         self.states_flushed = written
 
     def _drain(self) -> int:
-        n = 0
+        """Encode and write everything queued; return how many items were taken.
+
+        The hot kinds (frames, state, control, truth) are handled inline with everything bound to locals: at
+        ~7 messages per simulated ms, attribute look-ups and calls are a measurable share of the cost. Every
+        ``_CHECK_EVERY`` items the thread checks the clock: after ``_HOLD_S`` of work it checks the flush timer
+        (so even a queue that never runs dry is flushed every ``flush_s``) and yields the GIL (so the
+        control thread never waits long for it).
+        """
         queue = self._queue
-        while queue:
-            self._handle(queue.popleft())
-            n += 1
-            if n % _BATCH == 0:
-                time.sleep(0)  # let the control thread take the GIL
+        popleft = queue.popleft
+        add = self._mcap.add_message
+        seq = self._seq
+        live = self._live
+        frames_ch = self._frames_ch
+        state_ch = self._state_ch
+        truth_ch = self._truth_ch
+        controls = self._control_channels
+        clock = time.perf_counter
+        held_from = clock()
+        n = 0
+        messages = 0
+        states = 0
+        countdown = _CHECK_EVERY
+        try:
+            while queue:
+                item = popleft()
+                n += 1
+                kind = item[0]
+                if kind == _FRAME:
+                    t_ns = item[1]
+                    cid = frames_ch
+                    data = _frame_json(item[2], item[3])
+                elif kind == _STATE:
+                    t_ns = item[1]
+                    rec = item[2]
+                    cid = state_ch or self._new_record_channel(_STATE, "", rec)
+                    state_ch = cid
+                    data = _dumps(rec)
+                    states += 1
+                    if live is not None:
+                        live.state(t_ns, rec)
+                elif kind == _TRUTH:
+                    t_ns = item[1]
+                    rec = item[2]
+                    cid = truth_ch or self._new_record_channel(_TRUTH, "", rec)
+                    truth_ch = cid
+                    data = _dumps(rec)
+                    if live is not None:
+                        live.truth(t_ns, rec)
+                elif kind == _CONTROL:
+                    t_ns = item[1]
+                    name = item[2]
+                    rec = item[3]
+                    cid = controls.get(name) or self._new_record_channel(_CONTROL, name, rec)
+                    data = _dumps(rec)
+                    if live is not None:
+                        live.control(t_ns, name, rec)
+                else:
+                    messages += self._handle_rare(item)
+                    continue
+                s = seq[cid]
+                seq[cid] = s + 1
+                add(cid, s, t_ns, t_ns, data)
+                messages += 1
+                countdown -= 1
+                if not countdown:
+                    countdown = _CHECK_EVERY
+                    if clock() - held_from >= _HOLD_S:
+                        self.messages_written += messages
+                        self._states_written += states
+                        messages = states = 0
+                        self._maybe_flush()
+                        time.sleep(0)  # let the control thread take the GIL
+                        held_from = clock()
+        finally:
+            self.messages_written += messages
+            self._states_written += states
         return n
 
-    def _handle(self, item: tuple[Any, ...]) -> None:
+    def _new_record_channel(self, kind: int, name: str, first: Record) -> int:
+        """Register the record channel of ``kind`` (its schema from ``first``) and remember its id."""
+        if kind == _STATE:
+            self._state_ch = self._record_channel(
+                schemas.TOPIC_STATE, schemas.STATE_TITLE, schemas.STATE_DESCRIPTION, first
+            )
+            return self._state_ch
+        if kind == _TRUTH:
+            self._truth_ch = self._record_channel(
+                schemas.TOPIC_TRUTH, schemas.TRUTH_TITLE, schemas.TRUTH_DESCRIPTION, first
+            )
+            return self._truth_ch
+        cid = self._record_channel(
+            schemas.CONTROL_PREFIX + name, f"{schemas.CONTROL_TITLE}.{name}", schemas.CONTROL_DESCRIPTION, first
+        )
+        self._control_channels[name] = cid
+        return cid
+
+    def _handle_rare(self, item: tuple[Any, ...]) -> int:
+        """Events and metadata; returns the number of messages written (metadata records are not messages)."""
         kind = item[0]
         live = self._live
-        if kind == _FRAME:
-            _, t_ns, msg, direction = item
-            bus_ns = round(float(msg.timestamp) * 1e9)
-            data = {
-                "timestamp": _time(max(bus_ns, 0)),
-                "bus_timestamp_s": float(msg.timestamp),
-                "id": int(msg.arbitration_id),
-                "extended": bool(msg.is_extended_id),
-                "dlc": int(msg.dlc),
-                "data": list(msg.data),
-                "direction": direction,
-                "error_frame": bool(msg.is_error_frame),
-                "remote_frame": bool(msg.is_remote_frame),
-            }
-            self._write(self._frames_ch, t_ns, json.dumps(data, separators=(",", ":")).encode())
-        elif kind == _STATE:
-            _, t_ns, rec = item
-            cid = self._record_channel(schemas.TOPIC_STATE, schemas.STATE_TITLE, schemas.STATE_DESCRIPTION, rec)
-            self._write(cid, t_ns, _dumps(rec))
-            self._states_written += 1
-            if live is not None:
-                live.state(t_ns, rec)
-        elif kind == _CONTROL:
-            _, t_ns, name, rec = item
-            topic = schemas.CONTROL_PREFIX + name
-            cid = self._record_channel(
-                topic, f"{schemas.CONTROL_TITLE}.{name}", schemas.CONTROL_DESCRIPTION, rec
-            )
-            self._write(cid, t_ns, _dumps(rec))
-            if live is not None:
-                live.control(t_ns, name, rec)
-        elif kind == _TRUTH:
-            _, t_ns, rec = item
-            cid = self._record_channel(schemas.TOPIC_TRUTH, schemas.TRUTH_TITLE, schemas.TRUTH_DESCRIPTION, rec)
-            self._write(cid, t_ns, _dumps(rec))
-            if live is not None:
-                live.truth(t_ns, rec)
-        elif kind == _EVENT:
+        if kind == _EVENT:
             _, t_ns, level, text, name, file, line = item
             level_no = schemas.LOG_LEVELS.get(str(level).lower(), 0)
             data = {
@@ -388,11 +486,17 @@ class RunLog:
                 "file": file,
                 "line": int(line),
             }
-            self._write(self._events_ch, t_ns, json.dumps(data, separators=(",", ":")).encode())
+            cid = self._events_ch
+            s = self._seq[cid]
+            self._seq[cid] = s + 1
+            self._mcap.add_message(cid, s, t_ns, t_ns, _dumps(data))
             if live is not None:
                 live.event(t_ns, level_no, text)
-        elif kind == _META:
-            _, name, data = item
-            self._mcap.add_metadata(name, {str(k): encode_metadata_value(v) for k, v in data.items()})
+            return 1
+        if kind == _META:
+            _, name, meta = item
+            self._mcap.add_metadata(name, {str(k): encode_metadata_value(v) for k, v in meta.items()})
             if live is not None:
-                live.metadata(name, data)
+                live.metadata(name, meta)
+            return 0
+        raise RigctlError(f"run log: unknown queue item kind {kind!r}")

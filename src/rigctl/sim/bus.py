@@ -185,19 +185,19 @@ class LeanVirtualBus(VirtualBus):
         (``single_thread``) with one receiver, the common case, the messages are appended to its queue at
         once; each receiver's queue ends up as repeated ``send_owned`` calls would leave it."""
         self._check_if_open()
-        if self.single_thread:
+        chan = self.channel
+        if self.single_thread and len(chan) == 2 and not self.receive_own_messages:
             own = self.queue
-            receivers = [q for q in self.channel if q is not own or self.receive_own_messages]
-            if len(receivers) == 1 and receivers[0].maxsize == 0:
-                target = receivers[0]
+            a, b = chan
+            target = b if a is own else a if b is own else None
+            if target is not None and target.maxsize == 0:
                 channel_id = self.channel_id
-                is_rx = target is not own
                 stamp = self.preserve_timestamps
                 for msg in msgs:
                     if not stamp:
                         msg.timestamp = time.time()
                     msg.channel = channel_id
-                    msg.is_rx = is_rx
+                    msg.is_rx = True  # the receiver is another bus
                 target.queue.extend(msgs)
                 return
         for msg in msgs:

@@ -9,6 +9,13 @@ difference between ~10× and ~20× real time for the plant in lockstep.
 
 Signals with scale 1 and offset 0 must be given as ``int``; any value bitstruct refuses (a float, a value
 out of the field's range) falls back to ``Message.encode(strict=False)`` so nothing is silently truncated.
+
+Why not :class:`rigctl.can.codec.FrameEncoder` (the drivers' encoder): its generated straight-line functions
+are one Python function of ~25 bytecodes per signal for each message, while this is one small function
+shared by every message around a C pack. On the plant's six data messages that measured 0.46 vs 0.77 µs
+(WHEEL_ENC, warm) and ~1 µs per frame less in a lockstep run, where the control cycle between two plant
+frames leaves the interpreter cold and the cost follows the bytecode executed. Commands are decoded with
+the codec's :class:`~rigctl.can.codec.FrameDecoder`.
 """
 
 from __future__ import annotations
@@ -37,13 +44,19 @@ class FrameEncoder:
         self._names = tuple(sig.name for sig in message.signals)
 
     def encode(self, values: Mapping[str, float]) -> bytes:
-        raw = dict(values)
-        for name, scale, offset in self._scaled:
-            raw[name] = round((values[name] - offset) / scale)
+        scaled = self._scaled
+        raw: Mapping[str, float]
+        if scaled:
+            raw = dict(values)
+            for name, scale, offset in scaled:
+                raw[name] = round((values[name] - offset) / scale)
+        else:
+            raw = values  # only read by the pack (a message of plain integer signals: no copy)
         try:
-            packed = int.from_bytes(self._little.pack(raw), "little")
             if self._has_big:
-                packed |= int.from_bytes(self._big.pack(raw), "big")
+                packed = int.from_bytes(self._little.pack(raw), "little") | int.from_bytes(self._big.pack(raw), "big")
+                return packed.to_bytes(self.length, "big")
+            # the little-endian layout spans the whole payload: reversing its bytes is to_bytes(..., "big")
+            return self._little.pack(raw)[::-1]
         except (TypeError, OverflowError, ValueError, KeyError):
             return self.message.encode(dict(values), scaling=True, padding=False, strict=False)
-        return packed.to_bytes(self.length, "big")

@@ -8,6 +8,11 @@ Two clocks drive the same frame function. ``advance_to`` (lockstep) runs frames 
 as the CPU allows, frames stamped with simulated time: the same inputs and seed give the same bytes.
 ``run_realtime`` paces frames on the wall clock and adds frame-timing jitter. Ground truth goes to
 ``truth_sink``, never onto the bus.
+
+Cost (``bench/bench_sim.py``): the nodes read the stepper's :class:`~rigctl.model.stepper.LiveState`, updated
+in place; the full :class:`~rigctl.model.plant.PlantTruth` (adhesion peak, creep force, μ) is built only when
+read (:attr:`SimPlant.truth`, the truth sink). On the lean bus the commands are taken in one
+``drain_nowait`` and a frame's messages handed over in one ``send_owned_many``.
 """
 
 from __future__ import annotations
@@ -100,6 +105,8 @@ class SimPlant:
         self.frame_s = rig.sim.frame_s
         self._laws: dict[float, FrictionLaw] = {}
         self.mu0 = scenario.mu0
+        self._adhesion_changes = bool(scenario.adhesion)
+        """The scenario changes μ0 with the distance braked (before the brake is applied μ0 is the base)."""
         self.stepper = RealtimeStepper(rig.plant, mass_kg, self._law(scenario.mu0), frame_s=self.frame_s)
         valve = self.stepper.valve
         if rig.sim.valve.time_constant_s is not None:
@@ -280,37 +287,38 @@ class SimPlant:
                     node.on_command(name, values, t_s)
 
     def _frame(self) -> None:
-        t_now = self._k * self.frame_s
+        k = self._k
+        frame_s = self.frame_s
+        t_now = k * frame_s
         self._drain(t_now)
         stepper = self.stepper
         live = stepper.live  # the nodes read positions, speeds, pressure, force: no PlantTruth per frame
-        estop = self.safety.update(self._k, t_now)
-        self.estop = estop
-        self.valve.estop = estop
-        self.drive.estop = estop
-        setpoint = self.valve.update(t_now, live.caliper_pressure_bar)
+        valve, drive = self.valve, self.drive
+        estop = self.safety.update(k, t_now)
+        self.estop = valve.estop = drive.estop = estop
+        setpoint = valve.update(t_now, live.caliper_pressure_bar)
         self.valve_setpoint_bar = setpoint
-        if self.brake_t_s is None and setpoint > 0.0:
+        if setpoint > 0.0 and self.brake_t_s is None:
             self.brake_t_s = t_now
             self._brake_angle_rad = live.roller_angle_rad
             self.distance_since_brake_m = 0.0
             self.faults.on_brake_applied(t_now)
-        torque = self.drive.update(t_now, live.roller_omega_radps, self.frame_s)
+        torque = drive.update(t_now, live.roller_omega_radps, frame_s)
         self.drive_torque_nm = torque
         inputs = self._inputs  # one reused object: the stepper only reads it during advance()
         inputs.pressure_cmd_bar = setpoint
         inputs.roller_drive_torque_nm = torque
         stepper.advance(inputs)
-        self._k += 1
-        t_s = self._k * self.frame_s
+        self._k = k = k + 1
+        t_s = k * frame_s
 
         if self.brake_t_s is not None:
             self.distance_since_brake_m = (live.roller_angle_rad - self._brake_angle_rad) * self.roller_radius_m
-        mu0 = self.scenario.mu0_at(self.distance_since_brake_m) if self.scenario.adhesion else self.mu0
-        if mu0 != self.mu0:
-            self.mu0 = mu0
-            stepper.set_law(self._law(mu0))
-        k = self._k
+            if self._adhesion_changes:
+                mu0 = self.scenario.mu0_at(self.distance_since_brake_m)
+                if mu0 != self.mu0:
+                    self.mu0 = mu0
+                    stepper.set_law(self._law(mu0))
         faults = self.faults
         if faults.pending:
             faults.update(k, t_s, live.caliper_pressure_bar)

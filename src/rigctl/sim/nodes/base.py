@@ -32,6 +32,9 @@ STATE_BOOT, STATE_OK, STATE_DEGRADED, STATE_FAULT = 0, 1, 2, 3
 ERR_FAULT, ERR_CMD_TIMEOUT, ERR_REBOOTED = 0x01, 0x02, 0x04
 """Heartbeat ``Errors`` bits every node uses: a status fault is set, RIGCTL lost, rebooted since power-up."""
 
+_NORMALS_BATCH = 256
+"""Standard normals a node draws at once (a wheel encoder uses one per frame)."""
+
 BOOT_STATE_S = 0.1
 """After a reboot a node reports State BOOT for this long (one heartbeat), then OK."""
 
@@ -110,6 +113,9 @@ class SimNode:
         self.ctx = ctx
         self.frame_s = ctx.sim.frame_s
         self.rng = random.Random(f"{ctx.seed}:{self.dbc_name}")
+        """The node's own random stream. After construction draw from it only through :meth:`gauss`."""
+        self._normals: list[float] = []
+        """Standard normals drawn ahead from ``rng`` in order, popped from the end (see :meth:`gauss`)."""
         self.heartbeat_name = f"HB_{self.dbc_name}"
         self.tx: list[TxSchedule] = []
         exclude = self.self_limited | {"State", "Errors", "UptimeS"}
@@ -149,8 +155,25 @@ class SimNode:
         self._hb_limit_s = self.hb_timeout_s + 1e-9
         self._postprocess = None if type(self).postprocess is SimNode.postprocess else self.postprocess
         """The node's ``postprocess`` if it has one (the base's does nothing: not called per frame)."""
+        plain = self._postprocess is None and type(self).final_signals is SimNode.final_signals
+        self._final_signals = self.signals if plain else self.final_signals
+        """``final_signals``, or ``signals`` itself where that is the same (no call in between)."""
         self.rigctl_state = 0
         self.rigctl_estop_request = False
+
+    # ---- noise -------------------------------------------------------------------------------------------
+    def gauss(self, sigma: float) -> float:
+        """``rng.gauss(0.0, sigma)``, the same value: the standard normals are drawn in batches of
+        ``_NORMALS_BATCH`` with ``rng.gauss(0.0, 1.0)`` (one warm loop instead of a cold Python call per
+        frame) and scaled here as ``gauss`` scales them (``mu + z * sigma``). Equal because ``gauss(0, 1)``
+        returns ``0.0 + z * 1.0``, which is ``z`` up to the sign of a zero, which ``0.0 + z * sigma`` drops
+        anyway, and because every draw from ``rng`` after construction goes through here, in order."""
+        normals = self._normals
+        if not normals:
+            draw = self.rng.gauss
+            normals.extend([draw(0.0, 1.0) for _ in range(_NORMALS_BATCH)])
+            normals.reverse()
+        return 0.0 + normals.pop() * sigma
 
     # ---- RIGCTL watch -------------------------------------------------------------------------------------
     def on_rigctl_heartbeat(self, signals: Signals, t_s: float) -> None:
@@ -195,6 +218,15 @@ class SimNode:
 
     def postprocess(self, tx: TxSchedule, values: Signals) -> None:
         """Last touch before saturation (an encoder wraps its count). Default: nothing."""
+
+    def final_signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
+        """:meth:`signals` then :meth:`postprocess`: what an undisturbed frame carries before saturation. A node
+        may compute it in one go (the encoders, the force beam: one call less per frame); it must equal
+        ``signals`` followed by ``postprocess`` (tests/sim/test_sim_speedups.py checks it)."""
+        values = self.signals(tx, t_s, truth)
+        if self._postprocess is not None:
+            self._postprocess(tx, values)
+        return values
 
     def refresh_frozen(self, tx: TxSchedule, values: Signals, t_s: float, truth: Any) -> None:
         """Signals that keep changing while the value is frozen (an encoder's latch timestamp). Default: none."""
@@ -246,7 +278,7 @@ class SimNode:
         main = self.main_signal(tx.message.name)
         if main is not None:
             if self.noise_amplitude > 0.0:
-                values[main] += self.rng.gauss(0.0, self.noise_amplitude)
+                values[main] += self.gauss(self.noise_amplitude)
             if self.spike_amplitude != 0.0:
                 values[main] += self.spike_amplitude
                 self.spike_amplitude = 0.0
@@ -301,11 +333,13 @@ class SimNode:
                 if post is not None:
                     post(tx, values)
             else:
-                values = self.signals(tx, t_s, truth)
                 if self.noise_amplitude > 0.0 or self.spike_amplitude != 0.0:
+                    values = self.signals(tx, t_s, truth)
                     self._disturb(tx, values)
-                if post is not None:
-                    post(tx, values)
+                    if post is not None:
+                        post(tx, values)
+                else:
+                    values = self._final_signals(tx, t_s, truth)
                 for name, lo, hi in tx.clamps:
                     v = values[name]
                     if v < lo:

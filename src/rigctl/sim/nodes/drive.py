@@ -42,6 +42,8 @@ class DriveNode(SimNode):
         self.integral_nm = 0.0
         self.torque_nm = 0.0
         self.speed_mps = 0.0
+        self._lag_dt = self._lag_tau = -1.0
+        self._lag = 0.0
 
     def on_command(self, name: str, signals: Signals, t_s: float) -> None:
         if t_s < self.boot_t_s:
@@ -62,7 +64,8 @@ class DriveNode(SimNode):
         """Torque on the roller shaft for the next model frame, N·m."""
         timeout_s = self.hb_timeout_s
         cmd_fresh = self.last_cmd_s is not None and t_s - self.last_cmd_s <= timeout_s
-        self.cmd_timeout = not (cmd_fresh and self.rigctl_alive(t_s))
+        hb_s = self.rigctl_hb_last_s  # rigctl_alive(t_s), inlined (every frame)
+        self.cmd_timeout = not (cmd_fresh and hb_s is not None and t_s - hb_s <= self._hb_limit_s)
         self.speed_mps = roller_omega_radps * self.radius_m
         booting = t_s < self.boot_t_s
         run = self.enable_cmd and not self.torque_off_cmd and not self.cmd_timeout and not self.estop and not booting
@@ -88,7 +91,10 @@ class DriveNode(SimNode):
             self.integral_nm = max(-limit, min(limit, self.integral_nm))
         demand = max(-limit, min(limit, self.kp * err_radps + self.integral_nm))
         if self.tau_s > 0.0:
-            self.torque_nm += (demand - self.torque_nm) * (1.0 - math.exp(-dt_s / self.tau_s))
+            if dt_s != self._lag_dt or self.tau_s != self._lag_tau:  # the same every frame: computed once
+                self._lag_dt, self._lag_tau = dt_s, self.tau_s
+                self._lag = 1.0 - math.exp(-dt_s / self.tau_s)
+            self.torque_nm += (demand - self.torque_nm) * self._lag
         else:
             self.torque_nm = demand
         return self.torque_nm

@@ -9,6 +9,7 @@ A reboot restarts the count from zero (an incremental encoder has no absolute po
 from __future__ import annotations
 
 import math
+import operator
 from typing import Any
 
 from rigctl.can.dbc import counts_per_rev
@@ -31,6 +32,7 @@ class EncoderNode(SimNode):
         super().__init__(ctx)
         self.counts_per_rev = counts_per_rev(ctx.dbc, self.message_name)
         self.counts_per_rad = self.counts_per_rev / (2.0 * math.pi)
+        self._shaft = operator.attrgetter(*self.shaft_fields)
         self.count_origin = 0.0
         """Counts subtracted from the shaft's absolute count (set at a reboot: the count restarts at 0)."""
         self.clock_origin_s = self.rng.uniform(0.0, _TS_MOD * 1e-6) if ctx.sim.encoder.clock_offset else 0.0
@@ -39,9 +41,13 @@ class EncoderNode(SimNode):
         self.direction = 0
         self._rezero_pending = False
 
+    shaft_fields: tuple[str, str] = ("", "")
+    """The truth's (angle, angular speed) fields of this encoder's shaft."""
+
     def shaft(self, truth: Any) -> tuple[float, float]:
         """(angle_rad, omega_radps) of this encoder's shaft."""
-        raise NotImplementedError
+        angle, omega = self._shaft(truth)
+        return float(angle), float(omega)
 
     def main_signal(self, message_name: str) -> str | None:
         return "Count" if message_name == self.message_name else None
@@ -59,20 +65,24 @@ class EncoderNode(SimNode):
         return round((t_s + self.clock_origin_s) * 1e6) % _TS_MOD
 
     def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
-        angle_rad, omega_radps = self.shaft(truth)
+        return self.final_signals(tx, t_s, truth, False)
+
+    def final_signals(self, tx: TxSchedule, t_s: float, truth: Any, final: bool = True) -> Signals:
+        """``signals`` then ``postprocess`` (which on a whole count is the wrap); ``final=False``: ``signals``."""
+        angle_rad, omega_radps = self._shaft(truth)  # shaft() without its float() copies (same arithmetic)
         if self._rezero_pending:
             self.count_origin = angle_rad * self.counts_per_rad
             self._rezero_pending = False
         counts = angle_rad * self.counts_per_rad - self.count_origin
         if self.noise_counts > 0.0:
-            counts += self.rng.gauss(0.0, self.noise_counts)
+            counts += self.gauss(self.noise_counts)
         count = math.floor(counts)
         if count != self.last_count:
             self.direction = 0 if count > self.last_count else 1
             self.last_count = count
         return {
-            "Count": count,
-            "TimestampUs": self._timestamp_us(t_s),
+            "Count": count % _COUNT_MOD if final else count,
+            "TimestampUs": round((t_s + self.clock_origin_s) * 1e6) % _TS_MOD,  # _timestamp_us, inlined
             "Direction": self.direction,
             "SignalFault": 0,
             "CountError": 0,
@@ -92,15 +102,11 @@ class WheelEncoderNode(EncoderNode):
     dbc_name = "WHEEL_ENC"
     target = "wheel_encoder"
     message_name = "WHEEL_ENC"
-
-    def shaft(self, truth: Any) -> tuple[float, float]:
-        return float(truth.wheel_angle_rad), float(truth.wheel_omega_radps)
+    shaft_fields = ("wheel_angle_rad", "wheel_omega_radps")
 
 
 class RollerEncoderNode(EncoderNode):
     dbc_name = "ROLLER_ENC"
     target = "roller_encoder"
     message_name = "ROLLER_ENC"
-
-    def shaft(self, truth: Any) -> tuple[float, float]:
-        return float(truth.roller_angle_rad), float(truth.roller_omega_radps)
+    shaft_fields = ("roller_angle_rad", "roller_omega_radps")

@@ -46,6 +46,8 @@ class ForceBeamNode(SimNode):
         self.rated_load_n = self.cal.rated_load_n
         self.filtered_n = 0.0
         self._last_t_s: float | None = None
+        self._alphas: dict[float, float] = {}
+        self._alpha_bw = self.bandwidth_hz
 
     def main_signal(self, message_name: str) -> str | None:
         return "RawCounts" if message_name == "FORCE_BEAM" else None
@@ -58,23 +60,40 @@ class ForceBeamNode(SimNode):
         self._last_t_s = None
 
     def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
+        return self.final_signals(tx, t_s, truth, False)
+
+    def final_signals(self, tx: TxSchedule, t_s: float, truth: Any, final: bool = True) -> Signals:
+        """``signals`` then ``postprocess`` (whole ADC counts, saturated and flagged); ``final=False``: ``signals``."""
         force_n = float(truth.brake_force_n) + self.reference_load_n
         if self.bandwidth_hz > 0.0 and self._last_t_s is not None:
             dt = t_s - self._last_t_s
-            alpha = 1.0 - math.exp(-2.0 * math.pi * self.bandwidth_hz * dt)
+            if self.bandwidth_hz != self._alpha_bw:
+                self._alpha_bw = self.bandwidth_hz
+                self._alphas.clear()
+            alpha = self._alphas.get(dt)
+            if alpha is None:  # dt takes a dozen float values (k·frame_s − (k−1)·frame_s): computed once each
+                alpha = 1.0 - math.exp(-2.0 * math.pi * self.bandwidth_hz * dt)
+                if len(self._alphas) < 256:
+                    self._alphas[dt] = alpha
             self.filtered_n += alpha * (force_n - self.filtered_n)
         else:
             self.filtered_n = force_n
         self._last_t_s = t_s
         measured_n = self.gain * self.filtered_n + self.offset_n
         if self.noise_n > 0.0:
-            measured_n += self.rng.gauss(0.0, self.noise_n)
+            measured_n += self.gauss(self.noise_n)
         raw = self.cal.offset_counts + measured_n / self.cal.span_n_per_count
+        saturated = 0
+        if final:
+            raw = round(raw)
+            if raw <= _ADC_MIN or raw >= _ADC_MAX:
+                saturated = 1
+                raw = max(_ADC_MIN, min(_ADC_MAX, raw))
         return {
             "RawCounts": raw,
             "Overload": 1 if abs(force_n) > self.rated_load_n else 0,
             "AmpFault": 0,
-            "AdcSaturated": 0,
+            "AdcSaturated": saturated,
         }
 
     def postprocess(self, tx: TxSchedule, values: Signals) -> None:

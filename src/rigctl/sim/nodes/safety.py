@@ -43,7 +43,8 @@ class SafetyNode(SimNode):
         published with the frame that ends this model step (``k + 1``)."""
         if t_s < self.boot_t_s:
             return self.latched  # booting: the chain is open (latched since the reboot)
-        alive = self.rigctl_alive(t_s)
+        hb_s = self.rigctl_hb_last_s  # rigctl_alive(t_s), inlined (every frame)
+        alive = hb_s is not None and t_s - hb_s <= self._hb_limit_s
         if alive:
             self._armed = True
         watchdog = self._armed and not alive

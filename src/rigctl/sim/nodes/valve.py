@@ -56,7 +56,8 @@ class ValveNode(SimNode):
         """The valve's effective set-point for the next model frame (0 = vent); also tracks its own faults."""
         timeout_s = self.hb_timeout_s
         cmd_fresh = self.last_cmd_s is not None and t_s - self.last_cmd_s <= timeout_s
-        self.cmd_timeout = not (cmd_fresh and self.rigctl_alive(t_s))
+        hb_s = self.rigctl_hb_last_s  # rigctl_alive(t_s), inlined (every frame)
+        self.cmd_timeout = not (cmd_fresh and hb_s is not None and t_s - hb_s <= self._hb_limit_s)
         if self.estop or t_s < self.boot_t_s:
             target = 0.0  # the chain vents it, or the controller is rebooting (no output while it boots)
         elif self.cmd_timeout:
@@ -79,7 +80,7 @@ class ValveNode(SimNode):
     def signals(self, tx: TxSchedule, t_s: float, truth: Any) -> Signals:
         pressure = float(truth.caliper_pressure_bar)
         if self.noise_bar > 0.0:
-            pressure += self.rng.gauss(0.0, self.noise_bar)
+            pressure += self.gauss(self.noise_bar)
         return {
             "Pressure": pressure,
             "SupplyOk": 1,
