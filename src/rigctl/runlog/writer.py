@@ -138,23 +138,31 @@ _orjson_dumps = orjson.dumps
 
 
 def _frame_json(msg: can.Message, direction: str) -> bytes:
-    """The ``rigctl.CanFrame`` JSON of one frame (field order as in the schema)."""
-    stamp_s = float(msg.timestamp)
+    """The ``rigctl.CanFrame`` JSON of one frame (field order as in the schema).
+
+    The hot path of the writer (over half the messages): no ``int()``/``bool()`` calls, flags by truth value
+    (``True if x else False``, which also takes numpy bools), numpy ints go through ``_json_default``.
+    """
+    stamp_s = msg.timestamp
+    if stamp_s.__class__ is not float:
+        stamp_s = float(stamp_s)
     try:
-        bus_ns = max(round(stamp_s * 1e9), 0)
+        bus_ns = round(stamp_s * 1e9)
     except (ValueError, OverflowError):  # a NaN or infinite bus timestamp: the time field falls back to 0
+        bus_ns = 0
+    if bus_ns < 0:
         bus_ns = 0
     return _orjson_dumps(
         {
             "timestamp": {"sec": bus_ns // 1_000_000_000, "nsec": bus_ns % 1_000_000_000},
             "bus_timestamp_s": stamp_s,
-            "id": int(msg.arbitration_id),
-            "extended": bool(msg.is_extended_id),
-            "dlc": int(msg.dlc),
+            "id": msg.arbitration_id,
+            "extended": True if msg.is_extended_id else False,
+            "dlc": msg.dlc,
             "data": list(msg.data),
             "direction": direction,
-            "error_frame": bool(msg.is_error_frame),
-            "remote_frame": bool(msg.is_remote_frame),
+            "error_frame": True if msg.is_error_frame else False,
+            "remote_frame": True if msg.is_remote_frame else False,
         },
         default=_json_default,
     )
@@ -392,6 +400,8 @@ class RunLog:
         truth_ch = self._truth_ch
         controls = self._control_channels
         clock = time.perf_counter
+        frame_json = _frame_json
+        dumps = _dumps
         held_from = clock()
         n = 0
         messages = 0
@@ -405,13 +415,13 @@ class RunLog:
                 if kind == _FRAME:
                     t_ns = item[1]
                     cid = frames_ch
-                    data = _frame_json(item[2], item[3])
+                    data = frame_json(item[2], item[3])
                 elif kind == _STATE:
                     t_ns = item[1]
                     rec = item[2]
                     cid = state_ch or self._new_record_channel(_STATE, "", rec)
                     state_ch = cid
-                    data = _dumps(rec)
+                    data = dumps(rec)
                     states += 1
                     if live is not None:
                         live.state(t_ns, rec)
@@ -420,7 +430,7 @@ class RunLog:
                     rec = item[2]
                     cid = truth_ch or self._new_record_channel(_TRUTH, "", rec)
                     truth_ch = cid
-                    data = _dumps(rec)
+                    data = dumps(rec)
                     if live is not None:
                         live.truth(t_ns, rec)
                 elif kind == _CONTROL:
@@ -428,7 +438,7 @@ class RunLog:
                     name = item[2]
                     rec = item[3]
                     cid = controls.get(name) or self._new_record_channel(_CONTROL, name, rec)
-                    data = _dumps(rec)
+                    data = dumps(rec)
                     if live is not None:
                         live.control(t_ns, name, rec)
                 else:
