@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from rigctl.control.state import RigState
+from rigctl.model.params import PlantParams
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,29 @@ class ControllerContext:
     """Kalker f11 per wheel (N per unit creepage): the slope of the creep-force curve at zero creepage."""
     normal_force_n: float = 0.0
     """Wheel–roller normal load per wheel."""
+
+    @classmethod
+    def from_plant(cls, params: PlantParams, mass_kg: float, rate_hz: float = 1000.0) -> ControllerContext:
+        """What the loop hands ``reset``: the constants of the rig config for this braked mass."""
+        from rigctl.model.caliper import torque_for_pressure_nm
+        from rigctl.model.plant import rig_constants
+
+        k = rig_constants(params, mass_kg)
+        return cls(
+            wheel_radius_m=params.geometry.wheel_radius_m,
+            wheel_inertia_kgm2=params.inertia.wheelset_inertia_kgm2,
+            braking_radius_m=params.caliper.braking_radius_m,
+            pad_mu=params.caliper.pad_mu,
+            mass_kg=mass_kg,
+            valve_min_bar=params.valve.min_regulated_bar,
+            valve_max_bar=params.valve.max_regulated_bar,
+            valve_time_constant_s=params.valve.time_constant_s,
+            valve_dead_time_s=params.valve.dead_time_s,
+            rate_hz=rate_hz,
+            brake_torque_per_bar_nm=torque_for_pressure_nm(1.0, params.caliper),
+            creep_stiffness_n=k.f11_n,
+            normal_force_n=k.normal_force_n,
+        )
 
 
 @dataclass

@@ -31,10 +31,9 @@ from rigctl.antiskid.base import AntiskidController, ControllerContext
 from rigctl.config import load_rig_config
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import limit_pressure_bar
-from rigctl.model.caliper import torque_for_pressure_nm
 from rigctl.model.friction import FrictionLaw, make_law
 from rigctl.model.params import PlantParams
-from rigctl.model.plant import PlantInputs, rig_constants
+from rigctl.model.plant import PlantInputs
 from rigctl.model.stepper import RealtimeStepper
 
 GRAVITY_MPS2 = 9.81
@@ -79,24 +78,8 @@ class BrakeCase:
 
 
 def controller_context(params: PlantParams, mass_kg: float, rate_hz: float = 1000.0) -> ControllerContext:
-    """The constants a controller may know, from the rig config: what the loop hands ``reset``
-    (``rigctl.control.loop.controller_context``), built from the plant parameters alone."""
-    k = rig_constants(params, mass_kg)
-    return ControllerContext(
-        wheel_radius_m=params.geometry.wheel_radius_m,
-        wheel_inertia_kgm2=params.inertia.wheelset_inertia_kgm2,
-        braking_radius_m=params.caliper.braking_radius_m,
-        pad_mu=params.caliper.pad_mu,
-        mass_kg=mass_kg,
-        valve_min_bar=params.valve.min_regulated_bar,
-        valve_max_bar=params.valve.max_regulated_bar,
-        valve_time_constant_s=params.valve.time_constant_s,
-        valve_dead_time_s=params.valve.dead_time_s,
-        rate_hz=rate_hz,
-        brake_torque_per_bar_nm=torque_for_pressure_nm(1.0, params.caliper),
-        creep_stiffness_n=k.f11_n,
-        normal_force_n=k.normal_force_n,
-    )
+    """The constants a controller may know (the same the loop hands ``reset``)."""
+    return ControllerContext.from_plant(params, mass_kg, rate_hz)
 
 
 @dataclass

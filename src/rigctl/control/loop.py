@@ -102,26 +102,7 @@ def _error_bits(cause: str) -> int:
 
 
 def controller_context(rig: RigConfig, mass_kg: float) -> ControllerContext:
-    from rigctl.model.caliper import torque_for_pressure_nm
-    from rigctl.model.plant import rig_constants
-
-    p = rig.plant
-    k = rig_constants(p, mass_kg)
-    return ControllerContext(
-        brake_torque_per_bar_nm=torque_for_pressure_nm(1.0, p.caliper),
-        creep_stiffness_n=k.f11_n,
-        normal_force_n=k.normal_force_n,
-        wheel_radius_m=p.geometry.wheel_radius_m,
-        wheel_inertia_kgm2=p.inertia.wheelset_inertia_kgm2,
-        braking_radius_m=p.caliper.braking_radius_m,
-        pad_mu=p.caliper.pad_mu,
-        mass_kg=mass_kg,
-        valve_min_bar=p.valve.min_regulated_bar,
-        valve_max_bar=p.valve.max_regulated_bar,
-        valve_time_constant_s=p.valve.time_constant_s,
-        valve_dead_time_s=p.valve.dead_time_s,
-        rate_hz=rig.loop.rate_hz,
-    )
+    return ControllerContext.from_plant(rig.plant, mass_kg, rig.loop.rate_hz)
 
 
 class ControlLoop:
