@@ -44,6 +44,7 @@ class LiveConsole:
     def __exit__(self, *exc: object) -> None:
         self._live.refresh()
         self._live.__exit__(None, None, None)
+        self.console.line()  # the summary (stdout) starts on its own line
 
     def _render(self) -> Any:
         loop = self._loop
