@@ -6,7 +6,10 @@
    and six CAN frames per cycle while the writer thread runs; the CPU time of the control thread spent in
    those calls (``time.thread_time``), in µs per cycle (mean, p99), and the loop's wake-up lateness with and
    without logging (GIL contention from the writer shows up there). Target: < 20 µs per cycle.
-2. Writer throughput: messages per second the writer thread encodes and writes when fed as fast as possible.
+2. Writer throughput: one minute of a 1 kHz run (per cycle one /rig/state, one /sim/truth of 24 fields, one
+   /control record, six CAN frames) fed as fast as possible: messages per second, and the writer thread's own
+   CPU per message (``RunLog.writer_cpu_s``, ``time.thread_time`` of that thread; target <= 5 µs).
+   ``minute_inline``: the same with ``RunLog(threaded=False)`` (lockstep: written in the caller's thread).
 3. File size: MB per minute of run at 1 kHz with realistic (noisy) values (compression depends on entropy).
 """
 
@@ -27,6 +30,22 @@ import can
 from rigctl.runlog.writer import RunLog
 
 FRAMES_PER_CYCLE = 6
+
+
+TRUTH_FIELDS = (
+    "t_s", "wheel_omega_radps", "roller_omega_radps", "wheel_angle_rad", "roller_angle_rad", "wheel_speed_mps",
+    "roller_speed_mps", "creepage", "slide_velocity_mps", "mu", "mu0", "creep_force_n", "normal_force_n",
+    "adhesion_limit_n", "caliper_pressure_bar", "pad_normal_force_n", "brake_force_n", "brake_torque_nm",
+    "valve_setpoint_bar", "drive_torque_nm",
+)
+
+
+def synthetic_truth(i: int, rng: random.Random) -> dict[str, float | bool]:
+    """A /sim/truth-like record: 20 noisy floats and 4 flags (the simulated plant's has 24 fields)."""
+    rec: dict[str, float | bool] = {k: rng.gauss(100.0, 30.0) for k in TRUTH_FIELDS}
+    rec["t_s"] = i * 1e-3
+    rec.update(wheel_locked=False, brake_applied=True, drive_enabled=False, estop=False)
+    return rec
 
 
 def synthetic_cycle(i: int, rng: random.Random) -> tuple[dict[str, float | str | bool], dict[str, float], list[can.Message]]:
@@ -91,18 +110,20 @@ def bench_control_thread(seconds: float, tmp: Path, with_log: bool) -> dict[str,
     return out
 
 
-def bench_throughput_and_size(tmp: Path) -> dict[str, float]:
+def bench_throughput_and_size(tmp: Path, threaded: bool = True) -> dict[str, float]:
     rng = random.Random(2)
     n = 60_000  # one minute at 1 kHz
     cycles = [synthetic_cycle(i, rng) for i in range(n)]
+    truths = [synthetic_truth(i, rng) for i in range(n)]
     path = tmp / "minute.mcap"
     t0_wall = time.time_ns()
     c0 = time.process_time()
     w0 = time.perf_counter()
-    log = RunLog(path)
+    log = RunLog(path, threaded=threaded)
     for i, (state, control, frames) in enumerate(cycles):
         t_ns = t0_wall + i * 1_000_000
         log.state(t_ns, state)
+        log.truth(t_ns, truths[i])
         log.control(t_ns, "wsp", control)
         for msg in frames:
             log.frame(t_ns, msg, "rx")
@@ -114,6 +135,7 @@ def bench_throughput_and_size(tmp: Path) -> dict[str, float]:
         "messages": float(msgs),
         "writer_msgs_per_s": msgs / wall,
         "cpu_us_per_message": cpu / msgs * 1e6,
+        "writer_cpu_us_per_message": log.writer_cpu_s / msgs * 1e6,
         "mb_per_minute": os.path.getsize(path) / 1e6,
         "realtime_factor": 60.0 / wall,
     }
@@ -130,6 +152,7 @@ def main() -> int:
             "paced_no_log": bench_control_thread(args.seconds, tmp, with_log=False),
             "paced_with_log": bench_control_thread(args.seconds, tmp, with_log=True),
             "minute": bench_throughput_and_size(tmp),
+            "minute_inline": bench_throughput_and_size(tmp, threaded=False),
         }
     if args.json:
         print(json.dumps(results, indent=2))

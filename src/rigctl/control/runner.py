@@ -9,7 +9,6 @@ them to :class:`~rigctl.control.loop.ControlLoop`. ``rigctl run`` and the anti-s
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import gc
 import math
 import sys
@@ -124,7 +123,9 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             from rigctl.runlog.live import parse_rerun_spec
 
             rerun_spec = parse_rerun_spec(opts.rerun)
-        log = RunLog(log_path, rerun=rerun_spec)
+        # lockstep has no deadline to protect: write in the loop's thread (no GIL hand-overs); realtime keeps
+        # the writer thread so that no cycle waits for the disk
+        log = RunLog(log_path, rerun=rerun_spec, threaded=opts.clock != "lockstep" or opts.backend != "sim")
 
     clock_ref: list[Clock] = []
 
@@ -138,7 +139,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
 
     def _truth_sink(truth: Any, extras: dict[str, Any]) -> None:
         if log is not None:
-            rec = dict(dataclasses.asdict(truth))
+            rec = dict(vars(truth))  # PlantTruth is flat: vars() is asdict() without its recursive copy
             rec.update({k: v for k, v in extras.items() if isinstance(v, (int, float, bool))})
             log.truth(clock_ref[0].wall_ns(truth.t_s), rec)
 

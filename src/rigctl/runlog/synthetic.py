@@ -120,10 +120,10 @@ def cycle_frames(i: int, t_s: float) -> list[tuple[can.Message, str]]:
 
 
 def write_log(path: Path, spec: SyntheticRun, start_wall_ns: int, *, summary: dict[str, object] | None = None,
-              frames: bool = True) -> int:
+              frames: bool = True, threaded: bool = True) -> int:
     """Write a whole synthetic run to ``path``; return the number of cycles."""
     n = 0
-    with RunLog(path) as log:
+    with RunLog(path, threaded=threaded) as log:
         log.metadata("manoeuvre", {"name": "synthetic"})
         log.metadata("run", {"v0_mps": spec.v0_mps, "mass_kg": spec.normal_force_n / STANDARD_GRAVITY_MPS2})
         log.event(start_wall_ns, "info", "synthetic run start")

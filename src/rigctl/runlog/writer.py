@@ -1,14 +1,19 @@
 """The run log writer: the control thread enqueues, a writer thread serialises and writes MCAP.
 
-Why this shape: a Python ``json.dumps`` plus an MCAP ``add_message`` costs several µs per message, and a 1 kHz
-cycle logs about eight messages, so nothing but an append may happen on the control thread. Every public
-method below is one ``collections.deque.append`` of a tuple (atomic in CPython, no lock, no I/O, no
-serialisation); the writer thread wakes every few ms, drains the deque, encodes JSON, and writes. The deque is
-unbounded, so nothing is dropped; the bench (``bench/bench_runlog.py``) shows the writer keeps up with far more
-than 1 kHz.
+Why this shape: encoding and writing a message costs microseconds, and a 1 kHz cycle logs about seven
+messages, so nothing but an append may happen on the control thread. Every public method below is one
+``collections.deque.append`` of a tuple (atomic in CPython, no lock, no I/O, no serialisation); the writer
+thread wakes every few ms, drains the deque, encodes JSON, and writes. The deque is unbounded, so nothing is
+dropped.
+
+Why it is cheap on the writer thread too (it shares the GIL and the CPU with the control loop, and in lockstep
+every µs it spends slows the whole run): JSON via orjson (``_dumps``, ``_frame_json``), and messages go into
+chunks through ``rigctl.runlog.mcapfile.McapFile`` (one ``struct.pack`` per message) with zstd level 1 — about
+2.5 µs of writer CPU per message in all, against ~14 µs with ``json.dumps`` and ``mcap.writer.Writer``
+(``bench/bench_runlog.py``, ``writer_cpu_us_per_message``).
 
 Crash safety: MCAP chunks are kept small and the writer flushes the chunk in progress every ``flush_s``
-seconds, so a SIGKILLed run leaves every chunk written up to about ``flush_s`` before the kill on disk;
+seconds (also in the middle of a drain that never runs dry, as in lockstep), so a SIGKILLed run leaves every chunk written up to about ``flush_s`` before the kill on disk;
 ``rigctl.runlog.reader.read_run`` reads such a truncated file.
 
 Objects passed in (``can.Message``, record dicts) are owned by the log after the call: do not mutate them.
@@ -50,6 +55,9 @@ _POLL_S = 0.005
 _HOLD_S = 0.002
 """Longest the writer works before it yields the GIL (realtime: the control thread never waits longer; lockstep:
 long enough to keep up with a producer that always wants the GIL, whose slices are ``sys.getswitchinterval()``)."""
+_INLINE_BATCH = 64
+"""``threaded=False``: queued items written at once (at a ``state`` call): the encoder's code and tables stay
+hot over a batch, while its records are still in the cache (~10 cycles)."""
 _CHECK_EVERY = 64
 """Messages between looks at the clock (one look costs about what one message costs)."""
 
@@ -140,8 +148,9 @@ _orjson_dumps = orjson.dumps
 def _frame_json(msg: can.Message, direction: str) -> bytes:
     """The ``rigctl.CanFrame`` JSON of one frame (field order as in the schema).
 
-    The hot path of the writer (over half the messages): no ``int()``/``bool()`` calls, flags by truth value
-    (``True if x else False``, which also takes numpy bools), numpy ints go through ``_json_default``.
+    The writer's hottest path (two thirds of the messages): one dict and one orjson call, about 1 µs. The id and
+    dlc are passed as they are (a numpy int goes through ``_json_default``, giving the same number as ``int``);
+    a NaN or infinite timestamp gives ``timestamp`` 0 and ``bus_timestamp_s`` null instead of failing.
     """
     stamp_s = msg.timestamp
     if stamp_s.__class__ is not float:
@@ -157,12 +166,12 @@ def _frame_json(msg: can.Message, direction: str) -> bytes:
             "timestamp": {"sec": bus_ns // 1_000_000_000, "nsec": bus_ns % 1_000_000_000},
             "bus_timestamp_s": stamp_s,
             "id": msg.arbitration_id,
-            "extended": True if msg.is_extended_id else False,
+            "extended": bool(msg.is_extended_id),
             "dlc": msg.dlc,
             "data": list(msg.data),
             "direction": direction,
-            "error_frame": True if msg.is_error_frame else False,
-            "remote_frame": True if msg.is_remote_frame else False,
+            "error_frame": bool(msg.is_error_frame),
+            "remote_frame": bool(msg.is_remote_frame),
         },
         default=_json_default,
     )
@@ -218,6 +227,13 @@ class RunLog:
     ``/sim/truth``, ``/events`` (``foxglove.Log``); plus metadata records. See ``docs/log-format.md``.
     With ``rerun`` set (and not ``off``), the writer thread also forwards state, control, truth and events to a
     live Rerun view (its own thread, batched ``send_columns``).
+
+    ``threaded=False`` is for lockstep (simulated time, no deadline): no writer thread; a ``state`` call (one
+    per control cycle) that finds ``_INLINE_BATCH`` items queued, and each ``event``, writes them in the
+    caller's thread, flushing every ``flush_s`` as the thread would. Same file, same crash safety, and cheaper: the records are encoded while
+    they are still in the control thread's cache, and there are no GIL hand-overs (a writer thread on the other
+    core pays ~1.5–4 µs more per message in a lockstep run). The cycle then carries the writing, ~15–20 µs per
+    simulated ms, which is why realtime runs keep the thread.
     """
 
     def __init__(
@@ -228,9 +244,11 @@ class RunLog:
         chunk_size: int = DEFAULT_CHUNK_SIZE,
         flush_s: float = DEFAULT_FLUSH_S,
         compression: str = "zstd",
+        threaded: bool = True,
     ) -> None:
         self.path = Path(path)
         self._flush_s = flush_s
+        self._threaded = threaded
         self._queue: deque[tuple[Any, ...]] = deque()
         self._stop = threading.Event()
         self._closed = False
@@ -241,6 +259,9 @@ class RunLog:
         """``/rig/state`` messages known to be on disk (as of the last flush): what a crash cannot lose."""
         self._states_written = 0
         self.max_queue_depth = 0
+        self.writer_cpu_s = 0.0
+        """CPU time spent encoding and writing (``time.thread_time``): the writer thread's, set when it ends
+        (after ``close``); with ``threaded=False`` the caller's time inside the inline writes, kept up to date."""
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
@@ -267,8 +288,11 @@ class RunLog:
             from rigctl.runlog.live import LiveView
 
             self._live = LiveView(rerun, recording_name=self.path.stem)
-        self._thread = threading.Thread(target=self._run, name="rigctl-runlog", daemon=True)
-        self._thread.start()
+        self._thread: threading.Thread | None = None
+        self._inline_lock = threading.Lock()
+        if threaded:
+            self._thread = threading.Thread(target=self._run, name="rigctl-runlog", daemon=True)
+            self._thread.start()
 
     # ---- the control thread's side: enqueue only -------------------------------------------------------
     def metadata(self, name: str, data: Mapping[str, object]) -> None:
@@ -286,8 +310,14 @@ class RunLog:
         self._queue.append((_FRAME, log_time_ns, msg, direction))
 
     def state(self, log_time_ns: int, rec: Record) -> None:
-        """One ``/rig/state`` record (the schema is taken from the first record's keys and types)."""
-        self._queue.append((_STATE, log_time_ns, rec))
+        """One ``/rig/state`` record (the schema is taken from the first record's keys and types).
+
+        With ``threaded=False`` this is also where the cycle's queued messages are written (see ``RunLog``).
+        """
+        queue = self._queue
+        queue.append((_STATE, log_time_ns, rec))
+        if not self._threaded and len(queue) >= _INLINE_BATCH:
+            self._write_inline()
 
     def control(self, log_time_ns: int, name: str, rec: Mapping[str, float]) -> None:
         """One record of controller internals on ``/control/<name>``."""
@@ -304,6 +334,8 @@ class RunLog:
         """
         frame = sys._getframe(1)
         self._queue.append((_EVENT, log_time_ns, level, text, name, frame.f_code.co_filename, frame.f_lineno))
+        if not self._threaded:
+            self._write_inline()
 
     # ---- lifecycle ---------------------------------------------------------------------------------------
     def close(self) -> None:
@@ -312,7 +344,12 @@ class RunLog:
             return
         self._closed = True
         self._stop.set()
-        self._thread.join()
+        if self._thread is not None:
+            self._thread.join()
+        elif self._error is None:
+            with self._inline_lock:  # wait for a write another thread may be doing
+                pass
+            self._write_inline()
         try:
             if self._error is None:
                 self._mcap.finish()
@@ -355,6 +392,7 @@ class RunLog:
 
     def _run(self) -> None:
         self._last_flush = time.monotonic()
+        cpu0 = time.thread_time()
         try:
             while True:
                 stopping = self._stop.is_set()
@@ -369,6 +407,30 @@ class RunLog:
                     self._stop.wait(_POLL_S)
         except BaseException as exc:
             self._error = exc
+        finally:
+            self.writer_cpu_s = time.thread_time() - cpu0
+
+    def _write_inline(self) -> None:
+        """``threaded=False``: write what is queued now, in the caller's thread, and flush when it is time.
+
+        A failure is kept for ``close`` to raise (as the writer thread does) and stops further writes, so a
+        broken log never breaks the control loop.
+        """
+        if self._error is not None or not self._inline_lock.acquire(blocking=False):
+            return  # another thread is writing: its drain takes what we queued (or the next cycle's does)
+        try:
+            depth = len(self._queue)
+            if depth > self.max_queue_depth:
+                self.max_queue_depth = depth
+            cpu0 = time.thread_time()
+            try:
+                self._drain()
+                self._maybe_flush()
+            except Exception as exc:
+                self._error = exc
+            self.writer_cpu_s += time.thread_time() - cpu0
+        finally:
+            self._inline_lock.release()
 
     def _maybe_flush(self) -> None:
         now = time.monotonic()
