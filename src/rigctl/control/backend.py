@@ -9,13 +9,13 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from rigctl.clock import Clock, LockstepClock, RealtimeClock
 from rigctl.config import RigConfig
-from rigctl.drivers.hardware import FrameTap, RigHardware
+from rigctl.drivers.hardware import FrameTap, RigCommand, RigHardware, RigReadings
 from rigctl.sim.scenario import Scenario
 
 BackendKind = Literal["sim", "can"]
@@ -52,6 +52,19 @@ class Backend:
             with contextlib.suppress(Exception):
                 self.plant.bus.shutdown()
 
+    def hold(self, cmd: RigCommand, seconds: float, period_s: float) -> Iterator[RigReadings]:
+        """Send ``cmd`` every ``period_s`` for ``seconds`` (rigctl's heartbeat goes with it, so the nodes see a
+        live controller) and yield each cycle's readings: the fixed-command loop of check and calibrate."""
+        hw, clock = self.hw, self.clock
+        t0 = t = clock.now_s()
+        while t - t0 < seconds:
+            r = hw.read(t)
+            hw.write(cmd, t)
+            yield r
+            t += period_s
+            clock.sleep_until(t)
+            t = max(t, clock.now_s())
+
     def __enter__(self) -> Backend:
         self.start()
         return self
@@ -62,9 +75,7 @@ class Backend:
 
 def apply_stale_floor(hw: RigHardware, floor_s: float) -> None:
     """No input counts as stale sooner than ``floor_s`` on a wall-clock run (see SafetyConfig)."""
-    channels = [hw.wheel.rx, hw.roller.rx, hw.force.rx, hw.valve.rx, hw.drive.rx, hw.safety.rx]
-    channels += [ch for _, ch in hw.safety.hb_by_id.values()]
-    for ch in channels:
+    for ch in hw.rx_channels():
         ch.set_stale_floor(floor_s)
 
 

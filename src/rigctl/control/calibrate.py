@@ -29,22 +29,15 @@ def _now_iso() -> str:
 def _hold(b: Backend, seconds: float, pressure_bar: float, period_s: float,
           sample: Callable[[RigReadings], float] | None = None) -> list[float]:
     """Command ``pressure_bar`` (drive off) for ``seconds``; return ``sample(reading)`` of every fresh cycle."""
-    hw, clock = b.hw, b.clock
     cmd = RigCommand(pressure_cmd_bar=pressure_bar, controller_state=int(ControllerState.CALIBRATING))
-    t0 = t = clock.now_s()
     out: list[float] = []
-    while t - t0 < seconds:
-        r = hw.read(t)
-        hw.write(cmd, t)
+    for r in b.hold(cmd, seconds, period_s):
         if r.safety.estop:
             raise CalibrationError("e-stop latched during calibration")
         if sample is not None:
             x = sample(r)
             if math.isfinite(x):
                 out.append(x)
-        t += period_s
-        clock.sleep_until(t)
-        t = max(t, clock.now_s())
     return out
 
 

@@ -8,6 +8,7 @@ DBC cycle time and each device's reading with what a rig at rest shows.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -43,13 +44,6 @@ class CheckReport:
         return asdict(self)
 
 
-def _channels(b: Backend) -> list[Any]:
-    hw = b.hw
-    chans = [hw.wheel.rx, hw.roller.rx, hw.force.rx, hw.valve.rx, hw.drive.rx, hw.safety.rx]
-    chans += [ch for _, ch in sorted(hw.safety.hb_by_id.values(), key=lambda x: x[0])]
-    return chans
-
-
 def _values(r: RigReadings, wheel_radius_m: float, roller_radius_m: float) -> tuple[dict[str, Any], list[str]]:
     problems: list[str] = []
     v_w = r.wheel.omega_radps * wheel_radius_m
@@ -65,8 +59,7 @@ def _values(r: RigReadings, wheel_radius_m: float, roller_radius_m: float) -> tu
         "heartbeats": dict(r.safety.heartbeats),
         "bus_ok": r.bus.ok,
     }
-    for name, rd in (("wheel_encoder", r.wheel), ("roller_encoder", r.roller), ("force_beam", r.force),
-                     ("valve", r.valve), ("drive", r.drive), ("safety", r.safety)):
+    for name, rd in r.devices():
         if rd.stale:
             problems.append(f"{name}: stale")
         elif not rd.valid:
@@ -91,23 +84,12 @@ def _values(r: RigReadings, wheel_radius_m: float, roller_radius_m: float) -> tu
 
 def check_rig(b: Backend, *, duration_s: float = 1.0, wheel_radius_m: float = 0.092,
               roller_radius_m: float = 0.18, period_s: float = 0.001) -> CheckReport:
-    hw, clock = b.hw, b.clock
-    chans = _channels(b)
-    t0 = clock.now_s()
-    warm = 0.2  # let every node's first frames arrive before counting
+    chans = b.hw.rx_channels()
+    warm_s = 0.2  # let every node's first frames arrive before counting
     cmd = RigCommand(controller_state=int(ControllerState.IDLE))
-    t = t0
-    start_frames: dict[str, int] = {}
-    r = None
-    while t - t0 < warm + duration_s:
-        r = hw.read(t)
-        hw.write(cmd, t)
-        if not start_frames and t - t0 >= warm:
-            start_frames = {ch.name: ch.stats.frames for ch in chans}
-        t += period_s
-        clock.sleep_until(t)
-        t = max(t, clock.now_s())
-    assert r is not None
+    deque(b.hold(cmd, warm_s, period_s), maxlen=0)  # run it, keep nothing
+    start_frames = {ch.name: ch.stats.frames for ch in chans}
+    r = deque(b.hold(cmd, duration_s, period_s), maxlen=1)[0]  # the last cycle's readings
     msgs: list[MessageCheck] = []
     for ch in chans:
         n = ch.stats.frames - start_frames.get(ch.name, 0)

@@ -215,14 +215,7 @@ class ControlLoop:
         """All nodes there, inputs plausible, valve vented, rig still; then tare the force beam at zero pressure."""
         s = self.rig.safety
         problem = None
-        for name, rd in (
-            ("wheel_encoder", r.wheel),
-            ("roller_encoder", r.roller),
-            ("force_beam", r.force),
-            ("valve", r.valve),
-            ("drive", r.drive),
-            ("safety", r.safety),
-        ):
+        for name, rd in r.devices():
             if rd.stale or not rd.valid:
                 problem = f"{name} {'stale' if rd.stale else 'invalid'}"
                 break
@@ -278,7 +271,6 @@ class ControlLoop:
         # The loop watchdog judges the lateness itself.
         r = hw.read(t_s - lateness_s)
         self.last_readings = r
-        g = self.rig.plant.geometry
         inputs_valid = r.wheel.valid and r.roller.valid and r.force.valid and r.valve.valid
         w_om = r.wheel.omega_radps if math.isfinite(r.wheel.omega_radps) else 0.0
         r_om = r.roller.omega_radps if math.isfinite(r.roller.omega_radps) else 0.0
@@ -386,7 +378,7 @@ class ControlLoop:
         if self.on_state is not None:
             self.on_state(self.clock.wall_ns(t_s), dict(zip(STATE_FIELDS, row, strict=True)))
         self.cycle_index += 1
-        return not self._finished(t_s, st, g.roller_radius_m)
+        return not self._finished(t_s, st)
 
     def columns(self) -> dict[str, list[Any]]:
         """The per-cycle records as columns (for the summary metrics)."""
@@ -402,7 +394,7 @@ class ControlLoop:
             return d.enabled and not d.torque_off
         return self._torque_off_since is None or t_s - self._torque_off_since < 0.02
 
-    def _finished(self, t_s: float, st: RigState, _r: float) -> bool:
+    def _finished(self, t_s: float, st: RigState) -> bool:
         if self.seq.finished:
             return True
         if self.seq.phase is Phase.SAFE:

@@ -189,6 +189,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             safe_max_s=opts.safe_max_s,
         )
         runner_state["loop"] = loop
+        switch_interval_s = sys.getswitchinterval()
         if not clock.lockstep:
             _realtime_setup(rig)
         backend.start()
@@ -208,6 +209,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             gc.unfreeze()
             if gc_was_enabled:
                 gc.enable()
+            sys.setswitchinterval(switch_interval_s)  # the process's own setting again after the run
         # After the run: keep the rig safe — torque off, and vent only once stopped.
         _leave_safe(loop, hw, clock)
     except BaseException as exc:

@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import can
 from cantools.database.can import Database
@@ -30,6 +31,7 @@ from cantools.database.can import Database
 from rigctl.can.config import BusConfig, EncoderEstimatorConfig
 from rigctl.can.dbc import ROLLER_ENC, WHEEL_ENC, load_dbc
 from rigctl.can.faults import BusHealth
+from rigctl.can.validate import RxChannel
 from rigctl.drivers.calibration import Calibration, load_calibration
 from rigctl.drivers.drive import Drive, DriveReading
 from rigctl.drivers.encoder import EncoderReading, IncrementalEncoder
@@ -81,6 +83,17 @@ class RigReadings:
             and self.valve.valid
             and self.drive.valid
             and self.safety.valid
+        )
+
+    def devices(self) -> tuple[tuple[str, Any], ...]:
+        """(name, reading) of every device, in the order checks report them; each has ``valid``/``stale``."""
+        return (
+            ("wheel_encoder", self.wheel),
+            ("roller_encoder", self.roller),
+            ("force_beam", self.force),
+            ("valve", self.valve),
+            ("drive", self.drive),
+            ("safety", self.safety),
         )
 
 
@@ -148,6 +161,12 @@ class RigHardware:
             valve_rate_limit_bar_per_s=cfg.valve_rate_limit_bar_per_s,
         )
 
+    def rx_channels(self) -> list[RxChannel]:
+        """Every received message's validation channel: the devices', then the node heartbeats by node name."""
+        chans = [self.wheel.rx, self.roller.rx, self.force.rx, self.valve.rx, self.drive.rx, self.safety.rx]
+        chans += [ch for _, ch in sorted(self.safety.hb_by_id.values(), key=lambda x: x[0])]
+        return chans
+
     # ------------------------------------------------------------------ read
     def poll(self, now_s: float) -> int:
         """Drain and route every pending frame; returns how many were read. ``read`` calls this."""
@@ -156,6 +175,7 @@ class RigHardware:
         if health.bus_gone and self._closed:
             return 0
         drain = self._drain_nowait
+        frames: list[can.Message] = []
         if drain is not None and not bus.filters:
             # LeanVirtualBus without software filters: the whole queue in one call (what recv(0.0) until
             # None would return, frame by frame).
@@ -164,42 +184,27 @@ class RigHardware:
             except (can.CanError, OSError, ValueError) as exc:
                 health.on_recv_error(exc)
                 return 0
-            if frames:
-                self._route_all(frames, now_s)
-            n = len(frames)
-            health.frames_rx += n
-            return n
-        route = self._route
-        tap = self.on_frame
-        n = 0
-        nowait = self._recv_nowait
-        if nowait is not None and bus.filters:
-            nowait = None  # software filters: BusABC.recv's own semantics
-        while True:
-            try:
-                msg = nowait() if nowait is not None else bus.recv(0.0)
-            except (can.CanError, OSError, ValueError) as exc:
-                health.on_recv_error(exc)
-                break
-            if msg is None:
-                break
-            n += 1
-            if tap is not None:
-                tap(msg, "rx")
-            if msg.is_error_frame:
-                health.on_error_frame(msg)
-                continue
-            handler = None if msg.is_extended_id or msg.is_remote_frame else route.get(msg.arbitration_id)
-            if handler is None:
-                health.unknown_ids += 1
-                health.last_unknown_id = msg.arbitration_id
-                continue
-            handler(msg, now_s)
+        else:
+            nowait = self._recv_nowait
+            if nowait is not None and bus.filters:
+                nowait = None  # software filters: BusABC.recv's own semantics
+            while True:
+                try:
+                    msg = nowait() if nowait is not None else bus.recv(0.0)
+                except (can.CanError, OSError, ValueError) as exc:
+                    health.on_recv_error(exc)
+                    break
+                if msg is None:
+                    break
+                frames.append(msg)
+        if frames:
+            self._route_all(frames, now_s)
+        n = len(frames)
         health.frames_rx += n
         return n
 
     def _route_all(self, frames: list[can.Message], now_s: float) -> None:
-        """The per-frame body of :meth:`poll` for frames already taken off the bus."""
+        """Tap, validate and hand each frame taken off the bus to its device driver (both paths of :meth:`poll`)."""
         health = self.health
         route = self._route
         tap = self.on_frame

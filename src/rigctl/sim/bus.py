@@ -41,18 +41,16 @@ constructor instead of filling the slots itself."""
 _new = can.Message.__new__
 
 
-def data_frame(
+def _filled_frame(
     timestamp: float,
     arbitration_id: int,
     data: bytes | bytearray,
-    *,
     dlc: int,
-    is_extended_id: bool = False,
-    channel: can.typechecking.Channel | None = None,
-    is_rx: bool = True,
+    is_extended_id: bool,
+    channel: can.typechecking.Channel | None,
+    is_rx: bool,
 ) -> can.Message:
-    """A classic CAN data frame, as ``can.Message(..., check=False)`` builds it, at a third of the cost
-    (the plant builds ~3 per millisecond; the constructor's generality is most of its 0.6 µs)."""
+    """A ``can.Message`` with its slots filled directly (the constructor's generality is most of its 0.6 µs)."""
     if not _FAST_NEW:
         return can.Message(
             timestamp=timestamp, arbitration_id=arbitration_id, is_extended_id=is_extended_id, channel=channel,
@@ -74,24 +72,24 @@ def data_frame(
     return m
 
 
+def data_frame(
+    timestamp: float,
+    arbitration_id: int,
+    data: bytes | bytearray,
+    *,
+    dlc: int,
+    is_extended_id: bool = False,
+    channel: can.typechecking.Channel | None = None,
+    is_rx: bool = True,
+) -> can.Message:
+    """A classic CAN data frame, as ``can.Message(..., check=False)`` builds it, at a third of the cost
+    (the plant builds ~3 per millisecond)."""
+    return _filled_frame(timestamp, arbitration_id, data, dlc, is_extended_id, channel, is_rx)
+
+
 def plain_data_frame(timestamp: float, arbitration_id: int, data: bytes, dlc: int, is_extended_id: bool) -> can.Message:
     """:func:`data_frame` with its defaults (no channel, received), positional: the plant's per-frame call."""
-    if not _FAST_NEW:
-        return data_frame(timestamp, arbitration_id, data, dlc=dlc, is_extended_id=is_extended_id)
-    m = _new(can.Message)
-    m.timestamp = timestamp
-    m.arbitration_id = arbitration_id
-    m.is_extended_id = is_extended_id
-    m.is_remote_frame = False
-    m.is_error_frame = False
-    m.channel = None
-    m.dlc = dlc
-    m.data = bytearray(data)
-    m.is_fd = False
-    m.is_rx = True
-    m.bitrate_switch = False
-    m.error_state_indicator = False
-    return m
+    return _filled_frame(timestamp, arbitration_id, data, dlc, is_extended_id, None, True)
 
 
 class LeanVirtualBus(VirtualBus):
