@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 
 from rigctl.antiskid import get_controller
-from rigctl.antiskid.harness import BrakeCase, run_brake
+from rigctl.campaign.harness import BrakeCase, run_brake
 from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
 
 
@@ -44,13 +44,15 @@ def main() -> None:
             f"{name:18s} update {1e6 * c.cpu_s / c.calls:6.1f} µs CPU   harness frame {1e6 * total / c.calls:6.1f} µs CPU"
             f"   ({c.calls} cycles, s_stop {m['s_stop_m']:.1f} m)"
         )
-    from rigctl.antiskid.bench import BenchCell, run_cell
+    from rigctl.campaign.bench import BenchCell, run_cell
 
     cell = BenchCell("mu0.14 100km/h 16t", 100.0, 16.0, 0.14)
     for plant in ("model", "stack"):
         t0 = time.process_time()
         r = run_cell(cell, "default", plant)
-        print(f"one cell ({cell.name}, default) on {plant:5s}: {time.process_time() - t0:5.2f} s CPU  (ratio {r.ratio:.3f})")
+        print(
+            f"one cell ({cell.name}, default) on {plant:5s}: {time.process_time() - t0:5.2f} s CPU  (ratio {r.ratio:.3f})"
+        )
 
 
 if __name__ == "__main__":

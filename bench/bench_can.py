@@ -19,8 +19,8 @@ from collections.abc import Callable
 
 import can
 
+from rigctl.can.calibration import Calibration
 from rigctl.can.dbc import bus_load, load_dbc
-from rigctl.drivers.calibration import Calibration
 from rigctl.drivers.hardware import RigCommand, RigHardware
 
 DB = load_dbc()
@@ -88,8 +88,11 @@ def lockstep_cycle(n: int, repeat: int, *, evict: bool) -> dict[str, float]:
             t = 10.0 * rep + k * 0.001
             batch = [wheel[k], force[k]] + ([roller[k // 2], valve[k // 2]] if k % 2 == 0 else [])
             for f in batch:  # a fresh copy each, as the plant builds fresh frames
-                plant.send_owned(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False,
-                                             timestamp=t))
+                plant.send_owned(
+                    can.Message(
+                        arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False, timestamp=t
+                    )
+                )
             if evict:
                 junk.sum()
             t0 = tt()
@@ -126,7 +129,10 @@ def main() -> None:
     res: dict[str, object] = {}
     decode: dict[str, float] = {}
     for name, (handle, frames) in rx.items():
-        def run(handle: Callable[[can.Message, float], None] = handle, frames: list[can.Message] = frames) -> int:
+
+        def run(
+            handle: Callable[[can.Message, float], None] = handle, frames: list[can.Message] = frames
+        ) -> int:
             for k, f in enumerate(frames):
                 handle(f, k * 0.001)
             return len(frames)
@@ -207,8 +213,10 @@ def main() -> None:
     for key, what in (("cycle_us_lockstep_bus", "hot"), ("cycle_us_lockstep_bus_cold", "caches evicted")):
         c = res[key]
         print(f"  on the lockstep bus, {what}: read {c['read']:.1f} µs, write {c['write']:.1f} µs")  # type: ignore[index]
-    print(f"cantools alone: decode {res['cantools_baseline_us']['decode']:.2f} µs, "  # type: ignore[index]
-          f"encode {res['cantools_baseline_us']['encode']:.2f} µs")  # type: ignore[index]
+    print(
+        f"cantools alone: decode {res['cantools_baseline_us']['decode']:.2f} µs, "  # type: ignore[index]
+        f"encode {res['cantools_baseline_us']['encode']:.2f} µs"
+    )  # type: ignore[index]
     print(f"bus load at the DBC's cycle times, worst-case stuffing: {100 * res['bus_load_worst_case']:.1f} %")  # type: ignore[operator]
 
 

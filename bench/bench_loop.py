@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
+from rigctl.base.paths import configs_dir
 from rigctl.config import load_rig_config
 from rigctl.control import loop as loop_mod
 from rigctl.control.manoeuvre import load_manoeuvre
 from rigctl.control.runner import RunOptions, run_manoeuvre
-from rigctl.paths import configs_dir
 
 
 def one_run(manoeuvre: Path, *, log: bool) -> dict[str, float]:

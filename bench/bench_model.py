@@ -64,15 +64,21 @@ def main() -> None:
     out = {
         "paper_s": min(paper),
         "table3_s": min(t3),
-        "frame_cpu_us": {f"substeps_{s}": {"mean": statistics.mean(v), "max": max(v)} for s, v in frame.items()},
+        "frame_cpu_us": {
+            f"substeps_{s}": {"mean": statistics.mean(v), "max": max(v)} for s, v in frame.items()
+        },
         "offline_ms": min(off),
     }
     if args.json:
         print(json.dumps(out))
         return
-    print(f"rigctl paper (all tables): {out['paper_s']:.2f} s   Table 3 alone: {out['table3_s']:.2f} s (target < 3 s)")
+    print(
+        f"rigctl paper (all tables): {out['paper_s']:.2f} s   Table 3 alone: {out['table3_s']:.2f} s (target < 3 s)"
+    )
     for s, v in frame.items():
-        print(f"stepper, {s} substeps: {statistics.mean(v):5.1f} µs CPU per 1 ms frame (worst of {len(v)}: {max(v):.1f})")
+        print(
+            f"stepper, {s} substeps: {statistics.mean(v):5.1f} µs CPU per 1 ms frame (worst of {len(v)}: {max(v):.1f})"
+        )
     print(f"offline braking manoeuvre (LSODA): {out['offline_ms']:.1f} ms")
 
 

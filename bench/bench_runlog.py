@@ -33,10 +33,26 @@ FRAMES_PER_CYCLE = 6
 
 
 TRUTH_FIELDS = (
-    "t_s", "wheel_omega_radps", "roller_omega_radps", "wheel_angle_rad", "roller_angle_rad", "wheel_speed_mps",
-    "roller_speed_mps", "creepage", "slide_velocity_mps", "mu", "mu0", "creep_force_n", "normal_force_n",
-    "adhesion_limit_n", "caliper_pressure_bar", "pad_normal_force_n", "brake_force_n", "brake_torque_nm",
-    "valve_setpoint_bar", "drive_torque_nm",
+    "t_s",
+    "wheel_omega_radps",
+    "roller_omega_radps",
+    "wheel_angle_rad",
+    "roller_angle_rad",
+    "wheel_speed_mps",
+    "roller_speed_mps",
+    "creepage",
+    "slide_velocity_mps",
+    "mu",
+    "mu0",
+    "creep_force_n",
+    "normal_force_n",
+    "adhesion_limit_n",
+    "caliper_pressure_bar",
+    "pad_normal_force_n",
+    "brake_force_n",
+    "brake_torque_nm",
+    "valve_setpoint_bar",
+    "drive_torque_nm",
 )
 
 
@@ -48,7 +64,9 @@ def synthetic_truth(i: int, rng: random.Random) -> dict[str, float | bool]:
     return rec
 
 
-def synthetic_cycle(i: int, rng: random.Random) -> tuple[dict[str, float | str | bool], dict[str, float], list[can.Message]]:
+def synthetic_cycle(
+    i: int, rng: random.Random
+) -> tuple[dict[str, float | str | bool], dict[str, float], list[can.Message]]:
     t = i * 1e-3
     v = max(0.0, 12.42 - 2.0 * t) + rng.gauss(0, 0.002)
     state: dict[str, float | str | bool] = {

@@ -27,8 +27,8 @@ from typing import Any
 import can
 from can.interfaces.virtual import VirtualBus
 
+from rigctl.base.clock import LockstepClock
 from rigctl.can.dbc import load_dbc
-from rigctl.clock import LockstepClock
 from rigctl.config import load_rig_config
 from rigctl.model.friction import make_law
 from rigctl.model.plant import PlantInputs
@@ -48,7 +48,9 @@ class Sender:
         db = load_dbc()
         self.bus = bus
         self.frames: dict[str, list[list[bytes]]] = {}
-        self.ids = {n: db.get_message_by_name(n).frame_id for n in ("RIGCTL_HEARTBEAT", "VALVE_CMD", "DRIVE_CMD")}
+        self.ids = {
+            n: db.get_message_by_name(n).frame_id for n in ("RIGCTL_HEARTBEAT", "VALVE_CMD", "DRIVE_CMD")
+        }
         hb = db.get_message_by_name("RIGCTL_HEARTBEAT")
         self.hb = [hb.encode({"State": 4, "EstopRequest": 0, "Errors": 0, "Counter": c}) for c in range(16)]
         self._valve = db.get_message_by_name("VALVE_CMD")
@@ -71,19 +73,43 @@ class Sender:
         c = k % 16
         send = self.bus.send
         if k % 10 == 0:
-            send(can.Message(timestamp=t_s, arbitration_id=self.ids["RIGCTL_HEARTBEAT"], data=self.hb[(k // 10) % 16],
-                             is_extended_id=False, check=False))
+            send(
+                can.Message(
+                    timestamp=t_s,
+                    arbitration_id=self.ids["RIGCTL_HEARTBEAT"],
+                    data=self.hb[(k // 10) % 16],
+                    is_extended_id=False,
+                    check=False,
+                )
+            )
             en = drive_mps is not None
-            data = self._enc("DRIVE_CMD", drive_mps or 0.0,
-                             {"SpeedSetpoint": drive_mps or 0.0, "Enable": int(en), "TorqueOff": int(not en)},
-                             (k // 10) % 16)
-            send(can.Message(timestamp=t_s, arbitration_id=self.ids["DRIVE_CMD"], data=data,
-                             is_extended_id=False, check=False))
+            data = self._enc(
+                "DRIVE_CMD",
+                drive_mps or 0.0,
+                {"SpeedSetpoint": drive_mps or 0.0, "Enable": int(en), "TorqueOff": int(not en)},
+                (k // 10) % 16,
+            )
+            send(
+                can.Message(
+                    timestamp=t_s,
+                    arbitration_id=self.ids["DRIVE_CMD"],
+                    data=data,
+                    is_extended_id=False,
+                    check=False,
+                )
+            )
         p = round(pressure_bar, 3)
         vent = p < 1.0
         data = self._enc("VALVE_CMD", p, {"PressureSetpoint": 0.0 if vent else p, "Vent": int(vent)}, c)
-        send(can.Message(timestamp=t_s, arbitration_id=self.ids["VALVE_CMD"], data=data, is_extended_id=False,
-                         check=False))
+        send(
+            can.Message(
+                timestamp=t_s,
+                arbitration_id=self.ids["VALVE_CMD"],
+                data=data,
+                is_extended_id=False,
+                check=False,
+            )
+        )
 
 
 def manoeuvre(bus_cls: type[VirtualBus], v0_mps: float, mass_kg: float, p_bar: float) -> dict[str, Any]:
@@ -166,9 +192,9 @@ def stack_plant_frames(manoeuvre_name: str) -> dict[str, float]:
     """CPU (``time.thread_time_ns``) of each ``SimPlant._frame`` inside a real ``rigctl run`` in lockstep
     (control loop, drivers, CAN, no log): the plant's share of the whole stack, with the caches the control
     cycle leaves behind — about 1.3–1.5× the plant's cost run alone."""
+    from rigctl.base.paths import configs_dir
     from rigctl.control.manoeuvre import load_manoeuvre
     from rigctl.control.runner import RunOptions, run_manoeuvre
-    from rigctl.paths import configs_dir
 
     samples: list[int] = []
     orig = SimPlant._frame

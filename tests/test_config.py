@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from rigctl.config import RigConfig, load_rig_config, validate_data
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
+from rigctl.base.yamlio import validate_data
+from rigctl.config import RigConfig, load_rig_config
 
 
 def test_shipped_rig_config_loads() -> None:

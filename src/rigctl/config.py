@@ -1,27 +1,83 @@
 """Validated configuration: YAML files in, typed pydantic models out, errors that name the field and the rule.
 
-Each section's model lives beside the code that uses it (``model.params``, ``can.config``,
-``control.config``, ``sim.config``); this module only composes them and turns pydantic's errors into one
-readable :class:`~rigctl.errors.ConfigError`.
+Each lower part's section lives beside the code that uses it (``model.params``, ``can.config``,
+``sim.config``); the loop's and the safety's sections live here, because ``control`` (above this module)
+reads the assembled config and a section inside ``control`` would make a package cycle.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Literal
 
-import yaml
-from pydantic import BaseModel, Field, ValidationError
+from pydantic import Field
 
+from rigctl.base.paths import default_rig_config
+from rigctl.base.yamlio import StrictModel, load_yaml
 from rigctl.can.config import BusConfig
-from rigctl.configbase import StrictModel
-from rigctl.control.config import LoopConfig, SafetyConfig
-from rigctl.errors import ConfigError
 from rigctl.model.params import PlantParams
-from rigctl.paths import default_rig_config
 from rigctl.sim.config import SimConfig
 
-M = TypeVar("M", bound=BaseModel)
+
+class RealtimeSettings(StrictModel):
+    """Optional OS real-time settings, off by default (need privileges; see docs/safety.md)."""
+
+    sched_fifo_priority: int | None = Field(None, ge=1, le=99, description="SCHED_FIFO priority, None = off")
+    mlockall: bool = False
+    cpu_affinity: list[int] | None = Field(None, description="CPUs the control thread may run on")
+
+
+class LoopConfig(StrictModel):
+    rate_hz: float = Field(1000.0, ge=10.0, le=10_000.0, description="control rate")
+    overrun_trip_s: float = Field(
+        0.1,
+        gt=0.0,
+        le=1.0,
+        description="loop watchdog: a cycle this late trips the safe state (0.005 on an RT PC)",
+    )
+    realtime: RealtimeSettings = Field(default_factory=RealtimeSettings)
+    gil_switch_interval_s: float = Field(
+        0.0005,
+        gt=0.0,
+        le=0.01,
+        description="sys.setswitchinterval for realtime runs (other threads yield sooner)",
+    )
+
+
+class SafetyConfig(StrictModel):
+    """What a fault does, and the limits no controller can change."""
+
+    fail_safe_brake: Literal["apply", "vent", "hold"] = Field(
+        "apply",
+        description="brake on a fault: apply fail_safe_pressure_bar, vent, or hold the last pressure command",
+    )
+    fail_safe_pressure_bar: float = Field(3.0, ge=1.0, le=8.0)
+    stale_factor: float = Field(
+        2.5, ge=1.5, le=20.0, description="an input is stale after this many of its DBC cycle times"
+    )
+    stale_floor_realtime_s: float = Field(
+        0.1,
+        ge=0.0,
+        le=5.0,
+        description="on wall-clock runs no input is stale sooner than this: a loaded non-RT OS deschedules a "
+        "thread (the simulated plant's too) for tens of ms; set 0 on a PREEMPT_RT rig PC",
+    )
+    max_speed_kmh: float = Field(400.0, gt=0, le=400.0, description="rig design limit, full scale")
+    max_axle_load_t: float = Field(25.0, gt=0, le=25.0, description="rig design limit, full scale")
+    overspeed_margin: float = Field(0.10, ge=0.0, le=0.5, description="trip above (1+margin)·V0")
+    preflight_timeout_s: float = Field(3.0, gt=0, le=60)
+    preflight_max_speed_mps: float = Field(0.05, gt=0, description="rig must stand still at pre-flight")
+    preflight_max_pressure_bar: float = Field(0.3, gt=0, description="valve must be vented at pre-flight")
+    tare_s: float = Field(0.2, gt=0, le=5, description="force beam tare averaging time at zero pressure")
+    stuck_force_frames: int = Field(
+        40,
+        ge=0,
+        le=10_000,
+        description="identical force-beam ADC values for this many frames = frozen; 0 = off",
+    )
+    stop_hold_s: float = Field(
+        0.05, ge=0, le=5, description="roller below stop speed this long counts as stopped"
+    )
 
 
 class RigConfig(StrictModel):
@@ -32,51 +88,6 @@ class RigConfig(StrictModel):
     loop: LoopConfig = Field(default_factory=LoopConfig)
     safety: SafetyConfig = Field(default_factory=SafetyConfig)
     sim: SimConfig = Field(default_factory=SimConfig)
-
-
-def format_validation_error(err: ValidationError, source: str) -> str:
-    """One line per problem: ``source: a.b.c: rule (got value)``."""
-    lines = []
-    for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "<root>"
-        msg = e["msg"]
-        if e["type"] == "extra_forbidden":
-            msg = "unknown field (check the spelling; see the documented schema)"
-        got = e.get("input")
-        got_txt = "" if e["type"] in ("missing", "extra_forbidden") or isinstance(got, dict) else f" (got {got!r})"
-        lines.append(f"{source}: {loc}: {msg}{got_txt}")
-    return "\n".join(lines)
-
-
-def validate_data(model: type[M], data: Any, source: str = "<data>") -> M:
-    """Validate already-parsed data against ``model``, raising ConfigError with named fields."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: <root>: expected a mapping of fields, got {type(data).__name__}")
-    try:
-        return model.model_validate(data)
-    except ValidationError as err:
-        raise ConfigError(format_validation_error(err, source)) from None
-
-
-def read_yaml(path: str | Path) -> Any:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: file not found") from None
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read: {exc}") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML: {exc}") from None
-
-
-def load_yaml(model: type[M], path: str | Path) -> M:
-    """Read a YAML file and validate it; every error names the file, the field and the rule."""
-    return validate_data(model, read_yaml(path), str(path))
 
 
 def load_rig_config(path: str | Path | None = None) -> RigConfig:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rigctl.analysis.identify import PAPER_LAWS, identify_runs, identify_samples
-from rigctl.errors import RigctlError
+from rigctl.base.errors import RigctlError
 from rigctl.model.friction import DEFAULT_VELOCITY_SCALE_MPS, make_law
 from rigctl.runlog.reader import read_run
 from rigctl.runlog.synthetic import SyntheticRun, write_log
@@ -53,11 +53,15 @@ def test_identifies_the_law_from_a_run_log(tmp_path: Path, law: str) -> None:
         result = identify_runs([run], source=source)
         assert result.best == law
         assert result.fits[0].mu0 == pytest.approx(0.3, rel=1e-3)
-        assert result.fits[0].velocity_scale_mps == pytest.approx(make_law(law, 0.3).velocity_scale_mps, rel=1e-3)
+        assert result.fits[0].velocity_scale_mps == pytest.approx(
+            make_law(law, 0.3).velocity_scale_mps, rel=1e-3
+        )
         assert result.v_max_mps > 11.0 and result.v_min_mps < 0.3
 
 
-def test_identify_cli_json(tmp_path: Path, cli: Callable[[list[str]], int], capsys: pytest.CaptureFixture[str]) -> None:
+def test_identify_cli_json(
+    tmp_path: Path, cli: Callable[[list[str]], int], capsys: pytest.CaptureFixture[str]
+) -> None:
     sliding_log(tmp_path / "run.mcap", "galton")
     assert cli(["identify", str(tmp_path / "run.mcap"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

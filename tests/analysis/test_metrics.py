@@ -17,7 +17,9 @@ from rigctl.runlog.synthetic import SyntheticRun
 def columns(spec: SyntheticRun) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     cycles = list(spec.cycles())
     times = [round(float(s["t_s"]) * 1e9) for s, _ in cycles]
-    return records_to_columns(times, [s for s, _ in cycles]), records_to_columns(times, [t for _, t in cycles])
+    return records_to_columns(times, [s for s, _ in cycles]), records_to_columns(
+        times, [t for _, t in cycles]
+    )
 
 
 def test_constant_deceleration_stop_time_distance_and_decel() -> None:

@@ -42,7 +42,9 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> list[tuple[Path, Synthetic
     return out
 
 
-def test_report_json_equals_the_run_summary_exactly(logs: list, cli: Cli, capsys: pytest.CaptureFixture[str]) -> None:
+def test_report_json_equals_the_run_summary_exactly(
+    logs: list, cli: Cli, capsys: pytest.CaptureFixture[str]
+) -> None:
     for path, _, summary in logs:
         assert cli(["report", str(path), "--json"]) == 0
         captured = capsys.readouterr()
@@ -53,7 +55,9 @@ def test_report_json_equals_the_run_summary_exactly(logs: list, cli: Cli, capsys
         assert report["adhesion_utilisation"] is not None
 
 
-def test_report_table_plots_and_csv(logs: list, cli: Cli, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_report_table_plots_and_csv(
+    logs: list, cli: Cli, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     path, spec, _ = logs[1]
     csv_path = tmp_path / "state.csv"
     assert cli(["report", str(path), "--plots", str(tmp_path / "plots"), "--csv", str(csv_path)]) == 0
@@ -66,11 +70,15 @@ def test_report_table_plots_and_csv(logs: list, cli: Cli, tmp_path: Path, capsys
         rows = list(csv.DictReader(f))
     cycles = list(spec.cycles())
     assert len(rows) == len(cycles)
-    np.testing.assert_array_equal([float(r["roller_speed_mps"]) for r in rows], [s["roller_speed_mps"] for s, _ in cycles])
+    np.testing.assert_array_equal(
+        [float(r["roller_speed_mps"]) for r in rows], [s["roller_speed_mps"] for s, _ in cycles]
+    )
     assert rows[0]["phase"] == "coast"
 
 
-def test_compare_side_by_side(logs: list, cli: Cli, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_compare_side_by_side(
+    logs: list, cli: Cli, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     paths = [str(p) for p, _, _ in logs]
     assert cli(["compare", *paths, "--json", "--plots", str(tmp_path)]) == 0
     result = json.loads(capsys.readouterr().out)

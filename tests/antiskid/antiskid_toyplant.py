@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
-from rigctl.control.state import RigState
+from rigctl.base.state import RigState
 
 CTX = ControllerContext(
     wheel_radius_m=0.092,

@@ -7,10 +7,13 @@ import json
 
 import pytest
 
-import rigctl.antiskid.bench as bench
+import rigctl.campaign.bench as bench
 from rigctl.cli.main import main
 
-CELLS = [bench.BenchCell("mu0.4 50km/h 16t", 50.0, 16.0, 0.4), bench.BenchCell("mu0.14 50km/h 12t", 50.0, 12.0, 0.14)]
+CELLS = [
+    bench.BenchCell("mu0.4 50km/h 16t", 50.0, 16.0, 0.4),
+    bench.BenchCell("mu0.14 50km/h 12t", 50.0, 12.0, 0.14),
+]
 
 
 @pytest.fixture
@@ -50,9 +53,20 @@ def test_bench_unknown_controller_is_invalid_input(capsys: pytest.CaptureFixture
 
 def test_a_run_that_does_not_stop_fails_and_is_null_in_json() -> None:
     r = bench.CellResult(
-        cell="c", controller="none", v0_kmh=200.0, axle_load_t=12.0, mu0=0.2, t_stop_s=float("nan"),
-        s_stop_m=float("nan"), ideal_s_m=183.0, ratio=float("inf"), wheel_lock_s=60.0, max_creepage=1.0,
-        valve_travel_bar=8.0, pressure_travel_bar=8.0, stopped=False,
+        cell="c",
+        controller="none",
+        v0_kmh=200.0,
+        axle_load_t=12.0,
+        mu0=0.2,
+        t_stop_s=float("nan"),
+        s_stop_m=float("nan"),
+        ideal_s_m=183.0,
+        ratio=float("inf"),
+        wheel_lock_s=60.0,
+        max_creepage=1.0,
+        valve_travel_bar=8.0,
+        pressure_travel_bar=8.0,
+        stopped=False,
     )
     assert not r.passed
     data = bench.results_json([r], "model")

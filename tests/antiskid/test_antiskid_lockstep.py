@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from rigctl.antiskid.bench import BenchCell, patch_cell, run_cell
+from rigctl.campaign.bench import BenchCell, patch_cell, run_cell
 
 DRY_50 = BenchCell("mu0.4 50km/h 12t", 50.0, 12.0, 0.4)
 WET_100 = BenchCell("mu0.2 100km/h 16t", 100.0, 16.0, 0.2)

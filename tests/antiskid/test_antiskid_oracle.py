@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-import rigctl.antiskid.oracle as oracle
-from rigctl.antiskid.bench import BenchCell
+import rigctl.campaign.oracle as oracle
+from rigctl.campaign.bench import BenchCell
 from rigctl.config import load_rig_config
 from rigctl.model.adhesion import AdhesionTable
 from rigctl.model.contact import creep_peak
@@ -30,7 +30,9 @@ def test_oracle_equals_the_offline_model_where_the_brake_limits() -> None:
     """Dry rail, 16 t: 8 bar never makes the wheel slide, so the ideal stop is simply braking at 8 bar."""
     cell = BenchCell("dry", 50.0, 16.0, 0.4)
     ideal = oracle.ideal_stop(cell.case())
-    ref = simulate_brake(PARAMS, axle_load_t_to_rig_kg(16.0), make_law("fingberg", 0.4), kmh_to_rig_mps(50.0), pressure_bar=8.0)
+    ref = simulate_brake(
+        PARAMS, axle_load_t_to_rig_kg(16.0), make_law("fingberg", 0.4), kmh_to_rig_mps(50.0), pressure_bar=8.0
+    )
     assert not ref.slid
     assert ideal.s_stop_m == pytest.approx(ref.s_stop_from_ramp_m, rel=2e-3)
 
@@ -43,7 +45,9 @@ class _NoLagValve:
         return demand_bar
 
 
-@pytest.mark.parametrize(("mu0", "kmh", "load_t"), [(0.4, 50.0, 12.0), (0.14, 200.0, 22.5), (0.07, 100.0, 16.0)])
+@pytest.mark.parametrize(
+    ("mu0", "kmh", "load_t"), [(0.4, 50.0, 12.0), (0.14, 200.0, 22.5), (0.07, 100.0, 16.0)]
+)
 def test_oracle_beats_the_constant_optimum_torque_and_that_torque_is_the_limit(
     mu0: float, kmh: float, load_t: float, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -12,16 +12,27 @@ from antiskid_toyplant import CTX, ToyPlant, run_closed_loop
 from rigctl.antiskid import ControllerContext, controller_names, get_controller
 from rigctl.antiskid.common import LowPass, RecentPeak, ReferenceSpeed, ValveShaper, observed_adhesion_force_n
 from rigctl.antiskid.wsp import WheelSlideProtection, WspMode
-from rigctl.control.state import RigState
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
+from rigctl.base.state import RigState
 
 
 def _state(t_s: float, v_ref: float, v_wheel: float, **kw: float) -> RigState:
     base = dict(
-        t_s=t_s, dt_s=1e-3, wheel_speed_mps=v_wheel, roller_speed_mps=v_ref, wheel_accel_mps2=0.0,
-        roller_accel_mps2=0.0, creepage=(v_ref - v_wheel) / v_ref, slide_velocity_mps=v_ref - v_wheel,
-        brake_force_n=300.0, brake_torque_nm=21.75, pressure_bar=4.0, pressure_cmd_bar=4.0,
-        adhesion_force_n=230.0, distance_m=0.0, valid=True,
+        t_s=t_s,
+        dt_s=1e-3,
+        wheel_speed_mps=v_wheel,
+        roller_speed_mps=v_ref,
+        wheel_accel_mps2=0.0,
+        roller_accel_mps2=0.0,
+        creepage=(v_ref - v_wheel) / v_ref,
+        slide_velocity_mps=v_ref - v_wheel,
+        brake_force_n=300.0,
+        brake_torque_nm=21.75,
+        pressure_bar=4.0,
+        pressure_cmd_bar=4.0,
+        adhesion_force_n=230.0,
+        distance_m=0.0,
+        valid=True,
     )
     base.update(kw)
     return RigState(**base)  # type: ignore[arg-type]
@@ -112,7 +123,9 @@ def test_wheel_reference_speed_does_not_follow_a_sliding_wheel() -> None:
     assert v_w < out and abs(out - v) < 0.06
 
 
-def _slip_ramp(ctrl: WheelSlideProtection, slips: list[float], v_ref: float = 10.0) -> list[tuple[int, float]]:
+def _slip_ramp(
+    ctrl: WheelSlideProtection, slips: list[float], v_ref: float = 10.0
+) -> list[tuple[int, float]]:
     ctrl.reset(CTX)
     modes = []
     for k, slip in enumerate(slips):
@@ -155,8 +168,8 @@ def test_wsp_release_time_limit_reapplies_even_if_slip_persists() -> None:
     ctrl = WheelSlideProtection()
     modes = _slip_ramp(ctrl, [0.2] * 3000)
     limit = round(ctrl.params.max_release_s / 1e-3)
-    assert all(m != WspMode.APPLY for m, _ in modes[5:limit - 5])
-    assert any(m == WspMode.APPLY and c > 0 for m, c in modes[limit:limit + 10])
+    assert all(m != WspMode.APPLY for m, _ in modes[5 : limit - 5])
+    assert any(m == WspMode.APPLY and c > 0 for m, c in modes[limit : limit + 10])
 
 
 def test_adhesion_trips_on_a_slide_and_learns_the_peak() -> None:
@@ -211,7 +224,9 @@ def _patch_exit_climb_s(ctx: ControllerContext) -> float:
     back at 80 % of the new peak."""
     plant = ToyPlant(mu0=0.4)
     peak = plant.peak_force_n()
-    tr = run_closed_loop(get_controller("adhesion"), plant, 5.0, 8.0, ctx=ctx, mu0_at=lambda t: 0.07 if t < 2.0 else 0.4)
+    tr = run_closed_loop(
+        get_controller("adhesion"), plant, 5.0, 8.0, ctx=ctx, mu0_at=lambda t: 0.07 if t < 2.0 else 0.4
+    )
     f = np.array(tr.force_n)
     assert min(tr.wheel_mps) > 0.5 * plant.speed_mps
     above = np.nonzero(f[2000:] > 0.8 * peak)[0]

@@ -62,8 +62,9 @@ def _same(a: dict[str, object], b: dict[str, object]) -> None:
     for k in a:
         x, y = a[k], b[k]
         assert type(x) is type(y), (k, x, y)
-        assert x == y or (isinstance(x, float) and math.isnan(x) and isinstance(y, float) and math.isnan(y)), (
-            k, x, y)
+        assert x == y or (
+            isinstance(x, float) and math.isnan(x) and isinstance(y, float) and math.isnan(y)
+        ), (k, x, y)
 
 
 @pytest.mark.parametrize("message", MESSAGES, ids=IDS)
@@ -84,7 +85,8 @@ def test_decode_equals_cantools(message: Message, data: st.DataObject) -> None:
         seq = dec.decode_values(buf)
         _same({n: v for n, v in zip(dec.names, seq, strict=True) if v is not None}, expected)
         assert [n for n, v in zip(dec.names, seq, strict=True) if v is None] == [
-            s.name for s in message.signals if s.name not in expected]
+            s.name for s in message.signals if s.name not in expected
+        ]
 
 
 @pytest.mark.parametrize("message", MESSAGES, ids=IDS)
@@ -145,8 +147,14 @@ def test_tx_frame_is_the_keyword_built_message(name: str) -> None:
     tx.counter = 7
     msg = tx.build(1.25)
     data = tx.message.encode(tx.values, scaling=True, strict=False)
-    ref = can.Message(arbitration_id=tx.frame_id, is_extended_id=False, data=data, dlc=len(data), timestamp=1.25,
-                      is_rx=False)
+    ref = can.Message(
+        arbitration_id=tx.frame_id,
+        is_extended_id=False,
+        data=data,
+        dlc=len(data),
+        timestamp=1.25,
+        is_rx=False,
+    )
     for attr in can.Message.__slots__:
         if not attr.startswith("_") and attr != "__weakref__":
             assert getattr(msg, attr) == getattr(ref, attr), attr
@@ -155,9 +163,15 @@ def test_tx_frame_is_the_keyword_built_message(name: str) -> None:
 
 @pytest.mark.parametrize(
     ("name", "bad"),
-    [("VALVE_CMD", {"PressureSetpoint": 70.0}), ("VALVE_CMD", {"PressureSetpoint": -0.5}),
-     ("DRIVE_CMD", {"Counter": 16}), ("DRIVE_CMD", {"Enable": "on"}), ("LITTLE", {"Wide": 1 << 20}),
-     ("LITTLE", {"SNeg": float("nan")}), ("LITTLE", {"Named": "Three"})],
+    [
+        ("VALVE_CMD", {"PressureSetpoint": 70.0}),
+        ("VALVE_CMD", {"PressureSetpoint": -0.5}),
+        ("DRIVE_CMD", {"Counter": 16}),
+        ("DRIVE_CMD", {"Enable": "on"}),
+        ("LITTLE", {"Wide": 1 << 20}),
+        ("LITTLE", {"SNeg": float("nan")}),
+        ("LITTLE", {"Named": "Three"}),
+    ],
 )
 def test_encode_out_of_range_is_cantools(name: str, bad: dict[str, object]) -> None:
     """What bitstruct refuses (a raw value that does not fit, NaN, a str) takes cantools' path: the same

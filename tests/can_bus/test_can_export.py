@@ -8,10 +8,10 @@ from pathlib import Path
 
 import can
 
+from rigctl.base.paths import dbc_path
 from rigctl.can.dbc import load_dbc
 from rigctl.can.export import CandumpExporter, decode_candump, export_candump
 from rigctl.can.faults import CAN_ERR_BUSOFF, make_error_frame
-from rigctl.paths import dbc_path
 
 
 def _frames() -> list[can.Message]:
@@ -20,8 +20,15 @@ def _frames() -> list[can.Message]:
     out = []
     for k in range(5):
         sig = {s.name: 0 for s in m.signals} | {"Pressure": 1.5 + k, "SupplyOk": 1, "Counter": k}
-        out.append(can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False,
-                               timestamp=100.0 + k * 0.002, channel="virtual-x"))
+        out.append(
+            can.Message(
+                arbitration_id=m.frame_id,
+                data=m.encode(sig),
+                is_extended_id=False,
+                timestamp=100.0 + k * 0.002,
+                channel="virtual-x",
+            )
+        )
     return out
 
 
@@ -43,7 +50,12 @@ def test_export_reads_back_with_cantools_cli(tmp_path: Path) -> None:
         for f in _frames():
             out(f, "tx")
     assert all(line.endswith(" T") for line in p.read_text().splitlines())
-    res = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line", str(dbc_path())],
-                         input=p.read_text(), capture_output=True, text=True, check=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "cantools", "decode", "--single-line", str(dbc_path())],
+        input=p.read_text(),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     lines = [ln for ln in res.stdout.splitlines() if "VALVE_STATUS" in ln]
     assert len(lines) == 5 and "Pressure: 5.5 bar" in lines[-1]

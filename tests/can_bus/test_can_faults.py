@@ -8,7 +8,9 @@ import itertools
 import can
 import pytest
 
+from rigctl.base.errors import BusError
 from rigctl.can.bus import consumed_frame_ids, filters_for, open_bus
+from rigctl.can.calibration import Calibration
 from rigctl.can.config import BusConfig
 from rigctl.can.dbc import load_dbc
 from rigctl.can.faults import (
@@ -25,9 +27,7 @@ from rigctl.can.faults import (
     decode_error_frame,
     make_error_frame,
 )
-from rigctl.drivers.calibration import Calibration
 from rigctl.drivers.hardware import RigCommand, RigHardware
-from rigctl.errors import BusError
 
 _ids = itertools.count()
 
@@ -37,8 +37,9 @@ def _virtual() -> BusConfig:
 
 
 def test_decode_error_frame_classes() -> None:
-    info = decode_error_frame(make_error_frame(CAN_ERR_CRTL | CAN_ERR_CNT, bytes([0, CAN_ERR_CRTL_RX_PASSIVE, 0, 0,
-                                                                               0, 0, 130, 7])))
+    info = decode_error_frame(
+        make_error_frame(CAN_ERR_CRTL | CAN_ERR_CNT, bytes([0, CAN_ERR_CRTL_RX_PASSIVE, 0, 0, 0, 0, 130, 7]))
+    )
     assert info.error_passive and not info.bus_off and info.tx_error_count == 130 and info.rx_error_count == 7
     assert "error-passive" in info.describe()
     assert decode_error_frame(make_error_frame(CAN_ERR_BUSOFF)).bus_off
@@ -150,8 +151,13 @@ def test_snapshot_copies_every_field() -> None:
     for f in dataclasses.fields(BusHealth):
         h = BusHealth()
         old = getattr(h, f.name)
-        new: object = ["x"] if f.name == "last_errors" else "x" if f.name == "last_error" else (
-            not old if isinstance(old, bool) else 1234)
+        new: object = (
+            ["x"]
+            if f.name == "last_errors"
+            else "x"
+            if f.name == "last_error"
+            else (not old if isinstance(old, bool) else 1234)
+        )
         setattr(h, f.name, new)
         s = h.snapshot()
         assert s == h and s is not h and getattr(s, f.name) == new, f.name

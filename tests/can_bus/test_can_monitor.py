@@ -57,8 +57,20 @@ def test_monitor_cli_json_and_candump(tmp_path: Path, capsys: pytest.CaptureFixt
     th.start()
     dump = tmp_path / "mon.log"
     try:
-        rc = main(["monitor", "--interface", "virtual", "--channel", channel, "--duration", "0.3", "--json",
-                   "--candump", str(dump)])
+        rc = main(
+            [
+                "monitor",
+                "--interface",
+                "virtual",
+                "--channel",
+                channel,
+                "--duration",
+                "0.3",
+                "--json",
+                "--candump",
+                str(dump),
+            ]
+        )
     finally:
         stop.set()
         th.join(2.0)

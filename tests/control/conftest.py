@@ -8,16 +8,18 @@ from typing import Any
 import can
 import pytest
 
+from rigctl.base.paths import sim_dir
 from rigctl.can.dbc import load_dbc
 from rigctl.config import load_rig_config
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.runner import RunOptions, RunResult, run_manoeuvre
-from rigctl.paths import sim_dir
 from rigctl.sim.scenario import load_scenario
 
 
 @pytest.fixture
-def run_lockstep_frames(monkeypatch: pytest.MonkeyPatch) -> Callable[..., tuple[RunResult, list[dict[str, Any]]]]:
+def run_lockstep_frames(
+    monkeypatch: pytest.MonkeyPatch,
+) -> Callable[..., tuple[RunResult, list[dict[str, Any]]]]:
     """Run a short manoeuvre and return the decoded RIGCTL_HEARTBEAT frames rigctl sent."""
 
     def _run(scenario: str) -> tuple[RunResult, list[dict[str, Any]]]:
@@ -34,8 +36,9 @@ def run_lockstep_frames(monkeypatch: pytest.MonkeyPatch) -> Callable[..., tuple[
             return orig(self, msg)
 
         monkeypatch.setattr(hardware.RigHardware, "_send", spy)
-        m = Manoeuvre.model_validate({"name": "t", "v0_kmh": 50, "axle_load_t": 12,
-                                      "spinup": {"settle_s": 0.2, "coast_s": 0.05}})
+        m = Manoeuvre.model_validate(
+            {"name": "t", "v0_kmh": 50, "axle_load_t": 12, "spinup": {"settle_s": 0.2, "coast_s": 0.05}}
+        )
         path = sim_dir() / "scenarios" / f"{scenario}.yaml"
         res = run_manoeuvre(m, load_rig_config(), RunOptions(clock="lockstep", scenario=load_scenario(path)))
         return res, sent

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 import yaml
 
+from rigctl.can.calibration import load_calibration
 from rigctl.cli.main import main
 from rigctl.config import load_rig_config
-from rigctl.drivers.calibration import load_calibration
 
 
 def _json_out(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, dict]:
@@ -31,18 +31,50 @@ def test_check_reports_every_node_at_its_rate(capsys: pytest.CaptureFixture[str]
 
 def test_check_fails_when_a_node_is_silent(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     scen = tmp_path / "silent.yaml"
-    scen.write_text(yaml.safe_dump({"friction_law": "fingberg", "mu0": 0.4, "faults": [
-        {"at_s": 0.0, "kind": "sensor_dropout", "target": "force_beam", "duration_s": 10.0, "time_base": "run"}]}))
-    code, rep = _json_out(capsys, ["check", "--backend", "sim", "--clock", "lockstep", "--scenario", str(scen),
-                                   "--json"])
+    scen.write_text(
+        yaml.safe_dump(
+            {
+                "friction_law": "fingberg",
+                "mu0": 0.4,
+                "faults": [
+                    {
+                        "at_s": 0.0,
+                        "kind": "sensor_dropout",
+                        "target": "force_beam",
+                        "duration_s": 10.0,
+                        "time_base": "run",
+                    }
+                ],
+            }
+        )
+    )
+    code, rep = _json_out(
+        capsys, ["check", "--backend", "sim", "--clock", "lockstep", "--scenario", str(scen), "--json"]
+    )
     assert code == 1 and not rep["ok"]
     assert any("FORCE_BEAM" in p for p in rep["problems"])
 
 
-def test_calibrate_valve_records_the_characteristic(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_calibrate_valve_records_the_characteristic(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
     out = tmp_path / "cal.yaml"
-    code, res = _json_out(capsys, ["calibrate", "valve", "--backend", "sim", "--clock", "lockstep", "--out", str(out),
-                                   "--steps", "1,3,5,8", "--json"])
+    code, res = _json_out(
+        capsys,
+        [
+            "calibrate",
+            "valve",
+            "--backend",
+            "sim",
+            "--clock",
+            "lockstep",
+            "--out",
+            str(out),
+            "--steps",
+            "1,3,5,8",
+            "--json",
+        ],
+    )
     assert code == 0 and res["file"] == str(out)
     pts = load_calibration(out).valve.characteristic
     assert [p.setpoint_bar for p in pts] == [1.0, 3.0, 5.0, 8.0]
@@ -53,8 +85,22 @@ def test_calibrate_valve_records_the_characteristic(capsys: pytest.CaptureFixtur
 def test_calibrate_force_zero_and_span(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     rig = load_rig_config()
     out = tmp_path / "cal.yaml"
-    code, res = _json_out(capsys, ["calibrate", "force", "--backend", "sim", "--clock", "lockstep", "--load-n", "500",
-                                   "--out", str(out), "--json"])
+    code, res = _json_out(
+        capsys,
+        [
+            "calibrate",
+            "force",
+            "--backend",
+            "sim",
+            "--clock",
+            "lockstep",
+            "--load-n",
+            "500",
+            "--out",
+            str(out),
+            "--json",
+        ],
+    )
     assert code == 0 and res["file"] == str(out)
     fb = load_calibration(out).force_beam
     # the simulated amplifier: offset_n of the sim config at the nominal 1 mN/count span

@@ -13,8 +13,19 @@ from rigctl.control.interlocks import Demand, InterlockCounters, apply_interlock
 
 @pytest.mark.parametrize(
     ("req", "out"),
-    [(0.0, 0.0), (0.5, 0.0), (0.999, 0.0), (1.0, 1.0), (4.2, 4.2), (8.0, 8.0), (8.01, 8.0), (50.0, 8.0),
-     (-3.0, 0.0), (math.nan, 0.0), (math.inf, 0.0)],
+    [
+        (0.0, 0.0),
+        (0.5, 0.0),
+        (0.999, 0.0),
+        (1.0, 1.0),
+        (4.2, 4.2),
+        (8.0, 8.0),
+        (8.01, 8.0),
+        (50.0, 8.0),
+        (-3.0, 0.0),
+        (math.nan, 0.0),
+        (math.inf, 0.0),
+    ],
 )
 def test_pressure_is_vent_or_regulated_range(req: float, out: float) -> None:
     assert limit_pressure_bar(req) == out
@@ -27,7 +38,9 @@ def test_pressure_never_in_forbidden_set(p: float) -> None:
 
 
 def _demand(p: float, drive: bool) -> Demand:
-    return Demand(pressure_bar=p, drive_enable=drive, drive_speed_setpoint_mps=10.0, drive_torque_off=not drive)
+    return Demand(
+        pressure_bar=p, drive_enable=drive, drive_speed_setpoint_mps=10.0, drive_torque_off=not drive
+    )
 
 
 def test_no_brake_while_drive_drives() -> None:

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from rigctl.base.errors import ConfigError
+from rigctl.base.paths import configs_dir
 from rigctl.control.manoeuvre import load_manoeuvre
-from rigctl.errors import ConfigError
-from rigctl.paths import configs_dir
 
 SHIPPED = sorted((configs_dir() / "manoeuvres").glob("*.yaml"))
 

@@ -41,4 +41,3 @@ def backend(request: pytest.FixtureRequest) -> Iterator[Backend]:
         for hw in b.opened:
             hw.close()
         plant.shutdown()
-

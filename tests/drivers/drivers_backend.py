@@ -11,9 +11,9 @@ from typing import Any
 import can
 
 from rigctl.can.bus import open_bus
+from rigctl.can.calibration import Calibration
 from rigctl.can.config import BusConfig
 from rigctl.can.dbc import load_dbc
-from rigctl.drivers.calibration import Calibration
 from rigctl.drivers.hardware import RigHardware
 
 _channel_ids = itertools.count()
@@ -39,7 +39,9 @@ class Backend:
         self.opened.append(hw)
         return hw
 
-    def frame(self, name: str, t_s: float = 0.0, *, counter: int | None = None, **values: float) -> can.Message:
+    def frame(
+        self, name: str, t_s: float = 0.0, *, counter: int | None = None, **values: float
+    ) -> can.Message:
         """Encode ``name`` with every signal 0 unless given; the counter auto-increments per message."""
         m = self.db.get_message_by_name(name)
         sig = {s.name: 0 for s in m.signals}
@@ -71,7 +73,6 @@ class Backend:
         while (m := self.plant.recv(0.0)) is not None:
             out.append(m)
         return out
-
 
 
 def wheel_count(angle_rad: float, cpr: int = 65536) -> int:

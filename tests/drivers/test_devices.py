@@ -11,8 +11,8 @@ from drivers_backend import Backend
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rigctl.can.dbc import load_dbc
-from rigctl.drivers.calibration import (
+from rigctl.base.errors import ConfigError
+from rigctl.can.calibration import (
     Calibration,
     ForceBeamCalibration,
     ValveCalibration,
@@ -20,16 +20,27 @@ from rigctl.drivers.calibration import (
     load_calibration,
     save_calibration,
 )
+from rigctl.can.dbc import load_dbc
 from rigctl.drivers.hardware import RigCommand
 from rigctl.drivers.valve import Valve, clamp_pressure_command
-from rigctl.errors import ConfigError
 
 
 @pytest.mark.parametrize(
     ("asked", "sent", "vent"),
-    [(0.0, 0.0, True), (-3.0, 0.0, True), (0.5, 0.0, True), (0.999, 0.0, True), (1.0, 1.0, False),
-     (4.2, 4.2, False), (8.0, 8.0, False), (8.01, 8.0, False), (100.0, 8.0, False), (math.nan, 0.0, True),
-     (math.inf, 8.0, False), (-math.inf, 0.0, True)],
+    [
+        (0.0, 0.0, True),
+        (-3.0, 0.0, True),
+        (0.5, 0.0, True),
+        (0.999, 0.0, True),
+        (1.0, 1.0, False),
+        (4.2, 4.2, False),
+        (8.0, 8.0, False),
+        (8.01, 8.0, False),
+        (100.0, 8.0, False),
+        (math.nan, 0.0, True),
+        (math.inf, 8.0, False),
+        (-math.inf, 0.0, True),
+    ],
 )
 def test_valve_law(asked: float, sent: float, vent: bool) -> None:
     sp = clamp_pressure_command(asked)
@@ -46,8 +57,11 @@ def test_valve_frames_on_the_bus_are_clamped(backend: Backend) -> None:
     hw = backend.hardware()
     for k, p in enumerate([9.5, 0.4, 3.3]):
         hw.write(RigCommand(pressure_cmd_bar=p), k * 0.001)
-    got = [backend.db.decode_message("VALVE_CMD", f.data) for f in backend.drain_plant()
-           if f.arbitration_id == 0x100]
+    got = [
+        backend.db.decode_message("VALVE_CMD", f.data)
+        for f in backend.drain_plant()
+        if f.arbitration_id == 0x100
+    ]
     assert [(g["PressureSetpoint"], g["Vent"]) for g in got] == [(8.0, 0), (0.0, 1), (pytest.approx(3.3), 0)]
     assert hw.valve.clamp_events == 2
 
@@ -63,8 +77,12 @@ def test_valve_rate_limit_rises_slowly_vents_at_once() -> None:
 
 
 def test_valve_characteristic_is_inverted() -> None:
-    cal = ValveCalibration(characteristic=[ValvePoint(setpoint_bar=1.0, measured_bar=0.9),
-                                           ValvePoint(setpoint_bar=8.0, measured_bar=7.6)])
+    cal = ValveCalibration(
+        characteristic=[
+            ValvePoint(setpoint_bar=1.0, measured_bar=0.9),
+            ValvePoint(setpoint_bar=8.0, measured_bar=7.6),
+        ]
+    )
     v = Valve(load_dbc(), cal)
     assert v.shape(4.25, 0.0).setpoint_bar == pytest.approx(4.5)  # measured 4.25 ← set-point 4.5
 
@@ -106,8 +124,11 @@ def test_drive_command_clamped_and_nan_coasts(backend: Backend) -> None:
     hw = backend.hardware()
     hw.write(RigCommand(drive_enable=True, drive_torque_off=False, drive_speed_setpoint_mps=80.0), 0.0)
     hw.write(RigCommand(drive_enable=True, drive_torque_off=False, drive_speed_setpoint_mps=math.nan), 0.01)
-    got = [backend.db.decode_message("DRIVE_CMD", f.data) for f in backend.drain_plant()
-           if f.arbitration_id == 0x110]
+    got = [
+        backend.db.decode_message("DRIVE_CMD", f.data)
+        for f in backend.drain_plant()
+        if f.arbitration_id == 0x110
+    ]
     assert got[0]["SpeedSetpoint"] == pytest.approx(50.0) and got[0]["Enable"] == 1
     assert got[1]["TorqueOff"] == 1 and got[1]["Enable"] == 0 and got[1]["SpeedSetpoint"] == 0
 
@@ -115,9 +136,19 @@ def test_drive_command_clamped_and_nan_coasts(backend: Backend) -> None:
 def test_shipped_calibration_loads_and_round_trips(tmp_path: Path) -> None:
     cal = load_calibration()
     assert cal.force_beam.span_n_per_count > 0
-    p = save_calibration(cal.model_copy(update={"valve": ValveCalibration(characteristic=[
-        ValvePoint(setpoint_bar=1, measured_bar=0.95), ValvePoint(setpoint_bar=8, measured_bar=7.9)])}),
-        tmp_path / "cal.yaml")
+    p = save_calibration(
+        cal.model_copy(
+            update={
+                "valve": ValveCalibration(
+                    characteristic=[
+                        ValvePoint(setpoint_bar=1, measured_bar=0.95),
+                        ValvePoint(setpoint_bar=8, measured_bar=7.9),
+                    ]
+                )
+            }
+        ),
+        tmp_path / "cal.yaml",
+    )
     assert load_calibration(p).valve.characteristic[1].measured_bar == 7.9
 
 
@@ -126,6 +157,8 @@ def test_bad_calibration_names_the_field(tmp_path: Path) -> None:
     p.write_text("force_beam:\n  span_n_per_count: -1\n")
     with pytest.raises(ConfigError, match=r"force_beam\.span_n_per_count"):
         load_calibration(p)
-    p.write_text("valve:\n  characteristic: [{setpoint_bar: 2, measured_bar: 2}, {setpoint_bar: 1, measured_bar: 3}]\n")
+    p.write_text(
+        "valve:\n  characteristic: [{setpoint_bar: 2, measured_bar: 2}, {setpoint_bar: 1, measured_bar: 3}]\n"
+    )
     with pytest.raises(ConfigError, match="increasing"):
         load_calibration(p)

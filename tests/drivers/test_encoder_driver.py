@@ -17,8 +17,17 @@ from rigctl.drivers.hardware import RigHardware
 CPR = 65536
 
 
-def feed(backend: Backend, hw_enc_name: str, omegas: list[float], *, t0: float = 0.0, count0: int = 0,
-         ts0_us: int = 0, dt: float = 0.001, hw: RigHardware | None = None) -> list[float]:
+def feed(
+    backend: Backend,
+    hw_enc_name: str,
+    omegas: list[float],
+    *,
+    t0: float = 0.0,
+    count0: int = 0,
+    ts0_us: int = 0,
+    dt: float = 0.001,
+    hw: RigHardware | None = None,
+) -> list[float]:
     """Send one frame per ``dt`` with the true angle integrated from ``omegas``; returns true angles."""
     angle = count0 / CPR * 2 * math.pi
     out = []
@@ -67,8 +76,9 @@ def test_count_and_timestamp_wrap(backend: Backend) -> None:
     for k in range(30):
         angle += omega * 0.001
         angles.append(angle)
-        backend.send("WHEEL_ENC", k * 0.001, Count=wheel_count(angle),
-                     TimestampUs=(ts0 + (k + 1) * 1000) % (1 << 24))
+        backend.send(
+            "WHEEL_ENC", k * 0.001, Count=wheel_count(angle), TimestampUs=(ts0 + (k + 1) * 1000) % (1 << 24)
+        )
         r = hw.read(k * 0.001)
     assert r.wheel.count < 100_000  # it did wrap
     assert r.wheel.resets == 0
@@ -130,7 +140,9 @@ def test_wheel_lock_decays_fast() -> None:
         if k < 30:
             angle += 67.0 * 0.001
         sig = dict(base, Count=wheel_count(angle), TimestampUs=(k + 1) * 1000, Counter=k % 16)
-        enc.handle(can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False), k * 0.001)
+        enc.handle(
+            can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False), k * 0.001
+        )
         if k == 29:
             assert enc.reading(k * 0.001).omega_radps == pytest.approx(67.0, rel=1e-3)
         if k >= 31:
@@ -196,8 +208,12 @@ def test_estimate_equals_the_plain_window_walk(seed: int) -> None:
     for _ in range(3000):
         if rng.random() < 0.02:
             mode = str(rng.choice(["still", "creep", "run", "reverse"]))
-        step = {"still": 0, "creep": int(rng.random() < 0.2), "run": int(rng.integers(20, 400)),
-                "reverse": -int(rng.integers(0, 3))}[mode]
+        step = {
+            "still": 0,
+            "creep": int(rng.random() < 0.2),
+            "run": int(rng.integers(20, 400)),
+            "reverse": -int(rng.integers(0, 3)),
+        }[mode]
         dt_us = 1000 + int(rng.integers(-3, 4))
         if rng.random() < 0.01:
             count, ts_us = int(rng.integers(0, 1000)), 0  # node reboot

@@ -71,8 +71,20 @@ def test_counter_jump_counted_repeat_rejected(backend: Backend) -> None:
 def test_out_of_range_is_rejected(backend: Backend) -> None:
     hw = backend.hardware()
     m = backend.db.get_message_by_name("VALVE_STATUS")
-    data = bytearray(m.encode({"Pressure": 2.0, "SupplyOk": 1, "Vented": 0, "FaultCoil": 0, "FaultSensor": 0,
-                               "FaultTracking": 0, "CmdTimeout": 0, "Counter": 0}))
+    data = bytearray(
+        m.encode(
+            {
+                "Pressure": 2.0,
+                "SupplyOk": 1,
+                "Vented": 0,
+                "FaultCoil": 0,
+                "FaultSensor": 0,
+                "FaultTracking": 0,
+                "CmdTimeout": 0,
+                "Counter": 0,
+            }
+        )
+    )
     data[0:2] = (20_000).to_bytes(2, "little")  # 20 bar: above the DBC's 10 bar
     backend.send_raw(can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False))
     r = hw.read(0.001)
@@ -98,7 +110,9 @@ def test_stale_after_factor_times_cycle(backend: Backend) -> None:
 def test_unknown_ids_counted_never_raise(backend: Backend) -> None:
     hw = backend.hardware(kernel_filters=False)
     backend.send_raw(can.Message(arbitration_id=0x555, data=b"\x01\x02", is_extended_id=False))
-    backend.send_raw(can.Message(arbitration_id=0x230, data=b"\x00" * 4, is_extended_id=True))  # wrong ID type
+    backend.send_raw(
+        can.Message(arbitration_id=0x230, data=b"\x00" * 4, is_extended_id=True)
+    )  # wrong ID type
     backend.send_raw(can.Message(arbitration_id=0x230, is_remote_frame=True, dlc=4, is_extended_id=False))
     r = hw.read(0.001)
     assert r.bus.unknown_ids == 3 and r.valve.frames == 0
@@ -106,8 +120,13 @@ def test_unknown_ids_counted_never_raise(backend: Backend) -> None:
 
 def test_transmit_schedule_counters_and_limits(backend: Backend) -> None:
     hw = backend.hardware()
-    cmd = RigCommand(pressure_cmd_bar=12.0, drive_enable=True, drive_speed_setpoint_mps=12.42,
-                     drive_torque_off=False, controller_state=int(ControllerState.SPINUP))
+    cmd = RigCommand(
+        pressure_cmd_bar=12.0,
+        drive_enable=True,
+        drive_speed_setpoint_mps=12.42,
+        drive_torque_off=False,
+        controller_state=int(ControllerState.SPINUP),
+    )
     for k in range(10):
         hw.write(cmd, k * 0.001)
     frames = backend.drain_plant()
@@ -124,8 +143,10 @@ def test_transmit_schedule_counters_and_limits(backend: Backend) -> None:
     assert d["Enable"] == 1 and d["TorqueOff"] == 0 and d["SpeedSetpoint"] == pytest.approx(12.42)
     assert by_name["RIGCTL_HEARTBEAT"][0]["State"] == int(ControllerState.SPINUP)
     # a safety-relevant change goes out at once, not at the next 10 ms slot
-    hw.write(RigCommand(drive_torque_off=True, estop_request=True, controller_state=int(ControllerState.SAFE)),
-             0.0105)
+    hw.write(
+        RigCommand(drive_torque_off=True, estop_request=True, controller_state=int(ControllerState.SAFE)),
+        0.0105,
+    )
     later = {backend.db.get_message_by_frame_id(f.arbitration_id).name: f for f in backend.drain_plant()}
     drive = backend.db.decode_message("DRIVE_CMD", later["DRIVE_CMD"].data)
     hb = backend.db.decode_message("RIGCTL_HEARTBEAT", later["RIGCTL_HEARTBEAT"].data, decode_choices=False)

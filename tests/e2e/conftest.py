@@ -9,10 +9,10 @@ from typing import Any
 import pytest
 import yaml
 
+from rigctl.base.paths import default_rig_config, sim_dir
 from rigctl.config import RigConfig, load_rig_config
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.runner import RunOptions, RunResult, run_manoeuvre
-from rigctl.paths import default_rig_config, sim_dir
 from rigctl.sim.scenario import load_scenario
 
 SCENARIOS = sim_dir() / "scenarios"
@@ -24,8 +24,12 @@ def rig() -> RigConfig:
 
 
 def make_manoeuvre(**kw: Any) -> Manoeuvre:
-    base: dict[str, Any] = {"name": "test", "v0_kmh": 50, "axle_load_t": 12,
-                            "spinup": {"settle_s": 0.2, "coast_s": 0.05}}
+    base: dict[str, Any] = {
+        "name": "test",
+        "v0_kmh": 50,
+        "axle_load_t": 12,
+        "spinup": {"settle_s": 0.2, "coast_s": 0.05},
+    }
     base.update(kw)
     return Manoeuvre.model_validate(base)
 
@@ -51,11 +55,16 @@ def tolerant_rig_yaml(tmp_path: Path) -> Path:
 
 @pytest.fixture
 def run_lockstep(rig: RigConfig) -> Callable[..., RunResult]:
-    def _run(m: Manoeuvre, scenario: str | Path = "dry", *, log_dir: Path | None = None, **opts: Any) -> RunResult:
+    def _run(
+        m: Manoeuvre, scenario: str | Path = "dry", *, log_dir: Path | None = None, **opts: Any
+    ) -> RunResult:
         path = Path(scenario) if Path(scenario).suffix else SCENARIOS / f"{scenario}.yaml"
         return run_manoeuvre(
-            m, opts.pop("rig", rig), RunOptions(clock="lockstep", scenario=load_scenario(path), scenario_path=path,
-                                                log_dir=log_dir, **opts)
+            m,
+            opts.pop("rig", rig),
+            RunOptions(
+                clock="lockstep", scenario=load_scenario(path), scenario_path=path, log_dir=log_dir, **opts
+            ),
         )
 
     return _run

@@ -13,11 +13,11 @@ from pathlib import Path
 
 import pytest
 
-from rigctl.cli.exitcodes import EXIT_ABORTED, EXIT_INVALID_INPUT
+from rigctl.base.outcome import EXIT_ABORTED, EXIT_INVALID_INPUT
+from rigctl.base.paths import configs_dir
 from rigctl.control.loop import ControlLoop
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.runner import RunResult
-from rigctl.paths import configs_dir
 
 MANOEUVRE = configs_dir() / "manoeuvres" / "paper-50kmh-12t.yaml"
 
@@ -45,9 +45,20 @@ def _rigctl(*args: str) -> list[str]:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_aborts_a_realtime_run(tmp_path: Path, tolerant_rig_yaml: Path, sig: signal.Signals) -> None:
     proc = subprocess.Popen(
-        _rigctl("run", str(MANOEUVRE), "--clock", "realtime", "--json", "--log-dir", str(tmp_path),
-                "--rig", str(tolerant_rig_yaml)),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        _rigctl(
+            "run",
+            str(MANOEUVRE),
+            "--clock",
+            "realtime",
+            "--json",
+            "--log-dir",
+            str(tmp_path),
+            "--rig",
+            str(tolerant_rig_yaml),
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     # wait until the run is under way (its log file exists), then signal it
     deadline = time.monotonic() + 30
@@ -65,15 +76,18 @@ def test_signal_aborts_a_realtime_run(tmp_path: Path, tolerant_rig_yaml: Path, s
 
 @pytest.mark.parametrize(
     ("text", "field"),
-    [("v0_kmh: 100\naxle_load_t: 40\n", "axle_load_t"), ("v0_kmh: 100\naxle_load_t: 12\nbrake: {pressure_bar: 12}\n",
-                                                          "brake.pressure_bar"),
-     ("v0_kmh: 100\naxle_load_t: 12\nantiskid: {enabled: true, controller: nosuch}\n", "nosuch")],
+    [
+        ("v0_kmh: 100\naxle_load_t: 40\n", "axle_load_t"),
+        ("v0_kmh: 100\naxle_load_t: 12\nbrake: {pressure_bar: 12}\n", "brake.pressure_bar"),
+        ("v0_kmh: 100\naxle_load_t: 12\nantiskid: {enabled: true, controller: nosuch}\n", "nosuch"),
+    ],
 )
 def test_invalid_manoeuvre_file_is_exit_2_naming_the_field(tmp_path: Path, text: str, field: str) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(text)
-    proc = subprocess.run(_rigctl("run", str(bad), "--clock", "lockstep", "--json"), capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        _rigctl("run", str(bad), "--clock", "lockstep", "--json"), capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == EXIT_INVALID_INPUT
     assert proc.stdout == ""
     assert field in proc.stderr
@@ -82,7 +96,9 @@ def test_invalid_manoeuvre_file_is_exit_2_naming_the_field(tmp_path: Path, text:
 def test_lockstep_cli_json_is_the_only_stdout(tmp_path: Path) -> None:
     proc = subprocess.run(
         _rigctl("run", str(MANOEUVRE), "--clock", "lockstep", "--json", "--log-dir", str(tmp_path)),
-        capture_output=True, text=True, timeout=300,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
@@ -93,7 +109,9 @@ def test_lockstep_cli_json_is_the_only_stdout(tmp_path: Path) -> None:
 
 
 def test_a_failing_controller_trips_the_safe_state(
-    run_lockstep: Callable[..., RunResult], manoeuvre: Callable[..., Manoeuvre], monkeypatch: pytest.MonkeyPatch
+    run_lockstep: Callable[..., RunResult],
+    manoeuvre: Callable[..., Manoeuvre],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     from rigctl.antiskid import adhesion
 

@@ -8,9 +8,9 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from rigctl.base.paths import sim_dir
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.runner import RunResult
-from rigctl.paths import sim_dir
 from rigctl.sim.scenario import load_scenario
 
 FAULT_SCENARIOS = sorted((sim_dir() / "scenarios").glob("fault-*.yaml"))

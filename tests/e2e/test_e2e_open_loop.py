@@ -18,10 +18,15 @@ from rigctl.model.similitude import axle_load_t_to_rig_kg
 
 @pytest.mark.parametrize(("v0_kmh", "pressure_bar"), [(50, 3.0), (100, 4.0)])
 def test_dry_open_loop_matches_offline_model(
-    run_lockstep: Callable[..., RunResult], manoeuvre: Callable[..., Manoeuvre], rig: RigConfig, v0_kmh: float, pressure_bar: float
+    run_lockstep: Callable[..., RunResult],
+    manoeuvre: Callable[..., Manoeuvre],
+    rig: RigConfig,
+    v0_kmh: float,
+    pressure_bar: float,
 ) -> None:
-    m = manoeuvre(v0_kmh=v0_kmh, brake={"pressure_bar": pressure_bar, "ramp_s": 1.0},
-                  antiskid={"enabled": False})
+    m = manoeuvre(
+        v0_kmh=v0_kmh, brake={"pressure_bar": pressure_bar, "ramp_s": 1.0}, antiskid={"enabled": False}
+    )
     res = run_lockstep(m, "dry")
     s = res.summary
     assert s["result"] == "ok" and s["exit_code"] == 0, s
@@ -29,8 +34,9 @@ def test_dry_open_loop_matches_offline_model(
     cols = {k: np.asarray(v) for k, v in res.loop.columns.items()}
     i0 = int(np.argmax(cols["phase"] == "brake"))
     v_brake = float(cols["roller_speed_mps"][i0])
-    off = simulate_brake(rig.plant, axle_load_t_to_rig_kg(12), make_law("fingberg", 0.4), v_brake,
-                         pressure_bar=pressure_bar)
+    off = simulate_brake(
+        rig.plant, axle_load_t_to_rig_kg(12), make_law("fingberg", 0.4), v_brake, pressure_bar=pressure_bar
+    )
     assert not off.slid
     assert s["s_stop_m"] == pytest.approx(off.s_stop_from_ramp_m, rel=0.02)
     assert s["t_stop_s"] == pytest.approx(off.t_stop_from_ramp_s, rel=0.02)
@@ -42,8 +48,12 @@ def test_phases_in_order_and_brake_only_after_torque_off(
     res = run_lockstep(manoeuvre(brake={"pressure_bar": 3.0}), "dry")
     phases = [e.text for e in res.loop.events if e.text.startswith("phase")]
     assert phases == [
-        "phase preflight -> spinup", "phase spinup -> settle", "phase settle -> coast",
-        "phase coast -> brake", "phase brake -> release", "phase release -> done",
+        "phase preflight -> spinup",
+        "phase spinup -> settle",
+        "phase settle -> coast",
+        "phase coast -> brake",
+        "phase brake -> release",
+        "phase release -> done",
     ]
     cols = res.loop.columns
     for ph, p, torque in zip(cols["phase"], cols["pressure_cmd_bar"], cols["drive_torque_nm"], strict=True):

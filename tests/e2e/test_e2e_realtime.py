@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from rigctl.base.paths import configs_dir
 from rigctl.config import load_rig_config
 from rigctl.control.manoeuvre import load_manoeuvre
 from rigctl.control.runner import RunOptions, run_manoeuvre
-from rigctl.paths import configs_dir
 from rigctl.sim.scenario import load_scenario
 
 MANOEUVRE = configs_dir() / "manoeuvres" / "paper-50kmh-12t.yaml"
@@ -36,16 +36,46 @@ def test_realtime_run_on_virtual_bus(tmp_path: Path, tolerant_rig_yaml: Path) ->
 @pytest.mark.skipif(not HAS_VCAN, reason="no vcan0 interface (see drivers/setup-vcan0.sh)")
 def test_two_processes_over_vcan(tmp_path: Path) -> None:
     sim = subprocess.Popen(
-        [sys.executable, "-m", "rigctl", "sim", "--interface", "socketcan", "--channel", "vcan0",
-         "--axle-load-t", "12", "--duration", "120"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        [
+            sys.executable,
+            "-m",
+            "rigctl",
+            "sim",
+            "--interface",
+            "socketcan",
+            "--channel",
+            "vcan0",
+            "--axle-load-t",
+            "12",
+            "--duration",
+            "120",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         time.sleep(1.0)
         proc = subprocess.run(
-            [sys.executable, "-m", "rigctl", "run", str(MANOEUVRE), "--backend", "can", "--interface", "socketcan",
-             "--channel", "vcan0", "--json", "--log-dir", str(tmp_path)],
-            capture_output=True, text=True, timeout=120,
+            [
+                sys.executable,
+                "-m",
+                "rigctl",
+                "run",
+                str(MANOEUVRE),
+                "--backend",
+                "can",
+                "--interface",
+                "socketcan",
+                "--channel",
+                "vcan0",
+                "--json",
+                "--log-dir",
+                str(tmp_path),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
         assert proc.returncode == 0, proc.stderr
         summary = json.loads(proc.stdout)

@@ -26,7 +26,21 @@ def test_brake_rig_scale_flags_and_sliding(capsys: pytest.CaptureFixture[str]) -
 
 
 def test_optimum_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["model", "optimum", "--v0-kmh", "100", "--axle-load-t", "12", "--law", "fingberg", "--mu0", "0.4", "--json"])
+    rc = main(
+        [
+            "model",
+            "optimum",
+            "--v0-kmh",
+            "100",
+            "--axle-load-t",
+            "12",
+            "--law",
+            "fingberg",
+            "--mu0",
+            "0.4",
+            "--json",
+        ]
+    )
     data = json.loads(capsys.readouterr().out)
     assert rc == 0
     assert set(data) == {"torque_nm", "creepage_pct", "creep_force_n", "force_ratio"}
@@ -64,7 +78,12 @@ def test_paper_human_output(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_help_texts_format(capsys: pytest.CaptureFixture[str]) -> None:
-    for argv in (["--help"], ["paper", "--help"], ["model", "brake", "--help"], ["model", "optimum", "--help"]):
+    for argv in (
+        ["--help"],
+        ["paper", "--help"],
+        ["model", "brake", "--help"],
+        ["model", "optimum", "--help"],
+    ):
         with pytest.raises(SystemExit) as exc:
             main(argv)
         assert exc.value.code == 0

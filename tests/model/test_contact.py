@@ -114,7 +114,11 @@ def test_contact_jacobian_matches_finite_differences() -> None:
     for vw, vr in ((12.39, 12.42), (9.0, 10.0), (0.001, 0.003), (5.0, 4.99)):
         c = wheel_roller_forces(vw, vr, k, law)
         h = 1e-8
-        dvw = (wheel_roller_forces(vw + h, vr, k, law).force_n - wheel_roller_forces(vw - h, vr, k, law).force_n) / (2 * h)
-        dvr = (wheel_roller_forces(vw, vr + h, k, law).force_n - wheel_roller_forces(vw, vr - h, k, law).force_n) / (2 * h)
+        dvw = (
+            wheel_roller_forces(vw + h, vr, k, law).force_n - wheel_roller_forces(vw - h, vr, k, law).force_n
+        ) / (2 * h)
+        dvr = (
+            wheel_roller_forces(vw, vr + h, k, law).force_n - wheel_roller_forces(vw, vr - h, k, law).force_n
+        ) / (2 * h)
         assert c.dF_dvw == pytest.approx(dvw, rel=1e-4, abs=1e-3)
         assert c.dF_dvr == pytest.approx(dvr, rel=1e-4, abs=1e-3)

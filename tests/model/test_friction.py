@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
 from rigctl.model.friction import (
     DEFAULT_VELOCITY_SCALE_MPS,
     FINGBERG_VELOCITY_SCALE_MPS,

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from rigctl.config import RigConfig, load_rig_config, load_yaml, validate_data
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
+from rigctl.base.yamlio import load_yaml, validate_data
+from rigctl.config import RigConfig, load_rig_config
 from rigctl.model.params import PlantParams
 from rigctl.model.plant import rig_constants
 
@@ -17,7 +18,9 @@ def test_shipped_plant_section_equals_defaults() -> None:
 
 
 def test_negative_radius_names_field_and_rule() -> None:
-    with pytest.raises(ConfigError, match=r"rig.yaml: plant\.geometry\.wheel_radius_m: .*greater than 0.*got -0.092"):
+    with pytest.raises(
+        ConfigError, match=r"rig.yaml: plant\.geometry\.wheel_radius_m: .*greater than 0.*got -0.092"
+    ):
         validate_data(RigConfig, {"plant": {"geometry": {"wheel_radius_m": -0.092}}}, "rig.yaml")
 
 

@@ -29,7 +29,9 @@ def _brake_with_stepper(law_name: str, v0: float, torque: float) -> tuple[float,
         if tr.roller_speed_mps <= stop:
             f = (prev.roller_speed_mps - stop) / (prev.roller_speed_mps - tr.roller_speed_mps)
             t = prev.t_s + f * (tr.t_s - prev.t_s)
-            s = (prev.roller_angle_rad + f * (tr.roller_angle_rad - prev.roller_angle_rad)) * P.geometry.roller_radius_m
+            s = (
+                prev.roller_angle_rad + f * (tr.roller_angle_rad - prev.roller_angle_rad)
+            ) * P.geometry.roller_radius_m
             return t, s, slid
         prev = tr
     raise AssertionError("the stepper never stopped")

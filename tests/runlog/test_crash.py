@@ -28,7 +28,8 @@ def test_sigkilled_1khz_run_is_readable_up_to_the_last_flush(
     path = tmp_path / "killed.mcap"
     child = subprocess.Popen(
         [sys.executable, "-m", "rigctl.runlog.synthetic", str(path), "--paced-forever"],
-        stdout=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE,
+        text=True,
     )
     assert child.stdout is not None
     flushed = 0

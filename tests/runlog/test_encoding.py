@@ -23,7 +23,13 @@ def _same(a: bytes, b: bytes) -> None:
 RECORDS: list[dict[str, Any]] = [
     {"t_s": 0.001, "phase": "brake", "v": 12.548921582898354, "ok": True, "n": 3},
     {"x": math.nan, "y": math.inf, "z": -math.inf, "w": None},
-    {"f32": np.float32(0.1), "f64": np.float64(1 / 3), "i64": np.int64(-7), "b": np.bool_(False), "nan": np.float64("nan")},
+    {
+        "f32": np.float32(0.1),
+        "f64": np.float64(1 / 3),
+        "i64": np.int64(-7),
+        "b": np.bool_(False),
+        "nan": np.float64("nan"),
+    },
     {"big": 2**70, "small": 1e-5, "huge": 1e16, "tiny": 5e-324},
     {"unicode": "µ — ü", "quote": 'a"b\\c\n'},
 ]
@@ -47,9 +53,13 @@ def test_other_objects_are_written_as_their_text_as_before() -> None:
     assert _dumps({"x": Odd()}) == _stdlib_dumps({"x": Odd()}) == b'{"x":"odd"}'
 
 
-@given(st.dictionaries(st.text(min_size=1, max_size=12),
-                       st.one_of(st.floats(), st.integers(-(2**63), 2**63 - 1), st.booleans(), st.text(max_size=8)),
-                       max_size=20))
+@given(
+    st.dictionaries(
+        st.text(min_size=1, max_size=12),
+        st.one_of(st.floats(), st.integers(-(2**63), 2**63 - 1), st.booleans(), st.text(max_size=8)),
+        max_size=20,
+    )
+)
 def test_any_flat_record_encodes_like_the_stdlib(rec: dict[str, Any]) -> None:
     _same(_dumps(rec), _stdlib_dumps(rec))
 
@@ -77,10 +87,17 @@ def _old_frame(msg: can.Message, direction: str) -> bytes:
     "msg",
     [
         can.Message(arbitration_id=0x123, data=b"\x00\x01\xff", timestamp=0.112, is_extended_id=False),
-        can.Message(arbitration_id=0x1ABCDE, data=bytearray(8), timestamp=1.7e9 + 0.123456, is_extended_id=True),
+        can.Message(
+            arbitration_id=0x1ABCDE, data=bytearray(8), timestamp=1.7e9 + 0.123456, is_extended_id=True
+        ),
         can.Message(arbitration_id=0, is_error_frame=True, timestamp=-1.0),
         can.Message(arbitration_id=0x7FF, is_remote_frame=True, dlc=4, is_extended_id=False, timestamp=3),
-        can.Message(arbitration_id=np.int64(0x10), data=b"\x05", timestamp=np.float64(2.5), is_extended_id=np.bool_(False)),
+        can.Message(
+            arbitration_id=np.int64(0x10),
+            data=b"\x05",
+            timestamp=np.float64(2.5),
+            is_extended_id=np.bool_(False),
+        ),
     ],
 )
 @pytest.mark.parametrize("direction", ["rx", "tx"])

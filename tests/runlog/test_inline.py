@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rigctl.errors import RigctlError
+from rigctl.base.errors import RigctlError
 from rigctl.runlog.reader import read_run
 from rigctl.runlog.synthetic import SyntheticRun, write_log
 from rigctl.runlog.writer import RunLog
@@ -25,7 +25,11 @@ def test_inline_and_threaded_logs_hold_the_same_run(tmp_path: Path) -> None:
         runs.append(read_run(path))
     a, b = runs
     assert not a.truncated and not b.truncated
-    for cols_a, cols_b in ((a.state, b.state), (a.truth, b.truth), (a.control["synthetic"], b.control["synthetic"])):
+    for cols_a, cols_b in (
+        (a.state, b.state),
+        (a.truth, b.truth),
+        (a.control["synthetic"], b.control["synthetic"]),
+    ):
         assert cols_a.keys() == cols_b.keys()
         for key in cols_a:
             np.testing.assert_array_equal(cols_a[key], cols_b[key])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
 from rigctl.runlog.live import DEFAULT_CONNECT_URL, RerunSpec
 from rigctl.runlog.reader import read_run
 from rigctl.runlog.synthetic import SyntheticRun
@@ -17,8 +17,16 @@ from rigctl.runlog.writer import RunLog
 
 T0_NS = 1_700_000_000_000_000_000
 DASHBOARD = {
-    "/speeds/roller", "/speeds/wheel", "/creepage", "/pressure/cmd", "/pressure/measured", "/force/brake",
-    "/force/adhesion", "/adhesion/vs_creepage", "/events", "/phase",
+    "/speeds/roller",
+    "/speeds/wheel",
+    "/creepage",
+    "/pressure/cmd",
+    "/pressure/measured",
+    "/force/brake",
+    "/force/adhesion",
+    "/adhesion/vs_creepage",
+    "/events",
+    "/phase",
 }
 
 
@@ -28,7 +36,10 @@ DASHBOARD = {
         ("off", RerunSpec("off")),
         ("spawn", RerunSpec("spawn")),
         ("connect", RerunSpec("connect", url=DEFAULT_CONNECT_URL)),
-        ("connect=rerun+http://127.0.0.1:9000/proxy", RerunSpec("connect", url="rerun+http://127.0.0.1:9000/proxy")),
+        (
+            "connect=rerun+http://127.0.0.1:9000/proxy",
+            RerunSpec("connect", url="rerun+http://127.0.0.1:9000/proxy"),
+        ),
         ("save=out/run.rrd", RerunSpec("save", path=Path("out/run.rrd"))),
     ],
 )
@@ -73,7 +84,9 @@ def test_live_view_saved_recording_has_the_dashboard_and_the_values(tmp_path: Pa
     data = _rrd_columns(rrd)
     assert set(data) >= DASHBOARD | {"/truth/mu", "/control/wsp/slip"}
     roller = _scalars(data["/speeds/roller"])
-    order = np.argsort(np.asarray(data["/speeds/roller"]["run_time"], dtype="timedelta64[ns]").astype(np.int64))
+    order = np.argsort(
+        np.asarray(data["/speeds/roller"]["run_time"], dtype="timedelta64[ns]").astype(np.int64)
+    )
     np.testing.assert_array_equal(roller[order], [s["roller_speed_mps"] for s, _ in cycles])
     assert len(data["/adhesion/vs_creepage"]["Points2D:positions"]) == len(cycles)
     phases = [t[0] for t in data["/phase"]["TextLog:text"]]
@@ -84,7 +97,9 @@ def test_live_view_saved_recording_has_the_dashboard_and_the_values(tmp_path: Pa
     assert RrdReader(rrd).blueprints()
 
 
-def test_view_saves_a_finished_log_with_the_same_entities(tmp_path: Path, cli: Callable[[list[str]], int]) -> None:
+def test_view_saves_a_finished_log_with_the_same_entities(
+    tmp_path: Path, cli: Callable[[list[str]], int]
+) -> None:
     from rigctl.runlog.synthetic import write_log
 
     mcap_path = tmp_path / "done.mcap"

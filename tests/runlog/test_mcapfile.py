@@ -64,7 +64,10 @@ def test_the_seeking_reader_reads_every_message_in_order(compression: str) -> No
     _write_ours(buf, compression)
     buf.seek(0)
     reader = make_reader(buf)
-    got = [(ch.topic, m.sequence, m.log_time, m.publish_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=False)]
+    got = [
+        (ch.topic, m.sequence, m.log_time, m.publish_time, m.data)
+        for _, ch, m in reader.iter_messages(log_time_order=False)
+    ]
     want = [(f"/t{ch}", seq, t, t, data) for ch, seq, t, data in _messages()]
     assert got == want
     assert {name for name in (m.name for m in reader.iter_metadata())} == {"run", "mid"}
@@ -79,8 +82,15 @@ def test_summary_statistics_and_indexes_match_the_librarys_writer() -> None:
     a = make_reader(io.BytesIO(ours.getvalue())).get_summary()
     b = make_reader(io.BytesIO(theirs.getvalue())).get_summary()
     assert a is not None and b is not None and a.statistics is not None and b.statistics is not None
-    for field in ("message_count", "schema_count", "channel_count", "metadata_count", "attachment_count",
-                  "message_start_time", "message_end_time"):
+    for field in (
+        "message_count",
+        "schema_count",
+        "channel_count",
+        "metadata_count",
+        "attachment_count",
+        "message_start_time",
+        "message_end_time",
+    ):
         assert getattr(a.statistics, field) == getattr(b.statistics, field), field
     assert dict(a.statistics.channel_message_counts) == dict(b.statistics.channel_message_counts)
     assert {k: (c.topic, c.schema_id, c.message_encoding) for k, c in a.channels.items()} == {
@@ -101,7 +111,9 @@ def test_every_chunk_crc_and_message_index_entry_is_right() -> None:
     assert summary is not None
     entries = 0
     for ci in summary.chunk_indexes:
-        chunk_stream = ReadDataStream(io.BytesIO(data[ci.chunk_start_offset + 9 : ci.chunk_start_offset + ci.chunk_length]))
+        chunk_stream = ReadDataStream(
+            io.BytesIO(data[ci.chunk_start_offset + 9 : ci.chunk_start_offset + ci.chunk_length])
+        )
         start, end = chunk_stream.read8(), chunk_stream.read8()
         size, crc = chunk_stream.read8(), chunk_stream.read4()
         assert (start, end) == (ci.message_start_time, ci.message_end_time)
@@ -124,7 +136,9 @@ def test_every_chunk_crc_and_message_index_entry_is_right() -> None:
     assert entries == len(_messages())
 
 
-def test_stream_reader_validates_the_whole_file_and_a_cut_file_reads_to_its_last_chunk(tmp_path: Path) -> None:
+def test_stream_reader_validates_the_whole_file_and_a_cut_file_reads_to_its_last_chunk(
+    tmp_path: Path,
+) -> None:
     buf = io.BytesIO()
     _write_ours(buf, "zstd")
     data = buf.getvalue()

@@ -24,7 +24,7 @@ import pytest
 from mcap.reader import make_reader
 
 from rigctl.analysis.identify import identify_runs
-from rigctl.paths import configs_dir, dbc_path
+from rigctl.base.paths import configs_dir, dbc_path
 from rigctl.runlog.reader import read_run
 
 pytestmark = pytest.mark.slow
@@ -32,7 +32,8 @@ MANOEUVRE = "paper-50kmh-12t.yaml"
 
 
 def lockstep_run(log_dir: Path, scenario: dict[str, Any] | None = None, controller: str | None = None) -> Any:
-    from rigctl.config import load_rig_config, validate_data
+    from rigctl.base.yamlio import validate_data
+    from rigctl.config import load_rig_config
     from rigctl.control.manoeuvre import load_manoeuvre
     from rigctl.control.runner import RunOptions, run_manoeuvre
     from rigctl.sim.scenario import Scenario
@@ -58,15 +59,27 @@ def test_every_topic_is_there_with_a_schema(dry_run: Any) -> None:
         assert {"/can/frames", "/rig/state", "/sim/truth", "/events"} <= topics
         assert any(t.startswith("/control/") for t in topics)
         for schema, channel, message in reader.iter_messages():
-            assert schema is not None and schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            assert (
+                schema is not None and schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            )
             if checked.get(channel.topic, 0) < 20:
                 jsonschema.validate(json.loads(message.data), json.loads(schema.data))
                 checked[channel.topic] = checked.get(channel.topic, 0) + 1
         names = {rec.name for rec in reader.iter_metadata()}
     assert {"manoeuvre", "rig_config", "scenario", "calibration", "summary"} <= names
     state = read_run(path).state
-    for field in ("t_s", "phase", "roller_speed_mps", "wheel_speed_mps", "creepage", "distance_m",
-                  "brake_force_n", "pressure_cmd_bar", "pressure_bar", "antiskid_active"):
+    for field in (
+        "t_s",
+        "phase",
+        "roller_speed_mps",
+        "wheel_speed_mps",
+        "creepage",
+        "distance_m",
+        "brake_force_n",
+        "pressure_cmd_bar",
+        "pressure_bar",
+        "antiskid_active",
+    ):
         assert field in state
 
 
@@ -79,8 +92,9 @@ def test_every_can_frame_decodes_with_the_dbc(dry_run: Any) -> None:
         db.decode_message(int(arb_id), data)
 
 
-def test_report_equals_the_run_summary(dry_run: Any, cli: Callable[[list[str]], int],
-                                       capsys: pytest.CaptureFixture[str]) -> None:
+def test_report_equals_the_run_summary(
+    dry_run: Any, cli: Callable[[list[str]], int], capsys: pytest.CaptureFixture[str]
+) -> None:
     assert cli(["report", str(dry_run.log_path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     expected = json.loads(json.dumps({k: v for k, v in dry_run.summary.items() if not isinstance(v, dict)}))
@@ -97,7 +111,9 @@ def test_identify_recovers_the_plants_law_from_a_sliding_run(tmp_path: Path) -> 
     assert result.fits[0].mu0 == pytest.approx(0.1, rel=0.03)
     from rigctl.model.friction import make_law
 
-    assert result.fits[0].velocity_scale_mps == pytest.approx(make_law("galton", 0.1).velocity_scale_mps, rel=0.05)
+    assert result.fits[0].velocity_scale_mps == pytest.approx(
+        make_law("galton", 0.1).velocity_scale_mps, rel=0.05
+    )
 
 
 CHILD = """
@@ -110,11 +126,15 @@ run_manoeuvre(load_manoeuvre(sys.argv[1]), load_rig_config(), RunOptions(clock="
 """
 
 
-def test_sigkilled_realtime_run_is_read_by_report(tmp_path: Path, cli: Callable[[list[str]], int],
-                                                 capsys: pytest.CaptureFixture[str]) -> None:
+def test_sigkilled_realtime_run_is_read_by_report(
+    tmp_path: Path, cli: Callable[[list[str]], int], capsys: pytest.CaptureFixture[str]
+) -> None:
     manoeuvre = configs_dir() / "manoeuvres" / MANOEUVRE
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(manoeuvre), str(tmp_path)],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(manoeuvre), str(tmp_path)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     states = 0
     give_up = time.monotonic() + 60.0  # a guard against a hung child, not a timing assertion
     try:

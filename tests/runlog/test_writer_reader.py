@@ -29,7 +29,9 @@ def synthetic_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Synth
     return path, spec, n
 
 
-def test_every_topic_has_a_json_schema_and_messages_validate(synthetic_log: tuple[Path, SyntheticRun, int]) -> None:
+def test_every_topic_has_a_json_schema_and_messages_validate(
+    synthetic_log: tuple[Path, SyntheticRun, int],
+) -> None:
     path, _, _ = synthetic_log
     seen: dict[str, int] = {}
     with open(path, "rb") as f:
@@ -72,7 +74,9 @@ def test_state_truth_and_frames_read_back_exactly(synthetic_log: tuple[Path, Syn
     assert list(run.state["phase"][:2]) == ["coast", "coast"]
     assert run.state["antiskid_active"].dtype == bool and run.state["antiskid_active"].any()
     np.testing.assert_array_equal(run.truth["mu"], [t["mu"] for _, t in expected])
-    np.testing.assert_array_equal(run.state["log_time_ns"], T0_NS + np.round(run.state["t_s"] * 1e9).astype(np.int64))
+    np.testing.assert_array_equal(
+        run.state["log_time_ns"], T0_NS + np.round(run.state["t_s"] * 1e9).astype(np.int64)
+    )
     assert len(run.frames) == 6 * n
     assert run.frames.data[0] == bytes(range(8))
     assert list(run.frames.direction[:6]) == ["tx", "tx", "rx", "rx", "rx", "rx"]
@@ -85,8 +89,12 @@ def test_state_truth_and_frames_read_back_exactly(synthetic_log: tuple[Path, Syn
 def test_nan_numpy_scalars_and_late_fields(tmp_path: Path) -> None:
     path = tmp_path / "odd.mcap"
     with RunLog(path) as log:
-        log.state(T0_NS, {"t_s": 0.0, "phase": "spinup", "x": math.nan, "y": np.float32(1.5), "ok": np.bool_(True)})
-        log.state(T0_NS + 1, {"t_s": 0.001, "phase": "spinup", "x": 2.0, "y": math.inf, "ok": False, "late": 7})
+        log.state(
+            T0_NS, {"t_s": 0.0, "phase": "spinup", "x": math.nan, "y": np.float32(1.5), "ok": np.bool_(True)}
+        )
+        log.state(
+            T0_NS + 1, {"t_s": 0.001, "phase": "spinup", "x": 2.0, "y": math.inf, "ok": False, "late": 7}
+        )
     run = read_run(path)
     assert math.isnan(run.state["x"][0]) and run.state["x"][1] == 2.0
     assert run.state["y"][0] == 1.5 and math.isnan(run.state["y"][1])
@@ -120,10 +128,12 @@ def test_many_threads_enqueue_without_loss(tmp_path: Path) -> None:
     path = tmp_path / "threads.mcap"
     per_thread = 2000
     with RunLog(path) as log:
+
         def produce(k: int) -> None:
             for i in range(per_thread):
                 log.event(T0_NS + i, "debug", f"{k}:{i}", name=f"t{k}")
                 log.frame(T0_NS + i, can.Message(arbitration_id=k, data=bytes([i & 0xFF])), "rx")
+
         threads = [threading.Thread(target=produce, args=(k,)) for k in range(4)]
         for t in threads:
             t.start()
@@ -156,20 +166,31 @@ def test_metadata_values_keep_their_type_and_versions_have_a_commit(tmp_path: Pa
 def test_frame_schema_fields(tmp_path: Path) -> None:
     path = tmp_path / "f.mcap"
     with RunLog(path) as log:
-        log.frame(T0_NS, can.Message(arbitration_id=0x1ABCDE, is_extended_id=True, data=b"\x01\xff", timestamp=12.5), "tx")
+        log.frame(
+            T0_NS,
+            can.Message(arbitration_id=0x1ABCDE, is_extended_id=True, data=b"\x01\xff", timestamp=12.5),
+            "tx",
+        )
     with open(path, "rb") as f:
         ((schema, _, message),) = list(make_reader(f).iter_messages(topics=[schemas.TOPIC_FRAMES]))
     body = json.loads(message.data)
     assert body == {
-        "timestamp": {"sec": 12, "nsec": 500_000_000}, "bus_timestamp_s": 12.5, "id": 0x1ABCDE, "extended": True,
-        "dlc": 2, "data": [1, 255], "direction": "tx", "error_frame": False, "remote_frame": False,
+        "timestamp": {"sec": 12, "nsec": 500_000_000},
+        "bus_timestamp_s": 12.5,
+        "id": 0x1ABCDE,
+        "extended": True,
+        "dlc": 2,
+        "data": [1, 255],
+        "direction": "tx",
+        "error_frame": False,
+        "remote_frame": False,
     }
     assert schema is not None
     jsonschema.validate(body, json.loads(schema.data))
 
 
 def test_a_log_killed_before_its_first_flush_reads_as_empty(tmp_path: Path) -> None:
-    from rigctl.errors import RigctlError
+    from rigctl.base.errors import RigctlError
 
     for name, content in {"empty.mcap": b"", "magic.mcap": b"\x89MCAP0\r\n", "half.mcap": b"\x89MC"}.items():
         (tmp_path / name).write_bytes(content)

@@ -9,8 +9,8 @@ from typing import Any
 
 import can
 
+from rigctl.base.clock import LockstepClock
 from rigctl.can.dbc import load_dbc
-from rigctl.clock import LockstepClock
 from rigctl.config import RigConfig, load_rig_config
 from rigctl.sim.plant import SimPlant, make_lockstep
 from rigctl.sim.scenario import Scenario
@@ -51,7 +51,9 @@ class RigctlStub:
         c = self._counters.get(name, 0)
         self._counters[name] = (c + 1) % 16
         data = msg.encode({**values, "Counter": c})
-        self.bus.send(can.Message(timestamp=t_s, arbitration_id=msg.frame_id, data=data, is_extended_id=False))
+        self.bus.send(
+            can.Message(timestamp=t_s, arbitration_id=msg.frame_id, data=data, is_extended_id=False)
+        )
 
     def send_due(self, t_s: float) -> None:
         k = self._k

@@ -97,7 +97,15 @@ def test_data_frame_is_the_message_the_constructor_builds() -> None:
     from rigctl.sim.bus import data_frame
 
     a = data_frame(1.5, 0x210, b"\x01\x02\x03", dlc=3, channel="c", is_rx=False)
-    b = can.Message(timestamp=1.5, arbitration_id=0x210, data=b"\x01\x02\x03", dlc=3, is_extended_id=False,
-                    channel="c", is_rx=False, check=False)
+    b = can.Message(
+        timestamp=1.5,
+        arbitration_id=0x210,
+        data=b"\x01\x02\x03",
+        dlc=3,
+        is_extended_id=False,
+        channel="c",
+        is_rx=False,
+        check=False,
+    )
     assert all(getattr(a, f) == getattr(b, f) for f in can.Message.__slots__ if f != "__weakref__")
     assert a.equals(b, timestamp_delta=None) and isinstance(a.data, bytearray)

@@ -98,9 +98,15 @@ def test_noise_burst_on_the_force_beam() -> None:
 
 def test_spike_is_one_frame_off_by_its_amplitude() -> None:
     run = run_scenario("fault-spike-wheel", BRAKE_AT_S + 1.1)
-    counts = [(f.t_s, f.decode()["Count"]) for f in window(run.stub.of("WHEEL_ENC"), BRAKE_AT_S + 0.9, BRAKE_AT_S + 1.1)]
+    counts = [
+        (f.t_s, f.decode()["Count"])
+        for f in window(run.stub.of("WHEEL_ENC"), BRAKE_AT_S + 0.9, BRAKE_AT_S + 1.1)
+    ]
     # Deviation of each count from the mean of its neighbours (smooth motion: a few counts at most).
-    dev = [(counts[i][0], counts[i][1] - (counts[i - 1][1] + counts[i + 1][1]) / 2) for i in range(1, len(counts) - 1)]
+    dev = [
+        (counts[i][0], counts[i][1] - (counts[i - 1][1] + counts[i + 1][1]) / 2)
+        for i in range(1, len(counts) - 1)
+    ]
     spikes = [(t, d) for t, d in dev if abs(d) > 400]  # its neighbours see half of it
     assert len(spikes) == 1
     t, d = spikes[0]
@@ -131,13 +137,17 @@ def test_stuck_valve_ignores_the_command_and_reports_tracking_fault() -> None:
     faulted = [f.t_s for f in window(run.stub.of("VALVE_STATUS"), 1.0, 2.0) if f.decode()["FaultTracking"]]
     timeout = run.plant.rig.sim.valve.tracking_timeout_s
     assert faulted and faulted[0] == pytest.approx(1.0 + timeout, abs=0.005)  # after the 6 bar demand
-    healthy = run_scenario("dry", 2.0, pressure_bar=lambda t: 0.0 if t < BRAKE_AT_S else (3.0 if t < 1.0 else 6.0))
+    healthy = run_scenario(
+        "dry", 2.0, pressure_bar=lambda t: 0.0 if t < BRAKE_AT_S else (3.0 if t < 1.0 else 6.0)
+    )
     late = [f.decode() for f in window(healthy.stub.of("VALVE_STATUS"), 1.5, 2.0)]
     assert min(s["Pressure"] for s in late) > 5.8 and not any(s["FaultTracking"] for s in late)
 
 
 def _rise_time_s(run: Run, level_bar: float) -> float:
-    return next(f.t_s for f in run.stub.of("VALVE_STATUS") if f.decode()["Pressure"] >= level_bar) - BRAKE_AT_S
+    return (
+        next(f.t_s for f in run.stub.of("VALVE_STATUS") if f.decode()["Pressure"] >= level_bar) - BRAKE_AT_S
+    )
 
 
 def test_slow_valve_is_ten_times_slower() -> None:
@@ -201,12 +211,13 @@ def test_lost_rigctl_heartbeat_sends_every_node_to_its_failsafe() -> None:
 
 
 def test_safety_node_dropout_and_reboot_are_allowed_but_not_noise() -> None:
-    from rigctl.config import validate_data
-    from rigctl.errors import ConfigError
+    from rigctl.base.errors import ConfigError
+    from rigctl.base.yamlio import validate_data
     from rigctl.sim.scenario import Scenario
 
     sc = validate_data(
-        Scenario, {"faults": [{"at_s": 0.1, "kind": "sensor_dropout", "target": "safety", "time_base": "run"}]}
+        Scenario,
+        {"faults": [{"at_s": 0.1, "kind": "sensor_dropout", "target": "safety", "time_base": "run"}]},
     )
     run = start(sc)
     try:
@@ -221,13 +232,22 @@ def test_safety_node_dropout_and_reboot_are_allowed_but_not_noise() -> None:
 
 
 def _reboot(target: str, at_s: float = 0.3, boot_s: float = 0.05) -> Run:
-    from rigctl.config import validate_data
+    from rigctl.base.yamlio import validate_data
     from rigctl.sim.scenario import Scenario
 
     sc = validate_data(
         Scenario,
-        {"faults": [{"at_s": at_s, "kind": "counter_reset", "target": target, "duration_s": boot_s,
-                     "time_base": "run"}]},
+        {
+            "faults": [
+                {
+                    "at_s": at_s,
+                    "kind": "counter_reset",
+                    "target": target,
+                    "duration_s": boot_s,
+                    "time_base": "run",
+                }
+            ]
+        },
     )
     run = start(sc, keep_truth=True, pressure_bar=step_to(3.0), drive=lambda t: (True, 12.42, False))
     try:
@@ -249,8 +269,11 @@ def test_rebooting_valve_vents_while_it_boots_then_follows_commands_again() -> N
 
 def test_rebooting_drive_removes_torque_and_rebooting_safety_latches() -> None:
     run = _reboot("drive")
-    assert all(ex["drive_torque_nm"] == 0.0 for tr, ex in zip(run.truths, run.extras, strict=True)
-               if 0.302 < tr.t_s < 0.35)
+    assert all(
+        ex["drive_torque_nm"] == 0.0
+        for tr, ex in zip(run.truths, run.extras, strict=True)
+        if 0.302 < tr.t_s < 0.35
+    )
     assert any(ex["drive_enabled"] for tr, ex in zip(run.truths, run.extras, strict=True) if tr.t_s > 0.4)
     safety = _reboot("safety")
     after = [f.decode() for f in window(safety.stub.of("SAFETY_ESTOP"), 0.35, 0.6)]

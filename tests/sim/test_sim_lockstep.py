@@ -119,7 +119,9 @@ def test_open_loop_braking_matches_the_offline_model(v0: float, mass: float, p_b
 
 
 def test_truth_sink_gets_every_frame_with_scenario_extras() -> None:
-    run = start(load_scenario("low-adhesion-patch"), keep_truth=True, pressure_bar=ramp_to(2.0, BRAKE_AT_S, 0.05))
+    run = start(
+        load_scenario("low-adhesion-patch"), keep_truth=True, pressure_bar=ramp_to(2.0, BRAKE_AT_S, 0.05)
+    )
     try:
         run.run_until(0.5)
     finally:

@@ -8,9 +8,9 @@ import math
 import pytest
 from sim_helpers import DB, start
 
+from rigctl.can.calibration import load_calibration
 from rigctl.can.dbc import counts_per_rev
 from rigctl.config import load_rig_config
-from rigctl.drivers.calibration import load_calibration
 from rigctl.sim.scenario import load_scenario
 
 

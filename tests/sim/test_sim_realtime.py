@@ -60,8 +60,19 @@ VCAN = Path("/sys/class/net/vcan0")
 @pytest.mark.skipif(not VCAN.exists(), reason="no vcan0 interface (drivers/setup-vcan0.sh creates it)")
 def test_rigctl_sim_as_its_own_process_on_vcan0() -> None:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "rigctl", "sim", "--interface", "socketcan", "--channel", "vcan0",
-         "--duration", "2.0", "--json"],
+        [
+            sys.executable,
+            "-m",
+            "rigctl",
+            "sim",
+            "--interface",
+            "socketcan",
+            "--channel",
+            "vcan0",
+            "--duration",
+            "2.0",
+            "--json",
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -88,8 +99,23 @@ def test_rigctl_sim_as_its_own_process_on_vcan0() -> None:
 
 def test_rigctl_sim_cli_on_a_virtual_bus_prints_json_only() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "rigctl", "sim", "--interface", "virtual", "--channel", "rigctl-sim-cli-test",
-         "--duration", "0.3", "--scenario", "wet", "--axle-load-t", "16", "--json"],
+        [
+            sys.executable,
+            "-m",
+            "rigctl",
+            "sim",
+            "--interface",
+            "virtual",
+            "--channel",
+            "rigctl-sim-cli-test",
+            "--duration",
+            "0.3",
+            "--scenario",
+            "wet",
+            "--axle-load-t",
+            "16",
+            "--json",
+        ],
         capture_output=True,
         text=True,
         timeout=60,
@@ -102,8 +128,20 @@ def test_rigctl_sim_cli_on_a_virtual_bus_prints_json_only() -> None:
 
 def test_rigctl_sim_rejects_bad_input() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "rigctl", "sim", "--interface", "virtual", "--channel", "x", "--scenario",
-         "no-such-scenario.yaml", "--duration", "0.1"],
+        [
+            sys.executable,
+            "-m",
+            "rigctl",
+            "sim",
+            "--interface",
+            "virtual",
+            "--channel",
+            "x",
+            "--scenario",
+            "no-such-scenario.yaml",
+            "--duration",
+            "0.1",
+        ],
         capture_output=True,
         text=True,
         timeout=60,

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from rigctl.config import validate_data
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
+from rigctl.base.yamlio import validate_data
 from rigctl.sim.scenario import SENSOR_TARGETS, Scenario, load_scenario, scenarios_dir
 
 SHIPPED = sorted(scenarios_dir().glob("*.yaml"))
@@ -64,7 +64,10 @@ def test_mu0_along_the_roller_distance() -> None:
     [
         ({"mu0": 1.5}, r"x\.yaml: mu0: .*less than or equal to 1"),
         ({"friction_law": "coulomb"}, r"x\.yaml: friction_law: .*unknown friction law"),
-        ({"adhesion": [{"from_m": 10, "to_m": 5, "mu0": 0.1}]}, r"adhesion\.0: .*to_m .* greater than from_m"),
+        (
+            {"adhesion": [{"from_m": 10, "to_m": 5, "mu0": 0.1}]},
+            r"adhesion\.0: .*to_m .* greater than from_m",
+        ),
         ({"faults": [{"at_s": 1, "kind": "sensor_dropout"}]}, r"faults\.0: .*needs target"),
         ({"faults": [{"at_s": 1, "kind": "estop", "target": "valve"}]}, r"faults\.0: .*takes no target"),
         ({"faults": [{"at_s": 1, "kind": "meltdown"}]}, r"faults\.0\.kind: "),

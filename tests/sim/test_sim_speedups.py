@@ -31,11 +31,15 @@ from rigctl.sim.plant import SimPlant
 from rigctl.sim.scenario import load_scenario
 
 RIG = load_rig_config()
-LIVE_FIELDS = [f.name for f in dataclasses.fields(RealtimeStepper(RIG.plant, 96.0, make_law("fingberg", 0.4)).live)]
+LIVE_FIELDS = [
+    f.name for f in dataclasses.fields(RealtimeStepper(RIG.plant, 96.0, make_law("fingberg", 0.4)).live)
+]
 
 
 def _braking_inputs(k: int) -> PlantInputs:
-    return PlantInputs(pressure_cmd_bar=0.0 if k < 50 else 4.5, roller_drive_torque_nm=20.0 if k < 30 else 0.0)
+    return PlantInputs(
+        pressure_cmd_bar=0.0 if k < 50 else 4.5, roller_drive_torque_nm=20.0 if k < 30 else 0.0
+    )
 
 
 def test_advance_then_truth_equals_step_and_live_equals_the_truth() -> None:
@@ -103,10 +107,14 @@ def _twins(make: type[SimNode]) -> tuple[SimNode, SimNode]:
 @given(
     st.sampled_from([WheelEncoderNode, RollerEncoderNode, ForceBeamNode]),
     st.lists(
-        st.tuples(st.floats(-1e6, 1e6), st.floats(-800.0, 800.0), st.floats(-2e4, 2e4)), min_size=1, max_size=30
+        st.tuples(st.floats(-1e6, 1e6), st.floats(-800.0, 800.0), st.floats(-2e4, 2e4)),
+        min_size=1,
+        max_size=30,
     ),
 )
-def test_final_signals_equal_signals_then_postprocess(make: type[SimNode], states: list[tuple[float, ...]]) -> None:
+def test_final_signals_equal_signals_then_postprocess(
+    make: type[SimNode], states: list[tuple[float, ...]]
+) -> None:
     fast, plain = _twins(make)
     tx = fast.tx[0]
     for k, (angle, omega, force) in enumerate(states, start=1):
@@ -125,7 +133,9 @@ def _pair_with_extra(ch: str, *, single_thread: bool) -> tuple[LeanVirtualBus, L
 
 def _frames(n: int) -> list[can.Message]:
     return [
-        can.Message(timestamp=0.001 * i, arbitration_id=0x200 + i, data=bytes([i, 2 * i]), is_extended_id=False)
+        can.Message(
+            timestamp=0.001 * i, arbitration_id=0x200 + i, data=bytes([i, 2 * i]), is_extended_id=False
+        )
         for i in range(n)
     ]
 
@@ -143,7 +153,9 @@ def _as_tuples(msgs: list[can.Message]) -> list[tuple[object, ...]]:
 
 @pytest.mark.parametrize("single_thread", [True, False])
 @pytest.mark.parametrize("extra_receiver", [False, True])
-def test_send_owned_many_leaves_the_queues_as_send_owned_does(single_thread: bool, extra_receiver: bool) -> None:
+def test_send_owned_many_leaves_the_queues_as_send_owned_does(
+    single_thread: bool, extra_receiver: bool
+) -> None:
     got = []
     ch = unique_channel("test")
     for many in (False, True):

@@ -28,7 +28,7 @@ import numpy as np
 from scipy import optimize
 
 from rigctl.analysis.metrics import STOP_SPEED_MPS
-from rigctl.errors import RigctlError
+from rigctl.base.errors import RigctlError
 from rigctl.model.friction import make_law
 from rigctl.runlog.reader import Run
 
@@ -129,7 +129,9 @@ def identify_samples(
         raise RigctlError(f"identify: only {v.size} usable samples (need at least 10 of full sliding)")
     fits = sorted((fit_law(name, v, y) for name in laws), key=lambda f: f.bic)
     best = fits[0]
-    law = make_law(best.law, best.mu0, None if math.isnan(best.velocity_scale_mps) else best.velocity_scale_mps)
+    law = make_law(
+        best.law, best.mu0, None if math.isnan(best.velocity_scale_mps) else best.velocity_scale_mps
+    )
     res = y - law.mu(v)
     edges = np.linspace(float(v.min()), float(v.max()), n_bins + 1)
     bins: list[ResidualBin] = []
@@ -138,13 +140,23 @@ def identify_samples(
         sel = idx == b
         if np.any(sel):
             r = res[sel]
-            bins.append(ResidualBin(float(edges[b]), float(edges[b + 1]), int(sel.sum()), float(r.mean()),
-                                    float(math.sqrt(np.mean(r * r)))))
+            bins.append(
+                ResidualBin(
+                    float(edges[b]),
+                    float(edges[b + 1]),
+                    int(sel.sum()),
+                    float(r.mean()),
+                    float(math.sqrt(np.mean(r * r))),
+                )
+            )
     return Identification(best.law, fits, int(v.size), float(v.min()), float(v.max()), bins)
 
 
 def samples_from_run(
-    run: Run, *, source: str = "measured", min_creepage: float = DEFAULT_MIN_CREEPAGE,
+    run: Run,
+    *,
+    source: str = "measured",
+    min_creepage: float = DEFAULT_MIN_CREEPAGE,
     normal_force: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(sliding velocity, μ) samples of full sliding from one run (see module doc)."""
@@ -171,8 +183,12 @@ def samples_from_run(
 
 
 def identify_runs(
-    runs: Sequence[Run], *, source: str = "measured", min_creepage: float = DEFAULT_MIN_CREEPAGE,
-    normal_force: float | None = None, laws: Sequence[str] = PAPER_LAWS,
+    runs: Sequence[Run],
+    *,
+    source: str = "measured",
+    min_creepage: float = DEFAULT_MIN_CREEPAGE,
+    normal_force: float | None = None,
+    laws: Sequence[str] = PAPER_LAWS,
 ) -> Identification:
     """Pool the full-sliding samples of every run and identify the law (runs should share one μ0)."""
     vs: list[np.ndarray] = []

@@ -135,7 +135,9 @@ def adhesion_utilisation(state: Columns, truth: Columns) -> float:
         den = float(np.sum(limit[ok] * dt[ok]))
         return float(np.sum(used[ok] * dt[ok]) / den) if den > 0 else math.nan
     if "mu" in truth and "mu_peak" in truth:
-        ratio = np.abs(np.asarray(truth["mu"], dtype=float)[sel]) / np.asarray(truth["mu_peak"], dtype=float)[sel]
+        ratio = (
+            np.abs(np.asarray(truth["mu"], dtype=float)[sel]) / np.asarray(truth["mu_peak"], dtype=float)[sel]
+        )
         ok = np.isfinite(ratio)
         return float(np.average(ratio[ok], weights=dt[ok])) if np.any(ok) and dt[ok].sum() > 0 else math.nan
     return math.nan

@@ -40,10 +40,22 @@ def write_plots(runs: Sequence[Run], out_dir: Path) -> list[Path]:
             ax.plot(x, run.state[field], style, label=name, linewidth=1)  # type: ignore[attr-defined]
 
     specs: list[tuple[str, str, list[tuple[str, str, str]]]] = [
-        ("speeds.png", "speed (m/s)", [("roller_speed_mps", "roller", "-"), ("wheel_speed_mps", "wheel", "--")]),
+        (
+            "speeds.png",
+            "speed (m/s)",
+            [("roller_speed_mps", "roller", "-"), ("wheel_speed_mps", "wheel", "--")],
+        ),
         ("creepage.png", "creepage (–)", [("creepage", "creepage", "-")]),
-        ("pressure.png", "pressure (bar)", [("pressure_cmd_bar", "command", "--"), ("pressure_bar", "measured", "-")]),
-        ("force.png", "force (N)", [("brake_force_n", "brake force", "-"), ("adhesion_force_n", "adhesion force", "--")]),
+        (
+            "pressure.png",
+            "pressure (bar)",
+            [("pressure_cmd_bar", "command", "--"), ("pressure_bar", "measured", "-")],
+        ),
+        (
+            "force.png",
+            "force (N)",
+            [("brake_force_n", "brake force", "-"), ("adhesion_force_n", "adhesion force", "--")],
+        ),
     ]
     for filename, ylabel, fields in specs:
         fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -68,12 +80,20 @@ def write_plots(runs: Sequence[Run], out_dir: Path) -> list[Path]:
             braking = np.asarray(run.state.get("phase", np.array([]))) == "brake"
             sel = braking if braking.any() else slice(None)
             ax.plot(
-                run.state["creepage"][sel], run.state["adhesion_force_n"][sel], ".", markersize=2,
+                run.state["creepage"][sel],
+                run.state["adhesion_force_n"][sel],
+                ".",
+                markersize=2,
                 label=run.path.stem if many else "estimated (brake phase)",
             )
         if "creepage" in run.truth and "creep_force_n" in run.truth:
-            ax.plot(run.truth["creepage"], run.truth["creep_force_n"], ",", alpha=0.5,
-                    label=f"{run.path.stem}: truth" if many else "truth")
+            ax.plot(
+                run.truth["creepage"],
+                run.truth["creep_force_n"],
+                ",",
+                alpha=0.5,
+                label=f"{run.path.stem}: truth" if many else "truth",
+            )
     ax.set_xscale("symlog", linthresh=1e-3)
     ax.set_xlabel("creepage (–)")
     ax.set_ylabel("creep force (N)")

@@ -18,7 +18,7 @@ from rigctl.antiskid.adhesion import AdhesionParams, AdhesionSeeker
 from rigctl.antiskid.base import AntiskidController, ControllerContext, ControllerOutput
 from rigctl.antiskid.passthrough import PassThrough
 from rigctl.antiskid.wsp import WheelSlideProtection, WspParams
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
 
 DEFAULT_CONTROLLER = "adhesion"
 

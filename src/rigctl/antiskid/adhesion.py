@@ -53,7 +53,7 @@ from rigctl.antiskid.common import (
     effective_wheel_mass_kg,
     observed_adhesion_force_n,
 )
-from rigctl.control.state import RigState
+from rigctl.base.state import RigState
 
 
 class AdhesionMode(IntEnum):
@@ -200,7 +200,8 @@ class AdhesionSeeker:
         self.creep_known = p.reference == "roller"
         self.f11_n = ctx.creep_stiffness_n if self.creep_known else 0.0
         self.gain_nm_bar = LowPass(
-            p.gain_tau_s, ctx.brake_torque_per_bar_nm if ctx.brake_torque_per_bar_nm > 0 else p.torque_per_bar_prior_nm
+            p.gain_tau_s,
+            ctx.brake_torque_per_bar_nm if ctx.brake_torque_per_bar_nm > 0 else p.torque_per_bar_prior_nm,
         )
 
     def _enter(self, mode: AdhesionMode) -> None:
@@ -355,7 +356,10 @@ class AdhesionSeeker:
             return 0.0
         if self.linear:
             lead = p.linear_lead_max * min(
-                max((self.stiffness - p.stiffness_linear) / (p.stiffness_full_lead - p.stiffness_linear), 0.0), 1.0
+                max(
+                    (self.stiffness - p.stiffness_linear) / (p.stiffness_full_lead - p.stiffness_linear), 0.0
+                ),
+                1.0,
             )
             if f_n < self.f_target_n * min(p.probe_reached, 1.0 / (1.0 + lead)):
                 return 0.0

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from rigctl.control.state import RigState
+from rigctl.base.state import RigState
 from rigctl.model.params import PlantParams
 
 

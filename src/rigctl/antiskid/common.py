@@ -11,7 +11,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from rigctl.antiskid.base import ControllerContext
-from rigctl.control.state import RigState
+from rigctl.base.state import RigState
 
 
 @dataclass

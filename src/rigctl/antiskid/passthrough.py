@@ -6,7 +6,7 @@ It is the baseline of the bench: with 8 bar demanded at low adhesion the wheel l
 from __future__ import annotations
 
 from rigctl.antiskid.base import ControllerContext, ControllerOutput
-from rigctl.control.state import RigState
+from rigctl.base.state import RigState
 
 
 class PassThrough:

@@ -30,7 +30,7 @@ from enum import IntEnum
 
 from rigctl.antiskid.base import ControllerContext, ControllerOutput
 from rigctl.antiskid.common import LowPass, ReferenceSpeed, ValveShaper, observed_adhesion_force_n
-from rigctl.control.state import RigState
+from rigctl.base.state import RigState
 
 
 class WspMode(IntEnum):

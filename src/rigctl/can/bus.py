@@ -12,9 +12,9 @@ from typing import Any
 import can
 from cantools.database.can import Database
 
+from rigctl.base.errors import BusError
 from rigctl.can.config import BusConfig
 from rigctl.can.dbc import load_dbc
-from rigctl.errors import BusError
 
 RIGCTL_NODE = "RIGCTL"
 
@@ -49,7 +49,7 @@ def open_bus(
     consumes according to the DBC, otherwise none; pass ``[]`` for no filters at all (a monitor wants
     everything), or your own list. For the ``virtual`` interface
     ``preserve_timestamps=True`` is set so lockstep timestamps survive. ``kw`` (and ``cfg.interface_options``)
-    go to the interface unchanged. Raises :class:`~rigctl.errors.BusError` naming interface and channel.
+    go to the interface unchanged. Raises :class:`~rigctl.base.errors.BusError` naming interface and channel.
     """
     if filters is None:
         # Only SocketCAN filters in the kernel (and lets error frames through regardless); python-can's

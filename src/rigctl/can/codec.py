@@ -77,8 +77,18 @@ class FrameDecoder:
     For the contract's layout (little-endian integer signals) that is a generated straight-line function
     (``values_fn``, for payloads of exactly ``length`` bytes); anything else takes the dict path."""
 
-    __slots__ = ("_big", "_has_big", "_has_little", "_little", "_plan", "_simple", "length", "message",
-                 "names", "values_fn")
+    __slots__ = (
+        "_big",
+        "_has_big",
+        "_has_little",
+        "_little",
+        "_plan",
+        "_simple",
+        "length",
+        "message",
+        "names",
+        "values_fn",
+    )
 
     def __init__(self, message: Message) -> None:
         self.message = message
@@ -159,7 +169,9 @@ def _straight_line_encoder(message: Message) -> Callable[[Mapping[str, float]], 
             raw = f"_f{i}(v{i})"
         fields.append((i, s, raw))
     lines.append(f"    if not ({' and '.join(checks)}):")
-    lines.append("        raise TypeError('not a number')  # a str choice, a NamedSignalValue: cantools' business")
+    lines.append(
+        "        raise TypeError('not a number')  # a str choice, a NamedSignalValue: cantools' business"
+    )
     ranges = []
     for i, s, raw in fields:
         lines.append(f"    r{i} = {raw}")

@@ -11,7 +11,7 @@ from typing import Any
 
 from pydantic import Field
 
-from rigctl.configbase import StrictModel
+from rigctl.base.yamlio import StrictModel
 
 
 class EncoderEstimatorConfig(StrictModel):
@@ -23,7 +23,9 @@ class EncoderEstimatorConfig(StrictModel):
 
     min_window_s: float = Field(0.004, gt=0.0, le=0.1, description="shortest window: sets noise at speed")
     min_counts: int = Field(32, ge=1, le=100_000, description="counts a window must hold at low speed")
-    max_window_s: float = Field(0.1, gt=0.0, le=2.0, description="longest window: sets the standstill latency")
+    max_window_s: float = Field(
+        0.1, gt=0.0, le=2.0, description="longest window: sets the standstill latency"
+    )
     max_speed_radps: float = Field(
         2000.0, gt=0.0, description="a count jump implying more than this is a node reset, not motion"
     )

@@ -14,8 +14,8 @@ from pathlib import Path
 import cantools
 from cantools.database.can import Database, Message
 
-from rigctl.errors import ConfigError
-from rigctl.paths import dbc_path
+from rigctl.base.errors import ConfigError
+from rigctl.base.paths import dbc_path
 
 # Message names of the contract (drivers/rig.dbc).
 SAFETY_ESTOP = "SAFETY_ESTOP"
@@ -53,7 +53,7 @@ def _load(path: str) -> Database:
 
 
 def load_dbc(path: str | Path | None = None) -> Database:
-    """The parsed contract, cached per path (default ``rigctl.paths.dbc_path()``). Treat it as read-only."""
+    """The parsed contract, cached per path (default ``rigctl.base.paths.dbc_path()``). Treat it as read-only."""
     return _load(str(Path(path) if path is not None else dbc_path()))
 
 

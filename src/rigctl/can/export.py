@@ -33,7 +33,9 @@ class CandumpExporter:
         if msg.is_error_frame:
             # python-can writes every error frame as CAN_ERR_BUSERROR; keep the real error class bits
             cls = 0x20000000 | (msg.arbitration_id & 0x1FFFFFFF)
-            self._writer.file.write(f"({msg.timestamp:f}) {self.channel} {cls:08X}#{bytes(msg.data).hex().upper()}\n")
+            self._writer.file.write(
+                f"({msg.timestamp:f}) {self.channel} {cls:08X}#{bytes(msg.data).hex().upper()}\n"
+            )
             self.frames += 1
             return
         if msg.channel != self.channel or msg.is_rx != is_rx:
@@ -75,7 +77,9 @@ def export_candump(
         return out.frames
 
 
-def decode_candump(path: str | Path, dbc: str | Path | None = None) -> list[tuple[float, str, dict[str, float]]]:
+def decode_candump(
+    path: str | Path, dbc: str | Path | None = None
+) -> list[tuple[float, str, dict[str, float]]]:
     """Read a candump log back with cantools' log reader: (timestamp, message name, signals) per known frame."""
     from cantools.logreader import Parser
 

@@ -117,7 +117,12 @@ def decode_error_frame(msg: can.Message) -> ErrorFrameInfo:
 def make_error_frame(classes: int, data: bytes = b"\x00" * 8, timestamp: float = 0.0) -> can.Message:
     """An error frame as SocketCAN delivers it (for tests and the simulated plant's fault injection)."""
     return can.Message(
-        arbitration_id=classes, is_error_frame=True, is_extended_id=False, data=data, dlc=8, timestamp=timestamp
+        arbitration_id=classes,
+        is_error_frame=True,
+        is_extended_id=False,
+        data=data,
+        dlc=8,
+        timestamp=timestamp,
     )
 
 
@@ -264,4 +269,3 @@ class BusHealth:
 def _closed(exc: BaseException) -> bool:
     text = str(exc).lower()
     return "closed" in text or "shut down" in text or "no such device" in text or "network is down" in text
-

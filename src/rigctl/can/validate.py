@@ -17,9 +17,9 @@ from typing import ClassVar
 import can
 from cantools.database.can import Message
 
+from rigctl.base.errors import ConfigError
 from rigctl.can.codec import FrameDecoder
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
-from rigctl.errors import ConfigError
 
 
 @dataclass(slots=True)

@@ -13,7 +13,7 @@ import json
 import sys
 from typing import Any
 
-from rigctl.cli.exitcodes import EXIT_INVALID_INPUT, EXIT_OK
+from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
 
 EXIT_ACCEPTANCE_FAILED = 1
 """``default`` missed the acceptance (ratio ≤ 1.10 and lock ≤ 0.1 s) in at least one cell."""
@@ -30,10 +30,14 @@ def add_parser(subparsers: Any) -> None:
         description="Stop distance against the ideal (oracle) stop, wheel-lock time, peak creepage and valve "
         "activity for each controller and cell.",
     )
-    a.add_argument("--controllers", default=DEFAULT_CONTROLLERS, help=f"comma-separated (default {DEFAULT_CONTROLLERS})")
+    a.add_argument(
+        "--controllers", default=DEFAULT_CONTROLLERS, help=f"comma-separated (default {DEFAULT_CONTROLLERS})"
+    )
     a.add_argument("--json", action="store_true", help="print only JSON on stdout")
     a.add_argument("--plot", metavar="FILE", help="write a PNG of ratio and lock time per cell")
-    a.add_argument("--quick", action="store_true", help="a 6-cell subset (dry/very low × 50/200 km/h, drop, patch)")
+    a.add_argument(
+        "--quick", action="store_true", help="a 6-cell subset (dry/very low × 50/200 km/h, drop, patch)"
+    )
     a.add_argument(
         "--plant",
         choices=("stack", "model"),
@@ -52,7 +56,7 @@ def _no_bench(p: argparse.ArgumentParser) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from rigctl.antiskid import controller_names
-    from rigctl.antiskid.bench import bench_matrix, results_json, run_bench, stack_available
+    from rigctl.campaign.bench import bench_matrix, results_json, run_bench
 
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     unknown = [n for n in names if n not in controller_names()]
@@ -64,9 +68,6 @@ def run(args: argparse.Namespace) -> int:
         )
         return EXIT_INVALID_INPUT
     plant = args.plant
-    if plant == "stack" and not stack_available():
-        print("rigctl bench antiskid: full-stack runner not available; using --plant model", file=sys.stderr)
-        plant = "model"
     cells = bench_matrix(quick=args.quick)
     total = len(cells) * len(names)
     done = [0]
@@ -81,14 +82,14 @@ def run(args: argparse.Namespace) -> int:
     results = run_bench(cells, names, plant=plant, jobs=args.jobs, progress=progress)
     data = results_json(results, plant)
     if args.plot:
-        from rigctl.antiskid.benchplot import plot_bench
+        from rigctl.campaign.benchplot import plot_bench
 
         plot_bench(results, args.plot)
         data["plot"] = args.plot
     if args.json:
         print(json.dumps(data, indent=2))
     else:
-        from rigctl.antiskid.benchplot import print_tables
+        from rigctl.campaign.benchplot import print_tables
 
         print_tables(results, data["summary"], plant)
     verdict = data["summary"].get("default")

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rigctl.cli.exitcodes import EXIT_FAULT, EXIT_OK
+from rigctl.base.outcome import EXIT_FAULT, EXIT_OK
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -17,8 +17,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--channel", default=None)
     p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime", help="sim only")
     p.add_argument("--rig", type=Path, default=None, help="rig configuration (default configs/rig.yaml)")
-    p.add_argument("--calibration", type=Path, default=None,
-                   help="calibration file to update (default: the rig config's, configs/calibration.yaml)")
+    p.add_argument(
+        "--calibration",
+        type=Path,
+        default=None,
+        help="calibration file to update (default: the rig config's, configs/calibration.yaml)",
+    )
     p.add_argument("--out", type=Path, default=None, help="write here instead of updating --calibration")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
@@ -28,9 +32,13 @@ def add_parser(subparsers: Any) -> None:
     sub = p.add_subparsers(dest="what", metavar="force|valve", required=True)
     f = sub.add_parser("force", help="force beam: zero (tare) at no load, span with a known load")
     _common(f)
-    f.add_argument("--load-n", type=float, default=None, help="reference load for the span, N (omit: zero only)")
+    f.add_argument(
+        "--load-n", type=float, default=None, help="reference load for the span, N (omit: zero only)"
+    )
     f.add_argument("--yes", action="store_true", help="do not wait for the operator to confirm the load")
-    v = sub.add_parser("valve", help="valve: step sweep over 1–8 bar at standstill, record the characteristic")
+    v = sub.add_parser(
+        "valve", help="valve: step sweep over 1–8 bar at standstill, record the characteristic"
+    )
     _common(v)
     v.add_argument("--steps", default="1,2,3,4,5,6,7,8", help="set-points in bar, comma separated")
     v.add_argument("--settle-s", type=float, default=0.5, help="settling time per step")
@@ -38,18 +46,19 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from rigctl.can.calibration import load_calibration, save_calibration
     from rigctl.config import load_rig_config
     from rigctl.control.backend import open_backend
     from rigctl.control.calibrate import calibrate_force, calibrate_valve
-    from rigctl.drivers.calibration import load_calibration, save_calibration
 
     rig = load_rig_config(args.rig)
     cal_path = args.calibration or rig.can.calibration
     cal = load_calibration(cal_path)
     if args.calibration is not None:
         rig = rig.model_copy(update={"can": rig.can.model_copy(update={"calibration": args.calibration})})
-    with open_backend(rig, kind=args.backend, clock=args.clock, interface=args.interface,
-                      channel=args.channel) as b:
+    with open_backend(
+        rig, kind=args.backend, clock=args.clock, interface=args.interface, channel=args.channel
+    ) as b:
         period = 1.0 / rig.loop.rate_hz
         if args.what == "force":
 
@@ -58,13 +67,18 @@ def run(args: argparse.Namespace) -> int:
                 if node is not None:
                     node.reference_load_n = load_n
                 elif load_n and not args.yes:
-                    print(f"Hang the {load_n:g} N reference load on the beam, then press Enter.", file=sys.stderr)
+                    print(
+                        f"Hang the {load_n:g} N reference load on the beam, then press Enter.",
+                        file=sys.stderr,
+                    )
                     input()
                 elif not load_n and not args.yes:
                     print("Remove the reference load, then press Enter.", file=sys.stderr)
                     input()
 
-            new = calibrate_force(b, cal, reference_load_n=args.load_n, apply_load=apply_load, period_s=period)
+            new = calibrate_force(
+                b, cal, reference_load_n=args.load_n, apply_load=apply_load, period_s=period
+            )
             result: dict[str, Any] = new.force_beam.model_dump(mode="json")
         else:
             steps = [float(x) for x in args.steps.split(",") if x.strip()]

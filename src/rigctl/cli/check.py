@@ -7,12 +7,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from rigctl.cli.exitcodes import EXIT_FAULT, EXIT_OK
+from rigctl.base.outcome import EXIT_FAULT, EXIT_OK
 
 
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("check", help="check every node: present, at its DBC rate, plausible values")
-    p.add_argument("--backend", choices=("sim", "can"), default="can", help="can: the rig's bus (default); sim")
+    p.add_argument(
+        "--backend", choices=("sim", "can"), default="can", help="can: the rig's bus (default); sim"
+    )
     p.add_argument("--interface", default=None, help="python-can interface (default from configs/rig.yaml)")
     p.add_argument("--channel", default=None, help="channel (default from configs/rig.yaml)")
     p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime", help="sim only")
@@ -31,10 +33,21 @@ def run(args: argparse.Namespace) -> int:
 
     rig = load_rig_config(args.rig)
     scenario = load_scenario(args.scenario) if args.backend == "sim" else None
-    with open_backend(rig, kind=args.backend, clock=args.clock, scenario=scenario, interface=args.interface,
-                      channel=args.channel) as b:
-        rep = check_rig(b, duration_s=args.duration, wheel_radius_m=rig.plant.geometry.wheel_radius_m,
-                        roller_radius_m=rig.plant.geometry.roller_radius_m, period_s=1.0 / rig.loop.rate_hz)
+    with open_backend(
+        rig,
+        kind=args.backend,
+        clock=args.clock,
+        scenario=scenario,
+        interface=args.interface,
+        channel=args.channel,
+    ) as b:
+        rep = check_rig(
+            b,
+            duration_s=args.duration,
+            wheel_radius_m=rig.plant.geometry.wheel_radius_m,
+            roller_radius_m=rig.plant.geometry.roller_radius_m,
+            period_s=1.0 / rig.loop.rate_hz,
+        )
     if args.json:
         print(json.dumps(rep.as_json(), default=str))
     else:
@@ -45,8 +58,14 @@ def run(args: argparse.Namespace) -> int:
         for col in ("message", "expected Hz", "measured Hz", "rejected", "counter errors", "status"):
             t.add_column(col, justify="right" if col != "message" else "left")
         for m in rep.messages:
-            t.add_row(m.name, f"{m.expected_hz:.1f}", f"{m.measured_hz:.1f}", str(m.rejected), str(m.counter_errors),
-                      "[green]ok[/]" if m.ok else f"[red]{m.problem}[/]")
+            t.add_row(
+                m.name,
+                f"{m.expected_hz:.1f}",
+                f"{m.measured_hz:.1f}",
+                str(m.rejected),
+                str(m.counter_errors),
+                "[green]ok[/]" if m.ok else f"[red]{m.problem}[/]",
+            )
         c = Console()
         c.print(t)
         for k, v in rep.values.items():

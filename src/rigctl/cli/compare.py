@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from rigctl.cli.exitcodes import EXIT_OK
+from rigctl.base.outcome import EXIT_OK
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from rigctl.cli.exitcodes import EXIT_OK
+from rigctl.base.outcome import EXIT_OK
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -21,14 +21,31 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     )
     p.add_argument("logs", type=Path, nargs="+", metavar="RUN.mcap")
     p.add_argument("--json", action="store_true", help="print only the result as JSON on stdout")
-    p.add_argument("--source", choices=("measured", "truth"), default="measured",
-                   help="fit the estimator's adhesion (default) or the ground truth's mu (validation)")
-    p.add_argument("--min-creepage", type=float, default=DEFAULT_MIN_CREEPAGE,
-                   help=f"use samples at or above this creepage (full sliding; default {DEFAULT_MIN_CREEPAGE})")
-    p.add_argument("--normal-force-n", type=float, default=None,
-                   help="total normal force on the wheelset, if the log does not say")
-    p.add_argument("--laws", nargs="+", default=list(PAPER_LAWS), metavar="LAW",
-                   help=f"laws to fit (default: {' '.join(PAPER_LAWS)})")
+    p.add_argument(
+        "--source",
+        choices=("measured", "truth"),
+        default="measured",
+        help="fit the estimator's adhesion (default) or the ground truth's mu (validation)",
+    )
+    p.add_argument(
+        "--min-creepage",
+        type=float,
+        default=DEFAULT_MIN_CREEPAGE,
+        help=f"use samples at or above this creepage (full sliding; default {DEFAULT_MIN_CREEPAGE})",
+    )
+    p.add_argument(
+        "--normal-force-n",
+        type=float,
+        default=None,
+        help="total normal force on the wheelset, if the log does not say",
+    )
+    p.add_argument(
+        "--laws",
+        nargs="+",
+        default=list(PAPER_LAWS),
+        metavar="LAW",
+        help=f"laws to fit (default: {' '.join(PAPER_LAWS)})",
+    )
     p.set_defaults(func=run)
 
 
@@ -38,8 +55,13 @@ def run(args: argparse.Namespace) -> int:
     from rigctl.runlog.reader import read_run
 
     runs = [read_run(path) for path in args.logs]
-    result = identify_runs(runs, source=args.source, min_creepage=args.min_creepage,
-                           normal_force=args.normal_force_n, laws=args.laws)
+    result = identify_runs(
+        runs,
+        source=args.source,
+        min_creepage=args.min_creepage,
+        normal_force=args.normal_force_n,
+        laws=args.laws,
+    )
     if args.json:
         print(dumps(result.as_dict()))
         return EXIT_OK
@@ -47,20 +69,28 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     console = Console()
-    table = Table(title=f"friction laws, {result.n_samples} samples, v_slide "
-                  f"{result.v_min_mps:.3g}–{result.v_max_mps:.3g} m/s (best first)")
+    table = Table(
+        title=f"friction laws, {result.n_samples} samples, v_slide "
+        f"{result.v_min_mps:.3g}–{result.v_max_mps:.3g} m/s (best first)"
+    )
     for col in ("law", "μ0", "velocity scale (m/s)", "RMS residual", "max |residual|", "BIC"):
         table.add_column(col, justify="right")
     for f in result.fits:
         scale = "—" if math.isnan(f.velocity_scale_mps) else f"{f.velocity_scale_mps:.4g}"
-        table.add_row(f.law, f"{f.mu0:.4f}", scale, f"{f.rms_residual:.4f}", f"{f.max_abs_residual:.4f}",
-                      f"{f.bic:.1f}")
+        table.add_row(
+            f.law, f"{f.mu0:.4f}", scale, f"{f.rms_residual:.4f}", f"{f.max_abs_residual:.4f}", f"{f.bic:.1f}"
+        )
     console.print(table)
     res = Table(title=f"residuals of {result.best} (measured − law) by sliding velocity")
     for col in ("v from (m/s)", "v to (m/s)", "n", "mean", "RMS"):
         res.add_column(col, justify="right")
     for b in result.residuals:
-        res.add_row(f"{b.v_lo_mps:.3g}", f"{b.v_hi_mps:.3g}", str(b.n), f"{b.mean_residual:+.4f}",
-                    f"{b.rms_residual:.4f}")
+        res.add_row(
+            f"{b.v_lo_mps:.3g}",
+            f"{b.v_hi_mps:.3g}",
+            str(b.n),
+            f"{b.mean_residual:+.4f}",
+            f"{b.rms_residual:.4f}",
+        )
     console.print(res)
     return EXIT_OK

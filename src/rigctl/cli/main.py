@@ -8,8 +8,8 @@ import sys
 from collections.abc import Sequence
 
 from rigctl import __version__
-from rigctl.cli.exitcodes import EXIT_INVALID_INPUT
-from rigctl.errors import RigctlError
+from rigctl.base.errors import RigctlError
+from rigctl.base.outcome import EXIT_INVALID_INPUT
 
 # Order is the order of ``rigctl --help``. A module that is not there yet is skipped.
 SUBCOMMANDS = [
@@ -59,7 +59,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"rigctl {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_INVALID_INPUT
     except KeyboardInterrupt:
-        from rigctl.cli.exitcodes import EXIT_ABORTED
+        from rigctl.base.outcome import EXIT_ABORTED
 
         print(f"rigctl {args.command}: interrupted", file=sys.stderr)
         return EXIT_ABORTED

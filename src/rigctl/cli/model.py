@@ -17,7 +17,7 @@ import math
 import sys
 from typing import Any
 
-from rigctl.cli.exitcodes import EXIT_INVALID_INPUT, EXIT_OK
+from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
 from rigctl.config import load_rig_config
 from rigctl.model.friction import LAW_NAMES, make_law
 from rigctl.model.offline import optimum, simulate_brake
@@ -36,8 +36,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     load = p.add_mutually_exclusive_group()
     load.add_argument("--axle-load-t", type=float, help="axle load, full scale t (default 12)")
     load.add_argument("--mass-kg", type=float, help="axle load and braked mass, rig scale kg")
-    p.add_argument("--law", default="fingberg", help=f"friction law: {', '.join(LAW_NAMES)} (default fingberg)")
-    p.add_argument("--mu0", type=float, default=0.4, help="static wheel–roller friction coefficient (default 0.4)")
+    p.add_argument(
+        "--law", default="fingberg", help=f"friction law: {', '.join(LAW_NAMES)} (default fingberg)"
+    )
+    p.add_argument(
+        "--mu0", type=float, default=0.4, help="static wheel–roller friction coefficient (default 0.4)"
+    )
     p.add_argument("--config", default=None, help="rig config file (default: configs/rig.yaml)")
     p.add_argument("--json", action="store_true", help="print only the JSON result on stdout")
 
@@ -110,7 +114,10 @@ def run_brake(args: argparse.Namespace) -> int:
     print(f"  t_stop_s    {res.t_stop_s:9.3f}   ({res.t_stop_from_ramp_s:.3f} s from the ramp start)")
     print(f"  s_stop_m    {res.s_stop_m:9.2f}   ({res.s_stop_from_ramp_m:.2f} m from the ramp start)")
     print(f"  decel_mps2  {res.decel_mps2:9.3f}")
-    print(f"  slid        {res.slid!s:>9}" + (f"   (at {res.slide_time_s:.3f} s)" if res.slide_time_s is not None else ""))
+    print(
+        f"  slid        {res.slid!s:>9}"
+        + (f"   (at {res.slide_time_s:.3f} s)" if res.slide_time_s is not None else "")
+    )
     if not res.stopped:
         print("  (did not stop within the simulated time)")
     return EXIT_OK
@@ -130,6 +137,8 @@ def run_optimum(args: argparse.Namespace) -> int:
     print(_header(v0, mass, args))
     print(f"  torque_nm      {opt.torque_nm:9.3f}   (largest brake torque without sliding)")
     print(f"  creepage_pct   {opt.creepage_pct:9.4f}")
-    print(f"  creep_force_n  {opt.creep_force_n:9.2f}   (per wheel, at {opt.speed_mps:.2f} m/s: the ramp's end)")
+    print(
+        f"  creep_force_n  {opt.creep_force_n:9.2f}   (per wheel, at {opt.speed_mps:.2f} m/s: the ramp's end)"
+    )
     print(f"  force_ratio    {opt.force_ratio:9.4f}   (F / μN)")
     return EXIT_OK

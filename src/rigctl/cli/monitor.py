@@ -18,7 +18,7 @@ from rich.console import Console, Group
 from rich.live import Live
 from rich.table import Table
 
-from rigctl.cli.exitcodes import EXIT_OK
+from rigctl.base.outcome import EXIT_OK
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -28,7 +28,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--config", type=Path, help="rig config (default configs/rig.yaml)")
     p.add_argument("--dbc", type=Path, help="CAN contract (default drivers/rig.dbc)")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
-    p.add_argument("--once", action="store_true", help="listen for --duration (default 1 s), print a snapshot")
+    p.add_argument(
+        "--once", action="store_true", help="listen for --duration (default 1 s), print a snapshot"
+    )
     p.add_argument("--json", action="store_true", help="snapshot as JSON on stdout (implies --once)")
     p.add_argument("--candump", type=Path, metavar="FILE", help="also write raw traffic as a candump log")
     p.add_argument("--refresh", type=float, default=0.25, help="live view refresh period, s")
@@ -40,7 +42,9 @@ def _fmt(v: float) -> str:
 
 
 def render(snap: dict[str, Any]) -> Group:
-    t = Table(title=f"CAN bus — {snap['frames']} frames, load {100 * snap['bus_load']:.1f} % (worst-case stuffing)")
+    t = Table(
+        title=f"CAN bus — {snap['frames']} frames, load {100 * snap['bus_load']:.1f} % (worst-case stuffing)"
+    )
     for col in ("ID", "message", "sender", "Hz", "expected", "frames", "ctr err", "errors", "age s"):
         t.add_column(col, no_wrap=True)
     t.add_column("last values", overflow="fold", min_width=20)
@@ -49,14 +53,30 @@ def render(snap: dict[str, Any]) -> Group:
         style = "red" if bad else ("dim" if not m["frames"] else "")
         age = "" if m["age_s"] is None else f"{m['age_s']:.3f}"
         last = " ".join(f"{k}={_fmt(v)}" for k, v in m["last"].items() if k != "Counter")
-        t.add_row(m["id"], name, m["sender"], f"{m['rate_hz']:.1f}", f"{m['expected_hz']:.0f}", str(m["frames"]),
-                  str(m["counter_errors"]), str(m["errors"]), age, last, style=style)
+        t.add_row(
+            m["id"],
+            name,
+            m["sender"],
+            f"{m['rate_hz']:.1f}",
+            f"{m['expected_hz']:.0f}",
+            str(m["frames"]),
+            str(m["counter_errors"]),
+            str(m["errors"]),
+            age,
+            last,
+            style=style,
+        )
     bus = snap["bus"]
     flags = [k for k in ("bus_off", "error_passive", "error_warning", "bus_gone") if bus[k]]
     h = Table.grid(padding=(0, 2))
-    h.add_row("bus:", "OK" if bus["ok"] and not flags else ", ".join(flags) or "fault",
-              f"error frames {bus['error_frames']}", f"unknown IDs {bus['unknown_ids']}",
-              f"rx errors {bus['rx_errors']}", f"last: {bus['last_error'] or '-'}")
+    h.add_row(
+        "bus:",
+        "OK" if bus["ok"] and not flags else ", ".join(flags) or "fault",
+        f"error frames {bus['error_frames']}",
+        f"unknown IDs {bus['unknown_ids']}",
+        f"rx errors {bus['rx_errors']}",
+        f"last: {bus['last_error'] or '-'}",
+    )
     if snap["unknown_ids"]:
         h.add_row("unknown:", " ".join(f"{k}×{v}" for k, v in snap["unknown_ids"].items()))
     return Group(t, h)
@@ -70,7 +90,9 @@ def run(args: argparse.Namespace) -> int:
     from rigctl.config import load_rig_config
 
     cfg = load_rig_config(args.config).can
-    update = {k: v for k, v in (("interface", args.interface), ("channel", args.channel), ("dbc", args.dbc)) if v}
+    update = {
+        k: v for k, v in (("interface", args.interface), ("channel", args.channel), ("dbc", args.dbc)) if v
+    }
     cfg = cfg.model_copy(update=update)
     db = load_dbc(cfg.dbc)
     snapshot_mode = args.once or args.json

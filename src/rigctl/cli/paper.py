@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Any
 
-from rigctl.cli.exitcodes import EXIT_INVALID_INPUT, EXIT_OK
+from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
 from rigctl.config import load_rig_config
 from rigctl.model.paper import PaperTable, reproduce
 
@@ -72,7 +72,9 @@ def _render(tables: list[PaperTable], elapsed_s: float) -> None:
             for cell in r.cells:
                 if (cell.name, cell.unit) not in names:
                     names.append((cell.name, cell.unit))
-        grid = Table(title=t.title, title_justify="left", header_style="bold", show_lines=False, pad_edge=False)
+        grid = Table(
+            title=t.title, title_justify="left", header_style="bold", show_lines=False, pad_edge=False
+        )
         grid.add_column("row", no_wrap=True)
         for name, unit in names:
             label = f"{name} [{unit}]" if unit else name

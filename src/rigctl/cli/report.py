@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from rigctl.cli.exitcodes import EXIT_OK
+from rigctl.base.outcome import EXIT_OK
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -16,7 +16,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         description="The run summary's metrics recomputed from the log (same keys as `rigctl run --json`), "
         "plus adhesion_utilisation where the log has ground truth (/sim/truth).",
     )
-    p.add_argument("log", type=Path, metavar="RUN.mcap", help="a run log (a truncated one is read as far as it goes)")
+    p.add_argument(
+        "log", type=Path, metavar="RUN.mcap", help="a run log (a truncated one is read as far as it goes)"
+    )
     p.add_argument("--json", action="store_true", help="print only the report as JSON on stdout")
     p.add_argument("--plots", type=Path, metavar="DIR", help="write PNG plots into DIR")
     p.add_argument("--csv", type=Path, metavar="FILE", help="write /rig/state as CSV to FILE")
@@ -30,8 +32,10 @@ def run(args: argparse.Namespace) -> int:
 
     log = read_run(args.log)
     if log.truncated:
-        print(f"rigctl report: {args.log} ends early (run killed?); read up to the last complete chunk",
-              file=sys.stderr)
+        print(
+            f"rigctl report: {args.log} ends early (run killed?); read up to the last complete chunk",
+            file=sys.stderr,
+        )
     report = build_report(log)
     if args.csv:
         write_state_csv(log, args.csv)

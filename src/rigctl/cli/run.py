@@ -10,7 +10,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from rigctl.cli.exitcodes import EXIT_INVALID_INPUT
+from rigctl.base.outcome import EXIT_INVALID_INPUT
 
 
 def add_parser(subparsers: Any) -> None:
@@ -21,30 +21,49 @@ def add_parser(subparsers: Any) -> None:
         "Exit codes: 0 done, 1 stopped by a fault/watchdog (safe state), 2 invalid input, 3 aborted by the operator.",
     )
     p.add_argument("manoeuvre", type=Path, help="manoeuvre file (configs/manoeuvres/*.yaml)")
-    p.add_argument("--backend", choices=("sim", "can"), default="sim",
-                   help="sim: simulated plant on the in-process bus (default); can: a real bus")
-    p.add_argument("--interface", default=None, help="python-can interface for --backend can (default socketcan)")
+    p.add_argument(
+        "--backend",
+        choices=("sim", "can"),
+        default="sim",
+        help="sim: simulated plant on the in-process bus (default); can: a real bus",
+    )
+    p.add_argument(
+        "--interface", default=None, help="python-can interface for --backend can (default socketcan)"
+    )
     p.add_argument("--channel", default=None, help="channel for --backend can (default can0)")
     p.add_argument("--scenario", type=Path, default=None, help="plant scenario (sim only; default dry rail)")
-    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime",
-                   help="sim only: lockstep = simulated time, as fast as the CPU allows; realtime = wall clock")
+    p.add_argument(
+        "--clock",
+        choices=("lockstep", "realtime"),
+        default="realtime",
+        help="sim only: lockstep = simulated time, as fast as the CPU allows; realtime = wall clock",
+    )
     p.add_argument("--log-dir", type=Path, default=None, help="where the run's MCAP goes (default logs/)")
     p.add_argument("--no-log", action="store_true", help="do not write an MCAP file")
-    p.add_argument("--rerun", default="off", metavar="spawn|connect[=URL]|save=FILE|off",
-                   help="live Rerun view (default off)")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout, nothing else there")
+    p.add_argument(
+        "--rerun",
+        default="off",
+        metavar="spawn|connect[=URL]|save=FILE|off",
+        help="live Rerun view (default off)",
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print the summary as JSON on stdout, nothing else there"
+    )
     p.add_argument("--rig", type=Path, default=None, help="rig configuration (default configs/rig.yaml)")
     p.add_argument("--seed", type=int, default=None, help="simulated plant's random seed")
-    p.add_argument("--controller", default=None,
-                   help="override the manoeuvre's anti-skid controller ('none' disables it)")
+    p.add_argument(
+        "--controller",
+        default=None,
+        help="override the manoeuvre's anti-skid controller ('none' disables it)",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from rigctl.base.paths import logs_dir
     from rigctl.config import load_rig_config
     from rigctl.control.manoeuvre import load_manoeuvre
     from rigctl.control.runner import RunOptions, run_manoeuvre, runner_state
-    from rigctl.paths import logs_dir
 
     if args.backend == "can" and args.scenario is not None:
         print("rigctl run: error: --scenario is for --backend sim only", file=sys.stderr)

@@ -15,10 +15,10 @@ import threading
 from types import FrameType
 from typing import Any
 
+from rigctl.base.errors import BusError
+from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
 from rigctl.can.bus import open_bus
-from rigctl.cli.exitcodes import EXIT_INVALID_INPUT, EXIT_OK
 from rigctl.config import load_rig_config
-from rigctl.errors import BusError
 from rigctl.model.similitude import axle_load_t_to_rig_kg
 from rigctl.sim.plant import RIGCTL, SimPlant
 from rigctl.sim.scenario import default_scenario_path, load_scenario
@@ -33,10 +33,18 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("--interface", default="socketcan", help="python-can interface (default: socketcan)")
     p.add_argument("--channel", default="vcan0", help="bus channel (default: vcan0)")
-    p.add_argument("--scenario", default=None, help=f"scenario file or name (default: {default_scenario_path().name})")
-    p.add_argument("--axle-load-t", type=float, default=12.0, help="full-scale axle load the rig is set up for, t")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: run on)")
-    p.add_argument("--seed", type=int, default=None, help="seed of the noise (default: sim.seed of the config)")
+    p.add_argument(
+        "--scenario", default=None, help=f"scenario file or name (default: {default_scenario_path().name})"
+    )
+    p.add_argument(
+        "--axle-load-t", type=float, default=12.0, help="full-scale axle load the rig is set up for, t"
+    )
+    p.add_argument(
+        "--duration", type=float, default=None, help="stop after this many seconds (default: run on)"
+    )
+    p.add_argument(
+        "--seed", type=int, default=None, help="seed of the noise (default: sim.seed of the config)"
+    )
     p.add_argument("--config", default=None, help="rig config file (default: configs/rig.yaml)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout, nothing else")
     p.set_defaults(func=run)
@@ -47,7 +55,9 @@ def run(args: argparse.Namespace) -> int:
         print("rigctl sim: error: --duration must be > 0", file=sys.stderr)
         return EXIT_INVALID_INPUT
     if not 0.0 < args.axle_load_t <= 25.0:
-        print("rigctl sim: error: --axle-load-t must be in (0, 25] t (the rig's design limit)", file=sys.stderr)
+        print(
+            "rigctl sim: error: --axle-load-t must be in (0, 25] t (the rig's design limit)", file=sys.stderr
+        )
         return EXIT_INVALID_INPUT
     rig = load_rig_config(args.config)
     scenario = load_scenario(args.scenario)

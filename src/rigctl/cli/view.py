@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from rigctl.cli.exitcodes import EXIT_OK
+from rigctl.base.outcome import EXIT_OK
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -20,8 +20,13 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument("log", type=Path, metavar="RUN.mcap")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--save", type=Path, metavar="FILE", help="write an .rrd file instead of showing it")
-    where.add_argument("--connect", nargs="?", const="", metavar="URL",
-                       help="send to a running viewer (default rerun+http://127.0.0.1:9876/proxy)")
+    where.add_argument(
+        "--connect",
+        nargs="?",
+        const="",
+        metavar="URL",
+        help="send to a running viewer (default rerun+http://127.0.0.1:9876/proxy)",
+    )
     p.set_defaults(func=run)
 
 

@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from rigctl.clock import Clock, LockstepClock, RealtimeClock
+from rigctl.base.clock import Clock, LockstepClock, RealtimeClock
 from rigctl.config import RigConfig
 from rigctl.drivers.hardware import FrameTap, RigCommand, RigHardware, RigReadings
 from rigctl.sim.scenario import Scenario
@@ -98,10 +98,12 @@ def open_backend(
     stale_factor = rig.safety.stale_factor
     if kind == "can":
         if clock == "lockstep":
-            from rigctl.errors import ConfigError
+            from rigctl.base.errors import ConfigError
 
             raise ConfigError("--clock lockstep needs the simulated plant (--backend sim)")
-        cfg = rig.can.model_copy(update={k: v for k, v in (("interface", interface), ("channel", channel)) if v})
+        cfg = rig.can.model_copy(
+            update={k: v for k, v in (("interface", interface), ("channel", channel)) if v}
+        )
         hw = RigHardware.open(cfg, stale_factor=stale_factor, on_frame=on_frame)
         apply_stale_floor(hw, rig.safety.stale_floor_realtime_s)
         return Backend(hw=hw, clock=RealtimeClock(), kind="can")

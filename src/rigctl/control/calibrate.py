@@ -1,7 +1,7 @@
 """Calibration procedures: force beam (zero, span with a known load) and valve (step sweep over 1–8 bar).
 
 Both keep rigctl's heartbeat going (state CALIBRATING) so the nodes see a live controller, average over a
-settled window, and return a new :class:`~rigctl.drivers.calibration.Calibration` for the caller to save —
+settled window, and return a new :class:`~rigctl.can.calibration.Calibration` for the caller to save —
 the drivers read it on the next run.
 """
 
@@ -11,11 +11,11 @@ import datetime as _dt
 import math
 from collections.abc import Callable
 
+from rigctl.base.errors import RigctlError
+from rigctl.can.calibration import Calibration, ValveCalibration, ValvePoint
 from rigctl.control.backend import Backend
-from rigctl.drivers.calibration import Calibration, ValveCalibration, ValvePoint
 from rigctl.drivers.hardware import RigCommand, RigReadings
 from rigctl.drivers.safety import ControllerState
-from rigctl.errors import RigctlError
 
 
 class CalibrationError(RigctlError):
@@ -26,8 +26,13 @@ def _now_iso() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
-def _hold(b: Backend, seconds: float, pressure_bar: float, period_s: float,
-          sample: Callable[[RigReadings], float] | None = None) -> list[float]:
+def _hold(
+    b: Backend,
+    seconds: float,
+    pressure_bar: float,
+    period_s: float,
+    sample: Callable[[RigReadings], float] | None = None,
+) -> list[float]:
     """Command ``pressure_bar`` (drive off) for ``seconds``; return ``sample(reading)`` of every fresh cycle."""
     cmd = RigCommand(pressure_cmd_bar=pressure_bar, controller_state=int(ControllerState.CALIBRATING))
     out: list[float] = []
@@ -71,9 +76,12 @@ def calibrate_force(
             raise CalibrationError("no force-beam frames under the reference load")
         delta = sum(loaded) / len(loaded) - offset
         if abs(delta) < 100:
-            raise CalibrationError(f"the reference load moved the reading by only {delta:.0f} counts: is it on?")
-        fb = fb.model_copy(update={"span_n_per_count": reference_load_n / delta,
-                                   "reference_load_n": reference_load_n})
+            raise CalibrationError(
+                f"the reference load moved the reading by only {delta:.0f} counts: is it on?"
+            )
+        fb = fb.model_copy(
+            update={"span_n_per_count": reference_load_n / delta, "reference_load_n": reference_load_n}
+        )
     return cal.model_copy(update={"force_beam": fb})
 
 
@@ -96,8 +104,13 @@ def calibrate_valve(
             if not 1.0 <= sp <= 8.0:
                 raise CalibrationError(f"set-point {sp} bar outside the valve's regulated range 1–8 bar")
             _hold(b, settle_s, sp, period_s)
-            xs = _hold(b, average_s, sp, period_s,
-                       lambda r: r.valve.pressure_bar if r.valve.valid and not r.valve.stale else math.nan)
+            xs = _hold(
+                b,
+                average_s,
+                sp,
+                period_s,
+                lambda r: r.valve.pressure_bar if r.valve.valid and not r.valve.stale else math.nan,
+            )
             if len(xs) < 5:
                 raise CalibrationError(f"no valve status frames at {sp} bar")
             pts.append(ValvePoint(setpoint_bar=sp, measured_bar=max(0.0, sum(xs) / len(xs))))

@@ -44,7 +44,9 @@ class CheckReport:
         return asdict(self)
 
 
-def _values(r: RigReadings, wheel_radius_m: float, roller_radius_m: float) -> tuple[dict[str, Any], list[str]]:
+def _values(
+    r: RigReadings, wheel_radius_m: float, roller_radius_m: float
+) -> tuple[dict[str, Any], list[str]]:
     problems: list[str] = []
     v_w = r.wheel.omega_radps * wheel_radius_m
     v_r = r.roller.omega_radps * roller_radius_m
@@ -82,8 +84,14 @@ def _values(r: RigReadings, wheel_radius_m: float, roller_radius_m: float) -> tu
     return vals, problems
 
 
-def check_rig(b: Backend, *, duration_s: float = 1.0, wheel_radius_m: float = 0.092,
-              roller_radius_m: float = 0.18, period_s: float = 0.001) -> CheckReport:
+def check_rig(
+    b: Backend,
+    *,
+    duration_s: float = 1.0,
+    wheel_radius_m: float = 0.092,
+    roller_radius_m: float = 0.18,
+    period_s: float = 0.001,
+) -> CheckReport:
     chans = b.hw.rx_channels()
     warm_s = 0.2  # let every node's first frames arrive before counting
     cmd = RigCommand(controller_state=int(ControllerState.IDLE))
@@ -99,8 +107,13 @@ def check_rig(b: Backend, *, duration_s: float = 1.0, wheel_radius_m: float = 0.
         problem = "" if ok else f"rate {measured:.1f} Hz, expected {expected:.1f} Hz"
         if ch.stats.rejected:
             ok, problem = False, f"{ch.stats.rejected} frames rejected ({ch.stats.last_error})"
-        msgs.append(MessageCheck(ch.name, expected, measured, n, ch.stats.rejected, ch.stats.counter_errors, ok,
-                                 problem))
+        msgs.append(
+            MessageCheck(
+                ch.name, expected, measured, n, ch.stats.rejected, ch.stats.counter_errors, ok, problem
+            )
+        )
     values, problems = _values(r, wheel_radius_m, roller_radius_m)
     problems = [f"{m.name}: {m.problem}" for m in msgs if not m.ok] + problems
-    return CheckReport(ok=not problems, duration_s=duration_s, messages=msgs, values=values, problems=problems)
+    return CheckReport(
+        ok=not problems, duration_s=duration_s, messages=msgs, values=values, problems=problems
+    )

@@ -30,8 +30,14 @@ class LiveConsole:
         self.console = console or Console(stderr=True)
         self._loop: ControlLoop | None = None
         self._v_brake: float | None = None
-        self._live = Live(get_renderable=self._render, console=self.console, refresh_per_second=8,
-                          transient=False, redirect_stdout=False, redirect_stderr=False)
+        self._live = Live(
+            get_renderable=self._render,
+            console=self.console,
+            refresh_per_second=8,
+            transient=False,
+            redirect_stdout=False,
+            redirect_stderr=False,
+        )
         self._printed_events = 0
 
     def on_cycle(self, loop: ControlLoop) -> None:
@@ -56,7 +62,9 @@ class LiveConsole:
         while self._printed_events < len(loop.events):
             e = loop.events[self._printed_events]
             self._printed_events += 1
-            self.console.print(Text(f"[{e.t_s:8.3f} s] {e.level:7s} {e.text}", style=_LEVEL_STYLE.get(e.level, "")))
+            self.console.print(
+                Text(f"[{e.t_s:8.3f} s] {e.level:7s} {e.text}", style=_LEVEL_STYLE.get(e.level, ""))
+            )
         t = Table.grid(padding=(0, 2))
         t.add_column(justify="right", style="bold")
         t.add_column()
@@ -65,13 +73,25 @@ class LiveConsole:
         if st is None:
             return Text(f"phase {phase}")
         v_kmh = st.roller_speed_mps * math.sqrt(5.0) * 3.6
-        t.add_row("phase", Text(phase, style="bold magenta" if phase != "safe" else "bold red"),
-                  "t", f"{st.t_s:8.3f} s")
-        t.add_row("roller", f"{st.roller_speed_mps:7.3f} m/s  ({v_kmh:5.1f} km/h full scale)",
-                  "wheel", f"{st.wheel_speed_mps:7.3f} m/s")
+        t.add_row(
+            "phase",
+            Text(phase, style="bold magenta" if phase != "safe" else "bold red"),
+            "t",
+            f"{st.t_s:8.3f} s",
+        )
+        t.add_row(
+            "roller",
+            f"{st.roller_speed_mps:7.3f} m/s  ({v_kmh:5.1f} km/h full scale)",
+            "wheel",
+            f"{st.wheel_speed_mps:7.3f} m/s",
+        )
         t.add_row("creepage", f"{st.creepage * 100:7.3f} %", "distance", f"{st.distance_m:7.2f} m")
-        t.add_row("pressure cmd", f"{st.pressure_cmd_bar:5.2f} bar", "measured", f"{st.pressure_bar:5.2f} bar")
-        t.add_row("brake force", f"{st.brake_force_n:7.1f} N", "adhesion est.", f"{st.adhesion_force_n:7.1f} N")
+        t.add_row(
+            "pressure cmd", f"{st.pressure_cmd_bar:5.2f} bar", "measured", f"{st.pressure_bar:5.2f} bar"
+        )
+        t.add_row(
+            "brake force", f"{st.brake_force_n:7.1f} N", "adhesion est.", f"{st.adhesion_force_n:7.1f} N"
+        )
         parts: list[Any] = [t]
         if phase == "brake":
             if self._v_brake is None:
@@ -91,8 +111,18 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
     t = Table(title=f"summary: {summary.get('manoeuvre', '')}", show_header=False)
     t.add_column(style="bold")
     t.add_column(justify="right")
-    for key in ("result", "cause", "t_stop_s", "s_stop_m", "mean_decel_mps2", "max_creepage", "wheel_lock_s",
-                "overruns", "controller", "log"):
+    for key in (
+        "result",
+        "cause",
+        "t_stop_s",
+        "s_stop_m",
+        "mean_decel_mps2",
+        "max_creepage",
+        "wheel_lock_s",
+        "overruns",
+        "controller",
+        "log",
+    ):
         v = summary.get(key)
         if v is None and key == "cause":
             continue
@@ -100,6 +130,9 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
         t.add_row(key, txt)
     loop = summary.get("loop") or {}
     if loop and summary.get("clock") == "realtime":
-        t.add_row("late p50/p99/max", f"{loop['late_p50_s'] * 1e3:.2f} / {loop['late_p99_s'] * 1e3:.2f} / "
-                                      f"{loop['late_max_s'] * 1e3:.2f} ms")
+        t.add_row(
+            "late p50/p99/max",
+            f"{loop['late_p50_s'] * 1e3:.2f} / {loop['late_p99_s'] * 1e3:.2f} / "
+            f"{loop['late_max_s'] * 1e3:.2f} ms",
+        )
     console.print(t)

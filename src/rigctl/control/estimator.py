@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rigctl.control.state import RigState
+from rigctl.base.state import RigState
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,8 +68,25 @@ class Estimator:
         torque = brake_force_n * p.braking_radius_m
         alpha_w = self._a_wheel / p.wheel_radius_m
         f_adh = (torque + p.wheel_inertia_kgm2 * alpha_w) / p.wheel_radius_m
-        dist = 0.0 if self._brake_angle0 is None else (roller_angle_rad - self._brake_angle0) * p.roller_radius_m
+        dist = (
+            0.0 if self._brake_angle0 is None else (roller_angle_rad - self._brake_angle0) * p.roller_radius_m
+        )
         ok = valid and math.isfinite(v_w + v_r + brake_force_n + pressure_bar)
         # positional: this runs every cycle, and keyword construction of 15 fields costs noticeably more
-        return RigState(t_s, dt, v_w, v_r, self._a_wheel, self._a_roller, creep, slide, brake_force_n, torque,
-                        pressure_bar, self.pressure_cmd_bar, f_adh, dist, ok)
+        return RigState(
+            t_s,
+            dt,
+            v_w,
+            v_r,
+            self._a_wheel,
+            self._a_roller,
+            creep,
+            slide,
+            brake_force_n,
+            torque,
+            pressure_bar,
+            self.pressure_cmd_bar,
+            f_adh,
+            dist,
+            ok,
+        )

@@ -2,7 +2,7 @@
 
 One :class:`ControlLoop` runs one manoeuvre. It owns no bus and no clock: it is handed a
 :class:`~rigctl.drivers.hardware.RigHardware` (the rig or the simulated plant — the same thing, a bus) and a
-:class:`~rigctl.clock.Clock` (lockstep or realtime — they differ only in how ``sleep_until`` waits).
+:class:`~rigctl.base.clock.Clock` (lockstep or realtime — they differ only in how ``sleep_until`` waits).
 
 Safe state (docs/safety.md): entered in the very cycle a cause is detected, so its first command frame leaves
 in that cycle's write. Motor torque off; the brake per ``safety.fail_safe_brake`` (apply a fixed pressure,
@@ -17,13 +17,13 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
-from rigctl.clock import Clock
+from rigctl.base.clock import Clock
+from rigctl.base.state import RigState
 from rigctl.config import RigConfig
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import Demand, InterlockCounters, apply_interlocks, limit_pressure_bar
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.phases import Phase, PhaseInputs, Sequencer
-from rigctl.control.state import RigState
 from rigctl.control.timing import DeadlineScheduler
 from rigctl.control.watchdog import Watchdog, WatchdogParams
 from rigctl.drivers.hardware import RigCommand, RigHardware, RigReadings
@@ -223,9 +223,14 @@ class ControlLoop:
             dead = [n for n, ok in r.safety.heartbeats.items() if not ok]
             if dead:
                 problem = f"no heartbeat from {', '.join(sorted(dead))}"
-            elif abs(r.roller.omega_radps) * self.rig.plant.geometry.roller_radius_m > s.preflight_max_speed_mps:
+            elif (
+                abs(r.roller.omega_radps) * self.rig.plant.geometry.roller_radius_m
+                > s.preflight_max_speed_mps
+            ):
                 problem = "roller not at standstill"
-            elif abs(r.wheel.omega_radps) * self.rig.plant.geometry.wheel_radius_m > s.preflight_max_speed_mps:
+            elif (
+                abs(r.wheel.omega_radps) * self.rig.plant.geometry.wheel_radius_m > s.preflight_max_speed_mps
+            ):
                 problem = "wheel not at standstill"
             elif r.valve.pressure_bar > s.preflight_max_pressure_bar:
                 problem = f"valve not vented ({r.valve.pressure_bar:.2f} bar)"
@@ -247,7 +252,9 @@ class ControlLoop:
         if t_s - self._tare_since >= s.tare_s:
             tare = self.hw.force.end_tare()
             self._tared = True
-            self._event(t_s, "info", f"pre-flight ok; force beam tared at {tare if tare is not None else 0.0:.1f} N")
+            self._event(
+                t_s, "info", f"pre-flight ok; force beam tared at {tare if tare is not None else 0.0:.1f} N"
+            )
             self.preflight_problem = ""
             return True
         return False
@@ -298,7 +305,9 @@ class ControlLoop:
 
         preflight_ok = self._preflight(r, t_s) if self.seq.phase is Phase.PREFLIGHT else True
         drive_torque_on = self._drive_torque_on(r, t_s)
-        po = self.seq.step(PhaseInputs(t_s, st.roller_speed_mps, drive_torque_on, preflight_ok, st.pressure_bar))
+        po = self.seq.step(
+            PhaseInputs(t_s, st.roller_speed_mps, drive_torque_on, preflight_ok, st.pressure_bar)
+        )
         if self.seq.fault is not None and self.seq.phase is not Phase.SAFE:
             self._trip(t_s, self.seq.fault)
             po = replace(po, demand=self._safe_demand())
@@ -324,28 +333,45 @@ class ControlLoop:
             if out is None:
                 demand = self._safe_demand()
             else:
-                demand = Demand(out.pressure_cmd_bar, demand.drive_enable, demand.drive_speed_setpoint_mps,
-                                demand.drive_torque_off)
+                demand = Demand(
+                    out.pressure_cmd_bar,
+                    demand.drive_enable,
+                    demand.drive_speed_setpoint_mps,
+                    demand.drive_torque_off,
+                )
                 active = out.active
             if out is not None and self.on_control is not None:
                 self.on_control(
                     self.clock.wall_ns(t_s),
                     self.controller.name,
-                    {"t_s": t_s, "demand_bar": po.brake_demand_bar, "command_bar": out.pressure_cmd_bar,
-                     "active": float(active), **out.internals},
+                    {
+                        "t_s": t_s,
+                        "demand_bar": po.brake_demand_bar,
+                        "command_bar": out.pressure_cmd_bar,
+                        "active": float(active),
+                        **out.internals,
+                    },
                 )
 
         safe = self.seq.phase is Phase.SAFE
-        cmd = apply_interlocks(demand, drive_reports_torque=drive_torque_on, safe_state=safe,
-                               counters=self.interlocks)
+        cmd = apply_interlocks(
+            demand, drive_reports_torque=drive_torque_on, safe_state=safe, counters=self.interlocks
+        )
         if cmd.drive_torque_off and self._torque_off_since is None:
             self._torque_off_since = t_s
         elif not cmd.drive_torque_off:
             self._torque_off_since = None
         errors = self._hb_errors if safe else 0
         hw.write(
-            RigCommand(cmd.pressure_bar, cmd.drive_enable, cmd.drive_speed_setpoint_mps, cmd.drive_torque_off,
-                       _HB_STATE[self.seq.phase], False, errors),
+            RigCommand(
+                cmd.pressure_bar,
+                cmd.drive_enable,
+                cmd.drive_speed_setpoint_mps,
+                cmd.drive_torque_off,
+                _HB_STATE[self.seq.phase],
+                False,
+                errors,
+            ),
             t_s,
         )
         p_cmd = limit_pressure_bar(cmd.pressure_bar)

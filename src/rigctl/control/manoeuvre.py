@@ -11,8 +11,7 @@ from pathlib import Path
 
 from pydantic import Field, field_validator
 
-from rigctl.config import read_yaml, validate_data
-from rigctl.configbase import StrictModel
+from rigctl.base.yamlio import StrictModel, read_yaml, validate_data
 
 MAX_SPEED_KMH = 400.0
 MAX_AXLE_LOAD_T = 25.0
@@ -35,7 +34,9 @@ class BrakeLaw(StrictModel):
     @classmethod
     def _valve_range(cls, v: float) -> float:
         if not VALVE_MIN_BAR <= v <= VALVE_MAX_BAR:
-            raise ValueError(f"must be within the valve's regulated range {VALVE_MIN_BAR}–{VALVE_MAX_BAR} bar")
+            raise ValueError(
+                f"must be within the valve's regulated range {VALVE_MIN_BAR}–{VALVE_MAX_BAR} bar"
+            )
         return v
 
 
@@ -48,7 +49,9 @@ class SpinUp(StrictModel):
     """Getting the rig to speed with the motor drive, then letting it settle before the drive lets go."""
 
     timeout_s: float = Field(60.0, gt=0, le=600, description="spin-up must reach V0 within this time")
-    tolerance: float = Field(0.01, gt=0, le=0.1, description="relative speed band around V0 that counts as reached")
+    tolerance: float = Field(
+        0.01, gt=0, le=0.1, description="relative speed band around V0 that counts as reached"
+    )
     settle_s: float = Field(0.5, ge=0, le=30, description="time held within the band before torque off")
     coast_s: float = Field(0.1, ge=0, le=10, description="coast after torque off before the brake is applied")
 

@@ -23,15 +23,15 @@ import numpy as np
 from rigctl.analysis.metrics import STOP_SPEED_MPS, compute_summary
 from rigctl.antiskid import get_controller
 from rigctl.antiskid.base import AntiskidController
-from rigctl.cli.exitcodes import EXIT_ABORTED, EXIT_FAULT, EXIT_OK
-from rigctl.clock import Clock
+from rigctl.base.clock import Clock
+from rigctl.base.errors import ConfigError
+from rigctl.base.outcome import EXIT_ABORTED, EXIT_FAULT, EXIT_OK
 from rigctl.config import RigConfig
 from rigctl.control.backend import open_backend
 from rigctl.control.loop import ControlLoop, LoopResult
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.phases import Phase
 from rigctl.drivers.hardware import RigHardware
-from rigctl.errors import ConfigError
 from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
 from rigctl.sim.scenario import Scenario
 
@@ -83,7 +83,9 @@ def _check_limits(m: Manoeuvre, rig: RigConfig) -> None:
     """The rig's design limits, as configured (never above 400 km/h, 25 t): an interlock at set-up time."""
     s = rig.safety
     if m.v0_kmh > s.max_speed_kmh:
-        raise ConfigError(f"manoeuvre: v0_kmh: {m.v0_kmh:g} exceeds the rig limit safety.max_speed_kmh = {s.max_speed_kmh:g}")
+        raise ConfigError(
+            f"manoeuvre: v0_kmh: {m.v0_kmh:g} exceeds the rig limit safety.max_speed_kmh = {s.max_speed_kmh:g}"
+        )
     if m.axle_load_t > s.max_axle_load_t:
         raise ConfigError(
             f"manoeuvre: axle_load_t: {m.axle_load_t:g} exceeds the rig limit safety.max_axle_load_t = {s.max_axle_load_t:g}"
@@ -106,7 +108,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
     controller = _controller_for(m, opts)
     scenario = opts.scenario
     if opts.backend == "sim" and scenario is None:
-        from rigctl.paths import sim_dir
+        from rigctl.base.paths import sim_dir
         from rigctl.sim.scenario import load_scenario
 
         scenario = load_scenario(sim_dir() / "scenarios" / "dry.yaml")
@@ -169,19 +171,38 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             from rigctl.runlog.writer import versions_metadata
 
             log.metadata("versions", versions_metadata())
-            log.metadata("manoeuvre", {k: v if isinstance(v, str) else _json(v) for k, v in m.model_dump(mode="json").items()})
+            log.metadata(
+                "manoeuvre",
+                {k: v if isinstance(v, str) else _json(v) for k, v in m.model_dump(mode="json").items()},
+            )
             log.metadata("rig_config", {"json": _json(rig.model_dump(mode="json"))})
-            log.metadata("scenario", {"json": _json(_plain(scenario)) if scenario else "", "path": str(opts.scenario_path or "")})
+            log.metadata(
+                "scenario",
+                {"json": _json(_plain(scenario)) if scenario else "", "path": str(opts.scenario_path or "")},
+            )
             log.metadata("calibration", {"json": _json(_plain(hw.calibration))})
-            log.metadata("run", {
-                "backend": opts.backend, "clock": opts.clock, "seed": str(opts.seed),
-                "controller": controller.name if controller else "none",
-                "v0_mps": repr(v0_mps), "mass_kg": repr(mass_kg), "start_wall_ns": str(start_wall_ns),
-                **{k: str(v) for k, v in opts.extra_metadata.items()},
-            })
+            log.metadata(
+                "run",
+                {
+                    "backend": opts.backend,
+                    "clock": opts.clock,
+                    "seed": str(opts.seed),
+                    "controller": controller.name if controller else "none",
+                    "v0_mps": repr(v0_mps),
+                    "mass_kg": repr(mass_kg),
+                    "start_wall_ns": str(start_wall_ns),
+                    **{k: str(v) for k, v in opts.extra_metadata.items()},
+                },
+            )
 
         loop = ControlLoop(
-            rig, m, hw, clock, v0_mps=v0_mps, mass_kg=mass_kg, controller=controller,
+            rig,
+            m,
+            hw,
+            clock,
+            v0_mps=v0_mps,
+            mass_kg=mass_kg,
+            controller=controller,
             stop_speed_mps=STOP_SPEED_MPS,
             on_state=log.state if log else None,
             on_control=log.control if log else None,
@@ -303,7 +324,9 @@ def make_summary(
         result, code = "aborted", EXIT_ABORTED
     else:
         result, code = "fault", EXIT_FAULT
-    summary: dict[str, Any] = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in metrics.items()}
+    summary: dict[str, Any] = {
+        k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in metrics.items()
+    }
     summary.update(_valve_travel(cols))
     summary.update(
         {

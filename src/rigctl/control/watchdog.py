@@ -124,8 +124,16 @@ class Watchdog:
         """Checks that hold in every phase, pre-flight included."""
         if r.safety.estop:
             src = r.safety.sources
-            why = [n for n, on in (("button", src.button), ("guard", src.guard), ("rigctl request", src.rigctl),
-                                   ("rigctl heartbeat lost", src.watchdog)) if on]
+            why = [
+                n
+                for n, on in (
+                    ("button", src.button),
+                    ("guard", src.guard),
+                    ("rigctl request", src.rigctl),
+                    ("rigctl heartbeat lost", src.watchdog),
+                )
+                if on
+            ]
             return f"e-stop ({', '.join(why)})" if why else "e-stop"
         b = r.bus
         if b.bus_gone:

@@ -47,10 +47,20 @@ class DriveReading:
 class Drive:
     def __init__(self, db: Database, *, stale_factor: float = 2.5) -> None:
         self.rx = RxChannel(db.get_message_by_name(DRIVE_STATUS), stale_factor=stale_factor)
-        self._pick = itemgetter(*self.rx.indices(
-            "Speed", "Torque", "Enabled", "TorqueOffActive", "AtSpeed", "FaultOvercurrent", "FaultOvertemp",
-            "FaultEncoder", "FaultDcLink", "CmdTimeout",
-        ))
+        self._pick = itemgetter(
+            *self.rx.indices(
+                "Speed",
+                "Torque",
+                "Enabled",
+                "TorqueOffActive",
+                "AtSpeed",
+                "FaultOvercurrent",
+                "FaultOvertemp",
+                "FaultEncoder",
+                "FaultDcLink",
+                "CmdTimeout",
+            )
+        )
         self.tx = TxChannel(db.get_message_by_name(DRIVE_CMD))
         self._speed = math.nan
         self._torque = math.nan

@@ -83,7 +83,9 @@ class IncrementalEncoder:
         self._max_window_s = cfg.max_window_s
         self._min_counts = cfg.min_counts
         self.rx = RxChannel(db.get_message_by_name(message_name), stale_factor=stale_factor)
-        self._pick = itemgetter(*self.rx.indices("Count", "TimestampUs", "SignalFault", "CountError", "Overspeed"))
+        self._pick = itemgetter(
+            *self.rx.indices("Count", "TimestampUs", "SignalFault", "CountError", "Overspeed")
+        )
         self.counts_per_rev = counts_per_rev(db, message_name)
         self._rad_per_count = _TWO_PI / self.counts_per_rev
         self._max_counts_per_s = self.cfg.max_speed_radps / self._rad_per_count
@@ -207,7 +209,9 @@ class IncrementalEncoder:
             dt = tn - t[j]
             dc = cn - c[j]  # 0
             if dt < max_w:
-                start = same  # samples 1 .. same-1: dt < max_w and |dc| = 0 < min_counts, none ends the window
+                start = (
+                    same  # samples 1 .. same-1: dt < max_w and |dc| = 0 < min_counts, none ends the window
+                )
             else:
                 lo, hi = 1, same - 1  # the first i with dt_i >= max_w, dt_hi >= max_w
                 while lo < hi:

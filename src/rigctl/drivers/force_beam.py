@@ -16,9 +16,9 @@ from operator import itemgetter
 import can
 from cantools.database.can import Database
 
+from rigctl.can.calibration import ForceBeamCalibration
 from rigctl.can.dbc import FORCE_BEAM
 from rigctl.can.validate import RxChannel
-from rigctl.drivers.calibration import ForceBeamCalibration
 
 
 @dataclass(slots=True)

@@ -28,11 +28,11 @@ from typing import Any
 import can
 from cantools.database.can import Database
 
+from rigctl.can.calibration import Calibration, load_calibration
 from rigctl.can.config import BusConfig, EncoderEstimatorConfig
 from rigctl.can.dbc import ROLLER_ENC, WHEEL_ENC, load_dbc
 from rigctl.can.faults import BusHealth
 from rigctl.can.validate import RxChannel
-from rigctl.drivers.calibration import Calibration, load_calibration
 from rigctl.drivers.drive import Drive, DriveReading
 from rigctl.drivers.encoder import EncoderReading, IncrementalEncoder
 from rigctl.drivers.force_beam import ForceBeam, ForceReading

@@ -86,7 +86,9 @@ class SafetyReading:
 class Safety:
     def __init__(self, db: Database, *, stale_factor: float = 2.5) -> None:
         self.rx = RxChannel(db.get_message_by_name(SAFETY_ESTOP), stale_factor=stale_factor)
-        self._pick = itemgetter(*self.rx.indices("EstopActive", "SrcButton", "SrcGuard", "SrcRigctl", "SrcWatchdog"))
+        self._pick = itemgetter(
+            *self.rx.indices("EstopActive", "SrcButton", "SrcGuard", "SrcRigctl", "SrcWatchdog")
+        )
         self.tx = TxChannel(db.get_message_by_name(RIGCTL_HEARTBEAT))
         self.hb = {
             node: RxChannel(db.get_message_by_name(heartbeat_message(node)), stale_factor=stale_factor)

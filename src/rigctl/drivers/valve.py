@@ -20,10 +20,10 @@ import can
 import numpy as np
 from cantools.database.can import Database
 
+from rigctl.can.calibration import ValveCalibration
 from rigctl.can.dbc import VALVE_CMD, VALVE_STATUS
 from rigctl.can.tx import TxChannel
 from rigctl.can.validate import RxChannel
-from rigctl.drivers.calibration import ValveCalibration
 
 MAX_PRESSURE_BAR = 8.0
 MIN_REGULATED_BAR = 1.0
@@ -84,9 +84,11 @@ class Valve:
         stale_factor: float = 2.5,
     ) -> None:
         self.rx = RxChannel(db.get_message_by_name(VALVE_STATUS), stale_factor=stale_factor)
-        self._pick = itemgetter(*self.rx.indices(
-            "Pressure", "SupplyOk", "Vented", "FaultCoil", "FaultSensor", "FaultTracking", "CmdTimeout"
-        ))
+        self._pick = itemgetter(
+            *self.rx.indices(
+                "Pressure", "SupplyOk", "Vented", "FaultCoil", "FaultSensor", "FaultTracking", "CmdTimeout"
+            )
+        )
         self.tx = TxChannel(db.get_message_by_name(VALVE_CMD))
         self.rate_limit_bar_per_s = rate_limit_bar_per_s
         self._inv: tuple[np.ndarray, np.ndarray] | None = None

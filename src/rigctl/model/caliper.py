@@ -48,7 +48,9 @@ def pad_friction_slope(v_disk_mps: float, normal_force_n: float, pad_mu: float, 
 def brake_torque_nm(wheel_omega_radps: float, normal_force_n: float, p: CaliperParams) -> float:
     """Total brake torque on the wheelset (all calipers), signed like the wheel's rotation."""
     rb = p.braking_radius_m
-    return p.count * rb * pad_friction_force(wheel_omega_radps * rb, normal_force_n, p.pad_mu, p.chi_n_per_mps)
+    return (
+        p.count * rb * pad_friction_force(wheel_omega_radps * rb, normal_force_n, p.pad_mu, p.chi_n_per_mps)
+    )
 
 
 def pad_force_for_torque(torque_nm: float, p: CaliperParams) -> float:

@@ -137,7 +137,9 @@ def hertz_contact(
 
 def creepage(wheel_speed_mps: float, roller_speed_mps: float, floor_mps: float) -> float:
     """Longitudinal creepage, eq. 6/8: (V_roller − V_wheel)/sqrt(V_roller² + floor²); braking > 0."""
-    return (roller_speed_mps - wheel_speed_mps) / math.sqrt(roller_speed_mps * roller_speed_mps + floor_mps * floor_mps)
+    return (roller_speed_mps - wheel_speed_mps) / math.sqrt(
+        roller_speed_mps * roller_speed_mps + floor_mps * floor_mps
+    )
 
 
 def saturated_force(u_n: float, limit_n: float, n: float) -> float:
@@ -150,13 +152,20 @@ def saturated_force(u_n: float, limit_n: float, n: float) -> float:
     return u_n / (1.0 + ratio**n) ** (1.0 / n)
 
 
-def creep_force(xi: float, v_slide_mps: float, f11_n: float, normal_force_n: float, law: FrictionLaw, n: float) -> float:
+def creep_force(
+    xi: float, v_slide_mps: float, f11_n: float, normal_force_n: float, law: FrictionLaw, n: float
+) -> float:
     """Creep force per wheel (N) at creepage ``xi`` and sliding velocity ``v_slide_mps`` (eq. 5)."""
     return saturated_force(f11_n * xi, law.mu_scalar(v_slide_mps) * normal_force_n, n)
 
 
 def creep_force_array(
-    xi: np.ndarray, speed_mps: float | np.ndarray, f11_n: float, normal_force_n: float, law: FrictionLaw, n: float
+    xi: np.ndarray,
+    speed_mps: float | np.ndarray,
+    f11_n: float,
+    normal_force_n: float,
+    law: FrictionLaw,
+    n: float,
 ) -> np.ndarray:
     """Vectorised creep force on the steady-rolling curve (v = ξ·V)."""
     xi = np.asarray(xi, dtype=float)

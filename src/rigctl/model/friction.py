@@ -26,7 +26,7 @@ from typing import overload
 import numpy as np
 import numpy.typing as npt
 
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -183,7 +183,7 @@ def simulate_brake(
     if pressure_mode:
         y0 += [0.0, 0.0]
     # integrate the ramp and the hold separately so the solver never steps over the ramp's corners
-    corners = sorted({0.0, ramp_s, *( [vp.dead_time_s, vp.dead_time_s + ramp_s] if pressure_mode else [])})
+    corners = sorted({0.0, ramp_s, *([vp.dead_time_s, vp.dead_time_s + ramp_s] if pressure_mode else [])})
     corners = [c for c in corners if c < t_max_s] + [t_max_s]
     at = atol if atol is not None else 1e-9
     ts: list[FloatArray] = []
@@ -195,8 +195,16 @@ def simulate_brake(
         if b <= a:
             continue
         sol = solve_ivp(
-            rhs, (a, b), y, method=method, jac=jac, events=(ev_stop, ev_slide), rtol=rtol, atol=at,
-            dense_output=False, max_step=0.05 if dense else np.inf,
+            rhs,
+            (a, b),
+            y,
+            method=method,
+            jac=jac,
+            events=(ev_stop, ev_slide),
+            rtol=rtol,
+            atol=at,
+            dense_output=False,
+            max_step=0.05 if dense else np.inf,
         )
         if not sol.success:  # pragma: no cover - the solvers are robust on this problem
             raise RuntimeError(f"offline solver failed: {sol.message}")
@@ -218,7 +226,10 @@ def simulate_brake(
     fx = np.array([wheel_roller_forces(a_, b_, k, law).force_n for a_, b_ in zip(vw, vr, strict=True)])
     fns = np.array([pad_force(float(tt), y_arr[:, i]) for i, tt in enumerate(t_arr)])
     tbs = np.array(
-        [n_cal * rb * pad_friction_force(w * rb, f, cp.pad_mu, cp.chi_n_per_mps) for w, f in zip(y_arr[0], fns, strict=True)]
+        [
+            n_cal * rb * pad_friction_force(w * rb, f, cp.pad_mu, cp.chi_n_per_mps)
+            for w, f in zip(y_arr[0], fns, strict=True)
+        ]
     )
     v_ramp_end = float(np.interp(ramp_s, t_arr, vr)) if t_end > ramp_s else float(vr[0])
     hold = t_end - ramp_s

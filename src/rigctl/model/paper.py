@@ -235,7 +235,9 @@ def _table3(ref: dict[str, Any], params: PlantParams) -> PaperTable:
 
 
 # --- Tables 4 and 5: optimum against speed and μ0 -------------------------------------------------------------
-def _optimum_cells(params: PlantParams, m: float, law_name: str, mu0: float, v0: float, row: dict[str, Any]) -> list[Cell]:
+def _optimum_cells(
+    params: PlantParams, m: float, law_name: str, mu0: float, v0: float, row: dict[str, Any]
+) -> list[Cell]:
     opt = optimum(params, m, make_law(law_name, mu0), v0)
     withheld = is_withheld(row)
 
@@ -252,11 +254,15 @@ def _optimum_cells(params: PlantParams, m: float, law_name: str, mu0: float, v0:
 
 def _table4(ref: dict[str, Any], params: PlantParams) -> PaperTable:
     m, mu0 = float(ref["mass_kg"]), float(ref["mu0"])
-    table = PaperTable(4, ref["title"], notes=["The optimum is reached at the end of the 1 s ramp (see docs)."])
+    table = PaperTable(
+        4, ref["title"], notes=["The optimum is reached at the end of the 1 s ramp (see docs)."]
+    )
     for row in ref["rows"]:
         v0 = kmh_to_rig_mps(float(row["v0_kmh"]))
         table.rows.append(
-            PaperRow(f"{row['v0_kmh']} km/h", _optimum_cells(params, m, ref["law"], mu0, v0, row), acceptance="5 %")
+            PaperRow(
+                f"{row['v0_kmh']} km/h", _optimum_cells(params, m, ref["law"], mu0, v0, row), acceptance="5 %"
+            )
         )
     return table
 

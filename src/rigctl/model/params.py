@@ -9,27 +9,33 @@ from __future__ import annotations
 
 from pydantic import Field, model_validator
 
-from rigctl.configbase import StrictModel
+from rigctl.base.yamlio import StrictModel
 
 
 class GeometryParams(StrictModel):
     """Rolling radii of wheel and roller (both at the contact)."""
 
     wheel_radius_m: float = Field(0.092, gt=0.0, le=1.0, description="1:5 of a 920 mm wheel")
-    roller_radius_m: float = Field(0.18, gt=0.0, le=2.0, description="R_R of eq. 1 (paper, 6.48 kg m² at 200 kg)")
+    roller_radius_m: float = Field(
+        0.18, gt=0.0, le=2.0, description="R_R of eq. 1 (paper, 6.48 kg m² at 200 kg)"
+    )
 
 
 class InertiaParams(StrictModel):
     """Rotating parts. The flywheel stands for the braked mass (eq. 1); the others are fixed hardware."""
 
     wheelset_inertia_kgm2: float = Field(
-        0.0314, gt=0.0, description="wheelset incl. both brake disks, about its axle (from the 0.0955 m lever)"
+        0.0314,
+        gt=0.0,
+        description="wheelset incl. both brake disks, about its axle (from the 0.0955 m lever)",
     )
     roller_inertia_kgm2: float = Field(
         0.052, ge=0.0, description="both rollers and their rigid joint, about the roller axis"
     )
     gearbox_inertia_kgm2: float = Field(
-        0.00012, ge=0.0, description="gearbox referred to its fast (flywheel) shaft; times ratio² on the roller"
+        0.00012,
+        ge=0.0,
+        description="gearbox referred to its fast (flywheel) shaft; times ratio² on the roller",
     )
     drive_inertia_kgm2: float = Field(
         0.012, ge=0.0, description="motor rotor and coupling on the left roller"
@@ -97,7 +103,9 @@ class ValveParams(StrictModel):
     time_constant_s: float = Field(0.05, ge=0.0, le=5.0, description="first-order lag of caliper pressure")
     dead_time_s: float = Field(0.015, ge=0.0, le=1.0, description="transport delay of the command")
     min_regulated_bar: float = Field(1.0, ge=0.0, description="below this the valve vents (paper section 4)")
-    max_regulated_bar: float = Field(8.0, gt=0.0, description="upper end of linear regulation (paper section 4)")
+    max_regulated_bar: float = Field(
+        8.0, gt=0.0, description="upper end of linear regulation (paper section 4)"
+    )
 
     @model_validator(mode="after")
     def _range_ordered(self) -> ValveParams:

@@ -91,19 +91,25 @@ class RigConstants:
     @property
     def lever_m(self) -> float:
         """Brake torque over the total creep force in steady braking: r + J_w / (M_eff · r)."""
-        return self.wheel_radius_m + self.wheelset_inertia_kgm2 / (self.effective_mass_kg * self.wheel_radius_m)
+        return self.wheel_radius_m + self.wheelset_inertia_kgm2 / (
+            self.effective_mass_kg * self.wheel_radius_m
+        )
 
 
 def rig_constants(params: PlantParams, mass_kg: float) -> RigConstants:
     """Resolve the config for braked mass ``mass_kg`` (rig scale: also the axle load on the rollers)."""
     if not (mass_kg > 0.0 and math.isfinite(mass_kg)):
-        from rigctl.errors import ConfigError
+        from rigctl.base.errors import ConfigError
 
         raise ConfigError(f"mass_kg: must be a finite number > 0 (got {mass_kg})")
     g, inert, c = params.geometry, params.inertia, params.contact
     big_r = g.roller_radius_m
     ratio2 = inert.gear_ratio**2
-    fly = inert.flywheel_inertia_kgm2 * ratio2 if inert.flywheel_inertia_kgm2 is not None else mass_kg * big_r**2
+    fly = (
+        inert.flywheel_inertia_kgm2 * ratio2
+        if inert.flywheel_inertia_kgm2 is not None
+        else mass_kg * big_r**2
+    )
     fixed = inert.roller_inertia_kgm2 + inert.drive_inertia_kgm2 + inert.gearbox_inertia_kgm2 * ratio2
     normal = mass_kg * c.gravity_mps2 / 2.0
     hz = hertz_contact(

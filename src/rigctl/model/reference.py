@@ -9,9 +9,9 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from rigctl.config import read_yaml
-from rigctl.errors import ConfigError
-from rigctl.paths import sim_dir
+from rigctl.base.errors import ConfigError
+from rigctl.base.paths import sim_dir
+from rigctl.base.yamlio import read_yaml
 
 TABLE_KEYS = ("table1", "table2", "table3", "table4", "table5", "table6")
 

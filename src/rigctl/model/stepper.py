@@ -36,7 +36,9 @@ SECANT_BELOW_MPS = 1.0
 above, with its tangent, which integrates the onset of a slide accurately."""
 
 
-def _law_constants(law: FrictionLaw) -> tuple[float, Callable[[float], float], Callable[[float], float], float]:
+def _law_constants(
+    law: FrictionLaw,
+) -> tuple[float, Callable[[float], float], Callable[[float], float], float]:
     """(μ0, f, f', velocity scale) of ``law``: ``mu_scalar``/``dmu_dv_scalar`` inlined in the sub-step loop
     (two calls each, eight times a frame) with the law's own shape functions, so the same floats."""
     return law.mu0, law._f, law._df, law.velocity_scale_mps
@@ -170,8 +172,27 @@ class RealtimeStepper:
         h = self._h
         neg_h = -h
         # One tuple of the frame's constants (see _constants): a single object to fetch, not ~20 attributes.
-        (r, big_r, jw, jr, f11, nload, nexp, fl2, inv_n, n_cal, rb, pmu, chi,
-         nrb, c_slope, c11, c12, c21, c22) = self._c
+        (
+            r,
+            big_r,
+            jw,
+            jr,
+            f11,
+            nload,
+            nexp,
+            fl2,
+            inv_n,
+            n_cal,
+            rb,
+            pmu,
+            chi,
+            nrb,
+            c_slope,
+            c11,
+            c12,
+            c21,
+            c22,
+        ) = self._c
         mu0, f_shape, df_shape, vscale = self._law_c  # μ(v) = μ0·f(|v|/scale) inlined (FrictionLaw.mu_scalar)
         tdrive = inputs.roller_drive_torque_nm
         v_secant = SECANT_BELOW_MPS
@@ -202,7 +223,9 @@ class RealtimeStepper:
                     sec = base**-inv_n  # F/u
                     f = u * sec
                     if vr > v_secant or vr < -v_secant:
-                        sec /= base  # tangent dF/du = (1+q)^(-1/n-1) away from standstill: accurate slide onset
+                        sec /= (
+                            base  # tangent dF/du = (1+q)^(-1/n-1) away from standstill: accurate slide onset
+                        )
                     dfdw = f * q / (base * w)
                     dfvw = -sec * f11 / d - dfdw * dmu_n
                     dfvr = sec * f11 * (1.0 / d - s * vr / (d2 * d)) + dfdw * dmu_n
@@ -273,9 +296,24 @@ class RealtimeStepper:
         r, big_r = k.wheel_radius_m, k.roller_radius_m
         n_cal, rb, chi = self._n_cal, self._rb, self._chi
         return (
-            r, big_r, k.wheelset_inertia_kgm2, k.roller_inertia_kgm2, k.f11_n, k.normal_force_n,
-            k.saturation_exponent, k.speed_floor_mps**2, 1.0 / k.saturation_exponent, n_cal, rb, self._pad_mu,
-            chi, n_cal * rb, n_cal * rb * rb * chi, 2.0 * r * r, 2.0 * r * big_r, -2.0 * big_r * r,
+            r,
+            big_r,
+            k.wheelset_inertia_kgm2,
+            k.roller_inertia_kgm2,
+            k.f11_n,
+            k.normal_force_n,
+            k.saturation_exponent,
+            k.speed_floor_mps**2,
+            1.0 / k.saturation_exponent,
+            n_cal,
+            rb,
+            self._pad_mu,
+            chi,
+            n_cal * rb,
+            n_cal * rb * rb * chi,
+            2.0 * r * r,
+            2.0 * r * big_r,
+            -2.0 * big_r * r,
             2.0 * big_r * big_r,
         )
 
@@ -285,7 +323,15 @@ class RealtimeStepper:
         cs, kr = p.piston_drag_n_s_per_m, p.return_stiffness_n_per_m
         gap, k, c = p.clearance_m, p.pad_stiffness_n_per_m, p.pad_damping_n_s_per_m
         return (
-            p.piston_area_m2, (cs + c) / h_s, k * gap, (cs + c) / h_s + kr + k, k, c, gap, cs / h_s, cs / h_s + kr,
+            p.piston_area_m2,
+            (cs + c) / h_s,
+            k * gap,
+            (cs + c) / h_s + kr + k,
+            k,
+            c,
+            gap,
+            cs / h_s,
+            cs / h_s + kr,
         )
 
     def _update_live(self) -> None:
@@ -336,8 +382,24 @@ class RealtimeStepper:
             f = math.copysign(w, u) if ratio >= 1e8 else u / (1.0 + ratio**nexp) ** (1.0 / nexp)
         avr = abs(vr)
         return PlantTruth(
-            self._t, ww, wr, self._thw, self._thr, vw, vr, xi, s, mu, mu0, f, nload,
-            self._adhesion.peak_force(vr), self._pressure, self._fn, live.brake_force_n, n_cal * rb * self._ff,
+            self._t,
+            ww,
+            wr,
+            self._thw,
+            self._thr,
+            vw,
+            vr,
+            xi,
+            s,
+            mu,
+            mu0,
+            f,
+            nload,
+            self._adhesion.peak_force(vr),
+            self._pressure,
+            self._fn,
+            live.brake_force_n,
+            n_cal * rb * self._ff,
             avr > self._stop_speed and abs(vw) < 0.01 * avr,
         )
 
@@ -357,10 +419,27 @@ class LiveState:
 
 
 _TRUTH_FIELDS = (
-    "t_s", "wheel_omega_radps", "roller_omega_radps", "wheel_angle_rad", "roller_angle_rad", "wheel_speed_mps",
-    "roller_speed_mps", "creepage", "slide_velocity_mps", "mu", "mu0", "creep_force_n", "normal_force_n",
-    "adhesion_limit_n", "caliper_pressure_bar", "pad_normal_force_n", "brake_force_n", "brake_torque_nm",
+    "t_s",
+    "wheel_omega_radps",
+    "roller_omega_radps",
+    "wheel_angle_rad",
+    "roller_angle_rad",
+    "wheel_speed_mps",
+    "roller_speed_mps",
+    "creepage",
+    "slide_velocity_mps",
+    "mu",
+    "mu0",
+    "creep_force_n",
+    "normal_force_n",
+    "adhesion_limit_n",
+    "caliper_pressure_bar",
+    "pad_normal_force_n",
+    "brake_force_n",
+    "brake_torque_nm",
     "wheel_locked",
 )
-if tuple(f.name for f in dataclasses.fields(PlantTruth)) != _TRUTH_FIELDS:  # pragma: no cover - a model change
+if (
+    tuple(f.name for f in dataclasses.fields(PlantTruth)) != _TRUTH_FIELDS
+):  # pragma: no cover - a model change
     raise ImportError("PlantTruth's fields changed: update RealtimeStepper._make_truth (positional)")

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -136,7 +136,11 @@ def spawn_viewer(port: int | None = None) -> tuple[str, subprocess.Popen[bytes]]
     cmd = [sys.executable, "-m", "rerun", "--port", str(port), "--bind", "127.0.0.1"]
     env = {**os.environ, "RERUN_APP_ONLY": "true"}
     proc = subprocess.Popen(
-        cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        cmd,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
     return f"rerun+http://127.0.0.1:{port}/proxy", proc
@@ -181,7 +185,9 @@ def send_scalar_columns(
     ok = np.isfinite(values)
     if not np.any(ok):
         return
-    rec.send_columns(entity, indexes=_indexes(log_time_ns[ok], t0_ns), columns=rr.Scalars.columns(scalars=values[ok]))
+    rec.send_columns(
+        entity, indexes=_indexes(log_time_ns[ok], t0_ns), columns=rr.Scalars.columns(scalars=values[ok])
+    )
 
 
 def send_state_columns(
@@ -233,7 +239,9 @@ def send_phase_changes(rec: rr.RecordingStream, t_ns: np.ndarray, phases: Sequen
     )
 
 
-def send_events(rec: rr.RecordingStream, t_ns: np.ndarray, levels: Sequence[int], texts: Sequence[str], t0_ns: int) -> None:
+def send_events(
+    rec: rr.RecordingStream, t_ns: np.ndarray, levels: Sequence[int], texts: Sequence[str], t0_ns: int
+) -> None:
     import rerun as rr
 
     if not len(texts):
@@ -245,7 +253,9 @@ def send_events(rec: rr.RecordingStream, t_ns: np.ndarray, levels: Sequence[int]
     )
 
 
-def send_record_columns(rec: rr.RecordingStream, prefix: str, cols: Mapping[str, np.ndarray], t0_ns: int) -> None:
+def send_record_columns(
+    rec: rr.RecordingStream, prefix: str, cols: Mapping[str, np.ndarray], t0_ns: int
+) -> None:
     """Every numeric field of a record channel as ``<prefix>/<field>`` time series."""
     t_ns = np.asarray(cols.get("log_time_ns", ()), dtype=np.int64)
     for field, values in cols.items():
@@ -271,8 +281,13 @@ def send_run(rec: rr.RecordingStream, run: Run) -> None:
         send_record_columns(rec, f"control/{name}", cols, t0)
     if len(run.truth.get("log_time_ns", ())):
         send_record_columns(rec, "truth", run.truth, t0)
-    send_events(rec, np.asarray([e.log_time_ns for e in run.events], dtype=np.int64),
-                [e.level for e in run.events], [e.message for e in run.events], t0)
+    send_events(
+        rec,
+        np.asarray([e.log_time_ns for e in run.events], dtype=np.int64),
+        [e.level for e in run.events],
+        [e.message for e in run.events],
+        t0,
+    )
 
 
 class LiveView:
@@ -381,5 +396,6 @@ class LiveView:
         changes = [i for i, p in enumerate(phases) if p != (phases[i - 1] if i else self._last_phase)]
         self._last_phase = phases[-1]
         if changes:
-            send_phase_changes(rec=self._rec, t_ns=t_ns[changes], phases=[phases[i] for i in changes], t0_ns=t0)
-
+            send_phase_changes(
+                rec=self._rec, t_ns=t_ns[changes], phases=[phases[i] for i in changes], t0_ns=t0
+            )

@@ -121,7 +121,9 @@ class McapFile:
         self._write_records()
         return channel.id
 
-    def add_message(self, channel_id: int, sequence: int, log_time: int, publish_time: int, data: bytes) -> None:
+    def add_message(
+        self, channel_id: int, sequence: int, log_time: int, publish_time: int, data: bytes
+    ) -> None:
         """Append one message to the open chunk (ending the chunk once it reaches ``chunk_size`` bytes)."""
         chunk = self._chunk
         index = self._index.get(channel_id)
@@ -129,8 +131,9 @@ class McapFile:
             index = self._index[channel_id] = []
         index.append(log_time)
         index.append(len(chunk))
-        chunk += _pack_message_head(_OP_MESSAGE, _MESSAGE_FIXED + len(data), channel_id, sequence, log_time,
-                                    publish_time)
+        chunk += _pack_message_head(
+            _OP_MESSAGE, _MESSAGE_FIXED + len(data), channel_id, sequence, log_time, publish_time
+        )
         chunk += data
         if len(chunk) >= self._chunk_size:
             self._end_chunk()
@@ -214,13 +217,18 @@ class McapFile:
         builder = RecordBuilder()
         offsets: list[SummaryOffset] = []
 
-        def group(opcode: Opcode, records: list[Schema] | list[Channel] | list[Statistics] | list[ChunkIndex]
-                  | list[MetadataIndex]) -> None:
+        def group(
+            opcode: Opcode,
+            records: list[Schema] | list[Channel] | list[Statistics] | list[ChunkIndex] | list[MetadataIndex],
+        ) -> None:
             begin = builder.count
             for record in records:
                 record.write(builder)
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + begin,
-                                         group_length=builder.count - begin))
+            offsets.append(
+                SummaryOffset(
+                    group_opcode=opcode, group_start=summary_start + begin, group_length=builder.count - begin
+                )
+            )
 
         statistics = Statistics(
             attachment_count=0,
@@ -244,7 +252,9 @@ class McapFile:
             offset.write(builder)
         summary = builder.end()
         crc = zlib.crc32(summary)
-        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start), crc)
+        crc = zlib.crc32(
+            struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start), crc
+        )
         self._stream.write(summary)
         Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc).write(
             self._records

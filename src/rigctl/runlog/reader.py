@@ -21,7 +21,7 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from rigctl.errors import RigctlError
+from rigctl.base.errors import RigctlError
 from rigctl.runlog import schemas
 
 Columns = dict[str, np.ndarray]
@@ -79,7 +79,6 @@ class Run:
             firsts.append(int(self.frames.log_time_ns[0]))
         firsts.extend(e.log_time_ns for e in self.events[:1])
         return min(firsts) if firsts else 0
-
 
     def total_normal_force_n(self) -> float | None:
         """The wheelset's total normal force (both wheels), from what the log holds, or None.

@@ -54,7 +54,15 @@ FOXGLOVE_LOG_SCHEMA: dict[str, Any] = {
     },
 }
 
-LOG_LEVELS: dict[str, int] = {"unknown": 0, "debug": 1, "info": 2, "warning": 3, "warn": 3, "error": 4, "fatal": 5}
+LOG_LEVELS: dict[str, int] = {
+    "unknown": 0,
+    "debug": 1,
+    "info": 2,
+    "warning": 3,
+    "warn": 3,
+    "error": 4,
+    "fatal": 5,
+}
 """Level names accepted by ``RunLog.event`` (case-insensitive) and their ``foxglove.LogLevel`` values."""
 LEVEL_NAMES: dict[int, str] = {0: "UNKNOWN", 1: "DEBUG", 2: "INFO", 3: "WARNING", 4: "ERROR", 5: "FATAL"}
 
@@ -73,7 +81,11 @@ CAN_FRAME_SCHEMA: dict[str, Any] = {
             "items": {"type": "integer", "minimum": 0, "maximum": 255},
             "description": "Payload bytes as integers (plottable in Foxglove as data[0], data[1], ...)",
         },
-        "direction": {"type": "string", "enum": ["rx", "tx"], "description": "rx: received, tx: sent by rigctl"},
+        "direction": {
+            "type": "string",
+            "enum": ["rx", "tx"],
+            "description": "rx: received, tx: sent by rigctl",
+        },
         "error_frame": {"type": "boolean", "description": "python-can is_error_frame"},
         "remote_frame": {"type": "boolean", "description": "python-can is_remote_frame"},
     },

@@ -68,7 +68,9 @@ class SyntheticRun:
             v = max(v, 0.0)
             stopped = stopped or (braking and v < self.stop_speed_mps)
             locked = (
-                braking and self.lock_from_s is not None and self.lock_to_s is not None
+                braking
+                and self.lock_from_s is not None
+                and self.lock_to_s is not None
                 and self.lock_from_s <= tb < self.lock_to_s
             )
             creep = 1.0 if locked else (self.creepage if braking and v > 0 else 0.0)
@@ -119,8 +121,15 @@ def cycle_frames(i: int, t_s: float) -> list[tuple[can.Message, str]]:
     return out
 
 
-def write_log(path: Path, spec: SyntheticRun, start_wall_ns: int, *, summary: dict[str, object] | None = None,
-              frames: bool = True, threaded: bool = True) -> int:
+def write_log(
+    path: Path,
+    spec: SyntheticRun,
+    start_wall_ns: int,
+    *,
+    summary: dict[str, object] | None = None,
+    frames: bool = True,
+    threaded: bool = True,
+) -> int:
     """Write a whole synthetic run to ``path``; return the number of cycles."""
     n = 0
     with RunLog(path, threaded=threaded) as log:
@@ -178,4 +187,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

@@ -38,7 +38,7 @@ from typing import IO, TYPE_CHECKING, Any
 
 import orjson
 
-from rigctl.errors import RigctlError
+from rigctl.base.errors import RigctlError
 from rigctl.runlog import schemas
 from rigctl.runlog.mcapfile import COMPRESSIONS, McapFile
 
@@ -200,7 +200,7 @@ def versions_metadata() -> dict[str, str]:
 
 
 def _git_info() -> dict[str, str]:
-    from rigctl.paths import project_root
+    from rigctl.base.paths import project_root
 
     root = project_root()
     try:
@@ -379,7 +379,9 @@ class RunLog:
         sid = self._mcap.register_schema(
             name=str(schema["title"]), encoding=schemas.SCHEMA_ENCODING, data=json.dumps(schema).encode()
         )
-        cid = self._mcap.register_channel(topic=topic, message_encoding=schemas.MESSAGE_ENCODING, schema_id=sid)
+        cid = self._mcap.register_channel(
+            topic=topic, message_encoding=schemas.MESSAGE_ENCODING, schema_id=sid
+        )
         self._channels[topic] = cid
         self._seq[cid] = 0
         return cid
@@ -538,7 +540,10 @@ class RunLog:
             )
             return self._truth_ch
         cid = self._record_channel(
-            schemas.CONTROL_PREFIX + name, f"{schemas.CONTROL_TITLE}.{name}", schemas.CONTROL_DESCRIPTION, first
+            schemas.CONTROL_PREFIX + name,
+            f"{schemas.CONTROL_TITLE}.{name}",
+            schemas.CONTROL_DESCRIPTION,
+            first,
         )
         self._control_channels[name] = cid
         return cid

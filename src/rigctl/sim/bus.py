@@ -31,8 +31,18 @@ _channel_counter = itertools.count(1)
 
 _FIELDS = frozenset(
     {
-        "timestamp", "arbitration_id", "is_extended_id", "is_remote_frame", "is_error_frame", "channel", "dlc",
-        "data", "is_fd", "is_rx", "bitrate_switch", "error_state_indicator",
+        "timestamp",
+        "arbitration_id",
+        "is_extended_id",
+        "is_remote_frame",
+        "is_error_frame",
+        "channel",
+        "dlc",
+        "data",
+        "is_fd",
+        "is_rx",
+        "bitrate_switch",
+        "error_state_indicator",
     }
 )
 _FAST_NEW = frozenset(can.Message.__slots__) - {"__weakref__"} == _FIELDS
@@ -53,8 +63,14 @@ def _filled_frame(
     """A ``can.Message`` with its slots filled directly (the constructor's generality is most of its 0.6 µs)."""
     if not _FAST_NEW:
         return can.Message(
-            timestamp=timestamp, arbitration_id=arbitration_id, is_extended_id=is_extended_id, channel=channel,
-            dlc=dlc, data=data, is_rx=is_rx, check=False,
+            timestamp=timestamp,
+            arbitration_id=arbitration_id,
+            is_extended_id=is_extended_id,
+            channel=channel,
+            dlc=dlc,
+            data=data,
+            is_rx=is_rx,
+            check=False,
         )
     m = _new(can.Message)
     m.timestamp = timestamp
@@ -87,7 +103,9 @@ def data_frame(
     return _filled_frame(timestamp, arbitration_id, data, dlc, is_extended_id, channel, is_rx)
 
 
-def plain_data_frame(timestamp: float, arbitration_id: int, data: bytes, dlc: int, is_extended_id: bool) -> can.Message:
+def plain_data_frame(
+    timestamp: float, arbitration_id: int, data: bytes, dlc: int, is_extended_id: bool
+) -> can.Message:
     """:func:`data_frame` with its defaults (no channel, received), positional: the plant's per-frame call."""
     return _filled_frame(timestamp, arbitration_id, data, dlc, is_extended_id, None, True)
 

@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from rigctl.configbase import StrictModel
+from rigctl.base.yamlio import StrictModel
 
 
 class EncoderRealism(StrictModel):

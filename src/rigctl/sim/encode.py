@@ -54,7 +54,9 @@ class FrameEncoder:
             raw = values  # only read by the pack (a message of plain integer signals: no copy)
         try:
             if self._has_big:
-                packed = int.from_bytes(self._little.pack(raw), "little") | int.from_bytes(self._big.pack(raw), "big")
+                packed = int.from_bytes(self._little.pack(raw), "little") | int.from_bytes(
+                    self._big.pack(raw), "big"
+                )
                 return packed.to_bytes(self.length, "big")
             # the little-endian layout spans the whole payload: reversing its bytes is to_bytes(..., "big")
             return self._little.pack(raw)[::-1]

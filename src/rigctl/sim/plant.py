@@ -24,20 +24,22 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import can
 import cantools.database
 
+from rigctl.base.clock import Clock, LockstepClock, RealtimeClock
+from rigctl.can.calibration import load_calibration
 from rigctl.can.codec import FrameDecoder
+from rigctl.can.config import BusConfig
 from rigctl.can.dbc import load_dbc
-from rigctl.clock import Clock, LockstepClock, RealtimeClock
-from rigctl.config import RigConfig
-from rigctl.drivers.calibration import load_calibration
 from rigctl.model.friction import FrictionLaw, make_law
+from rigctl.model.params import PlantParams
 from rigctl.model.plant import PlantInputs, PlantTruth
 from rigctl.model.stepper import LiveState, RealtimeStepper
 from rigctl.sim.bus import LeanVirtualBus, open_virtual_pair
+from rigctl.sim.config import SimConfig
 from rigctl.sim.faults import FaultEvent, FaultInjector
 from rigctl.sim.nodes import (
     AmplifierCalibration,
@@ -58,6 +60,20 @@ TruthSink = Callable[[PlantTruth, dict[str, Any]], None]
 RIGCTL = "RIGCTL"
 _UNKNOWN_ID_CANDIDATES = (0x050, 0x3F0, 0x555, 0x7E0)
 """IDs an unknown-ID flood uses (those the DBC does not define); 0x050 outranks every sensor frame."""
+
+
+class PlantRig(Protocol):
+    """The sections of the rig configuration the simulated plant reads (``rigctl.config.RigConfig`` has them).
+
+    A protocol, not the assembled config: the plant sits below ``control`` and must not import it.
+    """
+
+    @property
+    def plant(self) -> PlantParams: ...
+    @property
+    def can(self) -> BusConfig: ...
+    @property
+    def sim(self) -> SimConfig: ...
 
 
 @dataclass(slots=True)
@@ -83,7 +99,7 @@ class SimPlant:
 
     def __init__(
         self,
-        rig: RigConfig,
+        rig: PlantRig,
         scenario: Scenario,
         bus: can.BusABC,
         *,
@@ -313,7 +329,9 @@ class SimPlant:
         t_s = k * frame_s
 
         if self.brake_t_s is not None:
-            self.distance_since_brake_m = (live.roller_angle_rad - self._brake_angle_rad) * self.roller_radius_m
+            self.distance_since_brake_m = (
+                live.roller_angle_rad - self._brake_angle_rad
+            ) * self.roller_radius_m
             if self._adhesion_changes:
                 mu0 = self.scenario.mu0_at(self.distance_since_brake_m)
                 if mu0 != self.mu0:
@@ -359,7 +377,7 @@ class SimPlant:
 
 
 def make_lockstep(
-    rig: RigConfig,
+    rig: PlantRig,
     scenario: Scenario,
     *,
     mass_kg: float,

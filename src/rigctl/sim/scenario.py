@@ -12,10 +12,9 @@ from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from rigctl.config import load_yaml
-from rigctl.configbase import StrictModel
+from rigctl.base.paths import sim_dir
+from rigctl.base.yamlio import StrictModel, load_yaml
 from rigctl.model.friction import LAW_NAMES
-from rigctl.paths import sim_dir
 
 FaultKind = Literal[
     "sensor_dropout",

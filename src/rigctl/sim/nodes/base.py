@@ -17,7 +17,7 @@ from typing import Any
 import can
 import cantools.database
 
-from rigctl.errors import ConfigError
+from rigctl.base.errors import ConfigError
 from rigctl.sim.bus import _FAST_NEW, plain_data_frame
 from rigctl.sim.config import SimConfig
 from rigctl.sim.encode import FrameEncoder
@@ -76,7 +76,9 @@ class NodeContext:
     wheel_radius_m: float
 
 
-def signal_clamps(message: cantools.database.Message, exclude: frozenset[str]) -> list[tuple[str, float, float]]:
+def signal_clamps(
+    message: cantools.database.Message, exclude: frozenset[str]
+) -> list[tuple[str, float, float]]:
     """Physical limits of the signals that can leave them, so a node saturates as real firmware does."""
     out: list[tuple[str, float, float]] = []
     for sig in message.signals:
@@ -346,7 +348,9 @@ class SimNode:
                         values[name] = lo
                     elif v > hi:
                         values[name] = hi
-                tx.last = values  # what was sent last: a frozen sensor repeats it (signals() builds a new dict)
+                tx.last = (
+                    values  # what was sent last: a frozen sensor repeats it (signals() builds a new dict)
+                )
             c = tx.counter
             values[COUNTER_SIGNAL] = c
             tx.counter = c + 1 if c < tx.counter_max else 0

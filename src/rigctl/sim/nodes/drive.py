@@ -68,7 +68,13 @@ class DriveNode(SimNode):
         self.cmd_timeout = not (cmd_fresh and hb_s is not None and t_s - hb_s <= self._hb_limit_s)
         self.speed_mps = roller_omega_radps * self.radius_m
         booting = t_s < self.boot_t_s
-        run = self.enable_cmd and not self.torque_off_cmd and not self.cmd_timeout and not self.estop and not booting
+        run = (
+            self.enable_cmd
+            and not self.torque_off_cmd
+            and not self.cmd_timeout
+            and not self.estop
+            and not booting
+        )
         if not run:
             # Safe torque off: no torque at once (STO), the loop restarts from the actual speed next time.
             self.enabled = False

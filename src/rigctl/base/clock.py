@@ -62,7 +62,9 @@ class LockstepClock:
     start time, so the same inputs give the same outputs.
     """
 
-    def __init__(self, advance: Callable[[float], None] | None = None, start_wall_ns: int | None = None) -> None:
+    def __init__(
+        self, advance: Callable[[float], None] | None = None, start_wall_ns: int | None = None
+    ) -> None:
         self._t_s = 0.0
         self._advance = advance
         self._t0_wall_ns = time.time_ns() if start_wall_ns is None else start_wall_ns

@@ -14,8 +14,8 @@ from pathlib import Path
 import yaml
 from pydantic import Field, model_validator
 
-from rigctl.configbase import StrictModel
-from rigctl.paths import configs_dir
+from rigctl.base.paths import configs_dir
+from rigctl.base.yamlio import StrictModel
 
 
 class ForceBeamCalibration(StrictModel):
@@ -44,7 +44,9 @@ class ValveCalibration(StrictModel):
         pts = self.characteristic
         for a, b in itertools.pairwise(pts):
             if not (b.setpoint_bar > a.setpoint_bar and b.measured_bar > a.measured_bar):
-                raise ValueError("characteristic must be strictly increasing in setpoint_bar and measured_bar")
+                raise ValueError(
+                    "characteristic must be strictly increasing in setpoint_bar and measured_bar"
+                )
         if len(pts) == 1:
             raise ValueError("characteristic needs at least two points (or none)")
         return self
@@ -61,7 +63,7 @@ def default_calibration_path() -> Path:
 
 def load_calibration(path: str | Path | None = None) -> Calibration:
     """Read and validate a calibration file (default ``configs/calibration.yaml``); errors name the field."""
-    from rigctl.config import load_yaml  # config imports can.config; keep this import lazy
+    from rigctl.base.yamlio import load_yaml
 
     return load_yaml(Calibration, path or default_calibration_path())
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from rigctl.antiskid.bench import LOCK_LIMIT_S, RATIO_AIM, RATIO_LIMIT, CellResult
+from rigctl.campaign.bench import LOCK_LIMIT_S, RATIO_AIM, RATIO_LIMIT, CellResult
 
 
 def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], plant: str) -> None:
@@ -15,7 +15,17 @@ def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], 
 
     console = Console()
     table = Table(title=f"anti-skid bench ({plant} plant, demand 8 bar)")
-    for col in ("cell", "controller", "stop m", "ideal m", "ratio", "lock s", "ξmax %", "Σ|Δcmd| bar", "Σ|Δp| bar"):
+    for col in (
+        "cell",
+        "controller",
+        "stop m",
+        "ideal m",
+        "ratio",
+        "lock s",
+        "ξmax %",
+        "Σ|Δcmd| bar",
+        "Σ|Δp| bar",
+    ):
         table.add_column(col, justify="left" if col in ("cell", "controller") else "right")
     last = None
     for r in results:
@@ -72,7 +82,9 @@ def plot_bench(results: list[CellResult], path: str) -> None:
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(max(10.0, 0.22 * len(cells) + 4), 8), sharex=True)
     for n in names:
         rs = [r for r in results if r.controller == n]
-        ax1.plot([x[r.cell] for r in rs], [min(r.ratio, RATIO_PLOT_CAP) for r in rs], "o", label=n, markersize=4)
+        ax1.plot(
+            [x[r.cell] for r in rs], [min(r.ratio, RATIO_PLOT_CAP) for r in rs], "o", label=n, markersize=4
+        )
         ax2.plot([x[r.cell] for r in rs], [r.wheel_lock_s for r in rs], "o", label=n, markersize=4)
     ax1.axhline(RATIO_LIMIT, color="r", lw=0.8, ls="--", label=f"limit {RATIO_LIMIT}")
     ax1.axhline(RATIO_AIM, color="g", lw=0.8, ls=":", label=f"aim {RATIO_AIM}")

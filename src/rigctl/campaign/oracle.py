@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rigctl.antiskid.harness import BrakeCase
+from rigctl.campaign.harness import BrakeCase
 from rigctl.config import load_rig_config
 from rigctl.model.adhesion import AdhesionTable
 from rigctl.model.caliper import torque_for_pressure_nm

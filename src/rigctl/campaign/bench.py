@@ -12,7 +12,6 @@ estimator, loop, interlocks: ``rigctl.control`` runner); ``model`` — the fast 
 
 from __future__ import annotations
 
-import importlib
 import math
 import os
 from collections.abc import Callable, Iterable
@@ -21,8 +20,8 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from rigctl.antiskid import get_controller
-from rigctl.antiskid.harness import AdhesionStep, BrakeCase, run_brake
-from rigctl.antiskid.oracle import ideal_stop
+from rigctl.campaign.harness import AdhesionStep, BrakeCase, run_brake
+from rigctl.campaign.oracle import ideal_stop
 from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
 
 MU0S = (0.4, 0.2, 0.14, 0.07)
@@ -88,12 +87,17 @@ def bench_matrix(quick: bool = False) -> list[BenchCell]:
     """The issue's matrix (μ0 × V0 × load) plus drop and patch cells; ``quick`` is a 6-cell subset."""
     if quick:
         cells = [
-            BenchCell(f"mu{mu0:g} {v:.0f}km/h {t:g}t", v, t, mu0) for mu0 in (0.4, 0.07) for v in (50.0, 200.0)
+            BenchCell(f"mu{mu0:g} {v:.0f}km/h {t:g}t", v, t, mu0)
+            for mu0 in (0.4, 0.07)
+            for v in (50.0, 200.0)
             for t in (12.0,)
         ]
         return [*cells, drop_cell(100.0, 16.0), patch_cell(100.0, 16.0)]
     cells = [
-        BenchCell(f"mu{mu0:g} {v:.0f}km/h {t:g}t", v, t, mu0) for mu0 in MU0S for v in V0S_KMH for t in LOADS_T
+        BenchCell(f"mu{mu0:g} {v:.0f}km/h {t:g}t", v, t, mu0)
+        for mu0 in MU0S
+        for v in V0S_KMH
+        for t in LOADS_T
     ]
     extra = [f(v, 16.0) for f in (drop_cell, patch_cell) for v in (100.0, 200.0)]
     return [*cells, *extra]
@@ -124,20 +128,6 @@ class CellResult:
         return self.stopped and self.ratio <= RATIO_LIMIT and self.wheel_lock_s <= LOCK_LIMIT_S
 
 
-def _stack_runner() -> Callable[..., dict[str, Any]] | None:
-    """The full-stack cell runner of ``rigctl.control`` when it exists (it lands with the manoeuvre runner)."""
-    try:
-        mod = importlib.import_module("rigctl.antiskid.stack")
-    except ImportError:
-        return None
-    fn = getattr(mod, "run_cell_stack", None)
-    return fn if callable(fn) else None
-
-
-def stack_available() -> bool:
-    return _stack_runner() is not None
-
-
 def _num(x: Any) -> float:
     """A summary number, NaN where the run summary has none (``null``: e.g. no stop within the time)."""
     return math.nan if x is None else float(x)
@@ -152,10 +142,9 @@ def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResu
     ideal = ideal_stop(cell.case())
     max_brake_s = MAX_BRAKE_FACTOR * ideal.t_stop_s + 10.0
     if plant == "stack":
-        runner = _stack_runner()
-        if runner is None:
-            raise RuntimeError("the full-stack runner is not available (rigctl.antiskid.stack)")
-        m = runner(cell, controller, max_brake_s=max_brake_s)
+        from rigctl.campaign.stack import run_cell_stack  # the full stack: loaded only when asked for
+
+        m = run_cell_stack(cell, controller, max_brake_s=max_brake_s)
     else:
         m, _ = run_brake(cell.case(max_brake_s), get_controller(controller))
     stopped = bool(m.get("stopped", True))

@@ -151,7 +151,9 @@ class EncoderModel:
         if t_s + 1e-12 < self._next_s:
             return
         self._next_s += self.period_s
-        c = math.floor(angle_rad / (2 * math.pi) * self.counts_per_rev + self.rng.normal(0.0, self.noise_counts))
+        c = math.floor(
+            angle_rad / (2 * math.pi) * self.counts_per_rev + self.rng.normal(0.0, self.noise_counts)
+        )
         self._hist.append((t_s, c))
         while self._hist and self._hist[0][0] < t_s - self.max_window_s - 2 * self.period_s:
             self._hist.popleft()
@@ -234,7 +236,8 @@ def run_brake(
     est.mark_brake_start(0.0)
     n_delay = sensors.roller_delay_frames
     roller_hist: deque[float] = deque(
-        [-(n_delay - i) * v0 * frame_s / params.geometry.roller_radius_m for i in range(n_delay)], maxlen=n_delay + 1
+        [-(n_delay - i) * v0 * frame_s / params.geometry.roller_radius_m for i in range(n_delay)],
+        maxlen=n_delay + 1,
     )
     trace = RunTrace()
     sample = PlantSample(0.0, v0, v0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)

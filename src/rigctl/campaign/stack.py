@@ -17,17 +17,21 @@ from rigctl.control.runner import RunOptions, run_manoeuvre
 from rigctl.sim.scenario import AdhesionChange, Scenario
 
 if TYPE_CHECKING:
-    from rigctl.antiskid.bench import BenchCell
+    from rigctl.campaign.bench import BenchCell
 
 
-def cell_manoeuvre(cell: BenchCell, controller: str, max_brake_s: float = 120.0) -> tuple[Manoeuvre, Scenario]:
+def cell_manoeuvre(
+    cell: BenchCell, controller: str, max_brake_s: float = 120.0
+) -> tuple[Manoeuvre, Scenario]:
     m = Manoeuvre(
         name="bench",
         v0_kmh=cell.v0_kmh,
         axle_load_t=cell.axle_load_t,
         max_brake_s=max_brake_s,
         brake=BrakeLaw(pressure_bar=8.0, ramp_s=1.0),
-        antiskid=AntiskidSpec(enabled=controller != "none", controller=controller if controller != "none" else "default"),
+        antiskid=AntiskidSpec(
+            enabled=controller != "none", controller=controller if controller != "none" else "default"
+        ),
     )
     sc = Scenario(
         friction_law=cell.law,
@@ -37,7 +41,9 @@ def cell_manoeuvre(cell: BenchCell, controller: str, max_brake_s: float = 120.0)
     return m, sc
 
 
-def run_cell_stack(cell: BenchCell, controller: str, seed: int = 0, max_brake_s: float = 120.0) -> dict[str, Any]:
+def run_cell_stack(
+    cell: BenchCell, controller: str, seed: int = 0, max_brake_s: float = 120.0
+) -> dict[str, Any]:
     """Run one cell on the full stack: the run summary (``s_stop_m``, ``wheel_lock_s``, ``max_creepage``,
     ``valve_travel_bar`` = Σ|Δ command|, ``pressure_travel_bar`` = Σ|Δ measured pressure| over the brake
     phase, …) plus ``stopped`` (the manoeuvre ended normally; a brake phase longer than ``max_brake_s`` ends
@@ -45,7 +51,11 @@ def run_cell_stack(cell: BenchCell, controller: str, seed: int = 0, max_brake_s:
     rig = load_rig_config()
     m, sc = cell_manoeuvre(cell, controller, max_brake_s)
     res = run_manoeuvre(
-        m, rig, RunOptions(backend="sim", clock="lockstep", scenario=sc, controller=controller, seed=seed, log_dir=None)
+        m,
+        rig,
+        RunOptions(
+            backend="sim", clock="lockstep", scenario=sc, controller=controller, seed=seed, log_dir=None
+        ),
     )
     s = dict(res.summary)
     s["stopped"] = res.exit_code == 0

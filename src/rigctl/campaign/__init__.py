@@ -1,0 +1,1 @@
+"""Campaigns above the control loop: the anti-skid bench (fast harness and full stack), its oracle and plots."""
