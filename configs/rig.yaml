@@ -48,8 +48,8 @@ can:
   bitrate: 1000000          # classic CAN, 1 Mbit/s (drivers/setup-can0.sh sets it on the interface)
   kernel_filters: true      # receive only the IDs rigctl consumes, plus error frames
   error_frames: true
-  dbc: null                 # null = drivers/rig.dbc
-  calibration: null         # null = configs/calibration.yaml
+  dbc: null                 # null = the shipped drivers/rig.dbc; a relative path is relative to this file
+  calibration: null         # null = calibration.yaml beside this file; relative = relative to this file
   encoder:                  # speed estimator, see docs/can.md
     min_window_s: 0.004
     min_counts: 32

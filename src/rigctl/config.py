@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from rigctl.base.paths import default_rig_config
+from rigctl.base.paths import CALIBRATION_FILE, rig_config_file
 from rigctl.base.yamlio import StrictModel, load_yaml
 from rigctl.can.config import BusConfig
 from rigctl.model.params import PlantParams
@@ -91,5 +91,29 @@ class RigConfig(StrictModel):
 
 
 def load_rig_config(path: str | Path | None = None) -> RigConfig:
-    """Load ``configs/rig.yaml`` (or ``path``)."""
-    return load_yaml(RigConfig, path or default_rig_config())
+    """Load the rig configuration: ``path`` (a file, or a rig folder holding ``rig.yaml``), else the user's
+    rig (``--rig`` / ``$RIGCTL_RIG``), else the shipped ``configs/rig.yaml``.
+
+    The files it names are resolved here, once: a relative ``can.dbc`` / ``can.calibration`` is relative to
+    the rig file's folder (not the working directory), and ``can.calibration: null`` means that folder's
+    ``calibration.yaml`` when there is one (else the shipped default).
+    """
+    file = rig_config_file(path)
+    cfg = load_yaml(RigConfig, file)
+    return resolve_rig_files(cfg, file.parent)
+
+
+def resolve_rig_files(cfg: RigConfig, folder: Path) -> RigConfig:
+    """``cfg`` with its DBC and calibration paths made absolute against ``folder`` (see load_rig_config)."""
+    update: dict[str, Path] = {}
+    if cfg.can.dbc is not None and not cfg.can.dbc.is_absolute():
+        update["dbc"] = folder / cfg.can.dbc
+    cal = cfg.can.calibration
+    if cal is None:
+        if (folder / CALIBRATION_FILE).is_file():
+            update["calibration"] = folder / CALIBRATION_FILE
+    elif not cal.is_absolute():
+        update["calibration"] = folder / cal
+    if not update:
+        return cfg
+    return cfg.model_copy(update={"can": cfg.can.model_copy(update=update)})

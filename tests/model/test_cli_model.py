@@ -14,9 +14,21 @@ def test_brake_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert rc == 0
     data = json.loads(out)
-    assert set(data) == {"t_stop_s", "s_stop_m", "decel_mps2", "slid"}
+    assert {"t_stop_s", "s_stop_m", "decel_mps2", "slid", "t_stop_paper_s", "s_stop_paper_m"} <= set(data)
     assert data["slid"] is False
-    assert 5.0 < data["t_stop_s"] < 5.6
+    assert 5.0 < data["t_stop_paper_s"] < 5.6
+
+
+def test_brake_t_stop_counts_from_brake_application_as_run_does(capsys: pytest.CaptureFixture[str]) -> None:
+    """``t_stop_s`` starts at the ramp's start (``rigctl run``'s brake application), not 0.76 s before it
+    (the paper's count): the two differ by 0.76 s plus the little time from 0.05 m/s (run's stop speed) to
+    1 mm/s (the paper's)."""
+    rc = main(["model", "brake", "--v0-kmh", "100", "--axle-load-t", "12", "--torque-nm", "29", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    gap = data["t_stop_paper_s"] - data["t_stop_s"]
+    assert 0.76 < gap < 0.76 + 0.1
+    assert data["s_stop_paper_m"] - data["s_stop_m"] > 0.0
 
 
 def test_brake_rig_scale_flags_and_sliding(capsys: pytest.CaptureFixture[str]) -> None:

@@ -12,6 +12,12 @@ Which samples: the creep force equals μ(v)·N only once the contact patch slide
 μ(v). So only samples in the brake phase with creepage ≥ ``min_creepage`` (default 2 %, where the model's
 saturation is within about 1 % of μN) and the roller above the stop speed are used.
 
+Runs braked under anti-skid are refused (:class:`AntiskidRunError`) unless asked for: the controller holds
+the creepage near the adhesion peak, so the few samples above ``min_creepage`` are its short excursions,
+where the estimate's J·dω/dt term dominates and the sliding velocity hardly varies; a fit to them picks a
+law with confidence and no warning, and it is the wrong one. Identify on runs braked without anti-skid
+(``rigctl run M --controller none``, or a manoeuvre with ``antiskid.enabled: false``).
+
 Measured adhesion: ``/rig/state`` ``adhesion_force_n`` (the estimator's F ≈ (T_brake − J_w·dω/dt)/r, both
 wheels) over the normal force (both wheels). Sliding velocity: ``slide_velocity_mps``. With
 ``source="truth"`` the ground truth's ``mu`` against its ``slide_velocity_mps`` is fitted instead, to
@@ -182,6 +188,20 @@ def samples_from_run(
     return np.asarray(cols["slide_velocity_mps"])[sel], np.asarray(cols["adhesion_force_n"])[sel] / n_force
 
 
+class AntiskidRunError(RigctlError):
+    """A run braked under anti-skid was given to identify (see the module doc)."""
+
+
+def antiskid_of(run: Run) -> str | None:
+    """The anti-skid controller a run was braked with (summary, else the ``run`` metadata), None if none."""
+    name = run.summary.get("controller")
+    if name is None:
+        name = run.metadata.get("run", {}).get("controller")
+    if name is None or str(name) in ("none", ""):
+        return None
+    return str(name)
+
+
 def identify_runs(
     runs: Sequence[Run],
     *,
@@ -189,8 +209,21 @@ def identify_runs(
     min_creepage: float = DEFAULT_MIN_CREEPAGE,
     normal_force: float | None = None,
     laws: Sequence[str] = PAPER_LAWS,
+    allow_antiskid: bool = False,
 ) -> Identification:
-    """Pool the full-sliding samples of every run and identify the law (runs should share one μ0)."""
+    """Pool the full-sliding samples of every run and identify the law (runs should share one μ0).
+
+    Raises AntiskidRunError for a run braked under anti-skid unless ``allow_antiskid``."""
+    if not allow_antiskid:
+        braked = [(r, c) for r in runs if (c := antiskid_of(r)) is not None]
+        if braked:
+            names = ", ".join(f"{r.path.name} ({c})" for r, c in braked)
+            raise AntiskidRunError(
+                f"identify: braked under anti-skid: {names}. The controller holds the creepage near the "
+                "adhesion peak, so full sliding is barely observed and the fitted law would be wrong. Brake "
+                "without it (`rigctl run M --controller none`) to identify the law, or pass --allow-antiskid "
+                "to fit these runs anyway"
+            )
     vs: list[np.ndarray] = []
     mus: list[np.ndarray] = []
     for run in runs:

@@ -14,6 +14,28 @@ import numpy as np
 from rigctl.runlog.reader import Run
 
 PLOT_FILES = ("speeds.png", "creepage.png", "pressure.png", "force.png", "creep_force.png")
+WHEELS_PER_WHEELSET = 2
+"""``/rig/state`` ``adhesion_force_n`` is the whole wheelset's (both wheels); ``/sim/truth``
+``creep_force_n`` is per wheel (the model's unit)."""
+
+
+def creep_force_series(run: Run) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(label, creepage, creep force per wheel) of the estimate (brake phase) and of the truth.
+
+    Why per wheel on both: the estimator's force is the wheelset's, the plant's truth a wheel's; drawn as
+    they come the estimate looks twice the truth. Both are put on the model's per-wheel footing here."""
+    out: list[tuple[str, np.ndarray, np.ndarray]] = []
+    st, tr = run.state, run.truth
+    if "creepage" in st and "adhesion_force_n" in st:
+        braking = np.asarray(st.get("phase", np.array([]))) == "brake"
+        sel = braking if braking.any() else np.ones(len(st["creepage"]), dtype=bool)
+        force = np.asarray(st["adhesion_force_n"], dtype=float)[sel] / WHEELS_PER_WHEELSET
+        out.append(("estimated (brake phase)", np.asarray(st["creepage"], dtype=float)[sel], force))
+    if "creepage" in tr and "creep_force_n" in tr:
+        out.append(
+            ("truth", np.asarray(tr["creepage"], dtype=float), np.asarray(tr["creep_force_n"], dtype=float))
+        )
+    return out
 
 
 def _t(run: Run) -> np.ndarray:
@@ -76,27 +98,19 @@ def write_plots(runs: Sequence[Run], out_dir: Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for run in runs:
-        if "creepage" in run.state and "adhesion_force_n" in run.state:
-            braking = np.asarray(run.state.get("phase", np.array([]))) == "brake"
-            sel = braking if braking.any() else slice(None)
+        for label, creep, force in creep_force_series(run):
+            truth = label == "truth"
             ax.plot(
-                run.state["creepage"][sel],
-                run.state["adhesion_force_n"][sel],
-                ".",
+                creep,
+                force,
+                "," if truth else ".",
                 markersize=2,
-                label=run.path.stem if many else "estimated (brake phase)",
-            )
-        if "creepage" in run.truth and "creep_force_n" in run.truth:
-            ax.plot(
-                run.truth["creepage"],
-                run.truth["creep_force_n"],
-                ",",
-                alpha=0.5,
-                label=f"{run.path.stem}: truth" if many else "truth",
+                alpha=0.5 if truth else 1.0,
+                label=f"{run.path.stem}: {label}" if many else label,
             )
     ax.set_xscale("symlog", linthresh=1e-3)
     ax.set_xlabel("creepage (–)")
-    ax.set_ylabel("creep force (N)")
+    ax.set_ylabel("creep force per wheel (N)")
     ax.grid(True, alpha=0.3)
     if ax.lines:
         ax.legend(fontsize="small")

@@ -57,8 +57,12 @@ def read_yaml(path: str | Path) -> Any:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{p}: file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{p}: is a folder, not a YAML file") from None
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a text file (YAML must be UTF-8 text)") from None
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -74,5 +74,33 @@ def open_bus(
             **options,
         )
     except (can.CanError, NotImplementedError, OSError, ValueError, ImportError) as exc:
-        raise BusError(f"cannot open CAN bus {cfg.interface}/{cfg.channel}: {exc}") from exc
+        raise BusError(
+            f"cannot open CAN bus {cfg.interface}/{cfg.channel}: {exc}\n{next_step(cfg, exc)}"
+        ) from exc
     return bus
+
+
+def next_step(cfg: BusConfig, exc: BaseException) -> str:
+    """What to do about a bus that does not open: the bring-up script, or the simulated plant."""
+    import errno
+
+    from rigctl.base.paths import bringup_script
+
+    sim = "or run on the simulated plant instead: --backend sim (rigctl run, check, calibrate)"
+    code = getattr(exc, "errno", None)
+    if code is None and isinstance(exc.__cause__, OSError):
+        code = exc.__cause__.errno
+    if cfg.interface != "socketcan":
+        if isinstance(exc, ImportError):
+            return f"next step: install the driver package of python-can's {cfg.interface!r} interface, {sim}"
+        return f"next step: check the adapter and --interface/--channel (can.interface, can.channel), {sim}"
+    script = bringup_script("setup-vcan0.sh" if cfg.channel.startswith("vcan") else "setup-can0.sh")
+    bringup = f"sudo {script} {cfg.channel}"
+    if code == errno.EAFNOSUPPORT:
+        return (
+            "next step: this kernel offers no SocketCAN here (a container, or not Linux?); on the rig PC bring "
+            f"the interface up with `{bringup}`, {sim}"
+        )
+    if code in (errno.ENODEV, errno.ENXIO, errno.ENETDOWN):
+        return f"next step: bring the interface up: `{bringup}`, {sim}"
+    return f"next step: check the interface (`ip -details link show {cfg.channel}`; `{bringup}`), {sim}"

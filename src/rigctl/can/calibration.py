@@ -71,6 +71,9 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
 def save_calibration(cal: Calibration, path: str | Path | None = None) -> Path:
     """Write ``cal`` as YAML (what ``rigctl calibrate`` does); returns the path written."""
     p = Path(path or default_calibration_path())
-    header = "# Calibration of the rig's devices (written by `rigctl calibrate`; format in docs/can.md).\n"
+    header = (
+        "# Calibration of the rig's devices. MACHINE-WRITTEN by `rigctl calibrate`: the whole file is rewritten\n"
+        '# on each calibration, so comments here are not kept. Field meanings: docs/can.md, "Calibration".\n'
+    )
     p.write_text(header + yaml.safe_dump(cal.model_dump(mode="json"), sort_keys=False), encoding="utf-8")
     return p

@@ -1,5 +1,8 @@
-"""Raw traffic to candump ``.log`` files (``candump -L`` format, python-can's ``CanutilsLogWriter``), so any
-capture can be replayed with ``canplayer`` or decoded with ``cantools decode drivers/rig.dbc < FILE``.
+"""Raw traffic to the files CAN tools read, through python-can's own writers (``can.Logger``).
+
+candump ``.log`` (``candump -L`` format: replay with ``canplayer``, decode with ``cantools decode rig.dbc <
+FILE``), Vector ``.asc`` and ``.blf``, ASAM ``.mf4`` (needs ``asammdf``: ``pip install 'rigctl[mf4]'``).
+``rigctl export RUN.mcap --format FMT`` and ``rigctl monitor --candump`` use this module.
 """
 
 from __future__ import annotations
@@ -11,7 +14,11 @@ from pathlib import Path
 
 import can
 
+from rigctl.base.errors import RigctlError
 from rigctl.can.dbc import load_dbc
+
+FORMATS: dict[str, str] = {"log": ".log", "asc": ".asc", "blf": ".blf", "mf4": ".mf4"}
+"""``--format`` name → the file suffix by which ``can.Logger`` picks its writer."""
 
 
 class CandumpExporter:
@@ -101,3 +108,43 @@ def decode_candump(
             values = msg.decode(entry.data, decode_choices=False)
             out.append((ts, msg.name, dict(values)))  # type: ignore[arg-type]
     return out
+
+
+def _writer(path: Path, fmt: str, channel: str) -> can.Listener:
+    """python-can's writer for ``fmt`` (chosen by suffix, as ``can.Logger`` does)."""
+    if fmt == "log":
+        return can.CanutilsLogWriter(path, channel=channel)
+    if fmt == "mf4":
+        try:
+            import asammdf  # noqa: F401  (python-can's MF4Writer needs it)
+        except ImportError:
+            raise RigctlError(
+                "--format mf4 needs asammdf: pip install 'rigctl[mf4]' (or python-can[mf4])"
+            ) from None
+    return can.Logger(path)  # Logger() returns the writer its suffix names
+
+
+def export_frames(
+    frames: Iterable[can.Message], path: str | Path, fmt: str = "log", *, channel: str = "can0"
+) -> int:
+    """Write ``frames`` (messages with ``is_rx`` set for direction) to ``path`` in ``fmt`` (log, asc, blf,
+    mf4) with python-can's writer; returns the count. The file's suffix must be the format's."""
+    if fmt not in FORMATS:
+        raise RigctlError(f"--format {fmt!r}: expected one of {', '.join(FORMATS)}")
+    p = Path(path)
+    if p.suffix.lower() != FORMATS[fmt]:
+        raise RigctlError(f"{p}: a {fmt} file must end in {FORMATS[fmt]} (python-can picks the writer by it)")
+    if fmt == "log":
+        with CandumpExporter(p, channel=channel) as out:  # keeps error frames' class bits
+            for msg in frames:
+                out(msg, "rx" if msg.is_rx else "tx")
+            return out.frames
+    writer = _writer(p, fmt, channel)
+    n = 0
+    try:
+        for msg in frames:
+            writer.on_message_received(msg)
+            n += 1
+    finally:
+        writer.stop()
+    return n

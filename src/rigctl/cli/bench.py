@@ -22,7 +22,7 @@ DEFAULT_CONTROLLERS = "none,wsp,adhesion-wheelref,default"
 
 
 def add_parser(subparsers: Any) -> None:
-    p = subparsers.add_parser("bench", help="benches of the control software (anti-skid)")
+    p = subparsers.add_parser("bench")
     sub = p.add_subparsers(dest="bench_command", metavar="BENCH")
     a = sub.add_parser(
         "antiskid",
@@ -67,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_INVALID_INPUT
+    if args.plot:
+        from rigctl.cli.plotting import require_matplotlib
+
+        require_matplotlib("--plot")
     plant = args.plant
     cells = bench_matrix(quick=args.quick)
     total = len(cells) * len(names)

@@ -4,23 +4,30 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
+from rigctl.base.errors import ConfigError
 from rigctl.base.outcome import EXIT_FAULT, EXIT_OK
+from rigctl.cli.common import (
+    add_backend_options,
+    add_rig_option,
+    backend_of,
+    check_backend_args,
+    load_scenario_arg,
+)
 
 
 def add_parser(subparsers: Any) -> None:
-    p = subparsers.add_parser("check", help="check every node: present, at its DBC rate, plausible values")
-    p.add_argument(
-        "--backend", choices=("sim", "can"), default="can", help="can: the rig's bus (default); sim"
+    p = subparsers.add_parser(
+        "check",
+        description="Listen to every node while sending rigctl's idle heartbeat: each message present at its DBC "
+        "rate, each reading plausible for a rig at rest. The simulated plant unless --backend can (or "
+        "RIGCTL_BACKEND=can). Exit codes: 0 all nodes ok, 1 a node missing / off-rate / implausible, 2 invalid "
+        "input or a bus that cannot be opened.",
     )
-    p.add_argument("--interface", default=None, help="python-can interface (default from configs/rig.yaml)")
-    p.add_argument("--channel", default=None, help="channel (default from configs/rig.yaml)")
-    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime", help="sim only")
-    p.add_argument("--scenario", type=Path, default=None, help="sim only: plant scenario")
+    add_backend_options(p)
     p.add_argument("--duration", type=float, default=1.0, help="seconds to listen (default 1)")
-    p.add_argument("--rig", type=Path, default=None, help="rig configuration (default configs/rig.yaml)")
+    add_rig_option(p)
     p.add_argument("--json", action="store_true", help="report as JSON on stdout")
     p.set_defaults(func=run)
 
@@ -29,13 +36,16 @@ def run(args: argparse.Namespace) -> int:
     from rigctl.config import load_rig_config
     from rigctl.control.backend import open_backend
     from rigctl.control.check import check_rig
-    from rigctl.sim.scenario import load_scenario
 
+    backend = backend_of(args)
+    check_backend_args(args, backend)
+    if not args.duration > 0:
+        raise ConfigError("--duration must be > 0")
     rig = load_rig_config(args.rig)
-    scenario = load_scenario(args.scenario) if args.backend == "sim" else None
+    scenario = load_scenario_arg(args.scenario)[0] if backend == "sim" else None
     with open_backend(
         rig,
-        kind=args.backend,
+        kind=backend,  # type: ignore[arg-type]
         clock=args.clock,
         scenario=scenario,
         interface=args.interface,
@@ -48,13 +58,18 @@ def run(args: argparse.Namespace) -> int:
             roller_radius_m=rig.plant.geometry.roller_radius_m,
             period_s=1.0 / rig.loop.rate_hz,
         )
+    where = (
+        "simulated plant"
+        if backend == "sim"
+        else f"{args.interface or rig.can.interface}/{args.channel or rig.can.channel}"
+    )
     if args.json:
-        print(json.dumps(rep.as_json(), default=str))
+        print(json.dumps({**rep.as_json(), "backend": backend}, default=str))
     else:
         from rich.console import Console
         from rich.table import Table
 
-        t = Table(title="rigctl check")
+        t = Table(title=f"rigctl check ({where})")
         for col in ("message", "expected Hz", "measured Hz", "rejected", "counter errors", "status"):
             t.add_column(col, justify="right" if col != "message" else "left")
         for m in rep.messages:

@@ -12,24 +12,34 @@ from rigctl.base.outcome import EXIT_OK
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser(
         "compare",
-        help="metrics of several runs side by side, plots overlaid",
-        description="The `rigctl report` metrics of each run side by side; with --plots, the standard plots "
-        "with every run overlaid.",
+        description="The `rigctl report` metrics of each run side by side, under what each run was (manoeuvre, "
+        "scenario, controller, backend); with --plots, the standard plots with every run overlaid (needs the "
+        "plots extra: pip install 'rigctl[plots]').",
     )
     p.add_argument("logs", type=Path, nargs="+", metavar="RUN.mcap")
-    p.add_argument("--json", action="store_true", help='print only {"runs": [report, ...]} as JSON on stdout')
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help='print only {"runs": [report, ...]} as JSON on stdout (each with manoeuvre, scenario, controller)',
+    )
     p.add_argument("--plots", type=Path, metavar="DIR", help="write overlaid PNG plots into DIR")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from rigctl.analysis.plots import write_plots
+    from rigctl.analysis.compare import IDENTITY_KEYS, json_report, run_identity
     from rigctl.analysis.report import build_report, dumps, format_value
     from rigctl.runlog.reader import read_run
 
-    runs = [read_run(path) for path in args.logs]
-    reports = [build_report(r) for r in runs]
     if args.plots:
+        from rigctl.cli.plotting import require_matplotlib
+
+        require_matplotlib()
+    runs = [read_run(path) for path in args.logs]
+    reports = [json_report({**build_report(r), **run_identity(r)}) for r in runs]
+    if args.plots:
+        from rigctl.cli.plotting import write_plots
+
         for path in write_plots(runs, args.plots):
             print(f"wrote {path}", file=sys.stderr)
     if args.json:
@@ -38,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    keys: list[str] = []
+    keys: list[str] = list(IDENTITY_KEYS)  # what each run was, first
     for rep in reports:
         keys.extend(k for k in rep if k not in keys and k != "log")
     table = Table(show_header=True)

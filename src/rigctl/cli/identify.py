@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from rigctl.base.outcome import EXIT_OK
@@ -14,7 +15,6 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
     p = subparsers.add_parser(
         "identify",
-        help="fit each friction law to the measured adhesion against sliding velocity",
         description="Fits each friction law (μ0 and a velocity scale free) to the measured adhesion "
         "(adhesion_force_n / normal force) against sliding velocity in full sliding, pooled over the given "
         "runs, and reports the best law (by BIC) with its residuals.",
@@ -46,6 +46,11 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="LAW",
         help=f"laws to fit (default: {' '.join(PAPER_LAWS)})",
     )
+    p.add_argument(
+        "--allow-antiskid",
+        action="store_true",
+        help="fit runs braked under anti-skid too (refused by default: their fit picks the wrong law)",
+    )
     p.set_defaults(func=run)
 
 
@@ -61,7 +66,16 @@ def run(args: argparse.Namespace) -> int:
         min_creepage=args.min_creepage,
         normal_force=args.normal_force_n,
         laws=args.laws,
+        allow_antiskid=args.allow_antiskid,
     )
+    if args.allow_antiskid:
+        from rigctl.analysis.identify import antiskid_of
+
+        if any(antiskid_of(r) for r in runs):
+            print(
+                "rigctl identify: warning: runs braked under anti-skid: the fitted law is unreliable",
+                file=sys.stderr,
+            )
     if args.json:
         print(dumps(result.as_dict()))
         return EXIT_OK

@@ -1,7 +1,9 @@
 """``rigctl model``: the physical model offline — one braking manoeuvre, or the optimal adhesion condition.
 
 ``brake``: brake from V0 with the paper's 1 s ramp to a constant brake torque (the pads' sliding torque; the
-valve and piston are bypassed) until the roller stops. Stop time and distance are counted the way the
+valve and piston are bypassed) until the roller stops. ``t_stop_s`` and ``s_stop_m`` count as ``rigctl run``
+counts them (from brake application, the ramp's start, to the roller below 0.05 m/s: the same function
+computes both), so the two compare directly; ``t_stop_paper_s`` / ``s_stop_paper_m`` are counted the way the
 paper's Tables 3 and 6 count them (0.76 s and 1.20 s before the ramp starts; see docs/model.md).
 ``optimum``: the largest brake torque that does not make the wheel slide, and the creep-force peak.
 
@@ -18,9 +20,10 @@ import sys
 from typing import Any
 
 from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
+from rigctl.cli.common import add_rig_option
 from rigctl.config import load_rig_config
 from rigctl.model.friction import LAW_NAMES, make_law
-from rigctl.model.offline import optimum, simulate_brake
+from rigctl.model.offline import BrakeResult, optimum, simulate_brake
 from rigctl.model.similitude import (
     axle_load_t_to_rig_kg,
     kmh_to_rig_mps,
@@ -42,14 +45,13 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--mu0", type=float, default=0.4, help="static wheel–roller friction coefficient (default 0.4)"
     )
-    p.add_argument("--config", default=None, help="rig config file (default: configs/rig.yaml)")
+    add_rig_option(p)
     p.add_argument("--json", action="store_true", help="print only the JSON result on stdout")
 
 
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "model",
-        help="the physical model offline: a braking manoeuvre, or the optimal adhesion",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -104,15 +106,17 @@ def run_brake(args: argparse.Namespace) -> int:
     if args.torque_nm == 0.0:
         print("rigctl model brake: error: --torque-nm 0 never stops the rig", file=sys.stderr)
         return EXIT_INVALID_INPUT
-    params = load_rig_config(args.config).plant
+    params = load_rig_config(args.rig).plant
     law = make_law(args.law, args.mu0)
     res = simulate_brake(params, mass, law, v0, torque_nm=args.torque_nm)
+    out = brake_json(res)
     if args.json:
-        print(json.dumps(res.as_json()))
+        print(json.dumps(out))
         return EXIT_OK
     print(_header(v0, mass, args) + f", brake torque {args.torque_nm:g} Nm")
-    print(f"  t_stop_s    {res.t_stop_s:9.3f}   ({res.t_stop_from_ramp_s:.3f} s from the ramp start)")
-    print(f"  s_stop_m    {res.s_stop_m:9.2f}   ({res.s_stop_from_ramp_m:.2f} m from the ramp start)")
+    print(f"  t_stop_s    {_num(out['t_stop_s'], 3)}   (from brake application, as `rigctl run` counts)")
+    print(f"  s_stop_m    {_num(out['s_stop_m'], 2)}")
+    print(f"  paper count {res.t_stop_s:9.3f} s, {res.s_stop_m:.2f} m   (0.76 s / 1.20 s before the ramp)")
     print(f"  decel_mps2  {res.decel_mps2:9.3f}")
     print(
         f"  slid        {res.slid!s:>9}"
@@ -123,13 +127,50 @@ def run_brake(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _num(x: float | None, digits: int) -> str:
+    return f"{'—':>9}" if x is None else f"{x:9.{digits}f}"
+
+
+def brake_json(res: BrakeResult) -> dict[str, Any]:
+    """``rigctl model brake --json``: stop time and distance counted by ``rigctl run``'s own function
+    (:func:`rigctl.analysis.metrics.compute_summary`, from the ramp's start), the paper's counts beside."""
+    import numpy as np
+
+    from rigctl.analysis.metrics import compute_summary
+
+    t = np.asarray(res.t_s, dtype=float)
+    after = t >= 0.0
+    cols = {
+        "t_s": t[after],
+        "phase": np.full(int(after.sum()), "brake"),
+        "roller_speed_mps": np.asarray(res.roller_speed_mps, dtype=float)[after],
+        "wheel_speed_mps": np.asarray(res.wheel_speed_mps, dtype=float)[after],
+        "creepage": np.asarray(res.creepage, dtype=float)[after],
+        "distance_m": np.asarray(res.distance_m, dtype=float)[after],
+    }
+    counted = compute_summary(cols)
+
+    def clean(x: float) -> float | None:
+        return None if not math.isfinite(x) else float(x)
+
+    return {
+        "t_stop_s": clean(counted["t_stop_s"]),
+        "s_stop_m": clean(counted["s_stop_m"]),
+        "decel_mps2": res.decel_mps2,
+        "slid": res.slid,
+        "t_stop_paper_s": res.t_stop_s,
+        "s_stop_paper_m": res.s_stop_m,
+        "max_creepage": res.max_creepage,
+    }
+
+
 def run_optimum(args: argparse.Namespace) -> int:
     got = _resolve(args)
     if isinstance(got, str):
         print(f"rigctl model optimum: error: {got}", file=sys.stderr)
         return EXIT_INVALID_INPUT
     v0, mass = got
-    params = load_rig_config(args.config).plant
+    params = load_rig_config(args.rig).plant
     opt = optimum(params, mass, make_law(args.law, args.mu0), v0)
     if args.json:
         print(json.dumps(opt.as_json()))

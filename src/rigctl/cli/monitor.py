@@ -3,6 +3,10 @@
 ``--once``/``--json`` listen for ``--duration`` seconds (default 1) and print one snapshot; otherwise a rich
 Live table refreshes until ``--duration`` ends or Ctrl-C. ``--candump FILE`` also writes the raw traffic as a
 candump log that ``cantools decode drivers/rig.dbc < FILE`` reads.
+
+A message that sent nothing while listening is *silent* (red), and a bus with no frames at all says so
+(never "OK"). ``--check``: exit 1 when any node's message (all but rigctl's own) is silent or stale, or the
+bus reports a fault; 0 otherwise; 2 for invalid input or a bus that cannot be opened.
 """
 
 from __future__ import annotations
@@ -18,15 +22,18 @@ from rich.console import Console, Group
 from rich.live import Live
 from rich.table import Table
 
-from rigctl.base.outcome import EXIT_OK
+from rigctl.base.outcome import EXIT_FAULT, EXIT_OK
+from rigctl.cli.common import add_rig_option
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("monitor", help="live decoded view of the CAN bus", description=__doc__)
+    p = subparsers.add_parser(
+        "monitor", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--interface", help="python-can interface (default: the rig config's can.interface)")
     p.add_argument("--channel", help="channel (default: the rig config's can.channel)")
-    p.add_argument("--config", type=Path, help="rig config (default configs/rig.yaml)")
-    p.add_argument("--dbc", type=Path, help="CAN contract (default drivers/rig.dbc)")
+    add_rig_option(p)
+    p.add_argument("--dbc", type=Path, help="CAN contract (default: the rig config's, the shipped rig.dbc)")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
     p.add_argument(
         "--once", action="store_true", help="listen for --duration (default 1 s), print a snapshot"
@@ -34,11 +41,44 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="snapshot as JSON on stdout (implies --once)")
     p.add_argument("--candump", type=Path, metavar="FILE", help="also write raw traffic as a candump log")
     p.add_argument("--refresh", type=float, default=0.25, help="live view refresh period, s")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 if a node's message is silent or stale or the bus has a fault (implies --once)",
+    )
     p.set_defaults(func=run)
 
 
 def _fmt(v: float) -> str:
     return f"{v:.0f}" if float(v).is_integer() else f"{v:.4g}"
+
+
+OWN_NODE = "RIGCTL"
+"""rigctl's own messages are on the bus only while a rigctl controller runs: never counted as silent."""
+
+
+def assess(snap: dict[str, Any], listened_s: float) -> dict[str, Any]:
+    """``snap`` with what a dead bus looks like made explicit: ``silent`` per message (no frame while
+    listening; its ``stale`` is then true too), ``listened_s``, the list ``silent``/``stale`` of the nodes'
+    messages, ``bus.silent`` (no frame at all) and ``ok`` (the ``--check`` verdict)."""
+    silent: list[str] = []
+    stale: list[str] = []
+    for name, m in snap["messages"].items():
+        m["silent"] = m["frames"] == 0
+        if m["silent"]:
+            m["stale"] = True
+        if OWN_NODE in m["sender"].split(","):
+            continue
+        if m["silent"]:
+            silent.append(name)
+        elif m["stale"]:
+            stale.append(name)
+    snap["listened_s"] = listened_s
+    snap["silent"] = silent
+    snap["stale"] = stale
+    snap["bus"]["silent"] = snap["frames"] == 0
+    snap["ok"] = bool(snap["bus"]["ok"]) and not snap["bus"]["silent"] and not silent and not stale
+    return snap
 
 
 def render(snap: dict[str, Any]) -> Group:
@@ -50,8 +90,9 @@ def render(snap: dict[str, Any]) -> Group:
     t.add_column("last values", overflow="fold", min_width=20)
     for name, m in snap["messages"].items():
         bad = m["counter_errors"] or m["errors"] or m["stale"]
-        style = "red" if bad else ("dim" if not m["frames"] else "")
-        age = "" if m["age_s"] is None else f"{m['age_s']:.3f}"
+        own = OWN_NODE in m["sender"].split(",")
+        style = "dim" if own and not m["frames"] else ("red" if bad else "")
+        age = "silent" if m.get("silent") else ("" if m["age_s"] is None else f"{m['age_s']:.3f}")
         last = " ".join(f"{k}={_fmt(v)}" for k, v in m["last"].items() if k != "Counter")
         t.add_row(
             m["id"],
@@ -69,9 +110,20 @@ def render(snap: dict[str, Any]) -> Group:
     bus = snap["bus"]
     flags = [k for k in ("bus_off", "error_passive", "error_warning", "bus_gone") if bus[k]]
     h = Table.grid(padding=(0, 2))
+    if bus.get("silent"):
+        state = (
+            f"[red]silent: no frames in {snap.get('listened_s', 0.0):.1f} s[/] (nodes powered? interface up?)"
+        )
+    elif flags or not bus["ok"]:
+        state = f"[red]{', '.join(flags) or 'fault'}[/]"
+    elif snap.get("silent") or snap.get("stale"):
+        quiet = [*snap.get("silent", []), *snap.get("stale", [])]
+        state = f"[red]{len(quiet)} node message(s) silent or stale[/]: {', '.join(quiet)}"
+    else:
+        state = "OK"
     h.add_row(
         "bus:",
-        "OK" if bus["ok"] and not flags else ", ".join(flags) or "fault",
+        state,
         f"error frames {bus['error_frames']}",
         f"unknown IDs {bus['unknown_ids']}",
         f"rx errors {bus['rx_errors']}",
@@ -89,13 +141,13 @@ def run(args: argparse.Namespace) -> int:
     from rigctl.can.monitor import BusMonitor
     from rigctl.config import load_rig_config
 
-    cfg = load_rig_config(args.config).can
+    cfg = load_rig_config(args.rig).can
     update = {
         k: v for k, v in (("interface", args.interface), ("channel", args.channel), ("dbc", args.dbc)) if v
     }
     cfg = cfg.model_copy(update=update)
     db = load_dbc(cfg.dbc)
-    snapshot_mode = args.once or args.json
+    snapshot_mode = args.once or args.json or args.check
     duration = args.duration if args.duration is not None else (1.0 if snapshot_mode else None)
     monitor = BusMonitor(db, bitrate=cfg.bitrate)
     bus = open_bus(cfg, filters=[], db=db)
@@ -121,22 +173,25 @@ def run(args: argparse.Namespace) -> int:
             if dump is not None:
                 dump(msg, "rx")
 
+    snap: dict[str, Any] | None = None
     try:
         if snapshot_mode:
             pump(end)
-            snap = monitor.snapshot(time.monotonic() - t0)
+            now = time.monotonic() - t0
+            snap = assess(monitor.snapshot(now), now)
             if args.json:
                 sys.stdout.write(json.dumps(snap, indent=2) + "\n")
             else:
                 Console(width=None if sys.stdout.isatty() else 160).print(render(snap))
         else:
-            with Live(render(monitor.snapshot(0.0)), console=Console(), refresh_per_second=8) as live:
+            first = assess(monitor.snapshot(0.0), 0.0)
+            with Live(render(first), console=Console(), refresh_per_second=8) as live:
                 try:
                     while time.monotonic() < end:
                         pump(min(end, time.monotonic() + args.refresh))
                         now = time.monotonic() - t0
                         monitor.tick(now)
-                        live.update(render(monitor.snapshot(now, live_rates=True)))
+                        live.update(render(assess(monitor.snapshot(now, live_rates=True), now)))
                 except KeyboardInterrupt:
                     pass
     finally:
@@ -144,4 +199,6 @@ def run(args: argparse.Namespace) -> int:
         if dump is not None:
             dump.close()
             err.print(f"candump log: {args.candump} ({dump.frames} frames)")
+    if args.check and snap is not None and not snap["ok"]:
+        return EXIT_FAULT
     return EXIT_OK

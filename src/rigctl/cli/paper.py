@@ -14,6 +14,7 @@ import time
 from typing import Any
 
 from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
+from rigctl.cli.common import add_rig_option
 from rigctl.config import load_rig_config
 from rigctl.model.paper import PaperTable, reproduce
 
@@ -21,12 +22,11 @@ from rigctl.model.paper import PaperTable, reproduce
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "paper",
-        help="reproduce the paper's tables with the model (paper vs model, %% error)",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--table", type=int, choices=range(1, 7), metavar="1..6", help="only this table")
-    p.add_argument("--config", default=None, help="rig config file (default: configs/rig.yaml)")
+    add_rig_option(p)
     p.add_argument("--json", action="store_true", help="print only the JSON result on stdout")
     p.set_defaults(func=run)
 
@@ -115,7 +115,7 @@ def _render(tables: list[PaperTable], elapsed_s: float) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    params = load_rig_config(args.config).plant
+    params = load_rig_config(args.rig).plant
     t0 = time.perf_counter()
     try:
         tables = reproduce(params, [args.table] if args.table else None)

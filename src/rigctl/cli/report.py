@@ -12,7 +12,6 @@ from rigctl.base.outcome import EXIT_OK
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser(
         "report",
-        help="metrics of a run recomputed from its MCAP log, plots, CSV",
         description="The run summary's metrics recomputed from the log (same keys as `rigctl run --json`), "
         "plus adhesion_utilisation where the log has ground truth (/sim/truth).",
     )
@@ -20,27 +19,38 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "log", type=Path, metavar="RUN.mcap", help="a run log (a truncated one is read as far as it goes)"
     )
     p.add_argument("--json", action="store_true", help="print only the report as JSON on stdout")
-    p.add_argument("--plots", type=Path, metavar="DIR", help="write PNG plots into DIR")
+    p.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="write PNG plots into DIR (needs: pip install 'rigctl[plots]')",
+    )
     p.add_argument("--csv", type=Path, metavar="FILE", help="write /rig/state as CSV to FILE")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from rigctl.analysis.plots import write_plots
+    from rigctl.analysis.compare import json_report, run_identity
     from rigctl.analysis.report import build_report, dumps, format_value, write_state_csv
     from rigctl.runlog.reader import read_run
 
+    if args.plots:
+        from rigctl.cli.plotting import require_matplotlib
+
+        require_matplotlib()
     log = read_run(args.log)
     if log.truncated:
         print(
             f"rigctl report: {args.log} ends early (run killed?); read up to the last complete chunk",
             file=sys.stderr,
         )
-    report = build_report(log)
+    report = json_report({**build_report(log), "scenario": run_identity(log)["scenario"]})
     if args.csv:
         write_state_csv(log, args.csv)
         print(f"wrote {args.csv}", file=sys.stderr)
     if args.plots:
+        from rigctl.cli.plotting import write_plots
+
         for path in write_plots([log], args.plots):
             print(f"wrote {path}", file=sys.stderr)
     if args.json:

@@ -10,46 +10,45 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from rigctl.base.outcome import EXIT_INVALID_INPUT
+from rigctl.cli.common import (
+    add_backend_options,
+    add_rig_option,
+    backend_of,
+    check_backend_args,
+    load_scenario_arg,
+)
 
 
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "run",
-        help="run a braking manoeuvre (simulated plant by default)",
         description="Run a braking manoeuvre: pre-flight, spin-up, settle, coast, brake, stop, release, summary. "
+        "The simulated plant unless --backend can (or RIGCTL_BACKEND=can). "
         "Exit codes: 0 done, 1 stopped by a fault/watchdog (safe state), 2 invalid input, 3 aborted by the operator.",
     )
-    p.add_argument("manoeuvre", type=Path, help="manoeuvre file (configs/manoeuvres/*.yaml)")
     p.add_argument(
-        "--backend",
-        choices=("sim", "can"),
-        default="sim",
-        help="sim: simulated plant on the in-process bus (default); can: a real bus",
+        "manoeuvre",
+        metavar="MANOEUVRE",
+        help="manoeuvre file, or a name from the rig folder's or the shipped manoeuvres (paper-100kmh-12t)",
     )
+    add_backend_options(p)
     p.add_argument(
-        "--interface", default=None, help="python-can interface for --backend can (default socketcan)"
+        "--log-dir",
+        type=Path,
+        default=None,
+        help="where the run's MCAP goes (default: the rig folder's logs/, in a checkout its logs/, else ./logs)",
     )
-    p.add_argument("--channel", default=None, help="channel for --backend can (default can0)")
-    p.add_argument("--scenario", type=Path, default=None, help="plant scenario (sim only; default dry rail)")
-    p.add_argument(
-        "--clock",
-        choices=("lockstep", "realtime"),
-        default="realtime",
-        help="sim only: lockstep = simulated time, as fast as the CPU allows; realtime = wall clock",
-    )
-    p.add_argument("--log-dir", type=Path, default=None, help="where the run's MCAP goes (default logs/)")
     p.add_argument("--no-log", action="store_true", help="do not write an MCAP file")
     p.add_argument(
         "--rerun",
         default="off",
         metavar="spawn|connect[=URL]|save=FILE|off",
-        help="live Rerun view (default off)",
+        help="live Rerun view (default off; needs the viewer extra: pip install 'rigctl[viewer]')",
     )
     p.add_argument(
         "--json", action="store_true", help="print the summary as JSON on stdout, nothing else there"
     )
-    p.add_argument("--rig", type=Path, default=None, help="rig configuration (default configs/rig.yaml)")
+    add_rig_option(p)
     p.add_argument("--seed", type=int, default=None, help="simulated plant's random seed")
     p.add_argument(
         "--controller",
@@ -60,32 +59,40 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rigctl.base.paths import logs_dir
+    from rigctl.base.paths import logs_dir, resolve_manoeuvre
     from rigctl.config import load_rig_config
     from rigctl.control.manoeuvre import load_manoeuvre
     from rigctl.control.runner import RunOptions, run_manoeuvre, runner_state
 
-    if args.backend == "can" and args.scenario is not None:
-        print("rigctl run: error: --scenario is for --backend sim only", file=sys.stderr)
-        return EXIT_INVALID_INPUT
-    if args.backend == "can" and args.clock == "lockstep":
-        print("rigctl run: error: --clock lockstep needs --backend sim", file=sys.stderr)
-        return EXIT_INVALID_INPUT
+    backend = backend_of(args)
+    check_backend_args(args, backend)
     rig = load_rig_config(args.rig)
-    m = load_manoeuvre(args.manoeuvre)
-    scenario = None
-    if args.backend == "sim":
-        from rigctl.sim.scenario import load_scenario
-
-        scenario = load_scenario(args.scenario) if args.scenario else load_scenario(None)
+    m = load_manoeuvre(resolve_manoeuvre(args.manoeuvre))
+    scenario = scenario_path = None
+    if backend == "sim":
+        scenario, scenario_path = load_scenario_arg(args.scenario)
     if args.controller is not None and args.controller != "none":
         from rigctl.antiskid import get_controller
 
         get_controller(args.controller)  # validate the name before anything starts
+    rerun = args.rerun
+    if rerun and rerun != "off":
+        from rigctl.runlog.live import parse_rerun_spec, viewer_problem
+
+        spec = parse_rerun_spec(rerun)  # a malformed value is an input error (exit 2)
+        problem = viewer_problem(spec)
+        if problem is not None:  # the run goes on without the view; its exit code is the run's
+            print(f"rigctl run: live view off: {problem}", file=sys.stderr)
+            rerun = "off"
+        elif args.no_log:
+            print(
+                "rigctl run: live view off: --rerun goes through the run log (drop --no-log)", file=sys.stderr
+            )
+            rerun = "off"
 
     console = None
     if not args.json:
-        from rigctl.control.console import LiveConsole
+        from rigctl.cli.console import LiveConsole
 
         console = LiveConsole(m)
 
@@ -100,14 +107,14 @@ def run(args: argparse.Namespace) -> int:
     old_int = signal.signal(signal.SIGINT, _on_signal)
     old_term = signal.signal(signal.SIGTERM, _on_signal)
     opts = RunOptions(
-        backend=args.backend,
+        backend=backend,  # type: ignore[arg-type]
         interface=args.interface,
         channel=args.channel,
         scenario=scenario,
-        scenario_path=args.scenario,
+        scenario_path=scenario_path,
         clock=args.clock,
         log_dir=None if args.no_log else (args.log_dir or logs_dir()),
-        rerun=args.rerun,
+        rerun=rerun,
         seed=args.seed,
         controller=args.controller,
         on_cycle=console.on_cycle if console else None,
@@ -125,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result.summary, default=str))
     else:
-        from rigctl.control.console import print_summary
+        from rigctl.cli.console import print_summary
 
         print_summary(result.summary)
     return result.exit_code

@@ -15,26 +15,20 @@ import threading
 from types import FrameType
 from typing import Any
 
-from rigctl.base.errors import BusError
 from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
-from rigctl.can.bus import open_bus
-from rigctl.config import load_rig_config
-from rigctl.model.similitude import axle_load_t_to_rig_kg
-from rigctl.sim.plant import RIGCTL, SimPlant
-from rigctl.sim.scenario import default_scenario_path, load_scenario
+from rigctl.cli.common import add_rig_option, load_scenario_arg
 
 
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "sim",
-        help="run the simulated plant on a CAN bus (wall clock)",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--interface", default="socketcan", help="python-can interface (default: socketcan)")
     p.add_argument("--channel", default="vcan0", help="bus channel (default: vcan0)")
     p.add_argument(
-        "--scenario", default=None, help=f"scenario file or name (default: {default_scenario_path().name})"
+        "--scenario", default=None, metavar="NAME|FILE", help="plant scenario by name or file (default: dry)"
     )
     p.add_argument(
         "--axle-load-t", type=float, default=12.0, help="full-scale axle load the rig is set up for, t"
@@ -45,7 +39,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--seed", type=int, default=None, help="seed of the noise (default: sim.seed of the config)"
     )
-    p.add_argument("--config", default=None, help="rig config file (default: configs/rig.yaml)")
+    add_rig_option(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout, nothing else")
     p.set_defaults(func=run)
 
@@ -59,8 +53,13 @@ def run(args: argparse.Namespace) -> int:
             "rigctl sim: error: --axle-load-t must be in (0, 25] t (the rig's design limit)", file=sys.stderr
         )
         return EXIT_INVALID_INPUT
-    rig = load_rig_config(args.config)
-    scenario = load_scenario(args.scenario)
+    from rigctl.can.bus import open_bus
+    from rigctl.config import load_rig_config
+    from rigctl.model.similitude import axle_load_t_to_rig_kg
+    from rigctl.sim.plant import RIGCTL, SimPlant
+
+    rig = load_rig_config(args.rig)
+    scenario, scenario_path = load_scenario_arg(args.scenario)
     mass_kg = axle_load_t_to_rig_kg(args.axle_load_t)
     bus_cfg = rig.can.model_copy(update={"interface": args.interface, "channel": args.channel})
     from rigctl.can.dbc import load_dbc
@@ -69,11 +68,7 @@ def run(args: argparse.Namespace) -> int:
     from rigctl.can.bus import filters_for
 
     rx_ids = sorted(m.frame_id for m in db.messages if RIGCTL in m.senders)
-    try:
-        bus = open_bus(bus_cfg, filters=filters_for(rx_ids))
-    except BusError as exc:
-        print(f"rigctl sim: error: {exc}", file=sys.stderr)
-        return EXIT_INVALID_INPUT
+    bus = open_bus(bus_cfg, filters=filters_for(rx_ids))  # a BusError says what to do (exit 2)
     stop = threading.Event()
 
     def on_signal(signum: int, frame: FrameType | None) -> None:
@@ -86,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         plant = SimPlant(rig, scenario, bus, mass_kg=mass_kg, seed=args.seed, dbc=db)
         print(
             f"rigctl sim: plant on {args.interface}/{args.channel}, {mass_kg:.0f} kg "
-            f"({args.axle_load_t:g} t/axle), scenario {args.scenario or default_scenario_path().name}; "
+            f"({args.axle_load_t:g} t/axle), scenario {scenario_path.stem}; "
             "Ctrl-C to stop",
             file=sys.stderr,
         )

@@ -214,16 +214,18 @@ class ControlLoop:
     def _preflight(self, r: RigReadings, t_s: float) -> bool:
         """All nodes there, inputs plausible, valve vented, rig still; then tare the force beam at zero pressure."""
         s = self.rig.safety
-        problem = None
-        for name, rd in r.devices():
-            if rd.stale or not rd.valid:
-                problem = f"{name} {'stale' if rd.stale else 'invalid'}"
-                break
+        # every missing node at once (a dead bus is six problems, not the first of them)
+        missing = [
+            f"{name} {'stale' if rd.stale else 'invalid'}"
+            for name, rd in r.devices()
+            if rd.stale or not rd.valid
+        ]
+        dead = sorted(n for n, ok in r.safety.heartbeats.items() if not ok)
+        if dead:
+            missing.append(f"no heartbeat from {', '.join(dead)}")
+        problem = "; ".join(missing) or None
         if problem is None:
-            dead = [n for n, ok in r.safety.heartbeats.items() if not ok]
-            if dead:
-                problem = f"no heartbeat from {', '.join(sorted(dead))}"
-            elif (
+            if (
                 abs(r.roller.omega_radps) * self.rig.plant.geometry.roller_radius_m
                 > s.preflight_max_speed_mps
             ):

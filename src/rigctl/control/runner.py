@@ -160,8 +160,11 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             start_wall_ns=start_wall_ns,
         )
     except BaseException:
-        if log is not None:
+        if log is not None:  # nothing ran: leave no empty log behind (the error says what went wrong)
             log.close()
+            if log_path is not None:
+                with contextlib.suppress(OSError):
+                    log_path.unlink()
         raise
     clock = backend.clock
     clock_ref.append(clock)

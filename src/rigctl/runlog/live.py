@@ -17,6 +17,7 @@ fields), ``control/<name>/<field>``, ``truth/<field>``.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import subprocess
@@ -30,7 +31,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from rigctl.base.errors import ConfigError
+from rigctl.base.errors import ConfigError, RigctlError
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -126,12 +127,78 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def spawn_viewer(port: int | None = None) -> tuple[str, subprocess.Popen[bytes]]:
-    """Start a native Rerun viewer listening on 127.0.0.1 only; return its gRPC URL and the process.
+VIEWER_EXTRA_HINT = "install the viewer extra: pip install 'rigctl[viewer]'"
+SAVE_HINT = "use --rerun save=RUN.rrd and open it later with `rerun RUN.rrd` on a machine with a screen"
+
+
+class ViewerError(RigctlError):
+    """The Rerun view cannot be opened; the message says why and what to do instead."""
+
+
+def rerun_available() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("rerun") is not None
+
+
+def _has_display() -> bool:
+    if sys.platform != "linux":
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _host_port(url: str) -> tuple[str, int]:
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url.replace("rerun+", "", 1))
+    return parts.hostname or "127.0.0.1", parts.port or 9876
+
+
+def _listening(host: str, port: int, timeout_s: float = 0.5) -> bool:
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            return True
+    except OSError:
+        return False
+
+
+def viewer_problem(spec: RerunSpec) -> str | None:
+    """Why ``spec`` cannot work here (and what to do instead), or None. Checked before a run starts, so a
+    missing viewer is one line on stderr, never a traceback or a changed exit code."""
+    if spec.mode == "off":
+        return None
+    if not rerun_available():
+        return f"rerun-sdk is not installed ({VIEWER_EXTRA_HINT})"
+    if spec.mode == "spawn" and not _has_display():
+        return f"no display to open a viewer on (DISPLAY and WAYLAND_DISPLAY are unset): {SAVE_HINT}"
+    if spec.mode == "connect":
+        url = spec.url or DEFAULT_CONNECT_URL
+        host, port = _host_port(url)
+        if not _listening(host, port):
+            return (
+                f"no Rerun viewer listening at {url}: start one first (`rerun`, or `python -m rerun`), "
+                f"or {SAVE_HINT.removeprefix('use ')}"
+            )
+    if spec.mode == "save":
+        assert spec.path is not None
+        try:
+            spec.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            return f"cannot create {spec.path.parent}: {exc.strerror or exc}"
+        if not os.access(spec.path.parent, os.W_OK):
+            return f"{spec.path.parent} is not writable: save the .rrd somewhere else"
+    return None
+
+
+def spawn_viewer(port: int | None = None, wait_s: float = 5.0) -> tuple[str, subprocess.Popen[bytes]]:
+    """Start a native Rerun viewer listening on 127.0.0.1 only; return its gRPC URL and the process, once it
+    accepts connections (a viewer that exits at start, or never listens, is a ViewerError).
 
     Why not ``rr.spawn``: its viewer binds 0.0.0.0 (the rerun CLI's default), and the rig PC must not
     expose a server to the lab network.
     """
+    import time
+
     port = port or _free_port()
     cmd = [sys.executable, "-m", "rerun", "--port", str(port), "--bind", "127.0.0.1"]
     env = {**os.environ, "RERUN_APP_ONLY": "true"}
@@ -140,14 +207,34 @@ def spawn_viewer(port: int | None = None) -> tuple[str, subprocess.Popen[bytes]]
         env=env,
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
         start_new_session=True,
     )
-    return f"rerun+http://127.0.0.1:{port}/proxy", proc
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        code = proc.poll()
+        if code is not None:
+            err = proc.stderr.read().decode(errors="replace").strip().splitlines() if proc.stderr else []
+            last = err[-1] if err else ""
+            raise ViewerError(
+                f"the Rerun viewer exited at start (code {code}{': ' + last if last else ''}): {SAVE_HINT}"
+            )
+        if _listening("127.0.0.1", port, 0.2):
+            if proc.stderr is not None:
+                proc.stderr.close()  # nothing reads it from here on: the viewer must not block on a full pipe
+            return f"rerun+http://127.0.0.1:{port}/proxy", proc
+        time.sleep(0.1)
+    proc.terminate()
+    raise ViewerError(f"the Rerun viewer did not start listening within {wait_s:g} s: {SAVE_HINT}")
 
 
 def open_recording(spec: RerunSpec, recording_name: str) -> rr.RecordingStream:
-    """A recording stream sending to where ``spec`` says, with the dashboard blueprint as default."""
+    """A recording stream sending to where ``spec`` says, with the dashboard blueprint as default.
+
+    Raises ViewerError (saying what to do) when ``spec`` cannot work here (see :func:`viewer_problem`)."""
+    problem = viewer_problem(spec)
+    if problem is not None:
+        raise ViewerError(problem)
     import rerun as rr
 
     rec = rr.RecordingStream(APPLICATION_ID)
@@ -155,7 +242,6 @@ def open_recording(spec: RerunSpec, recording_name: str) -> rr.RecordingStream:
     bp = blueprint()
     if spec.mode == "save":
         assert spec.path is not None
-        spec.path.parent.mkdir(parents=True, exist_ok=True)
         rec.save(spec.path, default_blueprint=bp)
     elif spec.mode == "connect":
         rec.connect_grpc(spec.url or DEFAULT_CONNECT_URL, default_blueprint=bp)
@@ -165,6 +251,19 @@ def open_recording(spec: RerunSpec, recording_name: str) -> rr.RecordingStream:
     else:
         raise ConfigError(f"rerun mode {spec.mode!r} has no recording")
     return rec
+
+
+def close_recording(rec: rr.RecordingStream, timeout_s: float = 10.0) -> str | None:
+    """Flush and disconnect; the error text if the viewer went away (nothing raises)."""
+    try:
+        rec.flush(timeout_sec=timeout_s)
+    except Exception as exc:
+        with contextlib.suppress(Exception):
+            rec.disconnect()
+        return str(exc)
+    with contextlib.suppress(Exception):
+        rec.disconnect()
+    return None
 
 
 def _indexes(log_time_ns: np.ndarray, t0_ns: int) -> list[rr.TimeColumn]:
@@ -294,28 +393,42 @@ class LiveView:
     """The viewer thread: takes records (one deque append each), sends them to Rerun in batches."""
 
     def __init__(self, spec: RerunSpec, recording_name: str, batch_s: float = 0.1) -> None:
-        self._rec = open_recording(spec, recording_name)
+        self.error: BaseException | None = None
+        try:
+            self._rec: rr.RecordingStream | None = open_recording(spec, recording_name)
+        except Exception as exc:  # the live view must never stop a run: say why, run on without it
+            self._rec = None
+            self.error = exc
+            print(f"rigctl: live view off: {exc}", file=sys.stderr)
         self._queue: deque[tuple[Any, ...]] = deque()
         self._stop = threading.Event()
         self._batch_s = batch_s
         self._t0_ns: int | None = None
         self._last_phase: str | None = None
         self._normal_force_n: float | None = None
-        self.error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="rigctl-rerun", daemon=True)
-        self._thread.start()
+        if self._rec is not None:
+            self._thread.start()
+
+    @property
+    def active(self) -> bool:
+        return self._rec is not None and self.error is None
 
     def state(self, log_time_ns: int, rec: Mapping[str, Any]) -> None:
-        self._queue.append(("s", log_time_ns, rec))
+        if self.active:
+            self._queue.append(("s", log_time_ns, rec))
 
     def control(self, log_time_ns: int, name: str, rec: Mapping[str, Any]) -> None:
-        self._queue.append(("c", log_time_ns, rec, name))
+        if self.active:
+            self._queue.append(("c", log_time_ns, rec, name))
 
     def truth(self, log_time_ns: int, rec: Mapping[str, Any]) -> None:
-        self._queue.append(("t", log_time_ns, rec))
+        if self.active:
+            self._queue.append(("t", log_time_ns, rec))
 
     def event(self, log_time_ns: int, level: int, text: str) -> None:
-        self._queue.append(("e", log_time_ns, level, text))
+        if self.active:
+            self._queue.append(("e", log_time_ns, level, text))
 
     def metadata(self, name: str, data: Mapping[str, object]) -> None:
         """Metadata as the run log writes it; the braked ``mass_kg`` gives the normal force for μ."""
@@ -330,11 +443,18 @@ class LiveView:
             self._normal_force_n = value * STANDARD_GRAVITY_MPS2
 
     def close(self) -> None:
-        """Send what is left, then flush and disconnect the recording."""
+        """Send what is left, then flush and disconnect the recording. Never raises: a viewer that went away
+        is one line on stderr (the run and its log are unaffected)."""
+        if self._rec is None:
+            return
         self._stop.set()
-        self._thread.join()
-        self._rec.flush()
-        self._rec.disconnect()
+        if self._thread.is_alive():
+            self._thread.join()
+        problems = [str(x) for x in (self.error, close_recording(self._rec)) if x]
+        if problems:
+            text = "; ".join(problems)
+            print(f"rigctl: live view stopped: {text} (the run and its log are unaffected)", file=sys.stderr)
+        self._queue.clear()
 
     def _run(self) -> None:
         try:
@@ -351,7 +471,7 @@ class LiveView:
         items: list[tuple[Any, ...]] = []
         while self._queue:
             items.append(self._queue.popleft())
-        if not items:
+        if not items or self._rec is None:
             return
         if self._t0_ns is None:
             self._t0_ns = int(items[0][1])
@@ -393,6 +513,7 @@ class LiveView:
         send_events(rec, np.asarray(ev_t, dtype=np.int64), ev_l, ev_m, t0)
 
     def _send_phases(self, t_ns: np.ndarray, phases: list[str], t0: int) -> None:
+        assert self._rec is not None
         changes = [i for i, p in enumerate(phases) if p != (phases[i - 1] if i else self._last_phase)]
         self._last_phase = phases[-1]
         if changes:
