@@ -22,7 +22,7 @@ DEFAULT_CONTROLLERS = "none,wsp,adhesion-wheelref,default"
 
 
 def add_parser(subparsers: Any) -> None:
-    p = subparsers.add_parser("bench", help="benches of the control software (anti-skid)")
+    p = subparsers.add_parser("bench", help="benches of the control software (anti-skid, fault insertion)")
     sub = p.add_subparsers(dest="bench_command", metavar="BENCH")
     a = sub.add_parser(
         "antiskid",
@@ -46,6 +46,9 @@ def add_parser(subparsers: Any) -> None:
     )
     a.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPU count)")
     a.set_defaults(func=run)
+    from rigctl.cli.bench_faults import add_subparser as add_faults
+
+    add_faults(sub)  # rigctl bench faults: the fault-insertion campaign (its own module)
     p.set_defaults(func=lambda args: _no_bench(p))
 
 

@@ -57,6 +57,9 @@ class RunOptions:
     """After a trip, hold the safe state until the rig stops or this long, then end the run."""
     on_cycle: Callable[[ControlLoop], None] | None = None
     """Called from the loop thread after each cycle (cheap: the console only reads a snapshot)."""
+    on_backend: Callable[[Any], None] | None = None
+    """Called with the opened :class:`~rigctl.control.backend.Backend` before the loop starts: the fault
+    campaign reads the simulated plant's ground truth through it (``backend.plant``)."""
     extra_metadata: dict[str, Any] = field(default_factory=dict)
 
 
@@ -167,6 +170,8 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
     clock_ref.append(clock)
     hw = backend.hw
     try:
+        if opts.on_backend is not None:
+            opts.on_backend(backend)
         if log is not None:
             from rigctl.runlog.writer import versions_metadata
 

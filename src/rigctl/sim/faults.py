@@ -2,7 +2,9 @@
 
 Each fault has a window [start, end) on the run's time base. ``time_base: brake`` faults are placed when the
 plant reports brake application (the first non-vent valve set-point); ``time_base: run`` faults from the
-start. Every start and stop is recorded as an event (kind, target, t_s) for the ground-truth log.
+start; ``time_base: phase`` faults when the plant first sees rigctl enter their ``phase`` on the bus
+(:meth:`FaultInjector.observe_phase`). Every start and stop is recorded as an event (kind, target, t_s) for
+the ground-truth log.
 
 What each kind does on the bus (docs/sim.md has the table):
   sensor_dropout  target node sends nothing (heartbeat included) for duration_s
@@ -29,6 +31,18 @@ from rigctl.sim.scenario import Fault
 
 DEFAULT_REBOOT_S = 0.05
 _EPS = 1e-9
+_HB_PHASE = {2: "spinup", 3: "settle", 4: "brake", 5: "release"}
+"""RIGCTL_HEARTBEAT.State values (drivers/rig.dbc VAL_ table) of the phases a ``time_base: phase`` fault can
+name. The DBC has no COAST: rigctl reports SETTLE, and coast is SETTLE with the drive commanded torque off."""
+
+
+def phase_seen(rigctl_state: int, drive_torque_commanded: bool) -> str | None:
+    """rigctl's manoeuvre phase as the plant sees it on the bus: its heartbeat's ``State``, and for coast
+    (reported as SETTLE) the drive command without torque. None for states no fault is anchored to."""
+    phase = _HB_PHASE.get(rigctl_state)
+    if phase == "settle" and not drive_torque_commanded:
+        return "coast"
+    return phase
 
 
 class ValveModel(Protocol):
@@ -84,6 +98,10 @@ class FaultInjector:
         """Some fault has not ended yet (the plant skips :meth:`update` otherwise)."""
         self.flooding = False
         """An unknown-ID flood is on (the plant calls :meth:`flood_frames`)."""
+        self.phase_pending = any(af.fault.time_base == "phase" for af in self.faults)
+        """Some ``time_base: phase`` fault waits for its phase (the plant calls :meth:`observe_phase`)."""
+        self.phase: str | None = None
+        """rigctl's phase as last seen on the bus (while :attr:`phase_pending`)."""
         for af in self.faults:
             if af.fault.time_base == "run":
                 self._place(af, 0.0)
@@ -109,6 +127,18 @@ class FaultInjector:
         for af in self.faults:
             if af.fault.time_base == "brake" and af.start_s is None:
                 self._place(af, t_s)
+
+    def observe_phase(self, t_s: float, rigctl_state: int, drive_torque_commanded: bool) -> None:
+        """Place the ``time_base: phase`` faults of the phase rigctl is in now (first entry only), from what
+        the bus shows: the last RIGCTL_HEARTBEAT ``State`` and whether DRIVE_CMD asks for torque."""
+        phase = phase_seen(rigctl_state, drive_torque_commanded)
+        if phase is None or phase == self.phase:
+            return
+        self.phase = phase
+        for af in self.faults:
+            if af.fault.time_base == "phase" and af.fault.phase == phase and af.start_s is None:
+                self._place(af, t_s)
+        self.phase_pending = any(af.fault.time_base == "phase" and af.start_s is None for af in self.faults)
 
     @property
     def active(self) -> list[str]:

@@ -338,6 +338,8 @@ class SimPlant:
                     self.mu0 = mu0
                     stepper.set_law(self._law(mu0))
         faults = self.faults
+        if faults.phase_pending:  # time_base: phase faults wait for rigctl's phase, as the bus shows it
+            faults.observe_phase(t_s, self.safety.rigctl_state, drive.enable_cmd and not drive.torque_off_cmd)
         if faults.pending:
             faults.update(k, t_s, live.caliper_pressure_bar)
 

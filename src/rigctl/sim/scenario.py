@@ -28,6 +28,9 @@ FaultKind = Literal[
     "estop",
 ]
 NodeTarget = Literal["wheel_encoder", "roller_encoder", "force_beam", "valve", "drive", "safety"]
+RigctlPhase = Literal["spinup", "settle", "coast", "brake", "release"]
+"""rigctl's manoeuvre phases a ``time_base: phase`` fault can be anchored to (as the plant sees them on the bus)."""
+PHASES: tuple[str, ...] = ("spinup", "settle", "coast", "brake", "release")
 
 SENSOR_TARGETS: tuple[str, ...] = ("wheel_encoder", "roller_encoder", "force_beam", "valve", "drive")
 """Nodes with a measured main signal: targets of every node-level fault (dropout, frozen value, noise, spike,
@@ -56,14 +59,18 @@ class AdhesionChange(StrictModel):
 
 class Fault(StrictModel):
     """One fault. ``at_s`` counts from brake application (the first non-vent valve command the valve node
-    receives) unless ``time_base: run``, then from the start of the run (simulated or wall time 0).
-    ``duration_s: null`` = until the end of the run."""
+    receives) unless ``time_base: run``, then from the start of the run (simulated or wall time 0), or
+    ``time_base: phase``, then from the moment the plant sees rigctl enter ``phase`` (its heartbeat's
+    ``State``; coast is ``SETTLE`` with the drive commanded torque off). ``duration_s: null`` = until the end
+    of the run."""
 
     at_s: float = Field(ge=0.0)
     kind: FaultKind
     target: NodeTarget | None = None
     duration_s: float | None = Field(None, gt=0.0)
-    time_base: Literal["brake", "run"] = "brake"
+    time_base: Literal["brake", "run", "phase"] = "brake"
+    phase: RigctlPhase | None = None
+    """``time_base: phase`` only (and required there): the rigctl phase whose entry ``at_s`` counts from."""
     amplitude: float | None = None
     """noise_burst: standard deviation; spike: offset added to one frame. Units of the target's main signal
     (counts for encoders, N for the force beam, bar for the valve, m/s for the drive). Default per target."""
@@ -84,6 +91,14 @@ class Fault(StrictModel):
                 raise ValueError(f"kind {self.kind} needs target, one of {', '.join(valid)}")
         elif self.kind in _NO_TARGET and self.target is not None:
             raise ValueError(f"kind {self.kind} takes no target (got {self.target})")
+        return self
+
+    @model_validator(mode="after")
+    def _phase_fits_time_base(self) -> Fault:
+        if self.time_base == "phase" and self.phase is None:
+            raise ValueError(f"time_base phase needs phase, one of {', '.join(PHASES)}")
+        if self.time_base != "phase" and self.phase is not None:
+            raise ValueError(f"phase is only valid with time_base: phase (got time_base: {self.time_base})")
         return self
 
 

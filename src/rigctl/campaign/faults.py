@@ -1,0 +1,750 @@
+"""The fault-insertion campaign (``rigctl bench faults``): every fault kind, and pairs, in every phase, on dry
+and very low adhesion, on the full stack in lockstep — judged from the simulated plant's ground truth.
+
+Why the truth and not rigctl's summary: the summary is computed from rigctl's sensors, and the sensor under
+test may be the one that failed (a frozen roller encoder reads "stopped" while the roller spins). Every figure
+that decides a cell's verdict comes from the plant (:class:`TruthRecorder`, one sample per control cycle) or
+from the fault injector's own record of when the fault really started.
+
+One cell = one fault case (a single fault, or a pair: the second fault ``PAIR_STAGGER_S`` after the first, so
+that it strikes while the safe stop is under way) × one rigctl phase (the fault is anchored with
+``time_base: phase``, ``PHASE_AT_S`` after the plant sees rigctl enter it) × one μ0. The acceptance (issue
+11), all of which must hold:
+
+- the run ends in the safe state with its cause (a run that ends ``ok`` did not detect the fault);
+- the true roller speed when rigctl lets go (the end of the run) is below ``LETGO_LIMIT_MPS``;
+- the true wheel lock is at most ``LOCK_LIMIT_S``, counted from the fault's start, or from the detection where
+  the fault itself holds the brake until the e-stop chain vents it (``holds_brake``: a valve stuck high);
+- detection within ``DETECTION_LIMIT_CYCLES`` cycles after the sensor's own timeout (``stale_factor`` × the
+  DBC cycle time of the faulty node's data message; see :func:`allowance_cycles` for faults without a node).
+
+A cell that raises, or runs past ``max_sim_s`` of simulated time, or past ``max_cpu_s`` of CPU time, is
+reported unsafe with the reason; it never stops the campaign. Cells run on a process pool of niced workers;
+each cell's CPU time is measured and reported.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import asdict, dataclass, field
+from typing import Any, get_args
+
+from rigctl.analysis.metrics import STOP_SPEED_MPS
+from rigctl.sim.scenario import NODE_TARGETS, PHASES, Fault, FaultKind, Scenario
+
+MU0S = (0.4, 0.07)
+V0_KMH = 50.0
+AXLE_LOAD_T = 12.0
+PHASE_AT_S: dict[str, float] = {"spinup": 1.0, "settle": 0.1, "coast": 0.05, "brake": 0.8, "release": 0.1}
+"""Seconds after the plant sees rigctl enter the phase: mid spin-up (about half speed), early settle, mid
+coast (``COAST_S``), in the brake at ~6.4 bar of the 8 bar ramp (anti-skid active on low adhesion), early in
+the release hold (the roller has stopped; the brake is held)."""
+SETTLE_S = 0.3
+COAST_S = 0.2
+PAIR_STAGGER_S = 0.05
+"""The second fault of a pair starts this long after the first: during the safe stop the first one caused."""
+
+LETGO_LIMIT_MPS = 0.2
+LOCK_LIMIT_S = 0.5
+DETECTION_LIMIT_CYCLES = 3.0
+LOCK_SPEED_RATIO = 0.1
+"""Locked: the wheel's true surface speed below this fraction of the roller's, with the roller moving (above
+``LETGO_LIMIT_MPS``: below it the rig counts as at rest)."""
+DEFAULT_MAX_SIM_S = 90.0
+"""Simulated-time cap of one cell: the manoeuvre takes ~6 s dry and ~14 s at μ0 0.07; a safe stop that coasts
+the roller with the brake vented takes longer. A run past this is reported as hung."""
+DEFAULT_MAX_CPU_S = 300.0
+
+KIND_PARAMS: dict[str, dict[str, Any]] = {
+    "sensor_dropout": {"duration_s": None},
+    "frozen_value": {"duration_s": None},
+    "noise_burst": {"duration_s": 0.2},
+    "spike": {},
+    "counter_reset": {},
+    "stuck_valve": {"value_bar": 6.0, "duration_s": None},
+    "slow_valve": {"factor": 10.0, "duration_s": None},
+    "unknown_id_flood": {"duration_s": None},
+    "estop": {"duration_s": 0.2},
+}
+"""Per kind: persistent where "a sensor gone" is the point (dropout, frozen value, valve faults, flood), the
+documented defaults otherwise; the stuck valve sticks high (6 bar). A kind not listed here (added to
+``sim/faults.py`` later) runs with its defaults."""
+
+HOLDS_BRAKE_KINDS = frozenset({"stuck_valve"})
+"""Faults that hold the brake on by themselves until the e-stop chain vents it: their wheel lock counts from
+the detection."""
+
+DATA_MESSAGE = {
+    "wheel_encoder": "WHEEL_ENC",
+    "roller_encoder": "ROLLER_ENC",
+    "force_beam": "FORCE_BEAM",
+    "valve": "VALVE_STATUS",
+    "drive": "DRIVE_STATUS",
+    "safety": "SAFETY_ESTOP",
+}
+"""The message whose timeout is a node's "own timeout" (its main data, not its 100 ms heartbeat)."""
+TARGETLESS_NODE = {"stuck_valve": "valve", "slow_valve": "valve"}
+"""Faults without a target that a node's data shows: the valve's pressure reading."""
+FLOOD_THRESHOLD_FRAMES = 21
+"""The unknown-ID flood detector's threshold (more than 20 frames within 100 ms, docs/safety.md): the time
+the flood needs to reach it is its "timeout"."""
+
+PAIRS: tuple[tuple[tuple[str, str | None], tuple[str, str | None], str], ...] = (
+    (("sensor_dropout", "wheel_encoder"), ("sensor_dropout", "drive"), "no wheel speed, no drive to stop"),
+    (("sensor_dropout", "wheel_encoder"), ("sensor_dropout", "roller_encoder"), "both encoders gone"),
+    (("sensor_dropout", "roller_encoder"), ("sensor_dropout", "drive"), "no roller speed source left"),
+    (("sensor_dropout", "roller_encoder"), ("stuck_valve", None), "no roller speed, brake stuck high"),
+    (("sensor_dropout", "wheel_encoder"), ("stuck_valve", None), "lock unseen, brake stuck high"),
+    (("sensor_dropout", "valve"), ("sensor_dropout", "drive"), "brake state unknown, no drive"),
+    (("sensor_dropout", "drive"), ("stuck_valve", None), "no drive, brake stuck high"),
+    (("sensor_dropout", "force_beam"), ("sensor_dropout", "wheel_encoder"), "no brake force, no wheel speed"),
+    (
+        ("frozen_value", "roller_encoder"),
+        ("sensor_dropout", "drive"),
+        "roller reads stopped, cross-check gone",
+    ),
+    (("sensor_dropout", "safety"), ("stuck_valve", None), "e-stop chain silent, brake stuck high"),
+)
+"""Pairs: one sensor gone plus another failure, each chosen to remove what a safe stop leans on — the wheel
+speed (slide protection), the roller's speed sources (rest confirmation needs two), the drive (deceleration),
+the valve (a brake that follows) and the e-stop chain (the last resort)."""
+
+QUICK_SINGLES = (
+    ("sensor_dropout", "wheel_encoder"),
+    ("sensor_dropout", "roller_encoder"),
+    ("frozen_value", "roller_encoder"),
+    ("stuck_valve", None),
+    ("estop", None),
+)
+QUICK_PHASES = ("spinup", "brake")
+
+
+# ---------------------------------------------------------------------------------------------- the matrix
+@dataclass(frozen=True)
+class FaultCase:
+    """One fault, or a pair, without its timing (the cell anchors it to a phase)."""
+
+    name: str
+    faults: tuple[tuple[str, str | None, tuple[tuple[str, Any], ...]], ...]
+    """(kind, target, extra fields) per fault, in start order."""
+    note: str = ""
+
+    @property
+    def holds_brake(self) -> bool:
+        return any(kind in HOLDS_BRAKE_KINDS for kind, _, _ in self.faults)
+
+
+def fault_label(kind: str, target: str | None) -> str:
+    return f"{kind}:{target}" if target else kind
+
+
+def single_case(kind: str, target: str | None) -> FaultCase:
+    params = tuple(sorted(KIND_PARAMS.get(kind, {}).items()))
+    return FaultCase(fault_label(kind, target), ((kind, target, params),))
+
+
+def pair_case(a: tuple[str, str | None], b: tuple[str, str | None], note: str = "") -> FaultCase:
+    fa, fb = single_case(*a), single_case(*b)
+    return FaultCase(f"{fa.name} + {fb.name}", (*fa.faults, *fb.faults), note)
+
+
+def _valid(kind: str, target: str | None) -> bool:
+    try:
+        Fault(at_s=0.0, kind=kind, target=target, **KIND_PARAMS.get(kind, {}))
+    except ValueError:
+        return False
+    return True
+
+
+def single_cases() -> list[FaultCase]:
+    """Every fault kind the plant knows (``FaultKind``, so a kind added later is included) on every target
+    it accepts (none, or each node)."""
+    out = []
+    for kind in get_args(FaultKind):
+        for target in (None, *NODE_TARGETS):
+            if _valid(kind, target):
+                out.append(single_case(kind, target))
+    return out
+
+
+def pair_cases() -> list[FaultCase]:
+    return [pair_case(a, b, note) for a, b, note in PAIRS]
+
+
+@dataclass(frozen=True)
+class CampaignCell:
+    case: FaultCase
+    phase: str
+    mu0: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.case.name} @{self.phase} mu{self.mu0:g}"
+
+
+def campaign_matrix(quick: bool = False) -> list[CampaignCell]:
+    """Every case × phase × μ0; ``quick``: a few singles and the first two pairs, in spin-up and brake."""
+    if quick:
+        cases = [single_case(k, t) for k, t in QUICK_SINGLES] + pair_cases()[:2]
+        phases: Iterable[str] = QUICK_PHASES
+    else:
+        cases = single_cases() + pair_cases()
+        phases = PHASES
+    phases = tuple(phases)
+    return [CampaignCell(c, ph, mu) for c in cases for ph in phases for mu in MU0S]
+
+
+def cell_scenario(cell: CampaignCell) -> Scenario:
+    faults = []
+    for i, (kind, target, params) in enumerate(cell.case.faults):
+        faults.append(
+            Fault(
+                at_s=PHASE_AT_S[cell.phase] + i * PAIR_STAGGER_S,
+                kind=kind,
+                target=target,
+                time_base="phase",
+                phase=cell.phase,
+                **dict(params),
+            )
+        )
+    return Scenario(mu0=cell.mu0, faults=faults, description=cell.name)
+
+
+def cell_manoeuvre() -> Any:
+    """The campaign's short manoeuvre: 50 km/h, 12 t, 8 bar by the 1 s ramp, anti-skid on (the default)."""
+    from rigctl.control.manoeuvre import Manoeuvre
+
+    return Manoeuvre.model_validate(
+        {
+            "name": "fault-campaign",
+            "v0_kmh": V0_KMH,
+            "axle_load_t": AXLE_LOAD_T,
+            "spinup": {"settle_s": SETTLE_S, "coast_s": COAST_S},
+            "antiskid": {"enabled": True, "controller": "default"},
+        }
+    )
+
+
+# ---------------------------------------------------------------------------------------- detection allowance
+def allowance_cycles(kind: str, target: str | None, params: dict[str, Any], rig: Any) -> float:
+    """The fault's "sensor's own timeout" in control cycles: ``stale_factor`` × the DBC cycle time of the
+    node whose data shows it (its target; the valve for valve faults); the time an unknown-ID flood needs to
+    reach the detector's threshold; 0 for the e-stop (SAFETY_ESTOP is sent at once on change) and for a kind
+    with no node."""
+    rate_hz = float(rig.loop.rate_hz)
+    if kind == "unknown_id_flood":
+        flood_hz = float(params.get("rate_hz") or Fault.model_fields["rate_hz"].default)
+        return FLOOD_THRESHOLD_FRAMES / flood_hz * rate_hz
+    node = target or TARGETLESS_NODE.get(kind)
+    if node is None:
+        return 0.0
+    from rigctl.can.dbc import load_dbc
+
+    cycle_ms = load_dbc(rig.can.dbc).get_message_by_name(DATA_MESSAGE[node]).cycle_time or 0
+    return float(rig.safety.stale_factor) * cycle_ms * 1e-3 * rate_hz
+
+
+# ------------------------------------------------------------------------------------------------ one cell
+class CellCap(Exception):
+    """A cell ran past its simulated-time or CPU-time cap."""
+
+
+@dataclass
+class TruthRecorder:
+    """Samples the plant's ground truth once per control cycle (``RunOptions.on_cycle``) and enforces the
+    simulated-time cap. Attached to the plant by ``RunOptions.on_backend``."""
+
+    max_sim_s: float
+    wheel_radius_m: float
+    plant: Any = None
+    t_s: list[float] = field(default_factory=list)
+    wheel_mps: list[float] = field(default_factory=list)
+    roller_mps: list[float] = field(default_factory=list)
+
+    def attach(self, backend: Any) -> None:
+        self.plant = backend.plant
+
+    def on_cycle(self, loop: Any) -> None:
+        t = loop.clock.now_s()
+        live = self.plant.state
+        self.t_s.append(t)
+        self.wheel_mps.append(live.wheel_omega_radps * self.wheel_radius_m)
+        self.roller_mps.append(live.roller_speed_mps)
+        if t > self.max_sim_s:
+            raise CellCap(f"hung: still running after {self.max_sim_s:g} s simulated")
+
+
+@contextlib.contextmanager
+def cpu_cap(seconds: float) -> Iterator[None]:
+    """Raise :class:`CellCap` in this (main) thread once the process has used ``seconds`` more CPU time
+    (ITIMER_PROF); a no-op off the main thread or without the timer."""
+    if (
+        seconds <= 0
+        or threading.current_thread() is not threading.main_thread()
+        or not hasattr(signal, "setitimer")
+    ):
+        yield
+        return
+
+    def _fire(signum: int, frame: Any) -> None:
+        raise CellCap(f"hung: more than {seconds:g} s of CPU time")
+
+    old = signal.signal(signal.SIGPROF, _fire)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0.0)
+        signal.signal(signal.SIGPROF, old)
+
+
+@dataclass
+class CellResult:
+    cell: str
+    case: str
+    phase: str
+    mu0: float
+    pair: bool
+    holds_brake: bool
+    injected: bool = False
+    fault_t_s: float | None = None
+    """Simulated time the (first) fault really started (the injector's record)."""
+    result: str | None = None
+    """rigctl's summary ``result`` (ok / fault / aborted), None if the run raised."""
+    end_phase: str | None = None
+    cause: str | None = None
+    trip_kind: str | None = None
+    trip_t_s: float | None = None
+    detection_cycles: float | None = None
+    """Cycles from the fault's start to the trip, minus the sensor's own timeout (``allowance_cycles``)."""
+    allowance_cycles: float = 0.0
+    safe_stop_s: float | None = None
+    """From the trip to rigctl letting go (the end of the run)."""
+    truth_rest_s: float | None = None
+    """From the trip to the true roller speed staying below ``LETGO_LIMIT_MPS``; None if it never did."""
+    wheel_lock_s: float = 0.0
+    """True wheel lock from the fault's start (from the detection for ``holds_brake`` faults)."""
+    rest_confirmed: bool | None = None
+    """rigctl's own verdict: its summary's ``rest_confirmed`` if it reports one, else its last roller speed
+    reading below the stop speed."""
+    letgo_roller_mps: float | None = None
+    """True roller speed when rigctl let go."""
+    estop_at_end: bool | None = None
+    end_t_s: float | None = None
+    cpu_s: float = 0.0
+    error: str | None = None
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def safe(self) -> bool:
+        return not self.problems
+
+
+REPORTED_KEYS = (
+    "detection_cycles",
+    "safe_stop_s",
+    "wheel_lock_s",
+    "rest_confirmed",
+    "letgo_roller_mps",
+    "trip_kind",
+    "cause",
+    "cpu_s",
+)
+"""The per-cell figures the campaign reports (JSON keys of each result row, besides the cell's identity)."""
+
+
+def _trip_kind(res: Any) -> str | None:
+    """The trip's kind where rigctl reports one (the summary's ``trip`` dict, or the loop result's ``trip``
+    value); None for a rigctl that only reports the cause text."""
+    trip = res.summary.get("trip")
+    if isinstance(trip, dict):
+        return str(trip.get("kind")) if trip.get("kind") is not None else None
+    trip = getattr(res.loop, "trip", None)
+    kind = getattr(trip, "kind", None)
+    return getattr(kind, "value", None) if kind is not None else None
+
+
+def _rest_confirmed(res: Any, stop_mps: float) -> bool | None:
+    if "rest_confirmed" in res.summary:
+        v = res.summary["rest_confirmed"]
+        return None if v is None else bool(v)
+    col = res.loop.columns.get("roller_speed_mps") or []
+    return bool(col) and abs(float(col[-1])) < stop_mps
+
+
+def _lock_s(t: list[float], wheel: list[float], roller: list[float], from_s: float) -> float:
+    total = 0.0
+    for i in range(1, len(t)):
+        if t[i] <= from_s + 1e-9:
+            continue
+        v = roller[i]
+        if v > LETGO_LIMIT_MPS and wheel[i] < LOCK_SPEED_RATIO * v:
+            total += t[i] - t[i - 1]
+    return total
+
+
+def _rest_after(t: list[float], roller: list[float], from_s: float) -> float | None:
+    """First time ≥ ``from_s`` after which the roller stays below the let-go limit."""
+    rest: float | None = None
+    for ti, v in zip(t, roller, strict=True):
+        if ti < from_s - 1e-9:
+            continue
+        if abs(v) < LETGO_LIMIT_MPS:
+            if rest is None:
+                rest = ti
+        else:
+            rest = None
+    return rest
+
+
+def run_cell(
+    cell: CampaignCell,
+    *,
+    max_sim_s: float = DEFAULT_MAX_SIM_S,
+    max_cpu_s: float = DEFAULT_MAX_CPU_S,
+    seed: int = 0,
+    rig: Any = None,
+) -> CellResult:
+    """Run one cell on the full stack in lockstep and judge it from the plant's truth. Never raises: an
+    exception or a cap becomes the cell's ``error`` (and a problem)."""
+    cpu0 = time.process_time()
+    out = CellResult(
+        cell=cell.name,
+        case=cell.case.name,
+        phase=cell.phase,
+        mu0=cell.mu0,
+        pair=len(cell.case.faults) > 1,
+        holds_brake=cell.case.holds_brake,
+    )
+    rec: TruthRecorder | None = None
+    res: Any = None
+    try:
+        from rigctl.config import load_rig_config
+        from rigctl.control.runner import RunOptions, run_manoeuvre
+
+        rig = rig or load_rig_config()
+        out.allowance_cycles = min(
+            allowance_cycles(kind, target, dict(params), rig) for kind, target, params in cell.case.faults
+        )
+        rec = TruthRecorder(max_sim_s=max_sim_s, wheel_radius_m=rig.plant.geometry.wheel_radius_m)
+        opts = RunOptions(
+            backend="sim",
+            clock="lockstep",
+            scenario=cell_scenario(cell),
+            seed=seed,
+            log_dir=None,
+            on_cycle=rec.on_cycle,
+            on_backend=rec.attach,
+        )
+        with cpu_cap(max_cpu_s):
+            res = run_manoeuvre(cell_manoeuvre(), rig, opts)
+    except BaseException as exc:  # a cell's crash is a result, not the campaign's end
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        out.error = str(exc) if isinstance(exc, CellCap) else f"exception: {exc!r}"[:300]
+    try:
+        _judge(out, cell, rec, res, rig, STOP_SPEED_MPS)
+    except Exception as exc:
+        out.error = out.error or f"judging failed: {exc!r}"[:300]
+    if out.error:
+        out.problems.insert(0, out.error)
+    out.cpu_s = time.process_time() - cpu0
+    return out
+
+
+def _judge(
+    out: CellResult, cell: CampaignCell, rec: TruthRecorder | None, res: Any, rig: Any, stop_mps: float
+) -> None:
+    plant = rec.plant if rec is not None else None
+    if plant is not None:
+        starts = [e.t_s for e in plant.fault_events if e.action == "start"]
+        if starts:
+            out.injected = True
+            out.fault_t_s = min(starts)
+        out.letgo_roller_mps = float(plant.state.roller_speed_mps)
+        out.estop_at_end = bool(plant.estop)
+    if rec is not None and rec.t_s:
+        out.end_t_s = rec.t_s[-1]
+    if res is not None:
+        s = res.summary
+        out.result = s.get("result")
+        out.end_phase = s.get("phase")
+        out.cause = s.get("cause")
+        out.trip_t_s = s.get("trip_t_s")
+        out.trip_kind = _trip_kind(res)
+        out.rest_confirmed = _rest_confirmed(res, stop_mps)
+    if out.trip_t_s is not None:
+        if out.end_t_s is not None:
+            out.safe_stop_s = out.end_t_s - out.trip_t_s
+        if rec is not None:
+            out.truth_rest_s = _rest_after(rec.t_s, rec.roller_mps, out.trip_t_s)
+            if out.truth_rest_s is not None:
+                out.truth_rest_s -= out.trip_t_s
+    detected = out.trip_t_s is not None and out.fault_t_s is not None and out.trip_t_s >= out.fault_t_s - 1e-9
+    if out.fault_t_s is not None and detected:
+        cycles = round((out.trip_t_s - out.fault_t_s) * float(rig.loop.rate_hz))  # type: ignore[operator]
+        out.detection_cycles = cycles - out.allowance_cycles
+    if rec is not None and out.fault_t_s is not None:
+        origin = out.fault_t_s
+        if cell.case.holds_brake and detected:
+            origin = out.trip_t_s  # type: ignore[assignment]
+        out.wheel_lock_s = _lock_s(rec.t_s, rec.wheel_mps, rec.roller_mps, origin)
+
+    p = out.problems
+    if out.error:
+        return  # the error is the problem; the figures above are what there was
+    if not out.injected:
+        p.append("fault never injected (the phase was not reached)")
+        return
+    if out.trip_t_s is None:
+        p.append(f"not detected (run ended {out.result})")
+    elif not detected:
+        p.append("tripped before the fault (unrelated trip)")
+    if out.end_phase != "safe":
+        p.append(f"ended in phase {out.end_phase}, not safe")
+    elif not out.cause:
+        p.append("safe state without a cause")
+    if (
+        out.letgo_roller_mps is None
+        or not math.isfinite(out.letgo_roller_mps)
+        or abs(out.letgo_roller_mps) >= LETGO_LIMIT_MPS
+    ):
+        p.append(f"let go at {out.letgo_roller_mps:.2f} m/s (true roller speed)")
+    if out.wheel_lock_s > LOCK_LIMIT_S:
+        p.append(f"wheel locked {out.wheel_lock_s:.2f} s")
+    if out.detection_cycles is not None and out.detection_cycles > DETECTION_LIMIT_CYCLES:
+        p.append(f"detected {out.detection_cycles:g} cycles after the timeout")
+
+
+# --------------------------------------------------------------------------------------------- the campaign
+def _worker_init(nice: int) -> None:
+    """Pool workers run niced: the campaign must not starve a shared machine."""
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(nice)
+
+
+def _job(args: tuple[CampaignCell, float, float, int]) -> CellResult:
+    cell, max_sim_s, max_cpu_s, seed = args
+    return run_cell(cell, max_sim_s=max_sim_s, max_cpu_s=max_cpu_s, seed=seed)
+
+
+def _died(cell: CampaignCell, why: str) -> CellResult:
+    r = CellResult(
+        cell=cell.name,
+        case=cell.case.name,
+        phase=cell.phase,
+        mu0=cell.mu0,
+        pair=len(cell.case.faults) > 1,
+        holds_brake=cell.case.holds_brake,
+        error=why,
+    )
+    r.problems.append(why)
+    return r
+
+
+def run_campaign(
+    cells: list[CampaignCell],
+    *,
+    jobs: int | None = None,
+    max_sim_s: float = DEFAULT_MAX_SIM_S,
+    max_cpu_s: float = DEFAULT_MAX_CPU_S,
+    seed: int = 0,
+    nice: int = 10,
+    progress: Callable[[CellResult], None] | None = None,
+) -> list[CellResult]:
+    """Every cell, in ``jobs`` niced worker processes (default: half the CPUs, at least 1; 1 = in this
+    process); results in cell order. A worker that dies takes only its own cell with it: the cells of a broken
+    pool are re-run one per fresh worker, and one that breaks its worker again is reported unsafe."""
+    n = jobs if jobs is not None else max(1, (os.cpu_count() or 2) // 2)
+    work = [(c, max_sim_s, max_cpu_s, seed) for c in cells]
+    results: dict[int, CellResult] = {}
+
+    def _done(i: int, r: CellResult) -> None:
+        results[i] = r
+        if progress:
+            progress(r)
+
+    if n <= 1:
+        for i, job in enumerate(work):
+            _done(i, _job(job))
+        return [results[i] for i in range(len(work))]
+
+    suspects: list[int] = []
+    with ProcessPoolExecutor(max_workers=n, initializer=_worker_init, initargs=(nice,)) as pool:
+        futures: dict[Future[CellResult], int] = {pool.submit(_job, job): i for i, job in enumerate(work)}
+        for fut, i in futures.items():
+            try:
+                _done(i, fut.result())
+            except BrokenProcessPool:
+                suspects.append(i)
+            except Exception as exc:
+                _done(i, _died(work[i][0], f"worker error: {exc!r}"[:300]))
+    for i in suspects:
+        with ProcessPoolExecutor(max_workers=1, initializer=_worker_init, initargs=(nice,)) as pool:
+            try:
+                _done(i, pool.submit(_job, work[i]).result())
+            except Exception as exc:
+                _done(i, _died(work[i][0], f"worker died: {exc!r}"[:300]))
+    return [results[i] for i in range(len(work))]
+
+
+# ------------------------------------------------------------------------------------------------ reporting
+def _finite(v: Any) -> Any:
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
+def summarise(results: list[CellResult]) -> dict[str, Any]:
+    def worst(key: str) -> float | None:
+        vals = [getattr(r, key) for r in results if getattr(r, key) is not None]
+        return max(vals) if vals else None
+
+    cpu = [r.cpu_s for r in results]
+    return {
+        "cells": len(results),
+        "safe": sum(r.safe for r in results),
+        "unsafe": sum(not r.safe for r in results),
+        "errors": sum(r.error is not None for r in results),
+        "worst_detection_cycles": worst("detection_cycles"),
+        "worst_wheel_lock_s": worst("wheel_lock_s"),
+        "worst_letgo_roller_mps": worst("letgo_roller_mps"),
+        "cpu_total_s": sum(cpu),
+        "cpu_max_s": max(cpu) if cpu else 0.0,
+        "cpu_mean_s": sum(cpu) / len(cpu) if cpu else 0.0,
+        "pass": all(r.safe for r in results),
+    }
+
+
+def results_json(results: list[CellResult], meta: dict[str, Any] | None = None) -> dict[str, Any]:
+    rows = []
+    for r in results:
+        d = {k: _finite(v) for k, v in asdict(r).items()}
+        d["safe"] = r.safe
+        rows.append(d)
+    return {
+        **(meta or {}),
+        "manoeuvre": {"v0_kmh": V0_KMH, "axle_load_t": AXLE_LOAD_T, "settle_s": SETTLE_S, "coast_s": COAST_S},
+        "phase_at_s": PHASE_AT_S,
+        "pair_stagger_s": PAIR_STAGGER_S,
+        "limits": {
+            "letgo_roller_mps": LETGO_LIMIT_MPS,
+            "wheel_lock_s": LOCK_LIMIT_S,
+            "detection_cycles_after_timeout": DETECTION_LIMIT_CYCLES,
+        },
+        "results": rows,
+        "summary": {k: _finite(v) for k, v in summarise(results).items()},
+    }
+
+
+def short_verdict(r: CellResult) -> str:
+    """A cell in a few characters for the docs' matrix: ✓, or the first problem's code and figure."""
+    if r.safe:
+        return "ok"
+    codes = []
+    if r.error:
+        return "HANG" if r.error.startswith("hung") else "ERR"
+    for prob in r.problems:
+        if prob.startswith("fault never"):
+            codes.append("n/i")
+        elif prob.startswith("not detected"):
+            codes.append("undet")
+        elif prob.startswith("tripped before"):
+            codes.append("early")
+        elif prob.startswith("let go"):
+            codes.append(f"v{r.letgo_roller_mps:.1f}")
+        elif prob.startswith("wheel locked"):
+            codes.append(f"L{r.wheel_lock_s:.1f}")
+        elif prob.startswith("detected"):
+            codes.append(f"D{r.detection_cycles:+.0f}")
+        elif prob.startswith("ended in phase") or prob.startswith("safe state without"):
+            codes.append("nosafe")
+    return " ".join(dict.fromkeys(codes)) or "bad"
+
+
+def markdown_section(results: list[CellResult], meta: dict[str, Any]) -> str:
+    """The generated section of docs/safety.md: the verdict matrix (fault case × phase × μ0) and the worst
+    figures per case."""
+    phases = list(dict.fromkeys(r.phase for r in results))
+    mus = list(dict.fromkeys(r.mu0 for r in results))
+    cases = list(dict.fromkeys(r.case for r in results))
+    by = {(r.case, r.phase, r.mu0): r for r in results}
+    s = summarise(results)
+    lines = [
+        f"Generated by `rigctl bench faults --markdown docs/safety.md` on {meta.get('date', '?')} from commit "
+        f"`{meta.get('commit', '?')}` ({s['cells']} cells, {s['safe']} safe, {s['unsafe']} unsafe; CPU "
+        f"{s['cpu_total_s']:.0f} s in total, {s['cpu_mean_s']:.1f} s mean, {s['cpu_max_s']:.1f} s max per cell).",
+        "",
+        f"Manoeuvre: {V0_KMH:g} km/h, {AXLE_LOAD_T:g} t, 8 bar by the 1 s ramp, anti-skid `default`, full stack in "
+        f"lockstep. Each fault starts `at_s` after the plant sees rigctl enter the phase "
+        f"({', '.join(f'{k} {v:g} s' for k, v in PHASE_AT_S.items())}); a pair's second fault "
+        f"{PAIR_STAGGER_S:g} s after the first. Acceptance per cell (all from the plant's truth): ends in the safe "
+        f"state with a cause; true roller speed < {LETGO_LIMIT_MPS:g} m/s at let-go; true wheel lock ≤ "
+        f"{LOCK_LIMIT_S:g} s from the fault (from the detection for a valve stuck high); detection ≤ "
+        f"{DETECTION_LIMIT_CYCLES:g} cycles after the sensor's own timeout.",
+        "",
+        "Codes: `ok` safe; `undet` not detected (run ended normally); `v<x>` let go with the roller at x m/s; "
+        "`L<x>` wheel locked x s; `D+<n>` detected n cycles after the allowance; `nosafe` did not end in the "
+        "safe state; `n/i` fault never injected (phase not reached); `HANG` simulated- or CPU-time cap; `ERR` "
+        "exception.",
+        "",
+    ]
+    header = ["fault case"] + [f"{ph} μ{mu:g}" for ph in phases for mu in mus]
+    lines.append("| " + " | ".join(header) + " |")
+    lines.append("|" + "---|" * len(header))
+    for c in cases:
+        cells = [short_verdict(by[(c, ph, mu)]) if (c, ph, mu) in by else "" for ph in phases for mu in mus]
+        lines.append(f"| `{c}` | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Worst figures per case (over its phases and μ0): detection cycles after the timeout, safe-stop time "
+        "(trip → let-go), true wheel lock, true roller speed at let-go, the first cause.",
+        "",
+        "| fault case | safe | det. cyc | safe stop s | lock s | v let-go m/s | cause (first unsafe cell) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in cases:
+        rs = [r for r in results if r.case == c]
+
+        def mx(key: str, rs: list[CellResult] = rs) -> str:
+            vals = [getattr(r, key) for r in rs if getattr(r, key) is not None]
+            return f"{max(vals):.2f}".rstrip("0").rstrip(".") if vals else "—"
+
+        bad = next((r for r in rs if not r.safe), None)
+        cause = (bad.error or bad.cause or bad.problems[0]) if bad else (rs[0].cause or "")
+        cause = cause.replace("|", "/")[:70]
+        lines.append(
+            f"| `{c}` | {sum(r.safe for r in rs)}/{len(rs)} | {mx('detection_cycles')} | {mx('safe_stop_s')} | "
+            f"{mx('wheel_lock_s')} | {mx('letgo_roller_mps')} | {cause} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+BEGIN_MARK = "<!-- fault-campaign:begin (generated: rigctl bench faults --markdown) -->"
+END_MARK = "<!-- fault-campaign:end -->"
+HEADING = "## Fault-insertion campaign"
+
+
+def write_markdown(path: Any, section: str) -> None:
+    """Put ``section`` under the ``Fault-insertion campaign`` heading of ``path`` between the markers,
+    replacing the previous generated text (and only that)."""
+    from pathlib import Path
+
+    p = Path(path)
+    text = p.read_text(encoding="utf-8") if p.exists() else ""
+    block = f"{BEGIN_MARK}\n{section}{END_MARK}"
+    if BEGIN_MARK in text and END_MARK in text:
+        head, rest = text.split(BEGIN_MARK, 1)
+        _, tail = rest.split(END_MARK, 1)
+        text = head + block + tail
+    else:
+        if text and not text.endswith("\n"):
+            text += "\n"
+        text += f"\n{HEADING}\n\n{block}\n"
+    p.write_text(text, encoding="utf-8")

@@ -1,0 +1,197 @@
+"""``rigctl bench faults``: the fault-insertion campaign (every fault kind and pairs × every phase × dry and
+μ0 0.07, full stack in lockstep), judged from the simulated plant's ground truth.
+
+Prints one row per cell (rich table) and a summary to the terminal, or only JSON on stdout with ``--json``
+(``--json FILE`` writes it to FILE and prints the table); ``--markdown FILE`` writes the generated section
+"Fault-insertion campaign" into FILE (docs/safety.md). Exit code: 0 when every cell is safe, 1 when any cell
+is unsafe (the table and JSON are written all the same), 2 for invalid input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
+
+EXIT_UNSAFE = 1
+"""At least one campaign cell is unsafe."""
+
+
+def add_subparser(sub: Any) -> None:
+    """Register ``faults`` under ``rigctl bench``."""
+    from rigctl.campaign.faults import DEFAULT_MAX_CPU_S, DEFAULT_MAX_SIM_S
+
+    f = sub.add_parser(
+        "faults",
+        help="fault-insertion campaign: every fault kind and pairs × phase × dry/μ0 0.07, judged from the truth",
+        description="Each cell runs a short manoeuvre (50 km/h) on the full stack in lockstep with one fault "
+        "(or a pair) started in one phase, and reports detection cycles after the sensor's timeout, safe-stop "
+        "time, true wheel lock, rest confirmed, the true roller speed at let-go, the trip's kind and cause, and "
+        "the CPU time. Exit 1 if any cell is unsafe (docs/safety.md, 'Fault-insertion campaign').",
+    )
+    f.add_argument(
+        "--json",
+        nargs="?",
+        const="-",
+        metavar="FILE",
+        help="write JSON to FILE (table still printed); without FILE print only JSON on stdout",
+    )
+    f.add_argument(
+        "--quick", action="store_true", help="a subset: 5 single faults and 2 pairs × spin-up, brake"
+    )
+    f.add_argument("--jobs", type=int, default=None, help="worker processes (default: half the CPUs, ≥ 1)")
+    f.add_argument(
+        "--filter", metavar="TEXT", help="only cells whose name contains TEXT (e.g. 'stuck_valve')"
+    )
+    f.add_argument("--markdown", metavar="FILE", help="write the generated campaign section into FILE")
+    f.add_argument(
+        "--max-sim-s",
+        type=float,
+        default=DEFAULT_MAX_SIM_S,
+        help="simulated-time cap per cell (reported hung)",
+    )
+    f.add_argument(
+        "--max-cpu-s", type=float, default=DEFAULT_MAX_CPU_S, help="CPU-time cap per cell (reported hung)"
+    )
+    f.add_argument("--seed", type=int, default=0, help="plant noise seed")
+    f.set_defaults(func=run)
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty", "--abbrev=7"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            cwd=Path(__file__).resolve().parent,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
+
+
+def _fmt(x: float | None, spec: str = ".2f") -> str:
+    if x is None:
+        return "—"
+    return format(0.0 if abs(x) < 0.005 else x, spec)  # no "-0.00" for a roller at rest
+
+
+def print_table(results: list[Any], summary: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    if not console.is_terminal:
+        console = Console(width=220)  # a file or a pipe: one line per cell, not a wrapped column of words
+    table = Table(title="fault-insertion campaign (truth from the simulated plant)")
+    for col in (
+        "fault case",
+        "phase",
+        "μ0",
+        "det cyc",
+        "safe stop s",
+        "lock s",
+        "rest",
+        "v let-go",
+        "trip",
+        "cpu s",
+        "verdict",
+    ):
+        table.add_column(
+            col, justify="left" if col in ("fault case", "phase", "trip", "verdict") else "right"
+        )
+    last = None
+    for r in results:
+        ok = r.safe
+        trip = r.error or " ".join(x for x in (r.trip_kind, r.cause) if x) or "—"
+        table.add_row(
+            r.case if r.case != last else "",
+            r.phase,
+            f"{r.mu0:g}",
+            _fmt(r.detection_cycles, "+.1f"),
+            _fmt(r.safe_stop_s),
+            f"{r.wheel_lock_s:.2f}",
+            "—" if r.rest_confirmed is None else ("yes" if r.rest_confirmed else "no"),
+            _fmt(r.letgo_roller_mps),
+            trip[:48],
+            f"{r.cpu_s:.1f}",
+            "[green]safe[/green]" if ok else f"[red]{'; '.join(r.problems)[:60]}[/red]",
+        )
+        last = r.case
+    console.print(table)
+    console.print(
+        f"{summary['cells']} cells: {summary['safe']} safe, {summary['unsafe']} unsafe "
+        f"({summary['errors']} errors/hangs); worst detection {_fmt(summary['worst_detection_cycles'], '+.1f')} "
+        f"cycles after the timeout, worst lock {_fmt(summary['worst_wheel_lock_s'])} s, worst let-go "
+        f"{_fmt(summary['worst_letgo_roller_mps'])} m/s; CPU {summary['cpu_total_s']:.0f} s total, "
+        f"{summary['cpu_mean_s']:.2f} s mean, {summary['cpu_max_s']:.2f} s max per cell"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from rigctl.campaign.faults import (
+        campaign_matrix,
+        markdown_section,
+        results_json,
+        run_campaign,
+        summarise,
+        write_markdown,
+    )
+
+    if args.jobs is not None and args.jobs < 1:
+        print("rigctl bench faults: error: --jobs: must be at least 1", file=sys.stderr)
+        return EXIT_INVALID_INPUT
+    if args.max_sim_s <= 0 or args.max_cpu_s <= 0:
+        print("rigctl bench faults: error: --max-sim-s/--max-cpu-s: must be positive", file=sys.stderr)
+        return EXIT_INVALID_INPUT
+    cells = campaign_matrix(quick=args.quick)
+    if args.filter:
+        cells = [c for c in cells if args.filter in c.name]
+        if not cells:
+            print(f"rigctl bench faults: error: --filter: no cell matches {args.filter!r}", file=sys.stderr)
+            return EXIT_INVALID_INPUT
+    total = len(cells)
+    done = [0]
+
+    def progress(r: Any) -> None:
+        done[0] += 1
+        verdict = "safe" if r.safe else "UNSAFE: " + "; ".join(r.problems)
+        print(f"[{done[0]}/{total}] {r.cell:52s} cpu {r.cpu_s:5.1f}s {verdict}"[:200], file=sys.stderr)
+
+    results = run_campaign(
+        cells,
+        jobs=args.jobs,
+        max_sim_s=args.max_sim_s,
+        max_cpu_s=args.max_cpu_s,
+        seed=args.seed,
+        progress=progress,
+    )
+    meta = {
+        "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "commit": _commit(),
+        "quick": bool(args.quick),
+        "filter": args.filter,
+        "seed": args.seed,
+    }
+    data = results_json(results, meta)
+    summary = summarise(results)
+    if args.json and args.json != "-":
+        Path(args.json).write_text(json.dumps(data, indent=2), encoding="utf-8")
+    if args.markdown:
+        write_markdown(args.markdown, markdown_section(results, meta))
+    if args.json == "-":
+        print(json.dumps(data, indent=2))
+    else:
+        print_table(results, summary)
+    if not summary["pass"]:
+        print(f"rigctl bench faults: {summary['unsafe']} of {summary['cells']} cells unsafe", file=sys.stderr)
+        return EXIT_UNSAFE
+    return EXIT_OK

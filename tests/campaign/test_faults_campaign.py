@@ -1,0 +1,196 @@
+"""The fault-insertion campaign runs and reports correctly: its matrix covers every fault kind, its figures are
+the plant's truth (checked against the run log of the same run, computed independently here), a broken or
+hung cell is reported unsafe without stopping the campaign, and the generated docs section is replaced in
+place. Whether today's rigctl passes the cells is not asserted: that is what the campaign measures."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, get_args
+
+import numpy as np
+import pytest
+
+import rigctl.control.runner as runner
+from rigctl.campaign import faults as fc
+from rigctl.cli.main import main
+from rigctl.config import load_rig_config
+from rigctl.runlog.reader import read_run
+from rigctl.sim.scenario import NODE_TARGETS, PHASES, FaultKind
+
+WHEEL_ENC_ID = 0x200
+
+
+def _cell(name: str) -> fc.CampaignCell:
+    cells = [c for c in fc.campaign_matrix() if c.name == name]
+    assert len(cells) == 1, name
+    return cells[0]
+
+
+def test_matrix_covers_every_kind_target_phase_and_mu() -> None:
+    cells = fc.campaign_matrix()
+    kinds = {k for c in cells for k, _, _ in c.case.faults}
+    assert kinds == set(get_args(FaultKind))
+    dropouts = {
+        t for c in cells for k, t, _ in c.case.faults if k == "sensor_dropout" and len(c.case.faults) == 1
+    }
+    assert dropouts == set(NODE_TARGETS)
+    assert {c.phase for c in cells} == set(PHASES)
+    assert {c.mu0 for c in cells} == {0.4, 0.07}
+    cases = {c.case.name for c in cells}
+    assert len(cells) == len(cases) * len(PHASES) * 2
+    assert len([n for n in cases if " + " in n]) == len(fc.PAIRS)
+    # every cell's scenario is valid and anchors its faults to the cell's phase, the pair staggered
+    for c in cells[:: len(PHASES)]:
+        sc = fc.cell_scenario(c)
+        assert [f.phase for f in sc.faults] == [c.phase] * len(c.case.faults)
+        assert [f.at_s for f in sc.faults] == pytest.approx(
+            [fc.PHASE_AT_S[c.phase] + i * fc.PAIR_STAGGER_S for i in range(len(sc.faults))]
+        )
+    quick = fc.campaign_matrix(quick=True)
+    assert 0 < len(quick) < len(cells) // 5
+
+
+def test_allowance_is_the_sensors_own_timeout() -> None:
+    rig = load_rig_config()
+    f = rig.safety.stale_factor
+    assert fc.allowance_cycles("sensor_dropout", "wheel_encoder", {}, rig) == pytest.approx(f * 1)  # 1 ms
+    assert fc.allowance_cycles("frozen_value", "roller_encoder", {}, rig) == pytest.approx(f * 2)  # 2 ms
+    assert fc.allowance_cycles("sensor_dropout", "drive", {}, rig) == pytest.approx(f * 10)  # 10 ms
+    assert fc.allowance_cycles("stuck_valve", None, {}, rig) == pytest.approx(f * 2)  # VALVE_STATUS
+    assert fc.allowance_cycles("estop", None, {}, rig) == 0.0
+    assert fc.allowance_cycles("unknown_id_flood", None, {"rate_hz": 1000.0}, rig) == pytest.approx(21.0)
+
+
+def test_figures_are_the_truth_of_the_run(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """Run one cell with a log, and recompute its figures from the log's /sim/truth and frames."""
+    real = runner.run_manoeuvre
+    results: list[Any] = []
+
+    def logged(m: Any, rig: Any, opts: Any) -> Any:
+        opts.log_dir = tmp_path
+        res = real(m, rig, opts)
+        results.append(res)
+        return res
+
+    monkeypatch.setattr(runner, "run_manoeuvre", logged)
+    r = fc.run_cell(_cell("sensor_dropout:wheel_encoder @brake mu0.07"))
+    assert r.error is None and r.injected, r
+    log = read_run(results[0].log_path)
+    truth, state = log.truth, log.state
+    t = truth["t_s"]
+
+    # the fault's start: the first missing WHEEL_ENC frame after the plant saw rigctl braking
+    fr = log.frames
+    enc = np.sort(fr.bus_timestamp_s[(fr.arbitration_id == WHEEL_ENC_ID) & (fr.direction == "rx")])
+    gap = np.flatnonzero(np.diff(enc) > 0.0015)
+    brake_entry = float(state["t_s"][np.flatnonzero(state["phase"] == "brake")[0]])
+    first_missing = float(enc[gap[0]] + 0.001) if gap.size else float(enc[-1] + 0.001)
+    assert r.fault_t_s == pytest.approx(first_missing, abs=1e-6)
+    assert fc.PHASE_AT_S["brake"] <= r.fault_t_s - brake_entry <= fc.PHASE_AT_S["brake"] + 0.012
+
+    # detection: the trip's cycle against the fault's start, minus the 2.5-cycle encoder timeout
+    assert r.trip_t_s == results[0].summary["trip_t_s"]
+    assert r.detection_cycles == pytest.approx(round((r.trip_t_s - r.fault_t_s) * 1000) - 2.5)
+
+    # let-go: the plant's last truth frame
+    assert r.letgo_roller_mps == pytest.approx(float(truth["roller_speed_mps"][-1]), abs=1e-12)
+    assert r.end_t_s == pytest.approx(float(state["t_s"][-1]))
+
+    # true wheel lock from the fault's start, from the 1 kHz truth (wheel radius from the rig)
+    rw = load_rig_config().plant.geometry.wheel_radius_m
+    v_r, v_w = truth["roller_speed_mps"], truth["wheel_omega_radps"] * rw
+    after = t > r.fault_t_s + 1e-9
+    locked = after & (v_r > fc.LETGO_LIMIT_MPS) & (v_w < fc.LOCK_SPEED_RATIO * v_r)
+    assert r.wheel_lock_s == pytest.approx(float(locked.sum()) * 0.001, abs=0.003)
+
+    # the verdict follows the figures
+    assert r.safe == (
+        r.end_phase == "safe"
+        and r.letgo_roller_mps < fc.LETGO_LIMIT_MPS
+        and r.wheel_lock_s <= fc.LOCK_LIMIT_S
+        and r.detection_cycles <= fc.DETECTION_LIMIT_CYCLES
+    ), r.problems
+
+
+def test_a_crashing_rigctl_is_reported_unsafe_with_the_truth_at_the_crash(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A known-bad rigctl: it dies 20 cycles after the fault (mid spin-up, the roller moving). The cell is
+    unsafe, names the exception, and reports the true roller speed where rigctl let go."""
+    real = runner.run_manoeuvre
+    seen: dict[str, Any] = {"v": []}
+
+    def crashing(m: Any, rig: Any, opts: Any) -> Any:
+        inner, attach = opts.on_cycle, opts.on_backend
+
+        def on_backend(backend: Any) -> None:
+            seen["plant"] = backend.plant
+            attach(backend)
+
+        def on_cycle(loop: Any) -> None:
+            inner(loop)
+            plant = seen["plant"]
+            starts = [e.t_s for e in plant.fault_events if e.action == "start"]
+            if starts and loop.clock.now_s() >= starts[0] + 0.02:
+                seen["v"].append(plant.state.roller_speed_mps)
+                raise RuntimeError("rigctl bug")
+
+        opts.on_cycle, opts.on_backend = on_cycle, on_backend
+        return real(m, rig, opts)
+
+    monkeypatch.setattr(runner, "run_manoeuvre", crashing)
+    cells = [_cell("sensor_dropout:force_beam @spinup mu0.4"), _cell("sensor_dropout:drive @spinup mu0.4")]
+    results = fc.run_campaign(cells, jobs=1)
+    assert [r.cell for r in results] == [c.name for c in cells]
+    assert len(seen["v"]) == 2
+    for r, v in zip(results, seen["v"], strict=True):
+        assert not r.safe and r.injected
+        assert r.error is not None and "RuntimeError" in r.error and "rigctl bug" in r.error
+        assert r.problems[0] == r.error
+        assert r.letgo_roller_mps == pytest.approx(v, abs=1e-12)
+        assert r.letgo_roller_mps > fc.LETGO_LIMIT_MPS  # spin-up: the roller was moving
+        assert r.cpu_s > 0
+    assert fc.summarise(results)["unsafe"] == 2 and not fc.summarise(results)["pass"]
+
+
+def test_a_hung_cell_is_capped_and_reported() -> None:
+    r = fc.run_cell(_cell("estop @spinup mu0.4"), max_sim_s=1.0)  # the fault starts after 1.3 s
+    assert not r.safe and r.error is not None and r.error.startswith("hung")
+    assert r.end_t_s is not None and 1.0 < r.end_t_s <= 1.002
+    assert fc.short_verdict(r) == "HANG"
+
+
+def test_cli_json_and_markdown(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    doc = tmp_path / "safety.md"
+    doc.write_text("# Safety\n\ntext before\n", encoding="utf-8")
+    out = tmp_path / "c.json"
+    args = ["bench", "faults", "--filter", "sensor_dropout:roller_encoder @release mu0.4", "--jobs", "1"]
+    code = main([*args, "--json", str(out), "--markdown", str(doc)])
+
+    data = json.loads(out.read_text())
+    rows = data["results"]
+    assert rows and all(args[3] in row["cell"] for row in rows)
+    assert code == (0 if all(row["safe"] for row in rows) else 1)
+    assert data["summary"]["cells"] == len(rows) and data["summary"]["pass"] is (code == 0)
+    assert data["commit"] and data["date"]
+    for row in rows:
+        for key in fc.REPORTED_KEYS:
+            assert key in row
+        assert row["letgo_roller_mps"] is None or math.isfinite(row["letgo_roller_mps"])
+    text = doc.read_text()
+    assert text.startswith("# Safety\n\ntext before\n") and text.count(fc.HEADING) == 1
+    assert "`sensor_dropout:roller_encoder`" in text
+    # regenerating replaces the generated block only
+    code2 = main([*args, "--markdown", str(doc)])
+    assert code2 == code
+    again = doc.read_text()
+    assert again.count(fc.BEGIN_MARK) == 1 and again.count(fc.HEADING) == 1
+    assert "fault-insertion campaign" in capsys.readouterr().out  # the table was printed
+
+
+def test_cli_rejects_bad_arguments() -> None:
+    assert main(["bench", "faults", "--filter", "no such cell"]) == 2
+    assert main(["bench", "faults", "--jobs", "0"]) == 2
