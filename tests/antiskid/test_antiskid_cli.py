@@ -48,7 +48,7 @@ def test_bench_exits_one_when_default_fails_the_acceptance(
 
 def test_bench_unknown_controller_is_invalid_input(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "antiskid", "--controllers", "nope"]) == 2
-    assert "unknown controller" in capsys.readouterr().err
+    assert "unknown anti-skid controller 'nope'; available:" in capsys.readouterr().err
 
 
 def test_a_run_that_does_not_stop_fails_and_is_null_in_json() -> None:

@@ -31,7 +31,10 @@ def add_parser(subparsers: Any) -> None:
         "activity for each controller and cell.",
     )
     a.add_argument(
-        "--controllers", default=DEFAULT_CONTROLLERS, help=f"comma-separated (default {DEFAULT_CONTROLLERS})"
+        "--controllers",
+        default=DEFAULT_CONTROLLERS,
+        help=f"comma-separated built-in names, entry points (group rigctl.antiskid), package.module:Class or "
+        f"controller YAML files (default {DEFAULT_CONTROLLERS})",
     )
     a.add_argument("--json", action="store_true", help="print only JSON on stdout")
     a.add_argument("--plot", metavar="FILE", help="write a PNG of ratio and lock time per cell")
@@ -45,6 +48,12 @@ def add_parser(subparsers: Any) -> None:
         help="stack: full stack in lockstep on the simulated plant (default); model: the fast harness",
     )
     a.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPU count)")
+    a.add_argument(
+        "--cells",
+        default=None,
+        metavar="GLOB[,GLOB]",
+        help="only the cells whose name matches one of these shell patterns (e.g. 'mu0.07*,drop*')",
+    )
     a.set_defaults(func=run)
     p.set_defaults(func=lambda args: _no_bench(p))
 
@@ -54,21 +63,36 @@ def _no_bench(p: argparse.ArgumentParser) -> int:
     return EXIT_INVALID_INPUT
 
 
+def select_cells(cells: list[Any], patterns: str) -> list[Any]:
+    """The cells whose name matches any comma-separated shell pattern (in matrix order)."""
+    import fnmatch
+
+    pats = [p.strip() for p in patterns.split(",") if p.strip()]
+    return [c for c in cells if any(fnmatch.fnmatchcase(c.name, p) for p in pats)]
+
+
 def run(args: argparse.Namespace) -> int:
-    from rigctl.antiskid import controller_names
+    from rigctl.antiskid import check_controller
+    from rigctl.base.errors import ConfigError
     from rigctl.campaign.bench import bench_matrix, results_json, run_bench
 
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
-    unknown = [n for n in names if n not in controller_names()]
-    if unknown or not names:
-        print(
-            f"rigctl bench antiskid: error: unknown controller(s) {', '.join(unknown) or '(none given)'} "
-            f"(one of: {', '.join(controller_names())})",
-            file=sys.stderr,
-        )
+    if not names:
+        print("rigctl bench antiskid: error: unknown controller(s) (none given)", file=sys.stderr)
         return EXIT_INVALID_INPUT
+    for n in names:  # built-in, entry point, package.module:Class or controller YAML: fail before any cell
+        try:
+            check_controller(n, source="--controllers:")
+        except ConfigError as exc:
+            print(f"rigctl bench antiskid: error: {exc}", file=sys.stderr)
+            return EXIT_INVALID_INPUT
     plant = args.plant
     cells = bench_matrix(quick=args.quick)
+    if args.cells:
+        cells = select_cells(cells, args.cells)
+        if not cells:
+            print(f"rigctl bench antiskid: error: --cells: no cell matches {args.cells!r}", file=sys.stderr)
+            return EXIT_INVALID_INPUT
     total = len(cells) * len(names)
     done = [0]
 

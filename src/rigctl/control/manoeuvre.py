@@ -8,6 +8,7 @@ load time and again by the interlocks at run time.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from pydantic import Field, field_validator
 
@@ -42,7 +43,14 @@ class BrakeLaw(StrictModel):
 
 class AntiskidSpec(StrictModel):
     enabled: bool = False
-    controller: str = Field("default", min_length=1, description="name from rigctl.antiskid's registry")
+    controller: str = Field(
+        "default",
+        min_length=1,
+        description="built-in name, entry point (group rigctl.antiskid), package.module:Class, or controller YAML",
+    )
+    params: dict[str, Any] = Field(
+        default_factory=dict, description="the controller's parameters, validated by its own Params schema"
+    )
 
 
 class SpinUp(StrictModel):
@@ -75,4 +83,10 @@ def load_manoeuvre(path: str | Path) -> Manoeuvre:
     data = read_yaml(p)
     if isinstance(data, dict) and "name" not in data:
         data = {**data, "name": p.stem}
-    return validate_data(Manoeuvre, data, str(p))
+    m = validate_data(Manoeuvre, data, str(p))
+    if m.antiskid.enabled and m.antiskid.controller != "none":
+        from rigctl.antiskid import check_controller
+
+        # an external controller and its parameters fail here, naming the file, not mid-run
+        check_controller(m.antiskid.controller, m.antiskid.params, source=f"{p}: antiskid")
+    return m

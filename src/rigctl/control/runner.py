@@ -76,7 +76,9 @@ def _controller_for(m: Manoeuvre, opts: RunOptions) -> AntiskidController | None
         name = m.antiskid.controller
     if name == "none":
         return None
-    return get_controller(name)
+    # the manoeuvre's parameters belong to the manoeuvre's controller (an override by name brings its own)
+    params = m.antiskid.params if name == m.antiskid.controller else None
+    return get_controller(name, params, source="manoeuvre: antiskid")
 
 
 def _check_limits(m: Manoeuvre, rig: RigConfig) -> None:
