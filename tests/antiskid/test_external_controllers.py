@@ -209,7 +209,7 @@ def test_not_a_controller_is_a_config_error() -> None:
         get_controller(f"{__name__}:NotAController")  # the object exists but is not a controller
     with pytest.raises(ConfigError, match="could not be created"):
         get_controller(f"{__name__}:_PydanticP")  # its constructor fails: bad input, not a crash
-    with pytest.raises(ConfigError, match="cannot import 'no_such_pkg.mod'"):
+    with pytest.raises(ConfigError, match=r"cannot import 'no_such_pkg\.mod'"):
         get_controller("no_such_pkg.mod:Cls")
     with pytest.raises(ConfigError, match="has no 'Missing'"):
         get_controller(f"{__name__}:Missing")
