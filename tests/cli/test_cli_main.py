@@ -31,11 +31,16 @@ def test_every_registered_command_builds_its_parser_with_help() -> None:
         assert subs[cmd.name].get_default("func") is not None or cmd.name in ("bench", "model")
 
 
-def test_every_cli_module_is_registered() -> None:
-    """A subcommand module that is not in the table is a command nobody can call."""
-    helpers = {"__init__", "main", "common", "console", "plotting"}
-    modules = {p.stem for p in (SRC / "rigctl" / "cli").glob("*.py")} - helpers
-    assert modules == {c.module or c.name for c in SUBCOMMANDS}
+def test_every_cli_module_is_registered_or_used_by_a_registered_one() -> None:
+    """A subcommand module that is neither in the table nor part of one that is, is a command nobody can
+    call (helpers: main, common, console, plotting, and a command's own sub-modules such as bench_faults)."""
+    cli = SRC / "rigctl" / "cli"
+    registered = {c.module or c.name for c in SUBCOMMANDS}
+    sources = "\n".join((cli / f"{m}.py").read_text() for m in registered | {"main"})
+    for p in cli.glob("*.py"):
+        if p.stem in registered or p.stem == "__init__":
+            continue
+        assert f"rigctl.cli.{p.stem}" in sources, f"{p.name} is neither registered nor used"
 
 
 def test_a_misspelt_module_is_an_error_not_a_missing_command(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -45,7 +45,7 @@ SUBCOMMANDS: tuple[Subcommand, ...] = (
     Subcommand("init", "write a rig folder (rig config, calibration, manoeuvres) to start from"),
     Subcommand("model", "the physical model offline: a braking manoeuvre, or the optimal adhesion"),
     Subcommand("paper", "reproduce the paper's tables with the model (paper vs model, %% error)"),
-    Subcommand("bench", "benches of the control software (anti-skid)"),
+    Subcommand("bench", "benches of the control software (anti-skid, fault insertion)"),
     Subcommand("report", "metrics of a run recomputed from its MCAP log, plots, CSV"),
     Subcommand("compare", "metrics of several runs side by side, plots overlaid"),
     Subcommand("identify", "fit each friction law to the measured adhesion against sliding velocity"),
