@@ -38,7 +38,7 @@ def test_every_cli_module_is_registered_or_used_by_a_registered_one() -> None:
     registered = {c.module or c.name for c in SUBCOMMANDS}
     sources = "\n".join((cli / f"{m}.py").read_text() for m in registered | {"main"})
     for p in cli.glob("*.py"):
-        if p.stem in registered or p.stem == "__init__":
+        if p.stem in registered or p.stem in ("__init__", "main"):
             continue
         assert f"rigctl.cli.{p.stem}" in sources, f"{p.name} is neither registered nor used"
 
