@@ -228,7 +228,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         # The cyclic garbage collector's full passes stop every thread for tens of ms once a run has built up
         # its objects; the loop makes no reference cycles, so freeze what exists and collect after the run.
         gc_was_enabled = gc.isenabled()
-        gc.collect()
+        gc.collect(1)  # the young generations only: a full pass here costs ~30 ms CPU before the first cycle
         gc.freeze()
         gc.disable()
         try:

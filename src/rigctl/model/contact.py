@@ -16,10 +16,10 @@ force is a finite viscous coupling f11/V_floor there instead of a 0/0.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, special
 
 from rigctl.model.friction import FrictionLaw
 
@@ -51,6 +51,39 @@ _C11_B_OVER_A = (
     (3.40, 4.12, 5.20),
 )
 _NU_COLUMNS = (0.0, 0.25, 0.5)
+
+
+def _ellipke(m: float) -> tuple[float, float]:
+    """Complete elliptic integrals K(m) and E(m), parameter m = k² in [0, 1), by the arithmetic–geometric
+    mean (Abramowitz & Stegun 17.6.3–4): K = π / (2 a_N), E = K (1 − Σ 2^(n−1) c_n²). Converges
+    quadratically (≤ 10 steps to rounding for m < 1 − 1e-12). Why not scipy.special: importing it costs
+    ~0.2 s of CPU on the way to a run's first cycle, for two numbers computed once per plant."""
+    a, b = 1.0, math.sqrt(1.0 - m)
+    total = 0.5 * m  # n = 0: 2^-1 c0², c0² = m
+    weight = 1.0
+    for _ in range(60):
+        c = 0.5 * (a - b)
+        a, b = 0.5 * (a + b), math.sqrt(a * b)
+        total += weight * c * c
+        weight *= 2.0
+        if abs(c) <= 1e-17 * a:
+            break
+    kk = math.pi / (2.0 * a)
+    return kk, kk * (1.0 - total)
+
+
+def _bisect(f: Callable[[float], float], lo: float, hi: float, xtol: float) -> float:
+    """Root of a continuous ``f`` with a sign change on [lo, hi] (the Hertz aspect: monotone, computed once;
+    scipy.optimize's import would cost more than the solve)."""
+    f_lo = f(lo)
+    while hi - lo > xtol:
+        mid = 0.5 * (lo + hi)
+        f_mid = f(mid)
+        if (f_mid < 0.0) == (f_lo < 0.0):
+            lo, f_lo = mid, f_mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 @dataclass(frozen=True)
@@ -122,12 +155,12 @@ def hertz_contact(
 
         def resid(k: float) -> float:
             m = 1.0 - k * k
-            kk, ee = special.ellipk(m), special.ellipe(m)
+            kk, ee = _ellipke(m)
             return float((ee / (k * k) - kk) / (kk - ee) - ratio)
 
-        k = optimize.brentq(resid, 1e-4, 1.0 - 1e-9, xtol=1e-13)
+        k = _bisect(resid, 1e-4, 1.0 - 1e-9, xtol=1e-13)
         m = 1.0 - k * k
-        kk, ee = special.ellipk(m), special.ellipe(m)
+        kk, ee = _ellipke(m)
         major = (3.0 * n * (kk - ee) / (2.0 * math.pi * lo * e_star * m)) ** (1.0 / 3.0)
         minor = k * major
     a, b = (major, minor) if big_a <= big_b else (minor, major)
@@ -196,6 +229,7 @@ def creep_peak(
     99 % of μ0·N instead (the paper's F/μN = 0.99 convention for the non-falling laws)."""
     if normal_force_n <= 0.0 or law.mu0 <= 0.0:
         return CreepPeak(0.0, 0.0, law.mu0, 0.0)
+    from scipy import optimize  # here, not at import: a run's start-up must not pay for it
 
     def neg(lx: float) -> float:
         xi = math.exp(lx)
