@@ -53,9 +53,13 @@ def test_no_brake_while_drive_drives() -> None:
     assert out.pressure_bar == 5.0
 
 
-def test_safe_state_removes_torque() -> None:
+def test_safe_state_lets_the_drive_only_stop_the_roller() -> None:
+    """In the safe state a drive request may only decelerate: the set-point is forced to 0."""
     c = InterlockCounters()
     out = apply_interlocks(_demand(0.0, True), drive_reports_torque=False, safe_state=True, counters=c)
+    assert out.drive_enable and not out.drive_torque_off and out.drive_speed_setpoint_mps == 0.0
+    assert c.reasons["safe_state_setpoint"] == 1
+    out = apply_interlocks(_demand(0.0, False), drive_reports_torque=False, safe_state=True, counters=c)
     assert not out.drive_enable and out.drive_torque_off and out.drive_speed_setpoint_mps == 0.0
 
 

@@ -10,7 +10,9 @@ from rigctl.control.phases import Phase, PhaseInputs, Sequencer
 
 def _seq(**kw: object) -> Sequencer:
     m = Manoeuvre.model_validate({"v0_kmh": 100, "axle_load_t": 12, **kw})
-    return Sequencer(m, v0_mps=12.42, stop_speed_mps=0.05, stop_hold_s=0.01, preflight_timeout_s=1.0)
+    return Sequencer(
+        m, v0_mps=12.42, stop_speed_mps=0.05, stop_hold_s=0.01, preflight_timeout_s=1.0, release_vented_bar=0.3
+    )
 
 
 def _inp(t: float, v: float, *, torque: bool = False, ok: bool = True, p: float = 0.0) -> PhaseInputs:
@@ -61,11 +63,11 @@ def test_preflight_timeout_and_spinup_timeout_are_faults() -> None:
     s.step(_inp(0.0, 0.0, ok=False))
     assert s.fault is None
     s.step(_inp(1.5, 0.0, ok=False))
-    assert s.fault is not None and "pre-flight" in s.fault
+    assert s.fault is not None and "pre-flight" in s.fault.text
     s = _seq(spinup={"timeout_s": 2.0})
     s.step(_inp(0.0, 0.0))
     s.step(_inp(2.5, 3.0, torque=True))
-    assert s.fault is not None and "spin-up" in s.fault
+    assert s.fault is not None and "spin-up" in s.fault.text
 
 
 def test_trip_is_final() -> None:

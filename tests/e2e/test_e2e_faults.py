@@ -46,6 +46,9 @@ def test_fault_ends_in_safe_state(
     k = loop.trip_cycle
     assert cols["phase"][k] == "safe"
     assert cols["phase"][k - 1] != "safe"
-    # the fail-safe command (default policy: apply 3 bar, torque off) from the trip cycle on
-    assert np.all(cols["pressure_cmd_bar"][k:] == 3.0)
+    # the safe stop (docs/safety.md, "Safe stop by failure class"): never more than the fail-safe
+    # pressure, and rigctl lets go only once the plant truly stands
+    assert np.all(cols["pressure_cmd_bar"][k:] <= 3.0)
+    assert res.plant_end is not None and abs(res.plant_end["roller_speed_mps"]) < 0.2, res.plant_end
+    assert s["rest_confirmed"] or s["safe_state"]["estop_requested"], s["safe_state"]
     assert any(e.level == "error" and s["cause"] in e.text for e in loop.events)

@@ -5,7 +5,7 @@ rules (docs/safety.md):
   1. pressure is never above 8 bar; NaN/inf or negative → vent;
   2. pressure between 0 and 1 bar is never commanded (the valve cannot regulate there) → vent;
   3. no pressure while the drive drives (enabled with torque on, commanded or reported);
-  4. in the safe state the motor torque is off whatever was requested.
+  4. in the safe state the drive may only bring the roller to rest (speed set-point 0), never drive it.
 """
 
 from __future__ import annotations
@@ -53,8 +53,12 @@ def apply_interlocks(
         counters.vented_low += 1
     p = limit_pressure_bar(p)
 
-    drive_enable = demand.drive_enable and not safe_state
-    torque_off = demand.drive_torque_off or safe_state
+    drive_enable = demand.drive_enable
+    torque_off = demand.drive_torque_off or not drive_enable
+    setpoint = demand.drive_speed_setpoint_mps if drive_enable else 0.0
+    if safe_state and setpoint != 0.0:
+        counters.reasons["safe_state_setpoint"] = counters.reasons.get("safe_state_setpoint", 0) + 1
+        setpoint = 0.0
     drive_driving = (drive_enable and not torque_off) or drive_reports_torque
     if p > 0.0 and drive_driving:
         counters.blocked_by_drive += 1
@@ -62,6 +66,6 @@ def apply_interlocks(
     return Demand(
         pressure_bar=p,
         drive_enable=drive_enable,
-        drive_speed_setpoint_mps=demand.drive_speed_setpoint_mps if drive_enable else 0.0,
+        drive_speed_setpoint_mps=setpoint,
         drive_torque_off=torque_off,
     )

@@ -4,30 +4,39 @@ One :class:`ControlLoop` runs one manoeuvre. It owns no bus and no clock: it is 
 :class:`~rigctl.drivers.hardware.RigHardware` (the rig or the simulated plant — the same thing, a bus) and a
 :class:`~rigctl.base.clock.Clock` (lockstep or realtime — they differ only in how ``sleep_until`` waits).
 
+A cycle is a chain of named stages with a typed value between each (``read`` → :class:`RigReadings`,
+``estimate`` → :class:`RigState`, ``supervise`` → a :class:`Trip` or None, ``sequence`` →
+:class:`PhaseOutput`, ``control`` → :class:`Demand`, ``interlock`` → :class:`Demand`, ``write`` → the
+valve set-point actually framed, ``record``). The command that went on the bus is the one truth the
+watchdog, the estimator and the log see.
+
 Safe state (docs/safety.md): entered in the very cycle a cause is detected, so its first command frame leaves
-in that cycle's write. Motor torque off; the brake per ``safety.fail_safe_brake`` (apply a fixed pressure,
-vent, or hold the last command); rigctl's heartbeat reports SAFE with error bits; no controller runs.
+in that cycle's write; :class:`~rigctl.control.safestate.SafeStop` alone decides what it commands and when
+the rig is at rest. An exception anywhere in a cycle trips it and the safe command is written in the same
+cycle.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
 from rigctl.base.clock import Clock
 from rigctl.base.state import RigState
+from rigctl.base.trips import Trip, TripKind, heartbeat_bits
 from rigctl.config import RigConfig
 from rigctl.control.estimator import Estimator, EstimatorParams
-from rigctl.control.interlocks import Demand, InterlockCounters, apply_interlocks, limit_pressure_bar
+from rigctl.control.interlocks import Demand, InterlockCounters, apply_interlocks
 from rigctl.control.manoeuvre import Manoeuvre
-from rigctl.control.phases import Phase, PhaseInputs, Sequencer
+from rigctl.control.phases import Phase, PhaseInputs, PhaseOutput, Sequencer
+from rigctl.control.safestate import SafeStop, SafeStopParams
 from rigctl.control.timing import DeadlineScheduler
 from rigctl.control.watchdog import Watchdog, WatchdogParams
 from rigctl.drivers.hardware import RigCommand, RigHardware, RigReadings
-from rigctl.drivers.safety import ControllerError, ControllerState
+from rigctl.drivers.safety import ControllerState
 
 _HB_STATE: dict[Phase, int] = {
     Phase.PREFLIGHT: int(ControllerState.PREFLIGHT),
@@ -78,6 +87,7 @@ class LoopEvent:
 class LoopResult:
     phase: Phase
     cause: str | None
+    trip: Trip | None
     trip_t_s: float | None
     trip_cycle: int | None
     brake_start_s: float | None
@@ -86,26 +96,37 @@ class LoopResult:
     stats: dict[str, float]
     interlocks: InterlockCounters
     events: list[LoopEvent] = field(default_factory=list)
-
-
-def _error_bits(cause: str) -> int:
-    """RIGCTL_HEARTBEAT.Errors bits for a trip cause (the nodes and the log see why rigctl is SAFE)."""
-    if "stale" in cause or "heartbeat" in cause:
-        return int(ControllerError.INPUT_STALE)
-    if "bus" in cause:
-        return int(ControllerError.BUS_FAULT)
-    if "loop" in cause:
-        return int(ControllerError.LOOP_OVERRUN)
-    if "implausible" in cause or "frozen" in cause or "tracking" in cause:
-        return int(ControllerError.IMPLAUSIBLE_INPUT)
-    return 0
+    safe: dict[str, Any] = field(default_factory=dict)
+    """How the safe state went: mode, escalation, rest confirmed, later trips (empty if none)."""
 
 
 def controller_context(rig: RigConfig, mass_kg: float) -> ControllerContext:
     return ControllerContext.from_plant(rig.plant, mass_kg, rig.loop.rate_hz)
 
 
+_DEVICE_OF_NODE = {
+    "WHEEL_ENC": "wheel_encoder",
+    "ROLLER_ENC": "roller_encoder",
+    "FORCE_BEAM": "force_beam",
+    "VALVE": "valve",
+    "DRIVE": "drive",
+    "SAFETY": "safety",
+}
+
+
+@dataclass(slots=True)
+class ControlOutput:
+    """The control stage's value: what goes to the interlocks, and what the controller did."""
+
+    demand: Demand
+    active: bool = False
+    estop_request: bool = False
+
+
 class ControlLoop:
+    """One manoeuvre's loop. Lifecycle as ros2_control has it: built (configured) by the manager,
+    :meth:`run` activates it, and it deactivates itself by leaving the rig in the safe state's command."""
+
     def __init__(
         self,
         rig: RigConfig,
@@ -120,31 +141,30 @@ class ControlLoop:
         on_state: Sink | None = None,
         on_control: Callable[[int, str, dict[str, float]], None] | None = None,
         on_event: Callable[[int, str, str], None] | None = None,
-        safe_max_s: float = 10.0,
+        safe_max_s: float = 180.0,
     ) -> None:
         self.rig = rig
         self.m = manoeuvre
         self.hw = hw
         self.clock = clock
         self.v0_mps = v0_mps
-        self.mass_kg = mass_kg
         self.controller = controller
         self.ctx = controller_context(rig, mass_kg)
         self.on_state = on_state
         self.on_control = on_control
         self.on_event = on_event
-        self.safe_max_s = safe_max_s
         s = rig.safety
         g = rig.plant.geometry
         self.period_s = 1.0 / rig.loop.rate_hz
+        self.stop_speed_mps = stop_speed_mps
         self.seq = Sequencer(
             manoeuvre,
             v0_mps=v0_mps,
             stop_speed_mps=stop_speed_mps,
             stop_hold_s=s.stop_hold_s,
             preflight_timeout_s=s.preflight_timeout_s,
+            release_vented_bar=s.preflight_max_pressure_bar,
         )
-        self.stop_speed_mps = stop_speed_mps
         self.est = Estimator(
             EstimatorParams(
                 wheel_radius_m=g.wheel_radius_m,
@@ -162,19 +182,26 @@ class ControlLoop:
                 valve_time_constant_s=rig.plant.valve.time_constant_s,
                 valve_dead_time_s=rig.plant.valve.dead_time_s,
                 stuck_force_frames=s.stuck_force_frames,
+                wheel_lock_limit_s=manoeuvre.wheel_lock_limit_s,
+            )
+        )
+        self.safe = SafeStop(
+            SafeStopParams(
+                stop_speed_mps=stop_speed_mps,
+                roller_radius_m=g.roller_radius_m,
+                wheel_radius_m=g.wheel_radius_m,
+                vented_bar=s.preflight_max_pressure_bar,
+                fail_safe_pressure_bar=s.fail_safe_pressure_bar,
+                fail_safe_brake=s.fail_safe_brake,
+                max_s=safe_max_s,
             )
         )
         self.interlocks = InterlockCounters()
-        self.cause: str | None = None
-        self.trip_t_s: float | None = None
-        self.trip_cycle: int | None = None
-        self._abort: str | None = None
-        self._hb_errors = 0
+        self._abort: Trip | None = None
+        self._reported: set[Trip] = set()
         self._tare_since: float | None = None
         self._tared = False
         self._torque_off_since: float | None = None
-        self._last_pressure_cmd = 0.0
-        self._safe_stopped_since: float | None = None
         self.rows: list[tuple[Any, ...]] = []
         """One row per cycle, in STATE_FIELDS order (a tuple append is the cheapest record there is)."""
         self.events: list[LoopEvent] = []
@@ -185,15 +212,32 @@ class ControlLoop:
         self.on_cycle: Callable[[ControlLoop], None] | None = None
         """Called after each cycle (the console's snapshot hook; must be cheap)."""
 
+    # ------------------------------------------------------------------ what others read
+    @property
+    def trip(self) -> Trip | None:
+        return self.safe.trip
+
+    @property
+    def cause(self) -> str | None:
+        return self.safe.trip.text if self.safe.trip is not None else None
+
+    @property
+    def trip_t_s(self) -> float | None:
+        return self.safe.trip_t_s
+
+    @property
+    def trip_cycle(self) -> int | None:
+        return self.safe.trip_cycle
+
     # ------------------------------------------------------------------ external requests
     def request_abort(self, reason: str) -> None:
         """Operator abort (Ctrl-C, SIGTERM, a UI button); safe state at the next cycle. Signal-safe."""
         if self._abort is None:
-            self._abort = reason
+            self._abort = Trip(TripKind.OPERATOR, "operator", reason)
 
     @property
     def aborted(self) -> bool:
-        return self._abort is not None and self.cause == self._abort
+        return self._abort is not None and self.safe.trip == self._abort
 
     # ------------------------------------------------------------------ helpers
     def _event(self, t_s: float, level: str, text: str) -> None:
@@ -201,46 +245,266 @@ class ControlLoop:
         if self.on_event is not None:
             self.on_event(self.clock.wall_ns(t_s), level, text)
 
-    def _trip(self, t_s: float, cause: str) -> None:
-        if self.seq.phase is Phase.SAFE:
-            return
-        self.cause = cause
-        self._hb_errors = _error_bits(cause)
-        self.trip_t_s = t_s
-        self.trip_cycle = self.cycle_index
-        self.seq.trip(t_s)
-        self._event(t_s, "error", f"safe state: {cause}")
+    def _trip(self, t_s: float, trip: Trip) -> None:
+        """Every detection goes here; the safe-state owner keeps the first and distrusts each failed source."""
+        escalated = self.safe.escalated
+        if self.safe.enter(trip, t_s, self.cycle_index):
+            self.seq.trip(t_s)
+            self._event(t_s, "error", f"safe state: {trip.text}")
+        elif trip not in self._reported:
+            self._event(t_s, "warning", f"in the safe state: {trip.text}")
+        self._reported.add(trip)
+        if self.safe.escalated and not escalated:
+            self._event(t_s, "error", f"e-stop requested: {self.safe.escalated}")
 
-    def _preflight(self, r: RigReadings, t_s: float) -> bool:
+    # ------------------------------------------------------------------ stages
+    def _read(self, t_s: float, lateness_s: float) -> RigReadings:
+        # Freshness is judged at the cycle's deadline, not at its (late) start: a stall of this process (which
+        # on the simulated plant stalls the plant thread too) must not make every input look stale at once.
+        r = self.hw.read(t_s - lateness_s)
+        self.last_readings = r
+        return r
+
+    def _estimate(self, r: RigReadings, t_s: float) -> RigState:
+        st = self.est.update(
+            t_s,
+            wheel_omega_radps=_finite(r.wheel.omega_radps),
+            roller_omega_radps=_finite(r.roller.omega_radps),
+            roller_angle_rad=r.roller.angle_rad,
+            brake_force_n=_finite(r.force.force_n),
+            pressure_bar=_finite(r.valve.pressure_bar),
+            valid=r.wheel.valid and r.roller.valid and r.force.valid and r.valve.valid,
+        )
+        self.last_state = st
+        return st
+
+    def _supervise(self, r: RigReadings, st: RigState, t_s: float, lateness_s: float) -> None:
+        """Watchdogs: the first trip puts the rig in the safe state in this very cycle; later ones (a second
+        fault while stopping) still reach the safe-state owner, which stops trusting their sources."""
+        phase = self.seq.phase
+        trip = self._abort if phase is not Phase.SAFE else None
+        trip = trip or self.wd.always(r, t_s, estop_is_trip=phase is not Phase.PREFLIGHT)
+        if trip is None and phase is not Phase.PREFLIGHT and phase is not Phase.DONE:
+            if phase is not Phase.SAFE:
+                trip = self.wd.loop_late(lateness_s)
+            trip = trip or self.wd.armed(r, t_s, braking=phase is Phase.BRAKE)
+        if trip is None and self.seq.fault is not None:
+            trip = self.seq.fault
+        if trip is not None:
+            self._trip(t_s, _device_source(trip))
+
+    def _sequence(self, r: RigReadings, st: RigState, t_s: float) -> PhaseOutput:
+        preflight_ok = self._preflight(r, st, t_s) if self.seq.phase is Phase.PREFLIGHT else True
+        po = self.seq.step(
+            PhaseInputs(
+                t_s, st.roller_speed_mps, self._drive_torque_on(r, t_s), preflight_ok, st.pressure_bar
+            )
+        )
+        if self.seq.fault is not None and self.seq.phase is not Phase.SAFE:
+            self._trip(t_s, self.seq.fault)
+        if po.transition:
+            self._event(t_s, "info", po.transition)
+            if self.seq.phase is Phase.BRAKE:
+                self.est.mark_brake_start(r.roller.angle_rad)
+                if self.controller is not None:
+                    self.controller.reset(self.ctx)
+        if self.seq.phase is Phase.PREFLIGHT and self.seq.fault is None and self.cycle_index % 500 == 499:
+            self._event(t_s, "warning", f"pre-flight: {self.preflight_problem}")
+        return po
+
+    def _control(self, r: RigReadings, st: RigState, po: PhaseOutput, t_s: float) -> ControlOutput:
+        if self.seq.phase is Phase.SAFE:
+            sc = self.safe.command(r, st, t_s)
+            return ControlOutput(sc.demand, estop_request=sc.estop_request)
+        demand = po.demand
+        if self.seq.phase is not Phase.BRAKE or self.controller is None:
+            return ControlOutput(demand)
+        out = self.controller.update(st, po.brake_demand_bar)
+        if self.on_control is not None:
+            self.on_control(
+                self.clock.wall_ns(t_s),
+                self.controller.name,
+                {
+                    "t_s": t_s,
+                    "demand_bar": po.brake_demand_bar,
+                    "command_bar": out.pressure_cmd_bar,
+                    "active": float(out.active),
+                    **out.internals,
+                },
+            )
+        return ControlOutput(
+            Demand(
+                out.pressure_cmd_bar,
+                demand.drive_enable,
+                demand.drive_speed_setpoint_mps,
+                demand.drive_torque_off,
+            ),
+            active=out.active,
+        )
+
+    def _interlock(self, co: ControlOutput, drive_torque_on: bool, t_s: float) -> Demand:
+        cmd = apply_interlocks(
+            co.demand,
+            drive_reports_torque=drive_torque_on,
+            safe_state=self.seq.phase is Phase.SAFE,
+            counters=self.interlocks,
+        )
+        if cmd.drive_torque_off and self._torque_off_since is None:
+            self._torque_off_since = t_s
+        elif not cmd.drive_torque_off:
+            self._torque_off_since = None
+        return cmd
+
+    def _write(self, cmd: Demand, estop_request: bool, t_s: float) -> float:
+        """Frame the command; returns the valve set-point actually sent (vent = 0), the one command truth."""
+        safe = self.seq.phase is Phase.SAFE
+        sp = self.hw.write(
+            RigCommand(
+                cmd.pressure_bar,
+                cmd.drive_enable,
+                cmd.drive_speed_setpoint_mps,
+                cmd.drive_torque_off,
+                self._heartbeat_state(),
+                estop_request,
+                heartbeat_bits(self.safe.trip) if safe else 0,
+            ),
+            t_s,
+        )
+        p_cmd = 0.0 if sp.vent else sp.setpoint_bar
+        self.wd.note_command(t_s, p_cmd)
+        self.est.pressure_cmd_bar = p_cmd
+        return p_cmd
+
+    def _heartbeat_state(self) -> int:
+        """rigctl's heartbeat state. In pre-flight with the e-stop latched and the rig at rest it reports IDLE:
+        the operator starting a run is the confirmation, and IDLE is the safety chain's reset request."""
+        r = self.last_readings
+        if (
+            self.seq.phase is Phase.PREFLIGHT
+            and r is not None
+            and r.safety.estop
+            and self._at_rest_for_reset()
+        ):
+            return int(ControllerState.IDLE)
+        return _HB_STATE[self.seq.phase]
+
+    def _at_rest_for_reset(self) -> bool:
+        st = self.last_state
+        s = self.rig.safety
+        return (
+            st is not None
+            and abs(st.roller_speed_mps) <= s.preflight_max_speed_mps
+            and abs(st.wheel_speed_mps) <= s.preflight_max_speed_mps
+        )
+
+    def _record(
+        self, r: RigReadings, st: RigState, po: PhaseOutput | None, p_cmd: float, active: bool, t_s: float
+    ) -> None:
+        row = (
+            t_s,
+            self.seq.phase.value,
+            st.roller_speed_mps,
+            st.wheel_speed_mps,
+            st.creepage,
+            st.distance_m,
+            st.brake_force_n,
+            p_cmd,
+            st.pressure_bar,
+            active,
+            po.brake_demand_bar if po is not None else 0.0,
+            st.wheel_accel_mps2,
+            st.roller_accel_mps2,
+            st.slide_velocity_mps,
+            st.adhesion_force_n,
+            st.brake_torque_nm,
+            st.valid,
+            _finite(r.drive.speed_mps),
+            _finite(r.drive.torque_nm),
+        )
+        self.rows.append(row)
+        if self.on_state is not None:
+            self.on_state(self.clock.wall_ns(t_s), dict(zip(STATE_FIELDS, row, strict=True)))
+
+    # ------------------------------------------------------------------ one cycle
+    def cycle(self, t_s: float, lateness_s: float) -> bool:
+        """Run one cycle at ``t_s``; returns False when the run is over."""
+        r: RigReadings | None = None
+        st: RigState | None = None
+        po: PhaseOutput | None = None
+        try:
+            r = self._read(t_s, lateness_s)
+            st = self._estimate(r, t_s)
+            self._supervise(r, st, t_s, lateness_s)
+            po = self._sequence(r, st, t_s)
+            drive_torque_on = self._drive_torque_on(r, t_s)
+            try:
+                co = self._control(r, st, po, t_s)
+            except Exception as exc:  # a controller bug must not take the loop down: safe state instead
+                who = self.controller.name if self.controller is not None else "safe stop"
+                self._trip(
+                    t_s, Trip(TripKind.SOFTWARE, "antiskid", f"anti-skid controller {who!r} failed: {exc!r}")
+                )
+                co = ControlOutput(
+                    self.safe.command(r, st, t_s).demand, estop_request=self.safe.escalated is not None
+                )
+            cmd = self._interlock(co, drive_torque_on, t_s)
+            p_cmd = self._write(cmd, co.estop_request, t_s)
+            self._record(r, st, po, p_cmd, co.active, t_s)
+        except Exception as exc:  # the catch-all: whatever broke, the safe command leaves in this cycle
+            self._trip(t_s, Trip(TripKind.SOFTWARE, "loop", f"control cycle failed: {exc!r}"))
+            self._write_safe_fallback(r, st, t_s)
+        self.cycle_index += 1
+        return not self._finished(t_s)
+
+    def _write_safe_fallback(self, r: RigReadings | None, st: RigState | None, t_s: float) -> None:
+        """After an exception in the cycle: the safe-state owner's command if it can still give one, else
+        torque off, brake vented and the e-stop requested (the chain's exhaust and drive stop take over)."""
+        demand = Demand(0.0, False, 0.0, True)
+        estop = True
+        if r is not None and st is not None:
+            try:
+                sc = self.safe.command(r, st, t_s)
+                demand, estop = sc.demand, sc.estop_request
+            except Exception:  # the owner itself failed: the hardware e-stop is the last resort
+                self.safe.escalate("safe-state decision failed")
+        else:
+            self.safe.escalate("no readings in a failed cycle")
+        try:
+            cmd = apply_interlocks(
+                demand, drive_reports_torque=True, safe_state=True, counters=self.interlocks
+            )
+            self._write(cmd, estop, t_s)
+        except Exception as exc:
+            self._event(t_s, "fatal", f"safe command could not be written: {exc!r}")
+
+    # ------------------------------------------------------------------ pre-flight
+    def _preflight(self, r: RigReadings, st: RigState, t_s: float) -> bool:
         """All nodes there, inputs plausible, valve vented, rig still; then tare the force beam at zero pressure."""
         s = self.rig.safety
-        problem = None
-        for name, rd in r.devices():
-            if rd.stale or not rd.valid:
-                problem = f"{name} {'stale' if rd.stale else 'invalid'}"
-                break
-        if problem is None:
-            dead = [n for n, ok in r.safety.heartbeats.items() if not ok]
-            if dead:
-                problem = f"no heartbeat from {', '.join(sorted(dead))}"
-            elif (
-                abs(r.roller.omega_radps) * self.rig.plant.geometry.roller_radius_m
-                > s.preflight_max_speed_mps
-            ):
-                problem = "roller not at standstill"
-            elif (
-                abs(r.wheel.omega_radps) * self.rig.plant.geometry.wheel_radius_m > s.preflight_max_speed_mps
-            ):
-                problem = "wheel not at standstill"
-            elif r.valve.pressure_bar > s.preflight_max_pressure_bar:
-                problem = f"valve not vented ({r.valve.pressure_bar:.2f} bar)"
-            elif r.drive.fault or r.valve.fault:
-                problem = "drive or valve reports a fault"
-        if problem is not None:
+        problems = [
+            f"{name} {'stale' if rd.stale else 'invalid'}"
+            for name, rd in r.devices()
+            if rd.stale or not rd.valid
+        ]
+        dead = sorted(n for n, ok in r.safety.heartbeats.items() if not ok)
+        if dead:
+            problems.append(f"no heartbeat from {', '.join(dead)}")
+        if not problems:
+            if abs(st.roller_speed_mps) > s.preflight_max_speed_mps:
+                problems.append("roller not at standstill")
+            if abs(st.wheel_speed_mps) > s.preflight_max_speed_mps:
+                problems.append("wheel not at standstill")
+            if r.valve.pressure_bar > s.preflight_max_pressure_bar:
+                problems.append(f"valve not vented ({r.valve.pressure_bar:.2f} bar)")
+            if r.drive.fault or r.valve.fault:
+                problems.append("drive or valve reports a fault")
+            if r.safety.estop:
+                problems.append("e-stop latched")
+        if problems:
             if self._tare_since is not None:
                 self.hw.force.end_tare()
             self._tare_since = None
-            self.preflight_problem = problem
+            self.preflight_problem = "; ".join(problems)
             return False
         if self._tared:
             return True
@@ -259,153 +523,6 @@ class ControlLoop:
             return True
         return False
 
-    def _safe_demand(self) -> Demand:
-        s = self.rig.safety
-        if s.fail_safe_brake == "apply":
-            p = s.fail_safe_pressure_bar
-        elif s.fail_safe_brake == "hold":
-            p = self._last_pressure_cmd
-        else:
-            p = 0.0
-        return Demand(pressure_bar=p, drive_enable=False, drive_speed_setpoint_mps=0.0, drive_torque_off=True)
-
-    # ------------------------------------------------------------------ one cycle
-    def cycle(self, t_s: float, lateness_s: float) -> bool:
-        """Run one cycle at ``t_s``; returns False when the run is over."""
-        hw = self.hw
-        # Freshness is judged at the cycle's deadline, not at its (late) start: a stall of this process (which
-        # on the simulated plant stalls the plant thread too) must not make every input look stale at once.
-        # The loop watchdog judges the lateness itself.
-        r = hw.read(t_s - lateness_s)
-        self.last_readings = r
-        inputs_valid = r.wheel.valid and r.roller.valid and r.force.valid and r.valve.valid
-        w_om = r.wheel.omega_radps if math.isfinite(r.wheel.omega_radps) else 0.0
-        r_om = r.roller.omega_radps if math.isfinite(r.roller.omega_radps) else 0.0
-        st = self.est.update(
-            t_s,
-            wheel_omega_radps=w_om,
-            roller_omega_radps=r_om,
-            roller_angle_rad=r.roller.angle_rad,
-            brake_force_n=r.force.force_n if math.isfinite(r.force.force_n) else 0.0,
-            pressure_bar=r.valve.pressure_bar if math.isfinite(r.valve.pressure_bar) else 0.0,
-            valid=inputs_valid,
-        )
-        self.last_state = st
-        phase = self.seq.phase
-
-        # watchdogs: the first cause trips the safe state in this very cycle
-        if phase is not Phase.SAFE:
-            cause = self._abort or self.wd.always(r, t_s)
-            if cause is None and phase not in (Phase.PREFLIGHT, Phase.DONE):
-                cause = self.wd.loop_late(lateness_s) or self.wd.armed(r, t_s)
-            if cause is None and self.seq.fault is not None:
-                cause = self.seq.fault
-            if cause is not None:
-                self._trip(t_s, cause)
-
-        preflight_ok = self._preflight(r, t_s) if self.seq.phase is Phase.PREFLIGHT else True
-        drive_torque_on = self._drive_torque_on(r, t_s)
-        po = self.seq.step(
-            PhaseInputs(t_s, st.roller_speed_mps, drive_torque_on, preflight_ok, st.pressure_bar)
-        )
-        if self.seq.fault is not None and self.seq.phase is not Phase.SAFE:
-            self._trip(t_s, self.seq.fault)
-            po = replace(po, demand=self._safe_demand())
-        if po.transition:
-            self._event(t_s, "info", po.transition)
-            if self.seq.phase is Phase.BRAKE:
-                self.est.mark_brake_start(r.roller.angle_rad)
-                if self.controller is not None:
-                    self.controller.reset(self.ctx)
-        if self.seq.phase is Phase.PREFLIGHT and self.seq.fault is None and self.cycle_index % 500 == 499:
-            self._event(t_s, "warning", f"pre-flight: {self.preflight_problem}")
-
-        demand = po.demand
-        active = False
-        if self.seq.phase is Phase.SAFE:
-            demand = self._safe_demand()
-        elif self.seq.phase is Phase.BRAKE and self.controller is not None:
-            try:
-                out = self.controller.update(st, po.brake_demand_bar)
-            except Exception as exc:  # a controller bug must not take the loop down: safe state instead
-                self._trip(t_s, f"anti-skid controller {self.controller.name!r} failed: {exc!r}")
-                out = None
-            if out is None:
-                demand = self._safe_demand()
-            else:
-                demand = Demand(
-                    out.pressure_cmd_bar,
-                    demand.drive_enable,
-                    demand.drive_speed_setpoint_mps,
-                    demand.drive_torque_off,
-                )
-                active = out.active
-            if out is not None and self.on_control is not None:
-                self.on_control(
-                    self.clock.wall_ns(t_s),
-                    self.controller.name,
-                    {
-                        "t_s": t_s,
-                        "demand_bar": po.brake_demand_bar,
-                        "command_bar": out.pressure_cmd_bar,
-                        "active": float(active),
-                        **out.internals,
-                    },
-                )
-
-        safe = self.seq.phase is Phase.SAFE
-        cmd = apply_interlocks(
-            demand, drive_reports_torque=drive_torque_on, safe_state=safe, counters=self.interlocks
-        )
-        if cmd.drive_torque_off and self._torque_off_since is None:
-            self._torque_off_since = t_s
-        elif not cmd.drive_torque_off:
-            self._torque_off_since = None
-        errors = self._hb_errors if safe else 0
-        hw.write(
-            RigCommand(
-                cmd.pressure_bar,
-                cmd.drive_enable,
-                cmd.drive_speed_setpoint_mps,
-                cmd.drive_torque_off,
-                _HB_STATE[self.seq.phase],
-                False,
-                errors,
-            ),
-            t_s,
-        )
-        p_cmd = limit_pressure_bar(cmd.pressure_bar)
-        self._last_pressure_cmd = p_cmd if not safe else self._last_pressure_cmd
-        self.wd.note_command(t_s, p_cmd)
-        self.est.pressure_cmd_bar = p_cmd
-
-        row = (
-            t_s,
-            self.seq.phase.value,
-            st.roller_speed_mps,
-            st.wheel_speed_mps,
-            st.creepage,
-            st.distance_m,
-            st.brake_force_n,
-            p_cmd,
-            st.pressure_bar,
-            active,
-            po.brake_demand_bar,
-            st.wheel_accel_mps2,
-            st.roller_accel_mps2,
-            st.slide_velocity_mps,
-            st.adhesion_force_n,
-            st.brake_torque_nm,
-            st.valid,
-            r.drive.speed_mps if math.isfinite(r.drive.speed_mps) else 0.0,
-            r.drive.torque_nm if math.isfinite(r.drive.torque_nm) else 0.0,
-        )
-        self.rows.append(row)
-        if self.on_state is not None:
-            self.on_state(self.clock.wall_ns(t_s), dict(zip(STATE_FIELDS, row, strict=True)))
-        self.cycle_index += 1
-        return not self._finished(t_s, st)
-
     def columns(self) -> dict[str, list[Any]]:
         """The per-cycle records as columns (for the summary metrics)."""
         if not self.rows:
@@ -420,17 +537,23 @@ class ControlLoop:
             return d.enabled and not d.torque_off
         return self._torque_off_since is None or t_s - self._torque_off_since < 0.02
 
-    def _finished(self, t_s: float, st: RigState) -> bool:
+    def _finished(self, t_s: float) -> bool:
         if self.seq.finished:
             return True
-        if self.seq.phase is Phase.SAFE:
-            if abs(st.roller_speed_mps) < self.stop_speed_mps:
-                if self._safe_stopped_since is None:
-                    self._safe_stopped_since = t_s
-                return t_s - self._safe_stopped_since >= 0.2
-            self._safe_stopped_since = None
-            return self.trip_t_s is not None and t_s - self.trip_t_s >= self.safe_max_s
-        return False
+        return self.seq.phase is Phase.SAFE and self.safe.finished(t_s)
+
+    def safe_report(self) -> dict[str, Any]:
+        s = self.safe
+        if s.trip is None:
+            return {}
+        return {
+            "trip": s.trip.as_dict(),
+            "mode": s.mode,
+            "estop_requested": s.escalated,
+            "rest_confirmed": s.rest_confirmed,
+            "distrusted": sorted(s.distrusted),
+            "later_trips": [t.as_dict() for t in s.later_trips],
+        }
 
     # ------------------------------------------------------------------ the loop
     def run(self, *, max_cycles: int | None = None) -> LoopResult:
@@ -449,10 +572,10 @@ class ControlLoop:
             if not keep_going or (max_cycles is not None and n >= max_cycles):
                 break
             clock.sleep_until(nxt)
-        # Leave the rig commanded safe: vent only if stopped, torque off either way.
         return LoopResult(
             phase=self.seq.phase,
             cause=self.cause,
+            trip=self.trip,
             trip_t_s=self.trip_t_s,
             trip_cycle=self.trip_cycle,
             brake_start_s=self.seq.brake_start_s,
@@ -461,4 +584,15 @@ class ControlLoop:
             stats=sched.stats.summary(),
             interlocks=self.interlocks,
             events=self.events,
+            safe=self.safe_report(),
         )
+
+
+def _finite(x: float) -> float:
+    return x if math.isfinite(x) else 0.0
+
+
+def _device_source(trip: Trip) -> Trip:
+    """Heartbeat trips name the node by its DBC name; the safe state thinks in devices."""
+    dev = _DEVICE_OF_NODE.get(trip.source)
+    return trip if dev is None else Trip(trip.kind, dev, trip.detail)

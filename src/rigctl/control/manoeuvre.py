@@ -41,7 +41,9 @@ class BrakeLaw(StrictModel):
 
 
 class AntiskidSpec(StrictModel):
-    enabled: bool = False
+    """On unless a manoeuvre says ``enabled: false``: a manoeuvre without the section is protected too."""
+
+    enabled: bool = True
     controller: str = Field("default", min_length=1, description="name from rigctl.antiskid's registry")
 
 
@@ -67,6 +69,13 @@ class Manoeuvre(StrictModel):
     antiskid: AntiskidSpec = Field(default_factory=AntiskidSpec)
     spinup: SpinUp = Field(default_factory=SpinUp)
     max_brake_s: float = Field(120.0, gt=0, le=1200, description="brake phase longer than this is a fault")
+    wheel_lock_limit_s: float = Field(
+        1.0,
+        gt=0,
+        le=600,
+        description="wheel locked on a moving roller this long trips the safe state (anti-skid on or off); "
+        "raise it for deliberate sliding tests",
+    )
 
 
 def load_manoeuvre(path: str | Path) -> Manoeuvre:

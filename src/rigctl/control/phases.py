@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import StrEnum
 
+from rigctl.base.trips import Trip, TripKind
 from rigctl.control.interlocks import Demand
 from rigctl.control.manoeuvre import Manoeuvre
 
@@ -56,7 +57,8 @@ class Sequencer:
         stop_speed_mps: float,
         stop_hold_s: float,
         preflight_timeout_s: float,
-        release_vented_bar: float = 0.3,
+        release_vented_bar: float,
+        release_timeout_s: float = 5.0,
     ) -> None:
         self.m = manoeuvre
         self.v0_mps = v0_mps
@@ -64,13 +66,14 @@ class Sequencer:
         self.stop_hold_s = stop_hold_s
         self.preflight_timeout_s = preflight_timeout_s
         self.release_vented_bar = release_vented_bar
+        self.release_timeout_s = release_timeout_s
         self.phase = Phase.PREFLIGHT
         self.t_phase_s: float | None = None
         self.brake_start_s: float | None = None
         self.stop_s: float | None = None
         self._band_since_s: float | None = None
         self._slow_since_s: float | None = None
-        self.fault: str | None = None
+        self.fault: Trip | None = None
         """Set when the sequence itself fails (pre-flight, spin-up timeout, brake too long)."""
 
     # -- helpers ---------------------------------------------------------------------------------------
@@ -107,13 +110,17 @@ class Sequencer:
             if inp.preflight_ok:
                 transition = self._enter(Phase.SPINUP, t)
             elif elapsed > self.preflight_timeout_s:
-                self.fault = "pre-flight checks did not pass"
+                self.fault = Trip(TripKind.TIMEOUT, "preflight", "pre-flight checks did not pass")
         elif self.phase is Phase.SPINUP:
             if abs(v - self.v0_mps) <= self.m.spinup.tolerance * self.v0_mps:
                 self._band_since_s = t
                 transition = self._enter(Phase.SETTLE, t)
             elif elapsed > self.m.spinup.timeout_s:
-                self.fault = f"spin-up did not reach {self.v0_mps:.2f} m/s in {self.m.spinup.timeout_s:g} s"
+                self.fault = Trip(
+                    TripKind.TIMEOUT,
+                    "spinup",
+                    f"spin-up did not reach {self.v0_mps:.2f} m/s in {self.m.spinup.timeout_s:g} s",
+                )
         elif self.phase is Phase.SETTLE:
             in_band = abs(v - self.v0_mps) <= 2.0 * self.m.spinup.tolerance * self.v0_mps
             if not in_band:
@@ -123,13 +130,13 @@ class Sequencer:
             if self._band_since_s is not None and t - self._band_since_s >= self.m.spinup.settle_s:
                 transition = self._enter(Phase.COAST, t)
             elif elapsed > self.m.spinup.timeout_s:
-                self.fault = "speed did not settle"
+                self.fault = Trip(TripKind.TIMEOUT, "settle", "speed did not settle")
         elif self.phase is Phase.COAST:
             if not inp.drive_torque_on and elapsed >= self.m.spinup.coast_s:
                 self.brake_start_s = t
                 transition = self._enter(Phase.BRAKE, t)
             elif elapsed > 5.0 + self.m.spinup.coast_s:
-                self.fault = "drive did not confirm torque off"
+                self.fault = Trip(TripKind.TIMEOUT, "coast", "drive did not confirm torque off")
         elif self.phase is Phase.BRAKE:
             if v < self.stop_speed_mps:
                 if self._slow_since_s is None:
@@ -140,10 +147,19 @@ class Sequencer:
             else:
                 self._slow_since_s = None
             if self.phase is Phase.BRAKE and elapsed > self.m.max_brake_s:
-                self.fault = f"no stop within max_brake_s = {self.m.max_brake_s:g} s"
+                self.fault = Trip(
+                    TripKind.TIMEOUT, "brake", f"no stop within max_brake_s = {self.m.max_brake_s:g} s"
+                )
         elif self.phase is Phase.RELEASE:
             if elapsed >= self.m.brake.hold_after_stop_s and inp.pressure_bar < self.release_vented_bar:
                 transition = self._enter(Phase.DONE, t)
+            elif elapsed > self.m.brake.hold_after_stop_s + self.release_timeout_s:
+                self.fault = Trip(
+                    TripKind.VALVE,
+                    "valve",
+                    f"release: pressure {inp.pressure_bar:.2f} bar still above {self.release_vented_bar:g} bar "
+                    f"{self.release_timeout_s:g} s after vent",
+                )
 
         return PhaseOutput(self._demand(t), self._brake_demand(t), transition)
 

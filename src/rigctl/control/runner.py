@@ -53,8 +53,8 @@ class RunOptions:
     seed: int | None = None
     controller: str | None = None
     """Override the manoeuvre's anti-skid controller (the bench uses it); "none" disables it."""
-    safe_max_s: float = 10.0
-    """After a trip, hold the safe state until the rig stops or this long, then end the run."""
+    safe_max_s: float = 180.0
+    """After a trip, hold the safe state until rest is confirmed by two sources, at most this long."""
     on_cycle: Callable[[ControlLoop], None] | None = None
     """Called from the loop thread after each cycle (cheap: the console only reads a snapshot)."""
     extra_metadata: dict[str, Any] = field(default_factory=dict)
@@ -66,12 +66,16 @@ class RunResult:
     exit_code: int
     loop: LoopResult
     log_path: Path | None
+    plant_end: dict[str, float] | None = None
+    """The simulated plant's ground truth when rigctl let go (sim backend only): what the safety case
+    judges (roller speed at let-go), never what the loop saw."""
 
 
 def _controller_for(m: Manoeuvre, opts: RunOptions) -> AntiskidController | None:
     name = opts.controller
     if name is None:
         if not m.antiskid.enabled:
+            get_controller(m.antiskid.controller)  # a misspelt name is an error even when switched off
             return None
         name = m.antiskid.controller
     if name == "none":
@@ -233,6 +237,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             sys.setswitchinterval(switch_interval_s)  # the process's own setting again after the run
         # After the run: keep the rig safe — torque off, and vent only once stopped.
         _leave_safe(loop, hw, clock)
+        plant_end = _plant_end(backend.plant)
     except BaseException as exc:
         # A bug must not lose the log: record it and finish the file before the error propagates.
         if log is not None:
@@ -247,7 +252,21 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
     if log is not None:
         log.summary(summary)
         log.close()
-    return RunResult(summary=summary, exit_code=int(summary["exit_code"]), loop=res, log_path=log_path)
+    return RunResult(
+        summary=summary, exit_code=int(summary["exit_code"]), loop=res, log_path=log_path, plant_end=plant_end
+    )
+
+
+def _plant_end(plant: Any) -> dict[str, float] | None:
+    if plant is None:
+        return None
+    truth = plant.truth
+    return {
+        "t_s": float(truth.t_s),
+        "roller_speed_mps": float(truth.roller_speed_mps),
+        "wheel_speed_mps": float(truth.wheel_speed_mps),
+        "pressure_bar": float(truth.caliper_pressure_bar),
+    }
 
 
 runner_state: dict[str, ControlLoop] = {}
@@ -282,15 +301,20 @@ def _realtime_setup(rig: RigConfig) -> None:
 
 
 def _leave_safe(loop: ControlLoop, hw: RigHardware, clock: Clock) -> None:
+    """The last command before rigctl stops sending: torque off; vented only where rest was confirmed (a
+    normal end, or the safe state's two-source check); otherwise the e-stop stays requested so that the
+    chain's exhaust valve and its drive stop hold the rig safe without rigctl."""
     from rigctl.drivers.hardware import RigCommand
     from rigctl.drivers.safety import ControllerState
 
-    st = loop.last_state
-    stopped = st is None or abs(st.roller_speed_mps) < loop.stop_speed_mps
-    p = 0.0 if stopped else loop._safe_demand().pressure_bar
-    state = ControllerState.DONE if loop.seq.phase is Phase.DONE else ControllerState.SAFE
+    done = loop.seq.phase is Phase.DONE
+    at_rest = done or loop.safe.rest_confirmed
+    state = ControllerState.DONE if done else ControllerState.SAFE
     with contextlib.suppress(Exception):  # the bus may be gone, which may be why we are here
-        hw.write(RigCommand(pressure_cmd_bar=p, controller_state=int(state)), clock.now_s())
+        hw.write(
+            RigCommand(pressure_cmd_bar=0.0, controller_state=int(state), estop_request=not at_rest),
+            clock.now_s(),
+        )
 
 
 def _valve_travel(cols: dict[str, np.ndarray]) -> dict[str, float]:
@@ -345,6 +369,10 @@ def make_summary(
             "backend": opts.backend,
             "clock": opts.clock,
             "trip_t_s": res.trip_t_s,
+            "trip": res.trip.as_dict() if res.trip is not None else None,
+            "safe_state": res.safe or None,
+            "rest_confirmed": res.phase is Phase.DONE or bool(res.safe.get("rest_confirmed")),
+            "wheel_lock_limit_s": m.wheel_lock_limit_s,
             "cycles": int(res.stats["cycles"]),
             "loop": {k: v for k, v in res.stats.items()},
             "interlocks": {

@@ -18,6 +18,10 @@ _AT_SPEED_TOL_MPS = 0.05
 _AT_SPEED_TOL_REL = 0.01
 
 
+_SS1_STANDSTILL_MPS = 0.05
+"""Below this roller speed an e-stop's controlled stop removes torque (STO)."""
+
+
 class DriveNode(SimNode):
     dbc_name = "DRIVE"
     target = "drive"
@@ -75,6 +79,12 @@ class DriveNode(SimNode):
             and not self.estop
             and not booting
         )
+        # The e-stop is a stop of category 1 (IEC 60204-1; the drive's SS1): a flywheel rig is decelerated
+        # under control on the drive's ramp, and torque is removed once it stands (docs/safety.md).
+        ss1 = self.estop and not booting and abs(self.speed_mps) > _SS1_STANDSTILL_MPS
+        if ss1:
+            self.setpoint_mps = 0.0
+            run = True
         if not run:
             # Safe torque off: no torque at once (STO), the loop restarts from the actual speed next time.
             self.enabled = False

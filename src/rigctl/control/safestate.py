@@ -1,0 +1,268 @@
+"""The one owner of the safe state: what is commanded after a trip, from which signals, until when.
+
+The safe state is not a constant. What is safe depends on what still works, so every cycle it looks at which
+signals it may still trust and picks the strongest safe action they allow (the table is docs/safety.md,
+"Safe stop by failure class"):
+
+==============================  ===========================================================================
+still valid                      command
+==============================  ===========================================================================
+drive (fresh, no fault)          drive decelerates the roller to rest (speed set-point 0 on its own ramp);
+                                 brake vented, so the wheel is driven by the roller and cannot lock
+no drive; wheel + roller speed   torque off; protected brake: ``fail_safe_pressure_bar`` with slide
+                                 protection (vent while the wheel slides, re-apply once it rolls)
+no drive; a speed missing        torque off; pulsed brake (short applications at low pressure, vented in
+                                 between): no application lasts long enough to hold a lock
+==============================  ===========================================================================
+
+Escalation to the hardware e-stop (whose own exhaust valve dumps the caliper, and whose drive stop is
+category 1: decelerate, then remove torque) when the valve does not follow (the trip itself, or pressure
+with vent commanded), when the wheel stays locked with the brake vented, or when the stop does not
+progress. Rest is confirmed by two independent speed sources (roller encoder, the drive's own speed, the
+wheel encoder while the brake is vented), then once more with everything vented; only then does rigctl let
+go. Without two sources it never claims rest: it holds, escalated, until ``max_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from rigctl.base.state import RigState
+from rigctl.base.trips import Trip, TripKind
+from rigctl.control.interlocks import Demand
+from rigctl.drivers.hardware import RigReadings
+
+SPEED_SOURCES = ("roller_encoder", "drive", "wheel_encoder")
+"""Independent measurements of the roller's motion (the wheel only while the brake is vented)."""
+
+
+@dataclass(frozen=True, slots=True)
+class SafeStopParams:
+    stop_speed_mps: float
+    roller_radius_m: float
+    wheel_radius_m: float
+    vented_bar: float
+    fail_safe_pressure_bar: float = 3.0
+    fail_safe_brake: str = "apply"
+    stop_hold_s: float = 0.2
+    vent_confirm_s: float = 0.3
+    """Last check before letting go: everything vented, and the sources must stay at rest this long."""
+    slide_on: float = 0.10
+    """Protected brake: creepage above which the brake is vented …"""
+    slide_off: float = 0.03
+    """… and below which it is applied again."""
+    pulse_bar: float = 1.5
+    pulse_on_s: float = 0.12
+    pulse_off_s: float = 0.20
+    lock_ratio: float = 0.2
+    """Wheel speed below this fraction of the roller's (roller above 1 m/s) = the wheel is locked."""
+    lock_limit_s: float = 0.25
+    """Locked this long while the brake is vented → the valve is not venting: e-stop."""
+    vent_timeout_s: float = 0.25
+    """Measured pressure above ``vented_bar`` this long after vent was commanded → e-stop."""
+    progress_window_s: float = 1.5
+    progress_min_mps: float = 0.1
+    """The stop must lose this much speed per window (while above stop speed), else escalate."""
+    single_source_wait_s: float = 2.0
+    """With one trusted source only, rest is never "confirmed": after escalating, rigctl waits this long
+    more at rest (vented, e-stop requested) before it lets go."""
+    max_s: float = 180.0
+    """Hard limit of the safe state (then rigctl lets go and reports rest not confirmed)."""
+
+
+@dataclass(slots=True)
+class SafeCommand:
+    demand: Demand
+    estop_request: bool
+    mode: str
+
+
+@dataclass
+class SafeStop:
+    """Decides the safe command every cycle after a trip and whether rest is confirmed."""
+
+    p: SafeStopParams
+    trip: Trip | None = None
+    trip_t_s: float | None = None
+    trip_cycle: int | None = None
+    distrusted: set[str] = field(default_factory=set)
+    later_trips: list[Trip] = field(default_factory=list)
+    escalated: str | None = None
+    """Why the hardware e-stop was requested (None: not requested)."""
+    rest_confirmed: bool = False
+    single_source_rest: bool = False
+    mode: str = ""
+    last_pressure_cmd_bar: float = 0.0
+    _rest_since: float | None = None
+    _vent_since: float | None = None
+    _vent_cmd_since: float | None = None
+    _locked_since: float | None = None
+    _sliding: bool = False
+    _progress_t: float | None = None
+    _progress_v: float = math.inf
+    _pulse_t0: float | None = None
+    _done: bool = False
+
+    @property
+    def active(self) -> bool:
+        return self.trip is not None
+
+    def enter(self, trip: Trip, t_s: float, cycle: int) -> bool:
+        """Record ``trip``; True if it is the first (the one that put the rig in the safe state)."""
+        self._distrust(trip)
+        if self.trip is not None:
+            if trip not in self.later_trips and trip != self.trip:
+                self.later_trips.append(trip)
+            return False
+        self.trip, self.trip_t_s, self.trip_cycle = trip, t_s, cycle
+        if trip.kind is TripKind.VALVE or (trip.kind is TripKind.DEVICE_FAULT and trip.source == "valve"):
+            self.escalate("valve does not follow its command")
+        return True
+
+    def _distrust(self, trip: Trip) -> None:
+        if trip.kind in (
+            TripKind.STALE,
+            TripKind.HEARTBEAT,
+            TripKind.INVALID,
+            TripKind.IMPLAUSIBLE,
+            TripKind.COUNTER,
+            TripKind.DEVICE_FAULT,
+        ):
+            self.distrusted.add(trip.source)
+        if trip.kind is TripKind.MASQUERADE:
+            self.distrusted.add(trip.source)
+
+    def escalate(self, why: str) -> None:
+        if self.escalated is None:
+            self.escalated = why
+
+    # ------------------------------------------------------------------ what may still be trusted
+    def _ok(self, name: str, stale: bool, valid: bool) -> bool:
+        return name not in self.distrusted and not stale and valid
+
+    def speeds(self, r: RigReadings, vented: bool) -> dict[str, float]:
+        """Speed of the roller by every source still trusted (m/s, surface speed)."""
+        out: dict[str, float] = {}
+        p = self.p
+        if self._ok("roller_encoder", r.roller.stale, r.roller.valid) and math.isfinite(r.roller.omega_radps):
+            out["roller_encoder"] = abs(r.roller.omega_radps) * p.roller_radius_m
+        d = r.drive
+        if self._ok("drive", d.stale, d.valid) and d.frames > 0 and math.isfinite(d.speed_mps):
+            out["drive"] = abs(d.speed_mps)
+        if (
+            vented
+            and self._ok("wheel_encoder", r.wheel.stale, r.wheel.valid)
+            and math.isfinite(r.wheel.omega_radps)
+        ):
+            out["wheel_encoder"] = abs(r.wheel.omega_radps) * p.wheel_radius_m
+        return out
+
+    def _drive_ok(self, r: RigReadings) -> bool:
+        d = r.drive
+        return self._ok("drive", d.stale, d.valid) and d.frames > 0 and not d.fault
+
+    # ------------------------------------------------------------------ one cycle
+    def command(self, r: RigReadings, st: RigState, t_s: float) -> SafeCommand:
+        p = self.p
+        valve_ok = self._ok("valve", r.valve.stale, r.valve.valid) and math.isfinite(r.valve.pressure_bar)
+        pressure = r.valve.pressure_bar if valve_ok else math.nan
+        vented_cmd_long = self._vent_cmd_since is not None and t_s - self._vent_cmd_since >= p.vent_timeout_s
+        vented = (valve_ok and pressure < p.vented_bar) or (not valve_ok and vented_cmd_long)
+        speeds = self.speeds(r, vented)
+        v_best = max(speeds.values()) if speeds else math.nan
+
+        # escalation checks (latched)
+        if valve_ok and vented_cmd_long and pressure > p.vented_bar:
+            self.escalate(f"pressure {pressure:.2f} bar with the brake vented for {p.vent_timeout_s:g} s")
+        wheel_ok = self._ok("wheel_encoder", r.wheel.stale, r.wheel.valid) and math.isfinite(
+            r.wheel.omega_radps
+        )
+        v_roller = speeds.get("roller_encoder", speeds.get("drive", math.nan))
+        if wheel_ok and math.isfinite(v_roller) and v_roller > 1.0:
+            v_wheel = abs(r.wheel.omega_radps) * p.wheel_radius_m
+            if v_wheel < p.lock_ratio * v_roller and self._vent_cmd_since is not None:
+                if self._locked_since is None:
+                    self._locked_since = t_s
+                if t_s - self._locked_since >= p.lock_limit_s:
+                    self.escalate("wheel locked with the brake vented")
+            else:
+                self._locked_since = None
+        else:
+            self._locked_since = None
+        if not speeds:
+            self.escalate("no trusted speed measurement left")
+        elif v_best > p.stop_speed_mps:
+            if self._progress_t is None or v_best < self._progress_v - p.progress_min_mps:
+                self._progress_t, self._progress_v = t_s, v_best
+            elif t_s - self._progress_t >= p.progress_window_s:
+                if self._drive_ok(r) and "drive" not in self.distrusted:
+                    # the drive does not bring the roller down: stop relying on it, brake instead
+                    self.distrusted.add("drive")
+                    self._progress_t, self._progress_v = t_s, v_best
+                else:
+                    self.escalate("the safe stop does not progress")
+
+        # rest: every trusted source at rest → vent everything (so the wheel becomes a source too) → two
+        # independent sources must stay at rest through the vented check
+        at_rest = bool(speeds) and all(v < p.stop_speed_mps for v in speeds.values())
+        if at_rest:
+            if self._rest_since is None:
+                self._rest_since = t_s
+        else:
+            self._rest_since = None
+            self._vent_since = None
+        if self._rest_since is not None and t_s - self._rest_since >= p.stop_hold_s:
+            if self._vent_since is None:
+                self._vent_since = t_s
+            checked = t_s - self._vent_since
+            if vented and checked >= p.vent_confirm_s:
+                if len(speeds) >= 2:
+                    self.rest_confirmed = True
+                else:
+                    self.escalate("rest seen by one trusted source only")
+                    self.single_source_rest = checked >= p.vent_confirm_s + p.single_source_wait_s
+            return self._out(0.0, drive=False, t_s=t_s, mode="rest check")
+        if self._drive_ok(r) and not self.escalated:
+            return self._out(0.0, drive=True, t_s=t_s, mode="drive stop")
+        if p.fail_safe_brake == "vent":
+            return self._out(0.0, drive=False, t_s=t_s, mode="vent")
+        wheel_ok = self._ok("wheel_encoder", r.wheel.stale, r.wheel.valid)
+        if wheel_ok and "roller_encoder" in speeds and math.isfinite(st.creepage):
+            creep = st.creepage
+            if self._sliding and creep < p.slide_off:
+                self._sliding = False
+            elif not self._sliding and creep > p.slide_on:
+                self._sliding = True
+            return self._out(
+                0.0 if self._sliding else p.fail_safe_pressure_bar, False, t_s, "protected brake"
+            )
+        if self._pulse_t0 is None:
+            self._pulse_t0 = t_s
+        phase = (t_s - self._pulse_t0) % (p.pulse_on_s + p.pulse_off_s)
+        return self._out(p.pulse_bar if phase < p.pulse_on_s else 0.0, False, t_s, "pulsed brake")
+
+    def _out(self, pressure_bar: float, drive: bool, t_s: float, mode: str) -> SafeCommand:
+        if pressure_bar <= 0.0:
+            if self._vent_cmd_since is None:
+                self._vent_cmd_since = t_s
+        else:
+            self._vent_cmd_since = None
+        self.mode = mode
+        self.last_pressure_cmd_bar = pressure_bar
+        return SafeCommand(
+            Demand(
+                pressure_bar=pressure_bar,
+                drive_enable=drive,
+                drive_speed_setpoint_mps=0.0,
+                drive_torque_off=not drive,
+            ),
+            estop_request=self.escalated is not None,
+            mode=mode,
+        )
+
+    def finished(self, t_s: float) -> bool:
+        """rigctl may let go: rest confirmed, or the hard limit of the safe state is over."""
+        if self.rest_confirmed or self.single_source_rest:
+            return True
+        return self.trip_t_s is not None and t_s - self.trip_t_s >= self.p.max_s
