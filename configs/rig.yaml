@@ -58,7 +58,10 @@ can:
   valve_rate_limit_bar_per_s: null
 loop:
   rate_hz: 1000.0
-safety: {}
+safety:
+  host_profile: rt          # the rig PC (PREEMPT_RT): inputs stale after stale_factor cycle times, loop trips
+                            # 5 ms late; a loaded non-RT machine: shared-host (docs/safety.md). A simulated
+                            # plant on a wall clock always uses shared-host unless numbers are set here.
 sim:                        # realism of the simulated plant (docs/sim.md); 0 / null switches one off
   seed: 0                   # same seed + same inputs -> byte-identical frames (lockstep)
   frame_s: 0.001            # model step; every DBC cycle time is a multiple of it

@@ -29,11 +29,11 @@ class RealtimeSettings(StrictModel):
 
 class LoopConfig(StrictModel):
     rate_hz: float = Field(1000.0, ge=10.0, le=10_000.0, description="control rate")
-    overrun_trip_s: float = Field(
-        0.1,
+    overrun_trip_s: float | None = Field(
+        None,
         gt=0.0,
         le=1.0,
-        description="loop watchdog: a cycle this late trips the safe state (0.005 on an RT PC)",
+        description="loop watchdog: a cycle this late trips the safe state; None = from safety.host_profile",
     )
     realtime: RealtimeSettings = Field(default_factory=RealtimeSettings)
     gil_switch_interval_s: float = Field(
@@ -55,12 +55,16 @@ class SafetyConfig(StrictModel):
     stale_factor: float = Field(
         2.5, ge=1.5, le=20.0, description="an input is stale after this many of its DBC cycle times"
     )
-    stale_floor_realtime_s: float = Field(
-        0.1,
+    host_profile: Literal["rt", "shared-host"] = Field(
+        "rt",
+        description="the host's scheduling: 'rt' (a PREEMPT_RT rig PC: inputs stale after stale_factor cycle "
+        "times, loop trips 5 ms late) or 'shared-host' (a loaded non-RT machine: 0.1 s floors)",
+    )
+    stale_floor_realtime_s: float | None = Field(
+        None,
         ge=0.0,
         le=5.0,
-        description="on wall-clock runs no input is stale sooner than this: a loaded non-RT OS deschedules a "
-        "thread (the simulated plant's too) for tens of ms; set 0 on a PREEMPT_RT rig PC",
+        description="on wall-clock runs no input is stale sooner than this; None = from host_profile",
     )
     max_speed_kmh: float = Field(400.0, gt=0, le=400.0, description="rig design limit, full scale")
     max_axle_load_t: float = Field(25.0, gt=0, le=25.0, description="rig design limit, full scale")
@@ -80,6 +84,13 @@ class SafetyConfig(StrictModel):
     )
 
 
+HOST_PROFILES: dict[str, dict[str, float]] = {
+    "rt": {"stale_floor_realtime_s": 0.0, "overrun_trip_s": 0.005},
+    "shared-host": {"stale_floor_realtime_s": 0.1, "overrun_trip_s": 0.1},
+}
+"""What each host profile means for wall-clock runs (docs/safety.md, "Wall-clock runs")."""
+
+
 class RigConfig(StrictModel):
     """The whole rig: physics, bus, loop, safety, and the simulated plant's realism."""
 
@@ -93,3 +104,16 @@ class RigConfig(StrictModel):
 def load_rig_config(path: str | Path | None = None) -> RigConfig:
     """Load ``configs/rig.yaml`` (or ``path``)."""
     return load_yaml(RigConfig, path or default_rig_config())
+
+
+def wall_clock_tolerances(rig: RigConfig, *, simulated_plant: bool) -> tuple[float, float]:
+    """(stale floor, overrun trip) of a wall-clock run: the explicit settings, else the host profile's. A
+    simulated plant running in wall-clock time beside rigctl is never on an RT host's budget (the plant shares
+    the machine), so it takes the shared-host profile unless the config sets numbers."""
+    profile = HOST_PROFILES["shared-host" if simulated_plant else rig.safety.host_profile]
+    floor = rig.safety.stale_floor_realtime_s
+    overrun = rig.loop.overrun_trip_s
+    return (
+        profile["stale_floor_realtime_s"] if floor is None else floor,
+        profile["overrun_trip_s"] if overrun is None else overrun,
+    )

@@ -68,8 +68,18 @@ def test_phases_in_order_and_brake_only_after_torque_off(
 def test_eight_bar_without_antiskid_locks_the_wheel(
     run_lockstep: Callable[..., RunResult], manoeuvre: Callable[..., Manoeuvre]
 ) -> None:
-    """The reason the rig has anti-skid: 8 bar is far beyond what 0.14 adhesion carries."""
-    res = run_lockstep(manoeuvre(antiskid={"enabled": False}), "contaminated")
+    """The reason the rig has anti-skid: 8 bar is far beyond what 0.14 adhesion carries. A deliberate sliding
+    test raises the manoeuvre's wheel-lock limit; with the default limit the watchdog stops it."""
+    res = run_lockstep(manoeuvre(antiskid={"enabled": False}, wheel_lock_limit_s=60.0), "contaminated")
     assert res.summary["result"] == "ok"
     assert res.summary["wheel_lock_s"] > 0.5
     assert res.summary["max_creepage"] > 0.5
+
+
+def test_default_wheel_lock_limit_stops_an_unprotected_slide(
+    run_lockstep: Callable[..., RunResult], manoeuvre: Callable[..., Manoeuvre]
+) -> None:
+    res = run_lockstep(manoeuvre(antiskid={"enabled": False}), "contaminated")
+    s = res.summary
+    assert s["result"] == "fault" and s["trip"]["kind"] == "wheel_lock", s["cause"]
+    assert s["rest_confirmed"]

@@ -40,7 +40,10 @@ def lockstep_run(log_dir: Path, scenario: dict[str, Any] | None = None, controll
 
     sc = validate_data(Scenario, scenario, "test scenario") if scenario else None
     opts = RunOptions(clock="lockstep", log_dir=log_dir, seed=1, scenario=sc, controller=controller)
-    return run_manoeuvre(load_manoeuvre(configs_dir() / "manoeuvres" / MANOEUVRE), load_rig_config(), opts)
+    m = load_manoeuvre(configs_dir() / "manoeuvres" / MANOEUVRE)
+    if controller == "none":  # a deliberate sliding run: the wheel-lock watchdog must not stop it
+        m = m.model_copy(update={"wheel_lock_limit_s": 600.0})
+    return run_manoeuvre(m, load_rig_config(), opts)
 
 
 @pytest.fixture(scope="module")

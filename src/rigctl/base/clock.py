@@ -63,9 +63,12 @@ class LockstepClock:
     """
 
     def __init__(
-        self, advance: Callable[[float], None] | None = None, start_wall_ns: int | None = None
+        self,
+        advance: Callable[[float], None] | None = None,
+        start_wall_ns: int | None = None,
+        start_s: float = 0.0,
     ) -> None:
-        self._t_s = 0.0
+        self._t_s = start_s
         self._advance = advance
         self._t0_wall_ns = time.time_ns() if start_wall_ns is None else start_wall_ns
 

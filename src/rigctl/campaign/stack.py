@@ -32,6 +32,8 @@ def cell_manoeuvre(
         antiskid=AntiskidSpec(
             enabled=controller != "none", controller=controller if controller != "none" else "default"
         ),
+        # the bench judges lock time itself (and `none` slides on purpose): the watchdog must not end the cell
+        wheel_lock_limit_s=600.0,
     )
     sc = Scenario(
         friction_law=cell.law,

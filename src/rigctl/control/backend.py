@@ -13,8 +13,11 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+import can
+
 from rigctl.base.clock import Clock, LockstepClock, RealtimeClock
-from rigctl.config import RigConfig
+from rigctl.base.errors import ConfigError
+from rigctl.config import RigConfig, wall_clock_tolerances
 from rigctl.drivers.hardware import FrameTap, RigCommand, RigHardware, RigReadings
 from rigctl.sim.scenario import Scenario
 
@@ -30,6 +33,8 @@ class Backend:
     plant: Any | None = None
     """The :class:`~rigctl.sim.plant.SimPlant` on the simulated backend, else None."""
     kind: BackendKind = "sim"
+    owns_plant: bool = True
+    """False when the plant outlives this run (a rig that is not restarted between runs)."""
     _thread: threading.Thread | None = None
     _stop: threading.Event = field(default_factory=threading.Event)
 
@@ -48,7 +53,7 @@ class Backend:
             self._thread.join(timeout=2.0)
         with contextlib.suppress(Exception):
             self.hw.close()
-        if self.plant is not None:
+        if self.plant is not None and self.owns_plant:
             with contextlib.suppress(Exception):
                 self.plant.bus.shutdown()
 
@@ -92,29 +97,42 @@ def open_backend(
     on_frame: FrameTap | None = None,
     truth_sink: TruthSink | None = None,
     start_wall_ns: int | None = None,
+    plant: Any | None = None,
 ) -> Backend:
-    """Open the rig (``kind="can"``) or a simulated plant (``kind="sim"``, lockstep or realtime)."""
+    """Open the rig (``kind="can"``) or a simulated plant (``kind="sim"``, lockstep or realtime).
+
+    ``plant``: an existing lockstep :class:`~rigctl.sim.plant.SimPlant` to connect to instead of a new one
+    (consecutive runs on one rig that is not restarted); this run then does not shut it down."""
     start_wall_ns = time.time_ns() if start_wall_ns is None else start_wall_ns
     stale_factor = rig.safety.stale_factor
     if kind == "can":
         if clock == "lockstep":
-            from rigctl.base.errors import ConfigError
-
             raise ConfigError("--clock lockstep needs the simulated plant (--backend sim)")
         cfg = rig.can.model_copy(
             update={k: v for k, v in (("interface", interface), ("channel", channel)) if v}
         )
         hw = RigHardware.open(cfg, stale_factor=stale_factor, on_frame=on_frame)
-        apply_stale_floor(hw, rig.safety.stale_floor_realtime_s)
+        apply_stale_floor(hw, wall_clock_tolerances(rig, simulated_plant=False)[0])
         return Backend(hw=hw, clock=RealtimeClock(), kind="can")
 
     from rigctl.sim.plant import SimPlant, make_lockstep
     from rigctl.sim.scenario import load_scenario
 
     scenario = scenario or load_scenario(None)
-    if clock == "lockstep":
+    owns_plant = plant is None
+    if plant is not None:
+        from rigctl.sim.bus import LeanVirtualBus
+
+        if clock != "lockstep":
+            raise ConfigError("an existing simulated plant can only be reused in lockstep")
+        bus: can.BusABC = LeanVirtualBus(
+            channel=plant.bus.channel_id, preserve_timestamps=True, single_thread=True
+        )
+        clk: Clock = LockstepClock(plant.advance_to, start_wall_ns=start_wall_ns, start_s=plant.truth.t_s)
+        thread = None
+    elif clock == "lockstep":
         plant, _, bus = make_lockstep(rig, scenario, mass_kg=mass_kg, seed=seed, truth_sink=truth_sink)
-        clk: Clock = LockstepClock(plant.advance_to, start_wall_ns=start_wall_ns)
+        clk = LockstepClock(plant.advance_to, start_wall_ns=start_wall_ns)
         thread = None
     else:
         from rigctl.sim.bus import open_virtual_pair
@@ -132,9 +150,9 @@ def open_backend(
         encoder=rig.can.encoder,
         valve_rate_limit_bar_per_s=rig.can.valve_rate_limit_bar_per_s,
     )
-    backend = Backend(hw=hw, clock=clk, plant=plant, kind="sim")
+    backend = Backend(hw=hw, clock=clk, plant=plant, kind="sim", owns_plant=owns_plant)
     if clock == "realtime":
-        apply_stale_floor(hw, rig.safety.stale_floor_realtime_s)
+        apply_stale_floor(hw, wall_clock_tolerances(rig, simulated_plant=True)[0])
         thread = threading.Thread(
             target=plant.run_realtime, args=(backend._stop, clk), name="sim-plant", daemon=True
         )

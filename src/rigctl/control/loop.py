@@ -142,6 +142,7 @@ class ControlLoop:
         on_control: Callable[[int, str, dict[str, float]], None] | None = None,
         on_event: Callable[[int, str, str], None] | None = None,
         safe_max_s: float = 180.0,
+        overrun_trip_s: float = 0.1,
     ) -> None:
         self.rig = rig
         self.m = manoeuvre
@@ -178,7 +179,7 @@ class ControlLoop:
                 overspeed_mps=(1.0 + s.overspeed_margin) * v0_mps,
                 roller_radius_m=g.roller_radius_m,
                 wheel_radius_m=g.wheel_radius_m,
-                overrun_trip_s=rig.loop.overrun_trip_s,
+                overrun_trip_s=overrun_trip_s,
                 valve_time_constant_s=rig.plant.valve.time_constant_s,
                 valve_dead_time_s=rig.plant.valve.dead_time_s,
                 stuck_force_frames=s.stuck_force_frames,

@@ -26,7 +26,7 @@ from rigctl.antiskid.base import AntiskidController
 from rigctl.base.clock import Clock
 from rigctl.base.errors import ConfigError
 from rigctl.base.outcome import EXIT_ABORTED, EXIT_FAULT, EXIT_OK
-from rigctl.config import RigConfig
+from rigctl.config import RigConfig, wall_clock_tolerances
 from rigctl.control.backend import open_backend
 from rigctl.control.loop import ControlLoop, LoopResult
 from rigctl.control.manoeuvre import Manoeuvre
@@ -58,6 +58,8 @@ class RunOptions:
     on_cycle: Callable[[ControlLoop], None] | None = None
     """Called from the loop thread after each cycle (cheap: the console only reads a snapshot)."""
     extra_metadata: dict[str, Any] = field(default_factory=dict)
+    plant: Any | None = None
+    """An existing lockstep simulated plant to run on (it is not restarted or shut down by this run)."""
 
 
 @dataclass
@@ -162,6 +164,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             on_frame=_frame_tap if log is not None else None,
             truth_sink=_truth_sink if log is not None else None,
             start_wall_ns=start_wall_ns,
+            plant=opts.plant,
         )
     except BaseException:
         if log is not None:
@@ -212,6 +215,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             on_control=log.control if log else None,
             on_event=(lambda ns, lvl, text: log.event(ns, lvl, text)) if log else None,
             safe_max_s=opts.safe_max_s,
+            overrun_trip_s=wall_clock_tolerances(rig, simulated_plant=opts.backend == "sim")[1],
         )
         runner_state["loop"] = loop
         switch_interval_s = sys.getswitchinterval()
