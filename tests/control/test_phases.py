@@ -11,7 +11,12 @@ from rigctl.control.phases import Phase, PhaseInputs, Sequencer
 def _seq(**kw: object) -> Sequencer:
     m = Manoeuvre.model_validate({"v0_kmh": 100, "axle_load_t": 12, **kw})
     return Sequencer(
-        m, v0_mps=12.42, stop_speed_mps=0.05, stop_hold_s=0.01, preflight_timeout_s=1.0, release_vented_bar=0.3
+        m,
+        v0_mps=12.42,
+        stop_speed_mps=0.05,
+        stop_hold_s=0.01,
+        preflight_timeout_s=1.0,
+        release_vented_bar=0.3,
     )
 
 

@@ -176,7 +176,9 @@ def test_exception_in_the_cycle_writes_the_safe_command_in_that_cycle(
     assert same_cycle[-1][1] <= 3.0 and same_cycle[-1][2], same_cycle
 
 
-def test_two_runs_in_a_row_on_one_plant_both_pass_preflight(rig: RigConfig, manoeuvre: Callable[..., Manoeuvre]) -> None:
+def test_two_runs_in_a_row_on_one_plant_both_pass_preflight(
+    rig: RigConfig, manoeuvre: Callable[..., Manoeuvre]
+) -> None:
     """A rig that is not restarted: rigctl's exit latches the e-stop (its heartbeat stops); the next run resets
     it at pre-flight (the rig at rest, the operator starting a run) and runs."""
     from rigctl.base.paths import sim_dir

@@ -57,6 +57,9 @@ class RunOptions:
     """After a trip, hold the safe state until rest is confirmed by two sources, at most this long."""
     on_cycle: Callable[[ControlLoop], None] | None = None
     """Called from the loop thread after each cycle (cheap: the console only reads a snapshot)."""
+    on_backend: Callable[[Any], None] | None = None
+    """Called with the opened :class:`~rigctl.control.backend.Backend` before the loop starts: the fault
+    campaign reads the simulated plant's ground truth through it (``backend.plant``)."""
     extra_metadata: dict[str, Any] = field(default_factory=dict)
     plant: Any | None = None
     """An existing lockstep simulated plant to run on (it is not restarted or shut down by this run)."""
@@ -77,12 +80,15 @@ def _controller_for(m: Manoeuvre, opts: RunOptions) -> AntiskidController | None
     name = opts.controller
     if name is None:
         if not m.antiskid.enabled:
-            get_controller(m.antiskid.controller)  # a misspelt name is an error even when switched off
+            # a misspelt name (or bad parameters) is an error even when switched off
+            get_controller(m.antiskid.controller, m.antiskid.params, source="manoeuvre: antiskid")
             return None
         name = m.antiskid.controller
     if name == "none":
         return None
-    return get_controller(name)
+    # the manoeuvre's parameters belong to the manoeuvre's controller (an override by name brings its own)
+    params = m.antiskid.params if name == m.antiskid.controller else None
+    return get_controller(name, params, source="manoeuvre: antiskid")
 
 
 def _check_limits(m: Manoeuvre, rig: RigConfig) -> None:
@@ -174,6 +180,8 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
     clock_ref.append(clock)
     hw = backend.hw
     try:
+        if opts.on_backend is not None:
+            opts.on_backend(backend)
         if log is not None:
             from rigctl.runlog.writer import versions_metadata
 
