@@ -176,8 +176,12 @@ def test_estop_latches_and_the_chain_cuts_drive_and_vents_valve() -> None:
     assert first[0] == pytest.approx(t0, abs=1.5e-3)  # sent on change, not at the next 10 ms cycle
     assert first[1]["SrcButton"] == 1 and first[1]["SrcWatchdog"] == 0
     assert all(d["EstopActive"] for t, d in estop if t >= first[0])  # latched
+    # a stop of category 1 (docs/safety.md): the drive decelerates the flywheel whatever rigctl asks (here
+    # it still asks for 12.42 m/s), never drives it, and removes torque once it stands
     drive = [f.decode() for f in window(run.stub.of("DRIVE_STATUS"), t0 + 0.02, 2.2)]
-    assert drive and not any(d["Enabled"] for d in drive) and all(d["Torque"] == 0 for d in drive)
+    assert drive and all(d["Torque"] <= 1e-6 for d in drive)
+    speeds = [d["Speed"] for d in drive]
+    assert speeds[-1] < speeds[0] - 0.5
     valve = [f.decode() for f in window(run.stub.of("VALVE_STATUS"), t0 + 0.01, 2.2)]
     assert all(v["Vented"] for v in valve)
     assert valve[-1]["Pressure"] < 0.1
@@ -203,7 +207,8 @@ def test_lost_rigctl_heartbeat_sends_every_node_to_its_failsafe() -> None:
     lost = [f.decode() for f in window(run.stub.of("VALVE_STATUS"), lost_at, 1.0)]
     assert lost and all(v["CmdTimeout"] and v["Vented"] for v in lost)
     drive = [f.decode() for f in window(run.stub.of("DRIVE_STATUS"), lost_at + 0.01, 1.0)]
-    assert drive and all(d["CmdTimeout"] and not d["Enabled"] and d["Torque"] == 0 for d in drive)
+    # the chain latches (SrcWatchdog) and the drive stops the flywheel (category 1), never driving it
+    assert drive and all(d["CmdTimeout"] and d["Torque"] <= 1e-6 for d in drive)
     estop = [f.decode() for f in window(run.stub.of("SAFETY_ESTOP"), lost_at, 1.0)]
     assert estop and all(e["EstopActive"] and e["SrcWatchdog"] for e in estop)
     hb = [f.decode() for f in window(run.stub.of("HB_VALVE"), lost_at, 1.0)]

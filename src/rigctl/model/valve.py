@@ -2,6 +2,9 @@
 
 The fault injector mutates ``time_constant_s``, ``dead_time_s`` and ``stuck_bar`` on a live object:
 ``stuck_bar`` not None freezes the caliper pressure at that value (a stuck spool).
+
+``exhaust_open`` is the e-stop chain's own exhaust valve (docs/safety.md): it dumps the caliper to
+atmosphere past the proportional valve, stuck spool or not, with its own time constant.
 """
 
 from __future__ import annotations
@@ -19,6 +22,10 @@ def regulated_target_bar(cmd_bar: float, min_bar: float, max_bar: float) -> floa
     return min(cmd_bar, max_bar)
 
 
+EXHAUST_TIME_CONSTANT_S = 0.02
+"""The e-stop exhaust valve: a large orifice straight to atmosphere (8 bar → below 0.3 bar in ~70 ms)."""
+
+
 class Valve:
     """Caliper pressure as the valve delivers it, advanced in fixed frames."""
 
@@ -26,6 +33,8 @@ class Valve:
         self.time_constant_s: float = params.time_constant_s
         self.dead_time_s: float = params.dead_time_s
         self.stuck_bar: float | None = None
+        self.exhaust_open = False
+        self.exhaust_time_constant_s = EXHAUST_TIME_CONSTANT_S
         self.min_bar = params.min_regulated_bar
         self.max_bar = params.max_regulated_bar
         self.frame_s = frame_s
@@ -48,6 +57,9 @@ class Valve:
     def step(self, cmd_bar: float) -> float:
         """Take this frame's command, advance one frame, return the caliper pressure at the frame's end."""
         self._history.append(regulated_target_bar(cmd_bar, self.min_bar, self.max_bar))
+        if self.exhaust_open:
+            self.pressure_bar *= math.exp(-self.frame_s / self.exhaust_time_constant_s)
+            return self.pressure_bar
         if self.stuck_bar is not None:
             self.pressure_bar = self.stuck_bar
             return self.pressure_bar

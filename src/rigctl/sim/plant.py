@@ -312,6 +312,7 @@ class SimPlant:
         valve, drive = self.valve, self.drive
         estop = self.safety.update(k, t_now)
         self.estop = valve.estop = drive.estop = estop
+        stepper.valve.exhaust_open = estop  # the chain's exhaust valve dumps the caliper, stuck spool or not
         setpoint = valve.update(t_now, live.caliper_pressure_bar)
         self.valve_setpoint_bar = setpoint
         if setpoint > 0.0 and self.brake_t_s is None:

@@ -18,7 +18,7 @@ _AT_SPEED_TOL_MPS = 0.05
 _AT_SPEED_TOL_REL = 0.01
 
 
-_SS1_STANDSTILL_MPS = 0.05
+_SS1_STANDSTILL_MPS = 0.005
 """Below this roller speed an e-stop's controlled stop removes torque (STO)."""
 
 
@@ -48,6 +48,7 @@ class DriveNode(SimNode):
         self.speed_mps = 0.0
         self._lag_dt = self._lag_tau = -1.0
         self._lag = 0.0
+        self._ss1 = False
 
     def on_command(self, name: str, signals: Signals, t_s: float) -> None:
         if t_s < self.boot_t_s:
@@ -83,8 +84,16 @@ class DriveNode(SimNode):
         # under control on the drive's ramp, and torque is removed once it stands (docs/safety.md).
         ss1 = self.estop and not booting and abs(self.speed_mps) > _SS1_STANDSTILL_MPS
         if ss1:
+            if not self._ss1:  # the stop starts from where the roller is, with no torque stored in the loop
+                self._ss1 = True
+                self.integral_nm = 0.0
+                self.torque_nm = min(self.torque_nm, 0.0)
+                self.reference_mps = self.speed_mps
+                self.enabled = True
             self.setpoint_mps = 0.0
             run = True
+        else:
+            self._ss1 = False
         if not run:
             # Safe torque off: no torque at once (STO), the loop restarts from the actual speed next time.
             self.enabled = False
