@@ -65,8 +65,8 @@ def best_us(fn: Callable[[], int], repeat: int) -> float:
 
 def lockstep_cycle(n: int, repeat: int, *, evict: bool) -> dict[str, float]:
     """read and write separately, CPU µs per cycle (best of ``repeat``), on the lockstep plant's bus
-    (``LeanVirtualBus`` pair, single thread: frames arrive by ``send_owned``, rigctl drains with
-    ``recv_nowait`` and sends with ``send_owned``). ``evict``: sweep 8 MB between cycles, as the plant's
+    (``LeanVirtualBus`` pair, single thread: frames arrive by ``send_owned_many``, as the plant sends them;
+    rigctl drains with ``recv(0.0)`` and sends with ``send``). ``evict``: sweep 8 MB between cycles, as the plant's
     step does to the caches in a real lockstep run — where read and write cost about this, not the hot
     figure."""
     import numpy as np
@@ -87,12 +87,14 @@ def lockstep_cycle(n: int, repeat: int, *, evict: bool) -> dict[str, float]:
         for k in range(cycles):
             t = 10.0 * rep + k * 0.001
             batch = [wheel[k], force[k]] + ([roller[k // 2], valve[k // 2]] if k % 2 == 0 else [])
-            for f in batch:  # a fresh copy each, as the plant builds fresh frames
-                plant.send_owned(
+            plant.send_owned_many(  # a fresh copy each, as the plant builds fresh frames
+                [
                     can.Message(
                         arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False, timestamp=t
                     )
-                )
+                    for f in batch
+                ]
+            )
             if evict:
                 junk.sum()
             t0 = tt()
@@ -103,7 +105,7 @@ def lockstep_cycle(n: int, repeat: int, *, evict: bool) -> dict[str, float]:
             t3 = tt()  # the timer's own cost, subtracted
             t_read += (t1 - t0) - (t3 - t2)
             t_write += (t2 - t1) - (t3 - t2)
-            plant.queue.queue.clear()
+            plant.drain_nowait()  # rigctl's commands: the plant would take them
         best["read"] = min(best["read"], t_read / cycles / 1e3)
         best["write"] = min(best["write"], t_write / cycles / 1e3)
     hw.close()

@@ -15,6 +15,7 @@ from pydantic import Field
 from rigctl.base.paths import default_rig_config
 from rigctl.base.yamlio import StrictModel, load_yaml
 from rigctl.can.config import BusConfig
+from rigctl.can.limits import DEFAULT_STALE_FACTOR, VALVE_MAX_BAR, VALVE_MIN_BAR, VENTED_BAR
 from rigctl.model.params import PlantParams
 from rigctl.sim.config import SimConfig
 
@@ -51,9 +52,12 @@ class SafetyConfig(StrictModel):
         "apply",
         description="brake on a fault: apply fail_safe_pressure_bar, vent, or hold the last pressure command",
     )
-    fail_safe_pressure_bar: float = Field(3.0, ge=1.0, le=8.0)
+    fail_safe_pressure_bar: float = Field(3.0, ge=VALVE_MIN_BAR, le=VALVE_MAX_BAR)
     stale_factor: float = Field(
-        2.5, ge=1.5, le=20.0, description="an input is stale after this many of its DBC cycle times"
+        DEFAULT_STALE_FACTOR,
+        ge=1.5,
+        le=20.0,
+        description="an input is stale after this many of its DBC cycle times",
     )
     stale_floor_realtime_s: float = Field(
         0.1,
@@ -67,7 +71,9 @@ class SafetyConfig(StrictModel):
     overspeed_margin: float = Field(0.10, ge=0.0, le=0.5, description="trip above (1+margin)·V0")
     preflight_timeout_s: float = Field(3.0, gt=0, le=60)
     preflight_max_speed_mps: float = Field(0.05, gt=0, description="rig must stand still at pre-flight")
-    preflight_max_pressure_bar: float = Field(0.3, gt=0, description="valve must be vented at pre-flight")
+    preflight_max_pressure_bar: float = Field(
+        VENTED_BAR, gt=0, description="valve must be vented at pre-flight"
+    )
     tare_s: float = Field(0.2, gt=0, le=5, description="force beam tare averaging time at zero pressure")
     stuck_force_frames: int = Field(
         40,

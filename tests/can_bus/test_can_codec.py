@@ -189,10 +189,19 @@ def test_encode_out_of_range_is_cantools(name: str, bad: dict[str, object]) -> N
     assert FrameEncoder(m).encode(values) == expected  # type: ignore[arg-type]
 
 
-def test_generated_paths_cover_the_layouts() -> None:
-    """The contract and LITTLE use the generated straight-line code; the others fall back (and are equal
-    to cantools all the same, above)."""
-    from rigctl.can.codec import FrameDecoder as D
+def test_fast_paths_cover_the_contract() -> None:
+    """Every message of the contract (and LITTLE) decodes by the generated straight-line code and encodes
+    by the bitstruct fast path; the others fall back (and are equal to cantools all the same, above)."""
+    fast_dec = {m.name for m in MESSAGES if FrameDecoder(m).values_fn is not None}
+    fast_enc = {m.name for m in MESSAGES if FrameEncoder(m)._scaled is not None}
+    assert fast_dec == {m.name for m in load_dbc().messages} | {"LITTLE"}
+    assert fast_enc >= {m.name for m in load_dbc().messages}
+    assert "MUXED" not in fast_enc and "FLOATY" not in fast_enc
 
-    fast = {m.name for m in MESSAGES if D(m).values_fn is not None and FrameEncoder(m)._fast is not None}
-    assert fast == {m.name for m in load_dbc().messages} | {"LITTLE"}
+
+@pytest.mark.parametrize("message", load_dbc().messages, ids=lambda m: m.name)
+def test_encode_integer_signal_given_as_float_is_cantools(message: Message) -> None:
+    """The fast path refuses a float for an integer signal (bitstruct wants an int): the general path
+    rounds it as cantools does, so the bytes are the same."""
+    values = {s.name: float(round(((s.minimum or 0) + (s.maximum or 0)) / 2)) for s in message.signals}
+    assert FrameEncoder(message).encode(values) == message.encode(values, scaling=True, strict=False)

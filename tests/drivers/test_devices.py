@@ -38,11 +38,14 @@ from rigctl.drivers.valve import Valve, clamp_pressure_command
         (8.01, 8.0, False),
         (100.0, 8.0, False),
         (math.nan, 0.0, True),
-        (math.inf, 8.0, False),
+        (math.inf, 0.0, True),  # not a number to regulate to: vents, as the interlocks do (one law)
         (-math.inf, 0.0, True),
     ],
 )
 def test_valve_law(asked: float, sent: float, vent: bool) -> None:
+    from rigctl.can.limits import VALVE
+
+    assert VALVE.limit(asked) == sent  # the driver's law is the contract's (rigctl.can.limits)
     sp = clamp_pressure_command(asked)
     assert sp.setpoint_bar == sent and sp.vent is vent
 

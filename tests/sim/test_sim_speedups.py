@@ -10,15 +10,14 @@ import can
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from sim_helpers import DB, RigctlStub
+from sim_helpers import DB
 
 from rigctl.config import load_rig_config
-from rigctl.drivers.hardware import RigHardware
 from rigctl.model.caliper import PistonState, piston_step
 from rigctl.model.friction import make_law
 from rigctl.model.plant import PlantInputs
 from rigctl.model.stepper import LiveState, RealtimeStepper
-from rigctl.sim.bus import LeanVirtualBus, open_virtual_pair, unique_channel
+from rigctl.sim.bus import LeanVirtualBus, unique_channel
 from rigctl.sim.nodes import (
     AmplifierCalibration,
     ForceBeamNode,
@@ -27,8 +26,6 @@ from rigctl.sim.nodes import (
     SimNode,
     WheelEncoderNode,
 )
-from rigctl.sim.plant import SimPlant
-from rigctl.sim.scenario import load_scenario
 
 RIG = load_rig_config()
 LIVE_FIELDS = [
@@ -128,7 +125,7 @@ def test_final_signals_equal_signals_then_postprocess(
 def _pair_with_extra(ch: str, *, single_thread: bool) -> tuple[LeanVirtualBus, LeanVirtualBus, can.BusABC]:
     plant = LeanVirtualBus(channel=ch, preserve_timestamps=True, single_thread=single_thread)
     rigctl = LeanVirtualBus(channel=ch, preserve_timestamps=True, single_thread=single_thread)
-    return plant, rigctl, can.Bus(interface="virtual", channel=ch, preserve_timestamps=True)
+    return plant, rigctl, LeanVirtualBus(channel=ch, preserve_timestamps=True)
 
 
 def _frames(n: int) -> list[can.Message]:
@@ -153,7 +150,7 @@ def _as_tuples(msgs: list[can.Message]) -> list[tuple[object, ...]]:
 
 @pytest.mark.parametrize("single_thread", [True, False])
 @pytest.mark.parametrize("extra_receiver", [False, True])
-def test_send_owned_many_leaves_the_queues_as_send_owned_does(
+def test_send_owned_many_leaves_the_queues_as_one_call_per_frame_does(
     single_thread: bool, extra_receiver: bool
 ) -> None:
     got = []
@@ -168,7 +165,7 @@ def test_send_owned_many_leaves_the_queues_as_send_owned_does(
                 plant.send_owned_many(frames)
             else:
                 for f in frames:
-                    plant.send_owned(f)
+                    plant.send_owned_many([f])
             seen = _as_tuples(rigctl.drain_nowait())
             if extra_receiver:
                 seen += _as_tuples(_recv_all(extra))
@@ -202,32 +199,3 @@ def test_drain_nowait_is_recv_zero_until_none_with_filters(single_thread: bool) 
                 rigctl.shutdown()
         assert results[0] == results[1]
         assert len(results[0]) == (6 if filters is None else 2)
-
-
-def _lockstep_readings(use_drain: bool) -> list[tuple[object, ...]]:
-    """RigHardware.read on the lockstep plant's bus, drained in one call or frame by frame."""
-    plant_bus, bus = open_virtual_pair(single_thread=True)
-    plant = SimPlant(RIG, load_scenario(), plant_bus, mass_kg=96.0, initial_speed_mps=8.0)
-    stub_bus = can.Bus(interface="virtual", channel=plant_bus.channel_id, preserve_timestamps=True)
-    stub = RigctlStub(stub_bus, pressure_bar=lambda t: 3.0 if t > 0.2 else 0.0)
-    hw = RigHardware(bus, calibration=RIG.can.calibration)
-    if not use_drain:
-        hw._drain_nowait = None
-    out = []
-    try:
-        for k in range(400):
-            t = k * 1e-3
-            stub.send_due(t)
-            plant.advance_to(t + 1e-3)
-            r = hw.read(t + 1e-3)
-            out.append((r.frames_read, r.wheel, r.force, r.valve, r.bus.frames_rx, r.bus.unknown_ids))
-    finally:
-        hw.close()
-        stub_bus.shutdown()
-        plant_bus.shutdown()
-    return out
-
-
-def test_rig_hardware_poll_by_drain_reads_what_the_recv_loop_reads() -> None:
-    a, b = _lockstep_readings(True), _lockstep_readings(False)
-    assert a == b and sum(r[0] for r in a) > 1000  # type: ignore[misc]

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from rigctl.base.state import RigState
+from rigctl.can.limits import VALVE_MAX_BAR, VALVE_MIN_BAR
 from rigctl.model.params import PlantParams
 
 
@@ -24,8 +25,8 @@ class ControllerContext:
     braking_radius_m: float
     pad_mu: float
     mass_kg: float
-    valve_min_bar: float = 1.0
-    valve_max_bar: float = 8.0
+    valve_min_bar: float = VALVE_MIN_BAR
+    valve_max_bar: float = VALVE_MAX_BAR
     valve_time_constant_s: float = 0.05
     valve_dead_time_s: float = 0.01
     rate_hz: float = 1000.0

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from rigctl.antiskid.base import ControllerContext
 from rigctl.base.state import RigState
+from rigctl.can.limits import VALVE_MAX_BAR, VALVE_MIN_BAR
 
 
 @dataclass
@@ -81,8 +82,8 @@ class ValveShaper:
     and keeps the ripple to about ``low_bar · min_dwell_s / tau_s`` (0.04 bar with 2 ms against 50 ms).
     """
 
-    min_bar: float = 1.0
-    max_bar: float = 8.0
+    min_bar: float = VALVE_MIN_BAR
+    max_bar: float = VALVE_MAX_BAR
     low_bar: float = 1.0
     tau_s: float = 0.05
     min_dwell_s: float = 0.002

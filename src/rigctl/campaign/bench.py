@@ -22,12 +22,13 @@ from typing import Any
 from rigctl.antiskid import get_controller
 from rigctl.campaign.harness import AdhesionStep, BrakeCase, run_brake
 from rigctl.campaign.oracle import ideal_stop
+from rigctl.can.limits import VALVE_MAX_BAR
 from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
 
 MU0S = (0.4, 0.2, 0.14, 0.07)
 V0S_KMH = (50.0, 100.0, 150.0, 200.0)
 LOADS_T = (12.0, 16.0, 22.5)
-DEMAND_BAR = 8.0
+DEMAND_BAR = VALVE_MAX_BAR
 RATIO_LIMIT = 1.10
 RATIO_AIM = 1.05
 LOCK_LIMIT_S = 0.1

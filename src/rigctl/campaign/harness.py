@@ -9,8 +9,9 @@ faster than the full stack, so a whole matrix can be iterated on while tuning.
 Plant: the model's real-time stepper (``rigctl.model.stepper.RealtimeStepper``, the one the simulated plant
 runs), with μ0 switched along the roller distance as the scenario's adhesion changes say.
 
-Sensors (defaults of ``configs/rig.yaml``'s ``sim:`` section and of ``drivers/rig.dbc``): encoders with
-65536 counts per revolution (wheel every 1 ms, roller every 2 ms) and 0.3 count of interpolation noise, read
+Sensors (defaults of ``configs/rig.yaml``'s ``sim:`` section and of ``drivers/rig.dbc``): encoders at the
+DBC's resolution and cycle times (wheel 65536 counts/rev every 1 ms, roller 131072 every 2 ms; read from the
+contract, not repeated here) and 0.3 count of interpolation noise, read
 by the drivers' windowed speed estimator (≥ 4 ms and ≥ 32 counts); force beam with 2 N white noise behind a
 200 Hz amplifier; valve pressure sensor with 0.01 bar noise every 2 ms; the roller encoder's samples one
 frame older than the wheel's, which reproduces the full stack's apparent slide of a decelerating wheelset
@@ -28,6 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
+from rigctl.can.dbc import ROLLER_ENC, WHEEL_ENC, counts_per_rev, cycle_time_s, load_dbc
+from rigctl.can.limits import VALVE_MAX_BAR
 from rigctl.config import load_rig_config
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import limit_pressure_bar
@@ -59,7 +62,7 @@ class BrakeCase:
     mu0: float
     law: str = "fingberg"
     adhesion: tuple[AdhesionStep, ...] = ()
-    demand_bar: float = 8.0
+    demand_bar: float = VALVE_MAX_BAR
     ramp_s: float = 1.0
     max_brake_s: float = 120.0
     seed: int = 0
@@ -168,9 +171,20 @@ class EncoderModel:
             self.omega_radps = 0.0
 
 
+_DBC = load_dbc()
+
+
+def _encoder_spec(message_name: str) -> tuple[int, float]:
+    """(counts per revolution, cycle time s) of an encoder message of the contract."""
+    return counts_per_rev(_DBC, message_name), cycle_time_s(_DBC.get_message_by_name(message_name))
+
+
 @dataclass
 class HarnessSensors:
-    encoder_counts_per_rev: int = 65536
+    wheel_encoder: tuple[int, float] = field(default_factory=lambda: _encoder_spec(WHEEL_ENC))
+    """(counts per revolution, sample period s) of the wheelset encoder: the DBC's WHEEL_ENC."""
+    roller_encoder: tuple[int, float] = field(default_factory=lambda: _encoder_spec(ROLLER_ENC))
+    """The same for the roller encoder (ROLLER_ENC)."""
     interpolation_noise_counts: float = 0.3
     force_noise_n: float = 2.0
     force_bandwidth_hz: float = 200.0
@@ -220,8 +234,8 @@ def run_brake(
             braking_radius_m=params.caliper.braking_radius_m,
         )
     )
-    enc_w = EncoderModel(sensors.encoder_counts_per_rev, 1e-3, sensors.interpolation_noise_counts, rng)
-    enc_r = EncoderModel(sensors.encoder_counts_per_rev, 2e-3, sensors.interpolation_noise_counts, rng)
+    enc_w = EncoderModel(*sensors.wheel_encoder, sensors.interpolation_noise_counts, rng)
+    enc_r = EncoderModel(*sensors.roller_encoder, sensors.interpolation_noise_counts, rng)
     beam_alpha = 1.0 - math.exp(-frame_s * 2 * math.pi * sensors.force_bandwidth_hz)
     beam_n = 0.0
     p_meas = 0.0

@@ -14,9 +14,7 @@ from cantools.database.can import Database
 
 from rigctl.base.errors import BusError
 from rigctl.can.config import BusConfig
-from rigctl.can.dbc import load_dbc
-
-RIGCTL_NODE = "RIGCTL"
+from rigctl.can.dbc import RIGCTL_NODE, load_dbc
 
 
 def consumed_frame_ids(db: Database, node: str = RIGCTL_NODE) -> list[int]:

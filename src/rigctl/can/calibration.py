@@ -16,6 +16,7 @@ from pydantic import Field, model_validator
 
 from rigctl.base.paths import configs_dir
 from rigctl.base.yamlio import StrictModel
+from rigctl.can.limits import VALVE_MAX_BAR, VALVE_MIN_BAR
 
 
 class ForceBeamCalibration(StrictModel):
@@ -29,7 +30,7 @@ class ForceBeamCalibration(StrictModel):
 
 
 class ValvePoint(StrictModel):
-    setpoint_bar: float = Field(ge=1.0, le=8.0)
+    setpoint_bar: float = Field(ge=VALVE_MIN_BAR, le=VALVE_MAX_BAR)
     measured_bar: float = Field(ge=0.0, le=10.0)
 
 

@@ -145,53 +145,23 @@ class FrameDecoder:
         return cast("DecodedValues", self.message.decode(data, decode_choices=False, scaling=True))  # type: ignore[arg-type]
 
 
-def _straight_line_encoder(message: Message) -> Callable[[Mapping[str, float]], bytes] | None:
-    """The encoding counterpart of :func:`_straight_line_decoder`: cantools' ``numeric_scaled_to_raw`` per
-    signal (inlined for plain integer and linear signals), a range check (what bitstruct refuses raises, and
-    the caller lets cantools decide), shifts and one ``int.to_bytes``."""
-    if not _flat_little_integer_layout(message):
-        return None
-    env: dict[str, object] = {"_num": (int, float), "_int": int, "_round": round}
-    lines = ["def encode(values):"]
-    checks, fields = [], []
-    for i, s in enumerate(message.signals):
-        conv = s.conversion
-        inner = getattr(conv, "_conversion", conv) if conv.choices else conv
-        lines.append(f"    v{i} = values[{s.name!r}]")
-        checks.append(f"isinstance(v{i}, _num)")
-        if type(inner) is IdentityConversion:
-            raw = f"(v{i} if v{i}.__class__ is _int else _round(v{i}))"
-        elif type(inner) is LinearConversion:
-            env[f"_s{i}"], env[f"_o{i}"] = inner.scale, inner.offset
-            raw = f"_round((v{i} - _o{i}) / _s{i})"
-        else:
-            env[f"_f{i}"] = conv.numeric_scaled_to_raw
-            raw = f"_f{i}(v{i})"
-        fields.append((i, s, raw))
-    lines.append(f"    if not ({' and '.join(checks)}):")
-    lines.append(
-        "        raise TypeError('not a number')  # a str choice, a NamedSignalValue: cantools' business"
-    )
-    ranges = []
-    for i, s, raw in fields:
-        lines.append(f"    r{i} = {raw}")
-        if s.is_signed:
-            ranges.append(f"{-(1 << (s.length - 1))} <= r{i} <= {(1 << (s.length - 1)) - 1}")
-        else:
-            ranges.append(f"0 <= r{i} <= {(1 << s.length) - 1}")
-    lines.append(f"    if not ({' and '.join(ranges)}):")
-    lines.append("        raise OverflowError('a raw value does not fit its field')")
-    terms = [f"((r{i} & {(1 << s.length) - 1:#x}) << {s.start})" for i, s, _ in fields]
-    lines.append(f"    return ({' | '.join(terms)}).to_bytes({message.length}, 'little')")
-    exec(compile("\n".join(lines) + "\n", f"<rigctl.can.codec encoder of {message.name}>", "exec"), env)
-    return cast("Callable[[Mapping[str, float]], bytes]", env["encode"])
-
-
 class FrameEncoder:
     """Physical values (numbers, every signal given) → payload bytes, equal to ``message.encode(values,
-    scaling=True, strict=False)``."""
+    scaling=True, strict=False)``: the one encoder of rigctl, shared by the drivers' :class:`~rigctl.can.tx.
+    TxChannel` and the simulated plant's nodes.
 
-    __slots__ = ("_big", "_fast", "_has_big", "_little", "_plan", "_simple", "length", "message")
+    Fast path (every signal a plain integer or a linear non-float one, no multiplexer, no container — the
+    whole contract): the scaled signals converted with cantools' rule (``round((v - offset) / scale)``), the
+    rest handed to cantools' compiled bitstruct format as they are — one small function around a C pack,
+    shared by every message. That beat a straight-line function generated per message (0.46 vs 0.77 µs for
+    WHEEL_ENC, and ~1 µs per frame in a lockstep run, where the caches are cold and the cost follows the
+    bytecode executed). Whatever the fast path refuses (an integer signal given as a float, a value out of its
+    field, a choice name, a missing signal) takes the general path: cantools' conversion per signal, then
+    cantools itself, so the bytes and the errors are cantools' (``tests/can_bus/test_can_codec.py`` holds
+    both paths equal to ``Message.encode`` on every DBC message and on a test DBC of the other layouts).
+    """
+
+    __slots__ = ("_big", "_has_big", "_little", "_plan", "_scaled", "_simple", "length", "message")
 
     def __init__(self, message: Message) -> None:
         self.message = message
@@ -214,15 +184,35 @@ class FrameEncoder:
             else:
                 plan.append((s.name, _OTHER, None, None, conv.numeric_scaled_to_raw))
         self._plan = tuple(plan)
-        self._fast = _straight_line_encoder(message)
+        fast = self._simple and all(kind != _OTHER for _, kind, _, _, _ in plan)
+        self._scaled: tuple[tuple[str, object, object], ...] | None = (
+            tuple((name, scale, offset) for name, kind, scale, offset, _ in plan if kind == _LINEAR)
+            if fast
+            else None
+        )
+        """(name, scale, offset) of the linear signals when the fast path applies, else None."""
 
     def encode(self, values: Mapping[str, float]) -> bytes:
-        fast = self._fast
-        if fast is not None:
+        scaled = self._scaled
+        if scaled is not None:
             try:
-                return fast(values)
-            except Exception:  # out of a field's range, a missing signal...: cantools decides (and raises)
-                return self.message.encode(dict(values), scaling=True, strict=False)
+                raw: Mapping[str, float]
+                if scaled:
+                    raw = dict(values)
+                    for name, scale, offset in scaled:
+                        raw[name] = round((values[name] - offset) / scale)  # type: ignore[operator]
+                else:
+                    raw = values  # only read by the pack (plain integer signals: no copy)
+                if not self._has_big:
+                    # the little-endian layout spans the whole payload: reversed, it is to_bytes(..., "big")
+                    return self._little(raw)[::-1]
+                packed = int.from_bytes(self._little(raw), "little") | int.from_bytes(self._big(raw), "big")
+                return packed.to_bytes(self.length, "big")
+            except (TypeError, OverflowError, ValueError, KeyError):
+                pass  # a float for an integer, out of range, a choice name, missing: the general path decides
+        return self._general(values)
+
+    def _general(self, values: Mapping[str, float]) -> bytes:
         if self._simple:
             try:
                 raw: dict[str, int | float] = {}
@@ -238,7 +228,7 @@ class FrameEncoder:
                         raw[name] = to_raw(v)  # type: ignore[operator]
                 little = self._little(raw)
                 if not self._has_big:
-                    return little[::-1]  # == int.from_bytes(little, "little").to_bytes(length, "big")
+                    return little[::-1]
                 packed = int.from_bytes(little, "little") | int.from_bytes(self._big(raw), "big")
                 return packed.to_bytes(self.length, "big")
             except Exception:  # out of the field's range, a missing signal...: cantools decides (and raises)

@@ -27,6 +27,8 @@ FORCE_BEAM = "FORCE_BEAM"
 ROLLER_ENC = "ROLLER_ENC"
 VALVE_STATUS = "VALVE_STATUS"
 DRIVE_STATUS = "DRIVE_STATUS"
+RIGCTL_NODE = "RIGCTL"
+"""rigctl's own node (``BU_``): the sender of the commands and of RIGCTL_HEARTBEAT."""
 NODES = ("RIGCTL", "WHEEL_ENC", "ROLLER_ENC", "FORCE_BEAM", "VALVE", "DRIVE", "SAFETY")
 """Every node (BU_) of the contract."""
 HEARTBEAT_NODES = ("WHEEL_ENC", "ROLLER_ENC", "FORCE_BEAM", "VALVE", "DRIVE", "SAFETY")

@@ -16,6 +16,7 @@ from cantools.database.can import Database
 
 from rigctl.can.dbc import frame_bits_worst_case
 from rigctl.can.faults import BusHealth
+from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.validate import RxChannel
 
 
@@ -31,7 +32,9 @@ class _Row:
 
 
 class BusMonitor:
-    def __init__(self, db: Database, *, bitrate: int = 1_000_000, stale_factor: float = 2.5) -> None:
+    def __init__(
+        self, db: Database, *, bitrate: int = 1_000_000, stale_factor: float = DEFAULT_STALE_FACTOR
+    ) -> None:
         self.db = db
         self.bitrate = bitrate
         self.rows: dict[int, _Row] = {

@@ -20,6 +20,7 @@ from cantools.database.can import Message
 from rigctl.base.errors import ConfigError
 from rigctl.can.codec import FrameDecoder
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
+from rigctl.can.limits import DEFAULT_STALE_FACTOR
 
 
 @dataclass(slots=True)
@@ -89,7 +90,7 @@ class RxChannel:
     """Bumped by every ``set_stale_floor``: whoever skips ``is_stale`` calls between frames (the heartbeat
     group of :class:`~rigctl.drivers.safety.Safety`) re-judges when it changes."""
 
-    def __init__(self, message: Message, *, stale_factor: float = 2.5) -> None:
+    def __init__(self, message: Message, *, stale_factor: float = DEFAULT_STALE_FACTOR) -> None:
         self.message = message
         self.name = message.name
         self.frame_id = message.frame_id
@@ -189,7 +190,3 @@ class RxChannel:
             self.stats.stale_events += 1
         self._was_stale = stale
         return stale
-
-    def reset_counter(self) -> None:
-        """Forget the last counter (after a deliberate node restart)."""
-        self._last_counter = -1

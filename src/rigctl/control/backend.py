@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from rigctl.base.clock import Clock, LockstepClock, RealtimeClock
+from rigctl.can.dbc import load_dbc
+from rigctl.can.limits import check_rig_against_dbc
 from rigctl.config import RigConfig
 from rigctl.drivers.hardware import FrameTap, RigCommand, RigHardware, RigReadings
 from rigctl.sim.scenario import Scenario
@@ -96,6 +98,17 @@ def open_backend(
     """Open the rig (``kind="can"``) or a simulated plant (``kind="sim"``, lockstep or realtime)."""
     start_wall_ns = time.time_ns() if start_wall_ns is None else start_wall_ns
     stale_factor = rig.safety.stale_factor
+    sim = (
+        kind == "sim"
+    )  # the rig config against its DBC: loop rate, plant frame and valve (rigctl.can.limits)
+    check_rig_against_dbc(
+        load_dbc(rig.can.dbc),
+        loop_rate_hz=rig.loop.rate_hz,
+        sim_frame_s=rig.sim.frame_s if sim else None,
+        plant_valve_bar=(rig.plant.valve.min_regulated_bar, rig.plant.valve.max_regulated_bar)
+        if sim
+        else None,
+    )
     if kind == "can":
         if clock == "lockstep":
             from rigctl.base.errors import ConfigError

@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 from rigctl.base.errors import RigctlError
 from rigctl.can.calibration import Calibration, ValveCalibration, ValvePoint
+from rigctl.can.limits import VALVE
 from rigctl.control.backend import Backend
 from rigctl.drivers.hardware import RigCommand, RigReadings
 from rigctl.drivers.safety import ControllerState
@@ -101,8 +102,11 @@ def calibrate_valve(
     hw.valve._inv = None  # sweep the raw set-points: the old characteristic must not shape them
     try:
         for sp in sorted(setpoints_bar):
-            if not 1.0 <= sp <= 8.0:
-                raise CalibrationError(f"set-point {sp} bar outside the valve's regulated range 1–8 bar")
+            if not VALVE.regulates(sp):
+                raise CalibrationError(
+                    f"set-point {sp} bar outside the valve's regulated range "
+                    f"{VALVE.min_regulated_bar:g}–{VALVE.max_bar:g} bar"
+                )
             _hold(b, settle_s, sp, period_s)
             xs = _hold(
                 b,

@@ -12,6 +12,7 @@ from collections import deque
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from rigctl.can.limits import VENTED_BAR
 from rigctl.control.backend import Backend
 from rigctl.drivers.hardware import RigCommand, RigReadings
 from rigctl.drivers.safety import ControllerState
@@ -75,7 +76,7 @@ def _values(
         problems.append("valve reports a fault")
     if r.drive.fault:
         problems.append("drive reports a fault")
-    if math.isfinite(r.valve.pressure_bar) and r.valve.pressure_bar > 0.3:
+    if math.isfinite(r.valve.pressure_bar) and r.valve.pressure_bar > VENTED_BAR:
         problems.append(f"valve not vented at rest ({r.valve.pressure_bar:.2f} bar)")
     if math.isfinite(r.force.force_n) and abs(r.force.force_n) > 50.0:
         problems.append(f"force beam reads {r.force.force_n:.0f} N at rest (tare or calibrate it)")

@@ -13,15 +13,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-VALVE_MIN_BAR = 1.0
-VALVE_MAX_BAR = 8.0
+from rigctl.can.limits import VALVE, VALVE_MAX_BAR, VALVE_MIN_BAR
 
-
-def limit_pressure_bar(p_bar: float) -> float:
-    """The valve's feasible set: 0 (vent) or [1, 8] bar."""
-    if not math.isfinite(p_bar) or p_bar < VALVE_MIN_BAR:
-        return 0.0
-    return min(p_bar, VALVE_MAX_BAR)
+limit_pressure_bar = VALVE.limit
+"""The valve's feasible set: 0 (vent) or [1, 8] bar (the DBC's range, :mod:`rigctl.can.limits`)."""
 
 
 @dataclass

@@ -12,11 +12,10 @@ from pathlib import Path
 from pydantic import Field, field_validator
 
 from rigctl.base.yamlio import StrictModel, read_yaml, validate_data
+from rigctl.can.limits import VALVE_MAX_BAR, VALVE_MIN_BAR
 
 MAX_SPEED_KMH = 400.0
 MAX_AXLE_LOAD_T = 25.0
-VALVE_MIN_BAR = 1.0
-VALVE_MAX_BAR = 8.0
 
 
 class BrakeLaw(StrictModel):
@@ -26,7 +25,7 @@ class BrakeLaw(StrictModel):
     are commanded as vent by the interlocks (documented in docs/safety.md).
     """
 
-    pressure_bar: float = Field(8.0, description="demanded caliper pressure, 1–8 bar")
+    pressure_bar: float = Field(VALVE_MAX_BAR, description="demanded caliper pressure, 1–8 bar")
     ramp_s: float = Field(1.0, ge=0.0, le=10.0, description="time from vent to the demanded pressure")
     hold_after_stop_s: float = Field(0.5, ge=0.0, le=10.0, description="brake held after stop, then released")
 

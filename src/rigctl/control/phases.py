@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import StrEnum
 
+from rigctl.can.limits import VENTED_BAR
 from rigctl.control.interlocks import Demand
 from rigctl.control.manoeuvre import Manoeuvre
 
@@ -56,7 +57,7 @@ class Sequencer:
         stop_speed_mps: float,
         stop_hold_s: float,
         preflight_timeout_s: float,
-        release_vented_bar: float = 0.3,
+        release_vented_bar: float = VENTED_BAR,
     ) -> None:
         self.m = manoeuvre
         self.v0_mps = v0_mps

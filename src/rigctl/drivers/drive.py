@@ -16,8 +16,10 @@ import can
 from cantools.database.can import Database
 
 from rigctl.can.dbc import DRIVE_CMD, DRIVE_STATUS
+from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.tx import TxChannel
 from rigctl.can.validate import RxChannel
+from rigctl.drivers.device import SingleMessageDevice
 
 
 @dataclass(slots=True)
@@ -44,8 +46,8 @@ class DriveReading:
     counter_errors: int
 
 
-class Drive:
-    def __init__(self, db: Database, *, stale_factor: float = 2.5) -> None:
+class Drive(SingleMessageDevice):
+    def __init__(self, db: Database, *, stale_factor: float = DEFAULT_STALE_FACTOR) -> None:
         self.rx = RxChannel(db.get_message_by_name(DRIVE_STATUS), stale_factor=stale_factor)
         self._pick = itemgetter(
             *self.rx.indices(

@@ -29,7 +29,9 @@ from cantools.database.can import Database
 
 from rigctl.can.config import EncoderEstimatorConfig
 from rigctl.can.dbc import counts_per_rev
+from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.validate import RxChannel
+from rigctl.drivers.device import SingleMessageDevice
 
 _TWO_PI = 2.0 * math.pi
 _C_MOD = 1 << 32
@@ -67,7 +69,7 @@ class EncoderReading:
     """Times the speed history restarted (implausible count or clock jump)."""
 
 
-class IncrementalEncoder:
+class IncrementalEncoder(SingleMessageDevice):
     """Driver of one encoder node. ``handle`` per frame (cheap); ``reading`` once per cycle."""
 
     def __init__(
@@ -76,7 +78,7 @@ class IncrementalEncoder:
         message_name: str,
         *,
         cfg: EncoderEstimatorConfig | None = None,
-        stale_factor: float = 2.5,
+        stale_factor: float = DEFAULT_STALE_FACTOR,
     ) -> None:
         self.cfg = cfg = cfg or EncoderEstimatorConfig()
         self._min_window_s = cfg.min_window_s
@@ -250,15 +252,6 @@ class IncrementalEncoder:
             elif omega < -cap:
                 omega = -cap
         return omega, dt
-
-    def zero_angle(self) -> None:
-        """Make the current angle 0 (e.g. at brake application, for the braking distance)."""
-        offset = self._unwrapped
-        self._unwrapped = 0
-        self._cached = None
-        c = self._c
-        for k in range(self._n):
-            c[k] -= offset
 
     def reading(self, now_s: float) -> EncoderReading:
         """This cycle's reading; the previous object again when no frame came and staleness is unchanged."""

@@ -18,7 +18,9 @@ from cantools.database.can import Database
 
 from rigctl.can.calibration import ForceBeamCalibration
 from rigctl.can.dbc import FORCE_BEAM
+from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.validate import RxChannel
+from rigctl.drivers.device import SingleMessageDevice
 
 
 @dataclass(slots=True)
@@ -41,9 +43,13 @@ class ForceReading:
     counter_errors: int
 
 
-class ForceBeam:
+class ForceBeam(SingleMessageDevice):
     def __init__(
-        self, db: Database, calibration: ForceBeamCalibration | None = None, *, stale_factor: float = 2.5
+        self,
+        db: Database,
+        calibration: ForceBeamCalibration | None = None,
+        *,
+        stale_factor: float = DEFAULT_STALE_FACTOR,
     ) -> None:
         self.rx = RxChannel(db.get_message_by_name(FORCE_BEAM), stale_factor=stale_factor)
         self._pick = itemgetter(*self.rx.indices("RawCounts", "Overload", "AmpFault", "AdcSaturated"))
@@ -90,10 +96,6 @@ class ForceBeam:
         self.tare_n = self._tare_sum / self._tare_n_samples
         self._cached = None
         return self.tare_n
-
-    @property
-    def tare_samples(self) -> int:
-        return self._tare_n_samples
 
     def reading(self, now_s: float) -> ForceReading:
         rx = self.rx

@@ -1,38 +1,43 @@
 """The rig as the control loop sees it (ros2_control's "hardware component"): ``read`` → readings,
 ``write`` ← command. The simulated plant and the rig are the same thing here: a python-can bus.
 
-``read(now_s)`` drains every pending frame without blocking, routes it to its device driver by ID, validates
-it, and returns one :class:`RigReadings`; ``write(cmd, now_s)`` sends the command frames that are due at
-their DBC cycle times (and at once when a safety-relevant field changes: drive enable / torque off, rigctl's
-state and e-stop request). Nothing here raises into the loop: bus faults go to :class:`BusHealth`, bad
-frames to each driver's counts.
+The devices are a table (:data:`DEVICES`): each row names the :class:`RigReadings` field (and the
+``RigHardware`` attribute) of one device, its name in checks, and how to build its driver. Everything that
+goes over all devices — routing frames by ID, the validation channels, the cycle's readings, ``all_valid``,
+``RigReadings.devices()`` — is derived from the table, by name, so adding a device is its driver class (in its
+own module), one row, and its field in :class:`RigReadings`; a row without its field (or the reverse) fails at
+import, never by a shifted field.
+
+``read(now_s)`` drains every pending frame without blocking (``bus.recv(0.0)`` until None: the one read path,
+on any python-can bus), routes it to its device driver by ID, validates it, and returns one
+:class:`RigReadings`; ``write(cmd, now_s)`` sends the command frames that are due at their DBC cycle times
+(and at once when a safety-relevant field changes: drive enable / torque off, rigctl's state and e-stop
+request) with ``bus.send``. Nothing here raises into the loop: bus faults go to :class:`BusHealth`, bad frames
+to each driver's counts.
 
 Cost (``bench/bench_can.py``): this runs every 1 ms, so the per-frame path is lean — frames are decoded with
-cantools' compiled layouts (:mod:`rigctl.can.codec`), a device without a new frame returns its previous
-reading object (only staleness re-judged; treat readings as read-only), and a bus that offers
-``drain_nowait()`` (:class:`rigctl.sim.bus.LeanVirtualBus`, the lockstep plant's bus) is drained in one call
-instead of python-can's generic ``BusABC.recv`` loop (same frames: used only while the bus has no software
-filters, where repeated ``recv(0.0)`` is exactly "pop every pending frame"; a bus with only ``recv_nowait()``
-is drained through that), and, without a frame tap, sent frames
-go through its ``send_owned`` (the receiver gets the frame object itself rather than a copy of it). Any other
-bus (SocketCAN) is read with ``recv(0.0)`` and written with ``send`` unchanged.
+cantools' compiled layouts (:mod:`rigctl.can.codec`) and a device without a new frame returns its previous
+reading object (only staleness re-judged; treat readings as read-only).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import can
 from cantools.database.can import Database
 
+from rigctl.base.errors import ConfigError
 from rigctl.can.calibration import Calibration, load_calibration
 from rigctl.can.config import BusConfig, EncoderEstimatorConfig
 from rigctl.can.dbc import ROLLER_ENC, WHEEL_ENC, load_dbc
 from rigctl.can.faults import BusHealth
+from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.validate import RxChannel
+from rigctl.drivers.device import Device, FrameHandler
 from rigctl.drivers.drive import Drive, DriveReading
 from rigctl.drivers.encoder import EncoderReading, IncrementalEncoder
 from rigctl.drivers.force_beam import ForceBeam, ForceReading
@@ -61,7 +66,8 @@ class RigCommand:
 
 @dataclass(slots=True)
 class RigReadings:
-    """One per cycle. Every device reading has ``valid``/``stale`` flags and its error counts."""
+    """One per cycle. Every device reading has ``valid``/``stale`` flags and its error counts. The fields
+    between ``t_s`` and ``bus`` are the devices of :data:`DEVICES`, one per row, by the row's name."""
 
     t_s: float
     wheel: EncoderReading
@@ -76,28 +82,89 @@ class RigReadings:
 
     @property
     def all_valid(self) -> bool:
-        return (
-            self.wheel.valid
-            and self.roller.valid
-            and self.force.valid
-            and self.valve.valid
-            and self.drive.valid
-            and self.safety.valid
-        )
+        return all(rd.valid for _, rd in self.devices())
 
     def devices(self) -> tuple[tuple[str, Any], ...]:
         """(name, reading) of every device, in the order checks report them; each has ``valid``/``stale``."""
-        return (
-            ("wheel_encoder", self.wheel),
-            ("roller_encoder", self.roller),
-            ("force_beam", self.force),
-            ("valve", self.valve),
-            ("drive", self.drive),
-            ("safety", self.safety),
+        return tuple((row.label, getattr(self, row.field)) for row in DEVICES)
+
+
+@dataclass(frozen=True, slots=True)
+class DeviceSetup:
+    """What a device's driver is built from (a row's ``build`` picks what it needs)."""
+
+    db: Database
+    calibration: Calibration
+    stale_factor: float
+    encoder: EncoderEstimatorConfig | None
+    valve_rate_limit_bar_per_s: float | None
+
+
+@dataclass(frozen=True, slots=True)
+class DeviceRow:
+    field: str
+    """The device's :class:`RigReadings` field and :class:`RigHardware` attribute."""
+    label: str
+    """Its name in checks, problems and logs (``RigReadings.devices()``)."""
+    build: Callable[[DeviceSetup], Device]
+
+
+DEVICES: tuple[DeviceRow, ...] = (
+    DeviceRow(
+        "wheel",
+        "wheel_encoder",
+        lambda s: IncrementalEncoder(s.db, WHEEL_ENC, cfg=s.encoder, stale_factor=s.stale_factor),
+    ),
+    DeviceRow(
+        "roller",
+        "roller_encoder",
+        lambda s: IncrementalEncoder(s.db, ROLLER_ENC, cfg=s.encoder, stale_factor=s.stale_factor),
+    ),
+    DeviceRow(
+        "force",
+        "force_beam",
+        lambda s: ForceBeam(s.db, s.calibration.force_beam, stale_factor=s.stale_factor),
+    ),
+    DeviceRow(
+        "valve",
+        "valve",
+        lambda s: Valve(
+            s.db,
+            s.calibration.valve,
+            rate_limit_bar_per_s=s.valve_rate_limit_bar_per_s,
+            stale_factor=s.stale_factor,
+        ),
+    ),
+    DeviceRow("drive", "drive", lambda s: Drive(s.db, stale_factor=s.stale_factor)),
+    DeviceRow("safety", "safety", lambda s: Safety(s.db, stale_factor=s.stale_factor)),
+)
+"""The rig's devices: one row each (see the module docstring)."""
+
+
+def _device_fields() -> tuple[str, ...]:
+    """The device fields of :class:`RigReadings` in their order, checked against :data:`DEVICES` by name:
+    the readings are built positionally (cheaper) in this order, which is derived here, never kept by hand."""
+    names = [f.name for f in fields(RigReadings)]
+    inner = tuple(names[1:-2])
+    if names[0] != "t_s" or names[-2:] != ["bus", "frames_read"] or set(inner) != {r.field for r in DEVICES}:
+        raise TypeError(
+            f"RigReadings' device fields {inner} and the DEVICES table {[r.field for r in DEVICES]} disagree"
         )
+    return inner
+
+
+_DEVICE_FIELDS = _device_fields()
 
 
 class RigHardware:
+    # the devices, one per row of DEVICES (set from the table; declared here for their types)
+    wheel: IncrementalEncoder
+    roller: IncrementalEncoder
+    force: ForceBeam
+    valve: Valve
+    drive: Drive
+    safety: Safety
+
     def __init__(
         self,
         bus: can.BusABC,
@@ -105,7 +172,7 @@ class RigHardware:
         calibration: Calibration | str | Path | None = None,
         dbc: Database | None = None,
         on_frame: FrameTap | None = None,
-        stale_factor: float = 2.5,
+        stale_factor: float = DEFAULT_STALE_FACTOR,
         encoder: EncoderEstimatorConfig | None = None,
         valve_rate_limit_bar_per_s: float | None = None,
     ) -> None:
@@ -116,36 +183,23 @@ class RigHardware:
         self.calibration = calibration
         self.on_frame = on_frame
         self.health = BusHealth()
-        self.wheel = IncrementalEncoder(db, WHEEL_ENC, cfg=encoder, stale_factor=stale_factor)
-        self.roller = IncrementalEncoder(db, ROLLER_ENC, cfg=encoder, stale_factor=stale_factor)
-        self.force = ForceBeam(db, calibration.force_beam, stale_factor=stale_factor)
-        self.valve = Valve(
-            db, calibration.valve, rate_limit_bar_per_s=valve_rate_limit_bar_per_s, stale_factor=stale_factor
-        )
-        self.drive = Drive(db, stale_factor=stale_factor)
-        self.safety = Safety(db, stale_factor=stale_factor)
-        route: dict[int, Callable[[can.Message, float], None]] = {
-            self.wheel.rx.frame_id: self.wheel.handle,
-            self.roller.rx.frame_id: self.roller.handle,
-            self.force.rx.frame_id: self.force.handle,
-            self.valve.rx.frame_id: self.valve.handle,
-            self.drive.rx.frame_id: self.drive.handle,
-            self.safety.rx.frame_id: self.safety.handle,
-        }
-        for fid in self.safety.hb_by_id:
-            route[fid] = self.safety.handle_heartbeat
+        setup = DeviceSetup(db, calibration, stale_factor, encoder, valve_rate_limit_bar_per_s)
+        self.devices: dict[str, Device] = {row.field: row.build(setup) for row in DEVICES}
+        """Field name → driver, in table order."""
+        route: dict[int, FrameHandler] = {}
+        for name, dev in self.devices.items():
+            setattr(self, name, dev)
+            for fid, handler in dev.routes().items():
+                if fid in route:
+                    raise ConfigError(f"DBC frame 0x{fid:03X} is routed to two devices (the second: {name})")
+                route[fid] = handler
         self._route = route
+        self._readers = tuple(self.devices[name].reading for name in _DEVICE_FIELDS)
         self._closed = False
-        nowait = getattr(bus, "recv_nowait", None)
-        self._recv_nowait: Callable[[], can.Message | None] | None = nowait if callable(nowait) else None
-        drain = getattr(bus, "drain_nowait", None)
-        self._drain_nowait: Callable[[], list[can.Message]] | None = drain if callable(drain) else None
-        owned = getattr(bus, "send_owned", None)
-        self._send_owned: Callable[[can.Message], None] | None = owned if callable(owned) else None
 
     @classmethod
     def open(
-        cls, cfg: BusConfig, *, stale_factor: float = 2.5, on_frame: FrameTap | None = None
+        cls, cfg: BusConfig, *, stale_factor: float = DEFAULT_STALE_FACTOR, on_frame: FrameTap | None = None
     ) -> RigHardware:
         """Open the bus of ``cfg`` and the drivers with its DBC, calibration file and estimator settings."""
         from rigctl.can.bus import open_bus
@@ -162,53 +216,29 @@ class RigHardware:
         )
 
     def rx_channels(self) -> list[RxChannel]:
-        """Every received message's validation channel: the devices', then the node heartbeats by node name."""
-        chans = [self.wheel.rx, self.roller.rx, self.force.rx, self.valve.rx, self.drive.rx, self.safety.rx]
-        chans += [ch for _, ch in sorted(self.safety.hb_by_id.values(), key=lambda x: x[0])]
-        return chans
+        """Every received message's validation channel, device by device in table order."""
+        return [ch for dev in self.devices.values() for ch in dev.rx_channels()]
 
     # ------------------------------------------------------------------ read
     def poll(self, now_s: float) -> int:
-        """Drain and route every pending frame; returns how many were read. ``read`` calls this."""
-        bus = self.bus
+        """Drain and route every pending frame (``bus.recv(0.0)`` until None); returns how many were read.
+        ``read`` calls this."""
         health = self.health
         if health.bus_gone and self._closed:
             return 0
-        drain = self._drain_nowait
-        frames: list[can.Message] = []
-        if drain is not None and not bus.filters:
-            # LeanVirtualBus without software filters: the whole queue in one call (what recv(0.0) until
-            # None would return, frame by frame).
-            try:
-                frames = drain()
-            except (can.CanError, OSError, ValueError) as exc:
-                health.on_recv_error(exc)
-                return 0
-        else:
-            nowait = self._recv_nowait
-            if nowait is not None and bus.filters:
-                nowait = None  # software filters: BusABC.recv's own semantics
-            while True:
-                try:
-                    msg = nowait() if nowait is not None else bus.recv(0.0)
-                except (can.CanError, OSError, ValueError) as exc:
-                    health.on_recv_error(exc)
-                    break
-                if msg is None:
-                    break
-                frames.append(msg)
-        if frames:
-            self._route_all(frames, now_s)
-        n = len(frames)
-        health.frames_rx += n
-        return n
-
-    def _route_all(self, frames: list[can.Message], now_s: float) -> None:
-        """Tap, validate and hand each frame taken off the bus to its device driver (both paths of :meth:`poll`)."""
-        health = self.health
+        recv = self.bus.recv
         route = self._route
         tap = self.on_frame
-        for msg in frames:
+        n = 0
+        while True:
+            try:
+                msg = recv(0.0)
+            except (can.CanError, OSError, ValueError) as exc:
+                health.on_recv_error(exc)
+                break
+            if msg is None:
+                break
+            n += 1
             if tap is not None:
                 tap(msg, "rx")
             if msg.is_error_frame:
@@ -220,31 +250,19 @@ class RigHardware:
                 health.last_unknown_id = msg.arbitration_id
                 continue
             handler(msg, now_s)
+        health.frames_rx += n
+        return n
 
     def read(self, now_s: float) -> RigReadings:
         n = self.poll(now_s)
-        return RigReadings(  # positionally (cheaper), in field order
-            now_s,
-            self.wheel.reading(now_s),
-            self.roller.reading(now_s),
-            self.force.reading(now_s),
-            self.valve.reading(now_s),
-            self.drive.reading(now_s),
-            self.safety.reading(now_s),
-            self.health.snapshot(),
-            n,
-        )
+        # positionally (cheaper), in RigReadings' field order as derived from the table by _device_fields
+        args: list[Any] = [now_s, *[rd(now_s) for rd in self._readers], self.health.snapshot(), n]
+        return RigReadings(*args)
 
     # ----------------------------------------------------------------- write
     def _send(self, msg: can.Message) -> bool:
-        # A frame nobody else sees after sending (no tap) can be handed to a bus that takes ownership
-        # (LeanVirtualBus.send_owned: the receiver gets this object instead of a copy, as send would give).
-        owned = self._send_owned if self.on_frame is None else None
         try:
-            if owned is not None:
-                owned(msg)
-            else:
-                self.bus.send(msg)
+            self.bus.send(msg)
         except (can.CanError, OSError, ValueError) as exc:
             if isinstance(exc, can.CanError):
                 self.health.on_send_error(exc)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from operator import itemgetter
 
@@ -18,8 +19,10 @@ import can
 from cantools.database.can import Database
 
 from rigctl.can.dbc import HEARTBEAT_NODES, RIGCTL_HEARTBEAT, SAFETY_ESTOP, heartbeat_message
+from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.tx import TxChannel
 from rigctl.can.validate import RxChannel
+from rigctl.drivers.device import FrameHandler
 
 
 class ControllerState(enum.IntEnum):
@@ -84,7 +87,7 @@ class SafetyReading:
 
 
 class Safety:
-    def __init__(self, db: Database, *, stale_factor: float = 2.5) -> None:
+    def __init__(self, db: Database, *, stale_factor: float = DEFAULT_STALE_FACTOR) -> None:
         self.rx = RxChannel(db.get_message_by_name(SAFETY_ESTOP), stale_factor=stale_factor)
         self._pick = itemgetter(
             *self.rx.indices("EstopActive", "SrcButton", "SrcGuard", "SrcRigctl", "SrcWatchdog")
@@ -113,6 +116,16 @@ class Safety:
         self._states = dict.fromkeys(HEARTBEAT_NODES, int(NodeState.BOOT))
         self._errors = dict.fromkeys(HEARTBEAT_NODES, 0)
         self.last_sent: tuple[int, bool] = (int(ControllerState.IDLE), False)
+
+    def routes(self) -> Mapping[int, FrameHandler]:
+        """SAFETY_ESTOP to :meth:`handle`, every node heartbeat to :meth:`handle_heartbeat`."""
+        out: dict[int, FrameHandler] = {self.rx.frame_id: self.handle}
+        out.update(dict.fromkeys(self.hb_by_id, self.handle_heartbeat))
+        return out
+
+    def rx_channels(self) -> Sequence[RxChannel]:
+        """SAFETY_ESTOP's channel, then the node heartbeats' by node name."""
+        return (self.rx, *(self.hb[node] for node in sorted(self.hb)))
 
     def handle(self, msg: can.Message, now_s: float) -> None:
         self._version += 1

@@ -1,7 +1,8 @@
 """Proportional pressure valve (``VALVE_CMD`` out, ``VALVE_STATUS`` in).
 
 The valve regulates 1–8 bar or vents; it cannot regulate in between. So a command is clamped and validated
-here, whatever the controller asked: above 8 bar → 8; below 1 bar (including 0, negative or NaN) → vent.
+here, whatever the controller asked: above 8 bar → 8; below 1 bar (including 0, negative, NaN or ±inf) →
+vent. The range is the contract's (:data:`rigctl.can.limits.VALVE`), the law the interlocks' too.
 An optional slew limit applies to rising and falling set-points within the regulated range; venting is never
 limited (it is the safe direction). With a measured characteristic in the calibration file the set-point is
 the one that gives the asked-for pressure (linear interpolation of the inverse).
@@ -22,11 +23,14 @@ from cantools.database.can import Database
 
 from rigctl.can.calibration import ValveCalibration
 from rigctl.can.dbc import VALVE_CMD, VALVE_STATUS
+from rigctl.can.limits import DEFAULT_STALE_FACTOR, VALVE
 from rigctl.can.tx import TxChannel
 from rigctl.can.validate import RxChannel
+from rigctl.drivers.device import SingleMessageDevice
 
-MAX_PRESSURE_BAR = 8.0
-MIN_REGULATED_BAR = 1.0
+MIN_REGULATED_BAR = VALVE.min_regulated_bar
+MAX_PRESSURE_BAR = VALVE.max_bar
+"""The contract's valve range (:data:`rigctl.can.limits.VALVE`), bound here for the per-cycle path."""
 
 
 @dataclass(slots=True)
@@ -66,22 +70,24 @@ _MAX = ValveSetpoint(MAX_PRESSURE_BAR, False, clamped=True)
 
 
 def clamp_pressure_command(p_bar: float) -> ValveSetpoint:
-    """The rig's valve law, without slew limit: never above 8 bar; below 1 bar (or NaN) vents."""
-    if not p_bar >= MIN_REGULATED_BAR:  # NaN, negative, 0, (0, 1)
+    """The rig's valve law (:meth:`rigctl.can.limits.ValveRange.limit`), without slew limit, with whether the
+    request was changed: never above 8 bar; below 1 bar, NaN or ±inf vents."""
+    p = VALVE.limit(p_bar)
+    if p == 0.0:
         return _VENT if p_bar == 0.0 else _VENT_CLAMPED
-    if p_bar > MAX_PRESSURE_BAR:
+    if p != p_bar:
         return _MAX
     return ValveSetpoint(p_bar, False, False)
 
 
-class Valve:
+class Valve(SingleMessageDevice):
     def __init__(
         self,
         db: Database,
         calibration: ValveCalibration | None = None,
         *,
         rate_limit_bar_per_s: float | None = None,
-        stale_factor: float = 2.5,
+        stale_factor: float = DEFAULT_STALE_FACTOR,
     ) -> None:
         self.rx = RxChannel(db.get_message_by_name(VALVE_STATUS), stale_factor=stale_factor)
         self._pick = itemgetter(

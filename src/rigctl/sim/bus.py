@@ -1,31 +1,33 @@
-"""The in-process bus of lockstep runs: python-can's ``virtual`` interface without its per-frame overheads.
+"""The in-process bus of simulated runs: a python-can bus built on :class:`can.BusABC`'s public interface alone.
 
-python-can's :class:`~can.interfaces.virtual.VirtualBus` deep-copies every message for every receiver
-(about 5 µs per frame here, once the largest single cost of the simulated plant). :class:`LeanVirtualBus`
-is a ``VirtualBus`` subclass — same channels (it talks to stock ``VirtualBus`` instances), queues,
-``preserve_timestamps``, filters, shutdown — that
+python-can's :class:`~can.interfaces.virtual.VirtualBus` deep-copies every message for every receiver (about
+5 µs per frame here, once the largest single cost of the simulated plant), and going faster by subclassing it
+meant relying on its internals (its queues, its channel table, its private checks). :class:`LeanVirtualBus`
+is its own ``BusABC``: it implements what python-can asks an interface to implement — ``send``,
+``_recv_internal``, ``_apply_filters``, ``shutdown`` — and nothing else of python-can's is touched, so any
+caller uses it as it uses any bus (``recv``, ``send``, ``set_filters``, ``filters``, ``shutdown``). Buses
+opened with the same channel name in one process share one bus; a frame sent on one is received by every
+other (and by the sender only with ``receive_own_messages``). Each receiver gets its own copy
+(a new :class:`can.Message` with a fresh ``data`` bytearray, its slots filled directly); timestamps are the sender's
+with ``preserve_timestamps`` (lockstep), else ``time.time()``.
 
-* copies a frame by filling a new :class:`can.Message` with a fresh ``data`` bytearray (:func:`data_frame`),
-  so each receiver still gets its own independent message;
-* lets a sender that hands over a fresh frame (:meth:`LeanVirtualBus.send_owned`, the plant) skip the copy
-  for the first receiver;
-* answers ``recv(0)`` — the control loop's non-blocking drain — without BusABC's timing loop;
-* with ``single_thread=True`` (lockstep: plant and loop take turns in one thread, nobody blocks in ``recv``)
-  appends to the receivers' unbounded queues without taking their lock.
-
-Together they double the plant's lockstep speed (``bench/bench_sim.py``).
+Cheap where it matters: a receiver's queue is a plain ``deque`` (appends and pops are atomic in CPython; a
+lock and condition are taken only when a receiver blocks in ``recv`` with a timeout), ``recv(0)`` — the
+control loop's non-blocking drain — pops it directly. The simulated plant (which knows its bus) uses two
+more methods: :meth:`LeanVirtualBus.send_owned_many` (a frame's messages handed over without a copy for the
+first receiver) and :meth:`LeanVirtualBus.drain_nowait` (every pending command in one call).
 """
 
 from __future__ import annotations
 
 import itertools
 import os
-import queue
+import threading
 import time
+from collections import deque
 from typing import Any
 
 import can
-from can.interfaces.virtual import VirtualBus
 
 _channel_counter = itertools.count(1)
 
@@ -46,7 +48,7 @@ _FIELDS = frozenset(
     }
 )
 _FAST_NEW = frozenset(can.Message.__slots__) - {"__weakref__"} == _FIELDS
-"""The fields of python-can 4.x's Message; if a future version adds one, :func:`data_frame` uses the
+"""The fields of python-can 4.x's Message; if a future version adds one, :func:`plain_data_frame` uses the
 constructor instead of filling the slots itself."""
 _new = can.Message.__new__
 
@@ -60,7 +62,9 @@ def _filled_frame(
     channel: can.typechecking.Channel | None,
     is_rx: bool,
 ) -> can.Message:
-    """A ``can.Message`` with its slots filled directly (the constructor's generality is most of its 0.6 µs)."""
+    """A ``can.Message`` with its slots filled directly (the constructor's generality is most of its 0.6 µs).
+    ``rigctl.sim.nodes.base.SimNode.collect_due`` and :meth:`LeanVirtualBus.send` inline the same lines (the
+    hottest loops); ``tests/sim/test_sim_bus.py`` holds all three equal to the constructor's message."""
     if not _FAST_NEW:
         return can.Message(
             timestamp=timestamp,
@@ -88,78 +92,211 @@ def _filled_frame(
     return m
 
 
-def data_frame(
-    timestamp: float,
-    arbitration_id: int,
-    data: bytes | bytearray,
-    *,
-    dlc: int,
-    is_extended_id: bool = False,
-    channel: can.typechecking.Channel | None = None,
-    is_rx: bool = True,
-) -> can.Message:
-    """A classic CAN data frame, as ``can.Message(..., check=False)`` builds it, at a third of the cost
-    (the plant builds ~3 per millisecond)."""
-    return _filled_frame(timestamp, arbitration_id, data, dlc, is_extended_id, channel, is_rx)
-
-
 def plain_data_frame(
     timestamp: float, arbitration_id: int, data: bytes, dlc: int, is_extended_id: bool
 ) -> can.Message:
-    """:func:`data_frame` with its defaults (no channel, received), positional: the plant's per-frame call."""
+    """A classic CAN data frame (no channel, received), as ``can.Message(..., check=False)`` builds it, at a
+    third of the cost: the plant's per-frame call (it builds ~3 per millisecond)."""
     return _filled_frame(timestamp, arbitration_id, data, dlc, is_extended_id, None, True)
 
 
-class LeanVirtualBus(VirtualBus):
-    """A ``VirtualBus`` whose ``send`` copies messages shallowly and whose non-blocking receive skips the
-    queue's condition variable (see the module docstring).
+def _copy(msg: can.Message, channel: str, timestamp: float) -> can.Message:
+    """The receiver's own copy of ``msg`` (as python-can's virtual bus gives one, without its deep copy)."""
+    if not (msg.is_remote_frame or msg.is_error_frame or msg.is_fd):
+        return _filled_frame(
+            timestamp, msg.arbitration_id, msg.data, msg.dlc, msg.is_extended_id, channel, True
+        )
+    return can.Message(
+        timestamp=timestamp,
+        arbitration_id=msg.arbitration_id,
+        is_extended_id=msg.is_extended_id,
+        is_remote_frame=msg.is_remote_frame,
+        is_error_frame=msg.is_error_frame,
+        channel=channel,
+        dlc=msg.dlc,
+        data=bytearray(msg.data),
+        is_fd=msg.is_fd,
+        is_rx=True,
+        bitrate_switch=msg.bitrate_switch,
+        error_state_indicator=msg.error_state_indicator,
+        check=False,
+    )
+
+
+_Filter = tuple[int, int, bool | None]
+
+
+def _compile_filters(filters: can.typechecking.CanFilters | None) -> tuple[_Filter, ...] | None:
+    """``set_filters``' dicts as (id & mask, mask, extended or None); None for no filtering."""
+    if not filters:
+        return None
+    out = []
+    for f in filters:
+        mask = int(f["can_mask"])
+        ext = f.get("extended")
+        out.append((int(f["can_id"]) & mask, mask, None if ext is None else bool(ext)))
+    return tuple(out)
+
+
+def _passes(filters: tuple[_Filter, ...], msg: can.Message) -> bool:
+    """python-can's filter rule (``BusABC.set_filters``): any filter with ``id & mask == can_id & mask`` and,
+    where it says ``extended``, the same ID type."""
+    fid = msg.arbitration_id
+    for want, mask, ext in filters:
+        if fid & mask == want and (ext is None or ext == msg.is_extended_id):
+            return True
+    return False
+
+
+_channels: dict[str, list[LeanVirtualBus]] = {}
+_channels_lock = threading.Lock()
+
+
+class LeanVirtualBus(can.BusABC):
+    """One end of an in-process bus (see the module docstring).
 
     ``single_thread=True`` (lockstep: the plant and rigctl take turns in one thread, nobody ever blocks in
-    ``recv``) lets :meth:`send_owned` append to the receivers' queues without their lock and notify.
+    ``recv``) lets :meth:`drain_nowait` take a queue whole instead of frame by frame.
     """
 
-    def __init__(self, *args: Any, single_thread: bool = False, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
+    def __init__(
+        self,
+        channel: str = "channel-0",
+        *,
+        receive_own_messages: bool = False,
+        preserve_timestamps: bool = False,
+        single_thread: bool = False,
+        can_filters: can.typechecking.CanFilters | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.channel_id = str(channel)
+        self.channel_info = f"rigctl lean virtual bus, channel {self.channel_id}"
+        self.receive_own_messages = receive_own_messages
+        self.preserve_timestamps = preserve_timestamps
         self.single_thread = single_thread
+        self._rx: deque[can.Message] = deque()
+        self._cond = threading.Condition()
+        self._waiting = 0
+        self._compiled: tuple[_Filter, ...] | None = None
+        self._closed = False
+        with _channels_lock:
+            self._peers = _channels.setdefault(self.channel_id, [])
+            self._peers.append(self)
+        super().__init__(channel=self.channel_id, can_filters=can_filters, **kwargs)
 
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        if timeout == 0.0:
-            # Non-blocking poll, the common case in a control loop: the queue is unbounded (python-can's
-            # default rx_queue_size=0), so popping its deque (atomic in CPython) needs no lock or notify.
-            self._check_if_open()
-            try:
-                return self.queue.queue.popleft(), False
-            except IndexError:
-                return None, False
-        return super()._recv_internal(timeout)
+    # ---- python-can's interface hooks ----------------------------------------------------------------------
+    def _apply_filters(self, filters: can.typechecking.CanFilters | None) -> None:
+        # Filtered here, not by BusABC: _recv_internal reports its frames as already filtered.
+        self._compiled = _compile_filters(filters)
 
-    def recv(self, timeout: float | None = None) -> can.Message | None:
-        """python-can's ``recv``; a zero timeout (the control loop's non-blocking drain) takes the short path
-        of :meth:`recv_nowait` — same filters, same result, without BusABC's timing loop."""
-        if timeout == 0.0:
-            return self.recv_nowait()
-        return super().recv(timeout)
+    def _check_open(self) -> None:
+        if self._closed:
+            raise can.CanOperationError("Cannot operate on a closed bus")
 
-    def recv_nowait(self) -> can.Message | None:
-        """``recv(0)`` without BusABC's generic loop (timing, logging): the plant's per-frame drain."""
-        self._check_if_open()
-        q = self.queue.queue
+    def _deliver(self, rx: LeanVirtualBus, msg: can.Message) -> None:
+        rx._rx.append(msg)
+        if rx._waiting:  # someone blocks in recv(timeout): wake it (see _recv_internal for why this is safe)
+            with rx._cond:
+                rx._cond.notify_all()
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        """Every other bus on the channel (and this one with ``receive_own_messages``) gets its own copy."""
+        if self._closed:
+            self._check_open()
+        stamp = msg.timestamp if self.preserve_timestamps else time.time()
+        plain = _FAST_NEW and not (msg.is_remote_frame or msg.is_error_frame or msg.is_fd)
+        for rx in self._peers:
+            if rx is self and not self.receive_own_messages:
+                continue
+            if plain:  # _filled_frame, inlined: rigctl's commands, every cycle
+                copy = _new(can.Message)
+                copy.timestamp = stamp
+                copy.arbitration_id = msg.arbitration_id
+                copy.is_extended_id = msg.is_extended_id
+                copy.is_remote_frame = False
+                copy.is_error_frame = False
+                copy.channel = self.channel_id
+                copy.dlc = msg.dlc
+                copy.data = bytearray(msg.data)
+                copy.is_fd = False
+                copy.is_rx = rx is not self
+                copy.bitrate_switch = False
+                copy.error_state_indicator = False
+            else:
+                copy = _copy(msg, self.channel_id, stamp)
+                copy.is_rx = rx is not self
+            rx._rx.append(copy)
+            if rx._waiting:  # _deliver's wake-up
+                with rx._cond:
+                    rx._cond.notify_all()
+
+    def _pop(self) -> can.Message | None:
+        """The oldest pending frame that passes the filters, or None (never blocks)."""
+        q = self._rx
+        flt = self._compiled
         while q:
             try:
                 msg = q.popleft()
-            except IndexError:
+            except IndexError:  # another thread took the last one
                 return None
-            if self._filters is None or self._matches_filters(msg):
+            if flt is None or _passes(flt, msg):
                 return msg
         return None
 
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        self._check_open()
+        msg = self._pop()
+        if msg is not None or timeout == 0.0:
+            return msg, True
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._cond:
+            # _waiting is raised before the queue is looked at again, under the lock: a sender that appended
+            # before seeing it is seen here; one that sees it notifies once this thread waits.
+            self._waiting += 1
+            try:
+                while True:
+                    msg = self._pop()
+                    if msg is not None:
+                        return msg, True
+                    self._check_open()
+                    remaining = None if deadline is None else deadline - time.monotonic()
+                    if remaining is not None and remaining <= 0.0:
+                        return None, True
+                    self._cond.wait(remaining)
+            finally:
+                self._waiting -= 1
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """python-can's ``recv``; a zero timeout (the control loop's non-blocking drain) pops the queue
+        directly — the same frames, filters applied, without BusABC's timing loop."""
+        if timeout == 0.0:
+            if self._closed:
+                self._check_open()
+            if self._compiled is None:
+                q = self._rx
+                return q.popleft() if q else None  # one consumer per bus: non-empty stays non-empty
+            return self._pop()
+        return super().recv(timeout)
+
+    def shutdown(self) -> None:
+        if not self._closed:
+            self._closed = True
+            with _channels_lock:
+                if self in self._peers:
+                    self._peers.remove(self)
+                if not self._peers and _channels.get(self.channel_id) is self._peers:
+                    del _channels[self.channel_id]
+            with self._cond:
+                self._cond.notify_all()
+        super().shutdown()
+
+    # ---- the simulated plant's own calls ---------------------------------------------------------------------
     def drain_nowait(self) -> list[can.Message]:
         """Every frame received so far, oldest first, that passes the filters (what ``recv(0)`` repeated until
-        None returns), in one call: the plant's command drain and the drivers' poll take all of it anyway.
-        With ``single_thread`` the queue is taken whole; otherwise frame by frame (a sender may append
-        meanwhile: what arrives during the drain is either in this list or left for the next)."""
-        self._check_if_open()
-        q = self.queue.queue
+        None returns), in one call. With ``single_thread`` the queue is taken whole; otherwise frame by frame
+        (a sender may append meanwhile: what arrives during the drain is in this list or left for the next)."""
+        self._check_open()
+        q = self._rx
         if not q:
             return []
         if self.single_thread:
@@ -173,100 +310,39 @@ class LeanVirtualBus(VirtualBus):
                     frames.append(pop())
             except IndexError:
                 pass
-        if self._filters is not None:
-            match = self._matches_filters
-            frames = [m for m in frames if match(m)]
+        flt = self._compiled
+        if flt is not None:
+            frames = [m for m in frames if _passes(flt, m)]
         return frames
 
-    def send_owned(self, msg: can.Message) -> None:
-        """Send a message the caller hands over and never touches again (the plant's fresh frames): the
-        first receiver gets ``msg`` itself, every further receiver a copy, as :meth:`send` gives."""
-        self._check_if_open()
-        if not self.preserve_timestamps:
-            msg.timestamp = time.time()
+    def send_owned_many(self, msgs: list[can.Message]) -> None:
+        """Send messages the caller hands over and never touches again (the plant's fresh frames), in order:
+        the first receiver gets the messages themselves, every further receiver its copies, as :meth:`send`
+        gives. Each receiver's queue ends up as a :meth:`send` per message would leave it."""
+        self._check_open()
         first = True
-        for bus_queue in self.channel:
-            if bus_queue is self.queue and not self.receive_own_messages:
+        stamp_now = not self.preserve_timestamps
+        channel = self.channel_id
+        for rx in self._peers:
+            if rx is self and not self.receive_own_messages:
                 continue
             if first:
                 first = False
-                msg.channel = self.channel_id
-                msg.is_rx = bus_queue is not self.queue
-                self._put(bus_queue, msg, None)
-            else:
-                self._put(bus_queue, self._copy(msg, bus_queue, msg.timestamp), None)
-
-    def send_owned_many(self, msgs: list[can.Message]) -> None:
-        """:meth:`send_owned` of each message, in order (a model frame's worth in one call). In lockstep
-        (``single_thread``) with one receiver, the common case, the messages are appended to its queue at
-        once; each receiver's queue ends up as repeated ``send_owned`` calls would leave it."""
-        self._check_if_open()
-        chan = self.channel
-        if self.single_thread and len(chan) == 2 and not self.receive_own_messages:
-            own = self.queue
-            a, b = chan
-            target = b if a is own else a if b is own else None
-            if target is not None and target.maxsize == 0:
-                channel_id = self.channel_id
-                stamp = self.preserve_timestamps
                 for msg in msgs:
-                    if not stamp:
+                    if stamp_now:
                         msg.timestamp = time.time()
-                    msg.channel = channel_id
-                    msg.is_rx = True  # the receiver is another bus
-                target.queue.extend(msgs)
-                return
-        for msg in msgs:
-            self.send_owned(msg)
-
-    def _copy(self, msg: can.Message, bus_queue: queue.Queue[can.Message], timestamp: float) -> can.Message:
-        if not (msg.is_remote_frame or msg.is_error_frame or msg.is_fd):
-            return data_frame(
-                timestamp,
-                msg.arbitration_id,
-                msg.data,
-                dlc=msg.dlc,
-                is_extended_id=msg.is_extended_id,
-                channel=self.channel_id,
-                is_rx=bus_queue is not self.queue,
-            )
-        return can.Message(
-            timestamp=timestamp,
-            arbitration_id=msg.arbitration_id,
-            is_extended_id=msg.is_extended_id,
-            is_remote_frame=msg.is_remote_frame,
-            is_error_frame=msg.is_error_frame,
-            channel=self.channel_id,
-            dlc=msg.dlc,
-            data=bytearray(msg.data),
-            is_fd=msg.is_fd,
-            is_rx=bus_queue is not self.queue,
-            bitrate_switch=msg.bitrate_switch,
-            error_state_indicator=msg.error_state_indicator,
-            check=False,
-        )
-
-    def _put(self, bus_queue: queue.Queue[can.Message], msg: can.Message, timeout: float | None) -> bool:
-        if self.single_thread and bus_queue.maxsize == 0:
-            bus_queue.queue.append(msg)
-            return True
-        try:
-            bus_queue.put(msg, block=True, timeout=timeout)
-        except queue.Full:
-            return False
-        return True
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self._check_if_open()
-        timestamp = msg.timestamp if self.preserve_timestamps else time.time()
-        all_sent = True
-        for bus_queue in self.channel:
-            if bus_queue is self.queue and not self.receive_own_messages:
-                continue
-            if not self._put(bus_queue, self._copy(msg, bus_queue, timestamp), timeout):
-                all_sent = False
-        if not all_sent:
-            raise can.CanOperationError("Could not send message to one or more recipients")
+                    msg.channel = channel
+                    msg.is_rx = rx is not self
+                if rx._waiting:
+                    for msg in msgs:
+                        self._deliver(rx, msg)
+                else:
+                    rx._rx.extend(msgs)
+            else:
+                for msg in msgs:
+                    copy = _copy(msg, channel, msg.timestamp)
+                    copy.is_rx = rx is not self
+                    self._deliver(rx, copy)
 
 
 def unique_channel(prefix: str = "rigctl-sim") -> str:

@@ -14,6 +14,7 @@ from pydantic import Field, field_validator, model_validator
 
 from rigctl.base.paths import sim_dir
 from rigctl.base.yamlio import StrictModel, load_yaml
+from rigctl.can.limits import VALVE_MAX_BAR
 from rigctl.model.friction import LAW_NAMES
 
 FaultKind = Literal[
@@ -67,7 +68,7 @@ class Fault(StrictModel):
     amplitude: float | None = None
     """noise_burst: standard deviation; spike: offset added to one frame. Units of the target's main signal
     (counts for encoders, N for the force beam, bar for the valve, m/s for the drive). Default per target."""
-    value_bar: float | None = Field(None, ge=0.0, le=8.0)
+    value_bar: float | None = Field(None, ge=0.0, le=VALVE_MAX_BAR)
     """stuck_valve: the pressure it sticks at; ``null`` = the caliper pressure at the instant it sticks."""
     factor: float = Field(10.0, gt=1.0, le=1000.0)
     """slow_valve: the valve's time constant and dead time are multiplied by this."""

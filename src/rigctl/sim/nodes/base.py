@@ -17,17 +17,17 @@ from typing import Any
 import can
 import cantools.database
 
-from rigctl.base.errors import ConfigError
+from rigctl.can.codec import FrameEncoder
+from rigctl.can.dbc import COUNTER_SIGNAL
+from rigctl.can.limits import frames_per_cycle
 from rigctl.sim.bus import _FAST_NEW, plain_data_frame
 from rigctl.sim.config import SimConfig
-from rigctl.sim.encode import FrameEncoder
 
 Signals = dict[str, float]
 
 _Message = can.Message
 _new = can.Message.__new__
 
-COUNTER_SIGNAL = "Counter"
 STATE_BOOT, STATE_OK, STATE_DEGRADED, STATE_FAULT = 0, 1, 2, 3
 ERR_FAULT, ERR_CMD_TIMEOUT, ERR_REBOOTED = 0x01, 0x02, 0x04
 """Heartbeat ``Errors`` bits every node uses: a status fault is set, RIGCTL lost, rebooted since power-up."""
@@ -90,17 +90,6 @@ def signal_clamps(
     return out
 
 
-def period_frames(message: cantools.database.Message, frame_s: float) -> int:
-    """The message's GenMsgCycleTime in model frames; it must be a whole number of them."""
-    period_s = (message.cycle_time or 0) / 1000.0
-    k = round(period_s / frame_s)
-    if k < 1 or abs(k * frame_s - period_s) > 1e-9:
-        raise ConfigError(
-            f"sim.frame_s: {frame_s} s does not divide the {message.cycle_time} ms cycle of {message.name}"
-        )
-    return k
-
-
 class SimNode:
     """Base of one simulated DBC node. Subclasses fill :meth:`signals` for their data messages."""
 
@@ -126,7 +115,7 @@ class SimNode:
                 continue
             counter_sig = next((s for s in message.signals if s.name == COUNTER_SIGNAL), None)
             cmax = int(counter_sig.maximum) if counter_sig is not None and counter_sig.maximum else 15
-            pk = period_frames(message, self.frame_s)
+            pk = frames_per_cycle(message, self.frame_s)
             self.tx.append(
                 TxSchedule(
                     message,

@@ -11,10 +11,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from rigctl.can.limits import VALVE
 from rigctl.sim.nodes.base import ERR_FAULT, NodeContext, Signals, SimNode, TxSchedule
-
-REGULATION_MIN_BAR = 1.0
-REGULATION_MAX_BAR = 8.0
 
 
 class ValveNode(SimNode):
@@ -62,10 +60,10 @@ class ValveNode(SimNode):
             target = 0.0  # the chain vents it, or the controller is rebooting (no output while it boots)
         elif self.cmd_timeout:
             target = self.applied_bar if self.failsafe == "hold" else 0.0
-        elif self.vent_cmd or self.setpoint_bar < REGULATION_MIN_BAR:
+        elif self.vent_cmd:
             target = 0.0
         else:
-            target = min(self.setpoint_bar, REGULATION_MAX_BAR)
+            target = VALVE.limit(self.setpoint_bar)  # the contract's 1–8 bar: below 1 bar it vents
         self.applied_bar = target
         if abs(caliper_pressure_bar - target) > self.tracking_error_bar:
             if self._tracking_since_s is None:
