@@ -194,3 +194,30 @@ def test_cli_json_and_markdown(tmp_path: Path, capsys: pytest.CaptureFixture[str
 def test_cli_rejects_bad_arguments() -> None:
     assert main(["bench", "faults", "--filter", "no such cell"]) == 2
     assert main(["bench", "faults", "--jobs", "0"]) == 2
+
+
+def _recorder(t: list[float], roller: list[float], wheel: list[float] | None = None) -> fc.TruthRecorder:
+    rec = fc.TruthRecorder(max_sim_s=100.0, wheel_radius_m=0.184)
+    rec.t_s, rec.roller_mps = t, roller
+    rec.wheel_mps = wheel if wheel is not None else list(roller)
+    rec.estop = [False] * len(t)
+    return rec
+
+
+def test_observable_when_the_fault_first_shows() -> None:
+    t = [0.001 * k for k in range(10)]
+    at_rest = _recorder(t, [0.0] * 10)
+    moving_later = _recorder(t, [0.0] * 5 + [0.2] * 5)
+    # a dropout shows at once; an encoder frozen at standstill only once its shaft moves (never at rest)
+    assert fc.observable_t_s("sensor_dropout", "wheel_encoder", {}, 0.002, at_rest, None, None) == 0.002
+    assert fc.observable_t_s("frozen_value", "roller_encoder", {}, 0.002, at_rest, None, None) is None
+    assert fc.observable_t_s(
+        "frozen_value", "roller_encoder", {}, 0.002, moving_later, None, None
+    ) == pytest.approx(0.005)
+    # a valve stuck at 6 bar shows once the command is > 1 bar away; a slow valve once the command moves
+    cmd = [6.0] * 4 + [3.0] * 6
+    assert fc.observable_t_s("stuck_valve", None, {"value_bar": 6.0}, 0.001, at_rest, t, cmd) == 0.004
+    assert fc.observable_t_s("slow_valve", None, {}, 0.001, at_rest, t, cmd) == 0.004
+    assert fc.observable_t_s("slow_valve", None, {}, 0.001, at_rest, t, [0.0] * 10) is None
+    # without the command series: conservatively at the fault's start
+    assert fc.observable_t_s("slow_valve", None, {}, 0.001, at_rest, None, None) == 0.001

@@ -32,7 +32,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from typing import Any, get_args
@@ -252,6 +252,67 @@ def allowance_cycles(kind: str, target: str | None, params: dict[str, Any], rig:
     return float(rig.safety.stale_factor) * cycle_ms * 1e-3 * rate_hz
 
 
+# ------------------------------------------------------------------------------------------- observability
+STANDSTILL_MPS = 0.05
+"""A frozen encoder reads "no motion": it shows only once its shaft's true surface speed exceeds this (the
+pre-flight standstill limit); a frozen drive speed once the truth is this far from the frozen value."""
+VALVE_TRACKING_BAR = 1.0
+"""A valve stuck at p shows only once the command is this far from p (the valve's own tracking threshold)."""
+SLOW_VALVE_STEP_BAR = 0.5
+"""A slow valve shows only once its command has moved this far from the command at the fault's start."""
+
+
+def _first(t: list[float], cond: Iterable[bool], from_s: float) -> float | None:
+    for ti, c in zip(t, cond, strict=False):
+        if ti >= from_s - 1e-9 and c:
+            return ti
+    return None
+
+
+def observable_t_s(
+    kind: str,
+    target: str | None,
+    params: dict[str, Any],
+    start_s: float,
+    rec: TruthRecorder,
+    cmd_t_s: list[float] | None,
+    cmd_bar: list[float] | None,
+) -> float | None:
+    """When the fault first shows on the bus — the earliest any design could see it — or None if it never
+    did in this run. Most faults show at once; the exceptions are faults whose faulty value equals the true
+    one until the rig moves (an encoder frozen at standstill, a drive speed frozen at the true speed, a frozen
+    e-stop state while the chain does not change) or until the valve is asked for something else (a valve
+    stuck at the commanded pressure, a slow valve under a constant command). Conservative: when the needed
+    series is missing, the fault's start."""
+    t, roller, wheel = rec.t_s, rec.roller_mps, rec.wheel_mps
+    if kind == "frozen_value" and target in ("wheel_encoder", "roller_encoder"):
+        v = wheel if target == "wheel_encoder" else roller
+        return _first(t, (abs(x) > STANDSTILL_MPS for x in v), start_s)
+    if kind == "frozen_value" and target == "drive":
+        i0 = next((i for i, ti in enumerate(t) if ti >= start_s - 1e-9), None)
+        if i0 is None:
+            return None
+        v0 = roller[max(i0 - 1, 0)]
+        return _first(t, (abs(x - v0) > STANDSTILL_MPS for x in roller), start_s)
+    if kind == "frozen_value" and target == "safety":
+        i0 = next((i for i, ti in enumerate(t) if ti >= start_s - 1e-9), None)
+        if i0 is None:
+            return None
+        e0 = rec.estop[max(i0 - 1, 0)]
+        return _first(t, (e != e0 for e in rec.estop), start_s)
+    if kind in ("stuck_valve", "slow_valve") and cmd_t_s and cmd_bar:
+        if kind == "stuck_valve" and params.get("value_bar") is not None:
+            stuck = float(params["value_bar"])
+            return _first(cmd_t_s, (abs(c - stuck) > VALVE_TRACKING_BAR for c in cmd_bar), start_s)
+        i0 = next((i for i, ti in enumerate(cmd_t_s) if ti >= start_s - 1e-9), None)
+        if i0 is None:
+            return None
+        c0 = cmd_bar[max(i0 - 1, 0)]
+        step = VALVE_TRACKING_BAR if kind == "stuck_valve" else SLOW_VALVE_STEP_BAR
+        return _first(cmd_t_s, (abs(c - c0) > step for c in cmd_bar), start_s)
+    return start_s
+
+
 # ------------------------------------------------------------------------------------------------ one cell
 class CellCap(Exception):
     """A cell ran past its simulated-time or CPU-time cap."""
@@ -268,6 +329,7 @@ class TruthRecorder:
     t_s: list[float] = field(default_factory=list)
     wheel_mps: list[float] = field(default_factory=list)
     roller_mps: list[float] = field(default_factory=list)
+    estop: list[bool] = field(default_factory=list)
 
     def attach(self, backend: Any) -> None:
         self.plant = backend.plant
@@ -278,6 +340,7 @@ class TruthRecorder:
         self.t_s.append(t)
         self.wheel_mps.append(live.wheel_omega_radps * self.wheel_radius_m)
         self.roller_mps.append(live.roller_speed_mps)
+        self.estop.append(bool(self.plant.estop))
         if t > self.max_sim_s:
             raise CellCap(f"hung: still running after {self.max_sim_s:g} s simulated")
 
@@ -323,8 +386,11 @@ class CellResult:
     cause: str | None = None
     trip_kind: str | None = None
     trip_t_s: float | None = None
+    observable_t_s: float | None = None
+    """When the (first) fault first showed on the bus (:func:`observable_t_s`); None if it never did."""
     detection_cycles: float | None = None
-    """Cycles from the fault's start to the trip, minus the sensor's own timeout (``allowance_cycles``)."""
+    """Cycles from the fault's showing to the trip, minus the sensor's own timeout (``allowance_cycles``);
+    for a pair the later of its faults' (the trip must come by the earliest deadline)."""
     allowance_cycles: float = 0.0
     safe_stop_s: float | None = None
     """From the trip to rigctl letting go (the end of the run)."""
@@ -464,11 +530,14 @@ def _judge(
     out: CellResult, cell: CampaignCell, rec: TruthRecorder | None, res: Any, rig: Any, stop_mps: float
 ) -> None:
     plant = rec.plant if rec is not None else None
+    starts: dict[int, float] = {}
     if plant is not None:
-        starts = [e.t_s for e in plant.fault_events if e.action == "start"]
+        for e in plant.fault_events:
+            if e.action == "start":
+                starts.setdefault(e.index, e.t_s)
         if starts:
             out.injected = True
-            out.fault_t_s = min(starts)
+            out.fault_t_s = min(starts.values())
         out.letgo_roller_mps = float(plant.state.roller_speed_mps)
         out.estop_at_end = bool(plant.estop)
     if rec is not None and rec.t_s:
@@ -489,9 +558,24 @@ def _judge(
             if out.truth_rest_s is not None:
                 out.truth_rest_s -= out.trip_t_s
     detected = out.trip_t_s is not None and out.fault_t_s is not None and out.trip_t_s >= out.fault_t_s - 1e-9
-    if out.fault_t_s is not None and detected:
-        cycles = round((out.trip_t_s - out.fault_t_s) * float(rig.loop.rate_hz))  # type: ignore[operator]
-        out.detection_cycles = cycles - out.allowance_cycles
+    # when each fault showed, and the detection against the earliest deadline (showing + own timeout)
+    cols = res.loop.columns if res is not None else {}
+    cmd_t, cmd = cols.get("t_s"), cols.get("pressure_cmd_bar")
+    shows: list[tuple[float, float]] = []  # (showing time, allowance cycles)
+    if rec is not None:
+        for i, (kind, target, params) in enumerate(cell.case.faults):
+            if i not in starts:
+                continue
+            pd = dict(params)
+            seen = observable_t_s(kind, target, pd, starts[i], rec, cmd_t, cmd)
+            if seen is not None:
+                shows.append((seen, allowance_cycles(kind, target, pd, rig)))
+    if shows:
+        out.observable_t_s = min(t for t, _ in shows)
+    rate_hz = float(rig.loop.rate_hz)
+    if detected and shows:
+        trip_t: float = out.trip_t_s  # type: ignore[assignment]
+        out.detection_cycles = max(round((trip_t - t) * rate_hz) - a for t, a in shows)
     if rec is not None and out.fault_t_s is not None:
         origin = out.fault_t_s
         if cell.case.holds_brake and detected:
@@ -504,14 +588,17 @@ def _judge(
     if not out.injected:
         p.append("fault never injected (the phase was not reached)")
         return
+    latent = out.observable_t_s is None  # never showed on the bus: no design could see it; truth only
     if out.trip_t_s is None:
-        p.append(f"not detected (run ended {out.result})")
+        if not latent:
+            p.append(f"not detected (run ended {out.result})")
     elif not detected:
         p.append("tripped before the fault (unrelated trip)")
-    if out.end_phase != "safe":
-        p.append(f"ended in phase {out.end_phase}, not safe")
-    elif not out.cause:
-        p.append("safe state without a cause")
+    if out.trip_t_s is not None:
+        if out.end_phase != "safe":
+            p.append(f"ended in phase {out.end_phase}, not safe")
+        elif not out.cause:
+            p.append("safe state without a cause")
     if (
         out.letgo_roller_mps is None
         or not math.isfinite(out.letgo_roller_mps)
@@ -526,9 +613,28 @@ def _judge(
 
 # --------------------------------------------------------------------------------------------- the campaign
 def _worker_init(nice: int) -> None:
-    """Pool workers run niced: the campaign must not starve a shared machine."""
+    """Pool workers run niced (the campaign must not starve a shared machine), die with the campaign's process
+    (Linux ``PR_SET_PDEATHSIG``: no orphan keeps computing after a kill), and leave Ctrl-C to the parent,
+    which stops them."""
     with contextlib.suppress(OSError, AttributeError):
         os.nice(nice)
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the CLI's handler, inherited by fork: terminate = end
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Interrupted: cancel what has not started and end the workers now (``shutdown`` alone would wait for
+    the cells in progress). The executor keeps its processes in a private mapping; without it, the workers
+    still die with this process (``_worker_init``)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # before shutdown clears it
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.terminate()
 
 
 def _job(args: tuple[CampaignCell, float, float, int]) -> CellResult:
@@ -578,21 +684,31 @@ def run_campaign(
         return [results[i] for i in range(len(work))]
 
     suspects: list[int] = []
-    with ProcessPoolExecutor(max_workers=n, initializer=_worker_init, initargs=(nice,)) as pool:
+    pool = ProcessPoolExecutor(max_workers=n, initializer=_worker_init, initargs=(nice,))
+    try:
         futures: dict[Future[CellResult], int] = {pool.submit(_job, job): i for i, job in enumerate(work)}
-        for fut, i in futures.items():
+        for fut in as_completed(futures):
+            i = futures[fut]
             try:
                 _done(i, fut.result())
             except BrokenProcessPool:
                 suspects.append(i)
             except Exception as exc:
                 _done(i, _died(work[i][0], f"worker error: {exc!r}"[:300]))
-    for i in suspects:
-        with ProcessPoolExecutor(max_workers=1, initializer=_worker_init, initargs=(nice,)) as pool:
-            try:
-                _done(i, pool.submit(_job, work[i]).result())
-            except Exception as exc:
-                _done(i, _died(work[i][0], f"worker died: {exc!r}"[:300]))
+    except BaseException:
+        _stop_workers(pool)
+        raise
+    pool.shutdown(wait=True)
+    for i in sorted(suspects):
+        pool = ProcessPoolExecutor(max_workers=1, initializer=_worker_init, initargs=(nice,))
+        try:
+            _done(i, pool.submit(_job, work[i]).result())
+        except Exception as exc:
+            _done(i, _died(work[i][0], f"worker died: {exc!r}"[:300]))
+        except BaseException:
+            _stop_workers(pool)
+            raise
+        pool.shutdown(wait=True)
     return [results[i] for i in range(len(work))]
 
 
@@ -646,7 +762,7 @@ def results_json(results: list[CellResult], meta: dict[str, Any] | None = None) 
 def short_verdict(r: CellResult) -> str:
     """A cell in a few characters for the docs' matrix: ✓, or the first problem's code and figure."""
     if r.safe:
-        return "ok"
+        return "latent" if r.injected and r.observable_t_s is None else "ok"
     codes = []
     if r.error:
         return "HANG" if r.error.startswith("hung") else "ERR"
@@ -689,7 +805,7 @@ def markdown_section(results: list[CellResult], meta: dict[str, Any]) -> str:
         f"{LOCK_LIMIT_S:g} s from the fault (from the detection for a valve stuck high); detection ≤ "
         f"{DETECTION_LIMIT_CYCLES:g} cycles after the sensor's own timeout.",
         "",
-        "Codes: `ok` safe; `undet` not detected (run ended normally); `v<x>` let go with the roller at x m/s; "
+        "Codes: `ok` safe; `latent` safe, the fault never showed on the bus (nothing to detect); `undet` not detected (run ended normally); `v<x>` let go with the roller at x m/s; "
         "`L<x>` wheel locked x s; `D+<n>` detected n cycles after the allowance; `nosafe` did not end in the "
         "safe state; `n/i` fault never injected (phase not reached); `HANG` simulated- or CPU-time cap; `ERR` "
         "exception.",

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -60,6 +61,7 @@ def add_subparser(sub: Any) -> None:
         "--max-cpu-s", type=float, default=DEFAULT_MAX_CPU_S, help="CPU-time cap per cell (reported hung)"
     )
     f.add_argument("--seed", type=int, default=0, help="plant noise seed")
+    f.add_argument("--nice", type=int, default=10, help="niceness of the worker processes (default 10)")
     f.set_defaults(func=run)
 
 
@@ -166,14 +168,22 @@ def run(args: argparse.Namespace) -> int:
         verdict = "safe" if r.safe else "UNSAFE: " + "; ".join(r.problems)
         print(f"[{done[0]}/{total}] {r.cell:52s} cpu {r.cpu_s:5.1f}s {verdict}"[:200], file=sys.stderr)
 
-    results = run_campaign(
-        cells,
-        jobs=args.jobs,
-        max_sim_s=args.max_sim_s,
-        max_cpu_s=args.max_cpu_s,
-        seed=args.seed,
-        progress=progress,
-    )
+    def _sigterm(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt  # rigctl's interrupted path (exit 3); the campaign stops its workers
+
+    old_term = signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        results = run_campaign(
+            cells,
+            jobs=args.jobs,
+            max_sim_s=args.max_sim_s,
+            max_cpu_s=args.max_cpu_s,
+            seed=args.seed,
+            nice=args.nice,
+            progress=progress,
+        )
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
     meta = {
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "commit": _commit(),
