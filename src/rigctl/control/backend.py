@@ -17,6 +17,8 @@ import can
 
 from rigctl.base.clock import Clock, LockstepClock, RealtimeClock
 from rigctl.base.errors import ConfigError
+from rigctl.can.dbc import load_dbc
+from rigctl.can.limits import check_rig_against_dbc
 from rigctl.config import RigConfig, wall_clock_tolerances
 from rigctl.drivers.hardware import FrameTap, RigCommand, RigHardware, RigReadings
 from rigctl.sim.scenario import Scenario
@@ -105,6 +107,17 @@ def open_backend(
     (consecutive runs on one rig that is not restarted); this run then does not shut it down."""
     start_wall_ns = time.time_ns() if start_wall_ns is None else start_wall_ns
     stale_factor = rig.safety.stale_factor
+    sim = (
+        kind == "sim"
+    )  # the rig config against its DBC: loop rate, plant frame and valve (rigctl.can.limits)
+    check_rig_against_dbc(
+        load_dbc(rig.can.dbc),
+        loop_rate_hz=rig.loop.rate_hz,
+        sim_frame_s=rig.sim.frame_s if sim else None,
+        plant_valve_bar=(rig.plant.valve.min_regulated_bar, rig.plant.valve.max_regulated_bar)
+        if sim
+        else None,
+    )
     if kind == "can":
         if clock == "lockstep":
             raise ConfigError("--clock lockstep needs the simulated plant (--backend sim)")

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from rigctl.base.trips import Trip, TripKind
+from rigctl.can.limits import VENTED_BAR
 from rigctl.control.interlocks import Demand
 from rigctl.control.manoeuvre import Manoeuvre
 
@@ -57,7 +58,7 @@ class Sequencer:
         stop_speed_mps: float,
         stop_hold_s: float,
         preflight_timeout_s: float,
-        release_vented_bar: float,
+        release_vented_bar: float = VENTED_BAR,
         release_timeout_s: float = 5.0,
     ) -> None:
         self.m = manoeuvre
