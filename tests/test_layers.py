@@ -32,8 +32,9 @@ LAYERS: dict[str, int] = {
     "control": 7,
     # campaigns above the loop: anti-skid programme, fault insertion, executors
     "campaign": 8,
-    # the operator's side
+    # the operator's side, and the test engineer's (rigctl.testing: the pytest plugin)
     "cli": 9,
+    "testing": 9,
     "__main__": 10,
     "__init__": 10,
 }

@@ -39,6 +39,11 @@ def add_parser(subparsers: Any) -> None:
     a.add_argument("--json", action="store_true", help="print only JSON on stdout")
     a.add_argument("--plot", metavar="FILE", help="write a PNG of ratio and lock time per cell")
     a.add_argument(
+        "--junit",
+        metavar="FILE",
+        help="write JUnit XML: one testcase per cell × controller, failures carry the cell's figures",
+    )
+    a.add_argument(
         "--quick", action="store_true", help="a 6-cell subset (dry/very low × 50/200 km/h, drop, patch)"
     )
     a.add_argument(
@@ -110,6 +115,11 @@ def run(args: argparse.Namespace) -> int:
 
         plot_bench(results, args.plot)
         data["plot"] = args.plot
+    if args.junit:
+        from rigctl.campaign.results import write_junit
+
+        write_junit(args.junit, results, plant)
+        data["junit"] = args.junit
     if args.json:
         print(json.dumps(data, indent=2))
     else:
