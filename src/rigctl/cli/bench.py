@@ -22,7 +22,7 @@ DEFAULT_CONTROLLERS = "none,wsp,adhesion-wheelref,default"
 
 
 def add_parser(subparsers: Any) -> None:
-    p = subparsers.add_parser("bench", help="benches of the control software (anti-skid)")
+    p = subparsers.add_parser("bench", help="benches of the control software (anti-skid, fault insertion)")
     sub = p.add_subparsers(dest="bench_command", metavar="BENCH")
     a = sub.add_parser(
         "antiskid",
@@ -60,6 +60,9 @@ def add_parser(subparsers: Any) -> None:
         help="only the cells whose name matches one of these shell patterns (e.g. 'mu0.07*,drop*')",
     )
     a.set_defaults(func=run)
+    from rigctl.cli.bench_faults import add_subparser as add_faults
+
+    add_faults(sub)  # rigctl bench faults: the fault-insertion campaign (its own module)
     p.set_defaults(func=lambda args: _no_bench(p))
 
 
