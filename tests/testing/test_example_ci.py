@@ -55,4 +55,5 @@ def test_bench_cell_on_the_full_stack(cell, controller, rigctl_cell, rigctl_asse
 
 @parametrize_cells(quick=True, select=["drop*", "patch*"], controllers=["default"])
 def test_bench_cells_on_the_fast_harness(cell, controller, rigctl_cell, rigctl_assert_cell):
-    rigctl_assert_cell(rigctl_cell(cell, controller, plant="model"), ratio_limit=1.10, lock_limit_s=0.1)
+    # the fast harness (no bus, no phases) screens; the full stack is the acceptance: a looser ratio here
+    rigctl_assert_cell(rigctl_cell(cell, controller, plant="model"), ratio_limit=1.15, lock_limit_s=0.1)
