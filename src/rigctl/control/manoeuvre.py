@@ -13,11 +13,10 @@ from typing import Any
 from pydantic import Field, field_validator
 
 from rigctl.base.yamlio import StrictModel, read_yaml, validate_data
+from rigctl.can.limits import VALVE_MAX_BAR, VALVE_MIN_BAR
 
 MAX_SPEED_KMH = 400.0
 MAX_AXLE_LOAD_T = 25.0
-VALVE_MIN_BAR = 1.0
-VALVE_MAX_BAR = 8.0
 
 
 class BrakeLaw(StrictModel):
@@ -27,7 +26,7 @@ class BrakeLaw(StrictModel):
     are commanded as vent by the interlocks (documented in docs/safety.md).
     """
 
-    pressure_bar: float = Field(8.0, description="demanded caliper pressure, 1–8 bar")
+    pressure_bar: float = Field(VALVE_MAX_BAR, description="demanded caliper pressure, 1–8 bar")
     ramp_s: float = Field(1.0, ge=0.0, le=10.0, description="time from vent to the demanded pressure")
     hold_after_stop_s: float = Field(0.5, ge=0.0, le=10.0, description="brake held after stop, then released")
 
@@ -42,7 +41,9 @@ class BrakeLaw(StrictModel):
 
 
 class AntiskidSpec(StrictModel):
-    enabled: bool = False
+    """On unless a manoeuvre says ``enabled: false``: a manoeuvre without the section is protected too."""
+
+    enabled: bool = True
     controller: str = Field(
         "default",
         min_length=1,
@@ -75,6 +76,13 @@ class Manoeuvre(StrictModel):
     antiskid: AntiskidSpec = Field(default_factory=AntiskidSpec)
     spinup: SpinUp = Field(default_factory=SpinUp)
     max_brake_s: float = Field(120.0, gt=0, le=1200, description="brake phase longer than this is a fault")
+    wheel_lock_limit_s: float = Field(
+        1.0,
+        gt=0,
+        le=600,
+        description="wheel locked on a moving roller this long trips the safe state (anti-skid on or off); "
+        "raise it for deliberate sliding tests",
+    )
 
 
 def load_manoeuvre(path: str | Path) -> Manoeuvre:
