@@ -31,6 +31,24 @@ def test_every_registered_command_builds_its_parser_with_help() -> None:
         assert subs[cmd.name].get_default("func") is not None or cmd.name in ("bench", "model")
 
 
+def _all_parsers(
+    parser: argparse.ArgumentParser, path: str = "rigctl"
+) -> list[tuple[str, argparse.ArgumentParser]]:
+    out = [(path, parser)]
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for name, sub in a.choices.items():
+                out += _all_parsers(sub, f"{path} {name}")
+    return out
+
+
+def test_help_texts_are_plain_text_everywhere() -> None:
+    for path, p in _all_parsers(build_parser([], full=True)):
+        text = p.format_help()
+        assert "``" not in text and ":class:" not in text and ":func:" not in text, path
+        assert p.description or path.count(" ") > 1 or path == "rigctl bench", f"{path}: no description"
+
+
 def test_every_cli_module_is_registered_or_used_by_a_registered_one() -> None:
     """A subcommand module that is neither in the table nor part of one that is, is a command nobody can
     call (helpers: main, common, console, plotting, and a command's own sub-modules such as bench_faults)."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -63,14 +64,25 @@ which the rig PC sets). Exit codes: 0 ok, 1 fault / check failed, 2 invalid inpu
 """
 
 
+_ROLE = re.compile(r":(?:func|class|meth|mod|attr|data|obj):`~?([^`]+)`")
+
+
+def plain_text(text: str) -> str:
+    """A docstring as terminal help: reStructuredText's ``literal`` and :role:`target` as `literal`."""
+    return _ROLE.sub(lambda m: f"`{m.group(1).rsplit('.', 1)[-1]}`", text).replace("``", "`")
+
+
 class _HelpFromTable:
-    """The subparsers action, handing each command's one-line help from the table (its one home)."""
+    """The subparsers action, handing each command's one-line help from the table (its one home) and its
+    description (often the module's docstring) as plain text."""
 
     def __init__(self, action: Any) -> None:
         self._action = action
 
     def add_parser(self, name: str, **kw: Any) -> argparse.ArgumentParser:
         kw.setdefault("help", BY_NAME[name].help if name in BY_NAME else None)
+        if kw.get("description"):
+            kw["description"] = plain_text(kw["description"])
         return self._action.add_parser(name, **kw)
 
 
