@@ -71,7 +71,7 @@ def _rig_folder(tmp_path: Path) -> Path:
     rig = tmp_path / "rig"
     assert main(["init", str(rig)]) == 0
     data = yaml.safe_load((rig / "rig.yaml").read_text())
-    data["loop"]["rate_hz"] = 500.0
+    data["sim"]["seed"] = 7
     (rig / "rig.yaml").write_text(yaml.safe_dump(data))
     m = yaml.safe_load((rig / "manoeuvres" / "paper-50kmh-12t.yaml").read_text())
     (rig / "manoeuvres" / "mine.yaml").write_text(yaml.safe_dump({**m, "name": "mine"}))
@@ -90,7 +90,7 @@ def test_rig_folder_overrides_the_shipped_config_calibration_and_names(
             paths.set_rig(None)
             monkeypatch.setenv(paths.ENV_RIG, str(rig))
         cfg = load_rig_config()
-        assert cfg.loop.rate_hz == 500.0
+        assert cfg.sim.seed == 7
         assert cfg.can.calibration == rig / "calibration.yaml"
         assert paths.resolve_manoeuvre("mine") == rig / "manoeuvres" / "mine.yaml"
         assert paths.resolve_scenario("icy") == rig / "scenarios" / "icy.yaml"
