@@ -28,6 +28,15 @@ def consumed_frame_ids(db: Database, node: str = RIGCTL_NODE) -> list[int]:
     return sorted(ids)
 
 
+def watched_frame_ids(db: Database, node: str = RIGCTL_NODE) -> list[int]:
+    """What ``node``'s kernel filters pass: the IDs it consumes and the IDs it sends itself. It never
+    receives its own frames (``receive_own_messages`` off), so a frame on one of its own IDs is another
+    sender's — a masquerade (``BusHealth.masquerade_frames``), which it can only see if the filters let it in.
+    """
+    own = {m.frame_id for m in db.messages if node in m.senders}
+    return sorted(set(consumed_frame_ids(db, node)) | own)
+
+
 def filters_for(frame_ids: Iterable[int]) -> list[can.typechecking.CanFilter]:
     """One exact-match 11-bit filter per ID (extended frames with the same number do not pass)."""
     return [{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in frame_ids]
@@ -44,7 +53,7 @@ def open_bus(
     """Open the bus of ``cfg``.
 
     ``filters`` None means: on SocketCAN with ``cfg.kernel_filters``, kernel filters for the IDs rigctl
-    consumes according to the DBC, otherwise none; pass ``[]`` for no filters at all (a monitor wants
+    consumes and sends according to the DBC (:func:`watched_frame_ids`), otherwise none; pass ``[]`` for no filters at all (a monitor wants
     everything), or your own list. For the ``virtual`` interface
     ``preserve_timestamps=True`` is set so lockstep timestamps survive. ``kw`` (and ``cfg.interface_options``)
     go to the interface unchanged. Raises :class:`~rigctl.base.errors.BusError` naming interface and channel.
@@ -53,7 +62,7 @@ def open_bus(
         # Only SocketCAN filters in the kernel (and lets error frames through regardless); python-can's
         # software filters elsewhere cost what RigHardware's own routing costs, and would drop error frames.
         kernel = cfg.kernel_filters and cfg.interface == "socketcan"
-        filters = filters_for(consumed_frame_ids(db or load_dbc(cfg.dbc))) if kernel else []
+        filters = filters_for(watched_frame_ids(db or load_dbc(cfg.dbc))) if kernel else []
     options: dict[str, Any] = dict(cfg.interface_options)
     if cfg.interface == "virtual":
         options.setdefault("preserve_timestamps", True)

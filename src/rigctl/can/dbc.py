@@ -20,6 +20,7 @@ from rigctl.base.paths import dbc_path
 # Message names of the contract (drivers/rig.dbc).
 SAFETY_ESTOP = "SAFETY_ESTOP"
 RIGCTL_HEARTBEAT = "RIGCTL_HEARTBEAT"
+RIGCTL_ESTOP_RESET = "RIGCTL_ESTOP_RESET"
 VALVE_CMD = "VALVE_CMD"
 DRIVE_CMD = "DRIVE_CMD"
 WHEEL_ENC = "WHEEL_ENC"

@@ -156,12 +156,26 @@ class BusHealth:
     unknown_ids: int = 0
     """Frames with an ID (or ID type) the contract does not have, or remote frames."""
     last_unknown_id: int | None = None
+    masquerade_frames: int = 0
+    """Frames received on an ID rigctl itself sends (its commands, its heartbeat, the latch reset): rigctl
+    never receives its own frames (``receive_own_messages`` off), so each is another sender — a rogue node
+    or a second controller (one sender per ID). Any makes ``ok`` false."""
+    masquerade_ids: tuple[int, ...] = ()
+    """The IDs they came on, in order of first appearance."""
     last_error: str = ""
     last_errors: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
-        return not (self.bus_off or self.bus_gone)
+        return not (self.bus_off or self.bus_gone or self.masquerade_frames)
+
+    def on_masquerade(self, msg: can.Message, name: str) -> None:
+        """A frame on one of rigctl's own TX IDs (``name``) from someone else."""
+        self.masquerade_frames += 1
+        fid = msg.arbitration_id
+        if fid not in self.masquerade_ids:
+            self.masquerade_ids = (*self.masquerade_ids, fid)
+            self.note(f"masquerade: a frame on rigctl's own ID 0x{fid:03X} ({name}) from another sender")
 
     def note(self, text: str) -> None:
         """Remember an error description (the last 8), for the operator's view and the run log."""
@@ -255,6 +269,8 @@ class BusHealth:
             self.bus_gone,
             self.unknown_ids,
             self.last_unknown_id,
+            self.masquerade_frames,
+            self.masquerade_ids,
             self.last_error,
             list(self.last_errors),
         )

@@ -22,6 +22,16 @@ from rigctl.can.codec import FrameDecoder
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
 from rigctl.can.limits import DEFAULT_STALE_FACTOR
 
+COUNTER_FAULT_RUN = 3
+"""A wrong or repeated counter this many frames in a row is a counter fault (docs/can.md)."""
+COUNTER_FAULT_WINDOW = (4, 16)
+"""... and so are this many wrong or repeated counters among the last that many frames: a second sender on
+the ID interleaving with the first (a rogue node copying the counters) alternates good and bad frames and
+never makes a run of three. A lost frame or a node reboot is one bad counter, never a fault."""
+COUNTER_FAULT_CLEAR = 16
+"""A counter fault clears after this many good counters in a row (a full counter cycle)."""
+_HIST_MASK = (1 << COUNTER_FAULT_WINDOW[1]) - 1
+
 
 @dataclass(slots=True)
 class RxStats:
@@ -38,6 +48,8 @@ class RxStats:
     decode_errors: int = 0
     stale_events: int = 0
     """Times the message went from fresh to stale."""
+    counter_faults: int = 0
+    """Times the counter fault was raised (see ``RxChannel.counter_fault``)."""
     last_rx_s: float = math.nan
     """Caller's clock at the last accepted frame."""
     last_error: str = ""
@@ -70,12 +82,15 @@ class RxChannel:
     """Validation state of one received message (one per DBC message the drivers consume)."""
 
     __slots__ = (
+        "_bad_run",
+        "_counter_hist",
         "_counter_idx",
         "_decode",
         "_last_counter",
         "_ranged",
         "_stale_after_s",
         "_was_stale",
+        "counter_fault",
         "counter_jump",
         "cycle_s",
         "frame_id",
@@ -108,6 +123,13 @@ class RxChannel:
         self._was_stale = True
         self.counter_jump = False
         """True when the last accepted frame's counter was not previous + 1 (cleared by the next good one)."""
+        self.counter_fault = False
+        """Counters enforced: ``COUNTER_FAULT_RUN`` wrong or repeated counters in a row, or
+        ``COUNTER_FAULT_WINDOW`` among the last frames; cleared by ``COUNTER_FAULT_CLEAR`` good ones in a row.
+        The drivers' readings carry it (``counter_fault``) and are not ``valid`` while it holds."""
+        self._bad_run = 0
+        self._counter_hist = 0
+        """Bit i set: the i-th newest frame had a wrong or repeated counter (the last 16 frames)."""
         self.stats = RxStats()
 
     @property
@@ -169,18 +191,35 @@ class RxChannel:
                     st.repeated += 1
                     st.counter_errors += 1
                     st.last_error = f"counter {c} repeated"
+                    self._counter_bad()
                     return None
                 if c != (last + 1) % COUNTER_MODULO:
                     st.counter_errors += 1
                     st.last_error = f"counter {c} after {last}"
                     self.counter_jump = True
+                    self._counter_bad()
                 else:
                     self.counter_jump = False
+                    h = self._counter_hist
+                    if h:  # a good counter after bad ones: shift the history (nothing to do otherwise)
+                        self._counter_hist = h = (h << 1) & _HIST_MASK
+                        self._bad_run = 0
+                        if self.counter_fault and not h & ((1 << COUNTER_FAULT_CLEAR) - 1):
+                            self.counter_fault = False
             self._last_counter = c
         st.accepted += 1
         st.last_rx_s = now_s
         self._was_stale = False
         return values
+
+    def _counter_bad(self) -> None:
+        """A wrong or repeated counter: into the history; raise the counter fault by the rules above."""
+        self._counter_hist = h = ((self._counter_hist << 1) | 1) & _HIST_MASK
+        self._bad_run = run = self._bad_run + 1
+        if not self.counter_fault and (run >= COUNTER_FAULT_RUN or h.bit_count() >= COUNTER_FAULT_WINDOW[0]):
+            self.counter_fault = True
+            self.stats.counter_faults += 1
+            self.stats.last_error += " (counter fault)"
 
     def is_stale(self, now_s: float) -> bool:
         """No accepted frame within ``stale_factor`` cycle times of ``now_s`` (or none ever). Counts events."""

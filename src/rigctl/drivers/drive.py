@@ -41,6 +41,9 @@ class DriveReading:
     valid: bool
     stale: bool
     counter_error: bool
+    counter_fault: bool
+    """Counters enforced (``RxChannel.counter_fault``): wrong or repeated counters 3 in a row or 4 of the last
+    16 frames — a frozen or second sender on the ID; the reading is not ``valid`` while it holds."""
     frames: int
     errors: int
     counter_errors: int
@@ -113,9 +116,10 @@ class Drive(SingleMessageDevice):
             enc,  # fault_encoder
             dc,  # fault_dc_link
             tmo,  # cmd_timeout
-            not stale and not enc,  # valid
+            not stale and not enc and not rx.counter_fault,  # valid
             stale,  # stale
             rx.counter_jump,  # counter_error
+            rx.counter_fault,  # counter_fault
             st.frames,  # frames
             st.rejected,  # errors
             st.counter_errors,  # counter_errors

@@ -61,6 +61,9 @@ class EncoderReading:
     overspeed: bool
     counter_error: bool
     """The last frame's counter was not previous + 1 (lost frames or a node reboot)."""
+    counter_fault: bool
+    """Counters enforced (``RxChannel.counter_fault``): wrong or repeated counters 3 in a row or 4 of the last
+    16 frames — a frozen or second sender on the ID; the reading is not ``valid`` while it holds."""
     frames: int
     errors: int
     """Frames rejected so far (DLC, range, repeated counter, decode)."""
@@ -272,12 +275,13 @@ class IncrementalEncoder(SingleMessageDevice):
             omega,  # omega_radps
             (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,  # direction
             window,  # window_s
-            known and not stale and not (sf or ce or ov),  # valid
+            known and not stale and not (sf or ce or ov or rx.counter_fault),  # valid
             stale,  # stale
             sf,  # signal_fault
             ce,  # count_error
             ov,  # overspeed
             rx.counter_jump,  # counter_error
+            rx.counter_fault,  # counter_fault
             st.frames,  # frames
             st.rejected,  # errors
             st.counter_errors,  # counter_errors

@@ -38,6 +38,9 @@ class ForceReading:
     adc_saturated: bool
     implausible: bool
     counter_error: bool
+    counter_fault: bool
+    """Counters enforced (``RxChannel.counter_fault``): wrong or repeated counters 3 in a row or 4 of the last
+    16 frames — a frozen or second sender on the ID; the reading is not ``valid`` while it holds."""
     frames: int
     errors: int
     counter_errors: int
@@ -114,13 +117,14 @@ class ForceBeam(SingleMessageDevice):
             f,  # force_n
             self._raw,  # raw_counts
             self.tare_n,  # tare_n
-            not (stale or ov or af or sat or implausible),  # valid
+            not (stale or ov or af or sat or implausible or rx.counter_fault),  # valid
             stale,  # stale
             ov,  # overload
             af,  # amp_fault
             sat,  # adc_saturated
             implausible and f == f,  # implausible
             rx.counter_jump,  # counter_error
+            rx.counter_fault,  # counter_fault
             st.frames,  # frames
             st.rejected,  # errors
             st.counter_errors,  # counter_errors

@@ -33,7 +33,7 @@ from cantools.database.can import Database
 from rigctl.base.errors import ConfigError
 from rigctl.can.calibration import Calibration, load_calibration
 from rigctl.can.config import BusConfig, EncoderEstimatorConfig
-from rigctl.can.dbc import ROLLER_ENC, WHEEL_ENC, load_dbc
+from rigctl.can.dbc import RIGCTL_NODE, ROLLER_ENC, WHEEL_ENC, load_dbc
 from rigctl.can.faults import BusHealth
 from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.validate import RxChannel
@@ -193,6 +193,10 @@ class RigHardware:
                 if fid in route:
                     raise ConfigError(f"DBC frame 0x{fid:03X} is routed to two devices (the second: {name})")
                 route[fid] = handler
+        # rigctl's own TX IDs: it never receives its own frames, so anything on them is another sender
+        for m in db.messages:
+            if RIGCTL_NODE in m.senders and m.frame_id not in route:
+                route[m.frame_id] = self._masquerade_handler(m.name)
         self._route = route
         self._readers = tuple(self.devices[name].reading for name in _DEVICE_FIELDS)
         self._closed = False
@@ -214,6 +218,14 @@ class RigHardware:
             encoder=cfg.encoder,
             valve_rate_limit_bar_per_s=cfg.valve_rate_limit_bar_per_s,
         )
+
+    def _masquerade_handler(self, name: str) -> FrameHandler:
+        health = self.health
+
+        def on_own_id(msg: can.Message, now_s: float) -> None:
+            health.on_masquerade(msg, name)
+
+        return on_own_id
 
     def rx_channels(self) -> list[RxChannel]:
         """Every received message's validation channel, device by device in table order."""
@@ -298,6 +310,17 @@ class RigHardware:
         ):
             safety.tx.mark_sent(now_s)
         return sp
+
+    def request_estop_reset(self, now_s: float) -> bool:
+        """Send one ``RIGCTL_ESTOP_RESET`` (the e-stop latch reset request); True if it went out. SAFETY
+        accepts it only with every cause gone and the roller at rest: watch ``safety.estop`` and
+        ``safety.reset_refused`` in the next readings. Call it when a run ended at rest and the operator
+        confirmed, never automatically on a moving rig."""
+        safety = self.safety
+        if self._send(safety.reset_frame(now_s)):
+            safety.reset_tx.mark_sent(now_s)
+            return True
+        return False
 
     def close(self) -> None:
         """Shut the bus down (idempotent). Send a safe command first if the rig may still be moving."""

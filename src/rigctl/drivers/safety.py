@@ -1,6 +1,12 @@
 """Safety chain and heartbeats: the e-stop state (``SAFETY_ESTOP``), every node's ``HB_<node>``, and
 rigctl's own ``RIGCTL_HEARTBEAT`` (its state and an e-stop request), by which nodes detect a dead controller.
 
+The latch protocol: SAFETY latches on any cause and stays latched until rigctl sends ``RIGCTL_ESTOP_RESET``
+(:meth:`Safety.reset_frame`, ``RigHardware.request_estop_reset``) and SAFETY accepts it — every cause gone
+and the roller at rest by its own standstill monitor; a refused reset shows as ``reset_refused``. While
+latched the chain's own exhaust valve dumps the caliper (``exhaust_open``), whatever the proportional valve
+does.
+
 ``reading`` runs every cycle but its content changes rarely (SAFETY_ESTOP every 10 ms, heartbeats every
 100 ms): it returns the previous :class:`SafetyReading` object until a frame comes or a staleness flips, so
 treat readings (and their dicts) as read-only. The heartbeats' staleness is re-judged only when one could have
@@ -18,7 +24,13 @@ from operator import itemgetter
 import can
 from cantools.database.can import Database
 
-from rigctl.can.dbc import HEARTBEAT_NODES, RIGCTL_HEARTBEAT, SAFETY_ESTOP, heartbeat_message
+from rigctl.can.dbc import (
+    HEARTBEAT_NODES,
+    RIGCTL_ESTOP_RESET,
+    RIGCTL_HEARTBEAT,
+    SAFETY_ESTOP,
+    heartbeat_message,
+)
 from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.tx import TxChannel
 from rigctl.can.validate import RxChannel
@@ -80,6 +92,13 @@ class SafetyReading:
     node_errors: dict[str, int] = field(default_factory=dict)
     counter_errors: int = 0
     errors: int = 0
+    counter_fault: bool = False
+    """Counters enforced on SAFETY_ESTOP or any node heartbeat (``RxChannel.counter_fault``): a frozen or a
+    second sender (a rogue node hiding the e-stop); the reading is not ``valid`` while it holds."""
+    exhaust_open: bool = False
+    """SAFETY_ESTOP.ExhaustOpen: the chain's exhaust valve dumps the caliper (while the e-stop is latched)."""
+    reset_refused: bool = False
+    """SAFETY_ESTOP.ResetRefused: the last reset request was refused (a cause present or the rig moving)."""
 
     @property
     def all_alive(self) -> bool:
@@ -90,9 +109,19 @@ class Safety:
     def __init__(self, db: Database, *, stale_factor: float = DEFAULT_STALE_FACTOR) -> None:
         self.rx = RxChannel(db.get_message_by_name(SAFETY_ESTOP), stale_factor=stale_factor)
         self._pick = itemgetter(
-            *self.rx.indices("EstopActive", "SrcButton", "SrcGuard", "SrcRigctl", "SrcWatchdog")
+            *self.rx.indices(
+                "EstopActive",
+                "SrcButton",
+                "SrcGuard",
+                "SrcRigctl",
+                "SrcWatchdog",
+                "ExhaustOpen",
+                "ResetRefused",
+            )
         )
         self.tx = TxChannel(db.get_message_by_name(RIGCTL_HEARTBEAT))
+        self.reset_tx = TxChannel(db.get_message_by_name(RIGCTL_ESTOP_RESET))
+        """The latch reset request: an event message (sent by :meth:`reset_frame` only)."""
         self.hb = {
             node: RxChannel(db.get_message_by_name(heartbeat_message(node)), stale_factor=stale_factor)
             for node in HEARTBEAT_NODES
@@ -112,6 +141,8 @@ class Safety:
         self._alive_until_s = -math.inf
         self._cached_alive: tuple[bool, ...] | None = None
         self._estop = False
+        self._exhaust_open = False
+        self._reset_refused = False
         self._sources = EstopSources()
         self._states = dict.fromkeys(HEARTBEAT_NODES, int(NodeState.BOOT))
         self._errors = dict.fromkeys(HEARTBEAT_NODES, 0)
@@ -132,8 +163,10 @@ class Safety:
         v = self.rx.accept_values(msg, now_s)
         if v is None:
             return
-        active, button, guard, rigctl, watchdog = self._pick(v)
+        active, button, guard, rigctl, watchdog, exhaust, refused = self._pick(v)
         self._estop = bool(active)
+        self._exhaust_open = bool(exhaust)
+        self._reset_refused = bool(refused)
         self._sources = EstopSources(bool(button), bool(guard), bool(rigctl), bool(watchdog))
 
     def handle_heartbeat(self, msg: can.Message, now_s: float) -> None:
@@ -153,6 +186,12 @@ class Safety:
         tx.set("Errors", int(errors) & 0xFF)
         self.last_sent = (int(state), bool(estop_request))
         return tx.build(now_s)
+
+    def reset_frame(self, now_s: float) -> can.Message:
+        """A ``RIGCTL_ESTOP_RESET`` request (its counter advances when the caller marks it sent). Send it only
+        when the run ended at rest and the operator confirmed: SAFETY refuses it otherwise."""
+        self.reset_tx.values["Reset"] = 1
+        return self.reset_tx.build(now_s)
 
     def _heartbeats_alive(self, now_s: float) -> tuple[bool, ...]:
         """Per node (``self.hb`` order): heartbeat fresh at ``now_s``. Judged with ``RxChannel.is_stale``
@@ -196,12 +235,15 @@ class Safety:
             rx.stats.last_rx_s,  # t_s
             self._estop,  # estop
             self._sources,  # sources
-            not stale,  # valid
+            not stale and not rx.counter_fault,  # valid
             stale,  # stale
             dict(zip(self._hb_nodes, alive, strict=True)),  # heartbeats
             dict(self._states),  # node_states
             dict(self._errors),  # node_errors
             rx.stats.counter_errors + sum(ch.stats.counter_errors for ch in chans),  # counter_errors
             rx.stats.rejected + sum(ch.stats.rejected for ch in chans),  # errors
+            rx.counter_fault or any(ch.counter_fault for ch in chans),  # counter_fault
+            self._exhaust_open,  # exhaust_open
+            self._reset_refused,  # reset_refused
         )
         return r

@@ -179,6 +179,8 @@ class LeanVirtualBus(can.BusABC):
         self._waiting = 0
         self._compiled: tuple[_Filter, ...] | None = None
         self._closed = False
+        self._plain = True
+        """Open and without filters: ``recv(0)`` may pop the queue as it is."""
         with _channels_lock:
             self._peers = _channels.setdefault(self.channel_id, [])
             self._peers.append(self)
@@ -188,6 +190,7 @@ class LeanVirtualBus(can.BusABC):
     def _apply_filters(self, filters: can.typechecking.CanFilters | None) -> None:
         # Filtered here, not by BusABC: _recv_internal reports its frames as already filtered.
         self._compiled = _compile_filters(filters)
+        self._plain = self._compiled is None and not self._closed
 
     def _check_open(self) -> None:
         if self._closed:
@@ -270,17 +273,17 @@ class LeanVirtualBus(can.BusABC):
         """python-can's ``recv``; a zero timeout (the control loop's non-blocking drain) pops the queue
         directly — the same frames, filters applied, without BusABC's timing loop."""
         if timeout == 0.0:
-            if self._closed:
-                self._check_open()
-            if self._compiled is None:
+            if self._plain:  # open, no filters
                 q = self._rx
                 return q.popleft() if q else None  # one consumer per bus: non-empty stays non-empty
+            self._check_open()
             return self._pop()
         return super().recv(timeout)
 
     def shutdown(self) -> None:
         if not self._closed:
             self._closed = True
+            self._plain = False
             with _channels_lock:
                 if self in self._peers:
                     self._peers.remove(self)

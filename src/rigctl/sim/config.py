@@ -54,6 +54,9 @@ class ValveRealism(StrictModel):
     tracking_timeout_s: float = Field(0.5, gt=0.0, le=10.0)
     """The valve controller sets ``FaultTracking`` when the pressure stays further than ``tracking_error_bar``
     from its set-point for longer than ``tracking_timeout_s`` (a stuck or slow valve)."""
+    exhaust_time_constant_s: float = Field(0.02, gt=0.0, le=1.0)
+    """The e-stop chain's own exhaust valve: while the chain is latched the caliper vents to atmosphere with
+    this time constant, whatever the proportional valve does (a spool stuck high included)."""
     failsafe: Literal["vent", "hold"] = "vent"
     """What the valve does when RIGCTL's heartbeat is lost: ``vent`` (a proportional regulator with no
     set-point outputs 0, the brake releases) or ``hold`` (keep the last set-point)."""

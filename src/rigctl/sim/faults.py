@@ -16,6 +16,11 @@ What each kind does on the bus (docs/sim.md has the table):
   slow_valve      the valve's lag and dead time multiplied by ``factor``
   unknown_id_flood frames with IDs the DBC does not define at ``rate_hz``
   estop           the e-stop button is pressed (released after duration_s; the latch stays until reset)
+  rogue_command   another sender on rigctl's own VALVE_CMD (target valve, ``value_bar``, default 8 bar) or
+                  DRIVE_CMD (target drive, enabled at ``amplitude`` m/s, default 20) at the message's cycle;
+                  the node obeys it (rigctl sees a masquerade on its own ID)
+  rogue_estop_clear another sender on SAFETY_ESTOP reporting "no e-stop" at its cycle (hides a latched
+                  e-stop; rigctl sees interleaved counters: a counter fault)
 """
 
 from __future__ import annotations
@@ -24,12 +29,28 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import can
+from cantools.database.can import Database
 
+from rigctl.can.codec import FrameEncoder
+from rigctl.can.dbc import (
+    COUNTER_MODULO,
+    COUNTER_SIGNAL,
+    DRIVE_CMD,
+    SAFETY_ESTOP,
+    VALVE_CMD,
+    cycle_time_s,
+    load_dbc,
+)
+from rigctl.can.limits import VALVE_MAX_BAR
 from rigctl.sim.nodes.base import SimNode
 from rigctl.sim.nodes.safety import SafetyNode
 from rigctl.sim.scenario import Fault
 
 DEFAULT_REBOOT_S = 0.05
+ROGUE_DRIVE_SPEED_MPS = 20.0
+"""``rogue_command`` on the drive without an ``amplitude``: the speed set-point the rogue sends."""
+_SENDING_KINDS = frozenset({"unknown_id_flood", "rogue_command", "rogue_estop_clear"})
+"""Kinds that put frames of their own on the bus (the plant's :meth:`FaultInjector.flood_frames`)."""
 _EPS = 1e-9
 _HB_PHASE = {2: "spinup", 3: "settle", 4: "brake", 5: "release"}
 """RIGCTL_HEARTBEAT.State values (drivers/rig.dbc VAL_ table) of the phases a ``time_base: phase`` fault can
@@ -85,7 +106,9 @@ class FaultInjector:
         safety: SafetyNode,
         valve: ValveModel,
         unknown_ids: list[int],
+        dbc: Database | None = None,
     ) -> None:
+        self.dbc = dbc if dbc is not None else load_dbc()
         self.nodes = nodes
         self.safety = safety
         self.valve = valve
@@ -97,7 +120,7 @@ class FaultInjector:
         self.pending = True
         """Some fault has not ended yet (the plant skips :meth:`update` otherwise)."""
         self.flooding = False
-        """An unknown-ID flood is on (the plant calls :meth:`flood_frames`)."""
+        """An unknown-ID flood or a rogue sender is on (the plant calls :meth:`flood_frames`)."""
         self.phase_pending = any(af.fault.time_base == "phase" for af in self.faults)
         """Some ``time_base: phase`` fault waits for its phase (the plant calls :meth:`observe_phase`)."""
         self.phase: str | None = None
@@ -120,7 +143,7 @@ class FaultInjector:
     def _refresh_flags(self) -> None:
         self.pending = any(not af.ended for af in self.faults)
         self.flooding = any(
-            af.fault.kind == "unknown_id_flood" and af.started and not af.ended for af in self.faults
+            af.fault.kind in _SENDING_KINDS and af.started and not af.ended for af in self.faults
         )
 
     def on_brake_applied(self, t_s: float) -> None:
@@ -198,7 +221,7 @@ class FaultInjector:
             af.saved["dead_time_s"] = self.valve.dead_time_s
             self.valve.time_constant_s *= f.factor
             self.valve.dead_time_s *= f.factor
-        elif kind == "unknown_id_flood":
+        elif kind in _SENDING_KINDS:
             af.next_flood_s = t_s
         elif kind == "estop":
             self.safety.press()
@@ -219,10 +242,46 @@ class FaultInjector:
         elif kind == "estop":
             self.safety.release()
 
+    def _rogue_frames(self, af: ActiveFault, t_s: float, out: list[can.Message]) -> None:
+        """A rogue sender's frames due by ``t_s``, at its message's DBC cycle, with its own rolling counter;
+        a rogue command also reaches its node, which obeys the last command it received."""
+        f = af.fault
+        if f.kind == "rogue_estop_clear":
+            name, values = SAFETY_ESTOP, {}
+        elif f.target == "valve":
+            bar = f.value_bar if f.value_bar is not None else VALVE_MAX_BAR
+            name, values = VALVE_CMD, {"PressureSetpoint": bar, "Vent": 0}
+        else:
+            speed = f.amplitude if f.amplitude is not None else ROGUE_DRIVE_SPEED_MPS
+            name, values = DRIVE_CMD, {"SpeedSetpoint": speed, "Enable": 1, "TorqueOff": 0}
+        msg = self.dbc.get_message_by_name(name)
+        encoder = af.saved.get("encoder")
+        if encoder is None:
+            af.saved["encoder"] = encoder = FrameEncoder(msg)
+        signals = {s.name: 0 for s in msg.signals} | values
+        period = cycle_time_s(msg)
+        while af.next_flood_s <= t_s + _EPS:
+            counter = af.saved.get("counter", 0)
+            af.saved["counter"] = (counter + 1) % COUNTER_MODULO
+            signals[COUNTER_SIGNAL] = counter
+            data = encoder.encode(signals)
+            out.append(
+                can.Message(
+                    timestamp=t_s, arbitration_id=msg.frame_id, is_extended_id=False, dlc=len(data), data=data
+                )
+            )
+            if f.target is not None:
+                self.nodes[f.target].on_command(name, {k: float(v) for k, v in signals.items()}, t_s)
+            af.next_flood_s += period
+
     def flood_frames(self, t_s: float, out: list[can.Message]) -> None:
-        """Frames of unknown IDs due by ``t_s`` from every active flood (evenly spaced at ``rate_hz``)."""
+        """Frames due by ``t_s`` from every active flood (unknown IDs, evenly spaced at ``rate_hz``) and rogue
+        sender (:meth:`_rogue_frames`)."""
         for af in self.faults:
-            if af.fault.kind != "unknown_id_flood" or not af.started or af.ended:
+            if af.fault.kind not in _SENDING_KINDS or not af.started or af.ended:
+                continue
+            if af.fault.kind != "unknown_id_flood":
+                self._rogue_frames(af, t_s, out)
                 continue
             period = 1.0 / af.fault.rate_hz
             while af.next_flood_s <= t_s + _EPS:

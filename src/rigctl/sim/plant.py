@@ -17,6 +17,7 @@ read (:attr:`SimPlant.truth`, the truth sink). On the lean bus the commands are 
 
 from __future__ import annotations
 
+import math
 import operator
 import random
 import threading
@@ -35,9 +36,10 @@ from rigctl.can.codec import FrameDecoder
 from rigctl.can.config import BusConfig
 from rigctl.can.dbc import load_dbc
 from rigctl.model.friction import FrictionLaw, make_law
-from rigctl.model.params import PlantParams
+from rigctl.model.params import PlantParams, ValveParams
 from rigctl.model.plant import PlantInputs, PlantTruth
 from rigctl.model.stepper import LiveState, RealtimeStepper
+from rigctl.model.valve import Valve
 from rigctl.sim.bus import LeanVirtualBus, open_virtual_pair
 from rigctl.sim.config import SimConfig
 from rigctl.sim.faults import FaultEvent, FaultInjector
@@ -60,6 +62,28 @@ TruthSink = Callable[[PlantTruth, dict[str, Any]], None]
 RIGCTL = "RIGCTL"
 _UNKNOWN_ID_CANDIDATES = (0x050, 0x3F0, 0x555, 0x7E0)
 """IDs an unknown-ID flood uses (those the DBC does not define); 0x050 outranks every sensor frame."""
+
+
+class ExhaustedValve(Valve):
+    """The model's proportional valve with the e-stop chain's own exhaust valve behind it (docs/can.md).
+
+    With the exhaust open (the chain latched) the caliper vents to atmosphere with ``exhaust_time_constant_s``
+    whatever the proportional valve does — a spool stuck high included: the exhaust's flow beats the
+    valve's supply, as on a pneumatic rig's safety circuit. The valve itself still takes its commands (its
+    dead-time history stays true), so when the exhaust closes it regulates (or sticks) from where it is."""
+
+    def __init__(self, params: ValveParams, frame_s: float, exhaust_time_constant_s: float) -> None:
+        super().__init__(params, frame_s)
+        self.exhaust_open = False
+        self._keep = math.exp(-frame_s / exhaust_time_constant_s)
+
+    def step(self, cmd_bar: float) -> float:
+        if not self.exhaust_open:
+            return super().step(cmd_bar)
+        before = self.pressure_bar
+        super().step(cmd_bar)
+        self.pressure_bar = p = before * self._keep
+        return p
 
 
 class PlantRig(Protocol):
@@ -124,7 +148,10 @@ class SimPlant:
         self._adhesion_changes = bool(scenario.adhesion)
         """The scenario changes μ0 with the distance braked (before the brake is applied μ0 is the base)."""
         self.stepper = RealtimeStepper(rig.plant, mass_kg, self._law(scenario.mu0), frame_s=self.frame_s)
-        valve = self.stepper.valve
+        self.exhaust = valve = ExhaustedValve(
+            rig.plant.valve, self.frame_s, rig.sim.valve.exhaust_time_constant_s
+        )
+        self.stepper.valve = valve
         if rig.sim.valve.time_constant_s is not None:
             valve.time_constant_s = rig.sim.valve.time_constant_s
         if rig.sim.valve.dead_time_s is not None:
@@ -174,6 +201,7 @@ class SimPlant:
             self.safety,
             valve,
             [i for i in _UNKNOWN_ID_CANDIDATES if i not in defined],
+            self.dbc,
         )
         self.brake_t_s: float | None = None
         self._brake_angle_rad = 0.0
@@ -310,8 +338,8 @@ class SimPlant:
         stepper = self.stepper
         live = stepper.live  # the nodes read positions, speeds, pressure, force: no PlantTruth per frame
         valve, drive = self.valve, self.drive
-        estop = self.safety.update(k, t_now)
-        self.estop = valve.estop = drive.estop = estop
+        estop = self.safety.update(k, t_now, live.roller_omega_radps * self.roller_radius_m)
+        self.estop = valve.estop = drive.estop = self.exhaust.exhaust_open = estop
         setpoint = valve.update(t_now, live.caliper_pressure_bar)
         self.valve_setpoint_bar = setpoint
         if setpoint > 0.0 and self.brake_t_s is None:

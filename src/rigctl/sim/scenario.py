@@ -27,6 +27,8 @@ FaultKind = Literal[
     "slow_valve",
     "unknown_id_flood",
     "estop",
+    "rogue_command",
+    "rogue_estop_clear",
 ]
 NodeTarget = Literal["wheel_encoder", "roller_encoder", "force_beam", "valve", "drive", "safety"]
 RigctlPhase = Literal["spinup", "settle", "coast", "brake", "release"]
@@ -40,7 +42,9 @@ NODE_TARGETS: tuple[str, ...] = (*SENSOR_TARGETS, "safety")
 """The safety node may also drop out, freeze or reboot (it has no main signal for noise or spikes)."""
 
 _NEEDS_TARGET = {"sensor_dropout", "frozen_value", "noise_burst", "spike", "counter_reset"}
-_NO_TARGET = {"stuck_valve", "slow_valve", "unknown_id_flood", "estop"}
+_NO_TARGET = {"stuck_valve", "slow_valve", "unknown_id_flood", "estop", "rogue_estop_clear"}
+ROGUE_COMMAND_TARGETS: tuple[str, ...] = ("valve", "drive")
+"""``rogue_command``: another sender on rigctl's VALVE_CMD or DRIVE_CMD."""
 
 
 class AdhesionChange(StrictModel):
@@ -76,7 +80,8 @@ class Fault(StrictModel):
     """noise_burst: standard deviation; spike: offset added to one frame. Units of the target's main signal
     (counts for encoders, N for the force beam, bar for the valve, m/s for the drive). Default per target."""
     value_bar: float | None = Field(None, ge=0.0, le=VALVE_MAX_BAR)
-    """stuck_valve: the pressure it sticks at; ``null`` = the caliper pressure at the instant it sticks."""
+    """stuck_valve: the pressure it sticks at; ``null`` = the caliper pressure at the instant it sticks.
+    rogue_command on the valve: the set-point the rogue sends (``null`` = the valve's maximum)."""
     factor: float = Field(10.0, gt=1.0, le=1000.0)
     """slow_valve: the valve's time constant and dead time are multiplied by this."""
     rate_hz: float = Field(2000.0, gt=0.0, le=20_000.0)
@@ -90,6 +95,8 @@ class Fault(StrictModel):
             valid = SENSOR_TARGETS if self.kind in ("noise_burst", "spike") else NODE_TARGETS
             if self.target is None or self.target not in valid:
                 raise ValueError(f"kind {self.kind} needs target, one of {', '.join(valid)}")
+        elif self.kind == "rogue_command" and self.target not in ROGUE_COMMAND_TARGETS:
+            raise ValueError(f"kind rogue_command needs target, one of {', '.join(ROGUE_COMMAND_TARGETS)}")
         elif self.kind in _NO_TARGET and self.target is not None:
             raise ValueError(f"kind {self.kind} takes no target (got {self.target})")
         return self
