@@ -64,7 +64,8 @@ def test_reset_is_refused_while_a_cause_is_present_or_the_roller_moves_then_acce
         r = loop.run(0.02, _idle)
         assert r.safety.estop and r.safety.reset_refused and abs(r.drive.speed_mps) > 1.0
         loop.plant.stepper.reset(0.0, 0.0)  # the roller at rest (it would coast for a minute)
-        loop.run(0.05, _idle)
+        assert not loop.hw.request_estop_reset(loop.t_s)  # at most one request per 100 ms (the DBC cycle)
+        loop.run(0.1, _idle)
         loop.hw.request_estop_reset(loop.t_s)
         r = loop.run(0.02, _idle, stop=lambda r: not r.safety.estop)
         assert not r.safety.estop and not r.safety.exhaust_open and not r.safety.reset_refused

@@ -312,12 +312,13 @@ class RigHardware:
         return sp
 
     def request_estop_reset(self, now_s: float) -> bool:
-        """Send one ``RIGCTL_ESTOP_RESET`` (the e-stop latch reset request); True if it went out. SAFETY
-        accepts it only with every cause gone and the roller at rest: watch ``safety.estop`` and
-        ``safety.reset_refused`` in the next readings. Call it when a run ended at rest and the operator
-        confirmed, never automatically on a moving rig."""
+        """Send one ``RIGCTL_ESTOP_RESET`` (the e-stop latch reset request) if its DBC cycle (100 ms) has
+        passed since the last one; True if it went out. Calling it every cycle is safe: the requests go out at
+        most at the message's rate. SAFETY accepts one only with every cause gone and the roller at rest:
+        watch ``safety.estop`` and ``safety.reset_refused`` in the next readings. Call it when a run ended at
+        rest and the operator confirmed, never automatically on a moving rig."""
         safety = self.safety
-        if self._send(safety.reset_frame(now_s)):
+        if safety.reset_tx.due(now_s) and self._send(safety.reset_frame(now_s)):
             safety.reset_tx.mark_sent(now_s)
             return True
         return False

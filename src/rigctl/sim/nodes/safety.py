@@ -3,8 +3,8 @@
 Causes (the DBC's source bits): an e-stop button (a scenario ``estop`` fault presses it), the guard (not
 simulated: always closed), RIGCTL's ``EstopRequest``, and the watchdog — RIGCTL's heartbeat lost after it had
 been seen once (before the first heartbeat the chain waits for a controller, it does not trip). While latched,
-the chain removes the drive's torque, cuts the valve's output and opens its own exhaust valve, which dumps the
-caliper to atmosphere independently of the proportional valve (``ExhaustOpen``; the plant vents the caliper
+the chain stops the drive (category 1, the drive node's SS1), cuts the valve's output and opens its own exhaust
+valve, which dumps the caliper to atmosphere independently of the proportional valve (``ExhaustOpen``; the plant vents the caliper
 even with the valve's spool stuck high), as a pneumatic rig's safety circuit does.
 
 The latch resets only on ``RIGCTL_ESTOP_RESET`` (a new counter value: a repeated frame is the same request)
