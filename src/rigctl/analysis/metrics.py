@@ -86,7 +86,9 @@ def compute_summary(cols: Columns) -> dict[str, float]:
     window_creep = creep[sl]
     finite = window_creep[np.isfinite(window_creep)]
     out["max_creepage"] = float(finite.max()) if finite.size else math.nan
-    out["wheel_lock_s"] = wheel_lock_s(t[sl], roller[sl], wheel[sl])
+    # only samples whose inputs were valid: a failed wheel encoder reads 0 and is not a locked wheel
+    valid = np.asarray(cols["valid"], dtype=bool)[sl] if "valid" in cols else np.ones(len(t[sl]), dtype=bool)
+    out["wheel_lock_s"] = wheel_lock_s(t[sl], roller[sl], wheel[sl], valid)
     return out
 
 
@@ -100,10 +102,14 @@ def sample_durations(t_s: np.ndarray) -> np.ndarray:
     return np.append(gaps, float(np.median(gaps)))
 
 
-def wheel_lock_s(t_s: np.ndarray, roller_mps: np.ndarray, wheel_mps: np.ndarray) -> float:
+def wheel_lock_s(
+    t_s: np.ndarray, roller_mps: np.ndarray, wheel_mps: np.ndarray, valid: np.ndarray | None = None
+) -> float:
     """Time the wheel spent below ``LOCK_SPEED_RATIO`` of the roller speed while the roller was above
-    ``LOCK_MIN_ROLLER_MPS``."""
+    ``LOCK_MIN_ROLLER_MPS``, counting only samples whose inputs were ``valid`` (when given)."""
     locked = (roller_mps > LOCK_MIN_ROLLER_MPS) & (wheel_mps < LOCK_SPEED_RATIO * roller_mps)
+    if valid is not None:
+        locked &= valid
     return float(np.sum(sample_durations(t_s)[locked]))
 
 

@@ -18,6 +18,7 @@ cycle.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -124,8 +125,9 @@ class ControlOutput:
 
 
 class ControlLoop:
-    """One manoeuvre's loop. Lifecycle as ros2_control has it: built (configured) by the manager,
-    :meth:`run` activates it, and it deactivates itself by leaving the rig in the safe state's command."""
+    """One manoeuvre's loop. Lifecycle as ros2_control has it: the manager (``runner.run_manoeuvre``)
+    configures it (the constructor: every stage built from its own config section), activates it
+    (:meth:`run`) and deactivates it (:meth:`deactivate`: the last command before rigctl stops sending)."""
 
     def __init__(
         self,
@@ -274,10 +276,24 @@ class ControlLoop:
             roller_angle_rad=r.roller.angle_rad,
             brake_force_n=_finite(r.force.force_n),
             pressure_bar=_finite(r.valve.pressure_bar),
-            valid=r.wheel.valid and r.roller.valid and r.force.valid and r.valve.valid,
+            valid=self._inputs_trusted(r),
         )
         self.last_state = st
         return st
+
+    def _inputs_trusted(self, r: RigReadings) -> bool:
+        """Every input the state depends on is fresh, valid and not distrusted by the safe state (a frozen
+        encoder keeps sending valid-looking frames: once found out, its numbers are not the state's)."""
+        if not (
+            r.wheel.valid
+            and r.roller.valid
+            and r.force.valid
+            and r.valve.valid
+            and not (r.wheel.stale or r.roller.stale or r.force.stale or r.valve.stale)
+        ):
+            return False
+        distrusted = self.safe.distrusted
+        return not distrusted or not (distrusted & {"wheel_encoder", "roller_encoder", "force_beam", "valve"})
 
     def _supervise(self, r: RigReadings, st: RigState, t_s: float, lateness_s: float) -> None:
         """Watchdogs: the first trip puts the rig in the safe state in this very cycle; later ones (a second
@@ -556,8 +572,24 @@ class ControlLoop:
             "later_trips": [t.as_dict() for t in s.later_trips],
         }
 
+    # ------------------------------------------------------------------ lifecycle
+    def deactivate(self) -> None:
+        """The last command before rigctl stops sending: torque off; vented only where rest was confirmed (a
+        normal end, or the safe state's two-source check); otherwise the e-stop stays requested so that the
+        chain's exhaust valve and its drive stop hold the rig safe without rigctl. Never raises: the bus may be
+        gone, which may be why the run ends."""
+        done = self.seq.phase is Phase.DONE
+        at_rest = done or self.safe.rest_confirmed
+        state = ControllerState.DONE if done else ControllerState.SAFE
+        with contextlib.suppress(Exception):
+            self.hw.write(
+                RigCommand(pressure_cmd_bar=0.0, controller_state=int(state), estop_request=not at_rest),
+                self.clock.now_s(),
+            )
+
     # ------------------------------------------------------------------ the loop
     def run(self, *, max_cycles: int | None = None) -> LoopResult:
+        """Activate: run cycles at the loop rate until the manoeuvre is done or the safe state lets go."""
         clock = self.clock
         t0 = clock.now_s()
         sched = DeadlineScheduler(self.period_s, t0)

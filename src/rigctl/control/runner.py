@@ -8,7 +8,6 @@ them to :class:`~rigctl.control.loop.ControlLoop`. ``rigctl run`` and the anti-s
 
 from __future__ import annotations
 
-import contextlib
 import gc
 import math
 import sys
@@ -31,7 +30,6 @@ from rigctl.control.backend import open_backend
 from rigctl.control.loop import ControlLoop, LoopResult
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.phases import Phase
-from rigctl.drivers.hardware import RigHardware
 from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
 from rigctl.sim.scenario import Scenario
 
@@ -248,7 +246,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
                 gc.enable()
             sys.setswitchinterval(switch_interval_s)  # the process's own setting again after the run
         # After the run: keep the rig safe — torque off, and vent only once stopped.
-        _leave_safe(loop, hw, clock)
+        loop.deactivate()
         plant_end = _plant_end(backend.plant)
     except BaseException as exc:
         # A bug must not lose the log: record it and finish the file before the error propagates.
@@ -310,23 +308,6 @@ def _realtime_setup(rig: RigConfig) -> None:
                 raise OSError(ctypes.get_errno(), "mlockall failed")
     except (OSError, AttributeError) as exc:
         print(f"rigctl: real-time settings not applied: {exc}", file=sys.stderr)
-
-
-def _leave_safe(loop: ControlLoop, hw: RigHardware, clock: Clock) -> None:
-    """The last command before rigctl stops sending: torque off; vented only where rest was confirmed (a
-    normal end, or the safe state's two-source check); otherwise the e-stop stays requested so that the
-    chain's exhaust valve and its drive stop hold the rig safe without rigctl."""
-    from rigctl.drivers.hardware import RigCommand
-    from rigctl.drivers.safety import ControllerState
-
-    done = loop.seq.phase is Phase.DONE
-    at_rest = done or loop.safe.rest_confirmed
-    state = ControllerState.DONE if done else ControllerState.SAFE
-    with contextlib.suppress(Exception):  # the bus may be gone, which may be why we are here
-        hw.write(
-            RigCommand(pressure_cmd_bar=0.0, controller_state=int(state), estop_request=not at_rest),
-            clock.now_s(),
-        )
 
 
 def _valve_travel(cols: dict[str, np.ndarray]) -> dict[str, float]:
