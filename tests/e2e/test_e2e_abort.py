@@ -18,6 +18,7 @@ from rigctl.base.paths import configs_dir
 from rigctl.control.loop import ControlLoop
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.runner import RunResult
+from rigctl.runlog.reader import read_run
 
 MANOEUVRE = configs_dir() / "manoeuvres" / "paper-50kmh-12t.yaml"
 
@@ -60,11 +61,14 @@ def test_signal_aborts_a_realtime_run(tmp_path: Path, tolerant_rig_yaml: Path, s
         stderr=subprocess.PIPE,
         text=True,
     )
-    # wait until the run is under way (its log file exists), then signal it
-    deadline = time.monotonic() + 30
-    while not list(tmp_path.glob("*.mcap")) and time.monotonic() < deadline:
+    # the handshake: signal once the loop is under way, i.e. its first /rig/state rows are in the log (the
+    # writer flushes every flush_s); earlier the signal would find no loop to stop. (The limit is a guard.)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        logs = list(tmp_path.glob("*.mcap"))
+        if logs and len(read_run(logs[0]).state.get("t_s", ())) > 0:
+            break
         time.sleep(0.05)
-    time.sleep(0.5)
     os.kill(proc.pid, sig)
     out, err = proc.communicate(timeout=60)
     summary = json.loads(out)

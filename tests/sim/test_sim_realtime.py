@@ -1,5 +1,6 @@
 """The plant on the wall clock: in a thread on the ``virtual`` bus, and as its own process (``rigctl sim``) on
-vcan0 where that exists. No timing asserts: only that the traffic is complete and consistent."""
+vcan0 where that exists. No timing asserts: only that the traffic is complete and consistent; no start-up
+sleeps: the process test starts once the plant has published everything (``vcan_helpers.wait_for_plant``)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pathlib import Path
 import can
 import pytest
 from sim_helpers import DB, RigctlStub
+from vcan_helpers import GUARD_S, HAS_VCAN, HOW, sim_process, wallclock_rig_yaml
 
 from rigctl.config import load_rig_config
 from rigctl.sim.bus import open_virtual_pair
@@ -53,43 +55,23 @@ def test_realtime_plant_in_a_thread_on_the_virtual_bus() -> None:
     assert plant.truth.caliper_pressure_bar > 1.0  # the commands reached the valve
 
 
-VCAN = Path("/sys/class/net/vcan0")
-
-
 @pytest.mark.vcan
-@pytest.mark.skipif(not VCAN.exists(), reason="no vcan0 interface (drivers/setup-vcan0.sh creates it)")
-def test_rigctl_sim_as_its_own_process_on_vcan0() -> None:
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "rigctl",
-            "sim",
-            "--interface",
-            "socketcan",
-            "--channel",
-            "vcan0",
-            "--duration",
-            "2.0",
-            "--json",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    bus = can.Bus(interface="socketcan", channel="vcan0", ignore_config=True)
-    try:
-        stub = RigctlStub(bus, pressure_bar=lambda t: 3.0 if t > 0.3 else 0.0)
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 1.5:
-            stub.send_due(time.monotonic() - t0)
-            stub.drain()
-            time.sleep(0.001)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        bus.shutdown()
+@pytest.mark.skipif(not HAS_VCAN, reason=f"no vcan0 interface ({HOW})")
+def test_rigctl_sim_as_its_own_process_on_vcan0(tmp_path: Path) -> None:
+    # No start-up sleep: the stub starts once the plant has published every one of its messages.
+    with sim_process(wallclock_rig_yaml(tmp_path / "rig.yaml")) as proc:
+        bus = can.Bus(interface="socketcan", channel="vcan0", ignore_config=True)
+        try:
+            stub = RigctlStub(bus, pressure_bar=lambda t: 3.0 if t > 0.3 else 0.0)
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 1.5:
+                stub.send_due(time.monotonic() - t0)
+                stub.drain()
+                time.sleep(0.001)
+        finally:
+            bus.shutdown()
+            proc.terminate()
+        out, err = proc.communicate(timeout=GUARD_S)
     assert proc.returncode == 0, err
     summary = json.loads(out)
     assert summary["commands_received"] > 0 and summary["brake_t_s"] is not None

@@ -1,0 +1,138 @@
+"""Interoperability with the tools rig engineers use (Debian's ``can-utils``) on a real SocketCAN bus.
+
+The traffic is a simulated run's: the short manoeuvre in lockstep (exact DBC schedule, rigctl's loop at
+1 kHz), exported from its MCAP log as a candump file (``rigctl.can.export``) and put on vcan0 by
+``canplayer`` at its recorded timing, with ``candump -L`` and ``canbusload`` listening:
+
+* what ``candump -L`` captured decodes completely with ``cantools decode drivers/rig.dbc``, frame for frame
+  the run's traffic;
+* ``canbusload``'s bit count (worst-case bit stuffing, its default) over the run's duration agrees with
+  the DBC's worst-case load estimate (``rigctl.can.dbc.bus_load``, docs/can.md) within 10 %.
+
+The load is computed from canbusload's per-second bit counts summed over the whole replay, divided by the
+run's own duration: the same figure as its percentage column on a machine that keeps up, and one that a slow
+machine (the User-Mode Linux guest) cannot distort by replaying a little late. (The live two-process run is
+captured with candump in test_vcan_hil.py.)
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import time
+from pathlib import Path
+
+import can
+import pytest
+from vcan_helpers import DB, GUARD_S, VCAN0, need_can_utils, needs_vcan, short_manoeuvre_yaml, tool_process
+
+from rigctl.base.paths import dbc_path
+from rigctl.can.dbc import bus_load
+from rigctl.can.export import export_candump
+from rigctl.config import load_rig_config
+from rigctl.control.manoeuvre import load_manoeuvre
+from rigctl.control.runner import RunOptions, run_manoeuvre
+from rigctl.runlog.reader import read_run
+
+pytestmark = needs_vcan
+
+BITRATE = 1_000_000
+LOAD_LINE = re.compile(rf"^\s*{VCAN0}@{BITRATE}\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)%")
+DUMP_LINE = re.compile(r"^\((\d+\.\d+)\) (\S+) ([0-9A-F]{3,8})#([0-9A-F]*)( :: (\w+)\(.*\))?$")
+
+
+def _lines(path: Path) -> list[str]:
+    return path.read_text().splitlines() if path.exists() else []
+
+
+def _wait(cond: object, what: str, guard_s: float = GUARD_S) -> None:
+    deadline = time.monotonic() + guard_s
+    while not cond():  # type: ignore[operator]
+        if time.monotonic() > deadline:
+            pytest.fail(f"gave up waiting for {what} after {guard_s:g} s")
+        time.sleep(0.1)
+
+
+@pytest.fixture(scope="module")
+def replay(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    need_can_utils()
+    d = tmp_path_factory.mktemp("canutils")
+    m = load_manoeuvre(short_manoeuvre_yaml(d / "vcan-short.yaml"))
+    res = run_manoeuvre(m, load_rig_config(), RunOptions(clock="lockstep", log_dir=d))
+    assert res.summary["result"] == "ok", res.summary
+    f = read_run(res.log_path).frames  # type: ignore[arg-type]
+    msgs = [
+        (
+            can.Message(
+                timestamp=float(f.bus_timestamp_s[i]),
+                arbitration_id=int(f.arbitration_id[i]),
+                is_extended_id=bool(f.extended[i]),
+                dlc=int(f.dlc[i]),
+                data=f.data[i],
+            ),
+            str(f.direction[i]),
+        )
+        for i in range(len(f))
+    ]
+    msgs.sort(key=lambda md: md[0].timestamp)
+    played = d / "run.log"
+    n = export_candump(msgs, played, channel=VCAN0)
+    duration_s = msgs[-1][0].timestamp - msgs[0][0].timestamp
+    captured, load = d / "candump.log", d / "canbusload.txt"
+    with (
+        captured.open("w") as cap,
+        load.open("w") as lo,
+        tool_process("candump", "-L", VCAN0, stdout=cap),
+        tool_process("stdbuf", "-oL", "canbusload", f"{VCAN0}@{BITRATE}", stdout=lo),
+    ):
+        # canbusload prints one line a second from its start: once it has, both listeners are up
+        _wait(lambda: any(LOAD_LINE.match(x) for x in _lines(load)), "canbusload's first line")
+        out = subprocess.run(
+            ["canplayer", "-I", str(played)], capture_output=True, text=True, timeout=GUARD_S
+        )
+        assert out.returncode == 0, out.stderr
+        _wait(lambda: len(_lines(captured)) >= n, f"candump to capture {n} frames")
+        # the replay is over once canbusload reports a second with no frames after it
+        start = len(_lines(load))
+        _wait(
+            lambda: any((mm := LOAD_LINE.match(x)) and mm.group(1) == "0" for x in _lines(load)[start:]),
+            "canbusload to report the bus idle",
+        )
+    return {"frames": n, "duration_s": duration_s, "played": played, "captured": captured, "load": load}
+
+
+def test_candump_capture_of_a_simulated_run_decodes_completely(replay: dict[str, object]) -> None:
+    captured: Path = replay["captured"]  # type: ignore[assignment]
+    lines = _lines(captured)
+    assert len(lines) == replay["frames"]
+    proc = subprocess.run(
+        ["cantools", "decode", "--single-line", str(dbc_path())],
+        input="\n".join(lines) + "\n",
+        capture_output=True,
+        text=True,
+        timeout=GUARD_S,
+    )
+    assert proc.returncode == 0, proc.stderr
+    decoded = proc.stdout.splitlines()
+    assert len(decoded) == len(lines)
+    names = set()
+    for line in decoded:
+        m = DUMP_LINE.match(line)
+        assert m is not None and m.group(6) is not None, f"not decoded: {line}"
+        assert m.group(2) == VCAN0 and DB.get_message_by_frame_id(int(m.group(3), 16)).name == m.group(6)
+        names.add(m.group(6))
+    assert names == {m.name for m in DB.messages}  # the whole contract was on the bus
+    # frame for frame what the run sent and received (IDs and payloads, in order)
+    played = [ln.split(" ", 2)[2].split()[0] for ln in _lines(replay["played"])]  # type: ignore[arg-type]
+    assert [ln.split(" ", 2)[2] for ln in lines] == played
+
+
+def test_canbusload_agrees_with_the_dbc_worst_case_load_within_10_percent(replay: dict[str, object]) -> None:
+    rows = [LOAD_LINE.match(x) for x in _lines(replay["load"])]  # type: ignore[arg-type]
+    stats = [(int(m.group(1)), int(m.group(2))) for m in rows if m]
+    frames = sum(fr for fr, _ in stats)
+    assert frames == replay["frames"]  # canbusload counted every frame of the replay
+    measured = sum(bits for _, bits in stats) / (BITRATE * float(replay["duration_s"]))  # type: ignore[arg-type]
+    estimate = bus_load(DB, BITRATE).total
+    assert estimate == pytest.approx(0.483, abs=0.001)  # docs/can.md
+    assert measured == pytest.approx(estimate, rel=0.10), (measured, estimate)

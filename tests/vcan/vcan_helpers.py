@@ -1,0 +1,352 @@
+"""Helpers of the tests that run on real SocketCAN (vcan interfaces; ``tests/conftest.py`` puts this folder on
+``sys.path``).
+
+* Where the tests run: ``vcan0`` (and ``vcan1``, the scratch bus of the tests that take an interface down or
+  fill its queue) exist where ``drivers/setup-vcan0.sh`` made them or inside the User-Mode Linux guest of
+  ``.ci/vcan-vm.sh``; elsewhere these tests skip, saying which.
+* No fixed sleeps for start-up: a process that starts the simulated plant waits for the plant's own frames on
+  the bus (:func:`wait_for_plant` — the plant announces itself by publishing), and a test that acts "during
+  spin-up" waits for rigctl's heartbeat to say so (:func:`wait_for_rigctl_state`). The time limits in here are
+  guards against a hung process, never timing assertions.
+* Wall-clock tolerances: :func:`wallclock_rig_yaml` widens what the rig config lets a loaded machine get
+  away with (stale floors, the loop watchdog) and, inside the guest, whose one slow CPU is shared by the
+  plant process and the control loop, runs the rig in slow motion (every rate ÷ 10). What the tests check
+  is the mechanism — frames, filters, errors, safe state, logs — not this machine's latency.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import can
+import pytest
+import yaml
+
+from rigctl.base.paths import dbc_path, default_rig_config
+from rigctl.can.dbc import load_dbc
+
+DB = load_dbc()
+VCAN0 = "vcan0"
+SCRATCH = "vcan1"
+IN_GUEST = os.environ.get("VCANVM_GUEST") == "1"
+"""Inside the User-Mode Linux guest of .ci/vcan-vm.sh."""
+GUARD_S = 240.0 if IN_GUEST else 60.0
+"""Upper bound on any wait for a process (a hung process fails the test instead of hanging CI)."""
+
+HOW = (
+    "drivers/setup-vcan0.sh creates it where the kernel has vcan; .ci/vcan-vm.sh runs the tests in a "
+    "User-Mode Linux guest where it has not"
+)
+
+
+def iface_exists(name: str) -> bool:
+    return Path("/sys/class/net", name).exists()
+
+
+HAS_VCAN = iface_exists(VCAN0)
+needs_vcan = [
+    pytest.mark.vcan,
+    pytest.mark.skipif(not HAS_VCAN, reason=f"no SocketCAN {VCAN0} interface here ({HOW})"),
+]
+"""``pytestmark = needs_vcan`` (or ``@pytest.mark.usefixtures`` style, one by one): marked vcan, skipped
+without vcan0."""
+
+PLANT_IDS = frozenset(m.frame_id for m in DB.messages if "RIGCTL" not in m.senders)
+"""Every message a plant node sends (what rigctl sees of the rig)."""
+RIGCTL_IDS = frozenset(m.frame_id for m in DB.messages if "RIGCTL" in m.senders)
+HEARTBEAT_ID = DB.get_message_by_name("RIGCTL_HEARTBEAT").frame_id
+
+
+def rigctl(*args: str) -> list[str]:
+    return [sys.executable, "-m", "rigctl", *args]
+
+
+def exact_filters(ids: Any) -> list[can.typechecking.CanFilter]:
+    return [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in sorted(ids)]
+
+
+def open_socketcan(channel: str = VCAN0, ids: Any = None, **kw: Any) -> can.BusABC:
+    """A raw socket on ``channel``; ``ids``: kernel filters for exactly those IDs (None = everything)."""
+    filters = exact_filters(ids) if ids is not None else None
+    return can.Bus(interface="socketcan", channel=channel, ignore_config=True, can_filters=filters, **kw)
+
+
+def _fail_if_exited(proc: subprocess.Popen[str] | None, what: str, waiting_for: str) -> None:
+    if proc is not None and proc.poll() is not None:
+        out = proc.stdout.read() if proc.stdout else ""
+        err = proc.stderr.read() if proc.stderr else ""
+        pytest.fail(f"{what} exited (status {proc.returncode}) before {waiting_for}: {out} {err}")
+
+
+def wait_for_plant(
+    channel: str = VCAN0, proc: subprocess.Popen[str] | None = None, guard_s: float = GUARD_S
+) -> None:
+    """The start-up handshake with a simulated plant (``rigctl sim``) on ``channel``: returns once a frame of
+    every message the plant's nodes send has been seen, i.e. the plant is up and publishing everything rigctl
+    needs. Fails if ``proc`` exits first, or after ``guard_s`` (a hung plant, not a slow one)."""
+    bus = open_socketcan(channel, PLANT_IDS)
+    seen: set[int] = set()
+    try:
+        deadline = time.monotonic() + guard_s
+        while seen != PLANT_IDS:
+            _fail_if_exited(proc, "rigctl sim", "the plant had sent every message")
+            if time.monotonic() > deadline:
+                missing = sorted(DB.get_message_by_frame_id(i).name for i in PLANT_IDS - seen)
+                pytest.fail(f"the simulated plant on {channel} never sent {missing} within {guard_s:g} s")
+            msg = bus.recv(0.5)
+            if msg is not None and not msg.is_error_frame:
+                seen.add(msg.arbitration_id)
+    finally:
+        bus.shutdown()
+
+
+def wait_for_rigctl_state(
+    bus: can.BusABC, states: set[int], proc: subprocess.Popen[str] | None = None, guard_s: float = GUARD_S
+) -> int:
+    """Wait until rigctl's heartbeat (on ``bus``, which must receive HEARTBEAT_ID) reports one of ``states``
+    (:class:`rigctl.drivers.safety.ControllerState` values); returns it."""
+    msg_def = DB.get_message_by_frame_id(HEARTBEAT_ID)
+    deadline = time.monotonic() + guard_s
+    while True:
+        _fail_if_exited(proc, "rigctl run", f"its heartbeat reported a state in {sorted(states)}")
+        if time.monotonic() > deadline:
+            pytest.fail(f"rigctl's heartbeat never reported a state in {sorted(states)} within {guard_s:g} s")
+        msg = bus.recv(0.5)
+        if msg is None or msg.arbitration_id != HEARTBEAT_ID or msg.is_error_frame:
+            continue
+        state = int(msg_def.decode(bytes(msg.data), decode_choices=False)["State"])  # type: ignore[arg-type]
+        if state in states:
+            return state
+
+
+GUEST_TIME_SCALE = 10
+"""Inside the guest the wall-clock rig runs in slow motion: every DBC cycle time, the model frame and the
+control period × this (see :func:`wallclock_rig_yaml`)."""
+
+
+def slow_motion_dbc(path: Path, scale: int) -> Path:
+    """drivers/rig.dbc with every ``GenMsgCycleTime`` × ``scale`` (same messages, layouts and IDs, so
+    ``cantools decode drivers/rig.dbc`` still decodes every frame)."""
+    text = dbc_path().read_text()
+    text, n = re.subn(
+        r'^(BA_ "GenMsgCycleTime" BO_ \d+ )(\d+);',
+        lambda m: f"{m.group(1)}{int(m.group(2)) * scale};",
+        text,
+        flags=re.MULTILINE,
+    )
+    assert n == len(DB.messages), "every message of the contract has a cycle time"
+    path.write_text(text)
+    return path
+
+
+def wallclock_rig_yaml(path: Path) -> Path:
+    """The shipped rig config with wall-clock tolerances for loaded CI machines, written to ``path``.
+
+    Everywhere: the loop watchdog at its 1 s maximum, a 1 s stale floor, the nodes' RIGCTL-heartbeat timeout
+    at 2 s (as tests/e2e's ``tolerant_rig_yaml``).
+
+    Inside the User-Mode Linux guest also slow motion, ×``GUEST_TIME_SCALE``: the DBC's cycle times (a copy
+    of drivers/rig.dbc beside ``path``), the plant's model frame (10 ms) and the control period (100 Hz).
+    Why: the guest has one CPU (UML 6.1 has no SMP) on which every system call and page fault is a ptrace
+    round trip through the host, so it slows down with the host's load much more than a process there does.
+    Measured on a 2-core host at load 12–14 (other jobs): at the real rates the plant process alone got
+    through a third of its 1 ms frames in time, and a node's catch-up after a stall ran seconds of model
+    time past rigctl's heartbeat (e-stop, "rigctl heartbeat lost"); at 4× slower, still 60 % of frames late;
+    at 10× slower, the two-process run ended ``ok`` (lockstep at 10×: the paper's 50 km/h case still ``ok``,
+    stop in 4.7 s instead of 2.4 s). The stale floor at its 5 s maximum, the nodes' timeout at 5 s and 30 s
+    for pre-flight cover the start-up of two Python processes there. What these tests check — frames on a
+    real SocketCAN bus between two processes, filters, errors, the safe state and its cause, logs, can-utils
+    — does not depend on the rates; the rates themselves are tested on the virtual bus and in lockstep."""
+    data = yaml.safe_load(default_rig_config().read_text())
+    loop = data.setdefault("loop", {})
+    safety = data.setdefault("safety", {})
+    sim = data.setdefault("sim", {})
+    timing = sim.setdefault("timing", {})
+    loop["overrun_trip_s"] = 1.0
+    safety["stale_floor_realtime_s"] = 1.0
+    timing["heartbeat_timeout_s"] = 2.0
+    if IN_GUEST:
+        k = GUEST_TIME_SCALE
+        data.setdefault("can", {})["dbc"] = str(slow_motion_dbc(path.with_suffix(".dbc"), k))
+        sim["frame_s"] = 0.001 * k
+        loop["rate_hz"] = 1000.0 / k
+        safety["stale_floor_realtime_s"] = 5.0
+        safety["preflight_timeout_s"] = 30.0
+        timing["heartbeat_timeout_s"] = 5.0
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def hil_manoeuvre_yaml(path: Path) -> Path:
+    """The manoeuvre of the two-process tests: the paper's 50 km/h, 12 t case with anti-skid, but a gentler
+    brake law inside the guest (4 bar over a 4 s ramp instead of 8 bar over 1 s). rigctl's valve-tracking
+    watchdog compares the measured pressure with what its valve model predicts from the commands, allowing
+    1 bar for 0.15 s; a plant process that the guest holds back 0.2 s behind the loop lags 1.6 bar on an
+    8 bar/s ramp, but 0.2 bar on a 1 bar/s one."""
+    data: dict[str, Any] = {
+        "name": "vcan-hil",
+        "v0_kmh": 50,
+        "axle_load_t": 12,
+        "brake": {"pressure_bar": 8.0, "ramp_s": 1.0},
+        "antiskid": {"enabled": True, "controller": "default"},
+    }
+    if IN_GUEST:
+        data["brake"] = {"pressure_bar": 4.0, "ramp_s": 4.0}
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@contextlib.contextmanager
+def sim_process(
+    rig_yaml: Path, channel: str = VCAN0, *extra: str, wait: bool = True
+) -> Iterator[subprocess.Popen[str]]:
+    """``rigctl sim --channel CHANNEL`` as its own process (stopped with SIGTERM at the end; its JSON summary
+    is then on its stdout); waits for the plant's handshake unless ``wait`` is False."""
+    proc = subprocess.Popen(
+        rigctl(
+            "sim",
+            "--interface",
+            "socketcan",
+            "--channel",
+            channel,
+            "--config",
+            str(rig_yaml),
+            "--json",
+            *extra,
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        if wait:
+            wait_for_plant(channel, proc)
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+        try:
+            proc.wait(timeout=GUARD_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@contextlib.contextmanager
+def tool_process(*argv: str, stdout: Any = subprocess.PIPE) -> Iterator[subprocess.Popen[str]]:
+    """A can-utils tool (``candump``, ``canbusload``, ...) running beside the test; interrupted (SIGINT, as at
+    the terminal) at the end so it flushes its output."""
+    proc = subprocess.Popen(list(argv), stdout=stdout, stderr=subprocess.PIPE, text=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(2)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+CAN_UTILS = ("candump", "cansend", "cangen", "canbusload", "canplayer")
+
+
+def need_can_utils() -> None:
+    missing = [t for t in CAN_UTILS if shutil.which(t) is None]
+    if missing:
+        pytest.skip(f"can-utils not installed ({', '.join(missing)} missing): apt-get install can-utils")
+
+
+def ip(*args: str) -> None:
+    """``ip ARGS`` (iproute2), failing the test with its message."""
+    out = subprocess.run(["ip", *args], capture_output=True, text=True)
+    if out.returncode != 0:
+        pytest.fail(f"ip {' '.join(args)}: {out.stderr.strip()}")
+
+
+def tc(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["tc", *args], capture_output=True, text=True)
+
+
+def can_admin(iface: str) -> str | None:
+    """Why this process cannot reconfigure ``iface`` (None when it can): the scratch-bus tests take it down,
+    change its queue and qdisc, which needs root and iproute2."""
+    if not iface_exists(iface):
+        return f"no {iface} interface here ({HOW}; .ci/vcan-vm.sh creates vcan0 and vcan1)"
+    if os.geteuid() != 0:
+        return f"reconfiguring {iface} needs root (ip link, tc)"
+    if shutil.which("ip") is None or shutil.which("tc") is None:
+        return "iproute2 (ip, tc) not installed"
+    return None
+
+
+@contextlib.contextmanager
+def scratch_iface(name: str = SCRATCH) -> Iterator[str]:
+    """The scratch bus, restored afterwards (up, default queue length, no qdisc) whatever the test did."""
+    why = can_admin(name)
+    if why:
+        pytest.skip(why)
+    try:
+        yield name
+    finally:
+        tc("qdisc", "del", "dev", name, "root")
+        subprocess.run(["ip", "link", "set", name, "txqueuelen", "1000"], capture_output=True)
+        subprocess.run(["ip", "link", "set", name, "up"], capture_output=True)
+
+
+def short_manoeuvre_yaml(path: Path) -> Path:
+    """A short manoeuvre for the tests that end a run early on purpose (a fault injected during spin-up):
+    20 km/h full scale (2.5 m/s on the rig: spin-up under a second, a safe stop in about as long)."""
+    data = {
+        "name": "vcan-short",
+        "v0_kmh": 20,
+        "axle_load_t": 12,
+        "brake": {"pressure_bar": 4.0, "ramp_s": 2.0},
+        "antiskid": {"enabled": True, "controller": "default"},
+    }
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def run_process(
+    rig_yaml: Path, manoeuvre: Path, log_dir: Path, channel: str = VCAN0
+) -> subprocess.Popen[str]:
+    """``rigctl run MANOEUVRE --backend can --channel CHANNEL --json`` as its own process."""
+    return subprocess.Popen(
+        rigctl(
+            "run",
+            str(manoeuvre),
+            "--backend",
+            "can",
+            "--interface",
+            "socketcan",
+            "--channel",
+            channel,
+            "--rig",
+            str(rig_yaml),
+            "--json",
+            "--log-dir",
+            str(log_dir),
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def trip_kind(summary: dict[str, Any]) -> str:
+    """The trip's kind where the summary carries one (``rigctl.base.trips``), else its cause sentence."""
+    trip = summary.get("trip")
+    if isinstance(trip, dict) and trip.get("kind"):
+        return str(trip["kind"])
+    return str(summary.get("cause") or "")
