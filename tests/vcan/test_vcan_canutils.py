@@ -82,7 +82,7 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     with (
         captured.open("w") as cap,
         load.open("w") as lo,
-        tool_process("candump", "-L", VCAN0, stdout=cap),
+        tool_process("stdbuf", "-oL", "candump", "-L", VCAN0, stdout=cap),
         tool_process("stdbuf", "-oL", "canbusload", f"{VCAN0}@{BITRATE}", stdout=lo),
     ):
         # canbusload prints one line a second from its start: once it has, both listeners are up

@@ -54,7 +54,11 @@ def hil(tmp_path_factory: pytest.TempPathFactory) -> HilRun:
     rig = wallclock_rig_yaml(d / "rig.yaml")
     manoeuvre = hil_manoeuvre_yaml(d / "vcan-hil.yaml")
     dump = d / "run.log"
-    with dump.open("w") as out, tool_process("candump", "-L", VCAN0, stdout=out), sim_process(rig) as sim:
+    with (
+        dump.open("w") as out,
+        tool_process("stdbuf", "-oL", "candump", "-L", VCAN0, stdout=out),
+        sim_process(rig) as sim,
+    ):
         proc = subprocess.run(
             rigctl(
                 "run",

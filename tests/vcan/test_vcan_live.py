@@ -1,6 +1,6 @@
 """Faults on the real stack while a run is under way: ``rigctl sim`` and ``rigctl run --backend can`` as two
 processes (as an operator runs them), the fault made from outside as a rig engineer would — ``ip link set
-down``, ``cansend``, ``cangen`` — and the run must end in the safe state with the right cause.
+down``, ``cangen`` (can-utils' repeating ``cansend``) — and the run must end in the safe state with the right cause.
 
 No timing: the fault is made once rigctl's own heartbeat on the bus says it is in spin-up, and the test
 then waits for the heartbeat to say SAFE (or the run to end). The waits have guards against a hung process,
@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import json
 import subprocess
-import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -71,36 +70,23 @@ def finish(run: subprocess.Popen[str]) -> tuple[int, dict[str, Any], str]:
 
 
 @contextlib.contextmanager
-def injecting(channel: str, frames: Iterator[str], every_s: float = 0.02) -> Iterator[None]:
-    """``cansend CHANNEL FRAME`` for each of ``frames``, ``every_s`` apart, until the block ends (a fault
-    that stays, as a held e-stop button or a rogue node does)."""
-    stop = threading.Event()
-
-    def loop() -> None:
-        for spec in frames:
-            if stop.is_set():
-                return
-            subprocess.run(["cansend", channel, spec], capture_output=True, timeout=30)
-            stop.wait(every_s)
-
-    th = threading.Thread(target=loop, name="cansend", daemon=True)
-    th.start()
+def injecting(channel: str, name: str, gap_ms: int = 20, **values: float) -> Iterator[None]:
+    """Message ``name`` with ``values`` (counter 0) sent by can-utils' ``cangen`` every ``gap_ms`` until the
+    block ends: a fault that stays, as a held e-stop button or a rogue node does. (One C process: a Python
+    loop of ``cansend`` calls costs the guest's one CPU enough to starve the plant process.)"""
+    m = DB.get_message_by_name(name)
+    data = m.encode({s.name: 0 for s in m.signals} | values, strict=False).hex().upper()
+    gen = subprocess.Popen(
+        ["cangen", channel, "-I", f"{m.frame_id:03X}", "-L", str(m.length), "-D", data, "-g", str(gap_ms)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         yield
     finally:
-        stop.set()
-        th.join(timeout=60)
-
-
-def _spec(name: str, **values: float) -> Iterator[str]:
-    """cansend specs ``ID#DATA`` of message ``name`` with ``values``, the counter stepping 0..15 (so a
-    frame is never rejected as a repeat of the previous injected one)."""
-    m = DB.get_message_by_name(name)
-    k = 0
-    while True:
-        data = m.encode({s.name: 0 for s in m.signals} | values | {"Counter": k % 16}, strict=False)
-        yield f"{m.frame_id:03X}#{data.hex().upper()}"
-        k += 1
+        gen.terminate()
+        gen.wait(timeout=30)
 
 
 def _assert_safe_end(rc: int, s: dict[str, Any], err: str) -> None:
@@ -124,7 +110,7 @@ def test_estop_frames_injected_with_cansend_trip_the_running_loop(tmp_path: Path
     need_can_utils()
     with live_run(tmp_path) as (run, watcher):
         wait_for_rigctl_state(watcher, {SPINUP}, run)
-        with injecting(VCAN0, _spec("SAFETY_ESTOP", EstopActive=1, SrcButton=1)):
+        with injecting(VCAN0, "SAFETY_ESTOP", EstopActive=1, SrcButton=1):
             wait_for_rigctl_state(watcher, {SAFE}, run)
         rc, s, err = finish(run)
     _assert_safe_end(rc, s, err)
@@ -141,7 +127,7 @@ def test_rogue_valve_command_injected_with_cansend_is_a_masquerade_fault(tmp_pat
     need_can_utils()
     with live_run(tmp_path) as (run, watcher):
         wait_for_rigctl_state(watcher, {SPINUP}, run)
-        with injecting(VCAN0, _spec("VALVE_CMD", PressureSetpoint=8.0, Vent=0)):
+        with injecting(VCAN0, "VALVE_CMD", PressureSetpoint=8.0, Vent=0):
             wait_for_rigctl_state(watcher, {SAFE}, run)
         rc, s, err = finish(run)
     _assert_safe_end(rc, s, err)
@@ -154,25 +140,13 @@ def test_rogue_valve_command_injected_with_cansend_is_a_masquerade_fault(tmp_pat
     "11, being built on branch drivers) is not on main: repeated counters are only counted",
 )
 def test_malformed_counter_from_a_second_sender_is_a_fault(tmp_path: Path) -> None:
-    """A node whose counter is stuck, faster than the real SAFETY node (``cangen`` every 2 ms against the
-    node's 10 ms): every SAFETY_ESTOP frame rigctl sees then repeats or breaks the sequence."""
+    """A second SAFETY node whose counter is stuck at 5, faster than the real one (``cangen`` every 2 ms
+    against the node's cycle): every SAFETY_ESTOP frame rigctl sees then repeats or breaks the sequence."""
     need_can_utils()
-    stuck = DB.get_message_by_name("SAFETY_ESTOP").encode(
-        {"EstopActive": 0, "SrcButton": 0, "SrcGuard": 0, "SrcRigctl": 0, "SrcWatchdog": 0, "Counter": 5}
-    )
     with live_run(tmp_path) as (run, watcher):
         wait_for_rigctl_state(watcher, {SPINUP}, run)
-        gen = subprocess.Popen(
-            ["cangen", VCAN0, "-I", "010", "-L", "2", "-D", stuck.hex().upper(), "-g", "2", "-n", "2000"],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        try:
+        with injecting(VCAN0, "SAFETY_ESTOP", gap_ms=2, Counter=5):
             wait_for_rigctl_state(watcher, {SAFE}, run)
-        finally:
-            gen.terminate()
-            gen.wait(timeout=30)
         rc, s, err = finish(run)
     _assert_safe_end(rc, s, err)
     assert trip_kind(s) in ("counter", "masquerade") or "counter" in s["cause"], s["cause"]
