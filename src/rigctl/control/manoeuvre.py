@@ -8,15 +8,15 @@ load time and again by the interlocks at run time.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from pydantic import Field, field_validator
 
 from rigctl.base.yamlio import StrictModel, read_yaml, validate_data
+from rigctl.can.limits import VALVE_MAX_BAR, VALVE_MIN_BAR
 
 MAX_SPEED_KMH = 400.0
 MAX_AXLE_LOAD_T = 25.0
-VALVE_MIN_BAR = 1.0
-VALVE_MAX_BAR = 8.0
 
 
 class BrakeLaw(StrictModel):
@@ -26,7 +26,7 @@ class BrakeLaw(StrictModel):
     are commanded as vent by the interlocks (documented in docs/safety.md).
     """
 
-    pressure_bar: float = Field(8.0, description="demanded caliper pressure, 1–8 bar")
+    pressure_bar: float = Field(VALVE_MAX_BAR, description="demanded caliper pressure, 1–8 bar")
     ramp_s: float = Field(1.0, ge=0.0, le=10.0, description="time from vent to the demanded pressure")
     hold_after_stop_s: float = Field(0.5, ge=0.0, le=10.0, description="brake held after stop, then released")
 
@@ -41,8 +41,17 @@ class BrakeLaw(StrictModel):
 
 
 class AntiskidSpec(StrictModel):
-    enabled: bool = False
-    controller: str = Field("default", min_length=1, description="name from rigctl.antiskid's registry")
+    """On unless a manoeuvre says ``enabled: false``: a manoeuvre without the section is protected too."""
+
+    enabled: bool = True
+    controller: str = Field(
+        "default",
+        min_length=1,
+        description="built-in name, entry point (group rigctl.antiskid), package.module:Class, or controller YAML",
+    )
+    params: dict[str, Any] = Field(
+        default_factory=dict, description="the controller's parameters, validated by its own Params schema"
+    )
 
 
 class SpinUp(StrictModel):
@@ -67,6 +76,13 @@ class Manoeuvre(StrictModel):
     antiskid: AntiskidSpec = Field(default_factory=AntiskidSpec)
     spinup: SpinUp = Field(default_factory=SpinUp)
     max_brake_s: float = Field(120.0, gt=0, le=1200, description="brake phase longer than this is a fault")
+    wheel_lock_limit_s: float = Field(
+        1.0,
+        gt=0,
+        le=600,
+        description="wheel locked on a moving roller this long trips the safe state (anti-skid on or off); "
+        "raise it for deliberate sliding tests",
+    )
 
 
 def load_manoeuvre(path: str | Path) -> Manoeuvre:
@@ -75,4 +91,10 @@ def load_manoeuvre(path: str | Path) -> Manoeuvre:
     data = read_yaml(p)
     if isinstance(data, dict) and "name" not in data:
         data = {**data, "name": p.stem}
-    return validate_data(Manoeuvre, data, str(p))
+    m = validate_data(Manoeuvre, data, str(p))
+    if m.antiskid.enabled and m.antiskid.controller != "none":
+        from rigctl.antiskid import check_controller
+
+        # an external controller and its parameters fail here, naming the file, not mid-run
+        check_controller(m.antiskid.controller, m.antiskid.params, source=f"{p}: antiskid")
+    return m
