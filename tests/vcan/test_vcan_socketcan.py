@@ -33,7 +33,7 @@ from vcan_helpers import (
 from rigctl.can.bus import consumed_frame_ids
 from rigctl.can.config import BusConfig
 from rigctl.control.watchdog import Watchdog, WatchdogParams
-from rigctl.drivers.hardware import RigCommand, RigHardware
+from rigctl.drivers.hardware import RigCommand, RigHardware, RigReadings
 
 pytestmark = needs_vcan
 
@@ -99,6 +99,12 @@ def _watchdog() -> Watchdog:
     return Watchdog(WatchdogParams(overspeed_mps=10.0, roller_radius_m=0.18))
 
 
+def _cause(wd: Watchdog, r: RigReadings) -> str | None:
+    """The watchdog's verdict on ``r`` as the run's ``cause`` text (None: no trip)."""
+    trip = wd.always(r, r.t_s)
+    return None if trip is None else str(trip)
+
+
 def _cansend(channel: str, spec: str) -> None:
     out = subprocess.run(["cansend", channel, spec], capture_output=True, text=True, timeout=30)
     assert out.returncode == 0, out.stderr
@@ -160,13 +166,13 @@ def test_error_frames_injected_with_cansend_reach_the_watchdog(
     _poll_until(hw, lambda: hw.health.error_frames >= 1)
     r = hw.read(time.monotonic())
     assert r.bus.error_passive and r.bus.error_passive_events == 1 and r.bus.tx_error_count == 128
-    assert wd.always(r, r.t_s) is None  # error-passive is degraded, not a trip
+    assert _cause(wd, r) is None  # error-passive is degraded, not a trip
     # bus-off (CAN_ERR_BUSOFF 0x040): the safe state, with the cause
     _cansend(VCAN0, "20000040#0000000000000000")
     _poll_until(hw, lambda: hw.health.error_frames >= 2)
     r = hw.read(time.monotonic())
     assert r.bus.bus_off and "bus-off" in r.bus.last_error
-    assert wd.always(r, r.t_s) == "bus fault: bus-off"
+    assert _cause(wd, r) == "bus fault: bus-off"
     # restarted (CAN_ERR_RESTARTED 0x100): bus-off clears
     _cansend(VCAN0, "20000100#0000000000000000")
     _poll_until(hw, lambda: hw.health.error_frames >= 3)
@@ -208,7 +214,7 @@ def test_full_transmit_queue_is_enobufs_and_trips_after_three_cycles(
         for k in range(8):  # 1 ms cycles: VALVE_CMD each cycle, DRIVE_CMD and the heartbeat on the first
             hw.write(cmd, t + k * 0.001)
             r = hw.read(t + k * 0.001)
-            causes.append(wd.always(r, r.t_s))
+            causes.append(_cause(wd, r))
         h = hw.health
         assert h.frames_tx == 4 and h.tx_buffer_full >= 4 and h.tx_errors == 0 and not h.bus_gone
         assert "ENOBUFS" in h.last_error and "No buffer space available" in h.last_error
@@ -238,12 +244,12 @@ def test_interface_going_down_is_bus_gone_on_both_directions(hw_factory: Callabl
         t = time.monotonic()
         hw.write(RigCommand(), t)
         r = hw.read(t)
-        assert wd.always(r, t) is None and r.bus.ok
+        assert _cause(wd, r) is None and r.bus.ok
         ip("link", "set", iface, "down")
         r = hw.read(t + 0.001)
         assert r.bus.bus_gone and not r.bus.ok
         assert "receive: bus gone" in r.bus.last_error and "Network is down" in r.bus.last_error
-        cause = wd.always(r, r.t_s)
+        cause = _cause(wd, r)
         assert cause is not None and cause.startswith("bus fault: bus gone (") and "Network is down" in cause
         hw.write(RigCommand(), t + 0.002)
         assert hw.health.tx_errors >= 1 and "send: bus gone" in hw.health.last_error
