@@ -54,6 +54,10 @@ class ValveRealism(StrictModel):
     tracking_timeout_s: float = Field(0.5, gt=0.0, le=10.0)
     """The valve controller sets ``FaultTracking`` when the pressure stays further than ``tracking_error_bar``
     from its set-point for longer than ``tracking_timeout_s`` (a stuck or slow valve)."""
+    exhaust_time_constant_s: float | None = Field(None, gt=0.0, le=1.0)
+    """Override of the e-stop chain's exhaust valve time constant (while the chain is latched the caliper vents
+    to atmosphere with it, whatever the proportional valve does); ``null`` = the model's
+    (``rigctl.model.valve.EXHAUST_TIME_CONSTANT_S``, 0.02 s)."""
     failsafe: Literal["vent", "hold"] = "vent"
     """What the valve does when RIGCTL's heartbeat is lost: ``vent`` (a proportional regulator with no
     set-point outputs 0, the brake releases) or ``hold`` (keep the last set-point)."""
