@@ -8,6 +8,7 @@ them to :class:`~rigctl.control.loop.ControlLoop`. ``rigctl run`` and the anti-s
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
 import sys
