@@ -207,3 +207,89 @@ def write_parquet(path: str | Path, rows: Iterable[Mapping[str, Any]]) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     pa.parquet.write_table(table, p)
     return p
+
+
+# ---------------------------------------------------------------------------------------- a log folder
+
+
+def _nested(v: Any) -> Any:
+    """A nested summary value the log holds as text (JSON, or a quoted Python literal of a dict), as a dict."""
+    if not isinstance(v, str) or "{" not in v:
+        return v
+    import ast
+    import json
+
+    text = v
+    for _ in range(2):
+        try:
+            text = json.loads(text)
+        except (ValueError, TypeError):
+            break
+        if not isinstance(text, str):
+            return text
+    try:
+        lit = ast.literal_eval(text) if isinstance(text, str) else text
+    except (ValueError, SyntaxError):
+        return v
+    return lit if isinstance(lit, dict) else v
+
+
+def _flat(prefix: str, d: Mapping[str, Any], out: dict[str, Any]) -> None:
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        v = _nested(v)
+        if isinstance(v, Mapping):
+            _flat(f"{key}.", v, out)
+        else:
+            out[key] = v
+
+
+def _metadata_fast(path: Path) -> dict[str, dict[str, str]] | None:
+    """The metadata records through the MCAP summary section's index (no pass over the messages); None when
+    the file has no usable index (a run killed before its footer)."""
+    from mcap.reader import make_reader
+
+    try:
+        with path.open("rb") as f:
+            reader = make_reader(f)
+            recs = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    except Exception:
+        return None
+    return recs if "summary" in recs else None
+
+
+def run_summary_row(path: str | Path) -> dict[str, Any]:
+    """One run log as one flat row: ``path``, ``truncated``, the summary's keys (nested ones dotted:
+    ``loop.cycles``, ``interlocks.clamped_high``), then ``run.*`` (backend, clock, seed, controller) and
+    ``versions.*`` (rigctl and library versions, git commit) — what trend analysis across controller
+    versions groups by."""
+    from rigctl.runlog.reader import decode_metadata_value, read_run
+
+    p = Path(path)
+    meta = _metadata_fast(p)
+    truncated = False
+    if meta is None:
+        run = read_run(p)
+        meta, truncated = run.metadata, run.truncated
+    summary = {k: decode_metadata_value(v) for k, v in meta.get("summary", {}).items()}
+    row: dict[str, Any] = {"path": str(p), "file": p.name, "truncated": truncated}
+    _flat("", summary, row)
+    for section in ("run", "versions"):
+        for k, v in meta.get(section, {}).items():
+            row[f"{section}.{k}"] = v
+    return row
+
+
+def collect_runs(log_dir: str | Path) -> list[dict[str, Any]]:
+    """Every ``*.mcap`` under ``log_dir`` (recursively, sorted by path) as a row; a file that cannot be read
+    at all becomes a row with ``error``."""
+    d = Path(log_dir)
+    if not d.is_dir():
+        raise ConfigError(f"{d}: not a folder of run logs")
+    rows = []
+    for p in sorted(d.rglob("*.mcap")):
+        try:
+            rows.append(run_summary_row(p))
+        except Exception as exc:
+            rows.append({"path": str(p), "file": p.name, "error": f"{exc!r}"[:300]})
+    return rows

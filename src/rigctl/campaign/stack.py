@@ -9,6 +9,7 @@ phase).
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rigctl.config import load_rig_config
@@ -42,19 +43,24 @@ def cell_manoeuvre(
 
 
 def run_cell_stack(
-    cell: BenchCell, controller: str, seed: int = 0, max_brake_s: float = 120.0
+    cell: BenchCell,
+    controller: str,
+    seed: int = 0,
+    max_brake_s: float = 120.0,
+    log_dir: Path | None = None,
 ) -> dict[str, Any]:
     """Run one cell on the full stack: the run summary (``s_stop_m``, ``wheel_lock_s``, ``max_creepage``,
     ``valve_travel_bar`` = Σ|Δ command|, ``pressure_travel_bar`` = Σ|Δ measured pressure| over the brake
     phase, …) plus ``stopped`` (the manoeuvre ended normally; a brake phase longer than ``max_brake_s`` ends
-    as a fault, with no stop distance)."""
+    as a fault, with no stop distance). ``log_dir``: write the run's MCAP there (a campaign keeps the logs of
+    failed cells)."""
     rig = load_rig_config()
     m, sc = cell_manoeuvre(cell, controller, max_brake_s)
     res = run_manoeuvre(
         m,
         rig,
         RunOptions(
-            backend="sim", clock="lockstep", scenario=sc, controller=controller, seed=seed, log_dir=None
+            backend="sim", clock="lockstep", scenario=sc, controller=controller, seed=seed, log_dir=log_dir
         ),
     )
     s = dict(res.summary)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
@@ -59,6 +60,30 @@ def add_parser(subparsers: Any) -> None:
         metavar="GLOB[,GLOB]",
         help="only the cells whose name matches one of these shell patterns (e.g. 'mu0.07*,drop*')",
     )
+    c = a.add_argument_group("campaign (where cells run, results streamed per cell, resume)")
+    c.add_argument(
+        "--executor",
+        choices=("pool", "dask"),
+        default="pool",
+        help="pool: local worker processes (default); dask: a Dask distributed cluster",
+    )
+    c.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="the Dask scheduler to submit to (--executor dask; default: a LocalCluster on 127.0.0.1)",
+    )
+    c.add_argument(
+        "--results",
+        metavar="FILE.jsonl",
+        help="per-cell results, one JSON line as each cell finishes (default logs/bench/antiskid-campaign.jsonl);"
+        " failed full-stack cells' logs go to FILE.logs/",
+    )
+    c.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the finished cells of --results and run only the missing ones",
+    )
+    c.add_argument("--parquet", metavar="FILE", help="write the per-cell results as a Parquet table")
     a.set_defaults(func=run)
     from rigctl.cli.bench_faults import add_subparser as add_faults
 
@@ -69,6 +94,78 @@ def add_parser(subparsers: Any) -> None:
 def _no_bench(p: argparse.ArgumentParser) -> int:
     p.print_help(sys.stderr)
     return EXIT_INVALID_INPUT
+
+
+def _progress_printer(total: int) -> Any:
+    """Per finished cell: a line on stderr (CI logs), or a live bar when stderr is a terminal."""
+    if sys.stderr.isatty():
+        from rigctl.campaign.progress import ProgressBar
+
+        return ProgressBar(total)
+
+    def line(rec: dict[str, Any], done: int, _total: int) -> None:
+        res = rec.get("result") or {}
+        ratio, lock = res.get("ratio"), res.get("wheel_lock_s")
+        figs = (
+            f"ratio {ratio if ratio is not None else float('inf'):6.3f} lock {lock or 0.0:5.2f}s"
+            if rec.get("status") == "ok"
+            else "CRASHED"
+        )
+        print(
+            f"[{done}/{total}] {rec.get('cell', ''):24s} {rec.get('controller', ''):18s} {figs}",
+            file=sys.stderr,
+        )
+
+    return line
+
+
+def _run_campaign(
+    args: argparse.Namespace, cells: list[Any], names: list[str], plant: str, progress: Any
+) -> Any:
+    """The bench as a campaign (``rigctl.campaign.campaign``): None (after saying why) for bad flags."""
+    from rigctl.base.errors import ConfigError
+    from rigctl.base.paths import logs_dir
+    from rigctl.campaign.campaign import cell_jobs, run_campaign
+
+    if args.scheduler and args.executor != "dask":
+        print("rigctl bench antiskid: error: --scheduler is for --executor dask", file=sys.stderr)
+        return None
+    results_path = Path(args.results) if args.results else logs_dir() / "bench" / "antiskid-campaign.jsonl"
+    try:
+        with _closing(progress):
+            return run_campaign(
+                cell_jobs(cells, names, plant),
+                executor=args.executor,
+                scheduler=args.scheduler,
+                workers=args.jobs,
+                results_path=results_path,
+                resume=args.resume,
+                logs_dir=results_path.with_suffix(".logs") if plant == "stack" else None,
+                progress=progress,
+            )
+    except ConfigError as exc:
+        print(f"rigctl bench antiskid: error: {exc}", file=sys.stderr)
+        return None
+
+
+def _closing(progress: Any) -> Any:
+    import contextlib
+
+    return progress if hasattr(progress, "__enter__") else contextlib.nullcontext()
+
+
+def campaign_json(campaign: Any, args: argparse.Namespace, plant: str) -> dict[str, Any]:
+    return {
+        "executor": campaign.executor,
+        "ran": campaign.ran,
+        "resumed": campaign.resumed,
+        "errors": len(campaign.errors),
+        "results": str(campaign.results_path) if campaign.results_path else None,
+        "parquet": args.parquet,
+        "logs": str(campaign.results_path.with_suffix(".logs"))
+        if plant == "stack" and campaign.results_path
+        else None,
+    }
 
 
 def select_cells(cells: list[Any], patterns: str) -> list[Any]:
@@ -82,7 +179,7 @@ def select_cells(cells: list[Any], patterns: str) -> list[Any]:
 def run(args: argparse.Namespace) -> int:
     from rigctl.antiskid import check_controller
     from rigctl.base.errors import ConfigError
-    from rigctl.campaign.bench import bench_matrix, results_json, run_bench
+    from rigctl.campaign.bench import bench_matrix, results_json
 
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     if not names:
@@ -102,17 +199,25 @@ def run(args: argparse.Namespace) -> int:
             print(f"rigctl bench antiskid: error: --cells: no cell matches {args.cells!r}", file=sys.stderr)
             return EXIT_INVALID_INPUT
     total = len(cells) * len(names)
-    done = [0]
 
-    def progress(r: Any) -> None:
-        done[0] += 1
-        print(
-            f"[{done[0]}/{total}] {r.cell:24s} {r.controller:18s} ratio {r.ratio:6.3f} lock {r.wheel_lock_s:5.2f}s",
-            file=sys.stderr,
-        )
+    progress = _progress_printer(total)
 
-    results = run_bench(cells, names, plant=plant, jobs=args.jobs, progress=progress)
+    campaign = _run_campaign(args, cells, names, plant, progress)
+    if campaign is None:
+        return EXIT_INVALID_INPUT
+    results = campaign.cell_results()
     data = results_json(results, plant)
+    data["campaign"] = campaign_json(campaign, args, plant)
+    if campaign.errors:
+        data["errors"] = [
+            {k: e.get(k) for k in ("cell", "controller", "error", "log")} for e in campaign.errors
+        ]
+        for e in campaign.errors:
+            print(
+                f"rigctl bench antiskid: {e.get('cell')} × {e.get('controller')} crashed "
+                f"(log {e.get('log')}):\n{e.get('error')}",
+                file=sys.stderr,
+            )
     if args.plot:
         from rigctl.campaign.benchplot import plot_bench
 
@@ -121,7 +226,15 @@ def run(args: argparse.Namespace) -> int:
     if args.junit:
         from rigctl.campaign.results import write_junit
 
-        write_junit(args.junit, results, plant)
+        write_junit(
+            args.junit,
+            results,
+            plant,
+            durations_s={
+                (r["cell"], r["controller"]): float(r.get("cpu_s") or 0.0) for r in campaign.records
+            },
+            errors={(e["cell"], e["controller"]): str(e.get("error")) for e in campaign.errors},
+        )
         data["junit"] = args.junit
     if args.json:
         print(json.dumps(data, indent=2))
@@ -129,8 +242,14 @@ def run(args: argparse.Namespace) -> int:
         from rigctl.campaign.benchplot import print_tables
 
         print_tables(results, data["summary"], plant)
+    if args.parquet:
+        from rigctl.campaign.campaign import parquet_rows
+        from rigctl.campaign.results import write_parquet
+
+        write_parquet(args.parquet, parquet_rows(campaign.records))
     verdict = data["summary"].get("default")
-    if verdict is not None and not verdict["pass"]:
+    default_crashed = any(e.get("controller") == "default" for e in campaign.errors)
+    if default_crashed or (verdict is not None and not verdict["pass"]):
         print("rigctl bench antiskid: `default` fails the acceptance", file=sys.stderr)
         return EXIT_ACCEPTANCE_FAILED
     return EXIT_OK

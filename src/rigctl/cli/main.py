@@ -21,6 +21,7 @@ SUBCOMMANDS = [
     "model",
     "paper",
     "bench",
+    "runs",
     "report",
     "compare",
     "identify",
