@@ -162,7 +162,7 @@ def test_manoeuvre_campaign_to_parquet_read_by_duckdb_and_polars(tmp_path: Path)
 def test_rigctl_runs_collects_a_log_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     duckdb = pytest.importorskip("duckdb")
     m = str(REPO / "configs" / "manoeuvres" / "paper-50kmh-12t.yaml")
-    for ctrl in ("none", "default"):
+    for ctrl in ("wsp", "default"):
         args = [
             "run",
             m,
@@ -181,7 +181,7 @@ def test_rigctl_runs_collects_a_log_folder(tmp_path: Path, capsys: pytest.Captur
     rows = duckdb.sql(
         f'SELECT controller, result, "interlocks.clamped_high", "versions.rigctl" FROM \'{out}\' ORDER BY 1'
     ).fetchall()
-    assert rows == [("default", "ok", 0, rigctl.__version__), ("none", "ok", 0, rigctl.__version__)]
+    assert rows == [("default", "ok", 0, rigctl.__version__), ("wsp", "ok", 0, rigctl.__version__)]
     assert main(["runs", str(tmp_path / "empty-does-not-exist")]) == 2
 
 

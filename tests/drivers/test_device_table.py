@@ -34,6 +34,10 @@ def test_every_row_has_its_reading_field_and_attribute(hw: RigHardware) -> None:
 def test_every_received_message_is_routed_and_validated(hw: RigHardware) -> None:
     received = {m.frame_id for m in DB.messages if RIGCTL_NODE not in m.senders}
     assert set(hw._route) >= received
+    # the external WSP ECU's frames count only in a run that expects the ECU (drivers/wsp_ecu.py)
+    ecu = {m.frame_id for m in DB.messages if "WSP_ECU" in m.senders}
+    assert {ch.frame_id for ch in hw.rx_channels()} == received - ecu
+    hw.ecu.expected = True
     assert {ch.frame_id for ch in hw.rx_channels()} == received
 
 

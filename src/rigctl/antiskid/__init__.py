@@ -7,7 +7,8 @@
 * ``wsp-wheelref`` — the same with the reference speed estimated from the wheel alone;
 * ``adhesion`` — adhesion-force observer and creep-force peak tracking (see ``adhesion.py``);
 * ``adhesion-wheelref`` — the same without the roller signal (reference speed from the wheel, as a train);
-* ``default`` — the best of them on the bench (``docs/antiskid.md``).
+* ``default`` — the best of them on the bench (``docs/antiskid.md``);
+* ``external`` — a WSP ECU on the bus (``external.py``; the runner attaches its port, ``rigctl.control.ecu``).
 
 Controllers from outside rigctl (``docs/testing.md``), so that a team tests its own logic without editing
 rigctl: a spec is also
@@ -37,11 +38,14 @@ from typing import Any
 
 from rigctl.antiskid.adhesion import AdhesionParams, AdhesionSeeker
 from rigctl.antiskid.base import AntiskidController, ControllerContext, ControllerOutput
+from rigctl.antiskid.external import ExternalEcu
 from rigctl.antiskid.passthrough import PassThrough
 from rigctl.antiskid.wsp import WheelSlideProtection, WspParams
 from rigctl.base.errors import ConfigError
 
 DEFAULT_CONTROLLER = "adhesion"
+EXTERNAL = "external"
+"""The controller that is a WSP ECU on the bus (``external.py``), not a Python class."""
 ENTRY_POINT_GROUP = "rigctl.antiskid"
 """Entry-point group through which installed packages register controllers (``name = "pkg.mod:Class"``)."""
 
@@ -82,6 +86,7 @@ def available_controllers() -> list[ControllerSource]:
     """Built-ins first, then every installed entry point of the group (a name taken by a built-in is shadowed,
     and listed so)."""
     out = [ControllerSource(n, "rigctl built-in") for n in controller_names()]
+    out.append(ControllerSource(EXTERNAL, "rigctl: a WSP ECU on the bus (WSP_INPUTS / WSP_COMMAND)"))
     for ep in _entry_points():
         shadow = " — shadowed by the built-in name" if ep.name in controller_names() else ""
         out.append(ControllerSource(ep.name, _ep_origin(ep) + shadow))
@@ -212,6 +217,10 @@ def get_controller(
     src = _loc(source, "controller") + ": "
     if spec.endswith((".yaml", ".yml")):
         return _from_file(Path(spec), params)
+    if spec == EXTERNAL:
+        if params:
+            raise ConfigError(f"{_loc(source, 'params')}: the external ECU takes no parameters from rigctl")
+        return ExternalEcu()
     key = DEFAULT_CONTROLLER if spec == "default" else spec
     if key in _FACTORIES:
         ctrl = _build(_FACTORIES[key], params, spec, source)
@@ -238,6 +247,7 @@ def check_controller(spec: str, params: Mapping[str, Any] | None = None, *, sour
 __all__ = [
     "DEFAULT_CONTROLLER",
     "ENTRY_POINT_GROUP",
+    "EXTERNAL",
     "AntiskidController",
     "ControllerContext",
     "ControllerOutput",

@@ -29,7 +29,7 @@ VALVE_STATUS = "VALVE_STATUS"
 DRIVE_STATUS = "DRIVE_STATUS"
 RIGCTL_NODE = "RIGCTL"
 """rigctl's own node (``BU_``): the sender of the commands and of RIGCTL_HEARTBEAT."""
-NODES = ("RIGCTL", "WHEEL_ENC", "ROLLER_ENC", "FORCE_BEAM", "VALVE", "DRIVE", "SAFETY")
+NODES = ("RIGCTL", "WHEEL_ENC", "ROLLER_ENC", "FORCE_BEAM", "VALVE", "DRIVE", "SAFETY", "WSP_ECU")
 """Every node (BU_) of the contract."""
 HEARTBEAT_NODES = ("WHEEL_ENC", "ROLLER_ENC", "FORCE_BEAM", "VALVE", "DRIVE", "SAFETY")
 """Nodes that send a ``HB_<node>`` heartbeat (RIGCTL's own is ``RIGCTL_HEARTBEAT``)."""

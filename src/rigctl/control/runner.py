@@ -23,6 +23,7 @@ import numpy as np
 from rigctl.analysis.metrics import STOP_SPEED_MPS, compute_summary
 from rigctl.antiskid import get_controller
 from rigctl.antiskid.base import AntiskidController
+from rigctl.antiskid.external import ExternalEcu
 from rigctl.base.clock import Clock
 from rigctl.base.errors import ConfigError
 from rigctl.base.outcome import EXIT_ABORTED, EXIT_FAULT, EXIT_OK
@@ -179,6 +180,10 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
     clock = backend.clock
     clock_ref.append(clock)
     hw = backend.hw
+    if isinstance(controller, ExternalEcu):  # the WSP ECU on the bus: its port needs the open bus and clock
+        from rigctl.control.ecu import BusEcuPort
+
+        controller.attach(BusEcuPort(hw, clock))
     try:
         if opts.on_backend is not None:
             opts.on_backend(backend)

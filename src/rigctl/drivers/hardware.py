@@ -43,6 +43,7 @@ from rigctl.drivers.encoder import EncoderReading, IncrementalEncoder
 from rigctl.drivers.force_beam import ForceBeam, ForceReading
 from rigctl.drivers.safety import ControllerState, Safety, SafetyReading
 from rigctl.drivers.valve import Valve, ValveReading, ValveSetpoint
+from rigctl.drivers.wsp_ecu import EcuReading, WspEcu
 
 FrameTap = Callable[[can.Message, str], None]
 
@@ -76,6 +77,8 @@ class RigReadings:
     valve: ValveReading
     drive: DriveReading
     safety: SafetyReading
+    ecu: EcuReading
+    """The external WSP ECU (valid and fresh when no run expects one: ``drivers/wsp_ecu.py``)."""
     bus: BusHealth
     frames_read: int
     """Frames drained by this ``read`` (error frames and unknown IDs included)."""
@@ -137,6 +140,7 @@ DEVICES: tuple[DeviceRow, ...] = (
     ),
     DeviceRow("drive", "drive", lambda s: Drive(s.db, stale_factor=s.stale_factor)),
     DeviceRow("safety", "safety", lambda s: Safety(s.db, stale_factor=s.stale_factor)),
+    DeviceRow("ecu", "wsp_ecu", lambda s: WspEcu(s.db, stale_factor=s.stale_factor)),
 )
 """The rig's devices: one row each (see the module docstring)."""
 
@@ -164,6 +168,7 @@ class RigHardware:
     valve: Valve
     drive: Drive
     safety: Safety
+    ecu: WspEcu
 
     def __init__(
         self,
@@ -273,6 +278,11 @@ class RigHardware:
         if self.on_frame is not None:
             self.on_frame(msg, "tx")
         return True
+
+    def send(self, msg: can.Message) -> bool:
+        """Send one frame now (health counted, tapped to the log); False if the bus refused it. For frames
+        outside ``write``'s command set (the external ECU's inputs)."""
+        return self._send(msg)
 
     def write(self, cmd: RigCommand, now_s: float) -> ValveSetpoint:
         """Send the due command frames; returns the valve set-point actually framed this cycle."""

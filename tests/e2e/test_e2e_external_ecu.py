@@ -1,0 +1,134 @@
+"""``antiskid.controller: external``: the example WSP ECU (examples/ecu/wsp_ecu.py) as a separate node on
+the run's in-process bus, in lockstep — rigctl waits for each answer within the cycle, so these runs are
+deterministic. An ECU that answers every cycle; one that goes silent mid-brake; one that commands an
+implausible pressure."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import cantools
+import numpy as np
+import pytest
+
+from rigctl.config import load_rig_config
+from rigctl.control.manoeuvre import Manoeuvre
+from rigctl.control.runner import RunOptions, RunResult, run_manoeuvre
+from rigctl.runlog.reader import read_run
+from rigctl.sim.bus import LeanVirtualBus
+from rigctl.sim.scenario import Scenario
+
+REPO = Path(__file__).resolve().parents[2]
+_spec = importlib.util.spec_from_file_location("wsp_ecu_example", REPO / "examples" / "ecu" / "wsp_ecu.py")
+assert _spec is not None and _spec.loader is not None
+ecu_mod = importlib.util.module_from_spec(_spec)
+sys.modules["wsp_ecu_example"] = ecu_mod
+_spec.loader.exec_module(ecu_mod)
+
+M = Manoeuvre.model_validate(
+    {"name": "ext", "v0_kmh": 50, "axle_load_t": 12, "antiskid": {"enabled": True, "controller": "external"}}
+)
+WET = Scenario(friction_law="fingberg", mu0=0.14)
+
+
+def _run(tmp_path: Path, misbehave: Any = None, scenario: Scenario = WET) -> tuple[RunResult, Any]:
+    db = cantools.database.load_file(str(REPO / "drivers" / "rig.dbc"))
+    ecu = ecu_mod.WspEcu(db, misbehave=misbehave or ecu_mod.Misbehaviour())
+    stop = threading.Event()
+    threads: list[threading.Thread] = []
+    buses: list[LeanVirtualBus] = []
+
+    def start_ecu(backend: Any) -> None:  # the ECU joins the run's bus as its own node
+        bus = LeanVirtualBus(channel=backend.hw.bus.channel_id, preserve_timestamps=True)
+        buses.append(bus)
+        th = threading.Thread(target=ecu_mod.serve, args=(bus, ecu, stop), daemon=True)
+        th.start()
+        threads.append(th)
+
+    try:
+        res = run_manoeuvre(
+            M,
+            load_rig_config(),
+            RunOptions(clock="lockstep", scenario=scenario, seed=0, log_dir=tmp_path, on_backend=start_ecu),
+        )
+    finally:
+        stop.set()
+        for th in threads:
+            th.join(timeout=5)
+        for b in buses:
+            b.shutdown()
+    return res, ecu
+
+
+@pytest.fixture(scope="module")
+def ok_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[RunResult, Any]]:
+    yield _run(tmp_path_factory.mktemp("ecu-ok"))
+
+
+def test_ecu_answers_every_cycle_and_the_valve_gets_its_commands(ok_run: tuple[RunResult, Any]) -> None:
+    res, ecu = ok_run
+    s = res.summary
+    assert s["result"] == "ok", s["cause"]
+    assert s["controller"] == "external"
+    run = read_run(res.log_path)  # type: ignore[arg-type]
+    ctl = run.control["external"]
+    n = len(ctl["t_s"])
+    assert n > 1000 and len(ecu.sent) >= n // 2  # an answer every 2 ms of the brake
+    # every cycle's command is the ECU's latest answer, matched by the echoed counter
+    answered = {c for _, c, _ in ecu.sent}
+    assert set(ctl["ecu_counter"].astype(int)) <= answered
+    assert np.all(ctl["ecu_late"] == 0)  # lockstep: never a late answer
+    last = {}
+    for t, c, p in ecu.sent:
+        last[round(t, 6)] = (c, p)
+    sent_times = sorted(last)
+    idx = np.searchsorted(sent_times, np.round(ctl["t_s"], 6), side="right") - 1
+    expected = np.array([last[sent_times[i]][1] for i in idx])
+    assert np.allclose(ctl["command_bar"], expected, atol=1e-9)
+    # and what the valve got: the /rig/state command during the brake is the ECU's, through the interlocks
+    st = run.state
+    brake = st["phase"] == "brake"
+    cmd = st["pressure_cmd_bar"][brake]
+    ecu_cmd = expected[: len(cmd)]
+    assert np.allclose(cmd, np.where(ecu_cmd < 1.0, 0.0, np.minimum(ecu_cmd, 8.0)), atol=2e-3)
+    assert s["interlocks"]["clamped_high"] == 0
+
+
+def test_the_ecu_controls_the_slide(ok_run: tuple[RunResult, Any]) -> None:
+    res, _ = ok_run
+    assert res.summary["wheel_lock_s"] < 0.1  # at μ0 0.14 an 8 bar demand locks the wheel without it
+
+
+def test_silent_ecu_trips_the_safe_state_naming_it(tmp_path: Path) -> None:
+    res, ecu = _run(tmp_path, ecu_mod.Misbehaviour(silent_after_s=1.0))
+    s = res.summary
+    assert s["result"] == "fault"
+    assert "WSP_ECU" in s["cause"] and "silent" in s["cause"]
+    run = read_run(res.log_path)  # type: ignore[arg-type]
+    brake_t = run.state["t_s"][run.state["phase"] == "brake"][0]
+    last_answer_s = ecu.sent[-1][0]  # the inputs' time of the last answer: sim time
+    assert last_answer_s == pytest.approx(brake_t + 1.0, abs=0.01)
+    rig = load_rig_config()
+    hb_timeout_s = rig.safety.stale_factor * 0.1
+    cycle_s = 1.0 / rig.loop.rate_hz
+    assert s["trip_t_s"] <= last_answer_s + hb_timeout_s + 3 * cycle_s
+    assert s["trip_t_s"] > last_answer_s
+
+
+def test_implausible_command_is_clamped_and_logged(tmp_path: Path) -> None:
+    res, ecu = _run(
+        tmp_path, ecu_mod.Misbehaviour(implausible_bar=12.0, implausible_at_s=0.5, implausible_count=3)
+    )
+    s = res.summary
+    assert s["result"] == "ok", s["cause"]
+    assert s["interlocks"]["clamped_high"] >= 3
+    run = read_run(res.log_path)  # type: ignore[arg-type]
+    ctl = run.control["external"]
+    assert (ctl["ecu_cmd_bar"] == 12.0).sum() >= 3  # what the ECU asked for, in the log
+    assert run.state["pressure_cmd_bar"].max() <= 8.0  # what the valve got
+    assert [p for _, _, p in ecu.sent].count(12.0) == 3
