@@ -59,7 +59,7 @@ def test_every_message_at_its_dbc_cycle_time() -> None:
         run.close()
     db = load_dbc()
     for msg in db.messages:
-        if "RIGCTL" in msg.senders:
+        if "RIGCTL" in msg.senders or "WSP_ECU" in msg.senders:  # rigctl's, or the external ECU's
             continue
         frames = run.stub.of(msg.name)
         expected = round(1.0 / (msg.cycle_time / 1000.0))
@@ -69,7 +69,7 @@ def test_every_message_at_its_dbc_cycle_time() -> None:
         counters = [f.decode()["Counter"] for f in frames]
         assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(counters)), msg.name
     # Nothing but DBC frames of the plant's nodes, and no truth on the bus.
-    plant_ids = {m.frame_id for m in db.messages if "RIGCTL" not in m.senders}
+    plant_ids = {m.frame_id for m in db.messages if not {"RIGCTL", "WSP_ECU"} & set(m.senders)}
     assert {f.frame_id for f in run.stub.frames} == plant_ids
 
 

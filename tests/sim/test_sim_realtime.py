@@ -47,7 +47,7 @@ def test_realtime_plant_in_a_thread_on_the_virtual_bus() -> None:
     assert plant.commands_received > 0 and plant.brake_t_s is not None
     # Every node was heard, in frame order per message (counters continuous), with wall-clock stamps.
     ids = {f.frame_id for f in stub.frames}
-    assert {m.frame_id for m in DB.messages if "RIGCTL" not in m.senders} <= ids
+    assert {m.frame_id for m in DB.messages if not {"RIGCTL", "WSP_ECU"} & set(m.senders)} <= ids
     enc = stub.of("WHEEL_ENC")
     counters = [f.decode()["Counter"] for f in enc]
     assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(counters))
@@ -76,7 +76,7 @@ def test_rigctl_sim_as_its_own_process_on_vcan0(tmp_path: Path) -> None:
     summary = json.loads(out)
     assert summary["commands_received"] > 0 and summary["brake_t_s"] is not None
     ids = {f.frame_id for f in stub.frames}
-    assert {m.frame_id for m in DB.messages if "RIGCTL" not in m.senders} <= ids
+    assert {m.frame_id for m in DB.messages if not {"RIGCTL", "WSP_ECU"} & set(m.senders)} <= ids
 
 
 def test_rigctl_sim_cli_on_a_virtual_bus_prints_json_only() -> None:

@@ -60,7 +60,7 @@ needs_vcan = [
 """``pytestmark = needs_vcan`` (or ``@pytest.mark.usefixtures`` style, one by one): marked vcan, skipped
 without vcan0."""
 
-PLANT_IDS = frozenset(m.frame_id for m in DB.messages if "RIGCTL" not in m.senders)
+PLANT_IDS = frozenset(m.frame_id for m in DB.messages if not {"RIGCTL", "WSP_ECU"} & set(m.senders))
 """Every message a plant node sends (what rigctl sees of the rig)."""
 RIGCTL_IDS = frozenset(m.frame_id for m in DB.messages if "RIGCTL" in m.senders)
 HEARTBEAT_ID = DB.get_message_by_name("RIGCTL_HEARTBEAT").frame_id
