@@ -375,13 +375,18 @@ class ControlLoop:
     def _write(self, cmd: Demand, estop_request: bool, t_s: float) -> float:
         """Frame the command; returns the valve set-point actually sent (vent = 0), the one command truth."""
         safe = self.seq.phase is Phase.SAFE
+        state = self._heartbeat_state()
+        if state == ControllerState.IDLE and self.seq.phase is Phase.PREFLIGHT:
+            self.hw.request_estop_reset(
+                t_s
+            )  # the latch reset request (RIGCTL_ESTOP_RESET, at most every 100 ms)
         sp = self.hw.write(
             RigCommand(
                 cmd.pressure_bar,
                 cmd.drive_enable,
                 cmd.drive_speed_setpoint_mps,
                 cmd.drive_torque_off,
-                self._heartbeat_state(),
+                state,
                 estop_request,
                 heartbeat_bits(self.safe.trip) if safe else 0,
             ),
