@@ -25,6 +25,8 @@ EXPECTED_CAUSE = {
     "slow_valve": ("valve",),
     "unknown_id_flood": ("unknown-ID flood",),
     "estop": ("e-stop",),
+    "rogue_command": ("masquerade",),
+    "rogue_estop_clear": ("counter fault",),
 }
 
 

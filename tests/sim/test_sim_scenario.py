@@ -18,7 +18,12 @@ def test_shipped_scenarios_cover_the_issue() -> None:
     for required in ("dry", "wet", "contaminated", "very-low-adhesion", "sudden-drop", "low-adhesion-patch"):
         assert required in names
     kinds = {f.kind for p in SHIPPED for f in load_scenario(p).faults}
-    assert kinds == {
+    from typing import get_args
+
+    from rigctl.sim.scenario import FaultKind
+
+    assert kinds == set(get_args(FaultKind)), "every fault kind has a shipped scenario"
+    assert kinds >= {
         "sensor_dropout",
         "frozen_value",
         "noise_burst",
@@ -28,6 +33,8 @@ def test_shipped_scenarios_cover_the_issue() -> None:
         "slow_valve",
         "unknown_id_flood",
         "estop",
+        "rogue_command",
+        "rogue_estop_clear",
     }
     dropout_targets = {
         f.target for p in SHIPPED for f in load_scenario(p).faults if f.kind == "sensor_dropout"

@@ -16,6 +16,7 @@ SUBCOMMANDS = [
     "run",
     "sim",
     "check",
+    "reset",
     "calibrate",
     "monitor",
     "model",

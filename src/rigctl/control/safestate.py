@@ -118,6 +118,9 @@ class SafeStop:
         self.trip, self.trip_t_s, self.trip_cycle = trip, t_s, cycle
         if trip.kind is TripKind.VALVE or (trip.kind is TripKind.DEVICE_FAULT and trip.source == "valve"):
             self.escalate("valve does not follow its command")
+        if trip.kind is TripKind.MASQUERADE:
+            # someone else commands the rig's actuators: only the hardware chain still answers to rigctl alone
+            self.escalate("another sender on rigctl's own command IDs")
         return True
 
     def _distrust(self, trip: Trip) -> None:

@@ -153,7 +153,17 @@ class Watchdog:
                 if on
             ]
             return Trip(TripKind.ESTOP, "safety", f"e-stop ({', '.join(why)})" if why else "e-stop")
+        if r.safety.counter_fault:
+            # two senders on SAFETY_ESTOP (a rogue "no e-stop" beside the real chain) break its counters
+            return Trip(
+                TripKind.COUNTER,
+                "safety",
+                "safety counter fault: SAFETY_ESTOP or a heartbeat has a second sender",
+            )
         b = r.bus
+        if b.masquerade_frames:
+            ids = ", ".join(f"0x{i:03X}" for i in b.masquerade_ids)
+            return Trip(TripKind.MASQUERADE, "bus", f"masquerade: another sender on rigctl's own ID {ids}")
         if b.bus_gone:
             return Trip(TripKind.BUS, "bus", f"bus fault: bus gone ({b.last_error})")
         if b.bus_off:
@@ -198,6 +208,10 @@ class Watchdog:
             ("valve", r.valve),
             ("drive", r.drive),
         ):
+            if rd.counter_fault:
+                return Trip(
+                    TripKind.COUNTER, name, f"{name} counter fault: wrong or repeated sequence counters"
+                )
             if rd.stale:
                 return Trip(TripKind.STALE, name, f"{name} stale")
             if not rd.valid:
