@@ -33,9 +33,13 @@ def run(args: argparse.Namespace) -> int:
     from rigctl.control.reset import reset_estop
 
     rig = load_rig_config(args.rig)
-    clock = "lockstep" if args.backend == "sim" else "realtime"
+    # a simulated plant answers in lockstep (nothing else runs it); the rig on its wall clock
     with open_backend(
-        rig, kind=args.backend, clock=clock, interface=args.interface, channel=args.channel
+        rig,
+        kind=args.backend,
+        clock="lockstep" if args.backend == "sim" else "realtime",
+        interface=args.interface,
+        channel=args.channel,
     ) as b:
         rep = reset_estop(
             b,
