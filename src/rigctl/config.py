@@ -8,7 +8,7 @@ reads the assembled config and a section inside ``control`` would make a package
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field
 
@@ -24,7 +24,9 @@ class RealtimeSettings(StrictModel):
 
     sched_fifo_priority: int | None = Field(None, ge=1, le=99, description="SCHED_FIFO priority, None = off")
     mlockall: bool = False
-    cpu_affinity: list[int] | None = Field(None, description="CPUs the control thread may run on")
+    cpu_affinity: list[Annotated[int, Field(ge=0, le=4095)]] | None = Field(
+        None, min_length=1, description="CPUs the control thread may run on"
+    )
 
 
 class LoopConfig(StrictModel):
@@ -66,8 +68,12 @@ class SafetyConfig(StrictModel):
     max_axle_load_t: float = Field(25.0, gt=0, le=25.0, description="rig design limit, full scale")
     overspeed_margin: float = Field(0.10, ge=0.0, le=0.5, description="trip above (1+margin)·V0")
     preflight_timeout_s: float = Field(3.0, gt=0, le=60)
-    preflight_max_speed_mps: float = Field(0.05, gt=0, description="rig must stand still at pre-flight")
-    preflight_max_pressure_bar: float = Field(0.3, gt=0, description="valve must be vented at pre-flight")
+    preflight_max_speed_mps: float = Field(
+        0.05, gt=0, le=1.0, description="rig must stand still at pre-flight"
+    )
+    preflight_max_pressure_bar: float = Field(
+        0.3, gt=0, le=1.0, description="valve must be vented at pre-flight"
+    )
     tare_s: float = Field(0.2, gt=0, le=5, description="force beam tare averaging time at zero pressure")
     stuck_force_frames: int = Field(
         40,

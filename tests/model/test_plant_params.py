@@ -19,7 +19,8 @@ def test_shipped_plant_section_equals_defaults() -> None:
 
 def test_negative_radius_names_field_and_rule() -> None:
     with pytest.raises(
-        ConfigError, match=r"rig.yaml: plant\.geometry\.wheel_radius_m: .*greater than 0.*got -0.092"
+        ConfigError,
+        match=r"rig.yaml: plant\.geometry\.wheel_radius_m: .*greater than or equal to 0.02.*got -0.092",
     ):
         validate_data(RigConfig, {"plant": {"geometry": {"wheel_radius_m": -0.092}}}, "rig.yaml")
 

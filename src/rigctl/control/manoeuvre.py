@@ -15,6 +15,10 @@ from rigctl.base.yamlio import StrictModel, read_yaml, validate_data
 
 MAX_SPEED_KMH = 400.0
 MAX_AXLE_LOAD_T = 25.0
+MIN_SPEED_KMH = 5.0
+"""Below walking speed the 1 % spin-up band is finer than the encoders resolve in a cycle."""
+MIN_AXLE_LOAD_T = 1.0
+"""Below 1 t/axle (40 kg on the rig) the creep force cannot stop the roller within any brake time."""
 VALVE_MIN_BAR = 1.0
 VALVE_MAX_BAR = 8.0
 
@@ -50,7 +54,7 @@ class SpinUp(StrictModel):
 
     timeout_s: float = Field(60.0, gt=0, le=600, description="spin-up must reach V0 within this time")
     tolerance: float = Field(
-        0.01, gt=0, le=0.1, description="relative speed band around V0 that counts as reached"
+        0.01, ge=0.001, le=0.1, description="relative speed band around V0 that counts as reached"
     )
     settle_s: float = Field(0.5, ge=0, le=30, description="time held within the band before torque off")
     coast_s: float = Field(0.1, ge=0, le=10, description="coast after torque off before the brake is applied")
@@ -61,8 +65,8 @@ class Manoeuvre(StrictModel):
 
     name: str = Field("manoeuvre", pattern=r"^[A-Za-z0-9_.-]+$", description="used in the log file name")
     description: str = ""
-    v0_kmh: float = Field(gt=0.0, le=MAX_SPEED_KMH, description="full-scale initial speed")
-    axle_load_t: float = Field(gt=0.0, le=MAX_AXLE_LOAD_T, description="full-scale axle load")
+    v0_kmh: float = Field(ge=MIN_SPEED_KMH, le=MAX_SPEED_KMH, description="full-scale initial speed")
+    axle_load_t: float = Field(ge=MIN_AXLE_LOAD_T, le=MAX_AXLE_LOAD_T, description="full-scale axle load")
     brake: BrakeLaw = Field(default_factory=BrakeLaw)
     antiskid: AntiskidSpec = Field(default_factory=AntiskidSpec)
     spinup: SpinUp = Field(default_factory=SpinUp)

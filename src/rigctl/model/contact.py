@@ -19,9 +19,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, special
 
+from rigctl.base.errors import ConfigError
 from rigctl.model.friction import FrictionLaw
+
+# scipy (Hertz's elliptic integrals, the offline peak search) is imported inside the two functions that need
+# it: the real-time stepper and the simulated plant never call them per frame, and importing rigctl.model
+# must not cost scipy's import time.
+
+HERTZ_MAX_CURVATURE_RATIO = 1.0e7
+"""Largest ratio of the two principal curvature sums that ``hertz_contact`` solves: its bracket on the
+ellipse's axis ratio k ∈ [1e-4, 1) covers ratios up to ≈ 1.04e7 (a contact 10,000 times longer than wide)."""
 
 # Kalker's C11 (Kalker 1967/1990, linear theory), columns ν = 0, 0.25, 0.5.
 # Rows for g = a/b <= 1 (a along the rolling direction), g = 0.1 ... 1.0:
@@ -91,6 +99,32 @@ def kalker_c11(a_over_b: float, nu: float) -> float:
     return _c11_interp(a_over_b, nu)
 
 
+def curvature_sums(
+    wheel_radius_m: float,
+    roller_radius_m: float,
+    wheel_transverse_radius_m: float | None,
+    roller_crown_radius_m: float,
+) -> tuple[float, float]:
+    """Johnson's curvature sums (A along the rolling direction, B across it), 1/m."""
+    big_a = 0.5 * (1.0 / wheel_radius_m + 1.0 / roller_radius_m)
+    inv_rt = 0.0 if wheel_transverse_radius_m is None else 1.0 / wheel_transverse_radius_m
+    return big_a, 0.5 * (inv_rt + 1.0 / roller_crown_radius_m)
+
+
+def curvature_ratio(
+    wheel_radius_m: float,
+    roller_radius_m: float,
+    wheel_transverse_radius_m: float | None,
+    roller_crown_radius_m: float,
+) -> float:
+    """max(A, B) / min(A, B) >= 1: how elongated the Hertz ellipse is (checked against
+    ``HERTZ_MAX_CURVATURE_RATIO`` when the rig config loads)."""
+    big_a, big_b = curvature_sums(
+        wheel_radius_m, roller_radius_m, wheel_transverse_radius_m, roller_crown_radius_m
+    )
+    return max(big_a, big_b) / min(big_a, big_b)
+
+
 def hertz_contact(
     normal_force_n: float,
     wheel_radius_m: float,
@@ -105,9 +139,11 @@ def hertz_contact(
     Curvature sums (Johnson's A, B): A = ½(1/r + 1/R) along the rolling direction, B = ½(1/r_t + 1/R_t)
     across it. With A < B the ellipse is longer in the rolling direction (a > b).
     """
-    big_a = 0.5 * (1.0 / wheel_radius_m + 1.0 / roller_radius_m)
-    inv_rt = 0.0 if wheel_transverse_radius_m is None else 1.0 / wheel_transverse_radius_m
-    big_b = 0.5 * (inv_rt + 1.0 / roller_crown_radius_m)
+    from scipy import optimize, special
+
+    big_a, big_b = curvature_sums(
+        wheel_radius_m, roller_radius_m, wheel_transverse_radius_m, roller_crown_radius_m
+    )
     e_star = young_modulus_pa / (2.0 * (1.0 - poisson_ratio**2))
     shear = young_modulus_pa / (2.0 * (1.0 + poisson_ratio))
     n = max(normal_force_n, 0.0)
@@ -115,6 +151,11 @@ def hertz_contact(
     # (A_major_dir / A_minor_dir) ratio; the smaller curvature lies along the major axis.
     lo, hi = min(big_a, big_b), max(big_a, big_b)
     ratio = hi / lo
+    if not ratio <= HERTZ_MAX_CURVATURE_RATIO:
+        raise ConfigError(
+            f"plant.contact: curvature ratio {ratio:.3g} of wheel and roller is beyond the Hertz solution's "
+            f"range ({HERTZ_MAX_CURVATURE_RATIO:g}): check the radii"
+        )
     if ratio - 1.0 < 1e-9:
         major = (3.0 * n / (8.0 * lo * e_star)) ** (1.0 / 3.0)
         minor = major
@@ -196,6 +237,7 @@ def creep_peak(
     99 % of μ0·N instead (the paper's F/μN = 0.99 convention for the non-falling laws)."""
     if normal_force_n <= 0.0 or law.mu0 <= 0.0:
         return CreepPeak(0.0, 0.0, law.mu0, 0.0)
+    from scipy import optimize
 
     def neg(lx: float) -> float:
         xi = math.exp(lx)

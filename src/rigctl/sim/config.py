@@ -64,9 +64,9 @@ class DriveRealism(StrictModel):
 
     torque_limit_nm: float = Field(120.0, gt=0.0, le=2000.0)
     """Largest torque the drive puts on the roller shaft, N·m: sets the spin-up time."""
-    speed_kp_nms: float = Field(40.0, ge=0.0)
+    speed_kp_nms: float = Field(40.0, ge=0.0, le=1.0e4)
     """Proportional gain of the speed loop, N·m per (rad/s) of roller speed error."""
-    speed_ki_nm: float = Field(80.0, ge=0.0)
+    speed_ki_nm: float = Field(80.0, ge=0.0, le=1.0e5)
     """Integral gain of the speed loop, N·m per rad of accumulated roller angle error."""
     torque_time_constant_s: float = Field(0.005, ge=0.0, le=1.0)
     """Current-loop lag of the applied torque; 0 = instantaneous."""
@@ -86,7 +86,7 @@ class TimingRealism(StrictModel):
 class SimConfig(StrictModel):
     """Realism of the simulated plant (``sim:`` in ``configs/rig.yaml``)."""
 
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     """Seed of every random draw (noise, jitter); the same seed and inputs give byte-identical frames."""
     frame_s: float = Field(1e-3, gt=0.0, le=0.01)
     """Model step of the plant, s (every DBC cycle time must be a multiple of it)."""

@@ -35,6 +35,11 @@ reboot)."""
 NODE_TARGETS: tuple[str, ...] = (*SENSOR_TARGETS, "safety")
 """The safety node may also drop out, freeze or reboot (it has no main signal for noise or spikes)."""
 
+MAX_FAULT_TIME_S = 3600.0
+"""Fault times and durations within an hour (longer than any manoeuvre's phases together)."""
+MAX_AMPLITUDE = 1.0e9
+"""Largest noise or spike amplitude in the target's units (far beyond every signal's range: it saturates)."""
+
 _NEEDS_TARGET = {"sensor_dropout", "frozen_value", "noise_burst", "spike", "counter_reset"}
 _NO_TARGET = {"stuck_valve", "slow_valve", "unknown_id_flood", "estop"}
 
@@ -43,8 +48,8 @@ class AdhesionChange(StrictModel):
     """μ0 is ``mu0`` on ``[from_m, to_m)`` of roller distance since brake application (``to_m: null`` = to
     the end of the run). Outside every change the scenario's own ``mu0`` holds."""
 
-    from_m: float = Field(ge=0.0)
-    to_m: float | None = Field(None, gt=0.0)
+    from_m: float = Field(ge=0.0, le=1.0e5)
+    to_m: float | None = Field(None, gt=0.0, le=1.0e5)
     mu0: float = Field(gt=0.0, le=1.0)
 
     @model_validator(mode="after")
@@ -59,12 +64,12 @@ class Fault(StrictModel):
     receives) unless ``time_base: run``, then from the start of the run (simulated or wall time 0).
     ``duration_s: null`` = until the end of the run."""
 
-    at_s: float = Field(ge=0.0)
+    at_s: float = Field(ge=0.0, le=MAX_FAULT_TIME_S)
     kind: FaultKind
     target: NodeTarget | None = None
-    duration_s: float | None = Field(None, gt=0.0)
+    duration_s: float | None = Field(None, gt=0.0, le=MAX_FAULT_TIME_S)
     time_base: Literal["brake", "run"] = "brake"
-    amplitude: float | None = None
+    amplitude: float | None = Field(None, ge=-MAX_AMPLITUDE, le=MAX_AMPLITUDE)
     """noise_burst: standard deviation; spike: offset added to one frame. Units of the target's main signal
     (counts for encoders, N for the force beam, bar for the valve, m/s for the drive). Default per target."""
     value_bar: float | None = Field(None, ge=0.0, le=8.0)
@@ -84,6 +89,17 @@ class Fault(StrictModel):
                 raise ValueError(f"kind {self.kind} needs target, one of {', '.join(valid)}")
         elif self.kind in _NO_TARGET and self.target is not None:
             raise ValueError(f"kind {self.kind} takes no target (got {self.target})")
+        if self.amplitude is not None:
+            if self.kind not in ("noise_burst", "spike"):
+                raise ValueError(f"amplitude is for noise_burst and spike, not {self.kind}")
+            if self.kind == "noise_burst" and self.amplitude <= 0.0:
+                raise ValueError(
+                    f"amplitude of a noise_burst is a standard deviation: must be > 0 (got {self.amplitude})"
+                )
+            if self.kind == "spike" and self.amplitude == 0.0:
+                raise ValueError("amplitude of a spike must not be 0 (a spike of 0 is no fault)")
+        if self.value_bar is not None and self.kind != "stuck_valve":
+            raise ValueError(f"value_bar is for stuck_valve, not {self.kind}")
         return self
 
 
@@ -93,7 +109,7 @@ class Scenario(StrictModel):
     friction_law: str = "fingberg"
     """constant | kraft | fingberg | periard | galton (or a printed variant the model keeps, see LAW_NAMES)."""
     mu0: float = Field(0.4, gt=0.0, le=1.0)
-    velocity_scale_mps: float | None = Field(None, gt=0.0)
+    velocity_scale_mps: float | None = Field(None, gt=0.0, le=100.0)
     """Velocity scale of the friction law (``null`` = the model's documented default)."""
     adhesion: list[AdhesionChange] = Field(default_factory=list)
     faults: list[Fault] = Field(default_factory=list)
