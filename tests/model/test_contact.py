@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from rigctl.model.contact import (
@@ -122,3 +123,31 @@ def test_contact_jacobian_matches_finite_differences() -> None:
         ) / (2 * h)
         assert c.dF_dvw == pytest.approx(dvw, rel=1e-4, abs=1e-3)
         assert c.dF_dvr == pytest.approx(dvr, rel=1e-4, abs=1e-3)
+
+
+def test_elliptic_integrals_equal_scipy() -> None:
+    """hertz_contact's plain-math K(m), E(m) (AGM) against scipy.special over the range it uses."""
+    from scipy import special
+
+    from rigctl.model.contact import ellipke
+
+    ms = np.concatenate([np.linspace(0.0, 0.999, 400), 1.0 - np.logspace(-3, -12, 40)])
+    got = np.array([ellipke(float(m)) for m in ms])
+    np.testing.assert_allclose(got[:, 0], special.ellipk(ms), rtol=1e-13)
+    np.testing.assert_allclose(got[:, 1], special.ellipe(ms), rtol=1e-13)
+
+
+@pytest.mark.parametrize("ratio", [1.0001, 1.7, 42.0, 295.0, 1e5, 1e7])
+def test_hertz_axis_ratio_solves_johnson(ratio: float) -> None:
+    from scipy import optimize, special
+
+    from rigctl.model.contact import _axis_ratio
+
+    def resid(k: float) -> float:
+        m = 1.0 - k * k
+        kk, ee = special.ellipk(m), special.ellipe(m)
+        return float((ee / (k * k) - kk) / (kk - ee) - ratio)
+
+    assert _axis_ratio(ratio) == pytest.approx(
+        optimize.brentq(resid, 1e-4, 1 - 1e-9, xtol=1e-14), rel=1e-10
+    )  # flat near 1

@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 
 from rigctl.base.errors import ConfigError
+from rigctl.model import friction
 from rigctl.model.friction import (
+    _REGISTRY,
     DEFAULT_VELOCITY_SCALE_MPS,
     FINGBERG_VELOCITY_SCALE_MPS,
     LAW_NAMES,
     FrictionLaw,
+    LawShape,
+    law_names,
     make_law,
+    register_law,
 )
 
 # (law, u = |v|/scale, hand value of mu/mu0)
@@ -55,13 +62,111 @@ def test_printed_fingberg_cannot_give_the_tables() -> None:
     assert 0.43 < float(np.max(f)) < 0.436
 
 
-def test_vectorised_equals_scalar() -> None:
-    v = np.linspace(-5.0, 5.0, 41)
-    for name in LAW_NAMES:
-        law = make_law(name, 0.3)
-        arr = law.mu(v)
-        assert isinstance(arr, np.ndarray)
-        assert np.allclose(arr, [law.mu_scalar(float(x)) for x in v], rtol=1e-12, atol=0)
+@pytest.mark.parametrize("name", law_names())
+def test_every_registered_law_vectorised_equals_scalar(name: str) -> None:
+    """Issue 10: a law's vectorised branch (adhesion tables, offline peaks) and its scalar one (the stepper)
+    are one definition; hold them equal for every registered law on a dense grid, signs and extremes."""
+    v = np.concatenate([np.linspace(-5.0, 5.0, 401), [0.0, 1e-9, -1e-9, 1e-3, 50.0, -1e4, 1e8]])
+    law = make_law(name, 0.3)
+    arr = law.mu(v)
+    assert isinstance(arr, np.ndarray) and arr.dtype == np.float64 and arr.shape == v.shape
+    np.testing.assert_allclose(arr, [law.mu_scalar(float(x)) for x in v], rtol=1e-12, atol=0)
+    assert law_names()[: len(LAW_NAMES)] == LAW_NAMES
+
+
+def test_the_paper_laws_take_the_fast_array_paths() -> None:
+    """None of the shipped laws falls back to the element-wise path (~20x slower on an adhesion grid)."""
+    assert {n: _REGISTRY[n].array_path for n in LAW_NAMES} == {
+        "constant": "own",
+        "kraft": "own",
+        "fingberg": "broadcast",
+        "periard": "broadcast",
+        "galton": "broadcast",
+        "fingberg_printed": "broadcast",
+    }
+
+
+@pytest.fixture
+def scratch_registry() -> Iterator[None]:
+    before = dict(_REGISTRY)
+    yield
+    _REGISTRY.clear()
+    _REGISTRY.update(before)
+
+
+def test_a_new_law_is_one_class(scratch_registry: None) -> None:
+    """A law written with math.exp and an `if` (not array-safe) still runs everywhere: make_law, the
+    vectorised creep curve, the adhesion table and the real-time stepper."""
+    from rigctl.model.adhesion import AdhesionTable
+    from rigctl.model.params import PlantParams
+    from rigctl.model.plant import PlantInputs, rig_constants
+    from rigctl.model.stepper import RealtimeStepper
+
+    @register_law
+    class Exponential(LawShape):
+        name = "exponential_test"
+
+        @staticmethod
+        def f(u: float) -> float:
+            return 1.0 if u <= 0.0 else 0.4 + 0.6 * math.exp(-u)
+
+        @staticmethod
+        def df(u: float) -> float:
+            return 0.0 if u <= 0.0 else -0.6 * math.exp(-u)
+
+    assert Exponential.array_path == "elementwise"
+    assert "exponential_test" in law_names()
+    law = make_law("Exponential_Test", 0.4)
+    v = np.linspace(-2.0, 2.0, 9)
+    np.testing.assert_allclose(law.mu(v), [law.mu_scalar(float(x)) for x in v], rtol=1e-12)
+    k = rig_constants(PlantParams(), 96.0)
+    table = AdhesionTable(law, k.f11_n, k.normal_force_n, k.saturation_exponent)
+    assert 0.0 < table.peak_force(10.0) <= 0.4 * k.normal_force_n
+    st = RealtimeStepper(PlantParams(), 96.0, law, frame_s=1e-3)
+    st.reset(10.0)
+    inputs = PlantInputs(pressure_cmd_bar=4.0)
+    for _ in range(200):
+        st.step(inputs)
+    assert math.isfinite(st.truth.wheel_speed_mps)
+
+
+def test_register_law_refuses_a_disagreeing_or_incomplete_law(scratch_registry: None) -> None:
+    class Wrong(LawShape):
+        name = "wrong_test"
+
+        @staticmethod
+        def f(u: float) -> float:
+            return 1.0 / (1.0 + u)
+
+        @staticmethod
+        def df(u: float) -> float:
+            return -1.0 / ((1.0 + u) * (1.0 + u))
+
+        @staticmethod
+        def f_array(u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+            return 1.0 / (1.0 + 2.0 * u)  # a typo in the copy
+
+    with pytest.raises(ValueError, match="f_array disagrees with f"):
+        register_law(Wrong)
+
+    class NoSlope(LawShape):
+        name = "noslope_test"
+
+        @staticmethod
+        def f(u: float) -> float:
+            return 1.0
+
+    with pytest.raises(ValueError, match="define f and df"):
+        register_law(NoSlope)
+
+    class Twice(LawShape):
+        name = "fingberg"
+        f = friction.Fingberg.f
+        df = friction.Fingberg.df
+
+    with pytest.raises(ValueError, match="registered twice"):
+        register_law(Twice)
+    assert "wrong_test" not in law_names() and "noslope_test" not in law_names()
 
 
 @pytest.mark.parametrize("name", LAW_NAMES)

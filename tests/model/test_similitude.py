@@ -27,7 +27,5 @@ def test_derived_factors() -> None:
     assert pytest.approx(1 / 3125) == sim.INERTIA_FACTOR
     # acceleration = speed / time is preserved
     assert pytest.approx(1.0) == sim.SPEED_FACTOR / sim.TIME_FACTOR
-    assert sim.rig_to_full_time_s(sim.full_to_rig_time_s(10.0)) == pytest.approx(10.0)
-    assert sim.full_to_rig_distance_m(500.0) == pytest.approx(100.0)
-    assert sim.rig_to_full_force_n(1.0) == pytest.approx(125.0)
-    assert sim.full_to_rig_torque_nm(625.0) == pytest.approx(1.0)
+    assert pytest.approx(1 / 5) == sim.LENGTH_FACTOR
+    assert pytest.approx(sim.MASS_FACTOR * sim.LENGTH_FACTOR**2) == sim.INERTIA_FACTOR

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import numpy.typing as npt
 
 from rigctl.model.contact import creep_force_array
 from rigctl.model.friction import FrictionLaw
@@ -85,12 +84,3 @@ class AdhesionTable:
             xi = self._xi[j]
         assert xi is not None
         return xi
-
-    @property
-    def speeds(self) -> npt.NDArray[np.float64]:
-        return np.arange(self._n, dtype=np.float64) * self.dv
-
-    @property
-    def peak_force_n(self) -> npt.NDArray[np.float64]:
-        """The whole table (computes every bin)."""
-        return np.array([self.peak_force(j * self.dv) for j in range(self._n)])

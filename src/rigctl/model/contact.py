@@ -23,9 +23,10 @@ import numpy as np
 from rigctl.base.errors import ConfigError
 from rigctl.model.friction import FrictionLaw
 
-# scipy (Hertz's elliptic integrals, the offline peak search) is imported inside the two functions that need
-# it: the real-time stepper and the simulated plant never call them per frame, and importing rigctl.model
-# must not cost scipy's import time.
+# scipy (the offline peak search of ``creep_peak``) is imported inside that function only: a run (the
+# simulated plant sets up its constants with ``hertz_contact``) must not pay scipy's import time, which lands
+# between the run log's creation and the loop's start. Hertz's elliptic integrals are computed here in plain
+# math instead (the AGM; tests/model/test_contact.py holds them equal to scipy.special).
 
 HERTZ_MAX_CURVATURE_RATIO = 1.0e7
 """Largest ratio of the two principal curvature sums that ``hertz_contact`` solves: its bracket on the
@@ -76,8 +77,9 @@ class HertzContact:
         return self.a_m / self.b_m
 
 
-def _c11_interp(a_over_b: float, nu: float) -> float:
-    """Kalker C11 at aspect a/b and Poisson ratio ν: linear in g, quadratic through the three ν columns."""
+def kalker_c11(a_over_b: float, nu: float) -> float:
+    """Kalker's dimensionless longitudinal creepage coefficient C11 at aspect a/b and Poisson ratio ν (table
+    interpolation: linear in g, quadratic through the three ν columns)."""
     if a_over_b <= 1.0:
         table, g = _C11_A_OVER_B, max(a_over_b, 0.1)
     else:
@@ -94,9 +96,44 @@ def _c11_interp(a_over_b: float, nu: float) -> float:
     )
 
 
-def kalker_c11(a_over_b: float, nu: float) -> float:
-    """Kalker's dimensionless longitudinal creepage coefficient C11 (table interpolation)."""
-    return _c11_interp(a_over_b, nu)
+def ellipke(m: float) -> tuple[float, float]:
+    """Complete elliptic integrals K(m) and E(m), parameter m = k² in [0, 1), by the arithmetic-geometric mean.
+
+    a₀ = 1, b₀ = √(1−m), c₀² = m; K = π / (2 a_N), E = K (1 − Σ 2^(n−1) c_n²). Quadratic convergence: five
+    or six rounds reach machine precision over the range ``hertz_contact`` uses (as ``scipy.special``'s
+    ``ellipk``/``ellipe``, to ~1e-15 relative).
+    """
+    a, b = 1.0, math.sqrt(1.0 - m)
+    total = 0.5 * m  # 2^(0-1) c_0²
+    power = 0.5
+    for _ in range(40):  # m = 1 − 1e-18 needs 8 rounds; the bound only guards against a rounding cycle
+        if a - b <= 4e-16 * a:
+            break
+        c = 0.5 * (a - b)
+        a, b = 0.5 * (a + b), math.sqrt(a * b)
+        power *= 2.0
+        total += power * c * c
+    kk = math.pi / (2.0 * a)
+    return kk, kk * (1.0 - total)
+
+
+def _axis_ratio(curvature_ratio: float) -> float:
+    """The Hertz ellipse's axis ratio k = minor/major for a curvature ratio > 1 (Johnson 4.39), by bisection.
+
+    The residual (E/k² − K)/(K − E) − ratio falls monotonically in k on [1e-4, 1 − 1e-9]; 60 halvings bring
+    the bracket below 1e-13 (the tolerance the scipy brentq used before gave).
+    """
+    lo, hi = 1e-4, 1.0 - 1e-9
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        kk, ee = ellipke(1.0 - mid * mid)
+        if (ee / (mid * mid) - kk) / (kk - ee) > curvature_ratio:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-13:
+            break
+    return 0.5 * (lo + hi)
 
 
 def curvature_sums(
@@ -139,8 +176,6 @@ def hertz_contact(
     Curvature sums (Johnson's A, B): A = ½(1/r + 1/R) along the rolling direction, B = ½(1/r_t + 1/R_t)
     across it. With A < B the ellipse is longer in the rolling direction (a > b).
     """
-    from scipy import optimize, special
-
     big_a, big_b = curvature_sums(
         wheel_radius_m, roller_radius_m, wheel_transverse_radius_m, roller_crown_radius_m
     )
@@ -160,15 +195,9 @@ def hertz_contact(
         major = (3.0 * n / (8.0 * lo * e_star)) ** (1.0 / 3.0)
         minor = major
     else:
-
-        def resid(k: float) -> float:
-            m = 1.0 - k * k
-            kk, ee = special.ellipk(m), special.ellipe(m)
-            return float((ee / (k * k) - kk) / (kk - ee) - ratio)
-
-        k = optimize.brentq(resid, 1e-4, 1.0 - 1e-9, xtol=1e-13)
+        k = _axis_ratio(ratio)
         m = 1.0 - k * k
-        kk, ee = special.ellipk(m), special.ellipe(m)
+        kk, ee = ellipke(m)
         major = (3.0 * n * (kk - ee) / (2.0 * math.pi * lo * e_star * m)) ** (1.0 / 3.0)
         minor = k * major
     a, b = (major, minor) if big_a <= big_b else (minor, major)

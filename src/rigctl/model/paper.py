@@ -66,11 +66,6 @@ class PaperRow:
     acceptance: str | None = None
     """The acceptance criterion this row is held to (e.g. "3 %"), None if it is informative only."""
 
-    @property
-    def max_abs_err_pct(self) -> float | None:
-        errs = [abs(e) for c in self.cells if (e := c.err_pct) is not None]
-        return max(errs) if errs else None
-
     def as_json(self) -> dict[str, Any]:
         return {
             "label": self.label,

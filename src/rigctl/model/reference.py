@@ -16,7 +16,7 @@ from pydantic import Field, model_validator
 
 from rigctl.base.paths import sim_dir
 from rigctl.base.yamlio import StrictModel, read_yaml, validate_data
-from rigctl.model.friction import LAW_NAMES
+from rigctl.model.friction import law_names
 
 TABLE_KEYS = ("table1", "table2", "table3", "table4", "table5", "table6")
 
@@ -28,8 +28,8 @@ SpeedKmh = Annotated[float, Field(gt=0.0, le=400.0)]
 
 
 def _law(name: str) -> str:
-    if name not in LAW_NAMES:
-        raise ValueError(f"unknown friction law (valid: {', '.join(LAW_NAMES)})")
+    if name not in law_names():
+        raise ValueError(f"unknown friction law (valid: {', '.join(law_names())})")
     return name
 
 

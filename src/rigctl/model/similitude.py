@@ -43,35 +43,3 @@ def axle_load_t_to_rig_kg(t: float) -> float:
 def rig_kg_to_axle_load_t(kg: float) -> float:
     """Rig axle load in kg to full-scale tonnes per axle."""
     return kg / MASS_FACTOR / 1000.0
-
-
-def full_to_rig_time_s(t_s: float) -> float:
-    return t_s * TIME_FACTOR
-
-
-def rig_to_full_time_s(t_s: float) -> float:
-    return t_s / TIME_FACTOR
-
-
-def full_to_rig_distance_m(s_m: float) -> float:
-    return s_m * LENGTH_FACTOR
-
-
-def rig_to_full_distance_m(s_m: float) -> float:
-    return s_m / LENGTH_FACTOR
-
-
-def full_to_rig_force_n(f_n: float) -> float:
-    return f_n * FORCE_FACTOR
-
-
-def rig_to_full_force_n(f_n: float) -> float:
-    return f_n / FORCE_FACTOR
-
-
-def full_to_rig_torque_nm(c_nm: float) -> float:
-    return c_nm * TORQUE_FACTOR
-
-
-def rig_to_full_torque_nm(c_nm: float) -> float:
-    return c_nm / TORQUE_FACTOR

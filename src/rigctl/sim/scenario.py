@@ -14,7 +14,7 @@ from pydantic import Field, field_validator, model_validator
 
 from rigctl.base.paths import sim_dir
 from rigctl.base.yamlio import StrictModel, load_yaml
-from rigctl.model.friction import LAW_NAMES
+from rigctl.model.friction import law_names
 
 FaultKind = Literal[
     "sensor_dropout",
@@ -122,7 +122,7 @@ class Scenario(StrictModel):
     """The rail condition and faults of one run (``sim/scenarios/*.yaml``)."""
 
     friction_law: str = "fingberg"
-    """constant | kraft | fingberg | periard | galton (or a printed variant the model keeps, see LAW_NAMES)."""
+    """constant | kraft | fingberg | periard | galton (or a printed variant the model keeps: ``rigctl.model.friction.law_names()``)."""
     mu0: float = Field(0.4, gt=0.0, le=1.0)
     velocity_scale_mps: float | None = Field(None, gt=0.0, le=100.0)
     """Velocity scale of the friction law (``null`` = the model's documented default)."""
@@ -134,8 +134,8 @@ class Scenario(StrictModel):
     @classmethod
     def _known_law(cls, name: str) -> str:
         key = name.strip().lower()
-        if key not in LAW_NAMES:
-            raise ValueError(f"unknown friction law (valid: {', '.join(LAW_NAMES)})")
+        if key not in law_names():
+            raise ValueError(f"unknown friction law (valid: {', '.join(law_names())})")
         return key
 
     def mu0_at(self, distance_m: float | None) -> float:
