@@ -74,7 +74,7 @@ def test_controller_override_and_bad_input() -> None:
 
     with pytest.raises(ConfigError, match="unknown anti-skid controller 'nope'"):
         run_lockstep({"v0_kmh": 50, "axle_load_t": 12}, controller="nope")
-    with pytest.raises(ConfigError, match=r"manoeuvre: v0_kmh: Input should be greater than 0"):
+    with pytest.raises(ConfigError, match=r"manoeuvre: v0_kmh: Input should be greater than or equal to 5"):
         run_lockstep({"v0_kmh": -1, "axle_load_t": 12})
 
 
