@@ -125,6 +125,8 @@ class SimPlant:
         """The scenario changes μ0 with the distance braked (before the brake is applied μ0 is the base)."""
         self.stepper = RealtimeStepper(rig.plant, mass_kg, self._law(scenario.mu0), frame_s=self.frame_s)
         valve = self.stepper.valve
+        if rig.sim.valve.exhaust_time_constant_s is not None:
+            valve.exhaust_time_constant_s = rig.sim.valve.exhaust_time_constant_s
         if rig.sim.valve.time_constant_s is not None:
             valve.time_constant_s = rig.sim.valve.time_constant_s
         if rig.sim.valve.dead_time_s is not None:
@@ -174,6 +176,7 @@ class SimPlant:
             self.safety,
             valve,
             [i for i in _UNKNOWN_ID_CANDIDATES if i not in defined],
+            self.dbc,
         )
         self.brake_t_s: float | None = None
         self._brake_angle_rad = 0.0
@@ -310,7 +313,7 @@ class SimPlant:
         stepper = self.stepper
         live = stepper.live  # the nodes read positions, speeds, pressure, force: no PlantTruth per frame
         valve, drive = self.valve, self.drive
-        estop = self.safety.update(k, t_now)
+        estop = self.safety.update(k, t_now, live.roller_omega_radps * self.roller_radius_m)
         self.estop = valve.estop = drive.estop = estop
         stepper.valve.exhaust_open = estop  # the chain's exhaust valve dumps the caliper, stuck spool or not
         setpoint = valve.update(t_now, live.caliper_pressure_bar)
