@@ -113,8 +113,12 @@ class Fault(StrictModel):
                 )
             if self.kind == "spike" and self.amplitude == 0.0:
                 raise ValueError("amplitude of a spike must not be 0 (a spike of 0 is no fault)")
-        if self.value_bar is not None and self.kind != "stuck_valve":
-            raise ValueError(f"value_bar is for stuck_valve, not {self.kind}")
+        if self.value_bar is not None and not (
+            self.kind == "stuck_valve" or (self.kind == "rogue_command" and self.target == "valve")
+        ):
+            raise ValueError(
+                f"value_bar is for stuck_valve and a rogue_command on the valve, not {self.kind}"
+            )
         return self
 
     @model_validator(mode="after")
