@@ -144,6 +144,6 @@ def test_binary_yaml_is_an_input_error_not_a_traceback(
     bad.write_bytes(b"\xff\xfe\x00\x81binary\x00")
     assert main(["run", str(bad), "--clock", "lockstep", "--no-log"]) == 2
     err = capsys.readouterr().err
-    assert "not a text file" in err and "Traceback" not in err
+    assert "binary" in err and "Traceback" not in err
     assert main(["run", str(tmp_path), "--clock", "lockstep", "--no-log"]) == 2
-    assert "folder" in capsys.readouterr().err
+    assert "not a regular file" in capsys.readouterr().err

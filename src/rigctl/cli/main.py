@@ -83,6 +83,8 @@ class _HelpFromTable:
 
     def add_parser(self, name: str, **kw: Any) -> argparse.ArgumentParser:
         kw.setdefault("help", BY_NAME[name].help if name in BY_NAME else None)
+        if not kw.get("description") and kw["help"]:  # at least the one line, never an empty page
+            kw["description"] = str(kw["help"]).replace("%%", "%")
         if kw.get("description"):
             kw["description"] = plain_text(kw["description"])
         return self._action.add_parser(name, **kw)
