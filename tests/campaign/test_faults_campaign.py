@@ -221,3 +221,47 @@ def test_observable_when_the_fault_first_shows() -> None:
     assert fc.observable_t_s("slow_valve", None, {}, 0.001, at_rest, t, [0.0] * 10) is None
     # without the command series: conservatively at the fault's start
     assert fc.observable_t_s("slow_valve", None, {}, 0.001, at_rest, None, None) == 0.001
+
+
+def test_a_blocked_cell_is_ended_by_the_wall_cap(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A rigctl that waits (a lock, a prompt) uses no CPU: the wall-time cap (10 × the CPU cap) ends it."""
+    import time
+
+    monkeypatch.setattr(runner, "run_manoeuvre", lambda m, rig, opts: time.sleep(60))
+    t0 = time.monotonic()
+    r = fc.run_cell(_cell("estop @spinup mu0.4"), max_cpu_s=0.1)
+    assert time.monotonic() - t0 < 30
+    assert not r.safe and r.error == "hung: more than 1 s of wall time"
+
+
+def test_a_brake_holding_fault_is_exempt_until_its_detection() -> None:
+    """Synthetic truth: the wheel locked from 1.000 s to the end (2.000 s), the roller at 5 m/s throughout."""
+    from types import SimpleNamespace
+
+    from rigctl.sim.faults import FaultEvent
+
+    t = [1.0 + 0.001 * k for k in range(1001)]
+    rec = _recorder(t, [5.0] * len(t), [0.0] * len(t))
+
+    def judge(name: str, starts: list[float], trip_t_s: float) -> fc.CellResult:
+        cell = _cell(name)
+        events = [FaultEvent(s, i, "k", None, "start") for i, s in enumerate(starts)]
+        rec.plant = SimpleNamespace(
+            fault_events=events, state=SimpleNamespace(roller_speed_mps=5.0), estop=False
+        )
+        summary = {"result": "fault", "phase": "safe", "cause": "x", "trip_t_s": trip_t_s}
+        res = SimpleNamespace(summary=summary, loop=SimpleNamespace(columns={}))
+        out = fc.CellResult(name, cell.case.name, cell.phase, cell.mu0, False, cell.case.holds_brake)
+        fc._judge(out, cell, rec, res, load_rig_config(), 0.05)
+        return out
+
+    # a valve stuck high alone: the lock counts from the trip (its detection), 1.2 s → 2.0 s
+    r = judge("stuck_valve @brake mu0.07", [1.0], 1.2)
+    assert r.wheel_lock_s == pytest.approx(0.8, abs=0.0015)
+    # a dropout alone: from the fault's start
+    r = judge("sensor_dropout:wheel_encoder @brake mu0.07", [1.0], 1.002)
+    assert r.wheel_lock_s == pytest.approx(1.0, abs=0.0015)
+    # the valve sticks 0.05 s after the dropout that tripped: exempt from its start to its deadline
+    # (shows at once, VALVE_STATUS timeout 5 cycles + 3): 1.050 → 1.058 s
+    r = judge("sensor_dropout:wheel_encoder + stuck_valve @brake mu0.07", [1.0, 1.05], 1.002)
+    assert r.wheel_lock_s == pytest.approx(1.0 - 0.008, abs=0.0015)

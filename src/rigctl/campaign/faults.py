@@ -62,6 +62,9 @@ DEFAULT_MAX_SIM_S = 90.0
 """Simulated-time cap of one cell: the manoeuvre takes ~6 s dry and ~14 s at μ0 0.07; a safe stop that coasts
 the roller with the brake vented takes longer. A run past this is reported as hung."""
 DEFAULT_MAX_CPU_S = 300.0
+WALL_PER_CPU = 10.0
+"""Wall-time cap of a cell = this × its CPU cap: a niced worker on a loaded machine gets a fraction of a core,
+but a cell that waits (a lock, a prompt) must end too."""
 
 KIND_PARAMS: dict[str, dict[str, Any]] = {
     "sensor_dropout": {"duration_s": None},
@@ -346,27 +349,31 @@ class TruthRecorder:
 
 
 @contextlib.contextmanager
-def cpu_cap(seconds: float) -> Iterator[None]:
-    """Raise :class:`CellCap` in this (main) thread once the process has used ``seconds`` more CPU time
-    (ITIMER_PROF); a no-op off the main thread or without the timer."""
-    if (
-        seconds <= 0
-        or threading.current_thread() is not threading.main_thread()
-        or not hasattr(signal, "setitimer")
-    ):
+def cell_caps(cpu_s: float, wall_s: float) -> Iterator[None]:
+    """Raise :class:`CellCap` in this (main) thread once the process has used ``cpu_s`` more CPU time
+    (ITIMER_PROF: a cell computing forever) or ``wall_s`` of wall time has passed (ITIMER_REAL: a cell
+    blocked — on a lock, a prompt, a sleep — which uses no CPU); a no-op off the main thread."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
         yield
         return
 
-    def _fire(signum: int, frame: Any) -> None:
-        raise CellCap(f"hung: more than {seconds:g} s of CPU time")
+    def _cpu(signum: int, frame: Any) -> None:
+        raise CellCap(f"hung: more than {cpu_s:g} s of CPU time")
 
-    old = signal.signal(signal.SIGPROF, _fire)
-    signal.setitimer(signal.ITIMER_PROF, seconds)
+    def _wall(signum: int, frame: Any) -> None:
+        raise CellCap(f"hung: more than {wall_s:g} s of wall time")
+
+    old_prof = signal.signal(signal.SIGPROF, _cpu)
+    old_alrm = signal.signal(signal.SIGALRM, _wall)
+    signal.setitimer(signal.ITIMER_PROF, max(cpu_s, 0.0))
+    signal.setitimer(signal.ITIMER_REAL, max(wall_s, 0.0))
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_PROF, 0.0)
-        signal.signal(signal.SIGPROF, old)
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGPROF, old_prof)
+        signal.signal(signal.SIGALRM, old_alrm)
 
 
 @dataclass
@@ -510,7 +517,7 @@ def run_cell(
             on_cycle=rec.on_cycle,
             on_backend=rec.attach,
         )
-        with cpu_cap(max_cpu_s):
+        with cell_caps(max_cpu_s, WALL_PER_CPU * max_cpu_s):
             res = run_manoeuvre(cell_manoeuvre(), rig, opts)
     except BaseException as exc:  # a cell's crash is a result, not the campaign's end
         if isinstance(exc, KeyboardInterrupt):
@@ -561,7 +568,7 @@ def _judge(
     # when each fault showed, and the detection against the earliest deadline (showing + own timeout)
     cols = res.loop.columns if res is not None else {}
     cmd_t, cmd = cols.get("t_s"), cols.get("pressure_cmd_bar")
-    shows: list[tuple[float, float]] = []  # (showing time, allowance cycles)
+    shown: dict[int, tuple[float, float]] = {}  # fault index → (showing time, allowance cycles)
     if rec is not None:
         for i, (kind, target, params) in enumerate(cell.case.faults):
             if i not in starts:
@@ -569,18 +576,31 @@ def _judge(
             pd = dict(params)
             seen = observable_t_s(kind, target, pd, starts[i], rec, cmd_t, cmd)
             if seen is not None:
-                shows.append((seen, allowance_cycles(kind, target, pd, rig)))
-    if shows:
-        out.observable_t_s = min(t for t, _ in shows)
+                shown[i] = (seen, allowance_cycles(kind, target, pd, rig))
+    if shown:
+        out.observable_t_s = min(t for t, _ in shown.values())
     rate_hz = float(rig.loop.rate_hz)
-    if detected and shows:
+    if detected and shown:
         trip_t: float = out.trip_t_s  # type: ignore[assignment]
-        out.detection_cycles = max(round((trip_t - t) * rate_hz) - a for t, a in shows)
+        out.detection_cycles = max(round((trip_t - t) * rate_hz) - a for t, a in shown.values())
     if rec is not None and out.fault_t_s is not None:
-        origin = out.fault_t_s
-        if cell.case.holds_brake and detected:
-            origin = out.trip_t_s  # type: ignore[assignment]
-        out.wheel_lock_s = _lock_s(rec.t_s, rec.wheel_mps, rec.roller_mps, origin)
+        t, w, r = rec.t_s, rec.wheel_mps, rec.roller_mps
+        out.wheel_lock_s = _lock_s(t, w, r, out.fault_t_s)
+        held = next((i for i, (k, _, _) in enumerate(cell.case.faults) if k in HOLDS_BRAKE_KINDS), None)
+        if held is not None and held in starts:
+            # A fault that holds the brake by itself: the lock from its start to its detection is the
+            # fault's, not rigctl's. Its detection: the trip if it caused it, else (it struck during the safe
+            # stop, which reports no second detection) its deadline — showing + own timeout + 3 cycles.
+            if starts[held] <= out.fault_t_s + 1e-9 and detected:
+                until = float(out.trip_t_s)  # type: ignore[arg-type]
+            elif held in shown:
+                seen, allow = shown[held]
+                until = seen + (allow + DETECTION_LIMIT_CYCLES) / rate_hz
+            else:
+                until = starts[held]  # never showed: it held no brake against a command, nothing exempt
+            until = max(until, starts[held])
+            exempt = _lock_s(t, w, r, starts[held]) - _lock_s(t, w, r, until)
+            out.wheel_lock_s -= exempt
 
     p = out.problems
     if out.error:
@@ -624,6 +644,10 @@ def _worker_init(nice: int) -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the CLI's handler, inherited by fork: terminate = end
+    with contextlib.suppress(OSError):  # no cell may wait for a keyboard: a prompt reads end-of-file
+        fd = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(fd, 0)
+        os.close(fd)
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
