@@ -58,9 +58,10 @@ DETECTION_LIMIT_CYCLES = 3.0
 LOCK_SPEED_RATIO = 0.1
 """Locked: the wheel's true surface speed below this fraction of the roller's, with the roller moving (above
 ``LETGO_LIMIT_MPS``: below it the rig counts as at rest)."""
-DEFAULT_MAX_SIM_S = 90.0
-"""Simulated-time cap of one cell: the manoeuvre takes ~6 s dry and ~14 s at μ0 0.07; a safe stop that coasts
-the roller with the brake vented takes longer. A run past this is reported as hung."""
+DEFAULT_MAX_SIM_S = 240.0
+"""Simulated-time cap of one cell: the manoeuvre takes ~6 s dry and ~14 s at μ0 0.07, and rigctl may hold a
+safe state it cannot confirm at rest for ``RunOptions.safe_max_s`` (180 s) before it lets go; a run past this
+is reported as hung."""
 DEFAULT_MAX_CPU_S = 300.0
 WALL_PER_CPU = 10.0
 """Wall-time cap of a cell = this × its CPU cap: a niced worker on a loaded machine gets a fraction of a core,
@@ -661,9 +662,9 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
             proc.terminate()
 
 
-def _job(args: tuple[CampaignCell, float, float, int]) -> CellResult:
-    cell, max_sim_s, max_cpu_s, seed = args
-    return run_cell(cell, max_sim_s=max_sim_s, max_cpu_s=max_cpu_s, seed=seed)
+def _job(args: tuple[CampaignCell, float, float, int, Any]) -> CellResult:
+    cell, max_sim_s, max_cpu_s, seed, rig = args
+    return run_cell(cell, max_sim_s=max_sim_s, max_cpu_s=max_cpu_s, seed=seed, rig=rig)
 
 
 def _died(cell: CampaignCell, why: str) -> CellResult:
@@ -689,12 +690,19 @@ def run_campaign(
     seed: int = 0,
     nice: int = 10,
     progress: Callable[[CellResult], None] | None = None,
+    rig: Any = None,
 ) -> list[CellResult]:
     """Every cell, in ``jobs`` niced worker processes (default: half the CPUs, at least 1; 1 = in this
     process); results in cell order. A worker that dies takes only its own cell with it: the cells of a broken
     pool are re-run one per fresh worker, and one that breaks its worker again is reported unsafe."""
     n = jobs if jobs is not None else max(1, (os.cpu_count() or 2) // 2)
-    work = [(c, max_sim_s, max_cpu_s, seed) for c in cells]
+    if rig is None:
+        from rigctl.config import load_rig_config
+
+        rig = (
+            load_rig_config()
+        )  # once, here: every cell sees the same configuration, even if the file changes
+    work = [(c, max_sim_s, max_cpu_s, seed, rig) for c in cells]
     results: dict[int, CellResult] = {}
 
     def _done(i: int, r: CellResult) -> None:

@@ -168,6 +168,9 @@ def run(args: argparse.Namespace) -> int:
         verdict = "safe" if r.safe else "UNSAFE: " + "; ".join(r.problems)
         print(f"[{done[0]}/{total}] {r.cell:52s} cpu {r.cpu_s:5.1f}s {verdict}"[:200], file=sys.stderr)
 
+    commit = _commit()  # of the code that runs: taken before the cells, not after
+    started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+
     def _sigterm(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt  # rigctl's interrupted path (exit 3); the campaign stops its workers
 
@@ -185,8 +188,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, old_term)
     meta = {
-        "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": _commit(),
+        "date": started,
+        "commit": commit,
         "quick": bool(args.quick),
         "filter": args.filter,
         "seed": args.seed,
