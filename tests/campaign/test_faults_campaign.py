@@ -189,11 +189,21 @@ def test_cli_json_and_markdown(tmp_path: Path, capsys: pytest.CaptureFixture[str
     again = doc.read_text()
     assert again.count(fc.BEGIN_MARK) == 1 and again.count(fc.HEADING) == 1
     assert "fault-insertion campaign" in capsys.readouterr().out  # the table was printed
+    # the JSON renders again without running: the same verdict and the same generated text
+    doc2 = tmp_path / "again.md"
+    assert main(["bench", "faults", "--from-json", str(out), "--markdown", str(doc2)]) == code
+    block = text.split(fc.BEGIN_MARK)[1].split(fc.END_MARK)[0]
+    assert doc2.read_text().split(fc.BEGIN_MARK)[1].split(fc.END_MARK)[0] == block
 
 
-def test_cli_rejects_bad_arguments() -> None:
+def test_cli_rejects_bad_arguments(tmp_path: Path) -> None:
     assert main(["bench", "faults", "--filter", "no such cell"]) == 2
     assert main(["bench", "faults", "--jobs", "0"]) == 2
+    bad = tmp_path / "bad.json"
+    for text in ("{", '{"results": 3}', '{"results": [{"cell": "x", "nonsense": 1}]}'):
+        bad.write_text(text)
+        assert main(["bench", "faults", "--from-json", str(bad)]) == 2
+    assert main(["bench", "faults", "--from-json", str(tmp_path / "missing.json")]) == 2
 
 
 def _recorder(t: list[float], roller: list[float], wheel: list[float] | None = None) -> fc.TruthRecorder:
@@ -265,3 +275,21 @@ def test_a_brake_holding_fault_is_exempt_until_its_detection() -> None:
     # (shows at once, VALVE_STATUS timeout 5 cycles + 3): 1.050 → 1.058 s
     r = judge("sensor_dropout:wheel_encoder + stuck_valve @brake mu0.07", [1.0, 1.05], 1.002)
     assert r.wheel_lock_s == pytest.approx(1.0 - 0.008, abs=0.0015)
+
+
+def test_an_interrupted_campaign_reports_the_finished_cells(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    def stopped(cells: list[fc.CampaignCell], **kw: Any) -> list[fc.CellResult]:
+        c = cells[1]
+        r = fc.CellResult(c.name, c.case.name, c.phase, c.mu0, False, False, injected=True)
+        kw["progress"](r)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(fc, "run_campaign", stopped)
+    out, doc = tmp_path / "p.json", tmp_path / "p.md"
+    assert main(["bench", "faults", "--quick", "--json", str(out), "--markdown", str(doc)]) == 3
+    data = json.loads(out.read_text())
+    assert [r["cell"] for r in data["results"]] == [fc.campaign_matrix(quick=True)[1].name]
+    assert data["interrupted"] == f"1 of {len(fc.campaign_matrix(quick=True))} cells"
+    assert "Partial: interrupted after 1 of" in doc.read_text()

@@ -4,7 +4,8 @@
 Prints one row per cell (rich table) and a summary to the terminal, or only JSON on stdout with ``--json``
 (``--json FILE`` writes it to FILE and prints the table); ``--markdown FILE`` writes the generated section
 "Fault-insertion campaign" into FILE (docs/safety.md). Exit code: 0 when every cell is safe, 1 when any cell
-is unsafe (the table and JSON are written all the same), 2 for invalid input.
+is unsafe (the table and JSON are written all the same), 2 for invalid input, 3 when stopped (Ctrl-C,
+SIGTERM): the cells that finished are reported all the same, marked ``interrupted``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
+from rigctl.base.outcome import EXIT_ABORTED, EXIT_INVALID_INPUT, EXIT_OK
 
 EXIT_UNSAFE = 1
 """At least one campaign cell is unsafe."""
@@ -62,6 +63,11 @@ def add_subparser(sub: Any) -> None:
     )
     f.add_argument("--seed", type=int, default=0, help="plant noise seed")
     f.add_argument("--nice", type=int, default=10, help="niceness of the worker processes (default 10)")
+    f.add_argument(
+        "--from-json",
+        metavar="FILE",
+        help="render (table, --markdown, exit code) the results of an earlier --json FILE without running",
+    )
     f.set_defaults(func=run)
 
 
@@ -139,14 +145,7 @@ def print_table(results: list[Any], summary: dict[str, Any]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rigctl.campaign.faults import (
-        campaign_matrix,
-        markdown_section,
-        results_json,
-        run_campaign,
-        summarise,
-        write_markdown,
-    )
+    from rigctl.campaign.faults import campaign_matrix, run_campaign
 
     if args.jobs is not None and args.jobs < 1:
         print("rigctl bench faults: error: --jobs: must be at least 1", file=sys.stderr)
@@ -154,6 +153,17 @@ def run(args: argparse.Namespace) -> int:
     if args.max_sim_s <= 0 or args.max_cpu_s <= 0:
         print("rigctl bench faults: error: --max-sim-s/--max-cpu-s: must be positive", file=sys.stderr)
         return EXIT_INVALID_INPUT
+    if args.from_json:
+        from rigctl.campaign.faults import results_from_json
+
+        try:
+            earlier, earlier_meta = results_from_json(
+                json.loads(Path(args.from_json).read_text(encoding="utf-8"))
+            )
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            print(f"rigctl bench faults: error: --from-json: {args.from_json}: {exc}", file=sys.stderr)
+            return EXIT_INVALID_INPUT
+        return _report(args, earlier, earlier_meta)
     cells = campaign_matrix(quick=args.quick)
     if args.filter:
         cells = [c for c in cells if args.filter in c.name]
@@ -162,9 +172,11 @@ def run(args: argparse.Namespace) -> int:
             return EXIT_INVALID_INPUT
     total = len(cells)
     done = [0]
+    finished: dict[str, Any] = {}
 
     def progress(r: Any) -> None:
         done[0] += 1
+        finished[r.cell] = r
         verdict = "safe" if r.safe else "UNSAFE: " + "; ".join(r.problems)
         print(f"[{done[0]}/{total}] {r.cell:52s} cpu {r.cpu_s:5.1f}s {verdict}"[:200], file=sys.stderr)
 
@@ -174,6 +186,13 @@ def run(args: argparse.Namespace) -> int:
     def _sigterm(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt  # rigctl's interrupted path (exit 3); the campaign stops its workers
 
+    meta: dict[str, Any] = {
+        "date": started,
+        "commit": commit,
+        "quick": bool(args.quick),
+        "filter": args.filter,
+        "seed": args.seed,
+    }
     old_term = signal.signal(signal.SIGTERM, _sigterm)
     try:
         results = run_campaign(
@@ -185,15 +204,21 @@ def run(args: argparse.Namespace) -> int:
             nice=args.nice,
             progress=progress,
         )
+    except KeyboardInterrupt:
+        # Stopped (Ctrl-C, SIGTERM): the cells that finished are still results — report them, marked.
+        partial = [finished[c.name] for c in cells if c.name in finished]
+        print(f"rigctl bench faults: interrupted after {len(partial)} of {total} cells", file=sys.stderr)
+        meta["interrupted"] = f"{len(partial)} of {total} cells"
+        _report(args, partial, meta)
+        return EXIT_ABORTED
     finally:
         signal.signal(signal.SIGTERM, old_term)
-    meta = {
-        "date": started,
-        "commit": commit,
-        "quick": bool(args.quick),
-        "filter": args.filter,
-        "seed": args.seed,
-    }
+    return _report(args, results, meta)
+
+
+def _report(args: argparse.Namespace, results: list[Any], meta: dict[str, Any]) -> int:
+    from rigctl.campaign.faults import markdown_section, results_json, summarise, write_markdown
+
     data = results_json(results, meta)
     summary = summarise(results)
     if args.json and args.json != "-":
