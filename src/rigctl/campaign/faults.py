@@ -206,6 +206,28 @@ def campaign_matrix(quick: bool = False) -> list[CampaignCell]:
     return [CampaignCell(c, ph, mu) for c in cases for ph in phases for mu in MU0S]
 
 
+CONDITION_ORDER = (
+    ("brake", 0.07),
+    ("brake", 0.4),
+    ("spinup", 0.07),
+    ("spinup", 0.4),
+    ("coast", 0.07),
+    ("settle", 0.07),
+    ("release", 0.07),
+    ("coast", 0.4),
+    ("settle", 0.4),
+    ("release", 0.4),
+)
+"""The order the cells run in: every case in the most demanding condition first (braking on low adhesion),
+so that a campaign stopped early has covered every fault where it matters most."""
+
+
+def execution_order(cells: list[CampaignCell]) -> list[CampaignCell]:
+    """``cells`` by condition (``CONDITION_ORDER``; unknown conditions last), the case order kept within."""
+    rank = {c: i for i, c in enumerate(CONDITION_ORDER)}
+    return sorted(cells, key=lambda c: rank.get((c.phase, c.mu0), len(rank)))
+
+
 def cell_scenario(cell: CampaignCell) -> Scenario:
     faults = []
     for i, (kind, target, params) in enumerate(cell.case.faults):

@@ -145,7 +145,7 @@ def print_table(results: list[Any], summary: dict[str, Any]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rigctl.campaign.faults import campaign_matrix, run_campaign
+    from rigctl.campaign.faults import campaign_matrix, execution_order, run_campaign
 
     if args.jobs is not None and args.jobs < 1:
         print("rigctl bench faults: error: --jobs: must be at least 1", file=sys.stderr)
@@ -195,8 +195,8 @@ def run(args: argparse.Namespace) -> int:
     }
     old_term = signal.signal(signal.SIGTERM, _sigterm)
     try:
-        results = run_campaign(
-            cells,
+        ran = run_campaign(
+            execution_order(cells),
             jobs=args.jobs,
             max_sim_s=args.max_sim_s,
             max_cpu_s=args.max_cpu_s,
@@ -213,7 +213,8 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_ABORTED
     finally:
         signal.signal(signal.SIGTERM, old_term)
-    return _report(args, results, meta)
+    by_name = {r.cell: r for r in ran}
+    return _report(args, [by_name[c.name] for c in cells], meta)  # the matrix's order, not the run's
 
 
 def _report(args: argparse.Namespace, results: list[Any], meta: dict[str, Any]) -> int:
