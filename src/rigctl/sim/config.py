@@ -54,6 +54,10 @@ class ValveRealism(StrictModel):
     tracking_timeout_s: float = Field(0.5, gt=0.0, le=10.0)
     """The valve controller sets ``FaultTracking`` when the pressure stays further than ``tracking_error_bar``
     from its set-point for longer than ``tracking_timeout_s`` (a stuck or slow valve)."""
+    exhaust_time_constant_s: float | None = Field(None, gt=0.0, le=1.0)
+    """Override of the e-stop chain's exhaust valve time constant (while the chain is latched the caliper vents
+    to atmosphere with it, whatever the proportional valve does); ``null`` = the model's
+    (``rigctl.model.valve.EXHAUST_TIME_CONSTANT_S``, 0.02 s)."""
     failsafe: Literal["vent", "hold"] = "vent"
     """What the valve does when RIGCTL's heartbeat is lost: ``vent`` (a proportional regulator with no
     set-point outputs 0, the brake releases) or ``hold`` (keep the last set-point)."""
@@ -64,9 +68,9 @@ class DriveRealism(StrictModel):
 
     torque_limit_nm: float = Field(120.0, gt=0.0, le=2000.0)
     """Largest torque the drive puts on the roller shaft, N·m: sets the spin-up time."""
-    speed_kp_nms: float = Field(40.0, ge=0.0)
+    speed_kp_nms: float = Field(40.0, ge=0.0, le=1.0e4)
     """Proportional gain of the speed loop, N·m per (rad/s) of roller speed error."""
-    speed_ki_nm: float = Field(80.0, ge=0.0)
+    speed_ki_nm: float = Field(80.0, ge=0.0, le=1.0e5)
     """Integral gain of the speed loop, N·m per rad of accumulated roller angle error."""
     torque_time_constant_s: float = Field(0.005, ge=0.0, le=1.0)
     """Current-loop lag of the applied torque; 0 = instantaneous."""
@@ -86,7 +90,7 @@ class TimingRealism(StrictModel):
 class SimConfig(StrictModel):
     """Realism of the simulated plant (``sim:`` in ``configs/rig.yaml``)."""
 
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     """Seed of every random draw (noise, jitter); the same seed and inputs give byte-identical frames."""
     frame_s: float = Field(1e-3, gt=0.0, le=0.01)
     """Model step of the plant, s (every DBC cycle time must be a multiple of it)."""
