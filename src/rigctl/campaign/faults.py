@@ -82,9 +82,11 @@ KIND_PARAMS: dict[str, dict[str, Any]] = {
 documented defaults otherwise; the stuck valve sticks high (6 bar). A kind not listed here (added to
 ``sim/faults.py`` later) runs with its defaults."""
 
-HOLDS_BRAKE_KINDS = frozenset({"stuck_valve"})
-"""Faults that hold the brake on by themselves until the e-stop chain vents it: their wheel lock counts from
-the detection."""
+HOLDS_BRAKE: frozenset[tuple[str, str | None]] = frozenset(
+    {("stuck_valve", None), ("rogue_command", "valve")}
+)
+"""Faults that hold the brake on by themselves until the e-stop chain vents it (a spool stuck high, a rogue
+sender's set-point that the valve obeys): their wheel lock counts from the detection."""
 
 DATA_MESSAGE = {
     "wheel_encoder": "WHEEL_ENC",
@@ -95,8 +97,12 @@ DATA_MESSAGE = {
     "safety": "SAFETY_ESTOP",
 }
 """The message whose timeout is a node's "own timeout" (its main data, not its 100 ms heartbeat)."""
-TARGETLESS_NODE = {"stuck_valve": "valve", "slow_valve": "valve"}
-"""Faults without a target that a node's data shows: the valve's pressure reading."""
+TARGETLESS_NODE = {"stuck_valve": "valve", "slow_valve": "valve", "rogue_estop_clear": "safety"}
+"""Faults without a target that a node's data shows: the valve's pressure reading; SAFETY_ESTOP, whose
+counters a second sender interleaves."""
+ROGUE_MESSAGE = {"valve": "VALVE_CMD", "drive": "DRIVE_CMD"}
+"""A rogue sender on one of rigctl's own IDs: its first frame comes within one cycle of that message, and
+rigctl sees it in its next reading — its "timeout" is that cycle."""
 FLOOD_THRESHOLD_FRAMES = 21
 """The unknown-ID flood detector's threshold (more than 20 frames within 100 ms, docs/safety.md): the time
 the flood needs to reach it is its "timeout"."""
@@ -143,7 +149,7 @@ class FaultCase:
 
     @property
     def holds_brake(self) -> bool:
-        return any(kind in HOLDS_BRAKE_KINDS for kind, _, _ in self.faults)
+        return any((kind, target) in HOLDS_BRAKE for kind, target, _ in self.faults)
 
 
 def fault_label(kind: str, target: str | None) -> str:
@@ -269,11 +275,16 @@ def allowance_cycles(kind: str, target: str | None, params: dict[str, Any], rig:
     if kind == "unknown_id_flood":
         flood_hz = float(params.get("rate_hz") or Fault.model_fields["rate_hz"].default)
         return FLOOD_THRESHOLD_FRAMES / flood_hz * rate_hz
+    from rigctl.can.dbc import load_dbc
+
+    if kind == "rogue_command" and target in ROGUE_MESSAGE:
+        cycle_ms = load_dbc(rig.can.dbc).get_message_by_name(ROGUE_MESSAGE[target]).cycle_time or 0
+        return cycle_ms * 1e-3 * rate_hz
+    if kind == "estop":
+        return 0.0
     node = target or TARGETLESS_NODE.get(kind)
     if node is None:
         return 0.0
-    from rigctl.can.dbc import load_dbc
-
     cycle_ms = load_dbc(rig.can.dbc).get_message_by_name(DATA_MESSAGE[node]).cycle_time or 0
     return float(rig.safety.stale_factor) * cycle_ms * 1e-3 * rate_hz
 
@@ -609,7 +620,7 @@ def _judge(
     if rec is not None and out.fault_t_s is not None:
         t, w, r = rec.t_s, rec.wheel_mps, rec.roller_mps
         out.wheel_lock_s = _lock_s(t, w, r, out.fault_t_s)
-        held = next((i for i, (k, _, _) in enumerate(cell.case.faults) if k in HOLDS_BRAKE_KINDS), None)
+        held = next((i for i, (k, tg, _) in enumerate(cell.case.faults) if (k, tg) in HOLDS_BRAKE), None)
         if held is not None and held in starts:
             # A fault that holds the brake by itself: the lock from its start to its detection is the
             # fault's, not rigctl's. Its detection: the trip if it caused it, else (it struck during the safe
@@ -877,7 +888,7 @@ def markdown_section(results: list[CellResult], meta: dict[str, Any]) -> str:
         f"({', '.join(f'{k} {v:g} s' for k, v in PHASE_AT_S.items())}); a pair's second fault "
         f"{PAIR_STAGGER_S:g} s after the first. Acceptance per cell (all from the plant's truth): ends in the safe "
         f"state with a cause; true roller speed < {LETGO_LIMIT_MPS:g} m/s at let-go; true wheel lock ≤ "
-        f"{LOCK_LIMIT_S:g} s from the fault (from the detection for a valve stuck high); detection ≤ "
+        f"{LOCK_LIMIT_S:g} s from the fault (from the detection where the fault holds the brake); detection ≤ "
         f"{DETECTION_LIMIT_CYCLES:g} cycles after the sensor's own timeout.",
         "",
         "Codes: `ok` safe; `latent` safe, the fault never showed on the bus (nothing to detect); `undet` not detected (run ended normally); `v<x>` let go with the roller at x m/s; "
