@@ -916,7 +916,10 @@ def markdown_section(results: list[CellResult], meta: dict[str, Any]) -> str:
 
         def mx(key: str, rs: list[CellResult] = rs) -> str:
             vals = [getattr(r, key) for r in rs if getattr(r, key) is not None]
-            return f"{max(vals):.2f}".rstrip("0").rstrip(".") if vals else "—"
+            if not vals:
+                return "—"
+            worst = max(vals)
+            return f"{0.0 if abs(worst) < 0.005 else worst:.2f}".rstrip("0").rstrip(".")  # no "-0"
 
         bad = next((r for r in rs if not r.safe), None)
         cause = (bad.error or bad.cause or bad.problems[0]) if bad else (rs[0].cause or "")
