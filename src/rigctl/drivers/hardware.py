@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import can
 from cantools.database.can import Database
@@ -43,6 +43,7 @@ from rigctl.drivers.encoder import EncoderReading, IncrementalEncoder
 from rigctl.drivers.force_beam import ForceBeam, ForceReading
 from rigctl.drivers.safety import ControllerState, Safety, SafetyReading
 from rigctl.drivers.valve import Valve, ValveReading, ValveSetpoint
+from rigctl.drivers.wsp_ecu import EcuReading, WspEcu
 
 FrameTap = Callable[[can.Message, str], None]
 
@@ -76,6 +77,8 @@ class RigReadings:
     valve: ValveReading
     drive: DriveReading
     safety: SafetyReading
+    ecu: EcuReading
+    """The external WSP ECU (valid and fresh when no run expects one: ``drivers/wsp_ecu.py``)."""
     bus: BusHealth
     frames_read: int
     """Frames drained by this ``read`` (error frames and unknown IDs included)."""
@@ -137,6 +140,7 @@ DEVICES: tuple[DeviceRow, ...] = (
     ),
     DeviceRow("drive", "drive", lambda s: Drive(s.db, stale_factor=s.stale_factor)),
     DeviceRow("safety", "safety", lambda s: Safety(s.db, stale_factor=s.stale_factor)),
+    DeviceRow("ecu", "wsp_ecu", lambda s: WspEcu(s.db, stale_factor=s.stale_factor)),
 )
 """The rig's devices: one row each (see the module docstring)."""
 
@@ -156,6 +160,23 @@ def _device_fields() -> tuple[str, ...]:
 _DEVICE_FIELDS = _device_fields()
 
 
+def _readings_builder(names: tuple[str, ...]) -> Callable[..., RigReadings]:
+    """``build(now_s, readers, bus, n)``: one :class:`RigReadings` from the device readers given in ``names``'
+    order, as a straight call ``RigReadings(now_s, r0(now_s), ..., bus, n)`` generated from the field names
+    (this runs every cycle: a generated call beats unpacking a list into the constructor by ~0.35 µs)."""
+    args = ", ".join(f"r{i}" for i in range(len(names)))
+    calls = ", ".join(f"r{i}(now_s)" for i in range(len(names)))
+    src = (
+        f"def build(now_s, readers, bus, n):\n    {args}, = readers\n    return RR(now_s, {calls}, bus, n)\n"
+    )
+    env: dict[str, Any] = {"RR": RigReadings}
+    exec(compile(src, "<rigctl.drivers.hardware readings builder>", "exec"), env)
+    return cast("Callable[..., RigReadings]", env["build"])
+
+
+_build_readings = _readings_builder(_DEVICE_FIELDS)
+
+
 class RigHardware:
     # the devices, one per row of DEVICES (set from the table; declared here for their types)
     wheel: IncrementalEncoder
@@ -164,6 +185,7 @@ class RigHardware:
     valve: Valve
     drive: Drive
     safety: Safety
+    ecu: WspEcu
 
     def __init__(
         self,
@@ -267,9 +289,7 @@ class RigHardware:
 
     def read(self, now_s: float) -> RigReadings:
         n = self.poll(now_s)
-        # positionally (cheaper), in RigReadings' field order as derived from the table by _device_fields
-        args: list[Any] = [now_s, *[rd(now_s) for rd in self._readers], self.health.snapshot(), n]
-        return RigReadings(*args)
+        return _build_readings(now_s, self._readers, self.health.snapshot(), n)
 
     # ----------------------------------------------------------------- write
     def _send(self, msg: can.Message) -> bool:
@@ -285,6 +305,11 @@ class RigHardware:
         if self.on_frame is not None:
             self.on_frame(msg, "tx")
         return True
+
+    def send(self, msg: can.Message) -> bool:
+        """Send one frame now (health counted, tapped to the log); False if the bus refused it. For frames
+        outside ``write``'s command set (the external ECU's inputs)."""
+        return self._send(msg)
 
     def write(self, cmd: RigCommand, now_s: float) -> ValveSetpoint:
         """Send the due command frames; returns the valve set-point actually framed this cycle."""
