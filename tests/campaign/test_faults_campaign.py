@@ -290,6 +290,9 @@ def test_an_interrupted_campaign_reports_the_finished_cells(
     out, doc = tmp_path / "p.json", tmp_path / "p.md"
     assert main(["bench", "faults", "--quick", "--json", str(out), "--markdown", str(doc)]) == 3
     data = json.loads(out.read_text())
-    assert [r["cell"] for r in data["results"]] == [fc.campaign_matrix(quick=True)[1].name]
+    # the cells run in condition order; the one that finished is reported
+    assert [r["cell"] for r in data["results"]] == [
+        fc.execution_order(fc.campaign_matrix(quick=True))[1].name
+    ]
     assert data["interrupted"] == f"1 of {len(fc.campaign_matrix(quick=True))} cells"
     assert "Partial: interrupted after 1 of" in doc.read_text()
