@@ -34,13 +34,19 @@ class WatchdogParams:
     max_accel_mps2: float = 500.0
     min_dt_s: float = 0.001
     stuck_force_frames: int = 40
+    stuck_valve_frames: int = 8
+    """Identical valve pressure readings (0.001 bar resolution, ~0.01 bar sensor noise) this many frames in a
+    row while above ``stuck_valve_min_bar`` = a frozen pressure sensor (near 0 the noise clips and zeros repeat)."""
+    stuck_valve_min_bar: float = 0.1
     burst_jump_n: float = 150.0
     burst_jumps: int = 4
     burst_window: int = 20
     valve_time_constant_s: float = 0.05
     valve_dead_time_s: float = 0.015
-    tracking_error_bar: float = 1.0
-    tracking_time_s: float = 0.15
+    tracking_error_bar: float = 0.5
+    """Beyond what a healthy valve (its model at ×0.5 … ×2 speed) can show, by more than this …"""
+    tracking_time_s: float = 0.02
+    """… for this long = the valve does not follow (stuck, much too slow, vented by something else)."""
     unknown_id_window_s: float = 0.1
     unknown_id_max: int = 20
     """More frames with IDs outside the contract than this within the window = a flood (a stray frame is not)."""
@@ -53,6 +59,31 @@ class WatchdogParams:
     cross_tolerance_rel: float = 0.05
     cross_time_s: float = 0.03
     """Roller encoder and the drive's own speed apart by more than tolerance this long = implausible."""
+
+
+class _ValveModel:
+    """First-order lag behind a dead time, fed with the commands actually sent (one per cycle)."""
+
+    __slots__ = ("dead_s", "i", "p_bar", "t_prev", "tau_s")
+
+    def __init__(self, tau_s: float, dead_s: float) -> None:
+        self.tau_s, self.dead_s = tau_s, dead_s
+        self.i = 0
+        self.p_bar = 0.0
+        self.t_prev: float | None = None
+
+    def advance(self, hist: list[tuple[float, float]], t_s: float) -> float:
+        cutoff = t_s - self.dead_s
+        i, n = self.i, len(hist)
+        while i + 1 < n and hist[i + 1][0] <= cutoff:
+            i += 1
+        self.i = i
+        target = hist[i][1] if n and hist[i][0] <= cutoff else 0.0
+        dt = 0.0 if self.t_prev is None else t_s - self.t_prev
+        self.t_prev = t_s
+        if dt > 0.0:
+            self.p_bar += dt / (self.tau_s + dt) * (target - self.p_bar)
+        return self.p_bar
 
 
 class _EncoderCheck:
@@ -105,36 +136,43 @@ class Watchdog:
         self._unknown_hist: deque[tuple[float, int]] = deque()
         self._tx_full = 0
         self._tx_fail_run = 0
-        self._cmd_hist: deque[tuple[float, float]] = deque()
-        self._p_expected = 0.0
-        self._t_prev: float | None = None
+        self._cmd_hist: list[tuple[float, float]] = []
+        tau, dead = p.valve_time_constant_s, p.valve_dead_time_s
+        self._models = (
+            _ValveModel(tau, dead),
+            _ValveModel(0.5 * tau, 0.5 * dead),
+            _ValveModel(2 * tau, 2 * dead),
+        )
         self._track_bad_since: float | None = None
         self.p_expected_bar = 0.0
         self._lock_since: float | None = None
         self.wheel_lock_s = 0.0
         """Longest continuous wheel lock seen so far (trusted encoders only)."""
         self._cross_since: float | None = None
+        self._valve_frames = -1
+        self._valve_last = math.nan
+        self._valve_same = 0
 
     # ------------------------------------------------------------------ valve model
     def note_command(self, t_s: float, pressure_cmd_bar: float) -> None:
         """Feed the command actually sent this cycle, for the valve-tracking prediction."""
-        self._cmd_hist.append((t_s, pressure_cmd_bar))
+        hist = self._cmd_hist
+        hist.append((t_s, pressure_cmd_bar))
+        if len(hist) > 8192:  # drop what every model has passed (they only look back by their dead time)
+            cut = min(m.i for m in self._models) - 1
+            if cut > 0:
+                del hist[:cut]
+                for m in self._models:
+                    m.i -= cut
 
-    def _expected_pressure(self, t_s: float) -> float:
-        p = self.p
-        cutoff = t_s - p.valve_dead_time_s
-        target = 0.0
-        while len(self._cmd_hist) > 1 and self._cmd_hist[1][0] <= cutoff:
-            self._cmd_hist.popleft()
-        if self._cmd_hist and self._cmd_hist[0][0] <= cutoff:
-            target = self._cmd_hist[0][1]
-        dt = 0.0 if self._t_prev is None else t_s - self._t_prev
-        self._t_prev = t_s
-        if dt > 0:
-            k = dt / (p.valve_time_constant_s + dt)
-            self._p_expected += k * (target - self._p_expected)
-        self.p_expected_bar = self._p_expected
-        return self._p_expected
+    def _expected_pressure(self, t_s: float) -> tuple[float, float, float]:
+        """(nominal, lowest, highest) pressure a healthy valve can show now: the rig's valve model, and the
+        same valve twice as fast and twice as slow (dead time and lag), so that a valve within that spread
+        (wear, temperature, a different unit) never trips, and a stuck or much slower one does at once."""
+        hist = self._cmd_hist
+        nominal, fast, slow = (m.advance(hist, t_s) for m in self._models)
+        self.p_expected_bar = nominal
+        return nominal, min(fast, slow, nominal), max(fast, slow, nominal)
 
     # ------------------------------------------------------------------ checks
     def always(self, r: RigReadings, t_s: float, estop_is_trip: bool = True) -> Trip | None:
@@ -245,6 +283,27 @@ class Watchdog:
             return cause
         return self._tracking(r, t_s) if pressure_meas_ok else None
 
+    def _valve_frozen(self, r: RigReadings) -> Trip | None:
+        v = r.valve
+        if v.frames == self._valve_frames:
+            return None
+        self._valve_frames = v.frames
+        p = self.p
+        if p.stuck_valve_frames <= 0 or not v.pressure_bar > p.stuck_valve_min_bar:
+            self._valve_same = 0
+        elif v.pressure_bar == self._valve_last:
+            self._valve_same += 1
+            if self._valve_same >= p.stuck_valve_frames:
+                return Trip(
+                    TripKind.IMPLAUSIBLE,
+                    "valve",
+                    f"valve pressure frozen: {v.pressure_bar:.3f} bar for {self._valve_same} frames",
+                )
+        else:
+            self._valve_same = 0
+        self._valve_last = v.pressure_bar
+        return None
+
     def _cross_check(self, r: RigReadings, v_roller: float, t_s: float) -> Trip | None:
         """Two independent measurements of the roller: its encoder and the drive's own speed."""
         d = r.drive
@@ -327,17 +386,18 @@ class Watchdog:
         return None
 
     def _tracking(self, r: RigReadings, t_s: float) -> Trip | None:
-        expected = self._expected_pressure(t_s)
-        err = r.valve.pressure_bar - expected
-        if not math.isfinite(err) or abs(err) > self.p.tracking_error_bar:
+        expected, low, high = self._expected_pressure(t_s)
+        meas = r.valve.pressure_bar
+        margin = self.p.tracking_error_bar
+        if not math.isfinite(meas) or meas < low - margin or meas > high + margin:
             if self._track_bad_since is None:
                 self._track_bad_since = t_s
             if t_s - self._track_bad_since >= self.p.tracking_time_s:
                 return Trip(
                     TripKind.VALVE,
                     "valve",
-                    f"valve not tracking: measured {r.valve.pressure_bar:.2f} bar, "
-                    f"expected {expected:.2f} bar for {t_s - self._track_bad_since:.2f} s",
+                    f"valve not tracking: measured {meas:.2f} bar, expected {expected:.2f} bar "
+                    f"(a healthy valve: {low:.2f}–{high:.2f}) for {t_s - self._track_bad_since:.3f} s",
                 )
         else:
             self._track_bad_since = None
