@@ -22,12 +22,14 @@ FLUSHED_BEFORE_KILL = 600
 
 
 @pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL")
+@pytest.mark.parametrize("process", [False, True], ids=["writer-thread", "writer-process"])
 def test_sigkilled_1khz_run_is_readable_up_to_the_last_flush(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], cli: Callable[[list[str]], int]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], cli: Callable[[list[str]], int], process: bool
 ) -> None:
     path = tmp_path / "killed.mcap"
     child = subprocess.Popen(
-        [sys.executable, "-m", "rigctl.runlog.synthetic", str(path), "--paced-forever"],
+        [sys.executable, "-m", "rigctl.runlog.synthetic", str(path), "--paced-forever"]
+        + (["--process"] if process else []),
         stdout=subprocess.PIPE,
         text=True,
     )
@@ -49,7 +51,8 @@ def test_sigkilled_1khz_run_is_readable_up_to_the_last_flush(
     n = len(run.state["t_s"])
     assert n >= flushed  # everything reported on disk before the kill is read back
     np.testing.assert_allclose(run.state["t_s"], np.arange(n) * 1e-3)  # a gap-free prefix of the run
-    assert len(run.frames) >= 6 * flushed
+    # the synthetic child logs a cycle's frames after its state: the last flushed state's may not be out yet
+    assert len(run.frames) >= 6 * (flushed - 1)
 
     assert cli(["report", str(path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)

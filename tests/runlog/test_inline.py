@@ -1,4 +1,5 @@
-"""``RunLog(threaded=False)`` (lockstep): the same file as the writer thread writes, flushed as it goes."""
+"""Every writer mode (thread, inline, child process fed by a thread or inline) writes the same file, flushed as
+it goes."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from rigctl.base.errors import RigctlError
-from rigctl.runlog.reader import read_run
+from rigctl.runlog.reader import Run, read_run
 from rigctl.runlog.synthetic import SyntheticRun, write_log
 from rigctl.runlog.writer import RunLog
 
@@ -19,11 +20,16 @@ T0_NS = 1_700_000_000_000_000_000
 def test_inline_and_threaded_logs_hold_the_same_run(tmp_path: Path) -> None:
     spec = SyntheticRun(v0_mps=2.0, decel_mps2=4.0, lock_from_s=0.1, lock_to_s=0.2)
     runs = []
-    for threaded in (True, False):
-        path = tmp_path / f"{threaded}.mcap"
-        write_log(path, spec, T0_NS, summary={"overruns": 0}, threaded=threaded)
+    for threaded, process in ((True, False), (False, False), (True, True), (False, True)):
+        path = tmp_path / f"{threaded}-{process}.mcap"
+        write_log(path, spec, T0_NS, summary={"overruns": 0}, threaded=threaded, process=process)
         runs.append(read_run(path))
-    a, b = runs
+    a = runs[0]
+    for b in runs[1:]:
+        _assert_same_run(a, b)
+
+
+def _assert_same_run(a: Run, b: Run) -> None:
     assert not a.truncated and not b.truncated
     for cols_a, cols_b in (
         (a.state, b.state),
@@ -57,7 +63,8 @@ def test_inline_log_is_on_disk_before_close(tmp_path: Path) -> None:
 
 def test_an_inline_write_failure_is_raised_at_close_not_in_the_loop(tmp_path: Path) -> None:
     log = RunLog(tmp_path / "bad.mcap", threaded=False)
-    log._file.close()  # every write now fails
+    assert log._enc is not None
+    log._enc.file.close()  # every write now fails
     for i in range(200):
         log.state(T0_NS + i, {"t_s": i * 1e-3})  # must not raise into the control loop
     with pytest.raises(RigctlError, match="writing failed"):

@@ -97,9 +97,63 @@ def test_report_equals_the_run_summary(
 ) -> None:
     assert cli(["report", str(dry_run.log_path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    expected = json.loads(json.dumps({k: v for k, v in dry_run.summary.items() if not isinstance(v, dict)}))
-    assert {k: report[k] for k in expected} == expected
+    expected = json.loads(json.dumps(dry_run.summary))
+    for key, value in expected.items():  # every key, nested ones included
+        assert report[key] == value, key
     assert 0.0 < report["adhesion_utilisation"] <= 1.0
+
+
+def test_every_summary_key_reads_back_as_json_not_a_repr(dry_run: Any) -> None:
+    summary = read_run(dry_run.log_path).summary
+    expected = json.loads(json.dumps(dry_run.summary))
+    assert summary.keys() == expected.keys()
+    for key, value in expected.items():
+        assert summary[key] == value, key
+    assert isinstance(summary["loop"], dict) and summary["loop"]["cycles"] == dry_run.summary["cycles"]
+    assert isinstance(summary["interlocks"], dict) and set(summary["interlocks"]) >= {"clamped_high"}
+    assert summary["log_error"] is None
+    with open(dry_run.log_path, "rb") as f:
+        raw = {m.name: m.metadata for m in make_reader(f).iter_metadata()}["summary"]
+    for key in ("loop", "interlocks"):
+        assert isinstance(json.loads(raw[key]), dict), raw[key]  # JSON text of an object, no Python repr
+
+
+def test_disk_full_mid_run_warns_keeps_control_and_exits_4(
+    dry_run: Any,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    cli: Callable[[list[str]], int],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from rigctl.base.outcome import EXIT_LOG_ERROR
+    from rigctl.runlog import writer
+
+    monkeypatch.setattr(writer, "DISK_FULL_AFTER_BYTES", 400_000)  # the log fills the "disk" early in the run
+    res = lockstep_run(tmp_path / "api")
+    assert res.summary["result"] == "ok" and res.exit_code == EXIT_LOG_ERROR == 4
+    assert "No space left on device" in res.summary["log_error"]
+    assert any(e.level == "warning" and "run log: writing failed" in e.text for e in res.loop.events)
+    assert res.loop.columns == dry_run.loop.columns  # control unaffected: the same run, cycle for cycle
+    assert read_run(res.log_path).truncated  # what made it to disk reads back
+
+    code = cli(
+        [
+            "run",
+            str(configs_dir() / "manoeuvres" / MANOEUVRE),
+            "--clock",
+            "lockstep",
+            "--seed",
+            "1",
+            "--json",
+            "--log-dir",
+            str(tmp_path / "cli"),
+        ]
+    )
+    out = capsys.readouterr()
+    assert code == EXIT_LOG_ERROR
+    summary = json.loads(out.out)  # the JSON summary is still printed
+    assert summary["exit_code"] == EXIT_LOG_ERROR and "No space left" in summary["log_error"]
+    assert "run log" in out.err and "No space left" in out.err
 
 
 def test_identify_recovers_the_plants_law_from_a_sliding_run(tmp_path: Path) -> None:

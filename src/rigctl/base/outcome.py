@@ -8,3 +8,6 @@ EXIT_INVALID_INPUT = 2
 """Invalid input: a config, manoeuvre or scenario file, or a command-line argument (argparse also uses 2)."""
 EXIT_ABORTED = 3
 """The operator aborted (Ctrl-C, SIGTERM, e-stop pressed by the operator)."""
+EXIT_LOG_ERROR = 4
+"""The manoeuvre completed but its run log could not be written completely (e.g. disk full): the summary's
+``log_error`` says why. A fault (1) or an abort (3) in the same run keeps its own code."""

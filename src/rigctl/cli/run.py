@@ -18,7 +18,8 @@ def add_parser(subparsers: Any) -> None:
         "run",
         help="run a braking manoeuvre (simulated plant by default)",
         description="Run a braking manoeuvre: pre-flight, spin-up, settle, coast, brake, stop, release, summary. "
-        "Exit codes: 0 done, 1 stopped by a fault/watchdog (safe state), 2 invalid input, 3 aborted by the operator.",
+        "Exit codes: 0 done, 1 stopped by a fault/watchdog (safe state), 2 invalid input, 3 aborted by the operator, "
+        "4 done but the run log could not be written completely (log_error in the summary).",
     )
     p.add_argument("manoeuvre", type=Path, help="manoeuvre file (configs/manoeuvres/*.yaml)")
     p.add_argument(
@@ -56,6 +57,13 @@ def add_parser(subparsers: Any) -> None:
         default=None,
         help="override the manoeuvre's anti-skid controller ('none' disables it)",
     )
+    p.add_argument(
+        "--truth-rate-hz",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="sim only: /sim/truth records per simulated second in the log (default: every plant frame)",
+    )
     p.set_defaults(func=run)
 
 
@@ -78,6 +86,9 @@ def run(args: argparse.Namespace) -> int:
         from rigctl.sim.scenario import load_scenario
 
         scenario = load_scenario(args.scenario) if args.scenario else load_scenario(None)
+    if args.truth_rate_hz is not None and not (args.truth_rate_hz > 0 and args.truth_rate_hz < float("inf")):
+        print("rigctl run: error: --truth-rate-hz: must be a positive number", file=sys.stderr)
+        return EXIT_INVALID_INPUT
     if args.controller is not None and args.controller != "none":
         from rigctl.antiskid import get_controller
 
@@ -111,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         controller=args.controller,
         on_cycle=console.on_cycle if console else None,
+        truth_rate_hz=args.truth_rate_hz,
     )
     try:
         if console:
@@ -122,6 +134,12 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
 
+    if result.summary.get("log_error"):
+        print(
+            f"rigctl run: warning: run log {result.log_path}: {result.summary['log_error']} "
+            "(the run itself was not affected; what was written up to then is readable)",
+            file=sys.stderr,
+        )
     if args.json:
         print(json.dumps(result.summary, default=str))
     else:

@@ -118,6 +118,7 @@ class ControlLoop:
         controller: AntiskidController | None,
         stop_speed_mps: float,
         on_state: Sink | None = None,
+        on_row: Callable[[int, tuple[Any, ...]], None] | None = None,
         on_control: Callable[[int, str, dict[str, float]], None] | None = None,
         on_event: Callable[[int, str, str], None] | None = None,
         safe_max_s: float = 10.0,
@@ -131,6 +132,8 @@ class ControlLoop:
         self.controller = controller
         self.ctx = controller_context(rig, mass_kg)
         self.on_state = on_state
+        self.on_row = on_row
+        """Like ``on_state`` with the row tuple in ``STATE_FIELDS`` order (the run log's lean path: no dict)."""
         self.on_control = on_control
         self.on_event = on_event
         self.safe_max_s = safe_max_s
@@ -401,6 +404,8 @@ class ControlLoop:
             r.drive.torque_nm if math.isfinite(r.drive.torque_nm) else 0.0,
         )
         self.rows.append(row)
+        if self.on_row is not None:
+            self.on_row(self.clock.wall_ns(t_s), row)
         if self.on_state is not None:
             self.on_state(self.clock.wall_ns(t_s), dict(zip(STATE_FIELDS, row, strict=True)))
         self.cycle_index += 1

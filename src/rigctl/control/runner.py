@@ -25,7 +25,7 @@ from rigctl.antiskid import get_controller
 from rigctl.antiskid.base import AntiskidController
 from rigctl.base.clock import Clock
 from rigctl.base.errors import ConfigError
-from rigctl.base.outcome import EXIT_ABORTED, EXIT_FAULT, EXIT_OK
+from rigctl.base.outcome import EXIT_ABORTED, EXIT_FAULT, EXIT_LOG_ERROR, EXIT_OK
 from rigctl.config import RigConfig
 from rigctl.control.backend import open_backend
 from rigctl.control.loop import ControlLoop, LoopResult
@@ -58,6 +58,8 @@ class RunOptions:
     on_cycle: Callable[[ControlLoop], None] | None = None
     """Called from the loop thread after each cycle (cheap: the console only reads a snapshot)."""
     extra_metadata: dict[str, Any] = field(default_factory=dict)
+    truth_rate_hz: float | None = None
+    """``/sim/truth`` records per simulated second (every plant frame if None or above the plant's rate)."""
 
 
 @dataclass
@@ -125,9 +127,15 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             from rigctl.runlog.live import parse_rerun_spec
 
             rerun_spec = parse_rerun_spec(opts.rerun)
-        # lockstep has no deadline to protect: write in the loop's thread (no GIL hand-overs); realtime keeps
-        # the writer thread so that no cycle waits for the disk
-        log = RunLog(log_path, rerun=rerun_spec, threaded=opts.clock != "lockstep" or opts.backend != "sim")
+        # The encoding runs in a writer process (off this process's GIL). Lockstep has no deadline to protect:
+        # batches go to it from the loop's thread (no GIL hand-overs); realtime feeds it from a thread so that
+        # no cycle waits for a pipe. A live Rerun view needs the encoder here: then a writer thread.
+        log = RunLog(
+            log_path,
+            rerun=rerun_spec,
+            threaded=opts.clock != "lockstep" or opts.backend != "sim",
+            process=True,
+        )
 
     clock_ref: list[Clock] = []
 
@@ -135,15 +143,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         c = clock_ref[0]
         return c.wall_ns(c.now_s())
 
-    def _frame_tap(msg: Any, direction: str) -> None:
-        if log is not None:
-            log.frame(_now_ns(), msg, direction)
-
-    def _truth_sink(truth: Any, extras: dict[str, Any]) -> None:
-        if log is not None:
-            rec = dict(vars(truth))  # PlantTruth is flat: vars() is asdict() without its recursive copy
-            rec.update({k: v for k, v in extras.items() if isinstance(v, (int, float, bool))})
-            log.truth(clock_ref[0].wall_ns(truth.t_s), rec)
+    _truth_sink = _make_truth_sink(log, clock_ref, rig, opts.truth_rate_hz) if log is not None else None
 
     try:
         backend = open_backend(
@@ -155,8 +155,8 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             seed=opts.seed,
             interface=opts.interface,
             channel=opts.channel,
-            on_frame=_frame_tap if log is not None else None,
-            truth_sink=_truth_sink if log is not None else None,
+            on_frame=log.cycle_frame if log is not None else None,  # stamped with the cycle's time
+            truth_sink=_truth_sink,
             start_wall_ns=start_wall_ns,
         )
     except BaseException:
@@ -169,6 +169,8 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
     try:
         if log is not None:
             from rigctl.runlog.writer import versions_metadata
+
+            log.capture_logging(_now_ns)  # python-can's (and every library's) warnings into /events
 
             log.metadata("versions", versions_metadata())
             log.metadata(
@@ -204,17 +206,21 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             mass_kg=mass_kg,
             controller=controller,
             stop_speed_mps=STOP_SPEED_MPS,
-            on_state=log.state if log else None,
+            on_row=log.state_row if log else None,
             on_control=log.control if log else None,
             on_event=(lambda ns, lvl, text: log.event(ns, lvl, text)) if log else None,
             safe_max_s=opts.safe_max_s,
         )
         runner_state["loop"] = loop
+        if log is not None:
+            from rigctl.control.loop import STATE_FIELDS
+
+            log.state_fields(STATE_FIELDS)
         switch_interval_s = sys.getswitchinterval()
         if not clock.lockstep:
             _realtime_setup(rig)
         backend.start()
-        loop.on_cycle = opts.on_cycle
+        loop.on_cycle = _watch_log(log, loop, opts.on_cycle) if log is not None else opts.on_cycle
         # The cyclic garbage collector's full passes stop every thread for tens of ms once a run has built up
         # its objects; the loop makes no reference cycles, so freeze what exists and collect after the run.
         gc_was_enabled = gc.isenabled()
@@ -237,17 +243,86 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         # A bug must not lose the log: record it and finish the file before the error propagates.
         if log is not None:
             log.event(clock.wall_ns(clock.now_s()), "fatal", f"rigctl crashed: {exc!r}")
-            log.close()
+            log.close(raise_on_error=False)
         raise
     finally:
         backend.close()
         runner_state.pop("loop", None)
 
     summary = make_summary(res, loop, m, opts, v0_mps, mass_kg, log_path, controller)
+    summary["log_error"] = None
     if log is not None:
+        summary["log_error"] = log.error
         log.summary(summary)
-        log.close()
+        log.close(raise_on_error=False)  # a log that failed must not cost the operator the summary
+        _note_log_error(summary, log.error)
     return RunResult(summary=summary, exit_code=int(summary["exit_code"]), loop=res, log_path=log_path)
+
+
+def _note_log_error(summary: dict[str, Any], error: str | None) -> None:
+    """``log_error`` in the summary; a run that was otherwise ``ok`` exits ``EXIT_LOG_ERROR`` (a fault or an
+    abort keeps its own, more urgent code)."""
+    summary["log_error"] = error
+    if error is not None and summary["exit_code"] == EXIT_OK:
+        summary["exit_code"] = EXIT_LOG_ERROR
+
+
+def _watch_log(
+    log: Any, loop: ControlLoop, on_cycle: Callable[[ControlLoop], None] | None
+) -> Callable[[ControlLoop], None]:
+    """The loop's per-cycle hook plus one look at the log: a write error becomes one warning event (the console
+    shows it) while control goes on."""
+    reported = False
+
+    def hook(lp: ControlLoop) -> None:
+        nonlocal reported
+        if not reported and log.error is not None:
+            reported = True
+            t_s = lp.clock.now_s()
+            lp._event(t_s, "warning", f"run log: writing failed ({log.error}); control goes on, not logged")
+        if on_cycle is not None:
+            on_cycle(lp)
+
+    return hook
+
+
+def _make_truth_sink(
+    log: Any, clock_ref: list[Clock], rig: RigConfig, rate_hz: float | None
+) -> Callable[[Any, dict[str, Any]], None]:
+    """The plant's truth sink: one ``/sim/truth`` row every ``rate_hz`` (every frame if None).
+
+    Lean: the fields are declared once (the plant's ``PlantTruth`` fields and its numeric extras), each record is
+    a tuple (the dict is built in the writer process). Extras that are None now (``brake_t_s`` before the brake)
+    are logged as null, non-numeric ones (the list of active faults) are not logged."""
+    frame_s = rig.sim.frame_s
+    every = 1 if rate_hz is None or rate_hz * frame_s >= 1.0 else max(1, round(1.0 / (rate_hz * frame_s)))
+    n = 0
+    extra_keys: tuple[str, ...] = ()
+    overlap: tuple[tuple[int, str], ...] = ()
+    """Fields in both (``t_s``): the extras' value wins, as a dict update would have it."""
+
+    def sink(truth: Any, extras: dict[str, Any]) -> None:
+        nonlocal n, extra_keys, overlap
+        if n % every:
+            n += 1
+            return
+        first = n == 0
+        n += 1
+        values = vars(truth)  # PlantTruth is flat: vars() is asdict() without its recursive copy
+        if first:
+            extra_keys = tuple(
+                k
+                for k, v in extras.items()
+                if k not in values and (v is None or isinstance(v, int | float | bool))
+            )
+            overlap = tuple((i, k) for i, k in enumerate(values) if k in extras)
+            log.truth_fields((*values, *extra_keys))
+        row = [*values.values(), *[extras[k] for k in extra_keys]]
+        for i, k in overlap:
+            row[i] = extras[k]
+        log.truth_row(clock_ref[0].wall_ns(truth.t_s), tuple(row))
+
+    return sink
 
 
 runner_state: dict[str, ControlLoop] = {}

@@ -129,10 +129,11 @@ def write_log(
     summary: dict[str, object] | None = None,
     frames: bool = True,
     threaded: bool = True,
+    process: bool = False,
 ) -> int:
     """Write a whole synthetic run to ``path``; return the number of cycles."""
     n = 0
-    with RunLog(path, threaded=threaded) as log:
+    with RunLog(path, threaded=threaded, process=process) as log:
         log.metadata("manoeuvre", {"name": "synthetic"})
         log.metadata("run", {"v0_mps": spec.v0_mps, "mass_kg": spec.normal_force_n / STANDARD_GRAVITY_MPS2})
         log.event(start_wall_ns, "info", "synthetic run start")
@@ -150,10 +151,10 @@ def write_log(
     return n
 
 
-def _paced_forever(path: Path) -> None:
+def _paced_forever(path: Path, process: bool = False) -> None:
     """Crash-test child: log at 1 kHz paced to the wall clock until killed, reporting what is on disk."""
     spec = SyntheticRun(v0_mps=1e6, decel_mps2=1.0)  # never stops
-    log = RunLog(path, flush_s=0.2)
+    log = RunLog(path, flush_s=0.2, process=process)
     start = time.monotonic()
     start_wall = time.time_ns()
     last_report = -1
@@ -177,9 +178,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="write a synthetic run log (tests and bench)")
     ap.add_argument("path", type=Path)
     ap.add_argument("--paced-forever", action="store_true", help="log at 1 kHz until killed (crash test)")
+    ap.add_argument("--process", action="store_true", help="with a writer process (RunLog(process=True))")
     args = ap.parse_args(argv)
     if args.paced_forever:
-        _paced_forever(args.path)
+        _paced_forever(args.path, process=args.process)
     else:
         write_log(args.path, SyntheticRun(), time.time_ns())
     return 0
