@@ -128,16 +128,19 @@ def bench_control_thread(seconds: float, tmp: Path, with_log: bool) -> dict[str,
     return out
 
 
-def bench_throughput_and_size(tmp: Path, threaded: bool = True) -> dict[str, float]:
+def bench_throughput_and_size(
+    tmp: Path, threaded: bool = True, process: bool = False, minutes: float = 1.0, name: str = "minute.mcap"
+) -> dict[str, float]:
     rng = random.Random(2)
-    n = 60_000  # one minute at 1 kHz
+    n = int(60_000 * minutes)  # one minute at 1 kHz
     cycles = [synthetic_cycle(i, rng) for i in range(n)]
     truths = [synthetic_truth(i, rng) for i in range(n)]
-    path = tmp / "minute.mcap"
+    path = tmp / name
     t0_wall = time.time_ns()
     c0 = time.process_time()
     w0 = time.perf_counter()
-    log = RunLog(path, threaded=threaded)
+    # fed flat out (not paced), a threaded feeder falls behind the producer: no queue limit here
+    log = RunLog(path, threaded=threaded, process=process, max_queue=10**9)
     for i, (state, control, frames) in enumerate(cycles):
         t_ns = t0_wall + i * 1_000_000
         log.state(t_ns, state)
@@ -154,24 +157,103 @@ def bench_throughput_and_size(tmp: Path, threaded: bool = True) -> dict[str, flo
         "writer_msgs_per_s": msgs / wall,
         "cpu_us_per_message": cpu / msgs * 1e6,
         "writer_cpu_us_per_message": log.writer_cpu_s / msgs * 1e6,
-        "mb_per_minute": os.path.getsize(path) / 1e6,
-        "realtime_factor": 60.0 / wall,
+        "feeder_cpu_us_per_message": log.feeder_cpu_s / msgs * 1e6,
+        "mb_per_minute": os.path.getsize(path) / 1e6 / minutes,
+        "realtime_factor": 60.0 * minutes / wall,
     }
+
+
+_LEGACY = """
+import json
+from pathlib import Path
+from mcap.records import Channel, Message, Metadata
+from mcap.stream_reader import StreamReader
+def legacy_read(path):
+    # what read_run did before streaming: every record kept, every message decoded, then columns
+    with open(path, "rb") as f:
+        out = list(StreamReader(f, skip_magic=False, emit_chunks=False).records)
+    channels, metadata, by_topic = {}, {}, {}
+    for rec in out:
+        if isinstance(rec, Message):
+            ch = channels.get(rec.channel_id)
+            if ch is not None:
+                t, d = by_topic.setdefault(ch.topic, ([], []))
+                t.append(rec.log_time)
+                d.append(rec.data)
+        elif isinstance(rec, Channel):
+            channels.setdefault(rec.id, rec)
+        elif isinstance(rec, Metadata):
+            metadata[rec.name] = dict(rec.metadata)
+    cols = {}
+    for topic, (t, d) in by_topic.items():
+        cols[topic] = reader.records_to_columns(t, [json.loads(x) for x in d])
+    empty = {"log_time_ns": numpy.zeros(0, dtype=numpy.int64)}
+    return reader.Run(path=Path(path), metadata=metadata, state=cols.get("/rig/state", empty), control={},
+                      truth=cols.get("/sim/truth", empty), events=[], summary={}, truncated=False)
+"""
+
+_MEASURE = """
+import resource, sys, time
+import numpy
+from rigctl.analysis.report import build_report, dumps
+from rigctl.analysis.metrics import METRIC_FIELDS
+from rigctl.runlog import reader
+LEGACY
+base_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+c0 = time.process_time()
+if sys.argv[2] == "legacy":
+    run = legacy_read(sys.argv[1])
+else:
+    run = reader.read_run(sys.argv[1], fields=METRIC_FIELDS if sys.argv[2] == "report" else None)
+dumps(build_report(run))
+cpu = time.process_time() - c0
+peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(cpu, base_kb, peak_kb)
+"""
+
+
+def bench_report(tmp: Path, minutes: float) -> dict[str, float]:
+    """``rigctl report``'s work (read the log, build the report) on a big log, each way in a fresh process:
+    CPU s per MB of log, and peak memory (max RSS) above the process's RSS after its imports per MB of log.
+    ``report``: what ``rigctl report`` reads (only the fields the report needs); ``all``: every column;
+    ``legacy``: the reader as it was (every record materialised, then decoded)."""
+    import subprocess
+
+    bench_throughput_and_size(tmp, threaded=False, process=True, minutes=minutes, name="big.mcap")
+    path = tmp / "big.mcap"
+    mb = os.path.getsize(path) / 1e6
+    out: dict[str, float] = {"log_mb": mb}
+    script = _MEASURE.replace("LEGACY", _LEGACY)
+    for way in ("report", "all", "legacy"):
+        res = subprocess.run(
+            [sys.executable, "-c", script, str(path), way], capture_output=True, text=True, check=True
+        )
+        cpu, base_kb, peak_kb = (float(x) for x in res.stdout.split())
+        out[f"{way}_cpu_s_per_mb"] = cpu / mb
+        out[f"{way}_peak_mem_over_file"] = (peak_kb - base_kb) * 1024 / 1e6 / mb
+    return out
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=5.0, help="length of the paced 1 kHz run")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--report-minutes", type=float, default=1.0, help="length of the log `report` reads")
+    ap.add_argument("--only-report", action="store_true", help="only the report figures")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        results = {
-            "paced_no_log": bench_control_thread(args.seconds, tmp, with_log=False),
-            "paced_with_log": bench_control_thread(args.seconds, tmp, with_log=True),
-            "minute": bench_throughput_and_size(tmp),
-            "minute_inline": bench_throughput_and_size(tmp, threaded=False),
-        }
+        results = {"report": bench_report(tmp, args.report_minutes)}
+        if not args.only_report:
+            results = {
+                "paced_no_log": bench_control_thread(args.seconds, tmp, with_log=False),
+                "paced_with_log": bench_control_thread(args.seconds, tmp, with_log=True),
+                "minute": bench_throughput_and_size(tmp),
+                "minute_inline": bench_throughput_and_size(tmp, threaded=False),
+                "minute_process": bench_throughput_and_size(tmp, threaded=False, process=True),
+                "minute_process_threaded": bench_throughput_and_size(tmp, threaded=True, process=True),
+                **results,
+            }
     if args.json:
         print(json.dumps(results, indent=2))
     else:

@@ -4,6 +4,7 @@ first error is kept and reported once, and nothing piles up in memory afterwards
 from __future__ import annotations
 
 import logging
+import time
 from pathlib import Path
 
 import can
@@ -35,17 +36,25 @@ def _feed(log: RunLog, cycles: int) -> None:
 def test_disk_full_is_one_error_then_items_are_dropped(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, threaded: bool, process: bool
 ) -> None:
-    monkeypatch.setattr(writer_mod, "DISK_FULL_AFTER_BYTES", 200_000)
+    monkeypatch.setattr(writer_mod, "DISK_FULL_AFTER_BYTES", 20_000)
     errors: list[str] = []
     path = tmp_path / "full.mcap"
-    log = RunLog(path, threaded=threaded, process=process, flush_s=0.0, on_error=errors.append)
-    _feed(log, 20_000)  # ~5 MB of JSON: far past the simulated disk's 200 kB
+    log = RunLog(
+        path, threaded=threaded, process=process, flush_s=0.0, on_error=errors.append, max_queue=5000
+    )
+    # 3000 items (within the queue's bound), ~0.1 MB compressed: past the simulated disk's 20 kB
+    _feed(log, 1000)
+    give_up = time.monotonic() + 60.0  # a guard against a writer that never reports, not a timing assertion
+    while log.error is None and time.monotonic() < give_up:
+        log.state(T0_NS, {"t_s": 0.0})  # lets an inline writer write
+        time.sleep(0.01)
+    assert log.error is not None and "No space left on device" in log.error
+    _feed(log, 20_000)  # after the error: dropped, never piled up beyond the queue's bound
     log.summary({"result": "ok"})
     log.close(raise_on_error=False)  # never raises into the caller here
-    assert log.error is not None and "No space left on device" in log.error
     assert errors == [log.error]  # reported once
     assert log.dropped > 0
-    assert log.max_queue_depth < 20_000  # the queue did not keep everything after the error
+    assert log.max_queue_depth <= 5000
     with pytest.raises(RigctlError, match="No space left"):
         log.close()  # the default close still raises it
     run = read_run(path)  # what made it to disk before the disk filled up is readable

@@ -30,6 +30,14 @@ LOCK_MIN_ROLLER_MPS = 0.5
 
 SUMMARY_KEYS = ("t_stop_s", "s_stop_m", "mean_decel_mps2", "max_creepage", "wheel_lock_s")
 
+STATE_FIELDS_USED = ("t_s", "phase", "roller_speed_mps", "wheel_speed_mps", "creepage", "distance_m")
+"""The ``/rig/state`` fields ``compute_summary`` reads (and ``adhesion_utilisation``'s brake window)."""
+TRUTH_FIELDS_USED = ("creep_force_n", "adhesion_limit_n", "mu", "mu_peak")
+"""The ``/sim/truth`` fields ``adhesion_utilisation`` reads."""
+METRIC_FIELDS = (*STATE_FIELDS_USED, *TRUTH_FIELDS_USED)
+"""What a report needs from a log's record topics: ``read_run(path, fields=METRIC_FIELDS)`` reads only these
+(less memory and time on a big log)."""
+
 Columns = Mapping[str, np.ndarray]
 
 

@@ -26,11 +26,12 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 
 def run(args: argparse.Namespace) -> int:
-    from rigctl.analysis.plots import write_plots
+    from rigctl.analysis.metrics import METRIC_FIELDS
     from rigctl.analysis.report import build_report, dumps, format_value, write_state_csv
     from rigctl.runlog.reader import read_run
 
-    log = read_run(args.log)
+    # the metrics need a few columns; the CSV and the plots want them all
+    log = read_run(args.log, fields=None if args.csv or args.plots else METRIC_FIELDS)
     if log.truncated:
         print(
             f"rigctl report: {args.log} ends early (run killed?); read up to the last complete chunk",
@@ -41,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
         write_state_csv(log, args.csv)
         print(f"wrote {args.csv}", file=sys.stderr)
     if args.plots:
+        from rigctl.analysis.plots import write_plots
+
         for path in write_plots([log], args.plots):
             print(f"wrote {path}", file=sys.stderr)
     if args.json:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from rigctl.model.adhesion import AdhesionTable
 from rigctl.model.caliper import BAR_PA, pad_force_for_torque
+from rigctl.model.compiled import LAW_IDS
 from rigctl.model.friction import FrictionLaw
 from rigctl.model.params import PlantParams
 from rigctl.model.plant import PlantInputs, PlantTruth, rig_constants
@@ -54,6 +55,7 @@ class RealtimeStepper:
         law: FrictionLaw,
         frame_s: float = 1e-3,
         substeps: int | None = None,
+        compiled: bool | None = None,
     ) -> None:
         if not frame_s > 0.0:
             raise ValueError(f"frame_s must be > 0 (got {frame_s})")
@@ -74,6 +76,7 @@ class RealtimeStepper:
         self._stop_speed = params.counting.stop_speed_mps
         self.law = law
         self._law_c = _law_constants(law)
+        self._law_id = LAW_IDS[law.name]
         self._tables: dict[FrictionLaw, AdhesionTable] = {}
         self._adhesion = self._table(law)
         self._x_m = 0.0
@@ -94,6 +97,29 @@ class RealtimeStepper:
         """The state after the last frame, updated in place: what the simulated nodes read every frame."""
         self._truth: PlantTruth | None = None
         self._update_live()
+        self._kernel: Callable[..., tuple[float, float, float, float]] | None = None
+        """The compiled sub-step loop (``rigctl.model.compiled``), if asked for and numba is installed."""
+        if compiled is None:
+            from rigctl.model.compiled import wanted_by_environment
+
+            compiled = wanted_by_environment()
+        if compiled:
+            self.use_compiled(True)
+        self.compiled = self._kernel is not None
+
+    def use_compiled(self, on: bool = True) -> bool:
+        """Switch the sub-step loop to numba's compiled one (same floats) or back; False if numba is missing."""
+        if not on:
+            self._kernel = None
+        else:
+            import numpy as np
+
+            from rigctl.model.compiled import kernel
+
+            self._kernel = kernel()
+            self._c_array = np.array(self._c, dtype=np.float64)
+        self.compiled = self._kernel is not None
+        return self.compiled
 
     # -- public API -------------------------------------------------------------------------------
     def reset(self, speed_mps: float = 0.0, t_s: float = 0.0) -> PlantTruth:
@@ -117,6 +143,7 @@ class RealtimeStepper:
                 self._truth = self._make_truth()  # the last frame's truth is the old law's
             self.law = law
             self._law_c = _law_constants(law)
+            self._law_id = LAW_IDS[law.name]
             self._adhesion = self._table(law)
 
     def _table(self, law: FrictionLaw) -> AdhesionTable:
@@ -199,7 +226,25 @@ class RealtimeStepper:
         ww, wr = self._ww, self._wr
         thw, thr = self._thw, self._thr
         dfn = fn1 - fn0
-        for frac in self._fracs:  # i / m for i = 1..m
+        kern = self._kernel
+        if kern is not None:
+            ww, wr, thw, thr = kern(
+                self._c_array,
+                self._law_id,
+                mu0,
+                vscale,
+                fn0,
+                fn1,
+                h,
+                self.substeps,
+                tdrive,
+                v_secant,
+                ww,
+                wr,
+                thw,
+                thr,
+            )
+        for frac in () if kern is not None else self._fracs:  # i / m for i = 1..m
             fn = fn0 + dfn * frac
             vw = ww * r
             vr = wr * big_r
