@@ -1,12 +1,16 @@
-"""Benchmark of the control loop on the simulated plant (issue 5). Prints figures; never run as a test.
+"""Benchmark of the control loop on the simulated plant (issues 5, 16). Prints figures; never run as a test.
 
   cycle_cpu_us_p50/p99   CPU (time.thread_time) per control cycle: read + estimate + watchdogs + phases +
                          anti-skid + interlocks + write (the plant's frames are built in the clock's wait, and
-                         are not counted here); target p99 < 200 µs
+                         are not counted here); target p99 <= 110 µs
   stack_realtime_factor  simulated seconds per CPU second of the whole stack in lockstep (loop + drivers +
-                         CAN + plant, no log); target ≥ 10×
-  stack_wall_factor      the same per wall second (what an engineer waits; the machine's load enters it)
-  stack_with_log_factor  the same with the MCAP log written (writer thread's CPU included), CPU and wall
+                         CAN + plant, no log); the control process's CPU (time.process_time)
+  log variants           the same with the MCAP log, each way in the same run (before/after side by side):
+                         `log_inline_inproc` the log encoded in the loop's thread (the way before issue 16),
+                         `log_process` the writer process (rigctl run's way now; `_total` adds the writer
+                         process's own CPU), `log_process_truth100` with /sim/truth at 100 Hz,
+                         `log_process_compiled` with the numba stepper too (rigctl[fast])
+  wall factors           the same per wall second (the machine's load enters them)
 
 Usage: python bench/bench_loop.py [--manoeuvre FILE] [--repeat 3] [--json]
 """
@@ -15,9 +19,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,41 +32,94 @@ from rigctl.config import load_rig_config
 from rigctl.control import loop as loop_mod
 from rigctl.control.manoeuvre import load_manoeuvre
 from rigctl.control.runner import RunOptions, run_manoeuvre
+from rigctl.runlog import writer as writer_mod
 
 
-def one_run(manoeuvre: Path, *, log: bool) -> dict[str, float]:
+def _children_cpu_s() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def one_run(
+    manoeuvre: Path,
+    *,
+    log: bool,
+    process: bool = True,
+    truth_rate_hz: float | None = None,
+    compiled: bool = False,
+    timed: bool = False,
+) -> dict[str, float]:
     rig = load_rig_config()
     m = load_manoeuvre(manoeuvre)
     samples: list[float] = []
     orig = loop_mod.ControlLoop.cycle
+    orig_init = writer_mod.RunLog.__init__
 
-    def timed(self: loop_mod.ControlLoop, t_s: float, late: float) -> bool:
+    def timed_cycle(self: loop_mod.ControlLoop, t_s: float, late: float) -> bool:
         c0 = time.thread_time()
         ok = orig(self, t_s, late)
         samples.append(time.thread_time() - c0)
         return ok
 
-    loop_mod.ControlLoop.cycle = timed  # type: ignore[method-assign]
+    def init(self: writer_mod.RunLog, *args: Any, **kwargs: Any) -> None:
+        kwargs["process"] = process
+        orig_init(self, *args, **kwargs)
+
+    if timed:
+        loop_mod.ControlLoop.cycle = timed_cycle  # type: ignore[method-assign]
+    writer_mod.RunLog.__init__ = init  # type: ignore[method-assign]
+    from rigctl.model import stepper as stepper_mod
+
+    orig_stepper_init = stepper_mod.RealtimeStepper.__init__
+
+    def stepper_init(self: Any, *args: Any, **kwargs: Any) -> None:
+        kwargs["compiled"] = compiled
+        orig_stepper_init(self, *args, **kwargs)
+
+    stepper_mod.RealtimeStepper.__init__ = stepper_init  # type: ignore[method-assign]
     try:
         with tempfile.TemporaryDirectory() as tmp:
+            child0 = _children_cpu_s()
             cpu0 = time.process_time()
             wall0 = time.perf_counter()
-            res = run_manoeuvre(m, rig, RunOptions(clock="lockstep", log_dir=Path(tmp) if log else None))
+            res = run_manoeuvre(
+                m,
+                rig,
+                RunOptions(clock="lockstep", log_dir=Path(tmp) if log else None, truth_rate_hz=truth_rate_hz),
+            )
             cpu = time.process_time() - cpu0
             wall = time.perf_counter() - wall0
+            child = _children_cpu_s() - child0
     finally:
         loop_mod.ControlLoop.cycle = orig  # type: ignore[method-assign]
+        writer_mod.RunLog.__init__ = orig_init  # type: ignore[method-assign]
+        stepper_mod.RealtimeStepper.__init__ = orig_stepper_init  # type: ignore[method-assign]
     sim_s = res.summary["cycles"] / rig.loop.rate_hz
-    us = np.asarray(samples) * 1e6
-    return {
+    out = {
         "sim_s": sim_s,
         "cpu_s": cpu,
         "factor": sim_s / cpu,
+        "total_factor": sim_s / (cpu + child),
         "wall_factor": sim_s / wall,
-        "cycle_p50_us": float(np.percentile(us, 50)),
-        "cycle_p99_us": float(np.percentile(us, 99)),
-        "cycle_max_us": float(us.max()),
     }
+    if samples:
+        us = np.asarray(samples) * 1e6
+        out.update(
+            cycle_p50_us=float(np.percentile(us, 50)),
+            cycle_p99_us=float(np.percentile(us, 99)),
+            cycle_max_us=float(us.max()),
+        )
+    return out
+
+
+VARIANTS: dict[str, dict[str, Any]] = {
+    "no_log": {"log": False},
+    "log_inline_inproc": {"log": True, "process": False},
+    "log_process": {"log": True},
+    "log_process_truth100": {"log": True, "truth_rate_hz": 100.0},
+    "log_process_compiled": {"log": True, "compiled": True},
+    "no_log_compiled": {"log": False, "compiled": True},
+}
 
 
 def main() -> None:
@@ -69,25 +128,37 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    runs = [one_run(args.manoeuvre, log=False) for _ in range(args.repeat)]
-    logged = one_run(args.manoeuvre, log=True)
-    best = max(runs, key=lambda r: r["factor"])
-    out = {
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        VARIANTS.pop("log_process_compiled")
+        VARIANTS.pop("no_log_compiled")
+    else:
+        one_run(
+            args.manoeuvre, log=False, compiled=True
+        )  # compile (or load numba's cache) outside the figures
+    cycles = [one_run(args.manoeuvre, log=False, timed=True) for _ in range(args.repeat)]
+    runs: dict[str, list[dict[str, float]]] = {k: [] for k in VARIANTS}
+    for _ in range(args.repeat):  # interleaved, so the machine's load drifts over all variants alike
+        for name, kw in VARIANTS.items():
+            runs[name].append(one_run(args.manoeuvre, **kw))
+    out: dict[str, Any] = {
         "manoeuvre": args.manoeuvre.name,
-        "sim_s": best["sim_s"],
-        "cycle_cpu_us_p50": min(r["cycle_p50_us"] for r in runs),
-        "cycle_cpu_us_p99": min(r["cycle_p99_us"] for r in runs),
-        "stack_realtime_factor_best": best["factor"],
-        "stack_realtime_factor_median": float(np.median([r["factor"] for r in runs])),
-        "stack_wall_factor_best": max(r["wall_factor"] for r in runs),
-        "stack_with_log_factor": logged["factor"],
-        "stack_with_log_wall_factor": logged["wall_factor"],
+        "sim_s": cycles[0]["sim_s"],
+        "cycle_cpu_us_p50": min(r["cycle_p50_us"] for r in cycles),
+        "cycle_cpu_us_p99": min(r["cycle_p99_us"] for r in cycles),
     }
+    for name, rs in runs.items():
+        out[f"{name}_factor_best"] = max(r["factor"] for r in rs)
+        out[f"{name}_factor_median"] = float(np.median([r["factor"] for r in rs]))
+        if name.startswith("log_process"):
+            out[f"{name}_total_factor_best"] = max(r["total_factor"] for r in rs)
+        out[f"{name}_wall_factor_best"] = max(r["wall_factor"] for r in rs)
     if args.json:
         print(json.dumps(out))
     else:
         for k, v in out.items():
-            print(f"{k:32s} {v:.3f}" if isinstance(v, float) else f"{k:32s} {v}")
+            print(f"{k:40s} {v:.3f}" if isinstance(v, float) else f"{k:40s} {v}")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from typing import Any
 
 import cantools
 import jsonschema
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 
@@ -31,7 +32,12 @@ pytestmark = pytest.mark.slow
 MANOEUVRE = "paper-50kmh-12t.yaml"
 
 
-def lockstep_run(log_dir: Path, scenario: dict[str, Any] | None = None, controller: str | None = None) -> Any:
+def lockstep_run(
+    log_dir: Path,
+    scenario: dict[str, Any] | None = None,
+    controller: str | None = None,
+    truth_rate_hz: float | None = None,
+) -> Any:
     from rigctl.base.yamlio import validate_data
     from rigctl.config import load_rig_config
     from rigctl.control.manoeuvre import load_manoeuvre
@@ -39,7 +45,14 @@ def lockstep_run(log_dir: Path, scenario: dict[str, Any] | None = None, controll
     from rigctl.sim.scenario import Scenario
 
     sc = validate_data(Scenario, scenario, "test scenario") if scenario else None
-    opts = RunOptions(clock="lockstep", log_dir=log_dir, seed=1, scenario=sc, controller=controller)
+    opts = RunOptions(
+        clock="lockstep",
+        log_dir=log_dir,
+        seed=1,
+        scenario=sc,
+        controller=controller,
+        truth_rate_hz=truth_rate_hz,
+    )
     return run_manoeuvre(load_manoeuvre(configs_dir() / "manoeuvres" / MANOEUVRE), load_rig_config(), opts)
 
 
@@ -208,3 +221,15 @@ def test_sigkilled_realtime_run_is_read_by_report(
     assert cli(["report", path, "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["log"] == path and report["overruns"] is None
+
+
+def test_truth_at_a_lower_rate_is_every_nth_frame_of_the_full_one(dry_run: Any, tmp_path: Path) -> None:
+    full = read_run(dry_run.log_path).truth
+    res = lockstep_run(tmp_path, truth_rate_hz=100.0)
+    sparse = read_run(res.log_path).truth
+    assert res.summary == {**dry_run.summary, "log": str(res.log_path)}  # the run itself is the same
+    every = 10  # 1 kHz plant frames
+    assert len(sparse["t_s"]) == (len(full["t_s"]) + every - 1) // every
+    for key in full:
+        if key != "log_time_ns":
+            np.testing.assert_array_equal(sparse[key], full[key][::every], err_msg=key)

@@ -148,7 +148,7 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         c = clock_ref[0]
         return c.wall_ns(c.now_s())
 
-    _truth_sink = _make_truth_sink(log, clock_ref, rig, opts.truth_rate_hz) if log is not None else None
+    _truth_sink = _make_truth_sink(log, clock_ref) if log is not None else None
 
     try:
         backend = open_backend(
@@ -171,6 +171,8 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
     clock = backend.clock
     clock_ref.append(clock)
     hw = backend.hw
+    if backend.plant is not None and _truth_sink is not None:
+        backend.plant.truth_every = _truth_every(rig, opts.truth_rate_hz)
     try:
         if opts.on_backend is not None:
             opts.on_backend(backend)
@@ -293,41 +295,46 @@ def _watch_log(
     return hook
 
 
-def _make_truth_sink(
-    log: Any, clock_ref: list[Clock], rig: RigConfig, rate_hz: float | None
-) -> Callable[[Any, dict[str, Any]], None]:
-    """The plant's truth sink: one ``/sim/truth`` row every ``rate_hz`` (every frame if None).
+def _getter(keys: tuple[str, ...]) -> Callable[[dict[str, Any]], tuple[Any, ...]]:
+    """The values of ``keys`` of a dict as a tuple, in C (``itemgetter`` returns a bare value for one key)."""
+    import operator
+
+    if not keys:
+        return lambda d: ()
+    get = operator.itemgetter(*keys)
+    return get if len(keys) > 1 else lambda d: (get(d),)
+
+
+def _truth_every(rig: RigConfig, rate_hz: float | None) -> int:
+    """Plant frames per ``/sim/truth`` record for ``rate_hz`` (1: every frame)."""
+    frame_s = rig.sim.frame_s
+    if rate_hz is None or rate_hz * frame_s >= 1.0:
+        return 1
+    return max(1, round(1.0 / (rate_hz * frame_s)))
+
+
+def _make_truth_sink(log: Any, clock_ref: list[Clock]) -> Callable[[Any, dict[str, Any]], None]:
+    """The plant's truth sink (the plant calls it at ``opts.truth_rate_hz``: ``SimPlant.truth_every``).
 
     Lean: the fields are declared once (the plant's ``PlantTruth`` fields and its numeric extras), each record is
     a tuple (the dict is built in the writer process). Extras that are None now (``brake_t_s`` before the brake)
     are logged as null, non-numeric ones (the list of active faults) are not logged."""
-    frame_s = rig.sim.frame_s
-    every = 1 if rate_hz is None or rate_hz * frame_s >= 1.0 else max(1, round(1.0 / (rate_hz * frame_s)))
     n = 0
-    extra_keys: tuple[str, ...] = ()
-    overlap: tuple[tuple[int, str], ...] = ()
-    """Fields in both (``t_s``): the extras' value wins, as a dict update would have it."""
+    from_truth: Callable[[dict[str, Any]], tuple[Any, ...]] = tuple
+    from_extras: Callable[[dict[str, Any]], tuple[Any, ...]] = tuple
 
     def sink(truth: Any, extras: dict[str, Any]) -> None:
-        nonlocal n, extra_keys, overlap
-        if n % every:
-            n += 1
-            return
-        first = n == 0
-        n += 1
-        values = vars(truth)  # PlantTruth is flat: vars() is asdict() without its recursive copy
-        if first:
-            extra_keys = tuple(
-                k
-                for k, v in extras.items()
-                if k not in values and (v is None or isinstance(v, int | float | bool))
-            )
-            overlap = tuple((i, k) for i, k in enumerate(values) if k in extras)
-            log.truth_fields((*values, *extra_keys))
-        row = [*values.values(), *[extras[k] for k in extra_keys]]
-        for i, k in overlap:
-            row[i] = extras[k]
-        log.truth_row(clock_ref[0].wall_ns(truth.t_s), tuple(row))
+        nonlocal n, from_truth, from_extras
+        values = vars(truth)  # PlantTruth is flat: vars() is its field dict, no copy
+        if n == 0:
+            # fields in both (t_s, mu0) come from the extras, as a dict update would have it
+            extra_keys = tuple(k for k, v in extras.items() if v is None or isinstance(v, int | float | bool))
+            truth_keys = tuple(k for k in values if k not in extra_keys)
+            from_truth = _getter(truth_keys)
+            from_extras = _getter(extra_keys)
+            log.truth_fields((*truth_keys, *extra_keys))
+        n = 1
+        log.truth_row(clock_ref[0].wall_ns(truth.t_s), from_truth(values) + from_extras(extras))
 
     return sink
 

@@ -3,20 +3,20 @@
 Why a process: encoding JSON and writing MCAP chunks is ~2.5 µs of CPU per message, ~7 messages per simulated
 ms; in the control process that CPU is taken from the loop (one GIL). Here it runs on the other core.
 
-Protocol on stdin: messages framed as a 4-byte little-endian length and a pickle. The first is the config
+Protocol on stdin: messages framed as a 4-byte little-endian length and a marshalled (or pickled) list
+(``writer._pack``). The first is the config
 (the inherited file descriptor, chunk size, compression, flush period); then lists of queued items (the
 ``RunLog`` item tuples, frames flattened); an empty message means "finish the file and exit". End of file
 without it means the parent died: what is complete is flushed and the file is left without a footer, as a
 killed in-process writer would leave it. Status lines on stdout: ``flushed N`` (``/rig/state`` messages on
 disk) after every flush, ``error TEXT`` once, ``done MESSAGES CPU_S DROPPED`` at the end.
 
-Trust: the pipe comes from the parent that started us (pickle is only ever read from it).
+Trust: the pipe comes from the parent that started us (marshal and pickle are only ever read from it).
 """
 
 from __future__ import annotations
 
 import os
-import pickle
 import select
 import signal
 import struct
@@ -25,7 +25,7 @@ import time
 from collections import deque
 from typing import IO, Any
 
-from rigctl.runlog.writer import _DiskFullFile, _Encoder, _error_text
+from rigctl.runlog.writer import _DiskFullFile, _Encoder, _error_text, unpack
 
 
 class _Pipe:
@@ -73,7 +73,7 @@ def main() -> int:
     pipe = _Pipe(sys.stdin.fileno())
     first = pipe.read(None)
     assert first is not None
-    config: dict[str, Any] = pickle.loads(first)
+    config: dict[str, Any] = unpack(first)[0]
     file: IO[bytes] = os.fdopen(config["fd"], "wb")
     limit = config.get("disk_full_after_bytes")
     stream: IO[bytes] = file if limit is None else _DiskFullFile(file, limit)  # type: ignore[assignment]
@@ -104,7 +104,7 @@ def main() -> int:
                 finished = True
                 break
             else:
-                queue.extend(pickle.loads(payload))
+                queue.extend(unpack(payload))
                 enc.drain(queue)
             if enc.error is not None and not reported_error:
                 reported_error = True

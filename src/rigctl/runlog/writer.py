@@ -7,8 +7,8 @@ items off the deque, and where they are encoded (orjson JSON, ``McapFile`` chunk
 CPU per message), is the writer's *mode*:
 
 - ``process=True`` (what ``rigctl run`` uses without a live view): a child process (``rigctl.runlog.child``)
-  owns the file and does all the encoding, outside this process's GIL. Items go to it in batches, pickled
-  (~0.5 µs per item, frames flattened to tuples) over a pipe: from a feeder thread (``threaded=True``,
+  owns the file and does all the encoding, outside this process's GIL. Items go to it in batches, marshalled
+  (~0.1 µs per item, frames flattened to tuples) over a pipe: from a feeder thread (``threaded=True``,
   realtime) or from the caller at a ``state`` call once ``_PROCESS_BATCH`` items are queued
   (``threaded=False``, lockstep: no thread hand-overs at all).
 - ``threaded=True`` (default): a writer thread in this process drains the deque every few ms and encodes.
@@ -35,7 +35,9 @@ import contextlib
 import errno
 import json
 import logging
+import marshal
 import math
+import operator
 import os
 import pickle
 import re
@@ -86,7 +88,7 @@ _ROW = 6
 """A ``/rig/state`` record as a tuple in the order declared by ``RunLog.state_fields`` (the lean path)."""
 _FIELDS = 7
 _FRAME_T = 8
-"""A frame flattened for the pipe: (kind, log_time, timestamp, id, extended, dlc, data, direction, error, remote)."""
+"""A frame flattened for the pipe: (kind, log_time, (timestamp, id, extended, dlc, data, error, remote), direction)."""
 _TRUTH_ROW = 9
 """A ``/sim/truth`` record as a tuple in the order declared by ``RunLog.truth_fields``."""
 _TRUTH_FIELDS = 10
@@ -275,8 +277,8 @@ def _git_info() -> dict[str, str]:
 
 
 def _frame_json_t(item: tuple[Any, ...]) -> bytes:
-    """``_frame_json`` of a frame flattened for the pipe (``_FRAME_T``): the same bytes."""
-    _, _, stamp_s, arb_id, extended, dlc, data, direction, error, remote = item
+    """``_frame_json`` of a frame flattened for the pipe (``_FRAME_T``, ``_CYCLE_FRAME_T``): the same bytes."""
+    stamp_s, arb_id, extended, dlc, data, error, remote = item[2]
     if stamp_s.__class__ is not float:
         stamp_s = float(stamp_s)
     try:
@@ -293,7 +295,7 @@ def _frame_json_t(item: tuple[Any, ...]) -> bytes:
             "extended": bool(extended),
             "dlc": dlc,
             "data": list(data),
-            "direction": direction,
+            "direction": item[3],
             "error_frame": bool(error),
             "remote_frame": bool(remote),
         },
@@ -301,35 +303,40 @@ def _frame_json_t(item: tuple[Any, ...]) -> bytes:
     )
 
 
-def _flatten_frame(item: tuple[Any, ...]) -> tuple[Any, ...]:
-    """A queued ``_FRAME`` or ``_CYCLE_FRAME`` (a ``can.Message``) as a plain tuple that pickles cheaply."""
-    if item[0] == _CYCLE_FRAME:
-        msg = item[1]
-        return (
-            _CYCLE_FRAME_T,
-            None,
-            msg.timestamp,
-            msg.arbitration_id,
-            msg.is_extended_id,
-            msg.dlc,
-            bytes(msg.data),
-            item[2],
-            msg.is_error_frame,
-            msg.is_remote_frame,
-        )
-    msg = item[2]
-    return (
-        _FRAME_T,
-        item[1],
-        msg.timestamp,
-        msg.arbitration_id,
-        msg.is_extended_id,
-        msg.dlc,
-        bytes(msg.data),
-        item[3],
-        msg.is_error_frame,
-        msg.is_remote_frame,
-    )
+_frame_fields = operator.attrgetter(
+    "timestamp", "arbitration_id", "is_extended_id", "dlc", "data", "is_error_frame", "is_remote_frame"
+)
+"""A ``can.Message``'s logged fields as one tuple, in C (the payload's bytearray is owned by the log)."""
+
+
+def _flatten(items: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
+    """Queued items as plain data for the pipe: frames (``can.Message``) become (kind, log time, fields tuple,
+    direction); everything else is plain already."""
+    fields = _frame_fields
+    return [
+        (_CYCLE_FRAME_T, None, fields(it[1]), it[2])
+        if it[0] == _CYCLE_FRAME
+        else (_FRAME_T, it[1], fields(it[2]), it[3])
+        if it[0] == _FRAME
+        else it
+        for it in items
+    ]
+
+
+def _pack(items: list[Any]) -> bytes:
+    """A batch for the pipe: ``marshal`` (~5x cheaper than pickle for tuples of numbers and strings; parent and
+    child are the same interpreter), or pickle for what marshal refuses (numpy scalars in a metadata record)."""
+    try:
+        return b"M" + marshal.dumps(items)
+    except ValueError:
+        return b"P" + pickle.dumps(items, protocol=5)
+
+
+def unpack(payload: bytes) -> Any:
+    """The inverse of ``_pack`` (the child's side)."""
+    if payload[:1] == b"M":
+        return marshal.loads(payload[1:])
+    return pickle.loads(payload[1:])
 
 
 class _DiskFullFile:
@@ -730,6 +737,8 @@ class RunLog:
             self._live = LiveView(rerun, recording_name=self.path.stem)
             process = False
         self.process = process
+        self._batch_n = _PROCESS_BATCH if process else _INLINE_BATCH
+        """``threaded=False``: queued items written (or sent) at once, at a ``state`` call."""
         self._enc: _Encoder | None = None
         self._child: subprocess.Popen[bytes] | None = None
         self._pipe_fd = -1
@@ -802,7 +811,7 @@ class RunLog:
             queue.append((_STATE, log_time_ns, rec))
         else:
             self._overflow()
-        if not self._threaded and len(queue) >= self._batch:
+        if not self._threaded and len(queue) >= self._batch_n:
             self._write_inline()
 
     def state_fields(self, fields: Sequence[str]) -> None:
@@ -817,7 +826,7 @@ class RunLog:
             queue.append((_ROW, log_time_ns, row))
         else:
             self._overflow()
-        if not self._threaded and len(queue) >= self._batch:
+        if not self._threaded and len(queue) >= self._batch_n:
             self._write_inline()
 
     def control(self, log_time_ns: int, name: str, rec: Mapping[str, float]) -> None:
@@ -882,10 +891,6 @@ class RunLog:
         self._dropped_here += 1
         if self._error is None:
             self._set_error(RigctlError(f"log queue full ({self._max_queue} items): the writer fell behind"))
-
-    @property
-    def _batch(self) -> int:
-        return _PROCESS_BATCH if self.process else _INLINE_BATCH
 
     # ---- state ---------------------------------------------------------------------------------------------
     @property
@@ -1045,7 +1050,7 @@ class RunLog:
             "library": library,
             "disk_full_after_bytes": DISK_FULL_AFTER_BYTES,
         }
-        self._write_message(pickle.dumps(config, protocol=5))
+        self._write_message(_pack([config]))
         self._status_thread = threading.Thread(
             target=self._read_status, name="rigctl-runlog-status", daemon=True
         )
@@ -1071,9 +1076,8 @@ class RunLog:
         if self._error is not None:
             self._dropped_here += n
             return
-        items = [_flatten_frame(it) if it[0] == _FRAME or it[0] == _CYCLE_FRAME else it for it in items]
         try:
-            self._write_message(pickle.dumps(items, protocol=5))
+            self._write_message(_pack(_flatten(items)))
         except (OSError, pickle.PicklingError, TypeError, AttributeError) as exc:
             self._dropped_here += n
             self._set_error(

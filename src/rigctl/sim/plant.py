@@ -115,6 +115,9 @@ class SimPlant:
         self.bus = bus
         self.mass_kg = mass_kg
         self.truth_sink = truth_sink
+        self.truth_every = 1
+        """Call ``truth_sink`` on every ``truth_every``-th frame only (the first frame included): the truth
+        (built lazily) and its extras cost a few µs a frame, which a log at a lower truth rate need not pay."""
         self.dbc = dbc or load_dbc(rig.can.dbc)
         self.seed = rig.sim.seed if seed is None else seed
         seed = self.seed
@@ -359,7 +362,7 @@ class SimPlant:
                     frame.timestamp = stamp
             self._send_all(out)
             self.frames_sent += len(out)
-        if self.truth_sink is not None:
+        if self.truth_sink is not None and (self.truth_every == 1 or (k - 1) % self.truth_every == 0):
             self.truth_sink(stepper.truth, self._extras(t_s))
 
     def _extras(self, t_s: float) -> dict[str, Any]:
