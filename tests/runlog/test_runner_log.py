@@ -53,7 +53,10 @@ def lockstep_run(
         controller=controller,
         truth_rate_hz=truth_rate_hz,
     )
-    return run_manoeuvre(load_manoeuvre(configs_dir() / "manoeuvres" / MANOEUVRE), load_rig_config(), opts)
+    m = load_manoeuvre(configs_dir() / "manoeuvres" / MANOEUVRE)
+    if controller == "none":  # a deliberate sliding run: the wheel-lock watchdog must not stop it
+        m = m.model_copy(update={"wheel_lock_limit_s": 600.0})
+    return run_manoeuvre(m, load_rig_config(), opts)
 
 
 @pytest.fixture(scope="module")
