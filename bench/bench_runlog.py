@@ -193,13 +193,20 @@ def legacy_read(path):
 """
 
 _MEASURE = """
-import resource, sys, time
+import sys, time
 import numpy
 from rigctl.analysis.report import build_report, dumps
 from rigctl.analysis.metrics import METRIC_FIELDS
 from rigctl.runlog import reader
 LEGACY
-base_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+def status_kb(key):
+    for line in open("/proc/self/status"):
+        if line.startswith(key):
+            return int(line.split()[1])
+    return 0
+with open("/proc/self/clear_refs", "w") as f:
+    f.write("5")  # reset the peak RSS (VmHWM) to the current RSS: the imports' own peak does not count
+base_kb = status_kb("VmRSS:")
 c0 = time.process_time()
 if sys.argv[2] == "legacy":
     run = legacy_read(sys.argv[1])
@@ -207,14 +214,14 @@ else:
     run = reader.read_run(sys.argv[1], fields=METRIC_FIELDS if sys.argv[2] == "report" else None)
 dumps(build_report(run))
 cpu = time.process_time() - c0
-peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(cpu, base_kb, peak_kb)
+print(cpu, base_kb, status_kb("VmHWM:"))
 """
 
 
 def bench_report(tmp: Path, minutes: float) -> dict[str, float]:
     """``rigctl report``'s work (read the log, build the report) on a big log, each way in a fresh process:
-    CPU s per MB of log, and peak memory (max RSS) above the process's RSS after its imports per MB of log.
+    CPU s per MB of log, and peak memory (peak RSS, reset after the imports) above the RSS after the imports,
+    per MB of log (Linux: /proc/self/clear_refs, VmHWM).
     ``report``: what ``rigctl report`` reads (only the fields the report needs); ``all``: every column;
     ``legacy``: the reader as it was (every record materialised, then decoded)."""
     import subprocess
