@@ -26,6 +26,7 @@ from typing import Any
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
 from rigctl.base.clock import Clock
+from rigctl.base.rows import RowStore
 from rigctl.base.state import RigState
 from rigctl.base.trips import Trip, TripKind, heartbeat_bits
 from rigctl.config import RigConfig
@@ -208,8 +209,9 @@ class ControlLoop:
         self._tare_since: float | None = None
         self._tared = False
         self._torque_off_since: float | None = None
-        self.rows: list[tuple[Any, ...]] = []
-        """One row per cycle, in STATE_FIELDS order (a tuple append is the cheapest record there is)."""
+        self.rows = RowStore(STATE_FIELDS)
+        """One row per cycle, in STATE_FIELDS order: appended as a tuple (the cheapest record there is), packed
+        into per-column arrays every few hundred cycles (``rigctl.base.rows``: ~150 B per cycle, not ~600)."""
         self.events: list[LoopEvent] = []
         self.last_state: RigState | None = None
         self.last_readings: RigReadings | None = None
@@ -552,9 +554,7 @@ class ControlLoop:
 
     def columns(self) -> dict[str, list[Any]]:
         """The per-cycle records as columns (for the summary metrics)."""
-        if not self.rows:
-            return {k: [] for k in STATE_FIELDS}
-        return {k: list(col) for k, col in zip(STATE_FIELDS, zip(*self.rows, strict=True), strict=True)}
+        return self.rows.columns()
 
     def _drive_torque_on(self, r: RigReadings, t_s: float) -> bool:
         """Does the drive (still) drive? Its own status when fresh; when its status is missing, assume it does
