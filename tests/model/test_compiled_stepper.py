@@ -15,8 +15,20 @@ from rigctl.model.stepper import RealtimeStepper
 numba = pytest.importorskip("numba", reason="numba not installed (pip install 'rigctl[fast]')")
 
 
-def test_every_friction_law_has_a_compiled_shape() -> None:
+def test_every_friction_law_of_the_module_has_a_compiled_shape() -> None:
     assert set(LAW_IDS) == set(LAW_NAMES)
+
+
+def test_a_law_without_a_compiled_shape_runs_the_python_loop() -> None:
+    rig = load_rig_config()
+    a = RealtimeStepper(rig.plant, 96.0, make_law("galton", 0.1), compiled=False)
+    b = RealtimeStepper(rig.plant, 96.0, make_law("galton", 0.1), compiled=True)
+    b._law_id = -1  # as for a law registered by a plug-in
+    for s in (a, b):
+        s.reset(10.0)
+        for _ in range(200):
+            s.advance(PlantInputs(pressure_cmd_bar=6.0))
+    assert a.truth == b.truth
 
 
 @pytest.mark.parametrize("law", LAW_NAMES)

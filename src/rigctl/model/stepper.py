@@ -76,7 +76,7 @@ class RealtimeStepper:
         self._stop_speed = params.counting.stop_speed_mps
         self.law = law
         self._law_c = _law_constants(law)
-        self._law_id = LAW_IDS[law.name]
+        self._law_id = LAW_IDS.get(law.name, -1)  # -1: a law registered later (no compiled shape)
         self._tables: dict[FrictionLaw, AdhesionTable] = {}
         self._adhesion = self._table(law)
         self._x_m = 0.0
@@ -143,7 +143,7 @@ class RealtimeStepper:
                 self._truth = self._make_truth()  # the last frame's truth is the old law's
             self.law = law
             self._law_c = _law_constants(law)
-            self._law_id = LAW_IDS[law.name]
+            self._law_id = LAW_IDS.get(law.name, -1)  # -1: a law registered later (no compiled shape)
             self._adhesion = self._table(law)
 
     def _table(self, law: FrictionLaw) -> AdhesionTable:
@@ -226,7 +226,7 @@ class RealtimeStepper:
         ww, wr = self._ww, self._wr
         thw, thr = self._thw, self._thr
         dfn = fn1 - fn0
-        kern = self._kernel
+        kern = self._kernel if self._law_id >= 0 else None  # a plugin law: the Python loop
         if kern is not None:
             ww, wr, thw, thr = kern(
                 self._c_array,
