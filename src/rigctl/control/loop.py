@@ -26,6 +26,7 @@ from typing import Any
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
 from rigctl.base.clock import Clock
+from rigctl.base.rows import RowStore
 from rigctl.base.state import RigState
 from rigctl.base.trips import Trip, TripKind, heartbeat_bits
 from rigctl.config import RigConfig
@@ -141,6 +142,7 @@ class ControlLoop:
         controller: AntiskidController | None,
         stop_speed_mps: float,
         on_state: Sink | None = None,
+        on_row: Callable[[int, tuple[Any, ...]], None] | None = None,
         on_control: Callable[[int, str, dict[str, float]], None] | None = None,
         on_event: Callable[[int, str, str], None] | None = None,
         safe_max_s: float = 180.0,
@@ -154,6 +156,8 @@ class ControlLoop:
         self.controller = controller
         self.ctx = controller_context(rig, mass_kg)
         self.on_state = on_state
+        self.on_row = on_row
+        """Like ``on_state`` with the row tuple in ``STATE_FIELDS`` order (the run log's lean path: no dict)."""
         self.on_control = on_control
         self.on_event = on_event
         s = rig.safety
@@ -205,8 +209,9 @@ class ControlLoop:
         self._tare_since: float | None = None
         self._tared = False
         self._torque_off_since: float | None = None
-        self.rows: list[tuple[Any, ...]] = []
-        """One row per cycle, in STATE_FIELDS order (a tuple append is the cheapest record there is)."""
+        self.rows = RowStore(STATE_FIELDS)
+        """One row per cycle, in STATE_FIELDS order: appended as a tuple (the cheapest record there is), packed
+        into per-column arrays every few hundred cycles (``rigctl.base.rows``: ~150 B per cycle, not ~600)."""
         self.events: list[LoopEvent] = []
         self.last_state: RigState | None = None
         self.last_readings: RigReadings | None = None
@@ -444,6 +449,8 @@ class ControlLoop:
             _finite(r.drive.torque_nm),
         )
         self.rows.append(row)
+        if self.on_row is not None:
+            self.on_row(self.clock.wall_ns(t_s), row)
         if self.on_state is not None:
             self.on_state(self.clock.wall_ns(t_s), dict(zip(STATE_FIELDS, row, strict=True)))
 
@@ -547,9 +554,7 @@ class ControlLoop:
 
     def columns(self) -> dict[str, list[Any]]:
         """The per-cycle records as columns (for the summary metrics)."""
-        if not self.rows:
-            return {k: [] for k in STATE_FIELDS}
-        return {k: list(col) for k, col in zip(STATE_FIELDS, zip(*self.rows, strict=True), strict=True)}
+        return self.rows.columns()
 
     def _drive_torque_on(self, r: RigReadings, t_s: float) -> bool:
         """Does the drive (still) drive? Its own status when fresh; when its status is missing, assume it does
