@@ -2,7 +2,7 @@
 
 The traffic is a simulated run's: the short manoeuvre in lockstep (exact DBC schedule, rigctl's loop at
 1 kHz), exported from its MCAP log as a candump file (``rigctl.can.export``) and put on vcan0 by
-``canplayer`` at its recorded timing, with ``candump -L`` and ``canbusload`` listening:
+``canplayer``, with ``candump -L`` and ``canbusload`` listening:
 
 * what ``candump -L`` captured decodes completely with ``cantools decode drivers/rig.dbc``, frame for frame
   the run's traffic;
@@ -10,9 +10,12 @@ The traffic is a simulated run's: the short manoeuvre in lockstep (exact DBC sch
   the DBC's worst-case load estimate (``rigctl.can.dbc.bus_load``, docs/can.md) within 10 %.
 
 The load is computed from canbusload's per-second bit counts summed over the whole replay, divided by the
-run's own duration: the same figure as its percentage column on a machine that keeps up, and one that a slow
-machine (the User-Mode Linux guest) cannot distort by replaying a little late. (The live two-process run is
-captured with candump in test_vcan_hil.py.)
+run's own duration: the figure its percentage column shows when the run is played at its recorded timing.
+The replay itself goes at one frame per millisecond (``canplayer -t -g 1``, timestamps ignored): at the
+recorded rate (~4.5 frames/ms) a reader that the User-Mode Linux guest deschedules for a couple of seconds
+on a loaded host overflows its socket buffer and drops frames, which would fail the frame-for-frame checks
+for a reason that is not the tools'. (The live two-process run is captured with candump in
+test_vcan_hil.py.)
 """
 
 from __future__ import annotations
@@ -88,16 +91,20 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
         # canbusload prints one line a second from its start: once it has, both listeners are up
         _wait(lambda: any(LOAD_LINE.match(x) for x in _lines(load)), "canbusload's first line")
         out = subprocess.run(
-            ["canplayer", "-I", str(played)], capture_output=True, text=True, timeout=GUARD_S
+            ["canplayer", "-t", "-g", "1", "-I", str(played)],
+            capture_output=True,
+            text=True,
+            timeout=GUARD_S * 2,
         )
         assert out.returncode == 0, out.stderr
-        _wait(lambda: len(_lines(captured)) >= n, f"candump to capture {n} frames")
-        # the replay is over once canbusload reports a second with no frames after it
+        # the replay is over once canbusload reports a second with no frames after it; candump has then had
+        # a second to write its last lines too (its output is line-buffered), and is stopped with SIGINT
         start = len(_lines(load))
         _wait(
             lambda: any((mm := LOAD_LINE.match(x)) and mm.group(1) == "0" for x in _lines(load)[start:]),
             "canbusload to report the bus idle",
         )
+        _wait(lambda: len(_lines(captured)) >= n, f"candump to capture all {n} frames")
     return {"frames": n, "duration_s": duration_s, "played": played, "captured": captured, "load": load}
 
 
