@@ -22,6 +22,7 @@ SUBCOMMANDS = [
     "model",
     "paper",
     "bench",
+    "runs",
     "report",
     "compare",
     "identify",
