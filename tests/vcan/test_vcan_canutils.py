@@ -20,6 +20,7 @@ test_vcan_hil.py.)
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 import time
@@ -27,7 +28,16 @@ from pathlib import Path
 
 import can
 import pytest
-from vcan_helpers import DB, GUARD_S, VCAN0, need_can_utils, needs_vcan, short_manoeuvre_yaml, tool_process
+from vcan_helpers import (
+    DB,
+    GUARD_S,
+    RUN_MESSAGES,
+    VCAN0,
+    need_can_utils,
+    needs_vcan,
+    short_manoeuvre_yaml,
+    tool_process,
+)
 
 from rigctl.base.paths import dbc_path
 from rigctl.can.dbc import bus_load
@@ -128,7 +138,11 @@ def test_candump_capture_of_a_simulated_run_decodes_completely(replay: dict[str,
         assert m is not None and m.group(6) is not None, f"not decoded: {line}"
         assert m.group(2) == VCAN0 and DB.get_message_by_frame_id(int(m.group(3), 16)).name == m.group(6)
         names.add(m.group(6))
-    assert names == {m.name for m in DB.messages}  # the whole contract was on the bus
+    # the contract of a run was on the bus: every plant node's message and rigctl's cyclic commands
+    assert (
+        {m.name for m in RUN_MESSAGES if "RIGCTL" not in m.senders} <= names <= {m.name for m in RUN_MESSAGES}
+    )
+    assert {"RIGCTL_HEARTBEAT", "VALVE_CMD", "DRIVE_CMD"} <= names
     # frame for frame what the run sent and received (IDs and payloads, in order)
     played = [ln.split(" ", 2)[2].split()[0] for ln in _lines(replay["played"])]  # type: ignore[arg-type]
     assert [ln.split(" ", 2)[2] for ln in lines] == played
@@ -140,6 +154,7 @@ def test_canbusload_agrees_with_the_dbc_worst_case_load_within_10_percent(replay
     frames = sum(fr for fr, _ in stats)
     assert frames == replay["frames"]  # canbusload counted every frame of the replay
     measured = sum(bits for _, bits in stats) / (BITRATE * float(replay["duration_s"]))  # type: ignore[arg-type]
-    estimate = bus_load(DB, BITRATE).total
-    assert estimate == pytest.approx(0.483, abs=0.001)  # docs/can.md
+    # the DBC's estimate for the messages of this run (no external anti-skid ECU on the bus)
+    on_bus = {m.name for m in RUN_MESSAGES}
+    estimate = math.fsum(m.load for m in bus_load(DB, BITRATE).messages if m.name in on_bus)
     assert measured == pytest.approx(estimate, rel=0.10), (measured, estimate)

@@ -104,7 +104,8 @@ def test_two_processes_over_vcan0_end_ok_with_a_complete_log(hil: HilRun) -> Non
     f = run.frames
     rx = {int(i) for i, d in zip(f.arbitration_id, f.direction, strict=True) if d == "rx"}
     tx = {int(i) for i, d in zip(f.arbitration_id, f.direction, strict=True) if d == "tx"}
-    assert rx >= PLANT_IDS and tx == RIGCTL_IDS
+    cyclic = {DB.get_message_by_name(n).frame_id for n in ("RIGCTL_HEARTBEAT", "VALVE_CMD", "DRIVE_CMD")}
+    assert rx >= PLANT_IDS and cyclic <= tx <= RIGCTL_IDS
 
 
 LINE = re.compile(r"^\((\d+\.\d+)\) (\S+) ([0-9A-F]{3,8})#([0-9A-F]*)( :: (\w+)\(.*\))?$")

@@ -60,9 +60,18 @@ needs_vcan = [
 """``pytestmark = needs_vcan`` (or ``@pytest.mark.usefixtures`` style, one by one): marked vcan, skipped
 without vcan0."""
 
-PLANT_IDS = frozenset(m.frame_id for m in DB.messages if not {"RIGCTL", "WSP_ECU"} & set(m.senders))
+RIG_NODES = frozenset({"RIGCTL", "WHEEL_ENC", "ROLLER_ENC", "FORCE_BEAM", "VALVE", "DRIVE", "SAFETY"})
+"""rigctl and the nodes the simulated plant has: the bus of a run without an external anti-skid ECU."""
+RUN_MESSAGES = tuple(
+    m
+    for m in DB.messages
+    if set(m.senders) <= RIG_NODES
+    and any(set(sig.receivers) & (RIG_NODES - set(m.senders)) for sig in m.signals)
+)
+"""The contract's messages on the bus of such a run (not those from or only for another node, e.g. WSP_ECU)."""
+PLANT_IDS = frozenset(m.frame_id for m in RUN_MESSAGES if "RIGCTL" not in m.senders)
 """Every message a plant node sends (what rigctl sees of the rig)."""
-RIGCTL_IDS = frozenset(m.frame_id for m in DB.messages if "RIGCTL" in m.senders)
+RIGCTL_IDS = frozenset(m.frame_id for m in RUN_MESSAGES if "RIGCTL" in m.senders)
 HEARTBEAT_ID = DB.get_message_by_name("RIGCTL_HEARTBEAT").frame_id
 
 
