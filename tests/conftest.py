@@ -6,6 +6,11 @@
 * ``RIGCTL_VCAN_REQUIRED=1`` (set by ``.ci/vcan-suite.sh`` where it has made vcan interfaces): a
   ``vcan``-marked test that skips is reported as a failure, so a CI run that says "all vcan tests passed"
   cannot have skipped one. An expected failure (``xfail``) stays what it is.
+* Tests that share one resource run on one pytest-xdist worker (``--dist loadgroup``): every ``vcan``-marked
+  test (a SocketCAN vcan interface is one broadcast bus for the whole machine: two tests on it at once would
+  see each other's frames). Every other test is independent (its own temporary directory, its own in-process
+  bus channel, no fixed port, no file in the checkout written), so the suite runs in parallel:
+  ``python -m pytest -n auto --dist loadgroup``.
 """
 
 from __future__ import annotations
@@ -32,3 +37,9 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) ->
         reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
         report.outcome = "failed"
         report.longrepr = f"vcan test skipped where RIGCTL_VCAN_REQUIRED=1 (vcan interfaces exist): {reason}"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.get_closest_marker("vcan") is not None or "vcan" in item.nodeid:
+            item.add_marker(pytest.mark.xdist_group("vcan"))
