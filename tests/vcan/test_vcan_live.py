@@ -134,11 +134,6 @@ def test_rogue_valve_command_injected_with_cansend_is_a_masquerade_fault(tmp_pat
     assert trip_kind(s) == "masquerade" or "masquerade" in s["cause"], s["cause"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="counter enforcement (a wrong or repeated sequence counter N frames in a row is a fault; issue "
-    "11, being built on branch drivers) is not on main: repeated counters are only counted",
-)
 def test_malformed_counter_from_a_second_sender_is_a_fault(tmp_path: Path) -> None:
     """A second SAFETY node whose counter is stuck at 5, faster than the real one (``cangen`` every 2 ms
     against the node's cycle): every SAFETY_ESTOP frame rigctl sees then repeats or breaks the sequence."""
