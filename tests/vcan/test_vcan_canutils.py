@@ -2,7 +2,7 @@
 
 The traffic is a simulated run's: the short manoeuvre in lockstep (exact DBC schedule, rigctl's loop at
 1 kHz), exported from its MCAP log as a candump file (``rigctl.can.export``) and put on vcan0 by
-``canplayer`` at its recorded timing, with ``candump -L`` and ``canbusload`` listening:
+``canplayer``, with ``candump -L`` and ``canbusload`` listening:
 
 * what ``candump -L`` captured decodes completely with ``cantools decode drivers/rig.dbc``, frame for frame
   the run's traffic;
@@ -10,13 +10,17 @@ The traffic is a simulated run's: the short manoeuvre in lockstep (exact DBC sch
   the DBC's worst-case load estimate (``rigctl.can.dbc.bus_load``, docs/can.md) within 10 %.
 
 The load is computed from canbusload's per-second bit counts summed over the whole replay, divided by the
-run's own duration: the same figure as its percentage column on a machine that keeps up, and one that a slow
-machine (the User-Mode Linux guest) cannot distort by replaying a little late. (The live two-process run is
-captured with candump in test_vcan_hil.py.)
+run's own duration: the figure its percentage column shows when the run is played at its recorded timing.
+The replay itself goes at one frame per millisecond (``canplayer -t -g 1``, timestamps ignored): at the
+recorded rate (~4.5 frames/ms) a reader that the User-Mode Linux guest deschedules for a couple of seconds
+on a loaded host overflows its socket buffer and drops frames, which would fail the frame-for-frame checks
+for a reason that is not the tools'. (The live two-process run is captured with candump in
+test_vcan_hil.py.)
 """
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 import time
@@ -24,7 +28,16 @@ from pathlib import Path
 
 import can
 import pytest
-from vcan_helpers import DB, GUARD_S, VCAN0, need_can_utils, needs_vcan, short_manoeuvre_yaml, tool_process
+from vcan_helpers import (
+    DB,
+    GUARD_S,
+    RUN_MESSAGES,
+    VCAN0,
+    need_can_utils,
+    needs_vcan,
+    short_manoeuvre_yaml,
+    tool_process,
+)
 
 from rigctl.base.paths import dbc_path
 from rigctl.can.dbc import bus_load
@@ -88,16 +101,20 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
         # canbusload prints one line a second from its start: once it has, both listeners are up
         _wait(lambda: any(LOAD_LINE.match(x) for x in _lines(load)), "canbusload's first line")
         out = subprocess.run(
-            ["canplayer", "-I", str(played)], capture_output=True, text=True, timeout=GUARD_S
+            ["canplayer", "-t", "-g", "1", "-I", str(played)],
+            capture_output=True,
+            text=True,
+            timeout=GUARD_S * 2,
         )
         assert out.returncode == 0, out.stderr
-        _wait(lambda: len(_lines(captured)) >= n, f"candump to capture {n} frames")
-        # the replay is over once canbusload reports a second with no frames after it
+        # the replay is over once canbusload reports a second with no frames after it; candump has then had
+        # a second to write its last lines too (its output is line-buffered), and is stopped with SIGINT
         start = len(_lines(load))
         _wait(
             lambda: any((mm := LOAD_LINE.match(x)) and mm.group(1) == "0" for x in _lines(load)[start:]),
             "canbusload to report the bus idle",
         )
+        _wait(lambda: len(_lines(captured)) >= n, f"candump to capture all {n} frames")
     return {"frames": n, "duration_s": duration_s, "played": played, "captured": captured, "load": load}
 
 
@@ -121,7 +138,11 @@ def test_candump_capture_of_a_simulated_run_decodes_completely(replay: dict[str,
         assert m is not None and m.group(6) is not None, f"not decoded: {line}"
         assert m.group(2) == VCAN0 and DB.get_message_by_frame_id(int(m.group(3), 16)).name == m.group(6)
         names.add(m.group(6))
-    assert names == {m.name for m in DB.messages}  # the whole contract was on the bus
+    # the contract of a run was on the bus: every plant node's message and rigctl's cyclic commands
+    assert (
+        {m.name for m in RUN_MESSAGES if "RIGCTL" not in m.senders} <= names <= {m.name for m in RUN_MESSAGES}
+    )
+    assert {"RIGCTL_HEARTBEAT", "VALVE_CMD", "DRIVE_CMD"} <= names
     # frame for frame what the run sent and received (IDs and payloads, in order)
     played = [ln.split(" ", 2)[2].split()[0] for ln in _lines(replay["played"])]  # type: ignore[arg-type]
     assert [ln.split(" ", 2)[2] for ln in lines] == played
@@ -133,6 +154,7 @@ def test_canbusload_agrees_with_the_dbc_worst_case_load_within_10_percent(replay
     frames = sum(fr for fr, _ in stats)
     assert frames == replay["frames"]  # canbusload counted every frame of the replay
     measured = sum(bits for _, bits in stats) / (BITRATE * float(replay["duration_s"]))  # type: ignore[arg-type]
-    estimate = bus_load(DB, BITRATE).total
-    assert estimate == pytest.approx(0.483, abs=0.001)  # docs/can.md
+    # the DBC's estimate for the messages of this run (no external anti-skid ECU on the bus)
+    on_bus = {m.name for m in RUN_MESSAGES}
+    estimate = math.fsum(m.load for m in bus_load(DB, BITRATE).messages if m.name in on_bus)
     assert measured == pytest.approx(estimate, rel=0.10), (measured, estimate)

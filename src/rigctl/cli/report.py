@@ -31,6 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 def run(args: argparse.Namespace) -> int:
     from rigctl.analysis.compare import json_report, run_identity
+    from rigctl.analysis.metrics import METRIC_FIELDS
     from rigctl.analysis.report import build_report, dumps, format_value, write_state_csv
     from rigctl.runlog.reader import read_run
 
@@ -38,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
         from rigctl.cli.plotting import require_matplotlib
 
         require_matplotlib()
-    log = read_run(args.log)
+    # the metrics need a few columns; the CSV and the plots want them all
+    log = read_run(args.log, fields=None if args.csv or args.plots else METRIC_FIELDS)
     if log.truncated:
         print(
             f"rigctl report: {args.log} ends early (run killed?); read up to the last complete chunk",

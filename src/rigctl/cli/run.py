@@ -10,6 +10,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from rigctl.base.outcome import EXIT_INVALID_INPUT
 from rigctl.cli.common import (
     add_backend_options,
     add_rig_option,
@@ -24,7 +25,8 @@ def add_parser(subparsers: Any) -> None:
         "run",
         description="Run a braking manoeuvre: pre-flight, spin-up, settle, coast, brake, stop, release, summary. "
         "The simulated plant unless --backend can (or RIGCTL_BACKEND=can). "
-        "Exit codes: 0 done, 1 stopped by a fault/watchdog (safe state), 2 invalid input, 3 aborted by the operator.",
+        "Exit codes: 0 done, 1 stopped by a fault/watchdog (safe state), 2 invalid input, 3 aborted by the operator, "
+        "4 done but the run log could not be written completely (log_error in the summary).",
     )
     p.add_argument(
         "manoeuvre",
@@ -55,6 +57,13 @@ def add_parser(subparsers: Any) -> None:
         default=None,
         help="override the manoeuvre's anti-skid controller ('none' disables it)",
     )
+    p.add_argument(
+        "--truth-rate-hz",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="sim only: /sim/truth records per simulated second in the log (default: every plant frame)",
+    )
     p.set_defaults(func=run)
 
 
@@ -71,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
     scenario = scenario_path = None
     if backend == "sim":
         scenario, scenario_path = load_scenario_arg(args.scenario)
+    if args.truth_rate_hz is not None and not (args.truth_rate_hz > 0 and args.truth_rate_hz < float("inf")):
+        print("rigctl run: error: --truth-rate-hz: must be a positive number", file=sys.stderr)
+        return EXIT_INVALID_INPUT
     if args.controller is not None and args.controller != "none":
         from rigctl.antiskid import get_controller
 
@@ -118,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         controller=args.controller,
         on_cycle=console.on_cycle if console else None,
+        truth_rate_hz=args.truth_rate_hz,
     )
     try:
         if console:
@@ -129,6 +142,12 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
 
+    if result.summary.get("log_error"):
+        print(
+            f"rigctl run: warning: run log {result.log_path}: {result.summary['log_error']} "
+            "(the run itself was not affected; what was written up to then is readable)",
+            file=sys.stderr,
+        )
     if args.json:
         print(json.dumps(result.summary, default=str))
     else:
