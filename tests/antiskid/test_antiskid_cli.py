@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -18,10 +19,10 @@ CELLS = [
 
 @pytest.fixture
 def two_cells(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bench, "bench_matrix", lambda quick=False: list(CELLS))
+    monkeypatch.setattr(bench, "bench_cells", lambda which="all", quick=False: list(CELLS))
 
 
-ARGS = ["bench", "antiskid", "--plant", "model", "--jobs", "1", "--json"]
+ARGS = ["bench", "antiskid", "--plant", "model", "--jobs", "1", "--json", "--out", "-"]
 
 
 @pytest.mark.usefixtures("two_cells")
@@ -73,3 +74,34 @@ def test_a_run_that_does_not_stop_fails_and_is_null_in_json() -> None:
     json.dumps(data, allow_nan=False)  # strict JSON: no NaN / Infinity
     assert data["results"][0]["ratio"] is None and data["results"][0]["s_stop_m"] is None
     assert data["summary"]["none"]["max_ratio"] is None and data["summary"]["none"]["pass"] is False
+
+
+@pytest.mark.usefixtures("two_cells")
+def test_bench_stores_its_json_and_compares_with_a_baseline(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    first = tmp_path / "old.json"
+    assert main([*ARGS[:-2], "--controllers", "default", "--out", str(first)]) == 0
+    capsys.readouterr()
+    old = json.loads(first.read_text())
+    assert {r["cell"] for r in old["results"]} == {c.name for c in CELLS}
+    row = old["results"][0]
+    for key in ("adhesion_utilisation_pct", "longest_release_s", "dumps", "free_air_l", "v0_actual_kmh"):
+        assert row[key] is not None
+    # make the baseline's first cell look much better than it was: the new run is then worse there
+    old["results"][0]["ratio"] = 0.5
+    first.write_text(json.dumps(old))
+    rc = main([*ARGS, "--controllers", "default", "--baseline", str(first)])
+    out = capsys.readouterr()
+    data = json.loads(out.out)
+    assert data["baseline"]["counts"]["worse"] == 1 and data["baseline"]["counts"]["same"] == 1
+    assert data["baseline"]["worse_than_limit"] == [f"{CELLS[0].name} / default"]
+    assert "worse" in out.err and CELLS[0].name in out.err
+    assert rc == 0  # the verdict is the acceptance's, not the comparison's
+
+
+def test_bench_bad_baseline_file_is_invalid_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert main([*ARGS, "--baseline", str(bad)]) == 2
+    assert "bad.json" in capsys.readouterr().err

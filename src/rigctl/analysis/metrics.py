@@ -11,7 +11,11 @@ Counting convention (the issue's "from brake application to roller stop"):
   loop rate;
 - ``mean_decel_mps2`` is the roller speed lost from brake application to stop over ``t_stop_s``;
 - ``max_creepage`` and ``wheel_lock_s`` are taken over the samples from brake application to stop (or to the
-  end of the log if the roller never stopped; then ``t_stop_s``, ``s_stop_m`` and ``mean_decel_mps2`` are NaN).
+  end of the log if the roller never stopped; then ``t_stop_s``, ``s_stop_m`` and ``mean_decel_mps2`` are NaN);
+- ``v0_actual_kmh`` is the roller speed at brake application, at full scale: the speed the stop really began
+  from (the drive's spin-up lands within a band around V0);
+- ``s_stop_norm_m`` is ``s_stop_m`` normalised to the nominal V0 as CEN/TR 17315 does for WSP tests,
+  s·(V0/V0_actual)² (the distance scales with V² at a given deceleration), given the nominal V0.
 """
 
 from __future__ import annotations
@@ -21,6 +25,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from rigctl.model.similitude import rig_mps_to_kmh
+
 STOP_SPEED_MPS = 0.05
 """Roller speed below which the rig counts as stopped (the runner's stop detection uses it too)."""
 LOCK_SPEED_RATIO = 0.1
@@ -28,7 +34,15 @@ LOCK_SPEED_RATIO = 0.1
 LOCK_MIN_ROLLER_MPS = 0.5
 """...while the roller turns faster than this (near standstill the ratio means nothing)."""
 
-SUMMARY_KEYS = ("t_stop_s", "s_stop_m", "mean_decel_mps2", "max_creepage", "wheel_lock_s")
+SUMMARY_KEYS = (
+    "t_stop_s",
+    "s_stop_m",
+    "mean_decel_mps2",
+    "max_creepage",
+    "wheel_lock_s",
+    "v0_actual_kmh",
+    "s_stop_norm_m",
+)
 
 Columns = Mapping[str, np.ndarray]
 
@@ -51,8 +65,9 @@ def brake_window(cols: Columns) -> tuple[int, int, bool] | None:
     return i0, i0 + int(below[0]), True
 
 
-def compute_summary(cols: Columns) -> dict[str, float]:
-    """``t_stop_s``, ``s_stop_m``, ``mean_decel_mps2``, ``max_creepage``, ``wheel_lock_s`` (see module doc).
+def compute_summary(cols: Columns, v0_nominal_mps: float | None = None) -> dict[str, float]:
+    """``t_stop_s``, ``s_stop_m``, ``mean_decel_mps2``, ``max_creepage``, ``wheel_lock_s``, ``v0_actual_kmh``
+    and ``s_stop_norm_m`` (see module doc; the last needs the nominal ``v0_nominal_mps``, rig scale).
 
     ``cols`` holds the ``/rig/state`` fields as equal-length arrays, at least ``t_s``, ``phase``,
     ``roller_speed_mps``, ``wheel_speed_mps``, ``creepage`` and ``distance_m``. Values are plain floats.
@@ -87,7 +102,16 @@ def compute_summary(cols: Columns) -> dict[str, float]:
     finite = window_creep[np.isfinite(window_creep)]
     out["max_creepage"] = float(finite.max()) if finite.size else math.nan
     out["wheel_lock_s"] = wheel_lock_s(t[sl], roller[sl], wheel[sl])
+    v0_actual = float(roller[i0])
+    out["v0_actual_kmh"] = rig_mps_to_kmh(v0_actual)
+    if v0_nominal_mps is not None and v0_actual > 0.0:
+        out["s_stop_norm_m"] = normalised_stop_m(out["s_stop_m"], v0_nominal_mps, v0_actual)
     return out
+
+
+def normalised_stop_m(s_stop_m: float, v0_nominal_mps: float, v0_actual_mps: float) -> float:
+    """Stop distance carried to the nominal V0: s·(V0/V0_actual)² (CEN/TR 17315's normalisation)."""
+    return s_stop_m * (v0_nominal_mps / v0_actual_mps) ** 2
 
 
 def sample_durations(t_s: np.ndarray) -> np.ndarray:

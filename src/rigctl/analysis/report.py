@@ -30,10 +30,20 @@ def build_report(run: Run) -> dict[str, Any]:
     if "log" not in run.summary:
         out["log"] = str(run.path)
     if len(run.state.get("log_time_ns", ())):
-        out.update(compute_summary(run.state))
+        out.update(compute_summary(run.state, _nominal_v0_mps(run)))
     if len(run.truth.get("log_time_ns", ())):
         out["adhesion_utilisation"] = adhesion_utilisation(run.state, run.truth)
     return out
+
+
+def _nominal_v0_mps(run: Run) -> float | None:
+    """The manoeuvre's nominal V0 (rig scale) from the run metadata, for ``s_stop_norm_m``; None if absent."""
+    text = run.metadata.get("run", {}).get("v0_mps")
+    try:
+        v0 = float(text) if text is not None else math.nan
+    except ValueError:
+        return None
+    return v0 if math.isfinite(v0) and v0 > 0 else None
 
 
 def jsonable(value: Any) -> Any:

@@ -79,6 +79,12 @@ class ValveShaper:
     linear, the mean caliper pressure equals the mean command, so the average is right even when the model's
     time constant is not; the model only shapes the fill (full ``low_bar`` until the wanted level is reached)
     and keeps the ripple to about ``low_bar · min_dwell_s / tau_s`` (0.04 bar with 2 ms against 50 ms).
+
+    A bang-bang on the model alone settles into a limit cycle whose duty is quantised by the dwell (at 0.8 bar
+    wanted it made 0.786, 1.8 % low; at 0.2 bar 7 % high). So the switching decision also carries the
+    integral of (wanted − model) over ``integral_tau_s``: a first-order sigma-delta that drives the mean of
+    the modelled (hence, by linearity, of the real) pressure to the wanted value to ~0.1 %, whatever the
+    valve's true lag and dead time.
     """
 
     min_bar: float = 1.0
@@ -87,7 +93,9 @@ class ValveShaper:
     tau_s: float = 0.05
     min_dwell_s: float = 0.002
     vent_below_bar: float = 0.03
+    integral_tau_s: float = 0.05
     _model_bar: float = 0.0
+    _integral_bar: float = 0.0
     _cmd_bar: float = 0.0
     _dwell_s: float = 0.0
 
@@ -95,6 +103,7 @@ class ValveShaper:
         self._model_bar = 0.0
         self._cmd_bar = 0.0
         self._dwell_s = 0.0
+        self._integral_bar = 0.0
 
     @property
     def model_bar(self) -> float:
@@ -105,12 +114,19 @@ class ValveShaper:
         """The command for this cycle (0, or within [min_bar, max_bar])."""
         if not math.isfinite(wanted_bar) or wanted_bar < self.vent_below_bar:
             cmd = 0.0
+            self._integral_bar = 0.0
         elif wanted_bar >= self.min_bar:
             cmd = min(wanted_bar, self.max_bar)
-        elif self._dwell_s < self.min_dwell_s and self._cmd_bar in (0.0, self.low_bar):
-            cmd = self._cmd_bar
+            self._integral_bar = 0.0
         else:
-            cmd = self.low_bar if self._model_bar < wanted_bar else 0.0
+            err = wanted_bar - self._model_bar
+            # integral (bar) of the model's error: bounded so that a change of the wanted level does not wind up
+            lim = 0.5 * self.low_bar
+            self._integral_bar = min(max(self._integral_bar + err * dt_s / self.integral_tau_s, -lim), lim)
+            if self._dwell_s < self.min_dwell_s and self._cmd_bar in (0.0, self.low_bar):
+                cmd = self._cmd_bar
+            else:
+                cmd = self.low_bar if err + self._integral_bar > 0.0 else 0.0
         if cmd != self._cmd_bar:
             self._dwell_s = 0.0
         self._dwell_s += dt_s

@@ -17,11 +17,14 @@ import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 from rigctl.antiskid import get_controller
+from rigctl.campaign.figures import RELEASE_LIMIT_S
 from rigctl.campaign.harness import AdhesionStep, BrakeCase, run_brake
 from rigctl.campaign.oracle import ideal_stop
+from rigctl.campaign.programme import ProgrammeCell, load_programme, to_steps
 from rigctl.model.similitude import axle_load_t_to_rig_kg, kmh_to_rig_mps
 
 MU0S = (0.4, 0.2, 0.14, 0.07)
@@ -30,7 +33,10 @@ LOADS_T = (12.0, 16.0, 22.5)
 DEMAND_BAR = 8.0
 RATIO_LIMIT = 1.10
 RATIO_AIM = 1.05
+MEAN_RATIO_LIMIT = 1.05
 LOCK_LIMIT_S = 0.1
+V0_TOLERANCE = 0.002
+"""The brake must start at V0 within ±0.2 %."""
 MAX_BRAKE_FACTOR = 4.0
 """A run is given this many times the ideal stop time (plus 10 s) to stop: a locked wheel on wet rail slides
 for minutes (sliding μ at 200 km/h is a few % of μ0), and its distance would only say "far"."""
@@ -46,6 +52,17 @@ class BenchCell:
     mu0: float
     law: str = "fingberg"
     adhesion: tuple[AdhesionStep, ...] = ()
+    ramp_s: float = 1.0
+    valve_lag_factor: float = 1.0
+    valve_dead_time_factor: float = 1.0
+    noise_factor: float = 1.0
+    seed: int = 0
+    kind: str = "matrix"
+    """``matrix`` (today's μ0 × V0 × load, drop, patch) or one of the programme's kinds."""
+
+    @property
+    def group(self) -> str:
+        return "matrix" if self.kind == "matrix" else "programme"
 
     def case(self, max_brake_s: float = 120.0) -> BrakeCase:
         return BrakeCase(
@@ -55,7 +72,12 @@ class BenchCell:
             law=self.law,
             adhesion=self.adhesion,
             demand_bar=DEMAND_BAR,
+            ramp_s=self.ramp_s,
             max_brake_s=max_brake_s,
+            seed=self.seed,
+            valve_lag_factor=self.valve_lag_factor,
+            valve_dead_time_factor=self.valve_dead_time_factor,
+            noise_factor=self.noise_factor,
         )
 
 
@@ -81,6 +103,42 @@ def patch_cell(v0_kmh: float, load_t: float) -> BenchCell:
         0.4,
         adhesion=(AdhesionStep(round(0.15 * s, 2), round(0.45 * s, 2), 0.07),),
     )
+
+
+def programme_cell(c: ProgrammeCell) -> BenchCell:
+    """A programme cell (``sim/scenarios/programme/*.yaml``) as a bench cell."""
+    return BenchCell(
+        name=c.name,
+        v0_kmh=c.v0_kmh,
+        axle_load_t=c.axle_load_t,
+        mu0=c.scenario.mu0,
+        law=c.scenario.friction_law,
+        adhesion=to_steps(c.adhesion()),
+        ramp_s=c.ramp_s,
+        valve_lag_factor=c.realism.valve_lag_factor,
+        valve_dead_time_factor=c.realism.valve_dead_time_factor,
+        noise_factor=c.realism.noise_factor,
+        seed=c.seed,
+        kind=c.kind,
+    )
+
+
+def bench_programme(quick: bool = False, directory: Path | None = None) -> list[BenchCell]:
+    """The EN 15595-style programme (``programme.py``); ``quick``: the cells marked ``quick: true``."""
+    return [programme_cell(c) for c in load_programme(directory) if c.quick or not quick]
+
+
+CELL_SETS = ("all", "matrix", "programme")
+
+
+def bench_cells(which: str = "all", quick: bool = False) -> list[BenchCell]:
+    """Today's matrix, the programme, or both (matrix first)."""
+    cells: list[BenchCell] = []
+    if which in ("all", "matrix"):
+        cells += bench_matrix(quick=quick)
+    if which in ("all", "programme"):
+        cells += bench_programme(quick=quick)
+    return cells
 
 
 def bench_matrix(quick: bool = False) -> list[BenchCell]:
@@ -121,11 +179,33 @@ class CellResult:
     pressure_travel_bar: float
     """Σ|Δ measured caliper pressure| over the brake phase (the air-use proxy)."""
     stopped: bool
+    kind: str = "matrix"
+    ramp_s: float = 1.0
+    v0_actual_kmh: float = math.nan
+    """Roller speed at brake application (full scale): the spin-up must land within ±0.2 % of V0."""
+    s_stop_norm_m: float = math.nan
+    """Stop distance normalised to the nominal V0, s·(V0/V0_actual)²."""
+    adhesion_utilisation_pct: float = math.nan
+    longest_release_s: float = math.nan
+    """Longest continuous brake release (EN 15595's limit: 2.0 s on the rig)."""
+    dumps: float = math.nan
+    fill_travel_bar: float = math.nan
+    free_air_l: float = math.nan
     extra: dict[str, float] = field(default_factory=dict)
 
     @property
+    def v0_error(self) -> float:
+        return self.v0_actual_kmh / self.v0_kmh - 1.0 if math.isfinite(self.v0_actual_kmh) else 0.0
+
+    @property
     def passed(self) -> bool:
-        return self.stopped and self.ratio <= RATIO_LIMIT and self.wheel_lock_s <= LOCK_LIMIT_S
+        return (
+            self.stopped
+            and self.ratio <= RATIO_LIMIT
+            and self.wheel_lock_s <= LOCK_LIMIT_S
+            and not self.longest_release_s > RELEASE_LIMIT_S
+            and abs(self.v0_error) <= V0_TOLERANCE
+        )
 
 
 def _num(x: Any) -> float:
@@ -139,7 +219,7 @@ def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResu
     A run that does not stop within ``MAX_BRAKE_FACTOR`` × the ideal stop time (+ 10 s) is not ``stopped``;
     its ratio is then infinite (JSON ``null``) and the cell fails.
     """
-    ideal = ideal_stop(cell.case())
+    ideal = ideal_stop(cell.case())  # the valve the plant has (a variant's, too), nominal V0
     max_brake_s = MAX_BRAKE_FACTOR * ideal.t_stop_s + 10.0
     if plant == "stack":
         from rigctl.campaign.stack import run_cell_stack  # the full stack: loaded only when asked for
@@ -164,6 +244,15 @@ def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResu
         valve_travel_bar=_num(m.get("valve_travel_bar")),
         pressure_travel_bar=_num(m.get("pressure_travel_bar")),
         stopped=stopped,
+        kind=cell.kind,
+        ramp_s=cell.ramp_s,
+        v0_actual_kmh=_num(m.get("v0_actual_kmh")),
+        s_stop_norm_m=_num(m.get("s_stop_norm_m")) if stopped else math.nan,
+        adhesion_utilisation_pct=_num(m.get("adhesion_utilisation_pct")),
+        longest_release_s=_num(m.get("longest_release_s")),
+        dumps=_num(m.get("dumps")),
+        fill_travel_bar=_num(m.get("fill_travel_bar")),
+        free_air_l=_num(m.get("free_air_l")),
     )
 
 
@@ -197,19 +286,39 @@ def run_bench(
     return results
 
 
+def _summary_of(rs: list[CellResult]) -> dict[str, Any]:
+    mean_ratio = sum(r.ratio for r in rs) / len(rs)
+    util = [r.adhesion_utilisation_pct for r in rs if math.isfinite(r.adhesion_utilisation_pct)]
+    return {
+        "cells": len(rs),
+        "max_ratio": max(r.ratio for r in rs),
+        "mean_ratio": mean_ratio,
+        "max_wheel_lock_s": max(r.wheel_lock_s for r in rs),
+        "max_release_s": max(
+            (r.longest_release_s for r in rs if math.isfinite(r.longest_release_s)), default=0.0
+        ),
+        "max_v0_error": max(abs(r.v0_error) for r in rs),
+        "mean_utilisation_pct": sum(util) / len(util) if util else math.nan,
+        "free_air_l": sum(r.free_air_l for r in rs if math.isfinite(r.free_air_l)),
+        "cells_passed": sum(r.passed for r in rs),
+        "pass": all(r.passed for r in rs) and mean_ratio <= MEAN_RATIO_LIMIT,
+    }
+
+
 def summarise(results: list[CellResult]) -> dict[str, dict[str, Any]]:
-    """Per controller: worst and mean ratio, worst lock time, cells passing, and the acceptance verdict."""
+    """Per controller: worst and mean ratio, worst lock and release time, worst V0 error, mean utilisation,
+    cells passing, and the acceptance verdict (every cell passes and the mean ratio ≤ 1.05); then the same
+    per cell group (``matrix``, ``programme``) under ``groups``."""
     out: dict[str, dict[str, Any]] = {}
     for name in dict.fromkeys(r.controller for r in results):
         rs = [r for r in results if r.controller == name]
-        out[name] = {
-            "cells": len(rs),
-            "max_ratio": max(r.ratio for r in rs),
-            "mean_ratio": sum(r.ratio for r in rs) / len(rs),
-            "max_wheel_lock_s": max(r.wheel_lock_s for r in rs),
-            "cells_passed": sum(r.passed for r in rs),
-            "pass": all(r.passed for r in rs),
-        }
+        out[name] = _summary_of(rs)
+        groups = {}
+        for g in ("matrix", "programme"):
+            sub = [r for r in rs if (r.kind == "matrix") == (g == "matrix")]
+            if sub:
+                groups[g] = _finite_or_none(_summary_of(sub))
+        out[name]["groups"] = groups
     return out
 
 
@@ -228,7 +337,14 @@ def results_json(results: list[CellResult], plant: str) -> dict[str, Any]:
     return {
         "plant": plant,
         "demand_bar": DEMAND_BAR,
-        "limits": {"ratio": RATIO_LIMIT, "ratio_aim": RATIO_AIM, "wheel_lock_s": LOCK_LIMIT_S},
+        "limits": {
+            "ratio": RATIO_LIMIT,
+            "ratio_aim": RATIO_AIM,
+            "mean_ratio": MEAN_RATIO_LIMIT,
+            "wheel_lock_s": LOCK_LIMIT_S,
+            "release_s": RELEASE_LIMIT_S,
+            "v0_tolerance": V0_TOLERANCE,
+        },
         "results": rows,
         "summary": {k: _finite_or_none(v) for k, v in summarise(results).items()},
     }

@@ -23,17 +23,19 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
+from rigctl.campaign.figures import available_force_n, brake_figures
 from rigctl.config import load_rig_config
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import limit_pressure_bar
 from rigctl.model.friction import FrictionLaw, make_law
 from rigctl.model.params import PlantParams
 from rigctl.model.plant import PlantInputs
+from rigctl.model.similitude import rig_mps_to_kmh
 from rigctl.model.stepper import RealtimeStepper
 
 GRAVITY_MPS2 = 9.81
@@ -63,6 +65,24 @@ class BrakeCase:
     ramp_s: float = 1.0
     max_brake_s: float = 120.0
     seed: int = 0
+    valve_lag_factor: float = 1.0
+    """The plant's valve lag is the rig config's times this (the controller is not told)."""
+    valve_dead_time_factor: float = 1.0
+    """The plant's valve dead time is the rig config's times this (the controller is not told)."""
+    noise_factor: float = 1.0
+    """Encoder interpolation noise, force-beam noise and pressure-sensor noise are the defaults times this."""
+
+    def plant_params(self, params: PlantParams) -> PlantParams:
+        """``params`` with this case's valve variant (what the plant, and the oracle, really have)."""
+        if self.valve_lag_factor == 1.0 and self.valve_dead_time_factor == 1.0:
+            return params
+        valve = params.valve.model_copy(
+            update={
+                "time_constant_s": params.valve.time_constant_s * self.valve_lag_factor,
+                "dead_time_s": params.valve.dead_time_s * self.valve_dead_time_factor,
+            }
+        )
+        return params.model_copy(update={"valve": valve})
 
     def mu0_at(self, distance_m: float) -> float:
         mu0 = self.mu0
@@ -96,6 +116,8 @@ class PlantSample:
     pressure_bar: float
     creepage: float
     distance_m: float
+    force_n: float = 0.0
+    """True contact force of the wheelset (both wheels)."""
 
 
 class StepperPlant:
@@ -129,6 +151,7 @@ class StepperPlant:
             pressure_bar=tr.caliper_pressure_bar,
             creepage=tr.creepage,
             distance_m=tr.roller_angle_rad * k.roller_radius_m,
+            force_n=2.0 * tr.creep_force_n,
         )
 
 
@@ -193,6 +216,9 @@ class RunTrace:
     cmd_bar: list[float] = field(default_factory=list)
     creepage: list[float] = field(default_factory=list)
     active: list[bool] = field(default_factory=list)
+    demand_bar: list[float] = field(default_factory=list)
+    force_n: list[float] = field(default_factory=list)
+    """True contact force of the wheelset (both wheels): the force used."""
 
 
 def run_brake(
@@ -208,9 +234,17 @@ def run_brake(
     """Brake ``case`` with ``controller`` from brake application to roller stop; metrics (and the trace)."""
     params = params or load_rig_config().plant
     sensors = sensors or HarnessSensors()
+    if case.noise_factor != 1.0:
+        f = case.noise_factor
+        sensors = replace(
+            sensors,
+            interpolation_noise_counts=sensors.interpolation_noise_counts * f,
+            force_noise_n=sensors.force_noise_n * f,
+            pressure_noise_bar=sensors.pressure_noise_bar * f,
+        )
     rng = np.random.default_rng(case.seed)
-    plant = StepperPlant(params, case, frame_s)
-    ctx = controller_context(params, case.mass_kg, 1.0 / frame_s)
+    plant = StepperPlant(case.plant_params(params), case, frame_s)
+    ctx = controller_context(params, case.mass_kg, 1.0 / frame_s)  # the nominal rig: the controller's view
     controller.reset(ctx)
     est = Estimator(
         EstimatorParams(
@@ -240,6 +274,7 @@ def run_brake(
         maxlen=n_delay + 1,
     )
     trace = RunTrace()
+    figures_trace = RunTrace()  # what the bench's figures need, always kept
     sample = PlantSample(0.0, v0, v0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     max_creep = 0.0
     lock_s = 0.0
@@ -281,6 +316,12 @@ def run_brake(
         prev_p, prev_cmd = sample.pressure_bar, cmd
         if out.active:
             active_s += frame_s
+        figures_trace.t_s.append(sample.t_s)
+        figures_trace.roller_mps.append(sample.roller_speed_mps)
+        figures_trace.distance_m.append(sample.distance_m)
+        figures_trace.pressure_bar.append(sample.pressure_bar)
+        figures_trace.demand_bar.append(demand)
+        figures_trace.force_n.append(sample.force_n)
         if keep_trace:
             trace.t_s.append(sample.t_s)
             trace.roller_mps.append(sample.roller_speed_mps)
@@ -302,5 +343,27 @@ def run_brake(
         "pressure_travel_bar": travel_bar,
         "antiskid_active_s": active_s,
         "stopped": float(stopped),
+        "v0_actual_kmh": rig_mps_to_kmh(case.v0_mps),
+        "s_stop_norm_m": sample.distance_m,
     }
+    ft = figures_trace
+    metrics.update(
+        brake_figures(
+            np.asarray(ft.t_s),
+            np.asarray(ft.pressure_bar),
+            np.asarray(ft.demand_bar),
+            np.asarray(ft.force_n),
+            available_force_n(
+                case,
+                params,
+                np.asarray(ft.t_s),
+                np.asarray(ft.roller_mps),
+                np.asarray(ft.distance_m),
+                np.asarray(ft.demand_bar),
+            ),
+        )
+    )
+    if keep_trace:
+        trace.demand_bar = ft.demand_bar
+        trace.force_n = ft.force_n
     return metrics, (trace if keep_trace else None)

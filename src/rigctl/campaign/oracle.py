@@ -44,7 +44,7 @@ def ideal_stop(case: BrakeCase, params: PlantParams | None = None, frame_s: floa
     }
     m_eq = k.effective_mass_kg
     lever_m = k.lever_m  # T = F_total·(r + J_w/(M_eq·r)) while the wheel rolls with the roller
-    valve = Valve(params.valve, frame_s)
+    valve = Valve(case.plant_params(params).valve, frame_s)  # the valve the plant really has
     v = case.v0_mps
     s = 0.0
     t = 0.0

@@ -1,17 +1,23 @@
 """Bench cells on the full stack: the manoeuvre runner in lockstep on the simulated plant (virtual bus).
 
-Each cell becomes a manoeuvre (V0, axle load, 8 bar by a 1 s ramp, the controller under test) and a
-scenario (friction law, μ0, the adhesion changes along the distance), run by
+Each cell becomes a manoeuvre (V0, axle load, 8 bar by the cell's ramp, the controller under test), a
+scenario (friction law, μ0, the adhesion changes along the distance) and, for the programme's variants, a rig
+config whose ``sim:`` realism differs (valve lag and dead time, sensor noise: the plant changes, the
+controller's context keeps the nominal ``plant:`` valve). It is run by
 :func:`rigctl.control.runner.run_manoeuvre` exactly as ``rigctl run --clock lockstep`` would, without a log
-file. Valve activity comes from the run summary (command and measured-pressure travel over the brake
-phase).
+file. Valve activity comes from the run summary; the bench's other figures (``figures.py``) from the loop's
+per-cycle columns over the brake window.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from rigctl.config import load_rig_config
+import numpy as np
+
+from rigctl.analysis.metrics import brake_window
+from rigctl.campaign.figures import available_force_n, brake_figures
+from rigctl.config import RigConfig, load_rig_config
 from rigctl.control.manoeuvre import AntiskidSpec, BrakeLaw, Manoeuvre
 from rigctl.control.runner import RunOptions, run_manoeuvre
 from rigctl.sim.scenario import AdhesionChange, Scenario
@@ -28,7 +34,7 @@ def cell_manoeuvre(
         v0_kmh=cell.v0_kmh,
         axle_load_t=cell.axle_load_t,
         max_brake_s=max_brake_s,
-        brake=BrakeLaw(pressure_bar=8.0, ramp_s=1.0),
+        brake=BrakeLaw(pressure_bar=8.0, ramp_s=cell.ramp_s),
         antiskid=AntiskidSpec(
             enabled=controller != "none", controller=controller if controller != "none" else "default"
         ),
@@ -41,22 +47,74 @@ def cell_manoeuvre(
     return m, sc
 
 
+def cell_rig(cell: BenchCell, rig: RigConfig) -> RigConfig:
+    """The rig config with the cell's realism variant in ``sim:`` (the plant), ``plant:`` untouched."""
+    if cell.valve_lag_factor == 1.0 and cell.valve_dead_time_factor == 1.0 and cell.noise_factor == 1.0:
+        return rig
+    sim = rig.sim
+    nominal = rig.plant.valve
+    valve = sim.valve.model_copy(
+        update={
+            "time_constant_s": (sim.valve.time_constant_s or nominal.time_constant_s) * cell.valve_lag_factor,
+            "dead_time_s": (
+                sim.valve.dead_time_s if sim.valve.dead_time_s is not None else nominal.dead_time_s
+            )
+            * cell.valve_dead_time_factor,
+            "pressure_noise_bar": sim.valve.pressure_noise_bar * cell.noise_factor,
+        }
+    )
+    f = cell.noise_factor
+    encoder = sim.encoder.model_copy(
+        update={"interpolation_noise_counts": sim.encoder.interpolation_noise_counts * f}
+    )
+    beam = sim.force_beam.model_copy(update={"noise_n": sim.force_beam.noise_n * f})
+    new_sim = sim.model_copy(update={"valve": valve, "encoder": encoder, "force_beam": beam})
+    return rig.model_copy(update={"sim": new_sim})
+
+
 def run_cell_stack(
     cell: BenchCell, controller: str, seed: int = 0, max_brake_s: float = 120.0
 ) -> dict[str, Any]:
     """Run one cell on the full stack: the run summary (``s_stop_m``, ``wheel_lock_s``, ``max_creepage``,
     ``valve_travel_bar`` = Σ|Δ command|, ``pressure_travel_bar`` = Σ|Δ measured pressure| over the brake
-    phase, …) plus ``stopped`` (the manoeuvre ended normally; a brake phase longer than ``max_brake_s`` ends
-    as a fault, with no stop distance)."""
-    rig = load_rig_config()
+    phase, ``v0_actual_kmh``, ``s_stop_norm_m``, …), the figures of ``figures.py``, and ``stopped`` (the
+    manoeuvre ended normally; a brake phase longer than ``max_brake_s`` ends as a fault, with no stop
+    distance)."""
+    base = load_rig_config()
+    rig = cell_rig(cell, base)
     m, sc = cell_manoeuvre(cell, controller, max_brake_s)
     res = run_manoeuvre(
         m,
         rig,
         RunOptions(
-            backend="sim", clock="lockstep", scenario=sc, controller=controller, seed=seed, log_dir=None
+            backend="sim",
+            clock="lockstep",
+            scenario=sc,
+            controller=controller,
+            seed=seed or cell.seed,
+            log_dir=None,
         ),
     )
     s = dict(res.summary)
     s["stopped"] = res.exit_code == 0
+    s.update(_figures(cell, base, res.loop.columns))
     return s
+
+
+def _figures(cell: BenchCell, rig: RigConfig, columns: dict[str, list[Any]]) -> dict[str, float]:
+    cols = {k: np.asarray(v) for k, v in columns.items()}
+    window = brake_window(cols)
+    if window is None:
+        return {}
+    i0, i_end, _ = window
+    sl = slice(i0, i_end + 1)
+
+    def col(name: str) -> np.ndarray:
+        return np.asarray(cols[name][sl], dtype=float)
+
+    t = col("t_s")
+    demand = col("brake_demand_bar")
+    avail = available_force_n(
+        cell.case(), rig.plant, t - t[0], col("roller_speed_mps"), col("distance_m"), demand
+    )
+    return brake_figures(t, col("pressure_bar"), demand, col("adhesion_force_n"), avail)

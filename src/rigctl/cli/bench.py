@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
@@ -36,7 +37,9 @@ def add_parser(subparsers: Any) -> None:
     a.add_argument("--json", action="store_true", help="print only JSON on stdout")
     a.add_argument("--plot", metavar="FILE", help="write a PNG of ratio and lock time per cell")
     a.add_argument(
-        "--quick", action="store_true", help="a 6-cell subset (dry/very low × 50/200 km/h, drop, patch)"
+        "--quick",
+        action="store_true",
+        help="a subset: 6 matrix cells (dry/very low × 50/200 km/h, drop, patch) and the programme's quick cells",
     )
     a.add_argument(
         "--plant",
@@ -45,8 +48,45 @@ def add_parser(subparsers: Any) -> None:
         help="stack: full stack in lockstep on the simulated plant (default); model: the fast harness",
     )
     a.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPU count)")
+    a.add_argument(
+        "--cells",
+        choices=("all", "matrix", "programme"),
+        default="all",
+        help="today's μ0 × V0 × load matrix, the EN 15595-style programme (sim/scenarios/programme), or both",
+    )
+    a.add_argument(
+        "--baseline",
+        metavar="OLD.json",
+        help="compare with an earlier run's JSON cell by cell: print what got better or worse",
+    )
+    a.add_argument(
+        "--out",
+        metavar="FILE",
+        help="store this run's JSON here (default logs/bench/antiskid-<UTC time>.json; '-' = do not store)",
+    )
     a.set_defaults(func=run)
     p.set_defaults(func=lambda args: _no_bench(p))
+
+
+def _store(data: dict[str, Any], out: str | None) -> None:
+    """Write the run's JSON (so that a later run can take it as ``--baseline``)."""
+    if out == "-":
+        return
+    if out is None:
+        import time
+
+        from rigctl.base.paths import logs_dir
+
+        path = logs_dir() / "bench" / f"antiskid-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}.json"
+    else:
+        path = Path(out)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2))
+    except OSError as exc:
+        print(f"rigctl bench antiskid: results not stored in {path}: {exc}", file=sys.stderr)
+        return
+    print(f"rigctl bench antiskid: results stored in {path}", file=sys.stderr)
 
 
 def _no_bench(p: argparse.ArgumentParser) -> int:
@@ -56,7 +96,8 @@ def _no_bench(p: argparse.ArgumentParser) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from rigctl.antiskid import controller_names
-    from rigctl.campaign.bench import bench_matrix, results_json, run_bench
+    from rigctl.campaign.baseline import changes_json, compare, format_changes, load_results
+    from rigctl.campaign.bench import bench_cells, results_json, run_bench
 
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     unknown = [n for n in names if n not in controller_names()]
@@ -68,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
         )
         return EXIT_INVALID_INPUT
     plant = args.plant
-    cells = bench_matrix(quick=args.quick)
+    old = load_results(args.baseline) if args.baseline else None  # bad file: exit 2 before the run
+    cells = bench_cells(args.cells, quick=args.quick)
     total = len(cells) * len(names)
     done = [0]
 
@@ -86,12 +128,20 @@ def run(args: argparse.Namespace) -> int:
 
         plot_bench(results, args.plot)
         data["plot"] = args.plot
+    changes = None
+    if old is not None:
+        changes = compare(old, {(r["cell"], r["controller"]): r for r in data["results"]})
+        data["baseline"] = {"path": args.baseline, **changes_json(changes)}
+    _store(data, args.out)
     if args.json:
         print(json.dumps(data, indent=2))
     else:
         from rigctl.campaign.benchplot import print_tables
 
         print_tables(results, data["summary"], plant)
+    if changes is not None:
+        print(f"against {args.baseline}:", file=sys.stdout if not args.json else sys.stderr)
+        print(format_changes(changes), file=sys.stdout if not args.json else sys.stderr)
     verdict = data["summary"].get("default")
     if verdict is not None and not verdict["pass"]:
         print("rigctl bench antiskid: `default` fails the acceptance", file=sys.stderr)

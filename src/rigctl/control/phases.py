@@ -13,6 +13,13 @@ from enum import StrEnum
 from rigctl.control.interlocks import Demand
 from rigctl.control.manoeuvre import Manoeuvre
 
+V0_START_BAND = 0.001
+"""Relative band around V0 the roller must hold for ``settle_s`` before the drive lets go (and still be in
+when the brake is applied, twice it): the brake must start at V0 within ±0.2 %. The manoeuvre's
+``spinup.tolerance`` (1 %) only says when spin-up has arrived; a drive that overshoots by 1–1.5 % and is let
+go there costs ~3 % of stop distance. The roller has no losses to speak of, so it coasts at the speed the
+drive let go at."""
+
 
 class Phase(StrEnum):
     PREFLIGHT = "preflight"
@@ -115,7 +122,8 @@ class Sequencer:
             elif elapsed > self.m.spinup.timeout_s:
                 self.fault = f"spin-up did not reach {self.v0_mps:.2f} m/s in {self.m.spinup.timeout_s:g} s"
         elif self.phase is Phase.SETTLE:
-            in_band = abs(v - self.v0_mps) <= 2.0 * self.m.spinup.tolerance * self.v0_mps
+            band = min(2.0 * self.m.spinup.tolerance, V0_START_BAND)
+            in_band = abs(v - self.v0_mps) <= band * self.v0_mps
             if not in_band:
                 self._band_since_s = None
             elif self._band_since_s is None:
@@ -126,8 +134,12 @@ class Sequencer:
                 self.fault = "speed did not settle"
         elif self.phase is Phase.COAST:
             if not inp.drive_torque_on and elapsed >= self.m.spinup.coast_s:
-                self.brake_start_s = t
-                transition = self._enter(Phase.BRAKE, t)
+                if abs(v - self.v0_mps) <= 2.0 * V0_START_BAND * self.v0_mps:
+                    self.brake_start_s = t
+                    transition = self._enter(Phase.BRAKE, t)
+                else:  # drifted off V0 while coasting: the drive takes it back first
+                    self._band_since_s = None
+                    transition = self._enter(Phase.SETTLE, t)
             elif elapsed > 5.0 + self.m.spinup.coast_s:
                 self.fault = "drive did not confirm torque off"
         elif self.phase is Phase.BRAKE:

@@ -317,7 +317,7 @@ def make_summary(
     controller: AntiskidController | None,
 ) -> dict[str, Any]:
     cols = {k: np.asarray(v) for k, v in res.columns.items()}
-    metrics = compute_summary(cols)
+    metrics = compute_summary(cols, v0_mps)
     if res.phase is Phase.DONE:
         result, code = "ok", EXIT_OK
     elif loop.aborted:
