@@ -21,10 +21,10 @@ Cli = Callable[[list[str]], int]
 
 
 def runner_summary(spec: SyntheticRun, path: Path) -> dict[str, object]:
-    """What a runner does: compute_summary on its in-memory samples, plus overruns and log."""
+    """What a runner does: compute_summary on its in-memory samples (with the nominal V0), plus overruns and log."""
     cycles = list(spec.cycles())
     cols = records_to_columns([0] * len(cycles), [s for s, _ in cycles])
-    return {**compute_summary(cols), "overruns": 3, "log": str(path)}
+    return {**compute_summary(cols, spec.v0_mps), "overruns": 3, "log": str(path)}
 
 
 @pytest.fixture(scope="module")
