@@ -41,6 +41,7 @@ peak may be exceeded quickly only after ``quiet_s`` without a slide (the earlier
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -105,7 +106,7 @@ class AdhesionParams:
     quiet_s: float = 1.0
     """Without a creep stiffness in the context only: above the last observed peak force, fast probing needs
     this long without a slide (it keeps a noisy creepage from pushing F* over the top)."""
-    stiffness_linear: float = 0.4
+    stiffness_linear: float = 0.7
     """Stiffness test: while σ = F̂/(f11·ξ) (observed force per wheel over what the linear contact would give at
     the observed creepage) is above this, the contact is on the steep part of its curve whatever μ0 is. True σ
     is 0.1–0.3 at the peak of every curve of the model and 0.4–0.6 at ~95 % of it; the encoders read a
@@ -116,17 +117,30 @@ class AdhesionParams:
     linear_lead_max: float = 0.8
     """On the steep part F* may lead the observed force by up to this fraction (from σ = ``stiffness_full_lead``
     on, none at ``stiffness_linear``): the valve's lag needs a lead to climb at more than ~0.6 /s."""
+    drop_stiffness: float = 0.7
+    """A slide that begins with σ above this (the steep part) is an adhesion drop, not over-braking."""
+    drop_lookback_s: float = 0.03
+    """σ is taken this long before the slide's onset (the 20 ms creepage filter already feels the slide)."""
+    drop_torque_rise: float = 0.03
+    drop_torque_rise_min_nm: float = 0.3
+    """…and the brake torque rose by less than this fraction (plus this many N·m) over that time."""
+    roller_age_s: float = 0.0007
+    """How much older the roller's speed estimate is than the wheel's (the encoders' frame periods and phases):
+    the apparent slide of a rolling, decelerating wheelset is this × |a| (0.6–0.8 ms measured against the
+    truth on the full stack and on the harness). The stiffness test takes it out."""
+    stiffness_creepage_floor: float = 2e-5
+    """The corrected creepage is floored here (noise can take it to zero): σ then reads at most ~F/(f11·floor)."""
     stiffness_tau_s: float = 0.02
     """Filter of the creepage used by the stiffness test."""
-    stiffer_after_slide_s: float = 0.3
+    stiffer_after_slide_s: float = 0.05
     """The 'curve has changed' test waits this long after a slide (re-application transients read stiff)."""
     stiffer: float = 2.0
     """At the known peak force, a stiffness this many times the one measured at that peak means the curve has
     changed (σ at the top of a low-adhesion curve reads ~0.17, the steep part of a dry one ~0.5)."""
-    stiffer_hold_s: float = 0.05
+    stiffer_hold_s: float = 0.02
     """… held this long at that force: while the force is still rising the filtered creepage lags and σ reads
     high for a few tens of ms."""
-    stiffness_full_lead: float = 0.6
+    stiffness_full_lead: float = 1.0
     """σ from which the full lead is allowed (the lead grows linearly from ``stiffness_linear``): with the
     encoders' lag a truly linear contact reads σ ≈ 0.5–0.9, not 1."""
     knee: float = 0.85
@@ -156,8 +170,13 @@ class AdhesionParams:
     torque_per_bar_prior_nm: float = 4.7
     """Brake torque per bar before the on-line estimate has data (2 calipers × μ_pad 0.4 × r_b 0.0725 m × one 32 mm piston: 4.66 Nm/bar)."""
     min_speed_mps: float = 0.3
-    max_dump_s: float = 1.0
-    """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force)."""
+    max_dump_s: float = 1.8
+    """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force): under
+    EN 15595's 2.0 s (rig scale) limit on continuous release. A deep slide at high speed on very low adhesion
+    needs more than a second to spin the wheel back up (the sliding force is small)."""
+    recover_timeout_s: float = 0.1
+    """A wheel still sliding beyond the trip this long after re-application, and not re-accelerating, has not
+    recovered: it is dumped again (a locked wheel would otherwise stay locked under the re-applied brake)."""
 
 
 @dataclass
@@ -180,6 +199,7 @@ class AdhesionSeeker:
         self.slide = LowPass(p.slip_tau_s)
         self.creep_slow = LowPass(p.knee_tau_s)
         self.creep_stiff = LowPass(p.stiffness_tau_s)
+        self.accel = LowPass(p.stiffness_tau_s)
         self.trim_bar = 0.0
         self.window = RecentPeak(0.5)
         self.t_onset_s = 0.0
@@ -193,6 +213,10 @@ class AdhesionSeeker:
         self.t_since_slide_s = 0.0
         self.stiffness = math.nan
         self.stiffness_at_peak = math.inf
+        self.sigma_before: deque[float] = deque(maxlen=max(1, round(p.drop_lookback_s * ctx.rate_hz)))
+        self.torque_before: deque[float] = deque(maxlen=max(1, round(p.drop_lookback_s * ctx.rate_hz)))
+        self.slide_was_drop = False
+        self.drops = 0
         self.t_stiffer_s = 0.0
         self.linear = False
         # The stiffness test and the flat-top creepage regulation need the true creepage, which only the
@@ -224,8 +248,13 @@ class AdhesionSeeker:
         creepage_slow = self.creep_slow.update(creepage, dt)
         # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
         creepage_stiff = self.creep_stiff.update(creepage, dt)
+        # The roller's speed reads older than the wheel's: a decelerating wheelset that rolls shows
+        # roller_age_s × |a| of slide, as much as the true slide of the steep part. Take it out for the test.
+        a_roller = self.accel.update(state.roller_accel_mps2, dt)
         if self.f11_n > 0.0:
-            self.stiffness = 0.5 * f_n / (self.f11_n * max(creepage_stiff, 1e-7))
+            bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
+            xi_true = max(creepage_stiff - bias, p.stiffness_creepage_floor)
+            self.stiffness = 0.5 * f_n / (self.f11_n * xi_true)
         # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
         # back at larger creepage, and only a larger estimate lets the probing climb fast again.
         relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
@@ -256,6 +285,8 @@ class AdhesionSeeker:
         trip_mps = max(p.trip_slide_min_mps, trip_creepage * v_ref)
         if slide_mps < p.onset_fraction * trip_mps:
             self.t_onset_s = state.t_s
+            self.sigma_before.append(self.stiffness)
+            self.torque_before.append(state.brake_torque_nm)
         self.window.push(state.t_s, f_n, creepage)
         self.t_mode_s += dt
         self.t_since_slide_s += dt
@@ -263,18 +294,36 @@ class AdhesionSeeker:
         a_rel = state.wheel_accel_mps2 - state.roller_accel_mps2
         if self.recovering and (slide_mps < p.recover_fraction * trip_mps or a_rel < -p.refall_accel_mps2):
             self.recovering = False
-        if self.mode != AdhesionMode.DUMP and slide_mps > trip_mps and not self.recovering:
+        stuck = self.recovering and self.t_mode_s > p.recover_timeout_s and a_rel <= 0.0
+        if self.mode != AdhesionMode.DUMP and slide_mps > trip_mps and (not self.recovering or stuck):
             # Fell over the peak: the largest force since the slide began is the peak of the curve.
             f_peak, xi_peak = self.window.peak_since(self.t_onset_s - p.onset_lookback_s, p.peak_plateau)
             if not math.isfinite(f_peak):
                 f_peak, xi_peak = f_n, creepage
-            self.xi_learned = min(max(xi_peak, lo), hi)
-            self.v_learned = v_ref
-            self.peak_creepage = self.xi_learned
-            self.f_peak_n = f_peak
+            # Adhesion drop or over-braking? A wheel that was on the steep part of its curve when the slide
+            # began (σ high) did not climb over a peak: the rail under it lost adhesion. Then the force seen
+            # so far says nothing about the new curve's peak, and nothing must be learned from it.
+            # σ ~30 ms before the onset: the filtered creepage already rises as the slide starts
+            # and only if the brake was not being applied harder then (a climb through the curve also reads
+            # stiff until it falls over the top: that is over-braking, whose peak is real)
+            sigma_onset = self.sigma_before[0] if self.sigma_before else math.nan
+            tb = self.torque_before
+            steady = bool(tb) and tb[-1] <= tb[0] * (1.0 + p.drop_torque_rise) + p.drop_torque_rise_min_nm
+            self.slide_was_drop = (
+                self.f11_n > 0.0 and math.isfinite(sigma_onset) and sigma_onset > p.drop_stiffness and steady
+            )
+            if self.slide_was_drop:
+                self.drops += 1
+                self.f_peak_n = math.inf
+                self.stiffness_at_peak = math.inf
+            else:
+                self.xi_learned = min(max(xi_peak, lo), hi)
+                self.v_learned = v_ref
+                self.peak_creepage = self.xi_learned
+                self.f_peak_n = f_peak
+                if self.f11_n > 0.0:
+                    self.stiffness_at_peak = 0.5 * f_peak / (self.f11_n * max(xi_peak, 1e-7))
             self.f_target_n = p.backoff * f_peak
-            if self.f11_n > 0.0:
-                self.stiffness_at_peak = 0.5 * f_peak / (self.f11_n * max(xi_peak, 1e-7))
             self.slides += 1
             self.t_since_slide_s = 0.0
             self._enter(AdhesionMode.DUMP)
@@ -283,7 +332,8 @@ class AdhesionSeeker:
             soon = a_rel > 0.0 and slide_mps < a_rel * p.reapply_lead_s
             recovered = slide_mps < p.recover_fraction * trip_mps or soon
             if recovered or self.t_mode_s > p.max_dump_s:
-                if not recovered:
+                if not recovered or self.slide_was_drop:
+                    # re-apply from the force the rail was seen to carry (after a drop the old one is void)
                     self.f_target_n = p.backoff * max(f_n, 0.0)
                 self.recovering = True
                 self._enter(AdhesionMode.TRACK)
@@ -369,7 +419,7 @@ class AdhesionSeeker:
                 return p.probe_linear_per_s
             if (
                 f_n >= p.probe_reached * self.f_target_n
-                and self.stiffness > p.stiffer * self.stiffness_at_peak
+                and self.stiffness > p.stiffness_linear
                 and self.t_since_slide_s > p.stiffer_after_slide_s
             ):
                 self.t_stiffer_s += dt
@@ -411,6 +461,7 @@ class AdhesionSeeker:
             "trim_bar": self.trim_bar,
             "wanted_bar": wanted_bar,
             "slides": float(self.slides),
+            "drops": float(self.drops),
             "stiffness": self.stiffness if math.isfinite(self.stiffness) else -1.0,
             "linear": float(self.linear),
             "f_peak_n": self.f_peak_n if math.isfinite(self.f_peak_n) else -1.0,

@@ -226,9 +226,15 @@ def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResu
 
         m = run_cell_stack(cell, controller, max_brake_s=max_brake_s)
     else:
-        m, _ = run_brake(cell.case(max_brake_s), get_controller(controller))
+        spec, params = controller_spec(cell, controller)
+        ctrl = get_controller(spec, params)
+        ctrl.name = controller
+        m, _ = run_brake(cell.case(max_brake_s), ctrl)
     stopped = bool(m.get("stopped", True))
-    s = _num(m["s_stop_m"]) if stopped else math.nan
+    # judged at the nominal V0 (the oracle's): the distance normalised for the speed the stop began from
+    s = _num(m.get("s_stop_norm_m", m["s_stop_m"])) if stopped else math.nan
+    if stopped and not math.isfinite(s):
+        s = _num(m["s_stop_m"])
     return CellResult(
         cell=cell.name,
         controller=controller,
@@ -254,6 +260,19 @@ def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResu
         fill_travel_bar=_num(m.get("fill_travel_bar")),
         free_air_l=_num(m.get("free_air_l")),
     )
+
+
+REFERENCE = "reference"
+"""Bench name of the causal reference (``reference.py``): told the cell's true adhesion, same valve/sensors."""
+
+
+def controller_spec(cell: BenchCell, controller: str) -> tuple[str, dict[str, Any] | None]:
+    """What ``rigctl.antiskid.get_controller`` builds for ``controller`` in ``cell`` (spec, params)."""
+    if controller == REFERENCE:
+        from rigctl.campaign.reference import SPEC, reference_params
+
+        return SPEC, reference_params(cell.mu0, cell.law, [(a.from_m, a.to_m, a.mu0) for a in cell.adhesion])
+    return controller, None
 
 
 def _run_job(job: tuple[BenchCell, str, str]) -> CellResult:

@@ -58,7 +58,7 @@ def mu0_along(case: BrakeCase, distance_m: Array) -> Array:
     """μ0 at each distance (the last adhesion change covering it wins, as ``BrakeCase.mu0_at``)."""
     mu = np.full(distance_m.shape, case.mu0, dtype=float)
     for step in case.adhesion:
-        inside = distance_m >= step.from_m
+        inside = distance_m >= step.from_m  # (a negative distance, before the brake, never is)
         if step.to_m is not None:
             inside &= distance_m < step.to_m
         mu[inside] = step.mu0
@@ -99,7 +99,10 @@ def available_force_n(
     """min(adhesion peak, what the demand could give): the force on offer at each sample (see module doc)."""
     if demand_bar is None:
         demand_bar = np.array([case.demand_at(float(t)) for t in t_s])
-    adhesion = adhesion_peak_force_n(case, params, speed_mps, distance_m)
+    # adhesion changes count from the first non-vent valve command (the plant's convention)
+    started = np.flatnonzero(demand_bar >= params.valve.min_regulated_bar)
+    origin = float(distance_m[started[0]]) if started.size else math.inf
+    adhesion = adhesion_peak_force_n(case, params, speed_mps, distance_m - origin)
     brake = brake_available_force_n(case.plant_params(params), case.mass_kg, demand_bar)
     return np.minimum(adhesion, brake)
 

@@ -12,9 +12,9 @@ runs), with μ0 switched along the roller distance as the scenario's adhesion ch
 Sensors (defaults of ``configs/rig.yaml``'s ``sim:`` section and of ``drivers/rig.dbc``): encoders with
 65536 counts per revolution (wheel every 1 ms, roller every 2 ms) and 0.3 count of interpolation noise, read
 by the drivers' windowed speed estimator (≥ 4 ms and ≥ 32 counts); force beam with 2 N white noise behind a
-200 Hz amplifier; valve pressure sensor with 0.01 bar noise every 2 ms; the roller encoder's samples one
-frame older than the wheel's, which reproduces the full stack's apparent slide of a decelerating wheelset
-(|a| × ~1.5 ms: the creepage the controllers see on the stack). Then the loop's own
+200 Hz amplifier; valve pressure sensor with 0.01 bar noise every 2 ms; the roller encoder's samples every
+2 ms against the wheel's 1 ms, which reproduces the full stack's apparent slide of a decelerating wheelset
+(|a| × 0.6–0.8 ms: the creepage the controllers see on the stack). Then the loop's own
 :class:`~rigctl.control.estimator.Estimator` builds the ``RigState`` the controller sees. Seeded: the same
 case gives the same result.
 """
@@ -129,6 +129,8 @@ class StepperPlant:
         self.stepper = RealtimeStepper(params, case.mass_kg, self.law(case.mu0), frame_s=frame_s)
         self.stepper.reset(case.v0_mps)
         self._theta_r0 = 0.0
+        self._min_bar = params.valve.min_regulated_bar
+        self._s_origin_m: float | None = None
 
     def law(self, mu0: float) -> FrictionLaw:
         law = self._laws.get(mu0)
@@ -139,7 +141,12 @@ class StepperPlant:
     def step(self, cmd_bar: float) -> PlantSample:
         k = self.stepper.k
         tr = self.stepper.truth
-        self.stepper.set_law(self.law(self.case.mu0_at(tr.roller_angle_rad * k.roller_radius_m)))
+        s_m = tr.roller_angle_rad * k.roller_radius_m
+        if self._s_origin_m is None and cmd_bar >= self._min_bar:
+            self._s_origin_m = s_m  # the simulated plant's convention: adhesion distance from the first
+            # non-vent valve command (before it, the base μ0)
+        mu0 = self.case.mu0 if self._s_origin_m is None else self.case.mu0_at(s_m - self._s_origin_m)
+        self.stepper.set_law(self.law(mu0))
         tr = self.stepper.step(PlantInputs(pressure_cmd_bar=limit_pressure_bar(cmd_bar)))
         return PlantSample(
             t_s=tr.t_s,
@@ -198,10 +205,11 @@ class HarnessSensors:
     force_noise_n: float = 2.0
     force_bandwidth_hz: float = 200.0
     pressure_noise_bar: float = 0.01
-    roller_delay_frames: int = 1
+    roller_delay_frames: int = 0
     """Extra age of the roller's encoder samples against the wheel's, in model frames. The full stack's
-    roller speed reads older than the wheel's (its frames every 2 ms, their phase and the bus): a rolling,
-    decelerating wheelset shows ~1.5 ms × |a| of slide there; 1 frame here reproduces that."""
+    roller speed reads older than the wheel's (its frames every 2 ms against 1 ms, and their phase): a
+    rolling, decelerating wheelset shows 0.6–0.8 ms × |a| of slide there, measured against the plant's truth;
+    the harness's 2 ms roller period alone gives the same (0.6–0.75 ms), so no extra frame."""
 
 
 @dataclass

@@ -48,10 +48,15 @@ def ideal_stop(case: BrakeCase, params: PlantParams | None = None, frame_s: floa
     v = case.v0_mps
     s = 0.0
     t = 0.0
+    s_origin: float | None = None
     for _ in range(round(case.max_brake_s / frame_s)):
-        p_bar = valve.step(case.demand_at(t))
+        demand = case.demand_at(t)
+        if s_origin is None and demand >= params.valve.min_regulated_bar:
+            s_origin = s  # adhesion changes count from the first non-vent valve command, as in the plant
+        p_bar = valve.step(demand)
         f_brake = torque_for_pressure_nm(p_bar, params.caliper) / lever_m
-        f = min(2.0 * tables[case.mu0_at(s)].peak_force(v), f_brake)
+        mu0 = case.mu0 if s_origin is None else case.mu0_at(s - s_origin)
+        f = min(2.0 * tables[mu0].peak_force(v), f_brake)
         dv = f / m_eq * frame_s
         if dv >= v:
             dt = v / (f / m_eq)  # stops within this step

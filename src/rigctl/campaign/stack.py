@@ -29,6 +29,9 @@ if TYPE_CHECKING:
 def cell_manoeuvre(
     cell: BenchCell, controller: str, max_brake_s: float = 120.0
 ) -> tuple[Manoeuvre, Scenario]:
+    from rigctl.campaign.bench import controller_spec
+
+    spec, params = controller_spec(cell, controller)
     m = Manoeuvre(
         name="bench",
         v0_kmh=cell.v0_kmh,
@@ -36,7 +39,9 @@ def cell_manoeuvre(
         max_brake_s=max_brake_s,
         brake=BrakeLaw(pressure_bar=8.0, ramp_s=cell.ramp_s),
         antiskid=AntiskidSpec(
-            enabled=controller != "none", controller=controller if controller != "none" else "default"
+            enabled=controller != "none",
+            controller=spec if controller != "none" else "default",
+            params=params or {},
         ),
     )
     sc = Scenario(
@@ -90,7 +95,7 @@ def run_cell_stack(
             backend="sim",
             clock="lockstep",
             scenario=sc,
-            controller=controller,
+            controller=m.antiskid.controller if controller != "none" else "none",
             seed=seed or cell.seed,
             log_dir=None,
         ),

@@ -122,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
         print("rigctl bench antiskid: error: unknown controller(s) (none given)", file=sys.stderr)
         return EXIT_INVALID_INPUT
     for n in names:  # built-in, entry point, package.module:Class or controller YAML: fail before any cell
+        if n == "reference":  # the bench's causal reference: built per cell from the cell's adhesion
+            continue
         try:
             check_controller(n, source="--controllers:")
         except ConfigError as exc:
