@@ -174,6 +174,21 @@ class AdhesionParams:
     """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force): under
     EN 15595's 2.0 s (rig scale) limit on continuous release. A deep slide at high speed on very low adhesion
     needs more than a second to spin the wheel back up (the sliding force is small)."""
+    drop_return: float = 0.95
+    """After an adhesion drop, once the contact reads steep again, F* returns at once to this fraction of the
+    force carried before the drop (0 = climb from the force seen)."""
+    sigma_top: float = 0.0
+    """σ (filtered over ``sigma_top_tau_s``) under this means the contact is near the top of its curve: F*
+    backs off at up to ``sigma_top_rate_per_s`` (0 = off)."""
+    sigma_top_tau_s: float = 0.05
+    sigma_top_rate_per_s: float = 1.0
+    sigma_top_after_s: float = 0.15
+    partial_dump: float = 0.6
+    """After over-braking (not after an adhesion drop) the caliper is taken to this fraction of F*'s torque
+    instead of vented, while the slide stays under ``deep_slide_multiple`` × the trip (0 = always vent)."""
+    deep_slide_multiple: float = 3.0
+    partial_dump_max_s: float = 0.15
+    """…and for at most this long: a wheel that has not come back by then is vented."""
     recover_timeout_s: float = 0.1
     """A wheel still sliding beyond the trip this long after re-application, and not re-accelerating, has not
     recovered: it is dumped again (a locked wheel would otherwise stay locked under the re-applied brake)."""
@@ -200,6 +215,8 @@ class AdhesionSeeker:
         self.creep_slow = LowPass(p.knee_tau_s)
         self.creep_stiff = LowPass(p.stiffness_tau_s)
         self.accel = LowPass(p.stiffness_tau_s)
+        self.sigma_filter = LowPass(p.sigma_top_tau_s)
+        self.sigma_slow = math.inf
         self.trim_bar = 0.0
         self.window = RecentPeak(0.5)
         self.t_onset_s = 0.0
@@ -216,6 +233,7 @@ class AdhesionSeeker:
         self.sigma_before: deque[float] = deque(maxlen=max(1, round(p.drop_lookback_s * ctx.rate_hz)))
         self.torque_before: deque[float] = deque(maxlen=max(1, round(p.drop_lookback_s * ctx.rate_hz)))
         self.slide_was_drop = False
+        self.f_before_drop_n = math.nan
         self.drops = 0
         self.t_stiffer_s = 0.0
         self.linear = False
@@ -255,6 +273,7 @@ class AdhesionSeeker:
             bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
             xi_true = max(creepage_stiff - bias, p.stiffness_creepage_floor)
             self.stiffness = 0.5 * f_n / (self.f11_n * xi_true)
+            self.sigma_slow = self.sigma_filter.update(min(self.stiffness, 2.0), dt)
         # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
         # back at larger creepage, and only a larger estimate lets the probing climb fast again.
         relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
@@ -314,6 +333,7 @@ class AdhesionSeeker:
             )
             if self.slide_was_drop:
                 self.drops += 1
+                self.f_before_drop_n = f_peak
                 self.f_peak_n = math.inf
                 self.stiffness_at_peak = math.inf
             else:
@@ -348,6 +368,14 @@ class AdhesionSeeker:
                 # Leaving the steep part with F* leading: take the lead back so the valve does not overshoot.
                 self.f_target_n = min(self.f_target_n, f_n / p.probe_reached)
             self.linear = linear
+            if linear and math.isfinite(self.f_before_drop_n):
+                # Back on a steep curve after a drop (a short patch has passed): go straight back to the
+                # force carried before it rather than climb, the valve is the only limit. If the rail is
+                # still low, the stiffness test takes the lead back on the way up.
+                self.f_target_n = max(self.f_target_n, p.drop_return * self.f_before_drop_n)
+                self.f_before_drop_n = math.nan
+            elif not self.recovering and self.mode == AdhesionMode.TRACK and self.t_since_slide_s > 0.5:
+                self.f_before_drop_n = math.nan
             cap = p.backoff * self.f_peak_n
             below_cap = self.f_target_n < cap
             self.f_target_n *= 1.0 + self._probe_rate(creepage_slow, f_n, dt) * dt
@@ -357,7 +385,23 @@ class AdhesionSeeker:
                 self.f_target_n = min(self.f_target_n, cap)
 
         if self.mode == AdhesionMode.DUMP:
-            wanted = 0.0
+            # Over-braking by a little (the wheel just fell over the top) needs the torque only a little below
+            # what the contact carries, not a vent: the sliding force near the peak is most of the peak, so
+            # the wheel comes back at a part of F* and the caliper has less to refill. An adhesion drop, or a
+            # slide that grows on, is vented.
+            partial = (
+                p.partial_dump > 0.0
+                and not self.slide_was_drop
+                and slide_mps < p.deep_slide_multiple * trip_mps
+                and self.t_mode_s < p.partial_dump_max_s
+                and math.isfinite(self.f_target_n)
+            )
+            if partial:
+                r = self.ctx.wheel_radius_m
+                wanted = max(p.partial_dump * self.f_target_n * r / gain, 0.0)
+                wanted = min(wanted, demand_bar)
+            else:
+                wanted = 0.0
             self.trim_bar = 0.0
         elif self.mode == AdhesionMode.FOLLOW:
             wanted = demand_bar
@@ -433,6 +477,10 @@ class AdhesionSeeker:
                 self.xi_learned = p.peak_creepage_prior
                 self.v_learned = math.nan
                 return p.probe_linear_per_s
+        # Adhesion falling under a steady force: the contact slides towards the top of its (new, lower)
+        # curve and σ falls. Back off with it before the wheel falls over, at a rate growing with the gap.
+        if self.f11_n > 0.0 and self.sigma_slow < p.sigma_top and self.t_since_slide_s > p.sigma_top_after_s:
+            return -p.sigma_top_rate_per_s * (p.sigma_top - self.sigma_slow) / p.sigma_top
         if f_n < p.probe_reached * self.f_target_n:
             return 0.0
         x = creepage / max(self.peak_creepage, 1e-5)
