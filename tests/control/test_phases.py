@@ -75,3 +75,25 @@ def test_trip_is_final() -> None:
     assert s.trip(0.2) is None
     out = s.step(_inp(0.3, 5.0))
     assert s.phase is Phase.SAFE and not out.demand.drive_enable and out.demand.pressure_bar == 0.0
+
+
+def test_brake_starts_only_within_a_tenth_of_a_percent_of_v0() -> None:
+    """The spin-up lands within ±1 %, but the drive lets go only once the roller has held ±0.1 % of V0 for
+    settle_s, and the brake starts only if the coasting roller is still within ±0.2 % (else: settle again)."""
+    s = _seq(spinup={"settle_s": 0.1, "coast_s": 0.05})
+    s.step(_inp(0.0, 0.0))
+    s.step(_inp(1.0, 12.42 * 1.008, torque=True))
+    assert s.phase is Phase.SETTLE
+    for k in range(1, 30):  # 0.8 % high: inside the old ±2 % band, outside ±0.1 %
+        s.step(_inp(1.0 + 0.01 * k, 12.42 * 1.008, torque=True))
+    assert s.phase is Phase.SETTLE
+    s.step(_inp(1.30, 12.42 * 1.0005, torque=True))
+    s.step(_inp(1.41, 12.42 * 1.0005, torque=True))
+    assert s.phase is Phase.COAST
+    s.step(_inp(1.47, 12.42 * 1.003, torque=False))  # drifted while coasting: the drive takes it back
+    assert s.phase is Phase.SETTLE and s.brake_start_s is None
+    s.step(_inp(1.48, 12.42, torque=True))
+    s.step(_inp(1.59, 12.42, torque=True))
+    assert s.phase is Phase.COAST
+    s.step(_inp(1.65, 12.42 * 0.999, torque=False))
+    assert s.phase is Phase.BRAKE

@@ -35,6 +35,8 @@ RATIO_LIMIT = 1.10
 RATIO_AIM = 1.05
 MEAN_RATIO_LIMIT = 1.05
 LOCK_LIMIT_S = 0.1
+REFERENCE_LIMIT = 1.05
+"""Where a cell is out of reach on this valve, ``default`` is held within this × the causal reference."""
 V0_TOLERANCE = 0.002
 """The brake must start at V0 within ±0.2 %."""
 MAX_BRAKE_FACTOR = 4.0
@@ -191,6 +193,8 @@ class CellResult:
     dumps: float = math.nan
     fill_travel_bar: float = math.nan
     free_air_l: float = math.nan
+    reference_ratio: float = math.nan
+    """The causal reference's ratio in the same cell (when it was benched too)."""
     extra: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -198,10 +202,19 @@ class CellResult:
         return self.v0_actual_kmh / self.v0_kmh - 1.0 if math.isfinite(self.v0_actual_kmh) else 0.0
 
     @property
+    def ratio_limit(self) -> float:
+        """1.10 × the oracle; where the causal reference itself is further than 1.10/1.05 from the oracle
+        (out of reach on this valve), 1.05 × the reference."""
+        ref = self.reference_ratio
+        if self.controller != REFERENCE and math.isfinite(ref):
+            return max(RATIO_LIMIT, REFERENCE_LIMIT * ref)
+        return RATIO_LIMIT
+
+    @property
     def passed(self) -> bool:
         return (
             self.stopped
-            and self.ratio <= RATIO_LIMIT
+            and self.ratio <= self.ratio_limit
             and self.wheel_lock_s <= LOCK_LIMIT_S
             and not self.longest_release_s > RELEASE_LIMIT_S
             and abs(self.v0_error) <= V0_TOLERANCE
@@ -324,6 +337,13 @@ def _summary_of(rs: list[CellResult]) -> dict[str, Any]:
     }
 
 
+def attach_reference(results: list[CellResult]) -> None:
+    """Give every result the causal reference's ratio of its cell (if the reference was benched)."""
+    ref = {r.cell: r.ratio for r in results if r.controller == REFERENCE}
+    for r in results:
+        r.reference_ratio = ref.get(r.cell, math.nan)
+
+
 def summarise(results: list[CellResult]) -> dict[str, dict[str, Any]]:
     """Per controller: worst and mean ratio, worst lock and release time, worst V0 error, mean utilisation,
     cells passing, and the acceptance verdict (every cell passes and the mean ratio ≤ 1.05); then the same
@@ -347,10 +367,12 @@ def _finite_or_none(d: dict[str, Any]) -> dict[str, Any]:
 
 
 def results_json(results: list[CellResult], plant: str) -> dict[str, Any]:
+    attach_reference(results)
     rows = []
     for r in results:
         d = asdict(r)
         d.pop("extra")
+        d["ratio_limit"] = r.ratio_limit
         d["pass"] = r.passed
         rows.append(_finite_or_none(d))
     return {
@@ -362,6 +384,7 @@ def results_json(results: list[CellResult], plant: str) -> dict[str, Any]:
             "mean_ratio": MEAN_RATIO_LIMIT,
             "wheel_lock_s": LOCK_LIMIT_S,
             "release_s": RELEASE_LIMIT_S,
+            "reference": REFERENCE_LIMIT,
             "v0_tolerance": V0_TOLERANCE,
         },
         "results": rows,

@@ -22,8 +22,13 @@ def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], 
         "ideal m",
         "ratio",
         "lock s",
+        "ref",
+        "util %",
+        "release s",
+        "dumps",
+        "air l",
+        "V0 %",
         "ξmax %",
-        "Σ|Δcmd| bar",
         "Σ|Δp| bar",
     ):
         table.add_column(col, justify="left" if col in ("cell", "controller") else "right")
@@ -37,32 +42,57 @@ def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], 
             f"{r.ideal_s_m:.2f}",
             f"[{style}]{_fmt(r.ratio)}[/{style}]",
             f"{r.wheel_lock_s:.2f}",
+            _fmt(r.reference_ratio) if math.isfinite(r.reference_ratio) else "",
+            f"{r.adhesion_utilisation_pct:.1f}",
+            f"{r.longest_release_s:.2f}",
+            f"{r.dumps:.0f}",
+            f"{r.free_air_l:.2f}",
+            f"{100 * r.v0_error:+.2f}",
             f"{100 * r.max_creepage:.2f}",
-            f"{r.valve_travel_bar:.0f}",
             f"{r.pressure_travel_bar:.0f}",
             end_section=False,
         )
         last = r.cell
     console.print(table)
-    st = Table(title=f"summary (pass: ratio ≤ {RATIO_LIMIT} and lock ≤ {LOCK_LIMIT_S} s in every cell)")
-    for col in ("controller", "cells", "max ratio", "mean ratio", "max lock s", "passed", "verdict"):
+    st = Table(
+        title=f"summary (pass: ratio ≤ {RATIO_LIMIT} or ≤ 1.05 × the reference, lock ≤ {LOCK_LIMIT_S} s, "
+        "release ≤ 2.0 s, V0 ± 0.2 % in every cell; mean ratio ≤ 1.05)"
+    )
+    for col in (
+        "controller",
+        "cells",
+        "max ratio",
+        "mean ratio",
+        "max lock s",
+        "max release s",
+        "mean util %",
+        "passed",
+        "verdict",
+    ):
         st.add_column(col, justify="right")
     for n, s in summary.items():
-        st.add_row(
-            n,
-            str(s["cells"]),
-            _fmt(s["max_ratio"]),
-            _fmt(s["mean_ratio"]),
-            f"{s['max_wheel_lock_s']:.2f}",
-            f"{s['cells_passed']}/{s['cells']}",
-            "[green]PASS[/green]" if s["pass"] else "[red]FAIL[/red]",
-        )
+        for label, g in [(n, s), *((f"  {n} {k}", v) for k, v in s.get("groups", {}).items())]:
+            st.add_row(
+                label,
+                str(g["cells"]),
+                _fmt(g["max_ratio"]),
+                _fmt(g["mean_ratio"]),
+                f"{g['max_wheel_lock_s']:.2f}",
+                f"{g['max_release_s']:.2f}",
+                _fmt1(g["mean_utilisation_pct"]),
+                f"{g['cells_passed']}/{g['cells']}",
+                "[green]PASS[/green]" if g["pass"] else "[red]FAIL[/red]",
+            )
     console.print(st)
     console.print("* = did not stop within the bench's brake time (4 × the ideal stop time + 10 s): ratio ∞")
 
 
 def _fmt(x: float | None) -> str:
     return "∞" if x is None or not math.isfinite(x) else f"{x:.3f}"
+
+
+def _fmt1(x: float | None) -> str:
+    return "—" if x is None or not math.isfinite(x) else f"{x:.1f}"
 
 
 RATIO_PLOT_CAP = 10.0
@@ -79,19 +109,28 @@ def plot_bench(results: list[CellResult], path: str) -> None:
     names = list(dict.fromkeys(r.controller for r in results))
     cells = list(dict.fromkeys(r.cell for r in results))
     x = {c: i for i, c in enumerate(cells)}
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(max(10.0, 0.22 * len(cells) + 4), 8), sharex=True)
+    fig, (ax1, ax3, ax2) = plt.subplots(3, 1, figsize=(max(10.0, 0.22 * len(cells) + 4), 11), sharex=True)
     for n in names:
         rs = [r for r in results if r.controller == n]
         ax1.plot(
             [x[r.cell] for r in rs], [min(r.ratio, RATIO_PLOT_CAP) for r in rs], "o", label=n, markersize=4
         )
         ax2.plot([x[r.cell] for r in rs], [r.wheel_lock_s for r in rs], "o", label=n, markersize=4)
+        ax3.plot(
+            [x[r.cell] for r in rs], [r.adhesion_utilisation_pct for r in rs], "o", label=n, markersize=4
+        )
     ax1.axhline(RATIO_LIMIT, color="r", lw=0.8, ls="--", label=f"limit {RATIO_LIMIT}")
     ax1.axhline(RATIO_AIM, color="g", lw=0.8, ls=":", label=f"aim {RATIO_AIM}")
     ax1.set_yscale("log")
     ax1.set_ylabel(f"stop / ideal distance ({RATIO_PLOT_CAP:g} = no stop)")
     ax1.legend(fontsize=8, ncol=3)
     ax1.grid(True, which="both", alpha=0.3)
+    ax3.set_ylabel("adhesion utilisation %")
+    ax3.grid(True, alpha=0.3)
+    n_matrix = sum(1 for c in cells if not any(r.cell == c and r.kind != "matrix" for r in results))
+    for ax in (ax1, ax2, ax3):
+        ax.axvline(n_matrix - 0.5, color="k", lw=0.8)
+    ax1.text(n_matrix - 0.3, RATIO_PLOT_CAP * 0.8, "programme →", fontsize=8)
     ax2.axhline(LOCK_LIMIT_S, color="r", lw=0.8, ls="--")
     ax2.set_yscale("symlog", linthresh=0.1)
     ax2.set_ylim(bottom=0.0)
@@ -99,7 +138,7 @@ def plot_bench(results: list[CellResult], path: str) -> None:
     ax2.set_xticks(range(len(cells)))
     ax2.set_xticklabels(cells, rotation=90, fontsize=7)
     ax2.grid(True, alpha=0.3)
-    fig.suptitle("anti-skid bench: demand 8 bar")
+    fig.suptitle("anti-skid bench: today's matrix, then the EN 15595-style programme (demand 8 bar)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

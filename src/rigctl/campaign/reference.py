@@ -104,7 +104,8 @@ class CausalReference:
         )
 
 
-def reference_params(mu0: float, law: str, adhesion: list[tuple[float, float | None, float]]) -> dict[str, object]:
+def reference_params(
+    mu0: float, law: str, adhesion: list[tuple[float, float | None, float]]
+) -> dict[str, object]:
     """The ``params`` mapping of one cell (what a manoeuvre's ``antiskid.params`` would hold)."""
     return {"mu0": mu0, "law": law, "adhesion": [list(a) for a in adhesion]}
-

@@ -1,0 +1,78 @@
+"""The default controller on adhesion that changes (issue 12), on the fast harness: an adhesion drop is told
+from over-braking, a short patch does not leave a low learned peak behind, a wheel that did not recover is
+vented again, and the causal reference (true adhesion, same valve) is a bound the oracle is not."""
+
+from __future__ import annotations
+
+import pytest
+
+from rigctl.antiskid import get_controller
+from rigctl.campaign.bench import BenchCell, run_cell
+from rigctl.campaign.harness import AdhesionStep, run_brake
+from rigctl.campaign.oracle import ideal_stop
+
+
+class _Internals:
+    """Wraps a controller and keeps its last internals."""
+
+    def __init__(self, name: str) -> None:
+        self.inner = get_controller(name)
+        self.name = name
+        self.last: dict[str, float] = {}
+
+    def reset(self, ctx):  # type: ignore[no-untyped-def]
+        self.inner.reset(ctx)
+
+    def update(self, state, demand_bar):  # type: ignore[no-untyped-def]
+        out = self.inner.update(state, demand_bar)
+        self.last = out.internals
+        return out
+
+
+SHORT_PATCH = BenchCell("short", 100.0, 16.0, 0.4, adhesion=(AdhesionStep(8.0, 9.0, 0.05),))
+
+
+def test_a_short_patch_is_an_adhesion_drop_and_leaves_no_low_peak_behind() -> None:
+    ctrl = _Internals("default")
+    ideal = ideal_stop(SHORT_PATCH.case())
+    m, _ = run_brake(SHORT_PATCH.case(), ctrl)
+    assert ctrl.last["drops"] >= 1  # the slide on the patch was told from over-braking
+    assert ctrl.last["f_peak_n"] == -1.0  # and taught no peak (the old controller kept 230 N: 1.57 x ideal)
+    assert m["wheel_lock_s"] == 0.0
+    assert m["s_stop_m"] / ideal.s_stop_m < 1.10
+
+
+def test_over_braking_on_dry_rail_is_not_a_drop() -> None:
+    ctrl = _Internals("default")
+    run_brake(BenchCell("dry", 100.0, 12.0, 0.4).case(), ctrl)
+    assert ctrl.last["slides"] >= 1 and ctrl.last["drops"] == 0
+    assert ctrl.last["f_peak_n"] > 0.0
+
+
+def test_recovery_to_high_adhesion_is_found() -> None:
+    cell = BenchCell("rec", 150.0, 12.0, 0.05, adhesion=(AdhesionStep(60.0, None, 0.3),))
+    r = run_cell(cell, "default", "model")
+    assert r.ratio < 1.10 and r.wheel_lock_s == 0.0  # the old controller: 2.46 x ideal
+
+
+def test_a_wheel_that_did_not_recover_is_vented_again() -> None:
+    """A 2x slow valve and a drop to very low adhesion at 200 km/h: the wheel slides deep and needs more than
+    the old 1 s dump to spin back up; re-applying on it locked it for the rest of the stop."""
+    cell = BenchCell(
+        "slow-valve drop",
+        200.0,
+        16.0,
+        0.4,
+        adhesion=(AdhesionStep(35.0, None, 0.07),),
+        valve_lag_factor=2.0,
+        valve_dead_time_factor=2.0,
+    )
+    r = run_cell(cell, "default", "model")
+    assert r.stopped and r.wheel_lock_s < 0.1 and r.longest_release_s < 2.0
+
+
+@pytest.mark.parametrize("cell", [SHORT_PATCH, BenchCell("wet", 100.0, 16.0, 0.14)])
+def test_causal_reference_is_a_bound_for_the_stop_but_not_below_the_oracle(cell: BenchCell) -> None:
+    ref = run_cell(cell, "reference", "model")
+    assert ref.controller == "reference" and ref.stopped and ref.wheel_lock_s == 0.0
+    assert 1.0 <= ref.ratio < 1.06
