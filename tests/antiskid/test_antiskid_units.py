@@ -249,3 +249,19 @@ def test_invalid_state_holds_the_last_command() -> None:
     c.update(_state(0.0, 10.0, 10.0, pressure_bar=0.0), 3.0)
     out = c.update(replace(_state(1e-3, 10.0, 10.0), valid=False), 3.0)
     assert out.pressure_cmd_bar == 3.0
+
+
+@pytest.mark.parametrize("factor", [0.5, 1.0, 2.0])
+@pytest.mark.parametrize("wanted", [0.2, 0.5, 0.8, 0.95])
+def test_valve_shaper_mean_is_exact_whatever_the_valve(wanted: float, factor: float) -> None:
+    """Issue 12: the mean caliper pressure below 1 bar read ~1.8 % low (0.8 bar) and 7 % high (0.2 bar); with
+    the integral term it is the wanted one to 0.2 %, for the model's valve with lag and dead time × factor."""
+    from rigctl.config import load_rig_config
+    from rigctl.model.valve import Valve
+
+    valve = Valve(load_rig_config().plant.valve, 1e-3)
+    valve.time_constant_s *= factor
+    valve.dead_time_s *= factor
+    vs = ValveShaper()
+    ps = np.array([valve.step(vs.command(wanted, 1e-3)) for _ in range(4000)])
+    assert ps[1000:].mean() == pytest.approx(wanted, rel=0.002)

@@ -2,7 +2,7 @@
 # make it by pulsing between vent and 1 bar (pulse-density modulation).
 description: extremely low adhesion (optimum below 1 bar)
 cells:
-  - {name: extremely-low mu0.03 50km/h 16t, kind: extremely_low, v0_kmh: 50, axle_load_t: 16, quick: true,
+  - {name: extremely-low mu0.03 50km/h 16t, kind: extremely_low, v0_kmh: 50, axle_load_t: 16,
      scenario: {mu0: 0.03}}
   - {name: extremely-low mu0.025 100km/h 12t, kind: extremely_low, v0_kmh: 100, axle_load_t: 12,
      scenario: {mu0: 0.025}}

@@ -2,7 +2,7 @@
 # medium): the controller must find the higher peak again and not keep braking at the low one.
 description: recovery of adhesion, full and partial
 cells:
-  - {name: recovery 0.07-0.4 100km/h 16t, kind: recovery, v0_kmh: 100, axle_load_t: 16, quick: true,
+  - {name: recovery 0.07-0.4 100km/h 16t, kind: recovery, v0_kmh: 100, axle_load_t: 16,
      scenario: {mu0: 0.07, adhesion: [{from_m: 30.0, to_m: null, mu0: 0.4}]}}
   - {name: recovery 0.05-0.3 150km/h 12t, kind: recovery, v0_kmh: 150, axle_load_t: 12,
      scenario: {mu0: 0.05, adhesion: [{from_m: 60.0, to_m: null, mu0: 0.3}]}}

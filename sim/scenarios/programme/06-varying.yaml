@@ -18,7 +18,6 @@ cells:
     kind: random
     v0_kmh: 100
     axle_load_t: 16
-    quick: true
     scenario: {mu0: 0.2}
     profiles: [{kind: random, from_m: 0.0, to_m: 150.0, mu0_min: 0.05, mu0_max: 0.3, segment_min_m: 1.0,
                 segment_max_m: 5.0, seed: 1}]

@@ -6,7 +6,6 @@ cells:
     kind: valve_variant
     v0_kmh: 100
     axle_load_t: 16
-    quick: true
     scenario: {mu0: 0.4, adhesion: [{from_m: 5.0, to_m: 15.0, mu0: 0.07}]}
     realism: {valve_lag_factor: 0.5, valve_dead_time_factor: 0.5}
   - name: valve-slow patch 0.07 100km/h 16t
