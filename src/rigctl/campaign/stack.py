@@ -43,6 +43,8 @@ def cell_manoeuvre(
             controller=spec if controller != "none" else "default",
             params=params or {},
         ),
+        # the bench judges lock time itself (and `none` slides on purpose): the watchdog must not end the cell
+        wheel_lock_limit_s=600.0,
     )
     sc = Scenario(
         friction_law=cell.law,

@@ -23,7 +23,7 @@ DEFAULT_CONTROLLERS = "none,wsp,adhesion-wheelref,default"
 
 
 def add_parser(subparsers: Any) -> None:
-    p = subparsers.add_parser("bench", help="benches of the control software (anti-skid)")
+    p = subparsers.add_parser("bench", help="benches of the control software (anti-skid, fault insertion)")
     sub = p.add_subparsers(dest="bench_command", metavar="BENCH")
     a = sub.add_parser(
         "antiskid",
@@ -39,6 +39,11 @@ def add_parser(subparsers: Any) -> None:
     )
     a.add_argument("--json", action="store_true", help="print only JSON on stdout")
     a.add_argument("--plot", metavar="FILE", help="write a PNG of ratio and lock time per cell")
+    a.add_argument(
+        "--junit",
+        metavar="FILE",
+        help="write JUnit XML: one testcase per cell × controller, failures carry the cell's figures",
+    )
     a.add_argument(
         "--quick",
         action="store_true",
@@ -74,6 +79,9 @@ def add_parser(subparsers: Any) -> None:
         help="store this run's JSON here (default logs/bench/antiskid-<UTC time>.json; '-' = do not store)",
     )
     a.set_defaults(func=run)
+    from rigctl.cli.bench_faults import add_subparser as add_faults
+
+    add_faults(sub)  # rigctl bench faults: the fault-insertion campaign (its own module)
     p.set_defaults(func=lambda args: _no_bench(p))
 
 
@@ -159,6 +167,11 @@ def run(args: argparse.Namespace) -> int:
         changes = compare(old, {(r["cell"], r["controller"]): r for r in data["results"]})
         data["baseline"] = {"path": args.baseline, **changes_json(changes)}
     _store(data, args.out)
+    if args.junit:
+        from rigctl.campaign.results import write_junit
+
+        write_junit(args.junit, results, plant)
+        data["junit"] = args.junit
     if args.json:
         print(json.dumps(data, indent=2))
     else:

@@ -312,6 +312,7 @@ class SimPlant:
         valve, drive = self.valve, self.drive
         estop = self.safety.update(k, t_now)
         self.estop = valve.estop = drive.estop = estop
+        stepper.valve.exhaust_open = estop  # the chain's exhaust valve dumps the caliper, stuck spool or not
         setpoint = valve.update(t_now, live.caliper_pressure_bar)
         self.valve_setpoint_bar = setpoint
         if setpoint > 0.0 and self.brake_t_s is None:
@@ -338,6 +339,8 @@ class SimPlant:
                     self.mu0 = mu0
                     stepper.set_law(self._law(mu0))
         faults = self.faults
+        if faults.phase_pending:  # time_base: phase faults wait for rigctl's phase, as the bus shows it
+            faults.observe_phase(t_s, self.safety.rigctl_state, drive.enable_cmd and not drive.torque_off_cmd)
         if faults.pending:
             faults.update(k, t_s, live.caliper_pressure_bar)
 
