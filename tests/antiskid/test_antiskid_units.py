@@ -190,8 +190,18 @@ def test_adhesion_trips_on_a_slide_and_learns_the_peak() -> None:
         out = c.update(st, 8.0)
         if out.internals["mode"] == 2:
             break
-    assert out is not None and out.pressure_cmd_bar == 0.0
+    assert out is not None
     assert out.internals["force_target_n"] == pytest.approx(0.95 * 300.0, rel=0.03)
+    assert out.internals["drops"] == 0.0  # the force climbed over its top: over-braking, not a drop
+    # over-braking by a little: the caliper goes to 60 % of F*'s torque (not a vent) while the slide is shallow
+    partial = 0.6 * out.internals["force_target_n"] * CTX.wheel_radius_m / out.internals["torque_per_bar_nm"]
+    assert out.pressure_cmd_bar == pytest.approx(partial, rel=0.05)
+    # a slide that grows on (past 3 × the trip) is vented
+    for k in range(400, 600):
+        slide = 0.01 + 2.0 * (k - 300) * 1e-3
+        st = _state(k * 1e-3, v, v - slide, brake_torque_nm=250.0 * CTX.wheel_radius_m, pressure_bar=2.0)
+        out = c.update(st, 8.0)
+    assert out.internals["mode"] == 2 and out.pressure_cmd_bar == 0.0
 
 
 @pytest.mark.parametrize("mu0", [0.4, 0.2])
