@@ -76,7 +76,22 @@ def cell_rig(cell: BenchCell, rig: RigConfig) -> RigConfig:
     )
     beam = sim.force_beam.model_copy(update={"noise_n": sim.force_beam.noise_n * f})
     new_sim = sim.model_copy(update={"valve": valve, "encoder": encoder, "force_beam": beam})
-    return rig.model_copy(update={"sim": new_sim})
+    update: dict[str, object] = {"sim": new_sim}
+    if cell.valve_lag_factor != 1.0 or cell.valve_dead_time_factor != 1.0:
+        # The rig config describes the valve it has (as after `rigctl calibrate valve`): the loop's valve-
+        # tracking watchdog models the configured valve and would trip on a 2x slower one (more than 1 bar
+        # off for 0.15 s on an 8-bar step) — rightly, for a valve that is not what the config says. The
+        # controller's context then carries these numbers too; it uses them only to shape the 1-bar pulses
+        # below 1 bar, whose mean does not depend on them. (The harness keeps the controller on the nominal
+        # valve: there the controller is blind to the variant.)
+        pv = nominal.model_copy(
+            update={
+                "time_constant_s": nominal.time_constant_s * cell.valve_lag_factor,
+                "dead_time_s": nominal.dead_time_s * cell.valve_dead_time_factor,
+            }
+        )
+        update["plant"] = rig.plant.model_copy(update={"valve": pv})
+    return rig.model_copy(update=update)
 
 
 def run_cell_stack(
