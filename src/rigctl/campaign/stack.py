@@ -68,6 +68,9 @@ def cell_rig(cell: BenchCell, rig: RigConfig) -> RigConfig:
             )
             * cell.valve_dead_time_factor,
             "pressure_noise_bar": sim.valve.pressure_noise_bar * cell.noise_factor,
+            # the valve controller's own tracking fault is set for its valve: a slower valve, a longer time
+            "tracking_timeout_s": sim.valve.tracking_timeout_s
+            * max(1.0, cell.valve_lag_factor, cell.valve_dead_time_factor),
         }
     )
     f = cell.noise_factor
