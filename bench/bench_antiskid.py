@@ -2,7 +2,8 @@
 
 Run: ``python bench/bench_antiskid.py``. Prints CPU µs per update (process time) and the harness's CPU µs
 per simulated frame, then the CPU seconds of one bench cell on each plant (``--plant model`` harness and the
-full stack in lockstep), which set the bench's wall time (cells run one per core). Never run as a test. The
+full stack in lockstep), which set the bench's wall time (cells run one per core), for a matrix cell and
+two programme cells, for ``default`` and the causal reference. Never run as a test. The
 matrix itself is ``rigctl bench antiskid``.
 """
 
@@ -44,15 +45,19 @@ def main() -> None:
             f"{name:18s} update {1e6 * c.cpu_s / c.calls:6.1f} µs CPU   harness frame {1e6 * total / c.calls:6.1f} µs CPU"
             f"   ({c.calls} cycles, s_stop {m['s_stop_m']:.1f} m)"
         )
-    from rigctl.campaign.bench import BenchCell, run_cell
+    from rigctl.campaign.bench import BenchCell, bench_programme, run_cell
 
-    cell = BenchCell("mu0.14 100km/h 16t", 100.0, 16.0, 0.14)
-    for plant in ("model", "stack"):
-        t0 = time.process_time()
-        r = run_cell(cell, "default", plant)
-        print(
-            f"one cell ({cell.name}, default) on {plant:5s}: {time.process_time() - t0:5.2f} s CPU  (ratio {r.ratio:.3f})"
-        )
+    cells = [BenchCell("mu0.14 100km/h 16t", 100.0, 16.0, 0.14)]
+    cells += [c for c in bench_programme() if c.name.startswith(("repeated 0.07", "random 0.05-0.3"))]
+    for cell in cells:
+        for plant in ("model", "stack"):
+            for name in ("default", "reference"):
+                t0 = time.process_time()
+                r = run_cell(cell, name, plant)
+                print(
+                    f"one cell ({cell.name}, {name}) on {plant:5s}: {time.process_time() - t0:5.2f} s CPU"
+                    f"  (ratio {r.ratio:.3f})"
+                )
 
 
 if __name__ == "__main__":

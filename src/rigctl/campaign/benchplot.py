@@ -130,7 +130,8 @@ def plot_bench(results: list[CellResult], path: str) -> None:
     n_matrix = sum(1 for c in cells if not any(r.cell == c and r.kind != "matrix" for r in results))
     for ax in (ax1, ax2, ax3):
         ax.axvline(n_matrix - 0.5, color="k", lw=0.8)
-    ax1.text(n_matrix - 0.3, RATIO_PLOT_CAP * 0.8, "programme →", fontsize=8)
+    if 0 < n_matrix < len(cells):
+        ax1.text(n_matrix - 0.3, 0.95, "programme →", fontsize=8, transform=ax1.get_xaxis_transform())
     ax2.axhline(LOCK_LIMIT_S, color="r", lw=0.8, ls="--")
     ax2.set_yscale("symlog", linthresh=0.1)
     ax2.set_ylim(bottom=0.0)
