@@ -11,6 +11,7 @@ per-cycle columns over the brake window.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -98,13 +99,17 @@ def cell_rig(cell: BenchCell, rig: RigConfig) -> RigConfig:
 
 
 def run_cell_stack(
-    cell: BenchCell, controller: str, seed: int = 0, max_brake_s: float = 120.0
+    cell: BenchCell,
+    controller: str,
+    seed: int = 0,
+    max_brake_s: float = 120.0,
+    log_dir: Path | None = None,
 ) -> dict[str, Any]:
     """Run one cell on the full stack: the run summary (``s_stop_m``, ``wheel_lock_s``, ``max_creepage``,
     ``valve_travel_bar`` = Σ|Δ command|, ``pressure_travel_bar`` = Σ|Δ measured pressure| over the brake
     phase, ``v0_actual_kmh``, ``s_stop_norm_m``, …), the figures of ``figures.py``, and ``stopped`` (the
     manoeuvre ended normally; a brake phase longer than ``max_brake_s`` ends as a fault, with no stop
-    distance)."""
+    distance). ``log_dir``: write the run's MCAP there (a campaign keeps the logs of failed cells)."""
     base = load_rig_config()
     rig = cell_rig(cell, base)
     m, sc = cell_manoeuvre(cell, controller, max_brake_s)
@@ -117,7 +122,7 @@ def run_cell_stack(
             scenario=sc,
             controller=m.antiskid.controller if controller != "none" else "none",
             seed=seed or cell.seed,
-            log_dir=None,
+            log_dir=log_dir,
         ),
     )
     s = dict(res.summary)
