@@ -35,6 +35,8 @@ DEMAND_BAR = VALVE_MAX_BAR
 RATIO_LIMIT = 1.10
 RATIO_AIM = 1.05
 MEAN_RATIO_LIMIT = 1.05
+MEAN_MIN_CELLS = 10
+"""The mean-ratio criterion applies from this many cells on (the matrix, the programme)."""
 LOCK_LIMIT_S = 0.1
 REFERENCE_LIMIT = 1.05
 """Where a cell is out of reach on this valve, ``default`` is held within this × the causal reference."""
@@ -256,7 +258,7 @@ def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResu
         axle_load_t=cell.axle_load_t,
         mu0=cell.mu0,
         t_stop_s=_num(m["t_stop_s"]) if stopped else math.nan,
-        s_stop_m=s,
+        s_stop_m=_num(m["s_stop_m"]) if stopped else math.nan,
         ideal_s_m=ideal.s_stop_m,
         ratio=s / ideal.s_stop_m if stopped and ideal.s_stop_m > 0 else math.inf,
         wheel_lock_s=_num(m["wheel_lock_s"]),
@@ -334,7 +336,8 @@ def _summary_of(rs: list[CellResult]) -> dict[str, Any]:
         "mean_utilisation_pct": sum(util) / len(util) if util else math.nan,
         "free_air_l": sum(r.free_air_l for r in rs if math.isfinite(r.free_air_l)),
         "cells_passed": sum(r.passed for r in rs),
-        "pass": all(r.passed for r in rs) and mean_ratio <= MEAN_RATIO_LIMIT,
+        # the mean is a programme-wide figure: a subset of a few cells (--cells) is judged cell by cell only
+        "pass": all(r.passed for r in rs) and (len(rs) < MEAN_MIN_CELLS or mean_ratio <= MEAN_RATIO_LIMIT),
     }
 
 
