@@ -34,7 +34,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any, get_args
 
 from rigctl.analysis.metrics import STOP_SPEED_MPS
@@ -58,10 +58,14 @@ DETECTION_LIMIT_CYCLES = 3.0
 LOCK_SPEED_RATIO = 0.1
 """Locked: the wheel's true surface speed below this fraction of the roller's, with the roller moving (above
 ``LETGO_LIMIT_MPS``: below it the rig counts as at rest)."""
-DEFAULT_MAX_SIM_S = 90.0
-"""Simulated-time cap of one cell: the manoeuvre takes ~6 s dry and ~14 s at μ0 0.07; a safe stop that coasts
-the roller with the brake vented takes longer. A run past this is reported as hung."""
+DEFAULT_MAX_SIM_S = 240.0
+"""Simulated-time cap of one cell: the manoeuvre takes ~6 s dry and ~14 s at μ0 0.07, and rigctl may hold a
+safe state it cannot confirm at rest for ``RunOptions.safe_max_s`` (180 s) before it lets go; a run past this
+is reported as hung."""
 DEFAULT_MAX_CPU_S = 300.0
+WALL_PER_CPU = 10.0
+"""Wall-time cap of a cell = this × its CPU cap: a niced worker on a loaded machine gets a fraction of a core,
+but a cell that waits (a lock, a prompt) must end too."""
 
 KIND_PARAMS: dict[str, dict[str, Any]] = {
     "sensor_dropout": {"duration_s": None},
@@ -78,9 +82,11 @@ KIND_PARAMS: dict[str, dict[str, Any]] = {
 documented defaults otherwise; the stuck valve sticks high (6 bar). A kind not listed here (added to
 ``sim/faults.py`` later) runs with its defaults."""
 
-HOLDS_BRAKE_KINDS = frozenset({"stuck_valve"})
-"""Faults that hold the brake on by themselves until the e-stop chain vents it: their wheel lock counts from
-the detection."""
+HOLDS_BRAKE: frozenset[tuple[str, str | None]] = frozenset(
+    {("stuck_valve", None), ("rogue_command", "valve")}
+)
+"""Faults that hold the brake on by themselves until the e-stop chain vents it (a spool stuck high, a rogue
+sender's set-point that the valve obeys): their wheel lock counts from the detection."""
 
 DATA_MESSAGE = {
     "wheel_encoder": "WHEEL_ENC",
@@ -91,8 +97,12 @@ DATA_MESSAGE = {
     "safety": "SAFETY_ESTOP",
 }
 """The message whose timeout is a node's "own timeout" (its main data, not its 100 ms heartbeat)."""
-TARGETLESS_NODE = {"stuck_valve": "valve", "slow_valve": "valve"}
-"""Faults without a target that a node's data shows: the valve's pressure reading."""
+TARGETLESS_NODE = {"stuck_valve": "valve", "slow_valve": "valve", "rogue_estop_clear": "safety"}
+"""Faults without a target that a node's data shows: the valve's pressure reading; SAFETY_ESTOP, whose
+counters a second sender interleaves."""
+ROGUE_MESSAGE = {"valve": "VALVE_CMD", "drive": "DRIVE_CMD"}
+"""A rogue sender on one of rigctl's own IDs: its first frame comes within one cycle of that message, and
+rigctl sees it in its next reading — its "timeout" is that cycle."""
 FLOOD_THRESHOLD_FRAMES = 21
 """The unknown-ID flood detector's threshold (more than 20 frames within 100 ms, docs/safety.md): the time
 the flood needs to reach it is its "timeout"."""
@@ -139,7 +149,7 @@ class FaultCase:
 
     @property
     def holds_brake(self) -> bool:
-        return any(kind in HOLDS_BRAKE_KINDS for kind, _, _ in self.faults)
+        return any((kind, target) in HOLDS_BRAKE for kind, target, _ in self.faults)
 
 
 def fault_label(kind: str, target: str | None) -> str:
@@ -202,6 +212,28 @@ def campaign_matrix(quick: bool = False) -> list[CampaignCell]:
     return [CampaignCell(c, ph, mu) for c in cases for ph in phases for mu in MU0S]
 
 
+CONDITION_ORDER = (
+    ("brake", 0.07),
+    ("brake", 0.4),
+    ("spinup", 0.07),
+    ("spinup", 0.4),
+    ("coast", 0.07),
+    ("settle", 0.07),
+    ("release", 0.07),
+    ("coast", 0.4),
+    ("settle", 0.4),
+    ("release", 0.4),
+)
+"""The order the cells run in: every case in the most demanding condition first (braking on low adhesion),
+so that a campaign stopped early has covered every fault where it matters most."""
+
+
+def execution_order(cells: list[CampaignCell]) -> list[CampaignCell]:
+    """``cells`` by condition (``CONDITION_ORDER``; unknown conditions last), the case order kept within."""
+    rank = {c: i for i, c in enumerate(CONDITION_ORDER)}
+    return sorted(cells, key=lambda c: rank.get((c.phase, c.mu0), len(rank)))
+
+
 def cell_scenario(cell: CampaignCell) -> Scenario:
     faults = []
     for i, (kind, target, params) in enumerate(cell.case.faults):
@@ -243,11 +275,16 @@ def allowance_cycles(kind: str, target: str | None, params: dict[str, Any], rig:
     if kind == "unknown_id_flood":
         flood_hz = float(params.get("rate_hz") or Fault.model_fields["rate_hz"].default)
         return FLOOD_THRESHOLD_FRAMES / flood_hz * rate_hz
+    from rigctl.can.dbc import load_dbc
+
+    if kind == "rogue_command" and target in ROGUE_MESSAGE:
+        cycle_ms = load_dbc(rig.can.dbc).get_message_by_name(ROGUE_MESSAGE[target]).cycle_time or 0
+        return cycle_ms * 1e-3 * rate_hz
+    if kind == "estop":
+        return 0.0
     node = target or TARGETLESS_NODE.get(kind)
     if node is None:
         return 0.0
-    from rigctl.can.dbc import load_dbc
-
     cycle_ms = load_dbc(rig.can.dbc).get_message_by_name(DATA_MESSAGE[node]).cycle_time or 0
     return float(rig.safety.stale_factor) * cycle_ms * 1e-3 * rate_hz
 
@@ -346,27 +383,31 @@ class TruthRecorder:
 
 
 @contextlib.contextmanager
-def cpu_cap(seconds: float) -> Iterator[None]:
-    """Raise :class:`CellCap` in this (main) thread once the process has used ``seconds`` more CPU time
-    (ITIMER_PROF); a no-op off the main thread or without the timer."""
-    if (
-        seconds <= 0
-        or threading.current_thread() is not threading.main_thread()
-        or not hasattr(signal, "setitimer")
-    ):
+def cell_caps(cpu_s: float, wall_s: float) -> Iterator[None]:
+    """Raise :class:`CellCap` in this (main) thread once the process has used ``cpu_s`` more CPU time
+    (ITIMER_PROF: a cell computing forever) or ``wall_s`` of wall time has passed (ITIMER_REAL: a cell
+    blocked — on a lock, a prompt, a sleep — which uses no CPU); a no-op off the main thread."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
         yield
         return
 
-    def _fire(signum: int, frame: Any) -> None:
-        raise CellCap(f"hung: more than {seconds:g} s of CPU time")
+    def _cpu(signum: int, frame: Any) -> None:
+        raise CellCap(f"hung: more than {cpu_s:g} s of CPU time")
 
-    old = signal.signal(signal.SIGPROF, _fire)
-    signal.setitimer(signal.ITIMER_PROF, seconds)
+    def _wall(signum: int, frame: Any) -> None:
+        raise CellCap(f"hung: more than {wall_s:g} s of wall time")
+
+    old_prof = signal.signal(signal.SIGPROF, _cpu)
+    old_alrm = signal.signal(signal.SIGALRM, _wall)
+    signal.setitimer(signal.ITIMER_PROF, max(cpu_s, 0.0))
+    signal.setitimer(signal.ITIMER_REAL, max(wall_s, 0.0))
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_PROF, 0.0)
-        signal.signal(signal.SIGPROF, old)
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGPROF, old_prof)
+        signal.signal(signal.SIGALRM, old_alrm)
 
 
 @dataclass
@@ -510,7 +551,7 @@ def run_cell(
             on_cycle=rec.on_cycle,
             on_backend=rec.attach,
         )
-        with cpu_cap(max_cpu_s):
+        with cell_caps(max_cpu_s, WALL_PER_CPU * max_cpu_s):
             res = run_manoeuvre(cell_manoeuvre(), rig, opts)
     except BaseException as exc:  # a cell's crash is a result, not the campaign's end
         if isinstance(exc, KeyboardInterrupt):
@@ -561,7 +602,7 @@ def _judge(
     # when each fault showed, and the detection against the earliest deadline (showing + own timeout)
     cols = res.loop.columns if res is not None else {}
     cmd_t, cmd = cols.get("t_s"), cols.get("pressure_cmd_bar")
-    shows: list[tuple[float, float]] = []  # (showing time, allowance cycles)
+    shown: dict[int, tuple[float, float]] = {}  # fault index → (showing time, allowance cycles)
     if rec is not None:
         for i, (kind, target, params) in enumerate(cell.case.faults):
             if i not in starts:
@@ -569,18 +610,31 @@ def _judge(
             pd = dict(params)
             seen = observable_t_s(kind, target, pd, starts[i], rec, cmd_t, cmd)
             if seen is not None:
-                shows.append((seen, allowance_cycles(kind, target, pd, rig)))
-    if shows:
-        out.observable_t_s = min(t for t, _ in shows)
+                shown[i] = (seen, allowance_cycles(kind, target, pd, rig))
+    if shown:
+        out.observable_t_s = min(t for t, _ in shown.values())
     rate_hz = float(rig.loop.rate_hz)
-    if detected and shows:
+    if detected and shown:
         trip_t: float = out.trip_t_s  # type: ignore[assignment]
-        out.detection_cycles = max(round((trip_t - t) * rate_hz) - a for t, a in shows)
+        out.detection_cycles = max(round((trip_t - t) * rate_hz) - a for t, a in shown.values())
     if rec is not None and out.fault_t_s is not None:
-        origin = out.fault_t_s
-        if cell.case.holds_brake and detected:
-            origin = out.trip_t_s  # type: ignore[assignment]
-        out.wheel_lock_s = _lock_s(rec.t_s, rec.wheel_mps, rec.roller_mps, origin)
+        t, w, r = rec.t_s, rec.wheel_mps, rec.roller_mps
+        out.wheel_lock_s = _lock_s(t, w, r, out.fault_t_s)
+        held = next((i for i, (k, tg, _) in enumerate(cell.case.faults) if (k, tg) in HOLDS_BRAKE), None)
+        if held is not None and held in starts:
+            # A fault that holds the brake by itself: the lock from its start to its detection is the
+            # fault's, not rigctl's. Its detection: the trip if it caused it, else (it struck during the safe
+            # stop, which reports no second detection) its deadline — showing + own timeout + 3 cycles.
+            if starts[held] <= out.fault_t_s + 1e-9 and detected:
+                until = float(out.trip_t_s)  # type: ignore[arg-type]
+            elif held in shown:
+                seen, allow = shown[held]
+                until = seen + (allow + DETECTION_LIMIT_CYCLES) / rate_hz
+            else:
+                until = starts[held]  # never showed: it held no brake against a command, nothing exempt
+            until = max(until, starts[held])
+            exempt = _lock_s(t, w, r, starts[held]) - _lock_s(t, w, r, until)
+            out.wheel_lock_s -= exempt
 
     p = out.problems
     if out.error:
@@ -624,6 +678,10 @@ def _worker_init(nice: int) -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the CLI's handler, inherited by fork: terminate = end
+    with contextlib.suppress(OSError):  # no cell may wait for a keyboard: a prompt reads end-of-file
+        fd = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(fd, 0)
+        os.close(fd)
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
@@ -637,9 +695,9 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
             proc.terminate()
 
 
-def _job(args: tuple[CampaignCell, float, float, int]) -> CellResult:
-    cell, max_sim_s, max_cpu_s, seed = args
-    return run_cell(cell, max_sim_s=max_sim_s, max_cpu_s=max_cpu_s, seed=seed)
+def _job(args: tuple[CampaignCell, float, float, int, Any]) -> CellResult:
+    cell, max_sim_s, max_cpu_s, seed, rig = args
+    return run_cell(cell, max_sim_s=max_sim_s, max_cpu_s=max_cpu_s, seed=seed, rig=rig)
 
 
 def _died(cell: CampaignCell, why: str) -> CellResult:
@@ -665,12 +723,19 @@ def run_campaign(
     seed: int = 0,
     nice: int = 10,
     progress: Callable[[CellResult], None] | None = None,
+    rig: Any = None,
 ) -> list[CellResult]:
     """Every cell, in ``jobs`` niced worker processes (default: half the CPUs, at least 1; 1 = in this
     process); results in cell order. A worker that dies takes only its own cell with it: the cells of a broken
     pool are re-run one per fresh worker, and one that breaks its worker again is reported unsafe."""
     n = jobs if jobs is not None else max(1, (os.cpu_count() or 2) // 2)
-    work = [(c, max_sim_s, max_cpu_s, seed) for c in cells]
+    if rig is None:
+        from rigctl.config import load_rig_config
+
+        rig = (
+            load_rig_config()
+        )  # once, here: every cell sees the same configuration, even if the file changes
+    work = [(c, max_sim_s, max_cpu_s, seed, rig) for c in cells]
     results: dict[int, CellResult] = {}
 
     def _done(i: int, r: CellResult) -> None:
@@ -738,6 +803,26 @@ def summarise(results: list[CellResult]) -> dict[str, Any]:
     }
 
 
+META_KEYS = ("date", "commit", "quick", "filter", "seed", "interrupted")
+
+
+def results_from_json(data: Any) -> tuple[list[CellResult], dict[str, Any]]:
+    """The results and metadata of a campaign's JSON (``results_json``), to render them again without
+    running the cells. Raises ValueError on anything that is not such a file."""
+    if not isinstance(data, dict) or not isinstance(data.get("results"), list):
+        raise ValueError("not a fault-campaign JSON (no results list)")
+    names = {f.name for f in fields(CellResult)}
+    out = []
+    for i, row in enumerate(data["results"]):
+        if not isinstance(row, dict):
+            raise ValueError(f"results.{i}: not a mapping")
+        try:
+            out.append(CellResult(**{k: v for k, v in row.items() if k in names}))
+        except TypeError as exc:
+            raise ValueError(f"results.{i}: {exc}") from None
+    return out, {k: data.get(k) for k in META_KEYS}
+
+
 def results_json(results: list[CellResult], meta: dict[str, Any] | None = None) -> dict[str, Any]:
     rows = []
     for r in results:
@@ -792,17 +877,18 @@ def markdown_section(results: list[CellResult], meta: dict[str, Any]) -> str:
     cases = list(dict.fromkeys(r.case for r in results))
     by = {(r.case, r.phase, r.mu0): r for r in results}
     s = summarise(results)
+    partial = f" **Partial: interrupted after {meta['interrupted']}.**" if meta.get("interrupted") else ""
     lines = [
         f"Generated by `rigctl bench faults --markdown docs/safety.md` on {meta.get('date', '?')} from commit "
         f"`{meta.get('commit', '?')}` ({s['cells']} cells, {s['safe']} safe, {s['unsafe']} unsafe; CPU "
-        f"{s['cpu_total_s']:.0f} s in total, {s['cpu_mean_s']:.1f} s mean, {s['cpu_max_s']:.1f} s max per cell).",
+        f"{s['cpu_total_s']:.0f} s in total, {s['cpu_mean_s']:.1f} s mean, {s['cpu_max_s']:.1f} s max per cell).{partial}",
         "",
         f"Manoeuvre: {V0_KMH:g} km/h, {AXLE_LOAD_T:g} t, 8 bar by the 1 s ramp, anti-skid `default`, full stack in "
         f"lockstep. Each fault starts `at_s` after the plant sees rigctl enter the phase "
         f"({', '.join(f'{k} {v:g} s' for k, v in PHASE_AT_S.items())}); a pair's second fault "
         f"{PAIR_STAGGER_S:g} s after the first. Acceptance per cell (all from the plant's truth): ends in the safe "
         f"state with a cause; true roller speed < {LETGO_LIMIT_MPS:g} m/s at let-go; true wheel lock ≤ "
-        f"{LOCK_LIMIT_S:g} s from the fault (from the detection for a valve stuck high); detection ≤ "
+        f"{LOCK_LIMIT_S:g} s from the fault (from the detection where the fault holds the brake); detection ≤ "
         f"{DETECTION_LIMIT_CYCLES:g} cycles after the sensor's own timeout.",
         "",
         "Codes: `ok` safe; `latent` safe, the fault never showed on the bus (nothing to detect); `undet` not detected (run ended normally); `v<x>` let go with the roller at x m/s; "
@@ -830,7 +916,10 @@ def markdown_section(results: list[CellResult], meta: dict[str, Any]) -> str:
 
         def mx(key: str, rs: list[CellResult] = rs) -> str:
             vals = [getattr(r, key) for r in rs if getattr(r, key) is not None]
-            return f"{max(vals):.2f}".rstrip("0").rstrip(".") if vals else "—"
+            if not vals:
+                return "—"
+            worst = max(vals)
+            return f"{0.0 if abs(worst) < 0.005 else worst:.2f}".rstrip("0").rstrip(".")  # no "-0"
 
         bad = next((r for r in rs if not r.safe), None)
         cause = (bad.error or bad.cause or bad.problems[0]) if bad else (rs[0].cause or "")
