@@ -190,8 +190,18 @@ def test_adhesion_trips_on_a_slide_and_learns_the_peak() -> None:
         out = c.update(st, 8.0)
         if out.internals["mode"] == 2:
             break
-    assert out is not None and out.pressure_cmd_bar == 0.0
+    assert out is not None
     assert out.internals["force_target_n"] == pytest.approx(0.95 * 300.0, rel=0.03)
+    assert out.internals["drops"] == 0.0  # the force climbed over its top: over-braking, not a drop
+    # over-braking by a little: the caliper goes to 60 % of F*'s torque (not a vent) while the slide is shallow
+    partial = 0.6 * out.internals["force_target_n"] * CTX.wheel_radius_m / out.internals["torque_per_bar_nm"]
+    assert out.pressure_cmd_bar == pytest.approx(partial, rel=0.05)
+    # a slide that grows on (past 3 × the trip) is vented
+    for k in range(400, 600):
+        slide = 0.01 + 2.0 * (k - 300) * 1e-3
+        st = _state(k * 1e-3, v, v - slide, brake_torque_nm=250.0 * CTX.wheel_radius_m, pressure_bar=2.0)
+        out = c.update(st, 8.0)
+    assert out.internals["mode"] == 2 and out.pressure_cmd_bar == 0.0
 
 
 @pytest.mark.parametrize("mu0", [0.4, 0.2])
@@ -249,3 +259,19 @@ def test_invalid_state_holds_the_last_command() -> None:
     c.update(_state(0.0, 10.0, 10.0, pressure_bar=0.0), 3.0)
     out = c.update(replace(_state(1e-3, 10.0, 10.0), valid=False), 3.0)
     assert out.pressure_cmd_bar == 3.0
+
+
+@pytest.mark.parametrize("factor", [0.5, 1.0, 2.0])
+@pytest.mark.parametrize("wanted", [0.2, 0.5, 0.8, 0.95])
+def test_valve_shaper_mean_is_exact_whatever_the_valve(wanted: float, factor: float) -> None:
+    """Issue 12: the mean caliper pressure below 1 bar read ~1.8 % low (0.8 bar) and 7 % high (0.2 bar); with
+    the integral term it is the wanted one to 0.2 %, for the model's valve with lag and dead time × factor."""
+    from rigctl.config import load_rig_config
+    from rigctl.model.valve import Valve
+
+    valve = Valve(load_rig_config().plant.valve, 1e-3)
+    valve.time_constant_s *= factor
+    valve.dead_time_s *= factor
+    vs = ValveShaper()
+    ps = np.array([valve.step(vs.command(wanted, 1e-3)) for _ in range(4000)])
+    assert ps[1000:].mean() == pytest.approx(wanted, rel=0.002)

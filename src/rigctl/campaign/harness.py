@@ -13,9 +13,9 @@ Sensors (defaults of ``configs/rig.yaml``'s ``sim:`` section and of ``drivers/ri
 DBC's resolution and cycle times (wheel 65536 counts/rev every 1 ms, roller 131072 every 2 ms; read from the
 contract, not repeated here) and 0.3 count of interpolation noise, read
 by the drivers' windowed speed estimator (≥ 4 ms and ≥ 32 counts); force beam with 2 N white noise behind a
-200 Hz amplifier; valve pressure sensor with 0.01 bar noise every 2 ms; the roller encoder's samples one
-frame older than the wheel's, which reproduces the full stack's apparent slide of a decelerating wheelset
-(|a| × ~1.5 ms: the creepage the controllers see on the stack). Then the loop's own
+200 Hz amplifier; valve pressure sensor with 0.01 bar noise every 2 ms; the roller encoder's samples every
+2 ms against the wheel's 1 ms, which reproduces the full stack's apparent slide of a decelerating wheelset
+(|a| × 0.6–0.8 ms: the creepage the controllers see on the stack). Then the loop's own
 :class:`~rigctl.control.estimator.Estimator` builds the ``RigState`` the controller sees. Seeded: the same
 case gives the same result.
 """
@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from rigctl.antiskid.base import AntiskidController, ControllerContext
+from rigctl.campaign.figures import available_force_n, brake_figures
 from rigctl.can.dbc import ROLLER_ENC, WHEEL_ENC, counts_per_rev, cycle_time_s, load_dbc
 from rigctl.can.limits import VALVE_MAX_BAR
 from rigctl.config import load_rig_config
@@ -37,6 +38,7 @@ from rigctl.control.interlocks import limit_pressure_bar
 from rigctl.model.friction import FrictionLaw, make_law
 from rigctl.model.params import PlantParams
 from rigctl.model.plant import PlantInputs
+from rigctl.model.similitude import rig_mps_to_kmh
 from rigctl.model.stepper import RealtimeStepper
 
 GRAVITY_MPS2 = 9.81
@@ -66,6 +68,24 @@ class BrakeCase:
     ramp_s: float = 1.0
     max_brake_s: float = 120.0
     seed: int = 0
+    valve_lag_factor: float = 1.0
+    """The plant's valve lag is the rig config's times this (the controller is not told)."""
+    valve_dead_time_factor: float = 1.0
+    """The plant's valve dead time is the rig config's times this (the controller is not told)."""
+    noise_factor: float = 1.0
+    """Encoder interpolation noise, force-beam noise and pressure-sensor noise are the defaults times this."""
+
+    def plant_params(self, params: PlantParams) -> PlantParams:
+        """``params`` with this case's valve variant (what the plant, and the oracle, really have)."""
+        if self.valve_lag_factor == 1.0 and self.valve_dead_time_factor == 1.0:
+            return params
+        valve = params.valve.model_copy(
+            update={
+                "time_constant_s": params.valve.time_constant_s * self.valve_lag_factor,
+                "dead_time_s": params.valve.dead_time_s * self.valve_dead_time_factor,
+            }
+        )
+        return params.model_copy(update={"valve": valve})
 
     def mu0_at(self, distance_m: float) -> float:
         mu0 = self.mu0
@@ -99,6 +119,8 @@ class PlantSample:
     pressure_bar: float
     creepage: float
     distance_m: float
+    force_n: float = 0.0
+    """True contact force of the wheelset (both wheels)."""
 
 
 class StepperPlant:
@@ -110,6 +132,8 @@ class StepperPlant:
         self.stepper = RealtimeStepper(params, case.mass_kg, self.law(case.mu0), frame_s=frame_s)
         self.stepper.reset(case.v0_mps)
         self._theta_r0 = 0.0
+        self._min_bar = params.valve.min_regulated_bar
+        self._s_origin_m: float | None = None
 
     def law(self, mu0: float) -> FrictionLaw:
         law = self._laws.get(mu0)
@@ -120,7 +144,12 @@ class StepperPlant:
     def step(self, cmd_bar: float) -> PlantSample:
         k = self.stepper.k
         tr = self.stepper.truth
-        self.stepper.set_law(self.law(self.case.mu0_at(tr.roller_angle_rad * k.roller_radius_m)))
+        s_m = tr.roller_angle_rad * k.roller_radius_m
+        if self._s_origin_m is None and cmd_bar >= self._min_bar:
+            self._s_origin_m = s_m  # the simulated plant's convention: adhesion distance from the first
+            # non-vent valve command (before it, the base μ0)
+        mu0 = self.case.mu0 if self._s_origin_m is None else self.case.mu0_at(s_m - self._s_origin_m)
+        self.stepper.set_law(self.law(mu0))
         tr = self.stepper.step(PlantInputs(pressure_cmd_bar=limit_pressure_bar(cmd_bar)))
         return PlantSample(
             t_s=tr.t_s,
@@ -132,6 +161,7 @@ class StepperPlant:
             pressure_bar=tr.caliper_pressure_bar,
             creepage=tr.creepage,
             distance_m=tr.roller_angle_rad * k.roller_radius_m,
+            force_n=2.0 * tr.creep_force_n,
         )
 
 
@@ -189,10 +219,11 @@ class HarnessSensors:
     force_noise_n: float = 2.0
     force_bandwidth_hz: float = 200.0
     pressure_noise_bar: float = 0.01
-    roller_delay_frames: int = 1
+    roller_delay_frames: int = 0
     """Extra age of the roller's encoder samples against the wheel's, in model frames. The full stack's
-    roller speed reads older than the wheel's (its frames every 2 ms, their phase and the bus): a rolling,
-    decelerating wheelset shows ~1.5 ms × |a| of slide there; 1 frame here reproduces that."""
+    roller speed reads older than the wheel's (its frames every 2 ms against 1 ms, and their phase): a
+    rolling, decelerating wheelset shows 0.6–0.8 ms × |a| of slide there, measured against the plant's truth;
+    the harness's 2 ms roller period alone gives the same (0.6–0.75 ms), so no extra frame."""
 
 
 @dataclass
@@ -207,6 +238,9 @@ class RunTrace:
     cmd_bar: list[float] = field(default_factory=list)
     creepage: list[float] = field(default_factory=list)
     active: list[bool] = field(default_factory=list)
+    demand_bar: list[float] = field(default_factory=list)
+    force_n: list[float] = field(default_factory=list)
+    """True contact force of the wheelset (both wheels): the force used."""
 
 
 def run_brake(
@@ -222,9 +256,17 @@ def run_brake(
     """Brake ``case`` with ``controller`` from brake application to roller stop; metrics (and the trace)."""
     params = params or load_rig_config().plant
     sensors = sensors or HarnessSensors()
+    if case.noise_factor != 1.0:
+        f = case.noise_factor
+        sensors = replace(
+            sensors,
+            interpolation_noise_counts=sensors.interpolation_noise_counts * f,
+            force_noise_n=sensors.force_noise_n * f,
+            pressure_noise_bar=sensors.pressure_noise_bar * f,
+        )
     rng = np.random.default_rng(case.seed)
-    plant = StepperPlant(params, case, frame_s)
-    ctx = controller_context(params, case.mass_kg, 1.0 / frame_s)
+    plant = StepperPlant(case.plant_params(params), case, frame_s)
+    ctx = controller_context(params, case.mass_kg, 1.0 / frame_s)  # the nominal rig: the controller's view
     controller.reset(ctx)
     est = Estimator(
         EstimatorParams(
@@ -254,6 +296,7 @@ def run_brake(
         maxlen=n_delay + 1,
     )
     trace = RunTrace()
+    figures_trace = RunTrace()  # what the bench's figures need, always kept
     sample = PlantSample(0.0, v0, v0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     max_creep = 0.0
     lock_s = 0.0
@@ -295,6 +338,12 @@ def run_brake(
         prev_p, prev_cmd = sample.pressure_bar, cmd
         if out.active:
             active_s += frame_s
+        figures_trace.t_s.append(sample.t_s)
+        figures_trace.roller_mps.append(sample.roller_speed_mps)
+        figures_trace.distance_m.append(sample.distance_m)
+        figures_trace.pressure_bar.append(sample.pressure_bar)
+        figures_trace.demand_bar.append(demand)
+        figures_trace.force_n.append(sample.force_n)
         if keep_trace:
             trace.t_s.append(sample.t_s)
             trace.roller_mps.append(sample.roller_speed_mps)
@@ -316,5 +365,27 @@ def run_brake(
         "pressure_travel_bar": travel_bar,
         "antiskid_active_s": active_s,
         "stopped": float(stopped),
+        "v0_actual_kmh": rig_mps_to_kmh(case.v0_mps),
+        "s_stop_norm_m": sample.distance_m,
     }
+    ft = figures_trace
+    metrics.update(
+        brake_figures(
+            np.asarray(ft.t_s),
+            np.asarray(ft.pressure_bar),
+            np.asarray(ft.demand_bar),
+            np.asarray(ft.force_n),
+            available_force_n(
+                case,
+                params,
+                np.asarray(ft.t_s),
+                np.asarray(ft.roller_mps),
+                np.asarray(ft.distance_m),
+                np.asarray(ft.demand_bar),
+            ),
+        )
+    )
+    if keep_trace:
+        trace.demand_bar = ft.demand_bar
+        trace.force_n = ft.force_n
     return metrics, (trace if keep_trace else None)

@@ -45,7 +45,9 @@ def add_parser(subparsers: Any) -> None:
         help="write JUnit XML: one testcase per cell × controller, failures carry the cell's figures",
     )
     a.add_argument(
-        "--quick", action="store_true", help="a 6-cell subset (dry/very low × 50/200 km/h, drop, patch)"
+        "--quick",
+        action="store_true",
+        help="a subset: 6 matrix cells (dry/very low × 50/200 km/h, drop, patch) and the programme's quick cells",
     )
     a.add_argument(
         "--plant",
@@ -59,6 +61,22 @@ def add_parser(subparsers: Any) -> None:
         default=None,
         metavar="GLOB[,GLOB]",
         help="only the cells whose name matches one of these shell patterns (e.g. 'mu0.07*,drop*')",
+    )
+    a.add_argument(
+        "--set",
+        choices=("all", "matrix", "programme"),
+        default="all",
+        help="today's μ0 × V0 × load matrix, the EN 15595-style programme (sim/scenarios/programme), or both",
+    )
+    a.add_argument(
+        "--baseline",
+        metavar="OLD.json",
+        help="compare with an earlier run's JSON cell by cell: print what got better or worse",
+    )
+    a.add_argument(
+        "--out",
+        metavar="FILE",
+        help="store this run's JSON here (default logs/bench/antiskid-<UTC time>.json; '-' = do not store)",
     )
     c = a.add_argument_group("campaign (where cells run, results streamed per cell, resume)")
     c.add_argument(
@@ -89,6 +107,27 @@ def add_parser(subparsers: Any) -> None:
 
     add_faults(sub)  # rigctl bench faults: the fault-insertion campaign (its own module)
     p.set_defaults(func=lambda args: _no_bench(p))
+
+
+def _store(data: dict[str, Any], out: str | None) -> None:
+    """Write the run's JSON (so that a later run can take it as ``--baseline``)."""
+    if out == "-":
+        return
+    if out is None:
+        import time
+
+        from rigctl.base.paths import logs_dir
+
+        path = logs_dir() / "bench" / f"antiskid-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}.json"
+    else:
+        path = Path(out)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2))
+    except OSError as exc:
+        print(f"rigctl bench antiskid: results not stored in {path}: {exc}", file=sys.stderr)
+        return
+    print(f"rigctl bench antiskid: results stored in {path}", file=sys.stderr)
 
 
 def _no_bench(p: argparse.ArgumentParser) -> int:
@@ -179,13 +218,16 @@ def select_cells(cells: list[Any], patterns: str) -> list[Any]:
 def run(args: argparse.Namespace) -> int:
     from rigctl.antiskid import check_controller
     from rigctl.base.errors import ConfigError
-    from rigctl.campaign.bench import bench_matrix, results_json
+    from rigctl.campaign.baseline import changes_json, compare, format_changes, load_results
+    from rigctl.campaign.bench import bench_cells, results_json
 
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     if not names:
         print("rigctl bench antiskid: error: unknown controller(s) (none given)", file=sys.stderr)
         return EXIT_INVALID_INPUT
     for n in names:  # built-in, entry point, package.module:Class or controller YAML: fail before any cell
+        if n == "reference":  # the bench's causal reference: built per cell from the cell's adhesion
+            continue
         try:
             check_controller(n, source="--controllers:")
         except ConfigError as exc:
@@ -196,7 +238,8 @@ def run(args: argparse.Namespace) -> int:
 
         require_matplotlib("--plot")
     plant = args.plant
-    cells = bench_matrix(quick=args.quick)
+    old = load_results(args.baseline) if args.baseline else None  # bad file: exit 2 before the run
+    cells = bench_cells(args.set, quick=args.quick)
     if args.cells:
         cells = select_cells(cells, args.cells)
         if not cells:
@@ -227,6 +270,11 @@ def run(args: argparse.Namespace) -> int:
 
         plot_bench(results, args.plot)
         data["plot"] = args.plot
+    changes = None
+    if old is not None:
+        changes = compare(old, {(r["cell"], r["controller"]): r for r in data["results"]})
+        data["baseline"] = {"path": args.baseline, **changes_json(changes)}
+    _store(data, args.out)
     if args.junit:
         from rigctl.campaign.results import write_junit
 
@@ -251,6 +299,9 @@ def run(args: argparse.Namespace) -> int:
         from rigctl.campaign.results import write_parquet
 
         write_parquet(args.parquet, parquet_rows(campaign.records))
+    if changes is not None:
+        print(f"against {args.baseline}:", file=sys.stdout if not args.json else sys.stderr)
+        print(format_changes(changes), file=sys.stdout if not args.json else sys.stderr)
     verdict = data["summary"].get("default")
     default_crashed = any(e.get("controller") == "default" for e in campaign.errors)
     if default_crashed or (verdict is not None and not verdict["pass"]):
