@@ -450,6 +450,19 @@ class CellResult:
     error: str | None = None
     problems: list[str] = field(default_factory=list)
 
+    @classmethod
+    def of(cls, cell: CampaignCell, **kw: Any) -> CellResult:
+        """A result for ``cell`` with its identity filled in (the figures come later)."""
+        return cls(
+            cell=cell.name,
+            case=cell.case.name,
+            phase=cell.phase,
+            mu0=cell.mu0,
+            pair=len(cell.case.faults) > 1,
+            holds_brake=cell.case.holds_brake,
+            **kw,
+        )
+
     @property
     def safe(self) -> bool:
         return not self.problems
@@ -523,14 +536,7 @@ def run_cell(
     """Run one cell on the full stack in lockstep and judge it from the plant's truth. Never raises: an
     exception or a cap becomes the cell's ``error`` (and a problem)."""
     cpu0 = time.process_time()
-    out = CellResult(
-        cell=cell.name,
-        case=cell.case.name,
-        phase=cell.phase,
-        mu0=cell.mu0,
-        pair=len(cell.case.faults) > 1,
-        holds_brake=cell.case.holds_brake,
-    )
+    out = CellResult.of(cell)
     rec: TruthRecorder | None = None
     res: Any = None
     try:
@@ -701,15 +707,7 @@ def _job(args: tuple[CampaignCell, float, float, int, Any]) -> CellResult:
 
 
 def _died(cell: CampaignCell, why: str) -> CellResult:
-    r = CellResult(
-        cell=cell.name,
-        case=cell.case.name,
-        phase=cell.phase,
-        mu0=cell.mu0,
-        pair=len(cell.case.faults) > 1,
-        holds_brake=cell.case.holds_brake,
-        error=why,
-    )
+    r = CellResult.of(cell, error=why)
     r.problems.append(why)
     return r
 

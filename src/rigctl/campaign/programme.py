@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -46,22 +46,6 @@ from rigctl.base.yamlio import StrictModel, load_yaml
 from rigctl.campaign.harness import AdhesionStep
 from rigctl.control.manoeuvre import MAX_AXLE_LOAD_T, MAX_SPEED_KMH
 from rigctl.sim.scenario import AdhesionChange, Scenario
-
-KINDS = (
-    "very_low",
-    "extremely_low",
-    "drop",
-    "recovery",
-    "partial_recovery",
-    "repeated_patches",
-    "short_patch",
-    "slow_varying",
-    "random",
-    "sensor_noise",
-    "valve_variant",
-    "fast_ramp",
-)
-"""The programme's kinds of cell (EN 15595's test conditions, in the rig's terms)."""
 
 Kind = Literal[
     "very_low",
@@ -77,6 +61,8 @@ Kind = Literal[
     "valve_variant",
     "fast_ramp",
 ]
+KINDS: tuple[str, ...] = get_args(Kind)
+"""The programme's kinds of cell (EN 15595's test conditions, in the rig's terms)."""
 
 
 class Profile(StrictModel):

@@ -131,9 +131,8 @@ class SafeStop:
             TripKind.IMPLAUSIBLE,
             TripKind.COUNTER,
             TripKind.DEVICE_FAULT,
+            TripKind.MASQUERADE,
         ):
-            self.distrusted.add(trip.source)
-        if trip.kind is TripKind.MASQUERADE:
             self.distrusted.add(trip.source)
 
     def escalate(self, why: str) -> None:
@@ -230,7 +229,6 @@ class SafeStop:
             return self._out(0.0, drive=True, t_s=t_s, mode="drive stop")
         if p.fail_safe_brake == "vent":
             return self._out(0.0, drive=False, t_s=t_s, mode="vent")
-        wheel_ok = self._ok("wheel_encoder", r.wheel.stale, r.wheel.valid)
         if wheel_ok and "roller_encoder" in speeds and math.isfinite(st.creepage):
             creep = st.creepage
             if self._sliding and creep < p.slide_off:

@@ -208,7 +208,29 @@ def _frame_json(msg: can.Message, direction: str) -> bytes:
     dlc are passed as they are (a numpy int goes through ``_json_default``, giving the same number as ``int``);
     a NaN or infinite timestamp gives ``timestamp`` 0 and ``bus_timestamp_s`` null instead of failing.
     """
-    stamp_s = msg.timestamp
+    return _frame_fields_json(
+        msg.timestamp,
+        msg.arbitration_id,
+        msg.is_extended_id,
+        msg.dlc,
+        msg.data,
+        direction,
+        msg.is_error_frame,
+        msg.is_remote_frame,
+    )
+
+
+def _frame_fields_json(
+    stamp_s: Any,
+    arb_id: int,
+    extended: bool,
+    dlc: int,
+    data: Any,
+    direction: str,
+    error: bool,
+    remote: bool,
+) -> bytes:
+    """The one encoder of a ``rigctl.CanFrame`` record, for a ``can.Message`` and for a piped tuple alike."""
     if stamp_s.__class__ is not float:
         stamp_s = float(stamp_s)
     try:
@@ -221,13 +243,13 @@ def _frame_json(msg: can.Message, direction: str) -> bytes:
         {
             "timestamp": {"sec": bus_ns // 1_000_000_000, "nsec": bus_ns % 1_000_000_000},
             "bus_timestamp_s": stamp_s,
-            "id": msg.arbitration_id,
-            "extended": bool(msg.is_extended_id),
-            "dlc": msg.dlc,
-            "data": list(msg.data),
+            "id": arb_id,
+            "extended": bool(extended),
+            "dlc": dlc,
+            "data": list(data),
             "direction": direction,
-            "error_frame": bool(msg.is_error_frame),
-            "remote_frame": bool(msg.is_remote_frame),
+            "error_frame": bool(error),
+            "remote_frame": bool(remote),
         },
         default=_json_default,
     )
@@ -279,28 +301,7 @@ def _git_info() -> dict[str, str]:
 def _frame_json_t(item: tuple[Any, ...]) -> bytes:
     """``_frame_json`` of a frame flattened for the pipe (``_FRAME_T``, ``_CYCLE_FRAME_T``): the same bytes."""
     stamp_s, arb_id, extended, dlc, data, error, remote = item[2]
-    if stamp_s.__class__ is not float:
-        stamp_s = float(stamp_s)
-    try:
-        bus_ns = round(stamp_s * 1e9)
-    except (ValueError, OverflowError):
-        bus_ns = 0
-    if bus_ns < 0:
-        bus_ns = 0
-    return _orjson_dumps(
-        {
-            "timestamp": {"sec": bus_ns // 1_000_000_000, "nsec": bus_ns % 1_000_000_000},
-            "bus_timestamp_s": stamp_s,
-            "id": arb_id,
-            "extended": bool(extended),
-            "dlc": dlc,
-            "data": list(data),
-            "direction": item[3],
-            "error_frame": bool(error),
-            "remote_frame": bool(remote),
-        },
-        default=_json_default,
-    )
+    return _frame_fields_json(stamp_s, arb_id, extended, dlc, data, item[3], error, remote)
 
 
 _frame_fields = operator.attrgetter(
