@@ -26,9 +26,7 @@ def _press_estop(b: Backend) -> None:
 
 
 def _reset(b: Backend) -> ResetReport:
-    return reset_estop(
-        b, roller_radius_m=RIG.plant.geometry.roller_radius_m, rest_speed_mps=STOP_SPEED_MPS, period_s=1e-3
-    )
+    return reset_estop(b, rest_speed_mps=STOP_SPEED_MPS, period_s=1e-3)
 
 
 def test_a_latched_e_stop_on_a_rig_at_rest_is_cleared() -> None:

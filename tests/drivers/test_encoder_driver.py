@@ -130,7 +130,7 @@ def test_standstill_reads_zero_within_max_window(backend: Backend) -> None:
 def test_wheel_lock_decays_fast() -> None:
     """A wheel that locks at speed reads below 1 count/ms (0.1 rad/s) 2 ms later."""
     db = load_dbc()
-    enc = IncrementalEncoder(db, "WHEEL_ENC")
+    enc = IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092)
     m = db.get_message_by_name("WHEEL_ENC")
     import can
 
@@ -201,7 +201,7 @@ def test_estimate_equals_the_plain_window_walk(seed: int) -> None:
     m = db.get_message_by_name("WHEEL_ENC")
     rng = np.random.default_rng(seed)
     cfg = EncoderEstimatorConfig(min_window_s=0.003, min_counts=int(rng.integers(1, 40)), max_window_s=0.05)
-    enc = IncrementalEncoder(db, "WHEEL_ENC", cfg=cfg if seed % 2 else None)
+    enc = IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092, cfg=cfg if seed % 2 else None)
     base = {s.name: 0 for s in m.signals}
     count, ts_us, t, counter = int(rng.integers(0, 1 << 32)), int(rng.integers(0, 1 << 24)), 0.0, 0
     mode = "still"
@@ -228,3 +228,35 @@ def test_estimate_equals_the_plain_window_walk(seed: int) -> None:
         ours, ref = enc.estimate(), _walk_estimate(enc)
         assert ours == ref or (math.isnan(ours[0]) and math.isnan(ref[0]) and ours[1] == ref[1]), (ours, ref)
     assert enc.resets > 0
+
+
+def test_surface_speed_is_omega_times_the_rig_configs_radius() -> None:
+    """One truth for SI speeds: the encoder driver turns ω into m/s with the rolling radius of the rig
+    config's geometry (RigHardware's ``geometry``), and everything above reads ``speed_mps``."""
+    import can
+
+    from rigctl.model.params import GeometryParams
+    from rigctl.sim.bus import open_virtual_pair
+
+    db = load_dbc()
+    other, bus = open_virtual_pair()
+    try:
+        hw = RigHardware(bus, dbc=db, geometry=GeometryParams(wheel_radius_m=0.1, roller_radius_m=0.25))
+        assert (hw.wheel.radius_m, hw.roller.radius_m) == (0.1, 0.25)
+        m = db.get_message_by_name("WHEEL_ENC")
+        base = {s.name: 0 for s in m.signals}
+        angle = 0.0
+        for k in range(40):
+            angle += 50.0 * 0.001
+            sig = dict(base, Count=wheel_count(angle), TimestampUs=(k + 1) * 1000, Counter=k % 16)
+            hw.wheel.handle(
+                can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False), k * 0.001
+            )
+        r = hw.wheel.reading(0.04)
+        assert r.omega_radps == pytest.approx(50.0, rel=1e-3)
+        assert r.speed_mps == r.omega_radps * 0.1
+        hw.close()
+    finally:
+        other.shutdown()
+    with pytest.raises(ValueError, match="radius"):
+        IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.0)

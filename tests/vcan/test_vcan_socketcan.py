@@ -96,7 +96,7 @@ def _kernel_filters(bus: can.BusABC) -> list[tuple[int, int]]:
 
 
 def _watchdog() -> Watchdog:
-    return Watchdog(WatchdogParams(overspeed_mps=10.0, roller_radius_m=0.18))
+    return Watchdog(WatchdogParams(overspeed_mps=10.0))
 
 
 def _cause(wd: Watchdog, r: RigReadings) -> str | None:

@@ -194,10 +194,9 @@ def _execute_run(job: RunJob, logs_dir: str | None, rec: dict[str, Any]) -> None
         rec["log"] = str(res.log_path)
 
 
-def execute(task: tuple[Job, str | None]) -> dict[str, Any]:
-    """Run one job where it lands (a pool or Dask worker, or this process); never raises: a crash is an
-    ``error`` record carrying the traceback."""
-    job, logs_dir = task
+def _record(job: Job, error: str | None) -> dict[str, Any]:
+    """A job's record before it has a result (an ``error`` until it gets one), with the job's identity: the
+    same fields whether the job failed inside its worker or the worker itself died."""
     rec: dict[str, Any] = {
         "key": job.key,
         "kind": "cell" if isinstance(job, CellJob) else "run",
@@ -205,13 +204,21 @@ def execute(task: tuple[Job, str | None]) -> dict[str, Any]:
         "pass": None,
         "result": None,
         "log": None,
-        "error": None,
-        "worker": f"{socket.gethostname()}:{os.getpid()}",
+        "error": error,
     }
     if isinstance(job, CellJob):
         rec.update(cell=job.cell.name, controller=job.controller, plant=job.plant, seed=job.seed)
     else:
         rec.update(manoeuvre=job.manoeuvre, scenario=job.scenario, controller=job.controller, seed=job.seed)
+    return rec
+
+
+def execute(task: tuple[Job, str | None]) -> dict[str, Any]:
+    """Run one job where it lands (a pool or Dask worker, or this process); never raises: a crash is an
+    ``error`` record carrying the traceback."""
+    job, logs_dir = task
+    rec = _record(job, None)
+    rec["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     cpu0, wall0 = time.process_time(), time.perf_counter()
     try:
         if isinstance(job, CellJob):
@@ -326,17 +333,7 @@ def run_campaign(
             for i, out in ex.run(execute, [(j, logs) for j in todo]):
                 job = todo[i]
                 if isinstance(out, BaseException):  # the worker died (the job itself never raises)
-                    rec = {
-                        "key": job.key,
-                        "kind": "cell" if isinstance(job, CellJob) else "run",
-                        "status": "error",
-                        "pass": None,
-                        "result": None,
-                        "log": None,
-                        "error": f"worker failed: {out!r}",
-                        "cpu_s": 0.0,
-                        "wall_s": 0.0,
-                    }
+                    rec = {**_record(job, f"worker failed: {out!r}"), "cpu_s": 0.0, "wall_s": 0.0}
                 else:
                     rec = out
                 records[job.key] = rec

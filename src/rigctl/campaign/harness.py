@@ -317,8 +317,9 @@ def run_brake(
             p_meas = sample.pressure_bar + rng.normal(0.0, sensors.pressure_noise_bar)
         state = est.update(
             t,
-            wheel_omega_radps=enc_w.omega_radps,
-            roller_omega_radps=enc_r.omega_radps,
+            # what the encoder driver reports (EncoderReading.speed_mps = ω·r)
+            wheel_speed_mps=enc_w.omega_radps * params.geometry.wheel_radius_m,
+            roller_speed_mps=enc_r.omega_radps * params.geometry.roller_radius_m,
             roller_angle_rad=sample.roller_angle_rad,
             brake_force_n=beam_n + rng.normal(0.0, sensors.force_noise_n),
             pressure_bar=p_meas,

@@ -54,8 +54,6 @@ def run(args: argparse.Namespace) -> int:
         rep = check_rig(
             b,
             duration_s=args.duration,
-            wheel_radius_m=rig.plant.geometry.wheel_radius_m,
-            roller_radius_m=rig.plant.geometry.roller_radius_m,
             period_s=1.0 / rig.loop.rate_hz,
         )
     where = (

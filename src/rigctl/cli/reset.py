@@ -43,7 +43,6 @@ def run(args: argparse.Namespace) -> int:
     ) as b:
         rep = reset_estop(
             b,
-            roller_radius_m=rig.plant.geometry.roller_radius_m,
             rest_speed_mps=STOP_SPEED_MPS,
             period_s=1.0 / rig.loop.rate_hz,
         )

@@ -107,11 +107,11 @@ def open_backend(
     (consecutive runs on one rig that is not restarted); this run then does not shut it down."""
     start_wall_ns = time.time_ns() if start_wall_ns is None else start_wall_ns
     stale_factor = rig.safety.stale_factor
-    sim = (
-        kind == "sim"
-    )  # the rig config against its DBC: loop rate, plant frame and valve (rigctl.can.limits)
+    sim = kind == "sim"
+    db = load_dbc(rig.can.dbc)
+    # the rig config against its DBC: loop rate, plant frame and valve (rigctl.can.limits)
     check_rig_against_dbc(
-        load_dbc(rig.can.dbc),
+        db,
         loop_rate_hz=rig.loop.rate_hz,
         sim_frame_s=rig.sim.frame_s if sim else None,
         plant_valve_bar=(rig.plant.valve.min_regulated_bar, rig.plant.valve.max_regulated_bar)
@@ -124,7 +124,7 @@ def open_backend(
         cfg = rig.can.model_copy(
             update={k: v for k, v in (("interface", interface), ("channel", channel)) if v}
         )
-        hw = RigHardware.open(cfg, stale_factor=stale_factor, on_frame=on_frame)
+        hw = RigHardware.open(cfg, stale_factor=stale_factor, on_frame=on_frame, geometry=rig.plant.geometry)
         apply_stale_floor(hw, wall_clock_tolerances(rig, simulated_plant=False)[0])
         return Backend(hw=hw, clock=RealtimeClock(), kind="can")
 
@@ -157,6 +157,8 @@ def open_backend(
         thread = None
     hw = RigHardware(
         bus,
+        dbc=db,  # the rig config's DBC, the same one the simulated plant's nodes speak
+        geometry=rig.plant.geometry,
         calibration=rig.can.calibration,
         on_frame=on_frame,
         stale_factor=stale_factor,

@@ -45,12 +45,10 @@ class CheckReport:
         return asdict(self)
 
 
-def _values(
-    r: RigReadings, wheel_radius_m: float, roller_radius_m: float
-) -> tuple[dict[str, Any], list[str]]:
+def _values(r: RigReadings) -> tuple[dict[str, Any], list[str]]:
     problems: list[str] = []
-    v_w = r.wheel.omega_radps * wheel_radius_m
-    v_r = r.roller.omega_radps * roller_radius_m
+    v_w = r.wheel.speed_mps
+    v_r = r.roller.speed_mps
     vals: dict[str, Any] = {
         "wheel_speed_mps": v_w,
         "roller_speed_mps": v_r,
@@ -89,8 +87,6 @@ def check_rig(
     b: Backend,
     *,
     duration_s: float = 1.0,
-    wheel_radius_m: float = 0.092,
-    roller_radius_m: float = 0.18,
     period_s: float = 0.001,
 ) -> CheckReport:
     chans = b.hw.rx_channels()
@@ -113,7 +109,7 @@ def check_rig(
                 ch.name, expected, measured, n, ch.stats.rejected, ch.stats.counter_errors, ok, problem
             )
         )
-    values, problems = _values(r, wheel_radius_m, roller_radius_m)
+    values, problems = _values(r)
     problems = [f"{m.name}: {m.problem}" for m in msgs if not m.ok] + problems
     return CheckReport(
         ok=not problems, duration_s=duration_s, messages=msgs, values=values, problems=problems

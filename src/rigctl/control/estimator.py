@@ -1,6 +1,7 @@
 """State estimation: from the drivers' physical readings to the :class:`RigState` every controller sees.
 
-Speeds come from the encoder drivers (which already handle quantisation); accelerations are filtered
+Speeds come from the encoder drivers as surface speeds (``EncoderReading.speed_mps``: the drivers handle
+quantisation and are the one place ω becomes m/s); accelerations are filtered
 derivatives (first-order low-pass on Δv/Δt, time constant ``accel_tau_s``: a 1 ms difference of a quantised
 speed is mostly noise). The adhesion force follows from the wheelset's moment balance,
 J_w·dω_w/dt = F_x·r − T_b, so F_x = (T_b + J_w·dω_w/dt) / r with dω_w/dt signed (negative while braking).
@@ -44,16 +45,16 @@ class Estimator:
         self,
         t_s: float,
         *,
-        wheel_omega_radps: float,
-        roller_omega_radps: float,
+        wheel_speed_mps: float,
+        roller_speed_mps: float,
         roller_angle_rad: float,
         brake_force_n: float,
         pressure_bar: float,
         valid: bool,
     ) -> RigState:
         p = self.p
-        v_w = wheel_omega_radps * p.wheel_radius_m
-        v_r = roller_omega_radps * p.roller_radius_m
+        v_w = wheel_speed_mps
+        v_r = roller_speed_mps
         dt = 0.0 if self._t_prev is None else t_s - self._t_prev
         if dt > 0.0:
             k = dt / (p.accel_tau_s + dt)

@@ -183,8 +183,6 @@ class ControlLoop:
         self.wd = Watchdog(
             WatchdogParams(
                 overspeed_mps=(1.0 + s.overspeed_margin) * v0_mps,
-                roller_radius_m=g.roller_radius_m,
-                wheel_radius_m=g.wheel_radius_m,
                 overrun_trip_s=overrun_trip_s,
                 valve_time_constant_s=rig.plant.valve.time_constant_s,
                 valve_dead_time_s=rig.plant.valve.dead_time_s,
@@ -195,8 +193,6 @@ class ControlLoop:
         self.safe = SafeStop(
             SafeStopParams(
                 stop_speed_mps=stop_speed_mps,
-                roller_radius_m=g.roller_radius_m,
-                wheel_radius_m=g.wheel_radius_m,
                 vented_bar=s.preflight_max_pressure_bar,
                 fail_safe_pressure_bar=s.fail_safe_pressure_bar,
                 fail_safe_brake=s.fail_safe_brake,
@@ -276,8 +272,8 @@ class ControlLoop:
     def _estimate(self, r: RigReadings, t_s: float) -> RigState:
         st = self.est.update(
             t_s,
-            wheel_omega_radps=_finite(r.wheel.omega_radps),
-            roller_omega_radps=_finite(r.roller.omega_radps),
+            wheel_speed_mps=_finite(r.wheel.speed_mps),
+            roller_speed_mps=_finite(r.roller.speed_mps),
             roller_angle_rad=r.roller.angle_rad,
             brake_force_n=_finite(r.force.force_n),
             pressure_bar=_finite(r.valve.pressure_bar),

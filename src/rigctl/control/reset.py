@@ -26,9 +26,7 @@ class ResetReport:
     problem: str = ""
 
 
-def reset_estop(
-    b: Backend, *, roller_radius_m: float, rest_speed_mps: float, period_s: float, timeout_s: float = 2.0
-) -> ResetReport:
+def reset_estop(b: Backend, *, rest_speed_mps: float, period_s: float, timeout_s: float = 2.0) -> ResetReport:
     idle = RigCommand(controller_state=int(ControllerState.IDLE))
     hw = b.hw
     was_latched = False
@@ -46,9 +44,7 @@ def reset_estop(
         was_latched = was_latched or s.estop
         if not s.estop and (requested or not was_latched):
             return ResetReport(True, was_latched, at_rest, refused)
-        roller = (
-            abs(r.roller.omega_radps) * roller_radius_m if r.roller.valid and not r.roller.stale else math.nan
-        )
+        roller = abs(r.roller.speed_mps) if r.roller.valid and not r.roller.stale else math.nan
         drive = abs(r.drive.speed_mps) if r.drive.valid and not r.drive.stale and r.drive.frames else math.nan
         at_rest = roller < rest_speed_mps and drive < rest_speed_mps  # NaN (a source missing) is not rest
         if not at_rest:

@@ -40,8 +40,6 @@ SPEED_SOURCES = ("roller_encoder", "drive", "wheel_encoder")
 @dataclass(frozen=True, slots=True)
 class SafeStopParams:
     stop_speed_mps: float
-    roller_radius_m: float
-    wheel_radius_m: float
     vented_bar: float
     fail_safe_pressure_bar: float = 3.0
     fail_safe_brake: str = "apply"
@@ -146,18 +144,17 @@ class SafeStop:
     def speeds(self, r: RigReadings, vented: bool) -> dict[str, float]:
         """Speed of the roller by every source still trusted (m/s, surface speed)."""
         out: dict[str, float] = {}
-        p = self.p
-        if self._ok("roller_encoder", r.roller.stale, r.roller.valid) and math.isfinite(r.roller.omega_radps):
-            out["roller_encoder"] = abs(r.roller.omega_radps) * p.roller_radius_m
+        if self._ok("roller_encoder", r.roller.stale, r.roller.valid) and math.isfinite(r.roller.speed_mps):
+            out["roller_encoder"] = abs(r.roller.speed_mps)
         d = r.drive
         if self._ok("drive", d.stale, d.valid) and d.frames > 0 and math.isfinite(d.speed_mps):
             out["drive"] = abs(d.speed_mps)
         if (
             vented
             and self._ok("wheel_encoder", r.wheel.stale, r.wheel.valid)
-            and math.isfinite(r.wheel.omega_radps)
+            and math.isfinite(r.wheel.speed_mps)
         ):
-            out["wheel_encoder"] = abs(r.wheel.omega_radps) * p.wheel_radius_m
+            out["wheel_encoder"] = abs(r.wheel.speed_mps)
         return out
 
     def _drive_ok(self, r: RigReadings) -> bool:
@@ -178,11 +175,11 @@ class SafeStop:
         if valve_ok and vented_cmd_long and pressure > p.vented_bar:
             self.escalate(f"pressure {pressure:.2f} bar with the brake vented for {p.vent_timeout_s:g} s")
         wheel_ok = self._ok("wheel_encoder", r.wheel.stale, r.wheel.valid) and math.isfinite(
-            r.wheel.omega_radps
+            r.wheel.speed_mps
         )
         v_roller = speeds.get("roller_encoder", speeds.get("drive", math.nan))
         if wheel_ok and math.isfinite(v_roller) and v_roller > 1.0:
-            v_wheel = abs(r.wheel.omega_radps) * p.wheel_radius_m
+            v_wheel = abs(r.wheel.speed_mps)
             if v_wheel < p.lock_ratio * v_roller and self._vent_cmd_since is not None:
                 if self._locked_since is None:
                     self._locked_since = t_s

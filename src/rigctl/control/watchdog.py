@@ -28,9 +28,7 @@ from rigctl.drivers.hardware import RigReadings
 @dataclass(frozen=True, slots=True)
 class WatchdogParams:
     overspeed_mps: float
-    roller_radius_m: float
     overrun_trip_s: float = 0.1
-    wheel_radius_m: float = 0.092
     max_accel_mps2: float = 500.0
     min_dt_s: float = 0.001
     stuck_force_frames: int = 40
@@ -92,9 +90,8 @@ class _EncoderCheck:
     A spike (hundreds of counts in one frame) or a count that freezes at speed breaks this at once; a locking
     wheel (about 100 m/s² on this rig) does not."""
 
-    def __init__(self, name: str, radius_m: float, p: WatchdogParams) -> None:
+    def __init__(self, name: str, p: WatchdogParams) -> None:
         self.name = name
-        self.radius_m = radius_m
         self.p = p
         self._v: float | None = None
         self._t = 0.0
@@ -103,10 +100,10 @@ class _EncoderCheck:
         self._v = None
 
     def check(self, r: EncoderReading, t_s: float) -> Trip | None:
-        if not r.valid or not math.isfinite(r.omega_radps):
+        v = r.speed_mps
+        if not r.valid or not math.isfinite(v):
             self.reset()
             return None
-        v = r.omega_radps * self.radius_m
         if self._v is None:
             self._v, self._t = v, t_s
             return None
@@ -125,8 +122,8 @@ class _EncoderCheck:
 class Watchdog:
     def __init__(self, p: WatchdogParams) -> None:
         self.p = p
-        self.wheel = _EncoderCheck("wheel_encoder", p.wheel_radius_m, p)
-        self.roller = _EncoderCheck("roller_encoder", p.roller_radius_m, p)
+        self.wheel = _EncoderCheck("wheel_encoder", p)
+        self.roller = _EncoderCheck("roller_encoder", p)
         self._force_frames = -1
         self._force_raw: int | None = None
         self._force_same = 0
@@ -263,7 +260,7 @@ class Watchdog:
             return Trip(TripKind.DEVICE_FAULT, "drive", "drive fault")
         if r.valve.fault:
             return Trip(TripKind.DEVICE_FAULT, "valve", "valve fault")
-        v_roller = r.roller.omega_radps * self.p.roller_radius_m
+        v_roller = r.roller.speed_mps
         if v_roller > self.p.overspeed_mps:
             return Trip(
                 TripKind.OVERSPEED,
@@ -330,7 +327,7 @@ class Watchdog:
 
     def _wheel_lock(self, r: RigReadings, v_roller: float, t_s: float, braking: bool) -> Trip | None:
         p = self.p
-        v_wheel = r.wheel.omega_radps * p.wheel_radius_m
+        v_wheel = r.wheel.speed_mps
         locked = (
             braking
             and math.isfinite(v_wheel)

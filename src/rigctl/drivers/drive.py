@@ -42,8 +42,7 @@ class DriveReading:
     stale: bool
     counter_error: bool
     counter_fault: bool
-    """Counters enforced (``RxChannel.counter_fault``): wrong or repeated counters 3 in a row or 4 of the last
-    16 frames — a frozen or second sender on the ID; the reading is not ``valid`` while it holds."""
+    """``RxChannel.counter_fault`` (counters enforced): the reading is not ``valid`` while it holds."""
     frames: int
     errors: int
     counter_errors: int

@@ -49,6 +49,9 @@ class EncoderReading:
     """Angle since the first frame, unwrapped (continuous across count wrap and node restarts)."""
     omega_radps: float
     """Estimated angular speed (signed; NaN when not yet known)."""
+    speed_mps: float
+    """Surface speed of the shaft's rolling radius, ω·r (signed; NaN when not yet known): the one place an
+    angular speed becomes m/s — the estimator, watchdogs, safe state, check and reset all read this."""
     direction: int
     """+1 forward, -1 reverse, 0 standstill (from the estimate)."""
     window_s: float
@@ -62,8 +65,7 @@ class EncoderReading:
     counter_error: bool
     """The last frame's counter was not previous + 1 (lost frames or a node reboot)."""
     counter_fault: bool
-    """Counters enforced (``RxChannel.counter_fault``): wrong or repeated counters 3 in a row or 4 of the last
-    16 frames — a frozen or second sender on the ID; the reading is not ``valid`` while it holds."""
+    """``RxChannel.counter_fault`` (counters enforced): the reading is not ``valid`` while it holds."""
     frames: int
     errors: int
     """Frames rejected so far (DLC, range, repeated counter, decode)."""
@@ -80,9 +82,14 @@ class IncrementalEncoder(SingleMessageDevice):
         db: Database,
         message_name: str,
         *,
+        radius_m: float,
         cfg: EncoderEstimatorConfig | None = None,
         stale_factor: float = DEFAULT_STALE_FACTOR,
     ) -> None:
+        if not (math.isfinite(radius_m) and radius_m > 0.0):
+            raise ValueError(f"{message_name}: rolling radius must be > 0 m, got {radius_m!r}")
+        self.radius_m = radius_m
+        """Rolling radius of the shaft this encoder sits on (the rig config's geometry)."""
         self.cfg = cfg = cfg or EncoderEstimatorConfig()
         self._min_window_s = cfg.min_window_s
         self._max_window_s = cfg.max_window_s
@@ -273,6 +280,7 @@ class IncrementalEncoder(SingleMessageDevice):
             self._raw_count,  # count
             self._unwrapped * self._rad_per_count,  # angle_rad
             omega,  # omega_radps
+            omega * self.radius_m,  # speed_mps
             (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,  # direction
             window,  # window_s
             known and not stale and not (sf or ce or ov or rx.counter_fault),  # valid

@@ -44,6 +44,7 @@ from rigctl.drivers.force_beam import ForceBeam, ForceReading
 from rigctl.drivers.safety import ControllerState, Safety, SafetyReading
 from rigctl.drivers.valve import Valve, ValveReading, ValveSetpoint
 from rigctl.drivers.wsp_ecu import EcuReading, WspEcu
+from rigctl.model.params import GeometryParams
 
 FrameTap = Callable[[can.Message, str], None]
 
@@ -101,6 +102,7 @@ class DeviceSetup:
     stale_factor: float
     encoder: EncoderEstimatorConfig | None
     valve_rate_limit_bar_per_s: float | None
+    geometry: GeometryParams
 
 
 @dataclass(frozen=True, slots=True)
@@ -116,12 +118,16 @@ DEVICES: tuple[DeviceRow, ...] = (
     DeviceRow(
         "wheel",
         "wheel_encoder",
-        lambda s: IncrementalEncoder(s.db, WHEEL_ENC, cfg=s.encoder, stale_factor=s.stale_factor),
+        lambda s: IncrementalEncoder(
+            s.db, WHEEL_ENC, radius_m=s.geometry.wheel_radius_m, cfg=s.encoder, stale_factor=s.stale_factor
+        ),
     ),
     DeviceRow(
         "roller",
         "roller_encoder",
-        lambda s: IncrementalEncoder(s.db, ROLLER_ENC, cfg=s.encoder, stale_factor=s.stale_factor),
+        lambda s: IncrementalEncoder(
+            s.db, ROLLER_ENC, radius_m=s.geometry.roller_radius_m, cfg=s.encoder, stale_factor=s.stale_factor
+        ),
     ),
     DeviceRow(
         "force",
@@ -197,7 +203,10 @@ class RigHardware:
         stale_factor: float = DEFAULT_STALE_FACTOR,
         encoder: EncoderEstimatorConfig | None = None,
         valve_rate_limit_bar_per_s: float | None = None,
+        geometry: GeometryParams | None = None,
     ) -> None:
+        """``geometry``: the rolling radii the encoders' surface speeds use — the rig config's
+        ``plant.geometry`` (the backend passes it); None = the model's defaults, the shipped rig's."""
         self.bus = bus
         self.db = db = dbc if dbc is not None else load_dbc()
         if not isinstance(calibration, Calibration):
@@ -205,7 +214,9 @@ class RigHardware:
         self.calibration = calibration
         self.on_frame = on_frame
         self.health = BusHealth()
-        setup = DeviceSetup(db, calibration, stale_factor, encoder, valve_rate_limit_bar_per_s)
+        setup = DeviceSetup(
+            db, calibration, stale_factor, encoder, valve_rate_limit_bar_per_s, geometry or GeometryParams()
+        )
         self.devices: dict[str, Device] = {row.field: row.build(setup) for row in DEVICES}
         """Field name → driver, in table order."""
         route: dict[int, FrameHandler] = {}
@@ -225,7 +236,12 @@ class RigHardware:
 
     @classmethod
     def open(
-        cls, cfg: BusConfig, *, stale_factor: float = DEFAULT_STALE_FACTOR, on_frame: FrameTap | None = None
+        cls,
+        cfg: BusConfig,
+        *,
+        stale_factor: float = DEFAULT_STALE_FACTOR,
+        on_frame: FrameTap | None = None,
+        geometry: GeometryParams | None = None,
     ) -> RigHardware:
         """Open the bus of ``cfg`` and the drivers with its DBC, calibration file and estimator settings."""
         from rigctl.can.bus import open_bus
@@ -239,6 +255,7 @@ class RigHardware:
             stale_factor=stale_factor,
             encoder=cfg.encoder,
             valve_rate_limit_bar_per_s=cfg.valve_rate_limit_bar_per_s,
+            geometry=geometry,
         )
 
     def _masquerade_handler(self, name: str) -> FrameHandler:

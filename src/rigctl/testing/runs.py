@@ -95,17 +95,7 @@ class RunOutcome:
 
     def plot(self, path: str | Path) -> Path:
         """A PNG of speeds, creepage and pressure over the run (what a failing test points to)."""
-        c = self.columns
-        return plot_trace(
-            path,
-            self.label,
-            c["t_s"],
-            c["roller_speed_mps"],
-            c["wheel_speed_mps"],
-            c["creepage"],
-            c["pressure_cmd_bar"],
-            c["pressure_bar"],
-        )
+        return plot_columns(path, self.label, self.columns)
 
 
 def run_lockstep(
@@ -229,17 +219,7 @@ class CellOutcome:
             from rigctl.campaign.stack import cell_manoeuvre
 
             m, sc = cell_manoeuvre(self.cell, self.controller, max_brake_s)
-            c = run_lockstep(m, sc, controller=self.controller).columns
-            return plot_trace(
-                path,
-                label,
-                c["t_s"],
-                c["roller_speed_mps"],
-                c["wheel_speed_mps"],
-                c["creepage"],
-                c["pressure_cmd_bar"],
-                c["pressure_bar"],
-            )
+            return plot_columns(path, label, run_lockstep(m, sc, controller=self.controller).columns)
         from rigctl.antiskid import get_controller
         from rigctl.campaign.harness import run_brake
 
@@ -254,6 +234,20 @@ def run_cell(cell: BenchCell, controller: str = "default", *, plant: str = "stac
     """One cell with one controller (any spec) on ``plant`` (``stack``: the full stack in lockstep, as the
     bench's default; ``model``: the fast harness), judged against the oracle's ideal stop."""
     return CellOutcome(cell, controller, plant, _bench.run_cell(cell, controller, plant))
+
+
+def plot_columns(path: str | Path, title: str, c: Mapping[str, Any]) -> Path:
+    """:func:`plot_trace` of a run log's ``/rig/state`` columns."""
+    return plot_trace(
+        path,
+        title,
+        c["t_s"],
+        c["roller_speed_mps"],
+        c["wheel_speed_mps"],
+        c["creepage"],
+        c["pressure_cmd_bar"],
+        c["pressure_bar"],
+    )
 
 
 def plot_trace(
