@@ -75,6 +75,13 @@ class SafetyConfig(StrictModel):
     max_speed_kmh: float = Field(400.0, gt=0, le=400.0, description="rig design limit, full scale")
     max_axle_load_t: float = Field(25.0, gt=0, le=25.0, description="rig design limit, full scale")
     overspeed_margin: float = Field(0.10, ge=0.0, le=0.5, description="trip above (1+margin)·V0")
+    overspeed_min_mps: float = Field(
+        0.2,
+        ge=0.0,
+        le=5.0,
+        description="… and never closer than this above V0: a drive's spin-up overshoot is about the same "
+        "in m/s at any V0, so at low V0 a relative margin alone trips on a healthy spin-up",
+    )
     preflight_timeout_s: float = Field(3.0, gt=0, le=60)
     preflight_max_speed_mps: float = Field(
         0.05, gt=0, le=1.0, description="rig must stand still at pre-flight"

@@ -182,7 +182,7 @@ class ControlLoop:
         )
         self.wd = Watchdog(
             WatchdogParams(
-                overspeed_mps=(1.0 + s.overspeed_margin) * v0_mps,
+                overspeed_mps=v0_mps + max(s.overspeed_margin * v0_mps, s.overspeed_min_mps),
                 overrun_trip_s=overrun_trip_s,
                 valve_time_constant_s=rig.plant.valve.time_constant_s,
                 valve_dead_time_s=rig.plant.valve.dead_time_s,
@@ -315,7 +315,16 @@ class ControlLoop:
         preflight_ok = self._preflight(r, st, t_s) if self.seq.phase is Phase.PREFLIGHT else True
         po = self.seq.step(
             PhaseInputs(
-                t_s, st.roller_speed_mps, self._drive_torque_on(r, t_s), preflight_ok, st.pressure_bar
+                t_s,
+                st.roller_speed_mps,
+                self._drive_torque_on(r, t_s),
+                preflight_ok,
+                st.pressure_bar,
+                *(
+                    (r.roller.distance_m, r.roller.node_t_s)
+                    if r.roller.valid and not r.roller.stale
+                    else _NO_DISTANCE
+                ),
             )
         )
         if self.seq.fault is not None and self.seq.phase is not Phase.SAFE:
@@ -625,6 +634,9 @@ class ControlLoop:
             events=self.events,
             safe=self.safe_report(),
         )
+
+
+_NO_DISTANCE = (math.nan, math.nan)
 
 
 def _finite(x: float) -> float:

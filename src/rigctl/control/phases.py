@@ -7,6 +7,8 @@ The brake's start is the first cycle of ``brake``: every summary metric counts f
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -21,6 +23,12 @@ when the brake is applied, twice it): the brake must start at V0 within ±0.2 %.
 ``spinup.tolerance`` (1 %) only says when spin-up has arrived; a drive that overshoots by 1–1.5 % and is let
 go there costs ~3 % of stop distance. The roller has no losses to speak of, so it coasts at the speed the
 drive let go at."""
+
+MEAN_SPEED_WINDOW_S = 0.05
+"""The band is judged on the roller's mean speed over this window (Δdistance/Δt of the encoder's count and
+its node's latch time: exact to one count, 0.03 % of V0 at the lowest V0), not on one reading: at low V0 a
+reading's quantisation step (0.23 % at 5 km/h, its window is 4 ms) is wider than the ±0.1 % band, so single
+readings never hold it. Cycle or arrival times would not do: one 2 ms frame period in 50 ms is 4 %."""
 
 
 class Phase(StrEnum):
@@ -43,6 +51,11 @@ class PhaseInputs:
     preflight_ok: bool
     """Every pre-flight check holds this cycle (nodes, plausibility, valve vented, tare done)."""
     pressure_bar: float
+    roller_distance_m: float = math.nan
+    """The roller encoder's surface distance (``EncoderReading.distance_m``); NaN when not trusted: then the
+    band is judged on ``roller_speed_mps``."""
+    roller_node_t_s: float = math.nan
+    """… and the node's latch time of it (``EncoderReading.node_t_s``)."""
 
 
 @dataclass(slots=True)
@@ -81,6 +94,7 @@ class Sequencer:
         self.stop_s: float | None = None
         self._band_since_s: float | None = None
         self._slow_since_s: float | None = None
+        self._distance: deque[tuple[float, float]] = deque()
         self.fault: Trip | None = None
         """Set when the sequence itself fails (pre-flight, spin-up timeout, brake too long)."""
 
@@ -104,6 +118,22 @@ class Sequencer:
         ramp = self.m.brake.ramp_s
         frac = 1.0 if ramp <= 0 else min(1.0, max(0.0, tau / ramp))
         return self.m.brake.pressure_bar * frac
+
+    def _mean_speed_mps(self, inp: PhaseInputs) -> float:
+        """The roller's mean speed over the last :data:`MEAN_SPEED_WINDOW_S` (``roller_speed_mps`` until the
+        window is full, or when the distance is not known)."""
+        hist = self._distance
+        d, t = inp.roller_distance_m, inp.roller_node_t_s
+        if not (math.isfinite(d) and math.isfinite(t)):
+            hist.clear()
+            return inp.roller_speed_mps
+        if not hist or t > hist[-1][0]:  # one sample per frame (a cycle without a new frame repeats it)
+            hist.append((t, d))
+        while len(hist) > 2 and t - hist[1][0] >= MEAN_SPEED_WINDOW_S:
+            hist.popleft()
+        t0, d0 = hist[0]
+        span = t - t0
+        return (d - d0) / span if span >= 0.8 * MEAN_SPEED_WINDOW_S else inp.roller_speed_mps
 
     # -- one cycle -------------------------------------------------------------------------------------
     def step(self, inp: PhaseInputs) -> PhaseOutput:
@@ -131,7 +161,7 @@ class Sequencer:
                 )
         elif self.phase is Phase.SETTLE:
             band = min(2.0 * self.m.spinup.tolerance, V0_START_BAND)
-            in_band = abs(v - self.v0_mps) <= band * self.v0_mps
+            in_band = abs(self._mean_speed_mps(inp) - self.v0_mps) <= band * self.v0_mps
             if not in_band:
                 self._band_since_s = None
             elif self._band_since_s is None:
@@ -141,8 +171,9 @@ class Sequencer:
             elif elapsed > self.m.spinup.timeout_s:
                 self.fault = Trip(TripKind.TIMEOUT, "settle", "speed did not settle")
         elif self.phase is Phase.COAST:
+            v_mean = self._mean_speed_mps(inp)
             if not inp.drive_torque_on and elapsed >= self.m.spinup.coast_s:
-                if abs(v - self.v0_mps) <= 2.0 * V0_START_BAND * self.v0_mps:
+                if abs(v_mean - self.v0_mps) <= 2.0 * V0_START_BAND * self.v0_mps:
                     self.brake_start_s = t
                     transition = self._enter(Phase.BRAKE, t)
                 else:  # drifted off V0 while coasting: the drive takes it back first

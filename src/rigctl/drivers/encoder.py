@@ -52,6 +52,12 @@ class EncoderReading:
     speed_mps: float
     """Surface speed of the shaft's rolling radius, ω·r (signed; NaN when not yet known): the one place an
     angular speed becomes m/s — the estimator, watchdogs, safe state, check and reset all read this."""
+    distance_m: float
+    """Surface distance since the first frame, ``angle_rad`` · r: exact to one count over any interval, so
+    a mean speed over a window (Δdistance/Δ``node_t_s``) is far finer than one reading's ``speed_mps``."""
+    node_t_s: float
+    """The node's latch time of the newest count (its own clock, unwrapped, s): the time base of
+    ``distance_m`` (free of bus and scheduling jitter)."""
     direction: int
     """+1 forward, -1 reverse, 0 standstill (from the estimate)."""
     window_s: float
@@ -281,6 +287,8 @@ class IncrementalEncoder(SingleMessageDevice):
             self._unwrapped * self._rad_per_count,  # angle_rad
             omega,  # omega_radps
             omega * self.radius_m,  # speed_mps
+            self._unwrapped * self._rad_per_count * self.radius_m,  # distance_m
+            self._node_t_s,  # node_t_s
             (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,  # direction
             window,  # window_s
             known and not stale and not (sf or ce or ov or rx.counter_fault),  # valid
