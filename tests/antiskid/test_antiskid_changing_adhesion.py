@@ -76,3 +76,38 @@ def test_causal_reference_is_a_bound_for_the_stop_but_not_below_the_oracle(cell:
     ref = run_cell(cell, "reference", "model")
     assert ref.controller == "reference" and ref.stopped and ref.wheel_lock_s == 0.0
     assert 1.0 <= ref.ratio < 1.06
+
+
+REPEATED = BenchCell(
+    "repeated",
+    100.0,
+    16.0,
+    0.4,
+    adhesion=tuple(AdhesionStep(3.0 + 5.0 * k, 5.0 + 5.0 * k, 0.07) for k in range(8)),
+)
+
+
+def test_repeated_patches_do_not_ratchet_the_force_down() -> None:
+    """A 2 m patch of μ0 0.07 every 5 m on dry rail: the dry stretches between patches must be braked near the
+    dry rail's force again, not at what the first patch taught. The 'curve has changed' test waited for the
+    observed force to reach 97 % of F* (the valve's lag: > 100 ms on a small step, the whole dry stretch);
+    at 85 % it climbs in time. Before: 1.44 x ideal (the causal reference: 1.22)."""
+    ctrl = _Internals("default")
+    forces: list[tuple[float, float]] = []
+    inner_update = ctrl.update
+
+    def update(state, demand_bar):  # type: ignore[no-untyped-def]
+        out = inner_update(state, demand_bar)
+        forces.append((state.distance_m, out.internals["force_est_n"]))
+        return out
+
+    ctrl.update = update  # type: ignore[method-assign]
+    ideal = ideal_stop(REPEATED.case())
+    m, _ = run_brake(REPEATED.case(), ctrl)
+    assert m["wheel_lock_s"] < 0.1
+    assert m["s_stop_m"] / ideal.s_stop_m < 1.34
+    # the dry stretch after the 5th and 6th patches is braked well above the patch's force (~85 N)
+    for k in (5, 6):
+        a = 5.0 + 5.0 * k
+        dry = [f for s, f in forces if a + 0.5 < s - forces[0][0] < a + 3.0]
+        assert dry and max(dry) > 200.0

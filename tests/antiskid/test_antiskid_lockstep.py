@@ -49,3 +49,24 @@ def test_no_antiskid_locks_the_wheel_at_low_adhesion() -> None:
     r = run_cell(BenchCell("mu0.14 50km/h 12t", 50.0, 12.0, 0.14), "none", plant="stack")
     assert r.wheel_lock_s > 1.0
     assert r.ratio > 1.5
+
+
+@pytest.mark.slow
+def test_first_application_stops_at_the_knee_on_dry_rail_at_low_speed() -> None:
+    """Dry rail at 50 km/h, 12 t: the peak creepage (0.23 %) is below the prior's knee, so before the stiffness
+    knee the first application slid over the peak (1.048 x ideal on the stack); σ under ``follow_sigma_knee``
+    now stops the demand at the force reached, without a slide."""
+    r = run_cell(DRY_50, "default", plant="stack")
+    assert r.stopped and r.wheel_lock_s == 0.0
+    assert r.ratio <= 1.03
+
+
+@pytest.mark.slow
+def test_wet_rail_at_low_speed_does_not_slide_on_a_stiffness_read_from_noise() -> None:
+    """μ0 0.14 at 50 km/h, 22.5 t: below ~3 m/s the encoders' slide noise is larger than the steep part's slide,
+    σ read 'steep' on the flat top and the controller climbed into a slide every 0.35 s (1.094 x ideal, 8
+    dumps); with σ unknown there, one slide and ≤ 1.07."""
+    r = run_cell(BenchCell("mu0.14 50km/h 22.5t", 50.0, 22.5, 0.14), "default", plant="stack")
+    assert r.stopped and r.wheel_lock_s <= 0.1
+    assert r.ratio <= 1.07
+    assert r.dumps <= 3

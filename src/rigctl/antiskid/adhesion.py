@@ -140,6 +140,22 @@ class AdhesionParams:
     stiffer_hold_s: float = 0.02
     """… held this long at that force: while the force is still rising the filtered creepage lags and σ reads
     high for a few tens of ms."""
+    stiffer_reached: float = 0.85
+    """…once the observed force has reached this fraction of F*: the valve's lag makes the last few % of a
+    small step take 100 ms or more, and on rail that changes every few metres that wait was the whole dry
+    stretch between two patches. σ is read at the force reached."""
+    stiffness_min_speed_mps: float = 3.0
+    """Below this roller speed the stiffness test is not used: the steep part's slide at any force the rig
+    carries (F/(2·f11)·V < 1 mm/s) is below the encoders' noise and bias, and σ read 'steep' on the flat top
+    (on the full stack, 50 km/h cells: repeated slides in the last third of the stop)."""
+    stiffness_max_valid: float = 2.5
+    """A σ above this is not physical (σ ≤ 1 on any curve): the creepage is lost in the noise, σ is unknown."""
+    follow_sigma_knee: float = 0.3
+    """Before the first slide, σ under this (near the top of the curve, true σ 0.1–0.3 at the peak) stops the
+    demand from being followed further, at the force reached: the prior peak creepage's knee test comes too
+    late on dry rail at low speed (the peak is at 0.23 % there) and with a slow valve. 0 = off."""
+    follow_min_bar: float = 1.5
+    """…while the caliper pressure is above this (σ at the first few N is noise)."""
     stiffness_full_lead: float = 1.0
     """σ from which the full lead is allowed (the lead grows linearly from ``stiffness_linear``): with the
     encoders' lag a truly linear contact reads σ ≈ 0.5–0.9, not 1."""
@@ -273,7 +289,10 @@ class AdhesionSeeker:
             bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
             xi_true = max(creepage_stiff - bias, p.stiffness_creepage_floor)
             self.stiffness = 0.5 * f_n / (self.f11_n * xi_true)
-            self.sigma_slow = self.sigma_filter.update(min(self.stiffness, 2.0), dt)
+            if v_ref < p.stiffness_min_speed_mps or self.stiffness > p.stiffness_max_valid:
+                self.stiffness = math.nan  # the creepage is lost in the encoders' noise: σ is unknown
+            else:
+                self.sigma_slow = self.sigma_filter.update(min(self.stiffness, 2.0), dt)
         # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
         # back at larger creepage, and only a larger estimate lets the probing climb fast again.
         relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
@@ -357,7 +376,15 @@ class AdhesionSeeker:
                     self.f_target_n = p.backoff * max(f_n, 0.0)
                 self.recovering = True
                 self._enter(AdhesionMode.TRACK)
-        elif self.mode == AdhesionMode.FOLLOW and creepage_slow > p.knee * self.peak_creepage:
+        elif self.mode == AdhesionMode.FOLLOW and (
+            creepage_slow > p.knee * self.peak_creepage
+            or (
+                p.follow_sigma_knee > 0.0
+                and state.pressure_bar > p.follow_min_bar
+                and math.isfinite(self.stiffness)
+                and self.stiffness < p.follow_sigma_knee
+            )
+        ):
             # Near the expected peak already on the first application: stop following the demand here.
             self.f_target_n = f_n
             self._enter(AdhesionMode.TRACK)
@@ -462,7 +489,7 @@ class AdhesionSeeker:
                 self.t_stiffer_s = 0.0
                 return p.probe_linear_per_s
             if (
-                f_n >= p.probe_reached * self.f_target_n
+                f_n >= p.stiffer_reached * self.f_target_n
                 and self.stiffness > p.stiffness_linear
                 and self.t_since_slide_s > p.stiffer_after_slide_s
             ):
