@@ -144,10 +144,16 @@ class AdhesionParams:
     """…once the observed force has reached this fraction of F*: the valve's lag makes the last few % of a
     small step take 100 ms or more, and on rail that changes every few metres that wait was the whole dry
     stretch between two patches. σ is read at the force reached."""
+    stiffer_after_overbraking_s: float = 0.3
+    """…and, after a slide that was over-braking (its peak is real, the curve has not changed), this long: the
+    caliper refilling through the steep part reads σ steep at 85 % of F*, and forgetting the true peak there
+    made the dry rail slide every 0.5 s (200 km/h, 12 t)."""
     stiffness_min_speed_mps: float = 3.0
     """Below this roller speed the stiffness test is not used: the steep part's slide at any force the rig
     carries (F/(2·f11)·V < 1 mm/s) is below the encoders' noise and bias, and σ read 'steep' on the flat top
     (on the full stack, 50 km/h cells: repeated slides in the last third of the stop)."""
+    stiffness_reset_slide_mps: float = 0.005
+    """After a slide, the stiffness test's creepage filter restarts once the slide is back under this (0 = off)."""
     stiffness_max_valid: float = 2.5
     """A σ above this is not physical (σ ≤ 1 on any curve): the creepage is lost in the noise, σ is unknown."""
     follow_sigma_knee: float = 0.3
@@ -199,6 +205,10 @@ class AdhesionParams:
     sigma_top_tau_s: float = 0.05
     sigma_top_rate_per_s: float = 1.0
     sigma_top_after_s: float = 0.15
+    slide_force_drop: float = 0.3
+    """A slide taken for over-braking whose mean observed force while dumped (from ``slide_force_after_s`` on)
+    stays under this fraction of the peak just learned was an adhesion drop after all (0 = off)."""
+    slide_force_after_s: float = 0.03
     partial_dump: float = 0.6
     """After over-braking (not after an adhesion drop) the caliper is taken to this fraction of F*'s torque
     instead of vented, while the slide stays under ``deep_slide_multiple`` × the trip (0 = always vent)."""
@@ -243,6 +253,17 @@ class AdhesionSeeker:
         self.last_cmd_bar = 0.0
         self.slides = 0
         self.recovering = False
+        self.stiff_reset_pending = False
+        self.f_linear_from_n = 0.0
+        self.dump_force_sum = 0.0
+        self.dump_force_n = 0
+        self.learned_before: tuple[float, float, float, float] = (
+            math.inf,
+            p.peak_creepage_prior,
+            math.nan,
+            math.inf,
+        )
+        self.vented = False
         self.t_since_slide_s = 0.0
         self.stiffness = math.nan
         self.stiffness_at_peak = math.inf
@@ -281,6 +302,11 @@ class AdhesionSeeker:
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
         # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
+        if self.stiff_reset_pending and abs(slide_mps) < p.stiffness_reset_slide_mps:
+            # The wheel rolls again after a slide: the 20 ms filter would carry the slide's creepage for
+            # ~80 ms more and σ read 'top of the curve' right when a patch has passed. Start it afresh.
+            self.creep_stiff.value = creepage
+            self.stiff_reset_pending = False
         creepage_stiff = self.creep_stiff.update(creepage, dt)
         # The roller's speed reads older than the wheel's: a decelerating wheelset that rolls shows
         # roller_age_s × |a| of slide, as much as the true slide of the steep part. Take it out for the test.
@@ -356,6 +382,7 @@ class AdhesionSeeker:
                 self.f_peak_n = math.inf
                 self.stiffness_at_peak = math.inf
             else:
+                self.learned_before = (self.f_peak_n, self.xi_learned, self.v_learned, self.stiffness_at_peak)
                 self.xi_learned = min(max(xi_peak, lo), hi)
                 self.v_learned = v_ref
                 self.peak_creepage = self.xi_learned
@@ -364,17 +391,39 @@ class AdhesionSeeker:
                     self.stiffness_at_peak = 0.5 * f_peak / (self.f11_n * max(xi_peak, 1e-7))
             self.f_target_n = p.backoff * f_peak
             self.slides += 1
+            self.vented = False
+            self.dump_force_sum = 0.0
+            self.dump_force_n = 0
             self.t_since_slide_s = 0.0
             self._enter(AdhesionMode.DUMP)
         elif self.mode == AdhesionMode.DUMP:
+            if self.t_mode_s > p.slide_force_after_s:
+                self.dump_force_sum += f_n
+                self.dump_force_n += 1
             # Re-apply once the slide is gone, or will be gone before the valve can act (dead time + lag).
             soon = a_rel > 0.0 and slide_mps < a_rel * p.reapply_lead_s
             recovered = slide_mps < p.recover_fraction * trip_mps or soon
             if recovered or self.t_mode_s > p.max_dump_s:
+                if (
+                    not self.slide_was_drop
+                    and self.dump_force_n > 0
+                    and self.dump_force_sum / self.dump_force_n < p.slide_force_drop * self.f_peak_n
+                ):
+                    # Taken for over-braking (the brake was being applied harder), but the sliding wheel was
+                    # pushed by a small part of the 'peak': on the same rail a slide keeps ~half of it. The rail
+                    # lost adhesion under a rising brake (a drop during the demand ramp): unlearn that peak.
+                    self.slide_was_drop = True
+                    self.drops += 1
+                    self.f_before_drop_n = self.f_peak_n
+                    self.f_peak_n, self.xi_learned, self.v_learned, self.stiffness_at_peak = (
+                        self.learned_before
+                    )
                 if not recovered or self.slide_was_drop:
                     # re-apply from the force the rail was seen to carry (after a drop the old one is void)
                     self.f_target_n = p.backoff * max(f_n, 0.0)
                 self.recovering = True
+                # (after a deep slide only: a shallow one, answered by a partial dump, leaves little to forget)
+                self.stiff_reset_pending = p.stiffness_reset_slide_mps > 0.0 and self.vented
                 self._enter(AdhesionMode.TRACK)
         elif self.mode == AdhesionMode.FOLLOW and (
             creepage_slow > p.knee * self.peak_creepage
@@ -391,9 +440,13 @@ class AdhesionSeeker:
 
         if self.mode == AdhesionMode.TRACK:
             linear = self._linear(f_n)
+            if linear and not self.linear:
+                self.f_linear_from_n = self.f_target_n
             if self.linear and not linear:
-                # Leaving the steep part with F* leading: take the lead back so the valve does not overshoot.
-                self.f_target_n = min(self.f_target_n, f_n / p.probe_reached)
+                # Leaving the steep part with F* leading: take the lead back so the valve does not overshoot —
+                # but only the lead the climb added: a target set before it (0.95 × a peak just learned, the
+                # feed-forward of a re-application) stays.
+                self.f_target_n = min(self.f_target_n, max(f_n / p.probe_reached, self.f_linear_from_n))
             self.linear = linear
             if linear and math.isfinite(self.f_before_drop_n):
                 # Back on a steep curve after a drop (a short patch has passed): go straight back to the
@@ -429,6 +482,7 @@ class AdhesionSeeker:
                 wanted = min(wanted, demand_bar)
             else:
                 wanted = 0.0
+                self.vented = True
             self.trim_bar = 0.0
         elif self.mode == AdhesionMode.FOLLOW:
             wanted = demand_bar
@@ -491,7 +545,8 @@ class AdhesionSeeker:
             if (
                 f_n >= p.stiffer_reached * self.f_target_n
                 and self.stiffness > p.stiffness_linear
-                and self.t_since_slide_s > p.stiffer_after_slide_s
+                and self.t_since_slide_s
+                > (p.stiffer_after_slide_s if self.slide_was_drop else p.stiffer_after_overbraking_s)
             ):
                 self.t_stiffer_s += dt
             else:
