@@ -111,3 +111,31 @@ def test_repeated_patches_do_not_ratchet_the_force_down() -> None:
         a = 5.0 + 5.0 * k
         dry = [f for s, f in forces if a + 0.5 < s - forces[0][0] < a + 3.0]
         assert dry and max(dry) > 200.0
+
+
+def test_a_slide_with_little_sliding_force_is_unlearned_as_a_drop() -> None:
+    """A 2x slow valve runs onto a μ0 0.07 patch while the caliper is still filling: the torque is rising, so
+    the slide was taken for over-braking and the dry rail's force learned as the peak; the wheel was then
+    re-applied at that force on the patch and slid again (1.15 x ideal). While it was dumped the sliding wheel
+    was pushed by a small part of that 'peak' (on the same rail a slide keeps about half): the slide is
+    unlearned as a drop and re-applied from the force seen."""
+    cell = BenchCell(
+        "valve-slow patch",
+        100.0,
+        16.0,
+        0.4,
+        adhesion=(AdhesionStep(5.0, 15.0, 0.07),),
+        valve_lag_factor=2.0,
+        valve_dead_time_factor=2.0,
+    )
+    ideal = ideal_stop(cell.case())
+    ratios = {}
+    for name, params in (("default", None), ("off", {"slide_force_drop": 0.0})):
+        ctrl = _Internals("default")
+        if params:
+            ctrl.inner = get_controller("default", params)
+        m, _ = run_brake(cell.case(), ctrl)
+        ratios[name] = m["s_stop_m"] / ideal.s_stop_m
+        assert m["wheel_lock_s"] < 0.1
+    assert ratios["default"] < 1.11
+    assert ratios["default"] < ratios["off"] - 0.02

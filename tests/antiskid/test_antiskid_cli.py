@@ -47,6 +47,20 @@ def test_bench_exits_one_when_default_fails_the_acceptance(
     assert rc == 1
 
 
+@pytest.mark.usefixtures("two_cells")
+def test_quick_without_controllers_runs_the_product_and_the_service_wsp(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """``--quick`` must stay under 2 minutes on 2 cores: without ``--controllers`` it leaves out ``none`` (its
+    long slides) and ``adhesion-wheelref``; an explicit list is kept."""
+    main([*ARGS, "--quick"])
+    data = json.loads(capsys.readouterr().out)
+    assert sorted({r["controller"] for r in data["results"]}) == ["default", "wsp"]
+    main([*ARGS, "--quick", "--controllers", "none"])
+    data = json.loads(capsys.readouterr().out)
+    assert {r["controller"] for r in data["results"]} == {"none"}
+
+
 def test_bench_unknown_controller_is_invalid_input(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "antiskid", "--controllers", "nope"]) == 2
     assert "unknown anti-skid controller 'nope'; available:" in capsys.readouterr().err

@@ -20,6 +20,10 @@ EXIT_ACCEPTANCE_FAILED = 1
 """``default`` missed the acceptance (ratio ≤ 1.10 and lock ≤ 0.1 s) in at least one cell."""
 
 DEFAULT_CONTROLLERS = "none,wsp,adhesion-wheelref,default"
+QUICK_CONTROLLERS = "wsp,default"
+"""``--quick`` without ``--controllers``: the product and the service WSP it is measured against. ``none``
+slides for up to 4 × the ideal stop time on the very-low cells (~60 s of CPU on one cell alone) and
+``adhesion-wheelref`` is a variant of ``default``: together they were two thirds of --quick's time."""
 
 
 def add_parser(subparsers: Any) -> None:
@@ -33,9 +37,9 @@ def add_parser(subparsers: Any) -> None:
     )
     a.add_argument(
         "--controllers",
-        default=DEFAULT_CONTROLLERS,
+        default=None,
         help=f"comma-separated built-in names, entry points (group rigctl.antiskid), package.module:Class or "
-        f"controller YAML files (default {DEFAULT_CONTROLLERS})",
+        f"controller YAML files (default {DEFAULT_CONTROLLERS}; with --quick {QUICK_CONTROLLERS})",
     )
     a.add_argument("--json", action="store_true", help="print only JSON on stdout")
     a.add_argument("--plot", metavar="FILE", help="write a PNG of ratio and lock time per cell")
@@ -47,7 +51,8 @@ def add_parser(subparsers: Any) -> None:
     a.add_argument(
         "--quick",
         action="store_true",
-        help="a subset: 6 matrix cells (dry/very low × 50/200 km/h, drop, patch) and the programme's quick cells",
+        help="a subset: 6 matrix cells (dry/very low × 50/200 km/h, drop, patch) and the programme's quick cells; "
+        f"controllers {QUICK_CONTROLLERS} unless --controllers is given",
     )
     a.add_argument(
         "--plant",
@@ -221,7 +226,10 @@ def run(args: argparse.Namespace) -> int:
     from rigctl.campaign.baseline import changes_json, compare, format_changes, load_results
     from rigctl.campaign.bench import bench_cells, results_json
 
-    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    controllers = args.controllers
+    if controllers is None:
+        controllers = QUICK_CONTROLLERS if args.quick else DEFAULT_CONTROLLERS
+    names = [n.strip() for n in controllers.split(",") if n.strip()]
     if not names:
         print("rigctl bench antiskid: error: unknown controller(s) (none given)", file=sys.stderr)
         return EXIT_INVALID_INPUT
