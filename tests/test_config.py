@@ -34,3 +34,13 @@ def test_missing_file_and_bad_yaml(tmp_path: Path) -> None:
     bad.write_text("loop: [1, 2\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_rig_config(bad)
+
+
+def test_a_tare_longer_than_pre_flight_allows_is_an_input_error() -> None:
+    """A tare that cannot finish before the pre-flight timeout would fail every run's pre-flight (exit 1,
+    "pre-flight checks did not pass"): it is the config that is wrong, so it is refused at load (exit 2)."""
+    with pytest.raises(
+        ConfigError, match=r"x.yaml: safety: .*tare_s 5 s does not fit in preflight_timeout_s 3 s"
+    ):
+        validate_data(RigConfig, {"safety": {"tare_s": 5}}, "x.yaml")
+    validate_data(RigConfig, {"safety": {"tare_s": 5, "preflight_timeout_s": 6}}, "x.yaml")

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from rigctl.base.paths import CALIBRATION_FILE, rig_config_file
 from rigctl.base.yamlio import StrictModel, load_yaml
@@ -92,6 +92,20 @@ class SafetyConfig(StrictModel):
     stop_hold_s: float = Field(
         0.05, ge=0, le=5, description="roller below stop speed this long counts as stopped"
     )
+
+    @model_validator(mode="after")
+    def _tare_fits_in_preflight(self) -> SafetyConfig:
+        # the tare is the last pre-flight step: the nodes' first frames and the checks at rest come first
+        if self.tare_s > self.preflight_timeout_s - PREFLIGHT_BEFORE_TARE_S:
+            raise ValueError(
+                f"tare_s {self.tare_s:g} s does not fit in preflight_timeout_s {self.preflight_timeout_s:g} s "
+                f"(rule: tare_s ≤ preflight_timeout_s − {PREFLIGHT_BEFORE_TARE_S:g} s)"
+            )
+        return self
+
+
+PREFLIGHT_BEFORE_TARE_S = 0.5
+"""Pre-flight time kept for what comes before the tare (every node heard, readings plausible at rest)."""
 
 
 HOST_PROFILES: dict[str, dict[str, float]] = {
