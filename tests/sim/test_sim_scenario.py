@@ -114,3 +114,11 @@ def test_frame_that_does_not_divide_a_cycle_time_is_refused() -> None:
     bad = RigConfig.model_validate({**rig.model_dump(), "sim": {**rig.sim.model_dump(), "frame_s": 0.003}})
     with pytest.raises(ConfigError, match=r"sim\.frame_s: .* does not divide"):
         make_lockstep(bad, load_scenario(), mass_kg=96.0)
+
+
+def test_a_frame_too_short_to_simulate_is_refused() -> None:
+    """1 ns divides every DBC cycle time, but would take the lockstep plant ~a day per simulated second."""
+    from rigctl.config import RigConfig
+
+    with pytest.raises(ConfigError, match=r"sim\.frame_s: .*greater than or equal to 0.0001"):
+        validate_data(RigConfig, {"sim": {"frame_s": 1e-9}}, "rig.yaml")

@@ -92,7 +92,13 @@ class SimConfig(StrictModel):
 
     seed: int = Field(0, ge=0, le=2**63 - 1)
     """Seed of every random draw (noise, jitter); the same seed and inputs give byte-identical frames."""
-    frame_s: float = Field(1e-3, gt=0.0, le=0.01)
+    frame_s: float = Field(
+        1e-3,
+        ge=1e-4,
+        le=0.01,
+        description="model frame; ≥ 0.1 ms: each frame costs ~40 µs of CPU, so a 1 ns frame would take a "
+        "day per simulated second (it must also divide every DBC cycle time)",
+    )
     """Model step of the plant, s (every DBC cycle time must be a multiple of it)."""
     encoder: EncoderRealism = Field(default_factory=EncoderRealism)
     force_beam: ForceBeamRealism = Field(default_factory=ForceBeamRealism)
