@@ -12,13 +12,17 @@ HB_WSP_ECU every 100 ms of the inputs' time, just before the answer it precedes.
 For tests it can misbehave on purpose: ``--silent-after S`` stops answering (and heartbeating) S seconds
 into the brake; ``--implausible-bar P --implausible-at S --implausible-count N`` commands P bar for N answers.
 
-    python examples/ecu/wsp_ecu.py --interface socketcan --channel vcan0 [--dbc drivers/rig.dbc]
+    python examples/ecu/wsp_ecu.py --interface socketcan --channel vcan0 [--dbc drivers/rig.dbc] [--record F]
+
+Once its bus is open it prints one line (``wsp_ecu: listening on ...``): a process that starts it waits for
+that line instead of sleeping (tests/vcan/test_vcan_ecu.py).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import signal
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,11 +75,11 @@ class WspEcu:
             self.t_first = t  # a new brake application
             self.p_bar = 0.0
         brake_s = t - self.t_first
+        dt = 0.0 if self.t_prev is None else min(max(t - self.t_prev, 0.0), 0.05)
+        self.t_prev = t  # also while silent: a gap in the inputs, not in the answers, is a new brake
         m = self.misbehave
         if m.silent_after_s is not None and brake_s >= m.silent_after_s:
             return []
-        dt = 0.0 if self.t_prev is None else min(max(t - self.t_prev, 0.0), 0.05)
-        self.t_prev = t
         out = []
         if t - self.t_hb >= HB_PERIOD_S:
             self.t_hb = t
@@ -138,6 +142,13 @@ def main() -> None:
     ap.add_argument("--implausible-bar", type=float, default=None, metavar="P")
     ap.add_argument("--implausible-at", type=float, default=0.5, metavar="S")
     ap.add_argument("--implausible-count", type=int, default=3, metavar="N")
+    ap.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="when stopped, write every answer as CSV: inputs' timestamp, counter, pressure command (bar)",
+    )
     a = ap.parse_args()
     db = cantools.database.load_file(str(a.dbc))
     ecu = WspEcu(
@@ -145,12 +156,20 @@ def main() -> None:
         target_creepage=a.target_creepage,
         misbehave=Misbehaviour(a.silent_after, a.implausible_bar, a.implausible_at, a.implausible_count),
     )
-    with can.Bus(interface=a.interface, channel=a.channel) as bus:
-        stop = threading.Event()
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())  # stopped like Ctrl-C: the record is still written
+    # only its inputs reach it (kernel filters on SocketCAN): an ECU does not decode the whole bus
+    only_inputs = [{"can_id": ecu.inputs.frame_id, "can_mask": 0x7FF, "extended": False}]
+    with can.Bus(interface=a.interface, channel=a.channel, can_filters=only_inputs) as bus:
+        # the readiness handshake: from this line on, every WSP_INPUTS frame on the bus is answered
+        print(f"wsp_ecu: listening on {a.interface} {a.channel}", flush=True)
         try:
             serve(bus, ecu, stop)
         except KeyboardInterrupt:
             stop.set()
+        finally:
+            if a.record is not None:
+                a.record.write_text("".join(f"{t!r},{c},{p!r}\n" for t, c, p in ecu.sent))
 
 
 if __name__ == "__main__":

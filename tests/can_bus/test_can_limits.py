@@ -4,6 +4,7 @@ start-up check refuses a rig configuration that disagrees with it."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import cantools
 import pytest
@@ -143,3 +144,38 @@ def test_stale_factor_and_vented_threshold_have_one_home() -> None:
     assert SafetyConfig().preflight_max_pressure_bar == VENTED_BAR
     assert inspect.signature(RxChannel).parameters["stale_factor"].default == DEFAULT_STALE_FACTOR
     assert inspect.signature(Sequencer).parameters["release_vented_bar"].default == VENTED_BAR
+
+
+@pytest.mark.parametrize("clock", ["lockstep", "realtime"])
+def test_simulated_backend_uses_the_rigs_dbc_on_rigctls_side_too(tmp_path: Path, clock: str) -> None:
+    """rig.can.dbc is the contract of both sides: with a DBC of its own (here every cycle time × 10, as the
+    vcan tests' slow motion), the simulated plant's nodes and rigctl's drivers read the same file — rigctl's
+    staleness limits follow its cycle times, not the shipped DBC's."""
+    import re
+
+    from rigctl.base.paths import dbc_path
+    from rigctl.control.backend import open_backend
+
+    slow = tmp_path / "slow.dbc"
+    slow.write_text(
+        re.sub(
+            r'^(BA_ "GenMsgCycleTime" BO_ \d+ )(\d+);',
+            lambda m: f"{m.group(1)}{int(m.group(2)) * 10};",
+            dbc_path().read_text(),
+            flags=re.MULTILINE,
+        )
+    )
+    rig = RigConfig.model_validate(
+        {"can": {"dbc": str(slow)}, "loop": {"rate_hz": 100.0}, "sim": {"frame_s": 0.01}}
+    )
+    backend = open_backend(rig, kind="sim", clock=clock)  # type: ignore[arg-type]
+    try:
+        shipped_s = cycle_time_s(DB.get_message_by_name("WHEEL_ENC"))
+        assert cycle_time_s(backend.hw.db.get_message_by_name("WHEEL_ENC")) == pytest.approx(10 * shipped_s)
+        assert cycle_time_s(backend.plant.dbc.get_message_by_name("WHEEL_ENC")) == pytest.approx(
+            10 * shipped_s
+        )
+        # the driver's own channel, which its staleness limit is made from
+        assert backend.hw.wheel.rx.cycle_s == pytest.approx(10 * shipped_s)
+    finally:
+        backend.close()

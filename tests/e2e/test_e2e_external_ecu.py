@@ -1,7 +1,9 @@
 """``antiskid.controller: external``: the example WSP ECU (examples/ecu/wsp_ecu.py) as a separate node on
 the run's in-process bus, in lockstep — rigctl waits for each answer within the cycle, so these runs are
 deterministic. An ECU that answers every cycle; one that goes silent mid-brake; one that commands an
-implausible pressure."""
+implausible pressure. And on the wall clock (the plant and the ECU each in their own thread, rigctl waiting
+at most ``realtime_wait_s`` for an answer and using a late one next cycle). On real SocketCAN, the ECU as its
+own process: tests/vcan/test_vcan_ecu.py."""
 
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ import cantools
 import numpy as np
 import pytest
 
-from rigctl.config import load_rig_config
+from rigctl.config import RigConfig, load_rig_config
 from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.runner import RunOptions, RunResult, run_manoeuvre
 from rigctl.runlog.reader import read_run
@@ -36,7 +38,13 @@ M = Manoeuvre.model_validate(
 WET = Scenario(friction_law="fingberg", mu0=0.14)
 
 
-def _run(tmp_path: Path, misbehave: Any = None, scenario: Scenario = WET) -> tuple[RunResult, Any]:
+def _run(
+    tmp_path: Path,
+    misbehave: Any = None,
+    scenario: Scenario = WET,
+    clock: str = "lockstep",
+    rig: RigConfig | None = None,
+) -> tuple[RunResult, Any]:
     db = cantools.database.load_file(str(REPO / "drivers" / "rig.dbc"))
     ecu = ecu_mod.WspEcu(db, misbehave=misbehave or ecu_mod.Misbehaviour())
     stop = threading.Event()
@@ -53,8 +61,8 @@ def _run(tmp_path: Path, misbehave: Any = None, scenario: Scenario = WET) -> tup
     try:
         res = run_manoeuvre(
             M,
-            load_rig_config(),
-            RunOptions(clock="lockstep", scenario=scenario, seed=0, log_dir=tmp_path, on_backend=start_ecu),
+            rig or load_rig_config(),
+            RunOptions(clock=clock, scenario=scenario, seed=0, log_dir=tmp_path, on_backend=start_ecu),  # type: ignore[arg-type]
         )
     finally:
         stop.set()
@@ -109,6 +117,8 @@ def test_silent_ecu_trips_the_safe_state_naming_it(tmp_path: Path) -> None:
     s = res.summary
     assert s["result"] == "fault"
     assert "WSP_ECU" in s["cause"] and "silent" in s["cause"]
+    # judged like every node: a stale input of source wsp_ecu, not a software fault of the controller
+    assert s["trip"]["kind"] == "stale" and s["trip"]["source"] == "wsp_ecu", s["trip"]
     run = read_run(res.log_path)  # type: ignore[arg-type]
     brake_t = run.state["t_s"][run.state["phase"] == "brake"][0]
     last_answer_s = ecu.sent[-1][0]  # the inputs' time of the last answer: sim time
@@ -132,3 +142,26 @@ def test_implausible_command_is_clamped_and_logged(tmp_path: Path) -> None:
     assert (ctl["ecu_cmd_bar"] == 12.0).sum() >= 3  # what the ECU asked for, in the log
     assert run.state["pressure_cmd_bar"].max() <= 8.0  # what the valve got
     assert [p for _, _, p in ecu.sent].count(12.0) == 3
+
+
+def test_realtime_ecu_on_the_virtual_bus(tmp_path: Path, tolerant_rig_yaml: Path) -> None:
+    """Wall clock: no determinism to check, but the mechanism — the ECU's commands (answered, late or on
+    time) are what the valve got, the run ends ``ok``; then the ECU goes silent and the trip names it."""
+    rig = load_rig_config(tolerant_rig_yaml)
+    res, ecu = _run(tmp_path / "ok", clock="realtime", rig=rig)
+    s = res.summary
+    assert s["result"] == "ok", s["cause"]
+    assert s["clock"] == "realtime" and s["controller"] == "external"
+    run = read_run(res.log_path)  # type: ignore[arg-type]
+    ctl = run.control["external"]
+    assert len(ecu.sent) > 100 and ctl["ecu_commands"][-1] > 100
+    # every command the loop applied is one the ECU sent (or 0 before its first answer)
+    sent = {round(p, 3) for _, _, p in ecu.sent} | {0.0}
+    assert {round(float(p), 3) for p in ctl["command_bar"]} <= sent
+    silent, ecu2 = _run(
+        tmp_path / "silent", ecu_mod.Misbehaviour(silent_after_s=0.5), clock="realtime", rig=rig
+    )
+    t = silent.summary
+    assert t["result"] == "fault" and "WSP_ECU" in t["cause"], t["cause"]
+    assert t["trip"]["kind"] in ("stale", "heartbeat") and t["trip"]["source"] == "wsp_ecu", t["trip"]
+    assert ecu2.sent and t["trip_t_s"] > ecu2.sent[-1][0]

@@ -11,11 +11,15 @@ The traffic is a simulated run's: the short manoeuvre in lockstep (exact DBC sch
 
 The load is computed from canbusload's per-second bit counts summed over the whole replay, divided by the
 run's own duration: the figure its percentage column shows when the run is played at its recorded timing.
-The replay itself goes at one frame per millisecond (``canplayer -t -g 1``, timestamps ignored): at the
-recorded rate (~4.5 frames/ms) a reader that the User-Mode Linux guest deschedules for a couple of seconds
-on a loaded host overflows its socket buffer and drops frames, which would fail the frame-for-frame checks
-for a reason that is not the tools'. (The live two-process run is captured with candump in
-test_vcan_hil.py.)
+``canplayer`` plays the run at its recorded timing stretched ×4 (~1.1 frames/ms instead of ~4.5; the frames
+and their order are the run's). (``canplayer -t -g 1``, tried before, does not pace at all: with ``-t`` it
+sends the whole file at once, 12 frames/ms inside the guest, which is what made candump drop frames.)
+candump runs as :class:`vcan_helpers.Candump` does: a 16 MiB receive buffer, its kernel drop counter on
+(``-d``), writing into the guest's tmpfs, and ended by a sentinel frame it must have written first (stopped
+at an arbitrary moment it loses what is still in its socket buffer). The capture must report no drop and
+hold every frame; a replay during which the kernel counted drops is played again (at most
+``vcan_helpers.ATTEMPTS`` times). (The live
+two-process run is captured with candump in test_vcan_hil.py.)
 """
 
 from __future__ import annotations
@@ -33,10 +37,12 @@ from vcan_helpers import (
     GUARD_S,
     RUN_MESSAGES,
     VCAN0,
+    Candump,
     need_can_utils,
     needs_vcan,
     short_manoeuvre_yaml,
     tool_process,
+    unless_stalled,
 )
 
 from rigctl.base.paths import dbc_path
@@ -50,6 +56,8 @@ from rigctl.runlog.reader import read_run
 pytestmark = needs_vcan
 
 BITRATE = 1_000_000
+REPLAY_STRETCH = 4
+"""The replay plays the run at its recorded timing × this (~1.1 frames/ms instead of ~4.5)."""
 LOAD_LINE = re.compile(rf"^\s*{VCAN0}@{BITRATE}\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)%")
 DUMP_LINE = re.compile(r"^\((\d+\.\d+)\) (\S+) ([0-9A-F]{3,8})#([0-9A-F]*)( :: (\w+)\(.*\))?$")
 
@@ -88,39 +96,52 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
         for i in range(len(f))
     ]
     msgs.sort(key=lambda md: md[0].timestamp)
+    duration_s = msgs[-1][0].timestamp - msgs[0][0].timestamp
+    t0 = msgs[0][0].timestamp
+    for msg, _ in msgs:  # the replay's pace: the run's own timing, REPLAY_STRETCH times slower
+        msg.timestamp = t0 + (msg.timestamp - t0) * REPLAY_STRETCH
     played = d / "run.log"
     n = export_candump(msgs, played, channel=VCAN0)
-    duration_s = msgs[-1][0].timestamp - msgs[0][0].timestamp
-    captured, load = d / "candump.log", d / "canbusload.txt"
-    with (
-        captured.open("w") as cap,
-        load.open("w") as lo,
-        tool_process("stdbuf", "-oL", "candump", "-L", VCAN0, stdout=cap),
-        tool_process("stdbuf", "-oL", "canbusload", f"{VCAN0}@{BITRATE}", stdout=lo),
-    ):
-        # canbusload prints one line a second from its start: once it has, both listeners are up
-        _wait(lambda: any(LOAD_LINE.match(x) for x in _lines(load)), "canbusload's first line")
-        out = subprocess.run(
-            ["canplayer", "-t", "-g", "1", "-I", str(played)],
-            capture_output=True,
-            text=True,
-            timeout=GUARD_S * 2,
-        )
-        assert out.returncode == 0, out.stderr
-        # the replay is over once canbusload reports a second with no frames after it; candump has then had
-        # a second to write its last lines too (its output is line-buffered), and is stopped with SIGINT
-        start = len(_lines(load))
-        _wait(
-            lambda: any((mm := LOAD_LINE.match(x)) and mm.group(1) == "0" for x in _lines(load)[start:]),
-            "canbusload to report the bus idle",
-        )
-        _wait(lambda: len(_lines(captured)) >= n, f"candump to capture all {n} frames")
-    return {"frames": n, "duration_s": duration_s, "played": played, "captured": captured, "load": load}
+
+    def attempt(k: int) -> dict[str, object]:
+        load = d / f"canbusload-{k}.txt"
+        with Candump(VCAN0, d / f"candump-{k}.log") as dump, load.open("w") as lo:
+            dump.started()
+            with tool_process("stdbuf", "-oL", "canbusload", f"{VCAN0}@{BITRATE}", stdout=lo):
+                # canbusload prints one line a second from its start: once it has, it is listening
+                _wait(lambda: any(LOAD_LINE.match(x) for x in _lines(load)), "canbusload's first line")
+                out = subprocess.run(
+                    ["canplayer", "-I", str(played)],
+                    capture_output=True,
+                    text=True,
+                    timeout=GUARD_S + duration_s * REPLAY_STRETCH * 4,
+                )
+                assert out.returncode == 0, out.stderr
+                # the replay is over once canbusload reports a second with no frames after it
+                start = len(_lines(load))
+                _wait(
+                    lambda: any(
+                        (mm := LOAD_LINE.match(x)) and mm.group(1) == "0" for x in _lines(load)[start:]
+                    ),
+                    "canbusload to report the bus idle",
+                )
+            dump.stop()  # after canbusload is stopped: it must not count the end-of-capture frame
+        return {"load": load, "lines": dump.frames, "drops": dump.drops}
+
+    # candump's own drop counter (-d) tells a reader the guest starved apart from a capture that is wrong:
+    # only the first is tried again (at most vcan_helpers.ATTEMPTS times); the checks stay as they are
+    got = unless_stalled(
+        attempt,
+        lambda r: not r["drops"],
+        "candump replay",
+        explained=lambda r, _watch: bool(r["drops"]),
+    )
+    return {"frames": n, "duration_s": duration_s, "played": played, **got}
 
 
 def test_candump_capture_of_a_simulated_run_decodes_completely(replay: dict[str, object]) -> None:
-    captured: Path = replay["captured"]  # type: ignore[assignment]
-    lines = _lines(captured)
+    lines: list[str] = replay["lines"]  # type: ignore[assignment]
+    assert not replay["drops"], replay["drops"]  # the kernel dropped none of candump's frames
     assert len(lines) == replay["frames"]
     proc = subprocess.run(
         ["cantools", "decode", "--single-line", str(dbc_path())],

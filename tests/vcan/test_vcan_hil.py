@@ -4,7 +4,9 @@ recording the bus beside them (as a rig engineer would).
 
 One run, several checks: it ends ``ok`` with a complete MCAP log, and its ``candump -L`` capture decodes
 completely with ``cantools decode drivers/rig.dbc``. No fixed sleeps: rigctl starts once the plant has
-published every one of its messages (``wait_for_plant``).
+published every one of its messages (``wait_for_plant``). A run that a measured stall of the machine
+(the User-Mode Linux guest losing the host's CPU for seconds) tripped is run again, at most three times
+(``vcan_helpers.unless_stalled``); one that goes wrong without a stall fails at once.
 """
 
 from __future__ import annotations
@@ -12,8 +14,8 @@ from __future__ import annotations
 import json
 import re
 import subprocess
+from collections import Counter
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -23,12 +25,14 @@ from vcan_helpers import (
     PLANT_IDS,
     RIGCTL_IDS,
     VCAN0,
+    Candump,
+    held_up,
     hil_manoeuvre_yaml,
     need_can_utils,
     needs_vcan,
     rigctl,
     sim_process,
-    tool_process,
+    unless_stalled,
     wallclock_rig_yaml,
 )
 
@@ -44,46 +48,57 @@ class HilRun:
     summary: dict[str, Any]
     stderr: str
     sim_summary: dict[str, Any]
-    dump: Path
+    dump: Candump
 
 
 @pytest.fixture(scope="module")
 def hil(tmp_path_factory: pytest.TempPathFactory) -> HilRun:
     need_can_utils()
-    d = tmp_path_factory.mktemp("hil")
-    rig = wallclock_rig_yaml(d / "rig.yaml")
-    manoeuvre = hil_manoeuvre_yaml(d / "vcan-hil.yaml")
-    dump = d / "run.log"
-    with (
-        dump.open("w") as out,
-        tool_process("stdbuf", "-oL", "candump", "-L", VCAN0, stdout=out),
-        sim_process(rig) as sim,
-    ):
-        proc = subprocess.run(
-            rigctl(
-                "run",
-                str(manoeuvre),
-                "--backend",
-                "can",
-                "--interface",
-                "socketcan",
-                "--channel",
-                VCAN0,
-                "--rig",
-                str(rig),
-                "--json",
-                "--log-dir",
-                str(d),
-            ),
-            capture_output=True,
-            text=True,
-            timeout=GUARD_S * 2,
-        )
-        sim.terminate()
-        sim_out, sim_err = sim.communicate(timeout=GUARD_S)
-    assert sim.returncode == 0, sim_err
-    summary = json.loads(proc.stdout) if proc.stdout.strip() else {}
-    return HilRun(proc.returncode, summary, proc.stderr, json.loads(sim_out), dump)
+    root = tmp_path_factory.mktemp("hil")
+    rig = wallclock_rig_yaml(root / "rig.yaml")
+    manoeuvre = hil_manoeuvre_yaml(root / "vcan-hil.yaml")
+
+    def attempt(k: int) -> HilRun:
+        d = root / f"attempt-{k}"
+        d.mkdir()
+        with Candump(VCAN0, d / "run.log") as dump:
+            dump.started()
+            with sim_process(rig) as sim:
+                proc = subprocess.run(
+                    rigctl(
+                        "run",
+                        str(manoeuvre),
+                        "--backend",
+                        "can",
+                        "--interface",
+                        "socketcan",
+                        "--channel",
+                        VCAN0,
+                        "--rig",
+                        str(rig),
+                        "--json",
+                        "--log-dir",
+                        str(d),
+                    ),
+                    capture_output=True,
+                    text=True,
+                    timeout=GUARD_S * 2,
+                )
+                sim.terminate()
+                sim_out, sim_err = sim.communicate(timeout=GUARD_S)
+            dump.stop()
+        assert sim.returncode == 0, sim_err
+        summary = json.loads(proc.stdout) if proc.stdout.strip() else {}
+        return HilRun(proc.returncode, summary, proc.stderr, json.loads(sim_out), dump)
+
+    # a run that a measured stall of the machine tripped (or during which candump's socket overflowed) is
+    # run again (vcan_helpers.unless_stalled); every check below is made on the accepted one
+    return unless_stalled(
+        attempt,
+        lambda r: r.returncode == 0 and not r.dump.drops,
+        "HIL run",
+        explained=lambda r, watch: held_up(r.summary, watch) or bool(r.dump.drops),
+    )
 
 
 def test_two_processes_over_vcan0_end_ok_with_a_complete_log(hil: HilRun) -> None:
@@ -112,8 +127,18 @@ LINE = re.compile(r"^\((\d+\.\d+)\) (\S+) ([0-9A-F]{3,8})#([0-9A-F]*)( :: (\w+)\
 
 
 def test_candump_of_the_run_decodes_completely_with_cantools(hil: HilRun) -> None:
-    lines = hil.dump.read_text().splitlines()
-    assert len(lines) > 10_000  # a whole manoeuvre: seconds of 1 ms traffic
+    lines = hil.dump.frames
+    assert not hil.dump.drops, hil.dump.drops  # the kernel dropped none of candump's frames
+    # everything rigctl sent and received, as its log has it, is in the capture (which has more: the plant's
+    # frames before and after the run, and those rigctl's kernel filters keep out)
+    f = read_run(hil.summary["log"]).frames
+    logged = Counter(
+        f"{int(i):03X}#{bytes(data).hex().upper()}" for i, data in zip(f.arbitration_id, f.data, strict=True)
+    )
+    captured = Counter(ln.split(" ", 2)[2] for ln in lines)
+    missing = logged - captured
+    assert not missing, f"{sum(missing.values())} logged frames not in the capture, e.g. {list(missing)[:5]}"
+    assert len(lines) >= len(f) > 1000
     proc = subprocess.run(
         ["cantools", "decode", "--single-line", str(dbc_path())],
         input="\n".join(lines) + "\n",

@@ -8,6 +8,15 @@
   the bus (:func:`wait_for_plant` — the plant announces itself by publishing), and a test that acts "during
   spin-up" waits for rigctl's heartbeat to say so (:func:`wait_for_rigctl_state`). The time limits in here are
   guards against a hung process, never timing assertions.
+* Guest stalls: a loaded host can take the guest's one CPU away for seconds (39 s and 98 s were seen at load
+  15-19), or one guest process (2.7 s of one loop cycle at load 11). No wall-clock tolerance of a
+  real-time control loop survives that, nor should it: the loop trips. The multi-process tests therefore
+  run under a :class:`StallWatch` (a thread of the test process that measures how late its own short sleeps
+  wake) and :func:`unless_stalled` runs such an attempt again, at most ``ATTEMPTS`` times, only when the
+  attempt went wrong *and* the machine measurably stood still for longer than the run's tightest wall-clock
+  tolerance (``STALL_S``: the watch, or rigctl's own loop statistics, :func:`held_up`); an attempt that goes
+  wrong without a stall fails at once, and so does the last one. Every retried attempt is reported (its result and the
+  stall) on the test's output. What is checked is unchanged: the accepted attempt must pass every check.
 * Wall-clock tolerances: :func:`wallclock_rig_yaml` widens what the rig config lets a loaded machine get
   away with (stale floors, the loop watchdog) and, inside the guest, whose one slow CPU is shared by the
   plant process and the control loop, runs the rig in slow motion (every rate ÷ 10). What the tests check
@@ -22,10 +31,12 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import can
 import pytest
@@ -171,7 +182,9 @@ def wallclock_rig_yaml(path: Path) -> Path:
     through a third of its 1 ms frames in time, and a node's catch-up after a stall ran seconds of model
     time past rigctl's heartbeat (e-stop, "rigctl heartbeat lost"); at 4× slower, still 60 % of frames late;
     at 10× slower, the two-process run ended ``ok`` (lockstep at 10×: the paper's 50 km/h case still ``ok``,
-    stop in 4.7 s instead of 2.4 s). The stale floor at its 5 s maximum, the nodes' timeout at 5 s and 30 s
+    stop in 4.7 s instead of 2.4 s). The valve's lag and dead time are slowed ×10 as well: rigctl's
+    valve-tracking watchdog allows 0.5 bar beyond a healthy valve's envelope for 20 ms, which a plant process
+    20 ms behind the loop crossed at the valve's real speed (the step to its 1 bar regulated minimum). The stale floor at its 5 s maximum, the nodes' timeout at 5 s and 30 s
     for pre-flight cover the start-up of two Python processes there. What these tests check — frames on a
     real SocketCAN bus between two processes, filters, errors, the safe state and its cause, logs, can-utils
     — does not depend on the rates; the rates themselves are tested on the virtual bus and in lockstep."""
@@ -188,6 +201,13 @@ def wallclock_rig_yaml(path: Path) -> Path:
         data.setdefault("can", {})["dbc"] = str(slow_motion_dbc(path.with_suffix(".dbc"), k))
         sim["frame_s"] = 0.001 * k
         loop["rate_hz"] = 1000.0 / k
+        # the valve too: its lag and dead time (the plant's, which rigctl's valve-tracking watchdog predicts
+        # the pressure with) and the simulated valve controller's own fault timer
+        valve = data.setdefault("plant", {}).setdefault("valve", {})
+        valve["time_constant_s"] = float(valve.get("time_constant_s", 0.05)) * k
+        valve["dead_time_s"] = float(valve.get("dead_time_s", 0.015)) * k
+        sim_valve = sim.setdefault("valve", {})
+        sim_valve["tracking_timeout_s"] = float(sim_valve.get("tracking_timeout_s", 0.5)) * k
         safety["stale_floor_realtime_s"] = 5.0
         safety["preflight_timeout_s"] = 30.0
         timing["heartbeat_timeout_s"] = 5.0
@@ -268,6 +288,100 @@ def tool_process(*argv: str, stdout: Any = subprocess.PIPE) -> Iterator[subproce
 
 
 CAN_UTILS = ("candump", "cansend", "cangen", "canbusload", "canplayer")
+
+CANDUMP_RCVBUF = 16 * 1024 * 1024
+"""candump's socket receive buffer (``-r``; as root beyond ``rmem_max``): tens of thousands of frames, so a
+reader the guest deschedules for seconds on a loaded host does not lose frames."""
+SENTINEL_ID = 0x7FF
+"""The end-of-capture frame (an ID outside the contract, which rigctl's kernel filters keep out)."""
+
+
+def fast_dir(fallback: Path) -> Path:
+    """Where a capture is written while it runs: inside the guest its own tmpfs (``/dev/shm``; a write per
+    line through hostfs to the host's disk is a slow round trip there), elsewhere ``fallback``."""
+    shm = Path("/dev/shm")
+    if IN_GUEST and shm.is_dir():
+        return Path(tempfile.mkdtemp(prefix="rigctl-vcan-", dir=shm))
+    return fallback
+
+
+class Candump:
+    """``candump -L`` beside a test, as a rig engineer runs it, with a complete end: :meth:`stop` puts a
+    sentinel frame on the bus after everything else and waits until candump has written it — candump reads
+    its socket in order, so every frame before the sentinel is then in the file — and only then stops it.
+    (Stopping it with SIGINT at some moment loses what is still in its socket buffer: it exits at once.)
+
+    Options: ``-d`` reports the kernel's drop counter (``DROPCOUNT:`` lines: frames its socket buffer had
+    no room for), ``-r`` a 16 MiB receive buffer; output line-buffered into :func:`fast_dir`."""
+
+    def __init__(self, channel: str, out: Path) -> None:
+        self.channel = channel
+        self.out = out
+        self._dir = fast_dir(out.parent)
+        self._live = self._dir / out.name if self._dir != out.parent else out
+        self._fh = self._live.open("w")
+        self.proc = subprocess.Popen(
+            ["stdbuf", "-oL", "candump", "-L", "-d", "-r", str(CANDUMP_RCVBUF), channel],
+            stdout=self._fh,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        self.frames: list[str] = []
+        """The captured frame lines (after :meth:`stop`; the sentinel and DROPCOUNT lines taken out)."""
+        self.drops: list[str] = []
+
+    def _lines(self) -> list[str]:
+        return self._live.read_text().splitlines() if self._live.exists() else []
+
+    def started(self, guard_s: float = GUARD_S) -> None:
+        """Wait until candump receives (a first sentinel seen): frames sent after this are captured."""
+        self._sentinel_seen(b"\x00", guard_s)
+
+    def _sentinel_seen(self, data: bytes, guard_s: float) -> None:
+        tag = f"{SENTINEL_ID:03X}#{data.hex().upper()}"
+        bus = open_socketcan(self.channel, {SENTINEL_ID})
+        try:
+            deadline = time.monotonic() + guard_s
+            next_send = 0.0
+            while not any(ln.split(" ")[-1] == tag for ln in self._lines()):
+                _fail_if_exited(self.proc, "candump", f"it had captured {tag}")  # type: ignore[arg-type]
+                now = time.monotonic()
+                if now > deadline:
+                    pytest.fail(f"candump on {self.channel} never captured {tag} within {guard_s:g} s")
+                if now >= next_send:  # again now and then: one sent before candump's socket was open is lost
+                    bus.send(can.Message(arbitration_id=SENTINEL_ID, data=data, is_extended_id=False))
+                    next_send = now + 2.0
+                time.sleep(0.05)
+        finally:
+            bus.shutdown()
+
+    def stop(self, guard_s: float = GUARD_S) -> Candump:
+        if self.proc.poll() is None:
+            self._sentinel_seen(b"\xff", guard_s)
+            self.proc.send_signal(2)
+        try:
+            self.proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self._fh.close()
+        lines = self._lines()
+        if self._live != self.out:
+            self.out.write_text("\n".join(lines) + "\n")
+            shutil.rmtree(self._dir, ignore_errors=True)
+        self.drops = [ln for ln in lines if ln.startswith("DROPCOUNT")]
+        sentinel = f" {SENTINEL_ID:03X}#"
+        self.frames = [ln for ln in lines if not ln.startswith("DROPCOUNT") and sentinel not in ln]
+        return self
+
+    def __enter__(self) -> Candump:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.proc.poll() is None:  # a test that failed before stop(): do not leave candump behind
+            self.proc.kill()
+            self.proc.wait()
+            self._fh.close()
 
 
 def need_can_utils() -> None:
@@ -359,3 +473,94 @@ def trip_kind(summary: dict[str, Any]) -> str:
     if isinstance(trip, dict) and trip.get("kind"):
         return str(trip["kind"])
     return str(summary.get("cause") or "")
+
+
+# ------------------------------------------------------------------------------------------- guest stalls
+STALL_S = 0.25
+"""A stall: the test process's own 20 ms sleeps woke this much late (the guest's scheduler wakes a sleeping
+thread within milliseconds even beside two busy processes). Below every wall-clock tolerance that can end a
+run of these tests (loop watchdog 1 s, stale floor 1-5 s, node timeouts 2-5 s, valve tracking with the
+valve in slow motion ~0.1-0.2 s of plant lag)."""
+ATTEMPTS = 3
+"""Attempts of a multi-process test when the earlier ones went wrong during a measured stall."""
+
+T = TypeVar("T")
+
+
+class StallWatch:
+    """A daemon thread that sleeps ``tick_s`` again and again and records how late it wakes: how long this
+    machine (the guest, for a test inside it) stood still. CPU cost: one wake-up per tick."""
+
+    def __init__(self, tick_s: float = 0.02) -> None:
+        self.tick_s = tick_s
+        self.max_gap_s = 0.0
+        self.stalls: list[float] = []
+        """Every gap of at least ``STALL_S`` (seconds late)."""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, name="stall-watch", daemon=True)
+
+    def _watch(self) -> None:
+        last = time.monotonic()
+        while not self._stop.wait(self.tick_s):
+            now = time.monotonic()
+            late = now - last - self.tick_s
+            last = now
+            self.max_gap_s = max(self.max_gap_s, late)
+            if late >= STALL_S:
+                self.stalls.append(late)
+
+    def __enter__(self) -> StallWatch:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(timeout=GUARD_S)
+
+    @property
+    def stalled(self) -> bool:
+        return bool(self.stalls)
+
+    def describe(self) -> str:
+        if not self.stalls:
+            return f"no stall (longest gap {self.max_gap_s:.2f} s)"
+        return (
+            f"{len(self.stalls)} stall(s) of the machine, longest {max(self.stalls):.1f} s "
+            f"(total {sum(self.stalls):.1f} s)"
+        )
+
+
+def held_up(summary: dict[str, Any], watch: StallWatch) -> bool:
+    """The machine stood still during a run: the watch saw it, or rigctl's loop measured one of its own cycles
+    taking ``STALL_S`` or more of wall time (computing or starting late: its median is about a millisecond;
+    the guest deschedules one process for seconds while the test process, sleeping, still wakes on time)."""
+    loop = summary.get("loop") or {}
+    worst = max(float(loop.get("compute_max_s") or 0.0), float(loop.get("late_max_s") or 0.0))
+    return watch.stalled or worst >= STALL_S
+
+
+def unless_stalled(
+    attempt: Callable[[int], T],
+    good: Callable[[T], bool],
+    what: str,
+    *,
+    explained: Callable[[T, StallWatch], bool] | None = None,
+    attempts: int = ATTEMPTS,
+) -> T:
+    """``attempt(k)`` (k = 0, 1, ...) under a :class:`StallWatch`; returns the first result that is
+    ``good``, or the first bad one that the machine does not explain, or the last one. Explained (default):
+    the watch measured a stall; ``explained(result, watch)`` for evidence of another kind (candump's kernel
+    drop counter). The caller then asserts on the result exactly as on a single run, so a bad one fails with
+    its own message. Retries are printed (pytest shows them with the test's output)."""
+    why = explained or (lambda _r, w: w.stalled)
+    result: T | None = None
+    for k in range(attempts):
+        with StallWatch() as watch:
+            result = attempt(k)
+        if good(result) or not why(result, watch) or k == attempts - 1:
+            if k:
+                print(f"{what}: attempt {k + 1} of {attempts} accepted ({watch.describe()})")
+            return result
+        print(f"{what}: attempt {k + 1} went wrong during {watch.describe()}: {result!r:.400}; again")
+    assert result is not None
+    return result

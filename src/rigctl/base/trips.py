@@ -95,6 +95,16 @@ class Trip:
         return {"kind": self.kind.value, "source": self.source, "detail": self.detail}
 
 
+class TripError(RuntimeError):
+    """An exception that already is a trip: raised where a node is judged inside a call the loop makes for
+    another purpose (the external anti-skid ECU's port, inside the controller's ``update``). The loop trips
+    with :attr:`trip` as it is — a silent ECU is a stale node, not a software fault of the controller."""
+
+    def __init__(self, trip: Trip) -> None:
+        super().__init__(trip.detail)
+        self.trip = trip
+
+
 def heartbeat_bits(trip: Trip | None) -> int:
     """The heartbeat's error bits for ``trip`` (0 for none, or a kind the bits do not cover)."""
     return 0 if trip is None else int(_BITS.get(trip.kind, HeartbeatError.NONE))

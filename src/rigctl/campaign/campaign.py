@@ -190,6 +190,7 @@ def _execute_run(job: RunJob, logs_dir: str | None, rec: dict[str, Any]) -> None
     rec.update(status="ok", result=_finite(scalars), **{"pass": ok})
     if ok and out is not None:
         shutil.rmtree(out, ignore_errors=True)  # only the logs of failed runs are kept
+        rec["result"]["log"] = None  # (the summary named it: a record must not point at a deleted file)
     elif res.log_path is not None:
         rec["log"] = str(res.log_path)
 

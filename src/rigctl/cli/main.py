@@ -48,6 +48,9 @@ SUBCOMMANDS: tuple[Subcommand, ...] = (
     Subcommand("model", "the physical model offline: a braking manoeuvre, or the optimal adhesion"),
     Subcommand("paper", "reproduce the paper's tables with the model (paper vs model, %% error)"),
     Subcommand("bench", "benches of the control software (anti-skid, fault insertion)"),
+    Subcommand(
+        "campaign", "a campaign file's manoeuvre × scenario × controller × seed runs, on a pool or Dask"
+    ),
     Subcommand("runs", "the run summaries of a log folder as one table (Parquet)"),
     Subcommand("report", "metrics of a run recomputed from its MCAP log, plots, CSV"),
     Subcommand("compare", "metrics of several runs side by side, plots overlaid"),

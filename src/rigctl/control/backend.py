@@ -81,8 +81,9 @@ class Backend:
 
 
 def apply_stale_floor(hw: RigHardware, floor_s: float) -> None:
-    """No input counts as stale sooner than ``floor_s`` on a wall-clock run (see SafetyConfig)."""
-    for ch in hw.rx_channels():
+    """No input counts as stale sooner than ``floor_s`` on a wall-clock run (see SafetyConfig); the external
+    WSP ECU's channels too, which join the run's only at the brake application."""
+    for ch in (*hw.rx_channels(), *hw.ecu.channels()):
         ch.set_stale_floor(floor_s)
 
 
@@ -110,8 +111,9 @@ def open_backend(
     sim = (
         kind == "sim"
     )  # the rig config against its DBC: loop rate, plant frame and valve (rigctl.can.limits)
+    db = load_dbc(rig.can.dbc)  # the rig's contract, for the simulated plant's rigctl side as for the rig's
     check_rig_against_dbc(
-        load_dbc(rig.can.dbc),
+        db,
         loop_rate_hz=rig.loop.rate_hz,
         sim_frame_s=rig.sim.frame_s if sim else None,
         plant_valve_bar=(rig.plant.valve.min_regulated_bar, rig.plant.valve.max_regulated_bar)
@@ -157,6 +159,7 @@ def open_backend(
         thread = None
     hw = RigHardware(
         bus,
+        dbc=db,
         calibration=rig.can.calibration,
         on_frame=on_frame,
         stale_factor=stale_factor,

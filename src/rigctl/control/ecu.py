@@ -9,8 +9,9 @@ controller's inputs, sends them, and waits for the ECU's ``WSP_COMMAND`` whose C
 
 The ECU is judged like every node: its command frames by their ``RxChannel`` (DLC, ranges, rolling counter),
 freshness against ``stale_factor`` × 2 ms, its ``HB_WSP_ECU`` heartbeat against ``stale_factor`` × 100 ms and
-its FAULT state. A silent, stale or faulty ECU raises :class:`EcuFailed`, which the loop turns into the safe
-state with the cause naming the ECU; an implausible command (above 8 bar) passes to the interlocks, which
+its FAULT state. A silent, stale or faulty ECU raises :class:`EcuFailed` (a ``rigctl.base.trips.TripError``),
+which the loop turns into the safe state with that trip: kind ``stale`` / ``heartbeat`` / ``device_fault``,
+source ``wsp_ecu``, the cause naming the ECU; an implausible command (above 8 bar) passes to the interlocks, which
 clamp it and count it, and the raw command is in the log (``/control/external``: ``ecu_cmd_bar``).
 """
 
@@ -22,12 +23,21 @@ import time
 from rigctl.antiskid.base import ControllerContext, ControllerOutput
 from rigctl.base.clock import Clock
 from rigctl.base.state import RigState
+from rigctl.base.trips import Trip, TripError, TripKind
 from rigctl.drivers.hardware import RigHardware
 from rigctl.drivers.safety import ControllerState, NodeState
 
+SOURCE = "wsp_ecu"
+"""The trips' source (as ``wheel_encoder``, ``valve``... for the rig's own nodes)."""
 
-class EcuFailed(RuntimeError):
-    """The WSP ECU is silent, stale or reports FAULT (the loop's safe state follows)."""
+
+class EcuFailed(TripError):
+    """The WSP ECU is silent (no valid WSP_COMMAND: ``stale``), its heartbeat is lost (``heartbeat``) or it
+    reports FAULT (``device_fault``): judged like every other node, so the loop's safe state follows with that
+    kind and source ``wsp_ecu`` — not as a software fault of the controller."""
+
+    def __init__(self, kind: TripKind, detail: str) -> None:
+        super().__init__(Trip(kind, SOURCE, detail))
 
 
 class BusEcuPort:
@@ -100,14 +110,17 @@ class BusEcuPort:
         if since > timeout and not (t - ecu.last_cmd_s <= timeout):
             last = "never" if math.isnan(ecu.last_cmd_s) else f"{(t - ecu.last_cmd_s) * 1e3:.1f} ms ago"
             raise EcuFailed(
+                TripKind.STALE,
                 f"WSP_ECU silent: last valid WSP_COMMAND {last} (timeout {timeout * 1e3:.1f} ms; "
-                f"{ecu.cmd.stats.counter_errors} counter, {ecu.cmd.stats.range_errors} range errors)"
+                f"{ecu.cmd.stats.counter_errors} counter, {ecu.cmd.stats.range_errors} range errors)",
             )
         hb_timeout = ecu.hb.stale_after_s
         if since > hb_timeout and ecu.hb.is_stale(t):
-            raise EcuFailed(f"WSP_ECU heartbeat lost (HB_WSP_ECU timeout {hb_timeout * 1e3:.0f} ms)")
+            raise EcuFailed(
+                TripKind.HEARTBEAT, f"WSP_ECU heartbeat lost (HB_WSP_ECU timeout {hb_timeout * 1e3:.0f} ms)"
+            )
         if ecu.state == int(NodeState.FAULT):
-            raise EcuFailed("WSP_ECU reports FAULT in its heartbeat")
+            raise EcuFailed(TripKind.DEVICE_FAULT, "WSP_ECU reports FAULT in its heartbeat")
         cmd = ecu.pressure_cmd_bar if math.isfinite(ecu.pressure_cmd_bar) else 0.0
         return ControllerOutput(
             pressure_cmd_bar=cmd,

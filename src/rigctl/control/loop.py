@@ -28,7 +28,7 @@ from rigctl.antiskid.base import AntiskidController, ControllerContext
 from rigctl.base.clock import Clock
 from rigctl.base.rows import RowStore
 from rigctl.base.state import RigState
-from rigctl.base.trips import Trip, TripKind, heartbeat_bits
+from rigctl.base.trips import Trip, TripError, TripKind, heartbeat_bits
 from rigctl.config import RigConfig
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import Demand, InterlockCounters, apply_interlocks
@@ -469,10 +469,14 @@ class ControlLoop:
             try:
                 co = self._control(r, st, po, t_s)
             except Exception as exc:  # a controller bug must not take the loop down: safe state instead
-                who = self.controller.name if self.controller is not None else "safe stop"
-                self._trip(
-                    t_s, Trip(TripKind.SOFTWARE, "antiskid", f"anti-skid controller {who!r} failed: {exc!r}")
-                )
+                if isinstance(exc, TripError):  # a node judged inside the controller (the WSP ECU): its trip
+                    trip = exc.trip
+                else:
+                    who = self.controller.name if self.controller is not None else "safe stop"
+                    trip = Trip(
+                        TripKind.SOFTWARE, "antiskid", f"anti-skid controller {who!r} failed: {exc!r}"
+                    )
+                self._trip(t_s, trip)
                 co = ControlOutput(
                     self.safe.command(r, st, t_s).demand, estop_request=self.safe.escalated is not None
                 )

@@ -75,6 +75,10 @@ class WspEcu:
     def rx_channels(self) -> Sequence[RxChannel]:
         return (self.cmd, self.hb) if self.expected else ()
 
+    def channels(self) -> Sequence[RxChannel]:
+        """Both channels, expected or not (a wall-clock run's stale floor is set on them before the brake)."""
+        return (self.cmd, self.hb)
+
     def handle_command(self, msg: can.Message, now_s: float) -> None:
         v = self.cmd.accept_values(msg, now_s)
         if v is None:
