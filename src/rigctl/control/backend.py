@@ -108,10 +108,9 @@ def open_backend(
     (consecutive runs on one rig that is not restarted); this run then does not shut it down."""
     start_wall_ns = time.time_ns() if start_wall_ns is None else start_wall_ns
     stale_factor = rig.safety.stale_factor
-    sim = (
-        kind == "sim"
-    )  # the rig config against its DBC: loop rate, plant frame and valve (rigctl.can.limits)
-    db = load_dbc(rig.can.dbc)  # the rig's contract, for the simulated plant's rigctl side as for the rig's
+    sim = kind == "sim"
+    db = load_dbc(rig.can.dbc)
+    # the rig config against its DBC: loop rate, plant frame and valve (rigctl.can.limits)
     check_rig_against_dbc(
         db,
         loop_rate_hz=rig.loop.rate_hz,
@@ -126,7 +125,7 @@ def open_backend(
         cfg = rig.can.model_copy(
             update={k: v for k, v in (("interface", interface), ("channel", channel)) if v}
         )
-        hw = RigHardware.open(cfg, stale_factor=stale_factor, on_frame=on_frame)
+        hw = RigHardware.open(cfg, stale_factor=stale_factor, on_frame=on_frame, geometry=rig.plant.geometry)
         apply_stale_floor(hw, wall_clock_tolerances(rig, simulated_plant=False)[0])
         return Backend(hw=hw, clock=RealtimeClock(), kind="can")
 
@@ -159,7 +158,8 @@ def open_backend(
         thread = None
     hw = RigHardware(
         bus,
-        dbc=db,
+        dbc=db,  # the rig config's DBC, the same one the simulated plant's nodes speak
+        geometry=rig.plant.geometry,
         calibration=rig.can.calibration,
         on_frame=on_frame,
         stale_factor=stale_factor,
