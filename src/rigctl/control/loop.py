@@ -28,7 +28,7 @@ from rigctl.antiskid.base import AntiskidController, ControllerContext
 from rigctl.base.clock import Clock
 from rigctl.base.rows import RowStore
 from rigctl.base.state import RigState
-from rigctl.base.trips import Trip, TripKind, heartbeat_bits
+from rigctl.base.trips import Trip, TripError, TripKind, heartbeat_bits
 from rigctl.config import RigConfig
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import Demand, InterlockCounters, apply_interlocks
@@ -183,8 +183,6 @@ class ControlLoop:
         self.wd = Watchdog(
             WatchdogParams(
                 overspeed_mps=(1.0 + s.overspeed_margin) * v0_mps,
-                roller_radius_m=g.roller_radius_m,
-                wheel_radius_m=g.wheel_radius_m,
                 overrun_trip_s=overrun_trip_s,
                 valve_time_constant_s=rig.plant.valve.time_constant_s,
                 valve_dead_time_s=rig.plant.valve.dead_time_s,
@@ -195,8 +193,6 @@ class ControlLoop:
         self.safe = SafeStop(
             SafeStopParams(
                 stop_speed_mps=stop_speed_mps,
-                roller_radius_m=g.roller_radius_m,
-                wheel_radius_m=g.wheel_radius_m,
                 vented_bar=s.preflight_max_pressure_bar,
                 fail_safe_pressure_bar=s.fail_safe_pressure_bar,
                 fail_safe_brake=s.fail_safe_brake,
@@ -276,8 +272,8 @@ class ControlLoop:
     def _estimate(self, r: RigReadings, t_s: float) -> RigState:
         st = self.est.update(
             t_s,
-            wheel_omega_radps=_finite(r.wheel.omega_radps),
-            roller_omega_radps=_finite(r.roller.omega_radps),
+            wheel_speed_mps=_finite(r.wheel.speed_mps),
+            roller_speed_mps=_finite(r.roller.speed_mps),
             roller_angle_rad=r.roller.angle_rad,
             brake_force_n=_finite(r.force.force_n),
             pressure_bar=_finite(r.valve.pressure_bar),
@@ -469,10 +465,14 @@ class ControlLoop:
             try:
                 co = self._control(r, st, po, t_s)
             except Exception as exc:  # a controller bug must not take the loop down: safe state instead
-                who = self.controller.name if self.controller is not None else "safe stop"
-                self._trip(
-                    t_s, Trip(TripKind.SOFTWARE, "antiskid", f"anti-skid controller {who!r} failed: {exc!r}")
-                )
+                if isinstance(exc, TripError):  # a node judged inside the controller (the WSP ECU): its trip
+                    trip = exc.trip
+                else:
+                    who = self.controller.name if self.controller is not None else "safe stop"
+                    trip = Trip(
+                        TripKind.SOFTWARE, "antiskid", f"anti-skid controller {who!r} failed: {exc!r}"
+                    )
+                self._trip(t_s, trip)
                 co = ControlOutput(
                     self.safe.command(r, st, t_s).demand, estop_request=self.safe.escalated is not None
                 )
