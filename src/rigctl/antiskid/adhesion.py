@@ -144,12 +144,12 @@ class AdhesionParams:
     """…once the observed force has reached this fraction of F*: the valve's lag makes the last few % of a
     small step take 100 ms or more, and on rail that changes every few metres that wait was the whole dry
     stretch between two patches. σ is read at the force reached."""
-    stiffer_overbraking_sigma: float = 0.9
-    """…and, after a slide that was over-braking (its peak is real, the curve has not changed), σ above this
-    rather than ``stiffness_linear``: the caliper refilling through the steep part reads σ 0.7–0.9 at 85 % of
-    F* on the same curve, and forgetting the true peak there made the dry rail slide every 0.5 s (200 km/h,
-    12 t); a patch that has ended reads σ ≈ 1–1.3 there. (A 0.3 s wait instead cost the same 0.3 s of dry
-    rail after a patch whose last slide was over-braking.)"""
+    stiffer_after_overbraking_s: float = 0.3
+    """…and, after a slide that was over-braking (its peak is real, the curve has not changed), this long: the
+    caliper refilling through the steep part reads σ steep at 85 % of F*, and forgetting the true peak there
+    made the dry rail slide every 0.5 s (200 km/h, 12 t). (Asking σ > 0.9 instead of waiting: stack 1.068 on
+    dry 150 km/h 12 t but 1.090 on the matrix patch, whose end the stack's σ reads at only 0.6–0.9; 0.7–0.8
+    slid the dry 12 t rail 20 times: 1.27.)"""
     stiffness_min_speed_mps: float = 3.0
     """Below this roller speed the stiffness test is not used: the steep part's slide at any force the rig
     carries (F/(2·f11)·V < 1 mm/s) is below the encoders' noise and bias, and σ read 'steep' on the flat top
@@ -546,9 +546,9 @@ class AdhesionSeeker:
                 return p.probe_linear_per_s
             if (
                 f_n >= p.stiffer_reached * self.f_target_n
-                and self.stiffness
-                > (p.stiffness_linear if self.slide_was_drop else p.stiffer_overbraking_sigma)
-                and self.t_since_slide_s > p.stiffer_after_slide_s
+                and self.stiffness > p.stiffness_linear
+                and self.t_since_slide_s
+                > (p.stiffer_after_slide_s if self.slide_was_drop else p.stiffer_after_overbraking_s)
             ):
                 self.t_stiffer_s += dt
             else:
