@@ -13,6 +13,7 @@ from rigctl.can.dbc import counts_per_rev, load_dbc
 from rigctl.config import load_rig_config
 from rigctl.model.friction import make_law
 from rigctl.model.offline import simulate_brake
+from rigctl.sim.plant import TRUTH_ROW_FIELDS
 from rigctl.sim.scenario import Scenario, load_scenario
 
 BRAKE_AT_S = 0.1
@@ -131,6 +132,28 @@ def test_truth_sink_gets_every_frame_with_scenario_extras() -> None:
     assert last["brake_applied"] and last["mu0"] == 0.4
     assert last["distance_since_brake_m"] > 0.0
     assert run.truths[-1].adhesion_limit_n > 0.0
+
+
+def test_truth_row_sink_carries_the_truth_sinks_record() -> None:
+    """The run log's lean row (``truth_row_sink``) is the record the dict sink's truth and extras make: the
+    truth's fields the extras do not have, then the extras' numeric values (``t_s``, ``mu0`` from them)."""
+    rows: list[tuple[float, tuple[object, ...]]] = []
+    run = start(
+        load_scenario("low-adhesion-patch"), keep_truth=True, pressure_bar=ramp_to(2.0, BRAKE_AT_S, 0.05)
+    )
+    run.plant.truth_row_sink = lambda t_s, row: rows.append((t_s, row))
+    try:
+        run.run_until(0.6)
+    finally:
+        run.close()
+    assert len(rows) == len(run.truths) == 600
+    for (t_s, row), truth, extras in zip(rows, run.truths, run.extras, strict=True):
+        numeric = {k: v for k, v in extras.items() if v is None or isinstance(v, int | float | bool)}
+        rec = {k: v for k, v in vars(truth).items() if k not in numeric} | numeric
+        assert tuple(rec) == TRUTH_ROW_FIELDS
+        assert row == tuple(rec.values())
+        assert t_s == truth.t_s
+    assert any(r[1][TRUTH_ROW_FIELDS.index("brake_applied")] for r in rows)
 
 
 def test_adhesion_patch_changes_mu0_along_the_distance() -> None:

@@ -155,8 +155,6 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         c = clock_ref[0]
         return c.wall_ns(c.now_s())
 
-    _truth_sink = _make_truth_sink(log, clock_ref) if log is not None else None
-
     try:
         backend = open_backend(
             rig,
@@ -168,7 +166,6 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
             interface=opts.interface,
             channel=opts.channel,
             on_frame=log.cycle_frame if log is not None else None,  # stamped with the cycle's time
-            truth_sink=_truth_sink,
             start_wall_ns=start_wall_ns,
             plant=opts.plant,
         )
@@ -182,8 +179,12 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
     clock = backend.clock
     clock_ref.append(clock)
     hw = backend.hw
-    if backend.plant is not None and _truth_sink is not None:
+    if backend.plant is not None and log is not None:
         backend.plant.truth_every = _truth_every(rig, opts.truth_rate_hz)
+        if backend.owns_plant:
+            # /sim/truth from the plant of this run (a reused plant's truth is its owner's); set before the
+            # plant runs its first frame (lockstep: the loop's first wait; realtime: backend.start())
+            backend.plant.truth_row_sink = _make_truth_row_sink(log, clock)
     if isinstance(controller, ExternalEcu):  # the WSP ECU on the bus: its port needs the open bus and clock
         from rigctl.control.ecu import BusEcuPort
 
@@ -326,16 +327,6 @@ def _watch_log(
     return hook
 
 
-def _getter(keys: tuple[str, ...]) -> Callable[[dict[str, Any]], tuple[Any, ...]]:
-    """The values of ``keys`` of a dict as a tuple, in C (``itemgetter`` returns a bare value for one key)."""
-    import operator
-
-    if not keys:
-        return lambda d: ()
-    get = operator.itemgetter(*keys)
-    return get if len(keys) > 1 else lambda d: (get(d),)
-
-
 def _truth_every(rig: RigConfig, rate_hz: float | None) -> int:
     """Plant frames per ``/sim/truth`` record for ``rate_hz`` (1: every frame)."""
     frame_s = rig.sim.frame_s
@@ -344,28 +335,21 @@ def _truth_every(rig: RigConfig, rate_hz: float | None) -> int:
     return max(1, round(1.0 / (rate_hz * frame_s)))
 
 
-def _make_truth_sink(log: Any, clock_ref: list[Clock]) -> Callable[[Any, dict[str, Any]], None]:
-    """The plant's truth sink (the plant calls it at ``opts.truth_rate_hz``: ``SimPlant.truth_every``).
+def _make_truth_row_sink(log: Any, clock: Clock) -> Callable[[float, tuple[Any, ...]], None]:
+    """The plant's ``truth_row_sink`` (called at ``opts.truth_rate_hz``: ``SimPlant.truth_every``).
 
-    Lean: the fields are declared once (the plant's ``PlantTruth`` fields and its numeric extras), each record is
-    a tuple (the dict is built in the writer process). Extras that are None now (``brake_t_s`` before the brake)
-    are logged as null, non-numeric ones (the list of active faults) are not logged."""
-    n = 0
-    from_truth: Callable[[dict[str, Any]], tuple[Any, ...]] = tuple
-    from_extras: Callable[[dict[str, Any]], tuple[Any, ...]] = tuple
+    Lean: the fields are declared once (``rigctl.sim.plant.TRUTH_ROW_FIELDS``: the plant's ``PlantTruth`` fields
+    and its numeric extras), each record is a tuple built by the plant without the truth object or the extras
+    dict; the dict is built in the writer process. Extras that are None now (``brake_t_s`` before the brake)
+    are logged as null; the list of active faults is not logged."""
+    from rigctl.sim.plant import TRUTH_ROW_FIELDS
 
-    def sink(truth: Any, extras: dict[str, Any]) -> None:
-        nonlocal n, from_truth, from_extras
-        values = vars(truth)  # PlantTruth is flat: vars() is its field dict, no copy
-        if n == 0:
-            # fields in both (t_s, mu0) come from the extras, as a dict update would have it
-            extra_keys = tuple(k for k, v in extras.items() if v is None or isinstance(v, int | float | bool))
-            truth_keys = tuple(k for k in values if k not in extra_keys)
-            from_truth = _getter(truth_keys)
-            from_extras = _getter(extra_keys)
-            log.truth_fields((*truth_keys, *extra_keys))
-        n = 1
-        log.truth_row(clock_ref[0].wall_ns(truth.t_s), from_truth(values) + from_extras(extras))
+    log.truth_fields(TRUTH_ROW_FIELDS)
+    wall_ns = clock.wall_ns
+    truth_row = log.truth_row
+
+    def sink(t_s: float, row: tuple[Any, ...]) -> None:
+        truth_row(wall_ns(t_s), row)
 
     return sink
 

@@ -22,6 +22,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from rigctl.model.adhesion import AdhesionTable
 from rigctl.model.caliper import BAR_PA, pad_force_for_torque
@@ -405,9 +406,20 @@ class RealtimeStepper:
         live.caliper_pressure_bar = self._pressure
         live.brake_force_n = n_cal * ff
 
+    def truth_values(self) -> tuple[Any, ...]:
+        """:attr:`truth`'s values as a tuple in :class:`PlantTruth`'s field order, without building the object
+        (the run log's ``/sim/truth`` row takes them so, once per plant frame); the object's if already built."""
+        truth = self._truth
+        if truth is not None:
+            return tuple(vars(truth).values())
+        return self._truth_values()
+
     def _make_truth(self) -> PlantTruth:
+        return PlantTruth(*self._truth_values())
+
+    def _truth_values(self) -> tuple[Any, ...]:
         # The same arithmetic as saturated_force / FrictionLaw.mu_scalar / brake_torque_nm, inlined; the
-        # brake force is live's. PlantTruth built positionally, in field order (checked at import).
+        # brake force is live's. In PlantTruth's field order (checked at import).
         r, big_r, _, _, f11, nload, nexp, fl2, _, n_cal, rb = self._c[:11]
         mu0, f_shape, _, vscale = self._law_c
         live = self.live
@@ -426,7 +438,7 @@ class RealtimeStepper:
             ratio = abs(u / w)
             f = math.copysign(w, u) if ratio >= 1e8 else u / (1.0 + ratio**nexp) ** (1.0 / nexp)
         avr = abs(vr)
-        return PlantTruth(
+        return (
             self._t,
             ww,
             wr,

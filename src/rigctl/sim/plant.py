@@ -17,6 +17,7 @@ read (:attr:`SimPlant.truth`, the truth sink). On the lean bus the commands are 
 
 from __future__ import annotations
 
+import dataclasses
 import operator
 import random
 import threading
@@ -57,9 +58,33 @@ from rigctl.sim.scenario import Scenario
 _DECODE_CACHE_SIZE = 4096
 _frame_id = operator.attrgetter("arbitration_id")
 TruthSink = Callable[[PlantTruth, dict[str, Any]], None]
+TruthRowSink = Callable[[float, tuple[Any, ...]], None]
 RIGCTL = "RIGCTL"
 _UNKNOWN_ID_CANDIDATES = (0x050, 0x3F0, 0x555, 0x7E0)
 """IDs an unknown-ID flood uses (those the DBC does not define); 0x050 outranks every sensor frame."""
+
+_EXTRA_FIELDS = (
+    "t_s",
+    "brake_applied",
+    "brake_t_s",
+    "distance_since_brake_m",
+    "mu0",
+    "valve_setpoint_bar",
+    "drive_torque_nm",
+    "drive_enabled",
+    "estop",
+)
+"""The numeric extras of :meth:`SimPlant._extras` (the truth log's), in its order."""
+_TRUTH_ONLY = tuple(f.name for f in dataclasses.fields(PlantTruth) if f.name not in _EXTRA_FIELDS)
+TRUTH_ROW_FIELDS = (*_TRUTH_ONLY, *_EXTRA_FIELDS)
+"""Field names of a :attr:`SimPlant.truth_row_sink` row: the truth's fields (those the extras also have, ``t_s``
+and ``mu0``, taken from the extras), then the numeric extras — the record a ``truth_sink`` that lays the
+extras over the truth and keeps the numeric values builds (``tests/sim/test_sim_speedups.py`` holds the two
+equal)."""
+_truth_only = operator.itemgetter(
+    *[i for i, f in enumerate(dataclasses.fields(PlantTruth)) if f.name in _TRUTH_ONLY]
+)
+"""The ``_TRUTH_ONLY`` values of :meth:`RealtimeStepper.truth_values`' tuple, in C."""
 
 
 class PlantRig(Protocol):
@@ -115,6 +140,10 @@ class SimPlant:
         self.bus = bus
         self.mass_kg = mass_kg
         self.truth_sink = truth_sink
+        self.truth_row_sink: TruthRowSink | None = None
+        """The lean form of ``truth_sink`` (the run log's): called with the truth's ``t_s`` and a tuple of the
+        values of :data:`TRUTH_ROW_FIELDS`, built without the :class:`PlantTruth` object and the extras dict
+        (~4 µs a frame less). Called before ``truth_sink`` when both are set, at the same frames."""
         self.truth_every = 1
         """Call ``truth_sink`` on every ``truth_every``-th frame only (the first frame included): the truth
         (built lazily) and its extras cost a few µs a frame, which a log at a lower truth rate need not pay."""
@@ -366,8 +395,29 @@ class SimPlant:
                     frame.timestamp = stamp
             self._send_all(out)
             self.frames_sent += len(out)
-        if self.truth_sink is not None and (self.truth_every == 1 or (k - 1) % self.truth_every == 0):
-            self.truth_sink(stepper.truth, self._extras(t_s))
+        if (self.truth_sink is not None or self.truth_row_sink is not None) and (
+            self.truth_every == 1 or (k - 1) % self.truth_every == 0
+        ):
+            if self.truth_row_sink is not None:
+                values = stepper.truth_values()
+                self.truth_row_sink(values[0], _truth_only(values) + self._extras_row(t_s))
+            if self.truth_sink is not None:
+                self.truth_sink(stepper.truth, self._extras(t_s))
+
+    def _extras_row(self, t_s: float) -> tuple[Any, ...]:
+        """The numeric values of :meth:`_extras`, in ``_EXTRA_FIELDS`` order (the truth row's tail)."""
+        brake_t_s = self.brake_t_s
+        return (
+            t_s,
+            brake_t_s is not None,
+            brake_t_s,
+            self.distance_since_brake_m,
+            self.mu0,
+            self.valve_setpoint_bar,
+            self.drive_torque_nm,
+            self.drive.enabled,
+            self.estop,
+        )
 
     def _extras(self, t_s: float) -> dict[str, Any]:
         """Simulator-side truth beside the model's: what the nodes did and what the scenario is doing."""
