@@ -205,3 +205,26 @@ def test_bench_cli_campaign_flags(tmp_path: Path, capsys: pytest.CaptureFixture[
 
     t = pq_mod.read_table(pq)
     assert t.num_rows == 3 and set(t.column("controller").to_pylist()) == {"none", "wsp", "default"}
+
+
+def test_campaign_workers_use_the_compiled_stepper_where_numba_is_installed(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A worker switches the compiled stepper on by itself only when numba is there; an explicit
+    ``RIGCTL_COMPILED_STEPPER`` (on or off) is the user's and is kept."""
+    import importlib.util
+
+    from rigctl.campaign.executors import compiled_stepper_by_default
+    from rigctl.model.compiled import ENV_VAR
+
+    have_numba = importlib.util.find_spec("numba") is not None
+    monkeypatch.delenv(ENV_VAR, raising=False)
+    assert compiled_stepper_by_default() is have_numba
+    assert (os.environ.get(ENV_VAR) == "1") is have_numba
+    monkeypatch.setenv(ENV_VAR, "0")
+    assert compiled_stepper_by_default() is False
+    assert os.environ[ENV_VAR] == "0"
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None)
+    monkeypatch.delenv(ENV_VAR, raising=False)
+    assert compiled_stepper_by_default() is False
+    assert ENV_VAR not in os.environ

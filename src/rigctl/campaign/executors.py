@@ -52,10 +52,30 @@ class SerialExecutor:
         pass
 
 
+def compiled_stepper_by_default() -> bool:
+    """In a campaign worker: use the plant's compiled stepper (``rigctl[fast]``, numba) when numba is installed
+    and ``RIGCTL_COMPILED_STEPPER`` does not say otherwise; returns whether it is on.
+
+    Why in workers only: numba's import and the load of its cached kernel cost ~0.45 s CPU once per process,
+    and the compiled sub-steps save ~8 µs per simulated ms in the full stack (the same floats:
+    ``tests/model/test_compiled_stepper.py``). A worker runs many cells (the anti-skid bench: ~100 per worker,
+    1–3 s CPU each), so it pays back within the first few; one ``rigctl run`` of a 15 s manoeuvre would
+    lose (``bench/README.md``, "Issue 16: bench workers")."""
+    import importlib.util
+
+    from rigctl.model.compiled import ENV_VAR, wanted_by_environment
+
+    if ENV_VAR not in os.environ and importlib.util.find_spec("numba") is not None:
+        os.environ[ENV_VAR] = "1"
+    return wanted_by_environment()
+
+
 def _worker_init(nice: int) -> None:
     """Pool workers run niced (a campaign must not starve a shared machine) and die with the campaign's
     process (Linux ``PR_SET_PDEATHSIG``: a killed campaign leaves no orphan computing); Ctrl-C is the
-    parent's to handle."""
+    parent's to handle. They use the compiled plant stepper where numba is installed
+    (:func:`compiled_stepper_by_default`)."""
+    compiled_stepper_by_default()
     with contextlib.suppress(OSError, AttributeError):
         os.nice(nice)
     with contextlib.suppress(Exception):
