@@ -81,8 +81,9 @@ class Backend:
 
 
 def apply_stale_floor(hw: RigHardware, floor_s: float) -> None:
-    """No input counts as stale sooner than ``floor_s`` on a wall-clock run (see SafetyConfig)."""
-    for ch in hw.rx_channels():
+    """No input counts as stale sooner than ``floor_s`` on a wall-clock run (see SafetyConfig); the external
+    WSP ECU's channels too, which join the run's only at the brake application."""
+    for ch in (*hw.rx_channels(), *hw.ecu.channels()):
         ch.set_stale_floor(floor_s)
 
 
