@@ -296,3 +296,23 @@ def test_an_interrupted_campaign_reports_the_finished_cells(
     ]
     assert data["interrupted"] == f"1 of {len(fc.campaign_matrix(quick=True))} cells"
     assert "Partial: interrupted after 1 of" in doc.read_text()
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "noise_burst:valve @brake mu0.4",  # valve pressure faster than its physics
+        "noise_burst:drive @spinup mu0.4",  # drive speed faster than the roller's physics
+        "noise_burst:roller_encoder @spinup mu0.4",  # frame-to-frame acceleration of the raw counts
+        "spike:force_beam @spinup mu0.4",  # brake force without pressure
+        "frozen_value:force_beam @brake mu0.4",  # repeats a live amplifier cannot show (tare noise)
+        "frozen_value:drive @spinup mu0.4",  # drive speed stands while the encoder moves
+        "sensor_dropout:drive @brake mu0.07",  # protected brake backs off: no lock at low adhesion
+    ],
+)
+def test_cells_the_old_design_failed_are_safe(name: str) -> None:
+    """Cells the partial campaign of an older commit reported unsafe (undetected, late, or a lock at
+    μ0 0.07 without the drive): each is safe now, judged from the plant's truth."""
+    r = fc.run_cell(_cell(name))
+    assert r.safe, (r.problems, r.cause)
+    assert r.detection_cycles is not None and r.detection_cycles <= fc.DETECTION_LIMIT_CYCLES

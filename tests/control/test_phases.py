@@ -104,3 +104,12 @@ def test_brake_starts_only_within_a_tenth_of_a_percent_of_v0() -> None:
     assert s.phase is Phase.COAST
     s.step(_inp(1.65, 12.42 * 0.999, torque=False))
     assert s.phase is Phase.BRAKE
+
+
+def test_preflight_trip_names_what_is_missing() -> None:
+    """The pre-flight trip says what pre-flight waited for (the nodes missing), not only that it failed."""
+    s = _seq()
+    why = "drive stale; no heartbeat from DRIVE, VALVE"
+    s.step(PhaseInputs(0.0, 0.0, False, False, 0.0, why))
+    s.step(PhaseInputs(1.5, 0.0, False, False, 0.0, why))
+    assert s.fault is not None and s.fault.text == f"pre-flight checks did not pass: {why}"

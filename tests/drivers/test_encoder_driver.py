@@ -228,3 +228,35 @@ def test_estimate_equals_the_plain_window_walk(seed: int) -> None:
         ours, ref = enc.estimate(), _walk_estimate(enc)
         assert ours == ref or (math.isnan(ours[0]) and math.isnan(ref[0]) and ours[1] == ref[1]), (ours, ref)
     assert enc.resets > 0
+
+
+def _drive_encoder(enc: IncrementalEncoder, counts: list[int], dt: float = 0.001) -> list[float]:
+    """Feed ``counts`` one frame per ``dt``; returns each reading's ``accel_peak_radps2``."""
+    import can
+
+    m = load_dbc().get_message_by_name("WHEEL_ENC")
+    base = {s.name: 0 for s in m.signals}
+    peaks = []
+    for k, c in enumerate(counts):
+        sig = dict(base, Count=c % (1 << 32), TimestampUs=round((k + 1) * dt * 1e6), Counter=k % 16)
+        enc.handle(can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False), k * dt)
+        peaks.append(enc.reading(k * dt).accel_peak_radps2)
+    return peaks
+
+
+def test_frame_acceleration_sees_a_spike_and_noise_not_a_smooth_motion() -> None:
+    """The driver's per-frame acceleration (second difference of the counts beyond quantisation): a smooth
+    motion at 300 m/s² on the wheel (more than a locking wheel) reads at most that; one frame 1000 counts off,
+    or a count jittering by tens of counts, reads far above the rig's physics (~420 m/s² on the wheel)."""
+    db = load_dbc()
+    rad = 2 * math.pi / CPR
+    a_radps2 = 300.0 / 0.092
+    smooth = [math.floor((20.0 * t + 0.5 * a_radps2 * t * t) / rad) for t in np.arange(1, 80) * 0.001]
+    assert max(_drive_encoder(IncrementalEncoder(db, "WHEEL_ENC"), smooth)) * 0.092 <= 300.0
+    spiked = list(smooth)
+    spiked[40] += 1000
+    assert max(_drive_encoder(IncrementalEncoder(db, "WHEEL_ENC"), spiked)) * 0.092 > 5000.0
+    rng = np.random.default_rng(1)
+    noisy = [c + int(rng.normal(0.0, 50.0)) if 30 <= k < 40 else c for k, c in enumerate(smooth)]
+    peaks = _drive_encoder(IncrementalEncoder(db, "WHEEL_ENC"), noisy)
+    assert max(peaks[:30]) * 0.092 <= 300.0 and max(peaks[30:40]) * 0.092 > 420.0

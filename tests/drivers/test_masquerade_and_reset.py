@@ -83,3 +83,15 @@ def test_safety_reading_decodes_exhaust_and_reset_refused(pair) -> None:  # type
     _send(other, "SAFETY_ESTOP", Counter=1)
     r = hw.read(0.002).safety
     assert not (r.estop or r.exhaust_open or r.reset_refused)
+
+
+def test_an_estop_frame_is_not_hidden_by_a_later_frame_of_the_same_read(pair) -> None:  # type: ignore[no-untyped-def]
+    """Several SAFETY_ESTOP frames in one read (a second sender interleaving "no e-stop", or the chain's own
+    frames bunched after a stall): the one that asserts the e-stop is seen, not only the last."""
+    hw, other = pair
+    _send(other, "SAFETY_ESTOP", EstopActive=1, SrcButton=1, Counter=0)
+    _send(other, "SAFETY_ESTOP", EstopActive=0, Counter=1)
+    r = hw.read(0.001).safety
+    assert r.estop and r.sources.button
+    _send(other, "SAFETY_ESTOP", EstopActive=0, Counter=2)  # the next read: really released
+    assert not hw.read(0.002).safety.estop

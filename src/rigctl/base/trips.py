@@ -83,6 +83,9 @@ class Trip:
     kind: TripKind
     source: str
     detail: str
+    also: tuple[str, ...] = ()
+    """Further sources the trip puts in doubt: two measurements that contradict each other without saying which
+    one is wrong are both distrusted by the safe state."""
 
     @property
     def text(self) -> str:
@@ -92,7 +95,10 @@ class Trip:
         return self.detail
 
     def as_dict(self) -> dict[str, str]:
-        return {"kind": self.kind.value, "source": self.source, "detail": self.detail}
+        out = {"kind": self.kind.value, "source": self.source, "detail": self.detail}
+        if self.also:
+            out["also"] = ", ".join(self.also)
+        return out
 
 
 def heartbeat_bits(trip: Trip | None) -> int:

@@ -297,6 +297,14 @@ VALVE_TRACKING_BAR = 1.0
 """A valve stuck at p shows only once the command is this far from p (the valve's own tracking threshold)."""
 SLOW_VALVE_STEP_BAR = 0.5
 """A slow valve shows only once its command has moved this far from the command at the fault's start."""
+FROZEN_VALVE_SHOW_BAR = 0.5
+"""A frozen valve pressure reading shows once the true caliper pressure has moved this far from where it was
+when the reading froze (the valve check's own tracking margin: within it a reading and the pressure are not
+told apart, and the brake torque differs by at most ~2 N·m)."""
+VALVE_NOISE_SHOW_BAR = 0.1
+"""A noise burst or spike on the valve's pressure shows at the first reading this far from the true pressure
+(7 × the sensor's own noise). The pressure signal is unsigned: with the brake vented half of a burst's
+readings clip to 0.000 bar, which is exactly what a healthy vented sensor sends."""
 
 
 def _first(t: list[float], cond: Iterable[bool], from_s: float) -> float | None:
@@ -314,6 +322,7 @@ def observable_t_s(
     rec: TruthRecorder,
     cmd_t_s: list[float] | None,
     cmd_bar: list[float] | None,
+    meas_bar: list[float] | None = None,
 ) -> float | None:
     """When the fault first shows on the bus — the earliest any design could see it — or None if it never
     did in this run. Most faults show at once; the exceptions are faults whose faulty value equals the true
@@ -337,6 +346,21 @@ def observable_t_s(
             return None
         e0 = rec.estop[max(i0 - 1, 0)]
         return _first(t, (e != e0 for e in rec.estop), start_s)
+    if kind == "frozen_value" and target == "valve" and rec.pressure_bar:
+        i0 = next((i for i, ti in enumerate(t) if ti >= start_s - 1e-9), None)
+        if i0 is None:
+            return None
+        p0 = rec.pressure_bar[max(i0 - 1, 0)]
+        return _first(t, (abs(x - p0) > FROZEN_VALVE_SHOW_BAR for x in rec.pressure_bar), start_s)
+    if kind in ("noise_burst", "spike") and target == "valve" and rec.pressure_bar and cmd_t_s and meas_bar:
+        # one truth sample and one rigctl record per cycle, in the same order (rigctl's reading vs the truth)
+        j = 0
+        for ti, m in zip(cmd_t_s, meas_bar, strict=False):
+            while j + 1 < len(t) and t[j + 1] <= ti + 1e-9:
+                j += 1
+            if ti >= start_s - 1e-9 and abs(m - rec.pressure_bar[j]) > VALVE_NOISE_SHOW_BAR:
+                return ti
+        return None
     if kind in ("stuck_valve", "slow_valve") and cmd_t_s and cmd_bar:
         if kind == "stuck_valve" and params.get("value_bar") is not None:
             stuck = float(params["value_bar"])
@@ -367,6 +391,8 @@ class TruthRecorder:
     wheel_mps: list[float] = field(default_factory=list)
     roller_mps: list[float] = field(default_factory=list)
     estop: list[bool] = field(default_factory=list)
+    pressure_bar: list[float] = field(default_factory=list)
+    """True caliper pressure per cycle."""
 
     def attach(self, backend: Any) -> None:
         self.plant = backend.plant
@@ -378,6 +404,7 @@ class TruthRecorder:
         self.wheel_mps.append(live.wheel_omega_radps * self.wheel_radius_m)
         self.roller_mps.append(live.roller_speed_mps)
         self.estop.append(bool(self.plant.estop))
+        self.pressure_bar.append(float(getattr(live, "caliper_pressure_bar", math.nan)))
         if t > self.max_sim_s:
             raise CellCap(f"hung: still running after {self.max_sim_s:g} s simulated")
 
@@ -607,16 +634,21 @@ def _judge(
     detected = out.trip_t_s is not None and out.fault_t_s is not None and out.trip_t_s >= out.fault_t_s - 1e-9
     # when each fault showed, and the detection against the earliest deadline (showing + own timeout)
     cols = res.loop.columns if res is not None else {}
-    cmd_t, cmd = cols.get("t_s"), cols.get("pressure_cmd_bar")
+    cmd_t, cmd, meas = cols.get("t_s"), cols.get("pressure_cmd_bar"), cols.get("pressure_bar")
     shown: dict[int, tuple[float, float]] = {}  # fault index → (showing time, allowance cycles)
     if rec is not None:
         for i, (kind, target, params) in enumerate(cell.case.faults):
             if i not in starts:
                 continue
             pd = dict(params)
-            seen = observable_t_s(kind, target, pd, starts[i], rec, cmd_t, cmd)
+            seen = observable_t_s(kind, target, pd, starts[i], rec, cmd_t, cmd, meas)
             if seen is not None:
                 shown[i] = (seen, allowance_cycles(kind, target, pd, rig))
+    if detected and not shown and starts:
+        # rigctl caught it before it "showed" by the definitions above: it showed, at the latest, then
+        i = min(starts, key=lambda j: starts[j])
+        kind, target, params = cell.case.faults[i]
+        shown[i] = (float(out.trip_t_s), allowance_cycles(kind, target, dict(params), rig))  # type: ignore[arg-type]
     if shown:
         out.observable_t_s = min(t for t, _ in shown.values())
     rate_hz = float(rig.loop.rate_hz)

@@ -36,7 +36,7 @@ from rigctl.control.manoeuvre import Manoeuvre
 from rigctl.control.phases import Phase, PhaseInputs, PhaseOutput, Sequencer
 from rigctl.control.safestate import SafeStop, SafeStopParams
 from rigctl.control.timing import DeadlineScheduler
-from rigctl.control.watchdog import Watchdog, WatchdogParams
+from rigctl.control.watchdog import Watchdog, WatchdogParams, physical_limits
 from rigctl.drivers.hardware import RigCommand, RigHardware, RigReadings
 from rigctl.drivers.safety import ControllerState
 
@@ -180,6 +180,7 @@ class ControlLoop:
                 braking_radius_m=rig.plant.caliper.braking_radius_m,
             )
         )
+        lim = physical_limits(rig.plant, mass_kg, _drive_torque_max_nm(hw), 1.0 / rig.loop.rate_hz)
         self.wd = Watchdog(
             WatchdogParams(
                 overspeed_mps=(1.0 + s.overspeed_margin) * v0_mps,
@@ -190,6 +191,18 @@ class ControlLoop:
                 valve_dead_time_s=rig.plant.valve.dead_time_s,
                 stuck_force_frames=s.stuck_force_frames,
                 wheel_lock_limit_s=manoeuvre.wheel_lock_limit_s,
+                wheel_frame_accel_mps2=lim.wheel_accel_mps2,
+                roller_frame_accel_mps2=lim.roller_accel_mps2,
+                drive_accel_mps2=lim.roller_accel_mps2,
+                valve_max_bar=rig.plant.valve.max_regulated_bar,
+                brake_force_per_bar_n=lim.brake_force_per_bar_n,
+                force_jump_n=lim.force_jump_n,
+                valve_frame_s=hw.valve.rx.cycle_s,
+                drive_frame_s=hw.drive.rx.cycle_s,
+                reading_delay_s=max(
+                    0.0,
+                    max(ch.stale_after_s - s.stale_factor * ch.cycle_s for ch in (hw.valve.rx, hw.drive.rx)),
+                ),
             )
         )
         self.safe = SafeStop(
@@ -200,6 +213,7 @@ class ControlLoop:
                 vented_bar=s.preflight_max_pressure_bar,
                 fail_safe_pressure_bar=s.fail_safe_pressure_bar,
                 fail_safe_brake=s.fail_safe_brake,
+                min_apply_bar=rig.plant.valve.min_regulated_bar,
                 max_s=safe_max_s,
             )
         )
@@ -309,7 +323,9 @@ class ControlLoop:
         if trip is None and phase is not Phase.PREFLIGHT and phase is not Phase.DONE:
             if phase is not Phase.SAFE:
                 trip = self.wd.loop_late(lateness_s)
-            trip = trip or self.wd.armed(r, t_s, braking=phase is Phase.BRAKE)
+            trip = trip or self.wd.armed(
+                r, t_s, braking=phase is Phase.BRAKE, roller_accel_mps2=st.roller_accel_mps2
+            )
         if trip is None and self.seq.fault is not None:
             trip = self.seq.fault
         if trip is not None:
@@ -319,7 +335,12 @@ class ControlLoop:
         preflight_ok = self._preflight(r, st, t_s) if self.seq.phase is Phase.PREFLIGHT else True
         po = self.seq.step(
             PhaseInputs(
-                t_s, st.roller_speed_mps, self._drive_torque_on(r, t_s), preflight_ok, st.pressure_bar
+                t_s,
+                st.roller_speed_mps,
+                self._drive_torque_on(r, t_s),
+                preflight_ok,
+                st.pressure_bar,
+                self.preflight_problem if not preflight_ok else "",
             )
         )
         if self.seq.fault is not None and self.seq.phase is not Phase.SAFE:
@@ -544,6 +565,9 @@ class ControlLoop:
             return False
         if t_s - self._tare_since >= s.tare_s:
             tare = self.hw.force.end_tare()
+            self.wd.set_force_noise(
+                self.hw.force.tare_diff_rms_counts, self.hw.force.calibration.span_n_per_count
+            )
             self._tared = True
             self._event(
                 t_s, "info", f"pre-flight ok; force beam tared at {tare if tare is not None else 0.0:.1f} N"
@@ -631,6 +655,16 @@ class ControlLoop:
         )
 
 
+def _drive_torque_max_nm(hw: RigHardware) -> float:
+    """The drive's largest torque as the DBC's DRIVE_STATUS.Torque range says it (300 N·m if it says none)."""
+    try:
+        sig = hw.db.get_message_by_name("DRIVE_STATUS").get_signal_by_name("Torque")
+        lims = [abs(float(x)) for x in (sig.minimum, sig.maximum) if x is not None]
+    except (KeyError, AttributeError):
+        lims = []
+    return max(lims) if lims else 300.0
+
+
 def _finite(x: float) -> float:
     return x if math.isfinite(x) else 0.0
 
@@ -638,4 +672,4 @@ def _finite(x: float) -> float:
 def _device_source(trip: Trip) -> Trip:
     """Heartbeat trips name the node by its DBC name; the safe state thinks in devices."""
     dev = _DEVICE_OF_NODE.get(trip.source)
-    return trip if dev is None else Trip(trip.kind, dev, trip.detail)
+    return trip if dev is None else Trip(trip.kind, dev, trip.detail, trip.also)

@@ -43,6 +43,8 @@ class PhaseInputs:
     preflight_ok: bool
     """Every pre-flight check holds this cycle (nodes, plausibility, valve vented, tare done)."""
     pressure_bar: float
+    preflight_problem: str = ""
+    """What pre-flight still waits for (nodes missing, stale, not at rest …): the pre-flight trip names it."""
 
 
 @dataclass(slots=True)
@@ -118,7 +120,8 @@ class Sequencer:
             if inp.preflight_ok:
                 transition = self._enter(Phase.SPINUP, t)
             elif elapsed > self.preflight_timeout_s:
-                self.fault = Trip(TripKind.TIMEOUT, "preflight", "pre-flight checks did not pass")
+                why = f": {inp.preflight_problem}" if inp.preflight_problem else ""
+                self.fault = Trip(TripKind.TIMEOUT, "preflight", f"pre-flight checks did not pass{why}")
         elif self.phase is Phase.SPINUP:
             if abs(v - self.v0_mps) <= self.m.spinup.tolerance * self.v0_mps:
                 self._band_since_s = t

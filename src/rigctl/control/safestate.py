@@ -52,6 +52,13 @@ class SafeStopParams:
     """Protected brake: creepage above which the brake is vented …"""
     slide_off: float = 0.03
     """… and below which it is applied again."""
+    slide_backoff: float = 0.7
+    """Protected brake: after every slide the next application is this fraction of the last (not below
+    ``min_apply_bar``), so that the brake settles at what the adhesion holds: at μ0 0.07 the wheel locks
+    during the valve's reaction time at 3 bar (at low speed, where the wheel stops within ms), not at
+    1.5 bar."""
+    min_apply_bar: float = 1.0
+    """The valve's lowest regulated pressure."""
     pulse_bar: float = 1.5
     pulse_on_s: float = 0.12
     pulse_off_s: float = 0.20
@@ -99,6 +106,7 @@ class SafeStop:
     _vent_cmd_since: float | None = None
     _locked_since: float | None = None
     _sliding: bool = False
+    _apply_bar: float | None = None
     _progress_t: float | None = None
     _progress_v: float = math.inf
     _pulse_t0: float | None = None
@@ -112,7 +120,11 @@ class SafeStop:
         """Record ``trip``; True if it is the first (the one that put the rig in the safe state)."""
         self._distrust(trip)
         if self.trip is not None:
-            if trip not in self.later_trips and trip != self.trip:
+            # one entry per (kind, source): a check that keeps failing (its text counting up) is one finding
+            key = (trip.kind, trip.source, trip.also)
+            if key != (self.trip.kind, self.trip.source, self.trip.also) and all(
+                key != (t.kind, t.source, t.also) for t in self.later_trips
+            ):
                 self.later_trips.append(trip)
             return False
         self.trip, self.trip_t_s, self.trip_cycle = trip, t_s, cycle
@@ -134,6 +146,7 @@ class SafeStop:
             TripKind.MASQUERADE,
         ):
             self.distrusted.add(trip.source)
+        self.distrusted.update(trip.also)
 
     def escalate(self, why: str) -> None:
         if self.escalated is None:
@@ -231,13 +244,14 @@ class SafeStop:
             return self._out(0.0, drive=False, t_s=t_s, mode="vent")
         if wheel_ok and "roller_encoder" in speeds and math.isfinite(st.creepage):
             creep = st.creepage
+            if self._apply_bar is None:
+                self._apply_bar = p.fail_safe_pressure_bar
             if self._sliding and creep < p.slide_off:
                 self._sliding = False
             elif not self._sliding and creep > p.slide_on:
                 self._sliding = True
-            return self._out(
-                0.0 if self._sliding else p.fail_safe_pressure_bar, False, t_s, "protected brake"
-            )
+                self._apply_bar = max(p.min_apply_bar, p.slide_backoff * self._apply_bar)
+            return self._out(0.0 if self._sliding else self._apply_bar, False, t_s, "protected brake")
         if self._pulse_t0 is None:
             self._pulse_t0 = t_s
         phase = (t_s - self._pulse_t0) % (p.pulse_on_s + p.pulse_off_s)

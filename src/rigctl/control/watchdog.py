@@ -5,9 +5,14 @@ The drivers already flag each reading ``stale`` (no frame within ``stale_factor`
 across signals or over time — plausibility:
   * encoder plausibility: the speed may not change faster than ``max_accel_mps2`` (a spike or a count frozen
     at speed does; a locking wheel, about 100 m/s² here, does not);
-  * force beam: a stuck-at value (identical raw ADC counts for ``stuck_force_frames`` frames: a live 24-bit
-    amplifier always shows at least 1 LSB of noise) and noise bursts (≥ ``burst_jumps`` frame-to-frame jumps
-    above ``burst_jump_n`` within ``burst_window`` frames);
+  * encoders frame by frame: the acceleration between consecutive frames beyond quantisation may not exceed
+    what the rig's torques allow on that shaft (``physical_limits``);
+  * force beam: a stuck-at value (identical raw ADC counts, as many frames as the tare's noise makes
+    impossible for a live amplifier), reversals faster than the brake can reverse (spike, noise burst), a
+    force above what the measured pressure can produce (pad μ × piston force);
+  * valve pressure frame by frame against the valve's physics (lag and dead time ×0.5 … ×2 toward the
+    set-points actually commanded, the e-stop exhaust where it may be open);
+  * drive speed frame by frame against the roller's physics, and against the roller encoder;
   * valve tracking: the measured pressure departs from what the valve's lag and dead time predict from the
     commands by more than ``tracking_error_bar`` for ``tracking_time_s`` (stuck or slow valve);
   * overspeed, unknown-ID flood, transmit failures, bus-off / bus gone, node heartbeats, e-stop, loop lateness.
@@ -16,13 +21,16 @@ Nothing here touches the bus or raises: it returns a :class:`~rigctl.base.trips.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 from rigctl.base.trips import Trip, TripKind
 from rigctl.drivers.encoder import EncoderReading
 from rigctl.drivers.hardware import RigReadings
+from rigctl.model.valve import EXHAUST_TIME_CONSTANT_S
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,9 +46,6 @@ class WatchdogParams:
     """Identical valve pressure readings (0.001 bar resolution, ~0.01 bar sensor noise) this many frames in a
     row while above ``stuck_valve_min_bar`` = a frozen pressure sensor (near 0 the noise clips and zeros repeat)."""
     stuck_valve_min_bar: float = 0.1
-    burst_jump_n: float = 150.0
-    burst_jumps: int = 4
-    burst_window: int = 20
     valve_time_constant_s: float = 0.05
     valve_dead_time_s: float = 0.015
     tracking_error_bar: float = 0.5
@@ -55,10 +60,95 @@ class WatchdogParams:
     """The wheel below ``lock_ratio`` × the roller's speed this long while braking = locked: a trip."""
     lock_ratio: float = 0.2
     lock_min_speed_mps: float = 1.0
-    cross_tolerance_mps: float = 0.3
-    cross_tolerance_rel: float = 0.05
-    cross_time_s: float = 0.03
-    """Roller encoder and the drive's own speed apart by more than tolerance this long = implausible."""
+    cross_tolerance_mps: float = 0.02
+    """Roller encoder against the drive's own speed (both measure the roller: the drive through its motor
+    encoder and the gearbox): 10 LSB of DRIVE_STATUS.Speed and the encoder's quantisation …"""
+    cross_tolerance_rel: float = 0.005
+    """… plus 0.5 % of the speed (roller radius and gear ratio calibration: 0.9 mm of 180 mm) …"""
+    cross_lag_s: float = 0.004
+    """… plus the speed change over the two readings' age difference (the encoder's frame and half its
+    estimator window, the drive's sampling): |a| × (this + window/2). Judged at each new drive frame."""
+    wheel_frame_accel_mps2: float = 500.0
+    roller_frame_accel_mps2: float = 500.0
+    """Largest acceleration of each shaft's surface the rig's physics allows (``physical_limits``): judged
+    frame by frame on the raw counts (``EncoderReading.accel_peak_radps2``)."""
+    drive_accel_mps2: float = 500.0
+    """The roller's largest acceleration, for the drive's own speed reading frame to frame …"""
+    drive_speed_allowance_mps: float = 0.01
+    """… plus its resolution and ripple (5 LSB)."""
+    valve_max_bar: float = 8.0
+    valve_frame_s: float = 0.002
+    drive_frame_s: float = 0.01
+    """The DBC cycle times of VALVE_STATUS and DRIVE_STATUS: the time between two frames is at least this
+    per frame sent (readings that arrive bunched after a stall were sampled that far apart)."""
+    reading_delay_s: float = 0.0
+    """How much older than its frame period a reading may be when rigctl sees it: 0 in lockstep; on a wall
+    clock the stale floor (frames that arrive bunched after a stall)."""
+    valve_exhaust_time_constant_s: float = EXHAUST_TIME_CONSTANT_S
+    """The e-stop chain's exhaust (dumps the caliper while the chain is latched)."""
+    valve_noise_bar: float = 0.1
+    """Valve pressure: frame-to-frame, a reading may leave what the valve's physics allows from an earlier
+    reading (first-order lag ×0.5 … ×2, dead time ×0.5 … ×2, toward the set-points commanded meanwhile) by
+    this much: the pressure sensor's noise (0.01 bar rms: 7 × the spread of a difference of two readings)."""
+    brake_force_per_bar_n: float = 0.0
+    """Largest brake force per bar of caliper pressure (sliding pads, pad μ + 50 %); 0 = no cross-check of the
+    force beam against the valve's pressure."""
+    force_jump_n: float = 150.0
+    """Frame-to-frame force change above which a reversal within ``force_reversal_frames`` is implausible."""
+    force_reversal_frames: int = 5
+    force_noise_margin_n: float = 20.0
+    """The force beam may read this much beyond what the pressure allows (noise, tare) — at least."""
+
+
+_P_RECENT_S = 0.02
+"""How far back the valve's highest reading is what the brake force may still follow (the force beam's
+amplifier lag, the valve reading's age, the pads' release)."""
+
+
+MU_MAX = 1.0
+"""Adhesion above any wheel on a roller (dry steel reaches ~0.5; scenarios allow μ0 up to 1): the creep force's
+bound in the physics limits."""
+PAD_MU_MARGIN = 1.5
+"""Pad friction may be this much above the rig config's ``pad_mu`` (temperature, bedding-in)."""
+
+
+@dataclass(frozen=True, slots=True)
+class PhysicalLimits:
+    """What the rig's physics allows its signals to do, from the rig config (``plant:``) and the DBC."""
+
+    wheel_accel_mps2: float
+    """Wheel surface: the largest brake torque (8 bar, pad μ × 1.5) plus the largest creep torque (μ 1 on
+    both wheels), over the wheelset's inertia."""
+    roller_accel_mps2: float
+    """Roller surface: the drive's largest torque (DRIVE_STATUS.Torque's DBC range) plus the largest creep
+    torque, over the roller's inertia for this run (flywheel included)."""
+    brake_force_per_bar_n: float
+    """Largest sliding brake force per bar (all calipers, pad μ × 1.5)."""
+    force_jump_n: float
+    """Largest frame-to-frame (1 ms) change of the brake force the pressure can cause: the force per bar ×
+    the fastest pressure change (8 bar through the faster of the healthy valve at half its lag and the
+    exhaust)."""
+
+
+def physical_limits(
+    plant: Any, mass_kg: float, drive_torque_max_nm: float, frame_s: float = 0.001
+) -> PhysicalLimits:
+    from rigctl.model.caliper import torque_for_pressure_nm
+    from rigctl.model.plant import rig_constants
+
+    k = rig_constants(plant, mass_kg)
+    cal = plant.caliper
+    p_max = plant.valve.max_regulated_bar
+    creep_n = 2.0 * MU_MAX * k.normal_force_n
+    brake_nm = torque_for_pressure_nm(p_max, cal) * PAD_MU_MARGIN
+    wheel = (brake_nm + creep_n * k.wheel_radius_m) / k.wheelset_inertia_kgm2 * k.wheel_radius_m
+    roller = (
+        (abs(drive_torque_max_nm) + creep_n * k.roller_radius_m) / k.roller_inertia_kgm2 * k.roller_radius_m
+    )
+    per_bar = torque_for_pressure_nm(1.0, cal) / cal.braking_radius_m * PAD_MU_MARGIN
+    tau_min = min(0.5 * plant.valve.time_constant_s, EXHAUST_TIME_CONSTANT_S)
+    dp = p_max * (1.0 - math.exp(-frame_s / tau_min))
+    return PhysicalLimits(wheel, roller, per_bar, per_bar * dp)
 
 
 class _ValveModel:
@@ -84,6 +174,91 @@ class _ValveModel:
         if dt > 0.0:
             self.p_bar += dt / (self.tau_s + dt) * (target - self.p_bar)
         return self.p_bar
+
+
+class _ValveRateCheck:
+    """Frame-to-frame plausibility of the valve's pressure reading: from each of a few earlier readings, where
+    can a healthy valve's pressure be now? Between the two readings the valve acts on set-points commanded in
+    a window widened by its dead time (×0.5 … ×2) and the reading's own age (a frame period); a first-order
+    lag (×0.5 … ×2) moves the pressure toward them, never past them, so from ``p0`` after ``T`` it lies
+    between the slowest move toward the lowest of those set-points and the fastest toward the highest. With
+    the e-stop chain's exhaust possibly open the pressure may also fall at the exhaust's rate toward 0. A
+    reading outside by more than the sensor's noise is physically impossible: a spike, a noise burst, a
+    valve stuck or moved by something else, a frozen reading while the command moves."""
+
+    LAGS = (1, 2, 5, 10, 25)
+    """Earlier readings (frames back) each new reading is judged from: short lags see spikes and noise, long
+    ones a pressure that does not move although it must."""
+
+    def __init__(self, p: WatchdogParams) -> None:
+        self.p = p
+        tau, dead = p.valve_time_constant_s, p.valve_dead_time_s
+        self.tau_fast, self.tau_slow = 0.5 * tau, 2.0 * tau
+        self.dead_fast, self.dead_slow = 0.5 * dead, 2.0 * dead
+        self.hist: deque[tuple[float, float, int]] = deque(maxlen=max(self.LAGS) + 1)
+        self.frames = -1
+
+    def reset(self) -> None:
+        self.hist.clear()
+
+    def check(
+        self,
+        t_s: float,
+        p_bar: float,
+        frames: int,
+        cmd_t: list[float],
+        cmd_p: list[float],
+        exhaust_possible: bool,
+    ) -> Trip | None:
+        if frames == self.frames:
+            return None
+        self.frames = frames
+        if not math.isfinite(p_bar):
+            self.hist.clear()
+            return None
+        hist = self.hist
+        n = len(hist)
+        out: Trip | None = None
+        if n:
+            pp = self.p
+            age = pp.valve_frame_s + 0.001 + pp.reading_delay_s
+            margin = pp.valve_noise_bar
+            hi_cmd_end = t_s - self.dead_fast
+            i_end = bisect.bisect_right(cmd_t, hi_cmd_end)
+            for lag in self.LAGS:
+                if lag > n:
+                    break
+                t0, p0, f0 = hist[-lag]
+                dt = max(t_s - t0, (frames - f0) * pp.valve_frame_s)
+                if dt <= 0.0:
+                    continue
+                a = t0 - age - self.dead_slow
+                i0 = max(bisect.bisect_right(cmd_t, a) - 1, 0)
+                window = cmd_p[i0:i_end] if i_end > i0 else cmd_p[i0 : i0 + 1]
+                if window:
+                    t_lo, t_hi = min(window), max(window)
+                else:
+                    t_lo = t_hi = 0.0  # nothing commanded yet: vented
+                t_hi = min(t_hi, pp.valve_max_bar)
+                ef = 1.0 - math.exp(-dt / self.tau_fast)
+                es = 1.0 - math.exp(-dt / self.tau_slow)
+                hi = p0 + (t_hi - p0) * (ef if t_hi > p0 else es)
+                if exhaust_possible:
+                    ex = 1.0 - math.exp(-dt / min(self.tau_fast, pp.valve_exhaust_time_constant_s))
+                    lo = p0 * (1.0 - ex)
+                else:
+                    lo = p0 + (t_lo - p0) * (es if t_lo > p0 else ef)
+                if p_bar > hi + margin or p_bar < lo - margin:
+                    out = Trip(
+                        TripKind.VALVE,
+                        "valve",
+                        f"valve pressure implausible: {p_bar:.2f} bar, a healthy valve can be at "
+                        f"{lo:.2f}–{hi:.2f} bar {dt * 1e3:.0f} ms after {p0:.2f} bar "
+                        f"(set-points {t_lo:.2f}–{t_hi:.2f} bar)",
+                    )
+                    break
+        hist.append((t_s, p_bar, frames))
+        return out
 
 
 class _EncoderCheck:
@@ -131,7 +306,6 @@ class Watchdog:
         self._force_raw: int | None = None
         self._force_same = 0
         self._force_last_n: float | None = None
-        self._jumps: deque[bool] = deque(maxlen=p.burst_window)
         self._unknown = 0
         self._unknown_hist: deque[tuple[float, int]] = deque()
         self._tx_full = 0
@@ -152,18 +326,54 @@ class Watchdog:
         self._valve_frames = -1
         self._valve_last = math.nan
         self._valve_same = 0
+        self._valve_rate = _ValveRateCheck(p)
+        self._cmd_t: list[float] = []
+        self._cmd_p: list[float] = []
+        self._p_recent: deque[tuple[float, float]] = deque()
+        """(t, valve reading) of the last ``_P_RECENT_S``: the highest is what the brake force may follow."""
+        self._force_jumps: deque[tuple[int, float]] = deque()
+        """(frame, signed jump) of the force beam's recent large frame-to-frame changes."""
+        self.force_frozen_frames = p.stuck_force_frames
+        """Identical raw force values in a row that mean "frozen" (``set_force_noise``)."""
+        self._drive_frames = -1
+        self._drive_prev: tuple[float, float, int] | None = None
+        self._drive_vals: deque[float] = deque(maxlen=3)
+        self._acc_hist: deque[float] = deque(maxlen=15)
+        """|roller acceleration| at the last drive frames (~150 ms: the encoder's longest window and more)."""
 
     # ------------------------------------------------------------------ valve model
     def note_command(self, t_s: float, pressure_cmd_bar: float) -> None:
         """Feed the command actually sent this cycle, for the valve-tracking prediction."""
         hist = self._cmd_hist
         hist.append((t_s, pressure_cmd_bar))
+        ct, cp = self._cmd_t, self._cmd_p
+        ct.append(t_s)
+        cp.append(pressure_cmd_bar)
         if len(hist) > 8192:  # drop what every model has passed (they only look back by their dead time)
             cut = min(m.i for m in self._models) - 1
             if cut > 0:
                 del hist[:cut]
                 for m in self._models:
                     m.i -= cut
+        if len(ct) > 4096:  # the rate check looks back well under a second
+            del ct[:2048]
+            del cp[:2048]
+
+    def set_force_noise(self, diff_rms_counts: float, span_n_per_count: float = 0.001) -> None:
+        """The force amplifier's noise as the tare measured it (RMS of frame-to-frame raw changes at rest):
+        a live amplifier repeats a raw value with probability about 1 / (√(2π) · that RMS) per frame, so
+        ``n`` identical frames in a row (n − 1 repeats) happen by chance with probability ≈ that^(n−1). The
+        frozen threshold is the smallest ``n`` with that below 1e-12 per frame (never in a rig's lifetime),
+        at least 3; an amplifier quieter than 2 counts rms keeps ``stuck_force_frames``."""
+        p = self.p
+        if math.isfinite(diff_rms_counts):
+            self._force_noise_n = diff_rms_counts * abs(span_n_per_count) / math.sqrt(2.0)
+        if not (math.isfinite(diff_rms_counts) and diff_rms_counts >= 2.0) or p.stuck_force_frames <= 0:
+            self.force_frozen_frames = p.stuck_force_frames
+            return
+        rep = 1.0 / (math.sqrt(2.0 * math.pi) * diff_rms_counts)
+        n = 1 + math.ceil(12.0 / -math.log10(rep))
+        self.force_frozen_frames = max(3, min(n, p.stuck_force_frames))
 
     def _expected_pressure(self, t_s: float) -> tuple[float, float, float]:
         """(nominal, lowest, highest) pressure a healthy valve can show now: the rig's valve model, and the
@@ -236,7 +446,12 @@ class Watchdog:
         return None
 
     def armed(
-        self, r: RigReadings, t_s: float, pressure_meas_ok: bool = True, braking: bool = False
+        self,
+        r: RigReadings,
+        t_s: float,
+        pressure_meas_ok: bool = True,
+        braking: bool = False,
+        roller_accel_mps2: float = 0.0,
     ) -> Trip | None:
         """Checks once the manoeuvre runs (after pre-flight): every input fresh, valid and plausible."""
         for name, rd in (
@@ -270,18 +485,127 @@ class Watchdog:
                 "roller",
                 f"overspeed: roller {v_roller:.2f} m/s > {self.p.overspeed_mps:.2f} m/s",
             )
+        p = self.p
+        for name, rd, radius, limit in (
+            ("wheel_encoder", r.wheel, p.wheel_radius_m, p.wheel_frame_accel_mps2),
+            ("roller_encoder", r.roller, p.roller_radius_m, p.roller_frame_accel_mps2),
+        ):
+            a = rd.accel_peak_radps2 * radius
+            if a > limit:
+                return Trip(
+                    TripKind.IMPLAUSIBLE,
+                    name,
+                    f"{name} implausible: {a:.0f} m/s² between frames (the rig's physics allows {limit:.0f})",
+                )
         for chk, rd in ((self.wheel, r.wheel), (self.roller, r.roller)):
             cause = chk.check(rd, t_s)
             if cause:
                 return cause
         cause = (
-            self._force(r)
-            or self._cross_check(r, v_roller, t_s)
+            self._drive_rate(r, v_roller, t_s, roller_accel_mps2)
+            or self._force(r)
+            or self._valve_frozen(r)
+            or (self._valve_checks(r, t_s) if pressure_meas_ok else None)
             or self._wheel_lock(r, v_roller, t_s, braking)
         )
         if cause:
             return cause
         return self._tracking(r, t_s) if pressure_meas_ok else None
+
+    def _valve_checks(self, r: RigReadings, t_s: float) -> Trip | None:
+        """The valve's pressure against its physics (``_ValveRateCheck``), and the brake force against the
+        pressure: the pads' friction cannot exceed pad μ × the piston force, so a force beam reading more than
+        ``brake_force_per_bar_n`` × the highest recent pressure means one of the two lies (both are distrusted;
+        the valve's reading is the one the safe stop leans on, so it is the trip's source: the e-stop)."""
+        v, sf = r.valve, r.safety
+        exhaust = sf.exhaust_open or sf.estop or sf.stale
+        cause = self._valve_rate.check(t_s, v.pressure_bar, v.frames, self._cmd_t, self._cmd_p, exhaust)
+        if cause:
+            return cause
+        p = self.p
+        rec = self._p_recent
+        if math.isfinite(v.pressure_bar):
+            rec.append((t_s, v.pressure_bar))
+        while rec and rec[0][0] < t_s - (_P_RECENT_S + p.reading_delay_s):
+            rec.popleft()
+        f = r.force
+        if p.brake_force_per_bar_n > 0.0 and rec and math.isfinite(f.force_n):
+            p_max = max(x for _, x in rec)
+            allowed = p.brake_force_per_bar_n * max(p_max, 0.0) + self._force_margin()
+            if f.force_n > allowed:
+                text = f"brake force {f.force_n:.0f} N with at most {p_max:.2f} bar measured (the pads allow {allowed:.0f} N)"
+                if self._force_jumped:  # the force stepped there in one frame: the beam, not the pressure
+                    return Trip(
+                        TripKind.IMPLAUSIBLE, "force_beam", f"force_beam implausible: {text}", ("valve",)
+                    )
+                return Trip(TripKind.VALVE, "valve", f"valve pressure implausible: {text}", ("force_beam",))
+        return None
+
+    def _force_margin(self) -> float:
+        noise = self._force_noise_n
+        return (
+            max(self.p.force_noise_margin_n, 8.0 * noise)
+            if math.isfinite(noise)
+            else self.p.force_noise_margin_n
+        )
+
+    _force_noise_n: float = math.nan
+    _force_jumped: bool = False
+    """The force beam's last frame changed by more than the pressure can make it (``_force``)."""
+
+    def _drive_rate(self, r: RigReadings, v_roller: float, t_s: float, a_mps2: float) -> Trip | None:
+        """At each new drive frame: its speed may not have moved more than the roller's physics allows since
+        the previous frame, and it must agree with the roller encoder (both measure the roller). A drive speed
+        that stands still while the encoder moves is the frozen one; any other disagreement distrusts both."""
+        d = r.drive
+        if d.stale or d.frames <= 0 or not math.isfinite(d.speed_mps):
+            self._drive_prev = None
+            self._drive_vals.clear()
+            return None
+        if d.frames == self._drive_frames:
+            return None
+        self._drive_frames = d.frames
+        p = self.p
+        prev = self._drive_prev
+        self._drive_prev = (t_s, d.speed_mps, d.frames)
+        self._drive_vals.append(d.speed_mps)
+        if prev is not None:
+            dt = max(t_s - prev[0], (d.frames - prev[2]) * p.drive_frame_s)
+            step = abs(d.speed_mps - prev[1])
+            allowed = p.drive_accel_mps2 * dt + p.drive_speed_allowance_mps
+            if dt > 0.0 and step > allowed:
+                return Trip(
+                    TripKind.IMPLAUSIBLE,
+                    "drive",
+                    f"drive implausible: speed {prev[1]:.2f} → {d.speed_mps:.2f} m/s in {dt * 1e3:.0f} ms "
+                    f"(the roller's physics allows {allowed:.2f} m/s)",
+                )
+        rl = r.roller
+        if not (rl.valid and math.isfinite(v_roller)):
+            return None
+        diff = abs(v_roller - d.speed_mps)
+        lag = p.cross_lag_s + 0.5 * (rl.window_s if math.isfinite(rl.window_s) else 0.0)
+        if p.reading_delay_s > 0.0:  # wall clock: either reading may have waited (a frame period, the floor)
+            lag += p.drive_frame_s + p.reading_delay_s
+        # the roller's acceleration over the encoder's window (its speed is an average over it): the largest
+        # of the estimator's and the drive's own frame-to-frame change over the last drive frames
+        acc = self._acc_hist
+        a_drive = (
+            abs(d.speed_mps - prev[1]) / max(t_s - prev[0], p.drive_frame_s) if prev is not None else 0.0
+        )
+        acc.append(max(abs(a_mps2) if math.isfinite(a_mps2) else 0.0, a_drive))
+        tol = (
+            p.cross_tolerance_mps
+            + p.cross_tolerance_rel * max(abs(v_roller), abs(d.speed_mps))
+            + max(acc) * lag
+        )
+        if diff <= tol:
+            return None
+        vals = self._drive_vals
+        text = f"{v_roller:.3f} m/s by the roller encoder against the drive's {d.speed_mps:.3f} m/s"
+        if len(vals) == vals.maxlen and max(vals) == min(vals):
+            return Trip(TripKind.IMPLAUSIBLE, "drive", f"drive implausible (frozen): {text}")
+        return Trip(TripKind.IMPLAUSIBLE, "roller_encoder", f"roller_encoder implausible: {text}", ("drive",))
 
     def _valve_frozen(self, r: RigReadings) -> Trip | None:
         v = r.valve
@@ -303,30 +627,6 @@ class Watchdog:
             self._valve_same = 0
         self._valve_last = v.pressure_bar
         return None
-
-    def _cross_check(self, r: RigReadings, v_roller: float, t_s: float) -> Trip | None:
-        """Two independent measurements of the roller: its encoder and the drive's own speed."""
-        d = r.drive
-        if d.stale or d.frames <= 0 or not math.isfinite(d.speed_mps) or not math.isfinite(v_roller):
-            self._cross_since = None
-            return None
-        p = self.p
-        diff = abs(v_roller - d.speed_mps)
-        if diff <= p.cross_tolerance_mps + p.cross_tolerance_rel * max(abs(v_roller), abs(d.speed_mps)):
-            self._cross_since = None
-            return None
-        if self._cross_since is None:
-            self._cross_since = t_s
-        if t_s - self._cross_since < p.cross_time_s:
-            return None
-        # Which one is wrong? A roller cannot change speed faster than the drive's torque and the brake allow;
-        # the source that stopped changing while the other moves is the frozen one. Without more, blame the
-        # encoder (the drive's speed comes from its own motor encoder through the gearbox, independently).
-        return Trip(
-            TripKind.IMPLAUSIBLE,
-            "roller_encoder",
-            f"roller_encoder implausible: {v_roller:.2f} m/s against the drive's {d.speed_mps:.2f} m/s",
-        )
 
     def _wheel_lock(self, r: RigReadings, v_roller: float, t_s: float, braking: bool) -> Trip | None:
         p = self.p
@@ -354,6 +654,12 @@ class Watchdog:
         return None
 
     def _force(self, r: RigReadings) -> Trip | None:
+        """Force beam, per new frame: frozen (``force_frozen_frames`` identical raw values: a live amplifier
+        shows its noise), and reversals — a change above ``force_jump_n`` (+ 6 × the amplifier's difference
+        noise) followed within ``force_reversal_frames`` by one the other way. The brake force moves with the
+        pressure (slowly, through the valve) and steps once where the pads stick or slip again (a wheel that
+        locks or rolls again), but it cannot step there and back within a few milliseconds: reversing needs
+        the valve's dead time and lag. A spike or a noise burst does exactly that."""
         f = r.force
         if self._force_frames < 0 or f.frames < self._force_frames:
             self._force_frames = f.frames
@@ -362,27 +668,46 @@ class Watchdog:
             return None
         self._force_frames = f.frames
         p = self.p
-        if p.stuck_force_frames > 0:
+        n_frozen = self.force_frozen_frames
+        if n_frozen > 0:
             if f.raw_counts == self._force_raw:
                 self._force_same += 1
-                if self._force_same >= p.stuck_force_frames:
+                if self._force_same + 1 >= n_frozen:
                     return Trip(
                         TripKind.IMPLAUSIBLE,
                         "force_beam",
-                        f"force_beam frozen: raw value {f.raw_counts} for {self._force_same} frames",
+                        f"force_beam frozen: raw value {f.raw_counts} in {self._force_same + 1} frames in a row",
                     )
             else:
                 self._force_same = 0
         self._force_raw = f.raw_counts
-        if self._force_last_n is not None:
-            self._jumps.append(abs(f.force_n - self._force_last_n) > p.burst_jump_n)
-            if sum(self._jumps) >= p.burst_jumps:
-                return Trip(
-                    TripKind.IMPLAUSIBLE,
-                    "force_beam",
-                    f"force_beam implausible: {sum(self._jumps)} jumps > {p.burst_jump_n:g} N in {len(self._jumps)} frames",
-                )
+        last = self._force_last_n
         self._force_last_n = f.force_n
+        if last is None or not (math.isfinite(last) and math.isfinite(f.force_n)):
+            return None
+        jump = f.force_n - last
+        noise = self._force_noise_n
+        limit = p.force_jump_n + (6.0 * math.sqrt(2.0) * noise if math.isfinite(noise) else 0.0)
+        jumps = self._force_jumps
+        self._force_jumped = abs(jump) > limit
+        while jumps and f.frames - jumps[0][0] > p.force_reversal_frames:
+            jumps.popleft()
+        if abs(jump) > limit:
+            for _, earlier in jumps:
+                if earlier * jump < 0.0:
+                    return Trip(
+                        TripKind.IMPLAUSIBLE,
+                        "force_beam",
+                        f"force_beam implausible: {earlier:+.0f} N then {jump:+.0f} N within "
+                        f"{p.force_reversal_frames} frames (the brake cannot reverse that fast)",
+                    )
+            jumps.append((f.frames, jump))
+        if f.force_n < -self._force_margin():
+            return Trip(
+                TripKind.IMPLAUSIBLE,
+                "force_beam",
+                f"force_beam implausible: {f.force_n:.0f} N (a brake force is never negative)",
+            )
         return None
 
     def _tracking(self, r: RigReadings, t_s: float) -> Trip | None:

@@ -16,6 +16,13 @@ only when a frame came since the last one: a cycle without a new frame returns t
 (only its staleness is re-judged), so treat readings as read-only.
 A count jump faster than ``max_speed_radps`` (node reboot) or a node clock jump restarts the history; the
 angle stays continuous across it (bridged with the last speed over the frame gap).
+
+Per frame the driver also measures the shaft's acceleration from the last three counts (the second difference
+over the node's own frame times) beyond what whole-count quantisation and the interpolator can produce
+(:data:`QUANT_COUNTS` counts per frame speed), and reports its peak since the last reading
+(``accel_peak_radps2``): a shaft cannot change speed faster than its torques allow, so a count that jumps
+(a spike) or jitters (a noise burst) shows here at the first frame, long before the smoothed speed estimate
+moves. The watchdog judges it against the rig's physics.
 """
 
 from __future__ import annotations
@@ -37,6 +44,10 @@ _TWO_PI = 2.0 * math.pi
 _C_MOD = 1 << 32
 _C_HALF = 1 << 31
 _T_MOD = 1 << 24
+QUANT_COUNTS = 5.0
+"""Counts a frame-to-frame speed difference may be off by quantisation alone: each frame speed is a difference
+of two floored counts (±1 count), so their difference is off by up to ±2 counts, plus the sin/cos interpolator's
+position error (a few tenths of a count rms: 3 × its second difference's spread)."""
 
 
 @dataclass(slots=True)
@@ -70,6 +81,9 @@ class EncoderReading:
     counter_errors: int
     resets: int
     """Times the speed history restarted (implausible count or clock jump)."""
+    accel_peak_radps2: float = 0.0
+    """Largest frame-to-frame acceleration beyond quantisation (:data:`QUANT_COUNTS`) among the frames since
+    the previous reading, rad/s² (0 when every frame was consistent with a smooth motion)."""
 
 
 class IncrementalEncoder(SingleMessageDevice):
@@ -110,6 +124,10 @@ class IncrementalEncoder(SingleMessageDevice):
         self._same = 0
         """How many of the newest samples hold the newest count (the count has not changed since)."""
         self._flags = (False, False, False)
+        self._v_prev_cps = math.nan
+        """Count rate of the previous frame (counts/s; NaN after a restart)."""
+        self._dt_prev_s = 0.0
+        self._accel_peak = 0.0
         self.resets = 0
         self._cached: EncoderReading | None = None
         self._cached_frames = -1
@@ -144,6 +162,17 @@ class IncrementalEncoder(SingleMessageDevice):
         self._last_arrival_s = now_s
         if dt_s == 0.0:
             return
+        v_cps = dc / dt_s
+        v_prev = self._v_prev_cps
+        if v_prev == v_prev:  # not NaN: a frame before this one since the last restart
+            dt_prev = self._dt_prev_s
+            excess = abs(v_cps - v_prev) - QUANT_COUNTS / (dt_s if dt_s < dt_prev else dt_prev)
+            if excess > 0.0:
+                a = excess * self._rad_per_count / (0.5 * (dt_s + dt_prev))
+                if a > self._accel_peak:
+                    self._accel_peak = a
+        self._v_prev_cps = v_cps
+        self._dt_prev_s = dt_s
         if dc != 0:
             self._t_change_s = t_s
             self._same = 1
@@ -176,6 +205,7 @@ class IncrementalEncoder(SingleMessageDevice):
         self._head = -1
         self._t_change_s = self._node_t_s
         self._same = 1
+        self._v_prev_cps = math.nan
         self._push(self._node_t_s, self._unwrapped)
 
     def _push(self, t_s: float, c: int) -> None:
@@ -286,5 +316,7 @@ class IncrementalEncoder(SingleMessageDevice):
             st.rejected,  # errors
             st.counter_errors,  # counter_errors
             self.resets,  # resets
+            self._accel_peak,  # accel_peak_radps2
         )
+        self._accel_peak = 0.0
         return r

@@ -64,7 +64,14 @@ class ForceBeam(SingleMessageDevice):
         self._flags = (False, False, False)
         self._tare_sum = 0.0
         self._tare_n_samples = 0
+        self._tare_diff_sq = 0.0
+        self._tare_diffs = 0
+        self._tare_prev_raw: int | None = None
         self._taring = False
+        self.tare_diff_rms_counts = math.nan
+        """RMS of the frame-to-frame change of the raw counts during the last tare (the amplifier's own noise
+        at rest, in ADC counts; NaN before a tare with two frames): what tells a live amplifier from a frozen
+        one, and a noise burst from the brake's physics."""
 
     def set_calibration(self, cal: ForceBeamCalibration) -> None:
         self.calibration = cal
@@ -84,12 +91,20 @@ class ForceBeam(SingleMessageDevice):
         if self._taring:
             self._tare_sum += f
             self._tare_n_samples += 1
+            prev = self._tare_prev_raw
+            if prev is not None:
+                self._tare_diff_sq += float(raw - prev) ** 2
+                self._tare_diffs += 1
+            self._tare_prev_raw = raw
 
     def begin_tare(self) -> None:
         """Start averaging the force (call at zero caliper pressure)."""
         self._taring = True
         self._tare_sum = 0.0
         self._tare_n_samples = 0
+        self._tare_diff_sq = 0.0
+        self._tare_diffs = 0
+        self._tare_prev_raw = None
 
     def end_tare(self) -> float | None:
         """Set the tare to the mean force since ``begin_tare``; None (tare unchanged) if no frame came."""
@@ -97,6 +112,8 @@ class ForceBeam(SingleMessageDevice):
         if self._tare_n_samples == 0:
             return None
         self.tare_n = self._tare_sum / self._tare_n_samples
+        if self._tare_diffs > 0:
+            self.tare_diff_rms_counts = math.sqrt(self._tare_diff_sq / self._tare_diffs)
         self._cached = None
         return self.tare_n
 

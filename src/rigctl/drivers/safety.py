@@ -141,6 +141,9 @@ class Safety:
         self._alive_until_s = -math.inf
         self._cached_alive: tuple[bool, ...] | None = None
         self._estop = False
+        self._estop_asserted = False
+        """An e-stop-asserting SAFETY_ESTOP arrived since the last reading: later frames of the same read
+        cannot clear it (every asserted frame is seen, not only the last one)."""
         self._exhaust_open = False
         self._reset_refused = False
         self._sources = EstopSources()
@@ -164,6 +167,11 @@ class Safety:
         if v is None:
             return
         active, button, guard, rigctl, watchdog, exhaust, refused = self._pick(v)
+        if self._estop_asserted and not active:
+            # an earlier frame of this same read asserted the e-stop: a later "no e-stop" (a second sender
+            # interleaving, or the chain's own release) must not hide it before rigctl has seen it once
+            return
+        self._estop_asserted = bool(active)
         self._estop = bool(active)
         self._exhaust_open = bool(exhaust)
         self._reset_refused = bool(refused)
@@ -217,6 +225,9 @@ class Safety:
         return alive
 
     def reading(self, now_s: float) -> SafetyReading:
+        self._estop_asserted = (
+            False  # the frames of the next read start afresh (this reading carries any e-stop)
+        )
         rx = self.rx
         stale = rx.is_stale(now_s)
         alive = self._heartbeats_alive(now_s)

@@ -365,9 +365,17 @@ class _DiskFullFile:
 
 
 def _open_log_file(path: Path) -> IO[bytes]:
+    """Create (or truncate) the run log without following a symbolic link at its name: a link there, dangling
+    or not, would make rigctl write wherever it points (``O_NOFOLLOW``; the error names the path)."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        f: IO[bytes] = open(path, "wb")  # noqa: SIM115 - closed by the writer
+        if path.is_symlink():
+            raise OSError(errno.ELOOP, "the path is a symbolic link (not followed)")
+        flags = (
+            os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+        )
+        fd = os.open(path, flags, 0o644)
+        f: IO[bytes] = os.fdopen(fd, "wb")
     except OSError as exc:
         raise RigctlError(f"cannot create run log {path}: {exc}") from exc
     return f

@@ -1,0 +1,34 @@
+"""Signal plausibility from the rig's physics (control/watchdog.py): the limits, the frozen-force threshold
+from the tare's noise, and the safe stop's slide back-off. Each would pass a fault the old checks missed."""
+
+from __future__ import annotations
+
+import math
+
+from rigctl.config import load_rig_config
+from rigctl.control.watchdog import Watchdog, WatchdogParams, physical_limits
+
+
+def test_physical_limits_follow_the_rig_config() -> None:
+    """The wheel may change speed by hundreds of m/s² (brake torque + creep over a light wheelset), the
+    roller (with its flywheel) by tens: each encoder is judged against its own shaft's physics."""
+    rig = load_rig_config()
+    lim = physical_limits(rig.plant, 96.0, 300.0)
+    assert 300.0 < lim.wheel_accel_mps2 < 500.0
+    assert 10.0 < lim.roller_accel_mps2 < 40.0
+    heavier = physical_limits(rig.plant, 192.0, 300.0)
+    assert heavier.roller_accel_mps2 < lim.roller_accel_mps2  # a bigger flywheel accelerates slower
+    # the brake force per bar: all calipers' sliding pads, pad μ + 50 %
+    assert math.isclose(lim.brake_force_per_bar_n, 1.5 * 2 * 0.4 * 8.04e-4 * 1e5, rel_tol=1e-6)
+
+
+def test_frozen_force_threshold_from_the_amplifiers_noise() -> None:
+    """A live amplifier with 2800 counts of frame-to-frame noise repeats a value with p ≈ 1.4e-4 per frame:
+    5 identical frames in a row never happen by chance; a quiet amplifier keeps the configured 40."""
+    wd = Watchdog(WatchdogParams(overspeed_mps=10.0, roller_radius_m=0.18, stuck_force_frames=40))
+    wd.set_force_noise(2828.0, 0.001)
+    assert wd.force_frozen_frames == 5
+    wd.set_force_noise(1.0, 0.001)
+    assert wd.force_frozen_frames == 40
+    wd.set_force_noise(math.nan)
+    assert wd.force_frozen_frames == 40
