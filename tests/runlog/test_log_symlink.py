@@ -17,7 +17,7 @@ def test_a_dangling_symlink_at_the_log_path_is_not_followed(tmp_path: Path) -> N
     link = tmp_path / "logs" / "run.mcap"
     link.parent.mkdir()
     link.symlink_to(target)
-    with pytest.raises(RigctlError, match="run.mcap"):
+    with pytest.raises(RigctlError, match=r"run\.mcap"):
         _open_log_file(link)
     assert not target.exists()
 
