@@ -25,7 +25,7 @@ def test_physical_limits_follow_the_rig_config() -> None:
 def test_frozen_force_threshold_from_the_amplifiers_noise() -> None:
     """A live amplifier with 2800 counts of frame-to-frame noise repeats a value with p ≈ 1.4e-4 per frame:
     5 identical frames in a row never happen by chance; a quiet amplifier keeps the configured 40."""
-    wd = Watchdog(WatchdogParams(overspeed_mps=10.0, roller_radius_m=0.18, stuck_force_frames=40))
+    wd = Watchdog(WatchdogParams(overspeed_mps=10.0, stuck_force_frames=40))
     wd.set_force_noise(2828.0, 0.001)
     assert wd.force_frozen_frames == 5
     wd.set_force_noise(1.0, 0.001)

@@ -130,7 +130,7 @@ def test_standstill_reads_zero_within_max_window(backend: Backend) -> None:
 def test_wheel_lock_decays_fast() -> None:
     """A wheel that locks at speed reads below 1 count/ms (0.1 rad/s) 2 ms later."""
     db = load_dbc()
-    enc = IncrementalEncoder(db, "WHEEL_ENC")
+    enc = IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092)
     m = db.get_message_by_name("WHEEL_ENC")
     import can
 
@@ -201,7 +201,7 @@ def test_estimate_equals_the_plain_window_walk(seed: int) -> None:
     m = db.get_message_by_name("WHEEL_ENC")
     rng = np.random.default_rng(seed)
     cfg = EncoderEstimatorConfig(min_window_s=0.003, min_counts=int(rng.integers(1, 40)), max_window_s=0.05)
-    enc = IncrementalEncoder(db, "WHEEL_ENC", cfg=cfg if seed % 2 else None)
+    enc = IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092, cfg=cfg if seed % 2 else None)
     base = {s.name: 0 for s in m.signals}
     count, ts_us, t, counter = int(rng.integers(0, 1 << 32)), int(rng.integers(0, 1 << 24)), 0.0, 0
     mode = "still"
@@ -231,7 +231,7 @@ def test_estimate_equals_the_plain_window_walk(seed: int) -> None:
 
 
 def _drive_encoder(enc: IncrementalEncoder, counts: list[int], dt: float = 0.001) -> list[float]:
-    """Feed ``counts`` one frame per ``dt``; returns each reading's ``accel_peak_radps2``."""
+    """Feed ``counts`` one frame per ``dt``; returns each reading's ``accel_peak_mps2``."""
     import can
 
     m = load_dbc().get_message_by_name("WHEEL_ENC")
@@ -240,7 +240,7 @@ def _drive_encoder(enc: IncrementalEncoder, counts: list[int], dt: float = 0.001
     for k, c in enumerate(counts):
         sig = dict(base, Count=c % (1 << 32), TimestampUs=round((k + 1) * dt * 1e6), Counter=k % 16)
         enc.handle(can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False), k * dt)
-        peaks.append(enc.reading(k * dt).accel_peak_radps2)
+        peaks.append(enc.reading(k * dt).accel_peak_mps2)
     return peaks
 
 
@@ -252,11 +252,43 @@ def test_frame_acceleration_sees_a_spike_and_noise_not_a_smooth_motion() -> None
     rad = 2 * math.pi / CPR
     a_radps2 = 300.0 / 0.092
     smooth = [math.floor((20.0 * t + 0.5 * a_radps2 * t * t) / rad) for t in np.arange(1, 80) * 0.001]
-    assert max(_drive_encoder(IncrementalEncoder(db, "WHEEL_ENC"), smooth)) * 0.092 <= 300.0
+    assert max(_drive_encoder(IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092), smooth)) <= 300.0
     spiked = list(smooth)
     spiked[40] += 1000
-    assert max(_drive_encoder(IncrementalEncoder(db, "WHEEL_ENC"), spiked)) * 0.092 > 5000.0
+    assert max(_drive_encoder(IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092), spiked)) > 5000.0
     rng = np.random.default_rng(1)
     noisy = [c + int(rng.normal(0.0, 50.0)) if 30 <= k < 40 else c for k, c in enumerate(smooth)]
-    peaks = _drive_encoder(IncrementalEncoder(db, "WHEEL_ENC"), noisy)
-    assert max(peaks[:30]) * 0.092 <= 300.0 and max(peaks[30:40]) * 0.092 > 420.0
+    peaks = _drive_encoder(IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092), noisy)
+    assert max(peaks[:30]) <= 300.0 and max(peaks[30:40]) > 420.0
+
+
+def test_surface_speed_is_omega_times_the_rig_configs_radius() -> None:
+    """One truth for SI speeds: the encoder driver turns ω into m/s with the rolling radius of the rig
+    config's geometry (RigHardware's ``geometry``), and everything above reads ``speed_mps``."""
+    import can
+
+    from rigctl.model.params import GeometryParams
+    from rigctl.sim.bus import open_virtual_pair
+
+    db = load_dbc()
+    other, bus = open_virtual_pair()
+    try:
+        hw = RigHardware(bus, dbc=db, geometry=GeometryParams(wheel_radius_m=0.1, roller_radius_m=0.25))
+        assert (hw.wheel.radius_m, hw.roller.radius_m) == (0.1, 0.25)
+        m = db.get_message_by_name("WHEEL_ENC")
+        base = {s.name: 0 for s in m.signals}
+        angle = 0.0
+        for k in range(40):
+            angle += 50.0 * 0.001
+            sig = dict(base, Count=wheel_count(angle), TimestampUs=(k + 1) * 1000, Counter=k % 16)
+            hw.wheel.handle(
+                can.Message(arbitration_id=m.frame_id, data=m.encode(sig), is_extended_id=False), k * 0.001
+            )
+        r = hw.wheel.reading(0.04)
+        assert r.omega_radps == pytest.approx(50.0, rel=1e-3)
+        assert r.speed_mps == r.omega_radps * 0.1
+        hw.close()
+    finally:
+        other.shutdown()
+    with pytest.raises(ValueError, match="radius"):
+        IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.0)

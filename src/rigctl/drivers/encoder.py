@@ -20,7 +20,7 @@ angle stays continuous across it (bridged with the last speed over the frame gap
 Per frame the driver also measures the shaft's acceleration from the last three counts (the second difference
 over the node's own frame times) beyond what whole-count quantisation and the interpolator can produce
 (:data:`QUANT_COUNTS` counts per frame speed), and reports its peak since the last reading
-(``accel_peak_radps2``): a shaft cannot change speed faster than its torques allow, so a count that jumps
+(``accel_peak_mps2``, at the shaft's rolling radius): a shaft cannot change speed faster than its torques allow, so a count that jumps
 (a spike) or jitters (a noise burst) shows here at the first frame, long before the smoothed speed estimate
 moves. The watchdog judges it against the rig's physics.
 """
@@ -60,6 +60,9 @@ class EncoderReading:
     """Angle since the first frame, unwrapped (continuous across count wrap and node restarts)."""
     omega_radps: float
     """Estimated angular speed (signed; NaN when not yet known)."""
+    speed_mps: float
+    """Surface speed of the shaft's rolling radius, ω·r (signed; NaN when not yet known): the one place an
+    angular speed becomes m/s — the estimator, watchdogs, safe state, check and reset all read this."""
     direction: int
     """+1 forward, -1 reverse, 0 standstill (from the estimate)."""
     window_s: float
@@ -73,17 +76,16 @@ class EncoderReading:
     counter_error: bool
     """The last frame's counter was not previous + 1 (lost frames or a node reboot)."""
     counter_fault: bool
-    """Counters enforced (``RxChannel.counter_fault``): wrong or repeated counters 3 in a row or 4 of the last
-    16 frames — a frozen or second sender on the ID; the reading is not ``valid`` while it holds."""
+    """``RxChannel.counter_fault`` (counters enforced): the reading is not ``valid`` while it holds."""
     frames: int
     errors: int
     """Frames rejected so far (DLC, range, repeated counter, decode)."""
     counter_errors: int
     resets: int
     """Times the speed history restarted (implausible count or clock jump)."""
-    accel_peak_radps2: float = 0.0
-    """Largest frame-to-frame acceleration beyond quantisation (:data:`QUANT_COUNTS`) among the frames since
-    the previous reading, rad/s² (0 when every frame was consistent with a smooth motion)."""
+    accel_peak_mps2: float = 0.0
+    """Largest frame-to-frame surface acceleration beyond quantisation (:data:`QUANT_COUNTS`) among the
+    frames since the previous reading, m/s² (0 when every frame was consistent with a smooth motion)."""
 
 
 class IncrementalEncoder(SingleMessageDevice):
@@ -94,9 +96,14 @@ class IncrementalEncoder(SingleMessageDevice):
         db: Database,
         message_name: str,
         *,
+        radius_m: float,
         cfg: EncoderEstimatorConfig | None = None,
         stale_factor: float = DEFAULT_STALE_FACTOR,
     ) -> None:
+        if not (math.isfinite(radius_m) and radius_m > 0.0):
+            raise ValueError(f"{message_name}: rolling radius must be > 0 m, got {radius_m!r}")
+        self.radius_m = radius_m
+        """Rolling radius of the shaft this encoder sits on (the rig config's geometry)."""
         self.cfg = cfg = cfg or EncoderEstimatorConfig()
         self._min_window_s = cfg.min_window_s
         self._max_window_s = cfg.max_window_s
@@ -303,6 +310,7 @@ class IncrementalEncoder(SingleMessageDevice):
             self._raw_count,  # count
             self._unwrapped * self._rad_per_count,  # angle_rad
             omega,  # omega_radps
+            omega * self.radius_m,  # speed_mps
             (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,  # direction
             window,  # window_s
             known and not stale and not (sf or ce or ov or rx.counter_fault),  # valid
@@ -316,7 +324,7 @@ class IncrementalEncoder(SingleMessageDevice):
             st.rejected,  # errors
             st.counter_errors,  # counter_errors
             self.resets,  # resets
-            self._accel_peak,  # accel_peak_radps2
+            self._accel_peak * self.radius_m,  # accel_peak_mps2
         )
         self._accel_peak = 0.0
         return r
