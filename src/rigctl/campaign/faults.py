@@ -323,6 +323,7 @@ def observable_t_s(
     cmd_t_s: list[float] | None,
     cmd_bar: list[float] | None,
     meas_bar: list[float] | None = None,
+    valve: tuple[float, float] | None = None,
 ) -> float | None:
     """When the fault first shows on the bus — the earliest any design could see it — or None if it never
     did in this run. Most faults show at once; the exceptions are faults whose faulty value equals the true
@@ -361,6 +362,8 @@ def observable_t_s(
             if ti >= start_s - 1e-9 and abs(m - rec.pressure_bar[j]) > VALVE_NOISE_SHOW_BAR:
                 return ti
         return None
+    if kind in ("stuck_valve", "slow_valve") and cmd_t_s and cmd_bar and rec.pressure_bar and valve:
+        return _leaves_healthy_band(rec, cmd_t_s, cmd_bar, start_s, valve[0], valve[1])
     if kind in ("stuck_valve", "slow_valve") and cmd_t_s and cmd_bar:
         if kind == "stuck_valve" and params.get("value_bar") is not None:
             stuck = float(params["value_bar"])
@@ -372,6 +375,45 @@ def observable_t_s(
         step = VALVE_TRACKING_BAR if kind == "stuck_valve" else SLOW_VALVE_STEP_BAR
         return _first(cmd_t_s, (abs(c - c0) > step for c in cmd_bar), start_s)
     return start_s
+
+
+HEALTHY_VALVE_SPREAD = 2.0
+"""A healthy valve's lag and dead time may be this many times faster or slower than the rig config's."""
+
+
+def _leaves_healthy_band(
+    rec: TruthRecorder, cmd_t: list[float], cmd: list[float], start_s: float, tau_s: float, dead_s: float
+) -> float | None:
+    """When a stuck or slow valve's true pressure first leaves what any healthy valve could show from the same
+    commands: the rig's valve model twice as fast and twice as slow (lag and dead time), started where the
+    pressure was at the fault, ± ``VALVE_NOISE_SHOW_BAR``. Until then no design that tolerates a healthy
+    valve's spread can tell (a healthy slow valve does not move for 30 ms after a command step)."""
+    t, p_true = rec.t_s, rec.pressure_bar
+    i0 = next((i for i, ti in enumerate(t) if ti >= start_s - 1e-9), None)
+    if i0 is None:
+        return None
+    k = HEALTHY_VALVE_SPREAD
+    p0 = p_true[max(i0 - 1, 0)]
+    params = ((tau_s / k, dead_s / k), (tau_s * k, dead_s * k))
+    idx = [0, 0]
+    pres = [p0, p0]
+    prev_t = t[max(i0 - 1, 0)]
+    for i in range(i0, len(t)):
+        ti = t[i]
+        dt = ti - prev_t
+        prev_t = ti
+        for n, (tau, dead) in enumerate(params):
+            j = idx[n]
+            while j + 1 < len(cmd_t) and cmd_t[j + 1] <= ti - dead + 1e-9:
+                j += 1
+            idx[n] = j
+            target = cmd[j] if cmd_t[j] <= ti - dead + 1e-9 else 0.0
+            if dt > 0.0:
+                pres[n] += (target - pres[n]) * (1.0 - math.exp(-dt / tau))
+        vals = pres
+        if p_true[i] < min(vals) - VALVE_NOISE_SHOW_BAR or p_true[i] > max(vals) + VALVE_NOISE_SHOW_BAR:
+            return ti
+    return None
 
 
 # ------------------------------------------------------------------------------------------------ one cell
@@ -641,7 +683,8 @@ def _judge(
             if i not in starts:
                 continue
             pd = dict(params)
-            seen = observable_t_s(kind, target, pd, starts[i], rec, cmd_t, cmd, meas)
+            valve = (float(rig.plant.valve.time_constant_s), float(rig.plant.valve.dead_time_s))
+            seen = observable_t_s(kind, target, pd, starts[i], rec, cmd_t, cmd, meas, valve)
             if seen is not None:
                 shown[i] = (seen, allowance_cycles(kind, target, pd, rig))
     if detected and not shown and starts:

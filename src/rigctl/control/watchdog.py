@@ -184,7 +184,7 @@ class _ValveRateCheck:
     reading outside by more than the sensor's noise is physically impossible: a spike, a noise burst, a
     valve stuck or moved by something else, a frozen reading while the command moves."""
 
-    LAGS = (1, 2, 5, 10, 25)
+    LAGS = (1, 2, 3, 4, 5, 6, 8, 10, 13, 17, 25)
     """Earlier readings (frames back) each new reading is judged from: short lags see spikes and noise, long
     ones a pressure that does not move although it must."""
 
@@ -219,7 +219,9 @@ class _ValveRateCheck:
         out: Trip | None = None
         if n:
             pp = self.p
-            age = pp.valve_frame_s + 0.001 + pp.reading_delay_s
+            age = (
+                0.001 + pp.reading_delay_s
+            )  # a reading is its node's measurement when sent: one cycle old at most
             margin = pp.valve_noise_bar
             hi_cmd_end = t_s - self.dead_fast
             i_end = bisect.bisect_right(cmd_t, hi_cmd_end)
