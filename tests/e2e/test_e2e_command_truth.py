@@ -32,3 +32,14 @@ def test_rate_limited_valve_brakes_to_4_bar_without_a_false_trip(
     assert cmd.max() == 4.0
     steps = np.diff(cmd[cmd > 0.0])
     assert steps.max() <= 3.0 * 1e-3 + 1e-9
+
+
+def test_an_ideal_valve_in_the_rig_config_brakes_with_anti_skid(
+    run_lockstep: Callable[..., RunResult], manoeuvre: Callable[..., Manoeuvre], rig: RigConfig
+) -> None:
+    """``plant.valve.time_constant_s: 0`` (an ideal valve, a valid config) reached the controller's valve
+    model as a division by zero: the run stopped with "anti-skid controller 'default' failed"."""
+    valve = rig.plant.valve.model_copy(update={"time_constant_s": 0.0})
+    ideal = rig.model_copy(update={"plant": rig.plant.model_copy(update={"valve": valve})})
+    s = run_lockstep(manoeuvre(v0_kmh=50), "wet", rig=ideal).summary
+    assert s["result"] == "ok" and s["exit_code"] == 0, s["cause"]

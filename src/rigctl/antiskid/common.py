@@ -132,7 +132,10 @@ class ValveShaper:
             self._dwell_s = 0.0
         self._dwell_s += dt_s
         self._cmd_bar = cmd
-        self._model_bar += (cmd - self._model_bar) * (1.0 - math.exp(-max(dt_s, 0.0) / self.tau_s))
+        if self.tau_s > 0.0:
+            self._model_bar += (cmd - self._model_bar) * (1.0 - math.exp(-max(dt_s, 0.0) / self.tau_s))
+        else:  # an ideal valve (a rig config may say time_constant_s: 0): the pressure is the command
+            self._model_bar = cmd
         return cmd
 
 
