@@ -145,8 +145,14 @@ def physical_limits(
     )
     per_bar = torque_for_pressure_nm(1.0, cal) / cal.braking_radius_m * PAD_MU_MARGIN
     tau_min = min(0.5 * plant.valve.time_constant_s, EXHAUST_TIME_CONSTANT_S)
-    dp = p_max * (1.0 - math.exp(-frame_s / tau_min))
+    dp = p_max * _lag_fraction(frame_s, tau_min)
     return PhysicalLimits(wheel, roller, per_bar, per_bar * dp)
+
+
+def _lag_fraction(dt_s: float, tau_s: float) -> float:
+    """How far a first-order lag of ``tau_s`` gets towards its target in ``dt_s``; all the way for an ideal
+    valve (``time_constant_s: 0`` is a valid rig config)."""
+    return 1.0 - math.exp(-dt_s / tau_s) if tau_s > 0.0 else 1.0
 
 
 class _ValveModel:
@@ -238,11 +244,11 @@ class _ValveRateCheck:
                 else:
                     t_lo = t_hi = 0.0  # nothing commanded yet: vented
                 t_hi = min(t_hi, pp.valve_max_bar)
-                ef = 1.0 - math.exp(-dt / self.tau_fast)
-                es = 1.0 - math.exp(-dt / self.tau_slow)
+                ef = _lag_fraction(dt, self.tau_fast)
+                es = _lag_fraction(dt, self.tau_slow)
                 hi = p0 + (t_hi - p0) * (ef if t_hi > p0 else es)
                 if exhaust_possible:
-                    ex = 1.0 - math.exp(-dt / min(self.tau_fast, pp.valve_exhaust_time_constant_s))
+                    ex = _lag_fraction(dt, min(self.tau_fast, pp.valve_exhaust_time_constant_s))
                     lo = p0 * (1.0 - ex)
                 else:
                     lo = p0 + (t_lo - p0) * (es if t_lo > p0 else ef)
@@ -527,10 +533,12 @@ class Watchdog:
             rec.popleft()
         f = r.force
         if p.brake_force_per_bar_n > 0.0 and rec and math.isfinite(f.force_n):
-            p_max = max(x for _, x in rec)
+            # what a healthy fast valve has made of the set-points sent may be ahead of the last reading (a
+            # reading is up to a frame and its delay old): with a very fast valve the force leads the reading
+            p_max = max(max(x for _, x in rec), self._models[1].p_bar)
             allowed = p.brake_force_per_bar_n * max(p_max, 0.0) + self._force_margin()
             if f.force_n > allowed:
-                text = f"brake force {f.force_n:.0f} N with at most {p_max:.2f} bar measured (the pads allow {allowed:.0f} N)"
+                text = f"brake force {f.force_n:.0f} N with at most {p_max:.2f} bar measured or commanded (the pads allow {allowed:.0f} N)"
                 if self._force_jumped:  # the force stepped there in one frame: the beam, not the pressure
                     return Trip(
                         TripKind.IMPLAUSIBLE, "force_beam", f"force_beam implausible: {text}", ("valve",)
