@@ -83,6 +83,9 @@ class Trip:
     kind: TripKind
     source: str
     detail: str
+    also: tuple[str, ...] = ()
+    """Further sources the trip puts in doubt: two measurements that contradict each other without saying which
+    one is wrong are both distrusted by the safe state."""
 
     @property
     def text(self) -> str:
@@ -92,7 +95,20 @@ class Trip:
         return self.detail
 
     def as_dict(self) -> dict[str, str]:
-        return {"kind": self.kind.value, "source": self.source, "detail": self.detail}
+        out = {"kind": self.kind.value, "source": self.source, "detail": self.detail}
+        if self.also:
+            out["also"] = ", ".join(self.also)
+        return out
+
+
+class TripError(RuntimeError):
+    """An exception that already is a trip: raised where a node is judged inside a call the loop makes for
+    another purpose (the external anti-skid ECU's port, inside the controller's ``update``). The loop trips
+    with :attr:`trip` as it is — a silent ECU is a stale node, not a software fault of the controller."""
+
+    def __init__(self, trip: Trip) -> None:
+        super().__init__(trip.detail)
+        self.trip = trip
 
 
 def heartbeat_bits(trip: Trip | None) -> int:
