@@ -11,8 +11,10 @@
                          process's own CPU), `log_process_truth100` with /sim/truth at 100 Hz,
                          `log_process_compiled` with the numba stepper too (rigctl[fast])
   wall factors           the same per wall second (the machine's load enters them)
+  realtime_cycle_cpu_us_p50/p99  (``--realtime``) the cycle CPU of a wall-clock run (plant thread, the log's
+                         feeder thread and writer process running): what the target p99 <= 110 µs is about
 
-Usage: python bench/bench_loop.py [--manoeuvre FILE] [--repeat 3] [--json]
+Usage: python bench/bench_loop.py [--manoeuvre FILE] [--repeat 3] [--realtime] [--json]
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ def one_run(
     truth_rate_hz: float | None = None,
     compiled: bool = False,
     timed: bool = False,
+    clock: str = "lockstep",
 ) -> dict[str, float]:
     rig = load_rig_config()
     m = load_manoeuvre(manoeuvre)
@@ -85,7 +88,11 @@ def one_run(
             res = run_manoeuvre(
                 m,
                 rig,
-                RunOptions(clock="lockstep", log_dir=Path(tmp) if log else None, truth_rate_hz=truth_rate_hz),
+                RunOptions(
+                    clock=clock,  # type: ignore[arg-type]
+                    log_dir=Path(tmp) if log else None,
+                    truth_rate_hz=truth_rate_hz,
+                ),
             )
             cpu = time.process_time() - cpu0
             wall = time.perf_counter() - wall0
@@ -126,6 +133,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--manoeuvre", type=Path, default=configs_dir() / "manoeuvres" / "paper-100kmh-12t.yaml")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--realtime", action="store_true", help="also the cycle CPU of one wall-clock run with the log"
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     try:
@@ -148,6 +158,10 @@ def main() -> None:
         "cycle_cpu_us_p50": min(r["cycle_p50_us"] for r in cycles),
         "cycle_cpu_us_p99": min(r["cycle_p99_us"] for r in cycles),
     }
+    if args.realtime:
+        rt = one_run(args.manoeuvre, log=True, timed=True, clock="realtime")
+        out["realtime_cycle_cpu_us_p50"] = rt["cycle_p50_us"]
+        out["realtime_cycle_cpu_us_p99"] = rt["cycle_p99_us"]
     for name, rs in runs.items():
         out[f"{name}_factor_best"] = max(r["factor"] for r in rs)
         out[f"{name}_factor_median"] = float(np.median([r["factor"] for r in rs]))

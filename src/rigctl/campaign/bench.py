@@ -229,18 +229,21 @@ def _num(x: Any) -> float:
     return math.nan if x is None else float(x)
 
 
-def run_cell(cell: BenchCell, controller: str, plant: str = "model") -> CellResult:
+def run_cell(
+    cell: BenchCell, controller: str, plant: str = "model", log_dir: Path | None = None
+) -> CellResult:
     """Run one cell with one controller on ``plant`` (``model`` or ``stack``) and judge it.
 
     A run that does not stop within ``MAX_BRAKE_FACTOR`` × the ideal stop time (+ 10 s) is not ``stopped``;
-    its ratio is then infinite (JSON ``null``) and the cell fails.
+    its ratio is then infinite (JSON ``null``) and the cell fails. ``log_dir`` (stack only): the run's MCAP
+    goes there, written in this thread (a campaign worker keeps the logs of failed cells).
     """
     ideal = ideal_stop(cell.case())  # the valve the plant has (a variant's, too), nominal V0
     max_brake_s = MAX_BRAKE_FACTOR * ideal.t_stop_s + 10.0
     if plant == "stack":
         from rigctl.campaign.stack import run_cell_stack  # the full stack: loaded only when asked for
 
-        m = run_cell_stack(cell, controller, max_brake_s=max_brake_s)
+        m = run_cell_stack(cell, controller, max_brake_s=max_brake_s, log_dir=log_dir, log_inline=True)
     else:
         spec, params = controller_spec(cell, controller)
         ctrl = get_controller(spec, params)

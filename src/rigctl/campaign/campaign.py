@@ -6,10 +6,12 @@ has every finished job on disk (a half-written last line is ignored), and ``resu
 without an ``ok`` line. A job is identified by its key (kind, plant, cell or files, controller, seed), so a
 resumed campaign may also grow (more cells, another controller): only what is missing runs.
 
-Logs of failed jobs are kept: a failing (or crashing) full-stack cell is run again with its MCAP log written
-into ``logs_dir`` (lockstep is deterministic: the log is of the very run that failed; the bench itself runs
-without logs, and passing cells cost nothing more). A manoeuvre job always logs, and its log is deleted
-when the run ends ``ok``.
+Logs of failed jobs are kept: with ``logs_dir`` a full-stack cell writes its MCAP log there as it runs (in the
+worker's thread: ``RunOptions.log_inline``), and a cell that passes deletes it. Why not run only the failing
+cells again with a log: in the anti-skid bench ~45 % of the cells fail on purpose (``none`` and ``wsp`` on low
+adhesion), and a second run with the log costs 1.6 runs, while the log written in the first run costs ~0.3
+(``bench/README.md``, "Issue 16: bench workers"). A manoeuvre job always logs, and its log is deleted when
+the run ends ``ok``.
 
 Records (one JSON object per line): ``key``, ``kind`` (``cell``/``run``), ``status`` (``ok``/``error``),
 ``pass``, ``result`` (the cell's figures, or the run summary's scalars; non-finite numbers as ``null``),
@@ -114,27 +116,7 @@ def _safe_name(key: str) -> str:
     return re.sub(r"[^A-Za-z0-9._=-]+", "_", key).strip("_")
 
 
-def _cell_log(job: CellJob, cell: BenchCell, logs_dir: str) -> str | None:
-    """Run the failed stack cell again with its log (deterministic: the same run), return the log's path."""
-    from rigctl.campaign import bench
-    from rigctl.campaign.oracle import ideal_stop
-    from rigctl.campaign.stack import run_cell_stack
-
-    out = Path(logs_dir) / _safe_name(job.key)
-    ideal = ideal_stop(cell.case())
-    try:
-        s = run_cell_stack(
-            cell,
-            job.controller,
-            seed=getattr(cell, "seed", 0),
-            max_brake_s=bench.MAX_BRAKE_FACTOR * ideal.t_stop_s + 10.0,
-            log_dir=out,
-        )
-    except Exception:  # the runner finished the log before re-raising
-        pass
-    else:
-        if s.get("log"):
-            return str(s["log"])
+def _newest_log(out: Path) -> str | None:
     logs = sorted(out.glob("*.mcap"))
     return str(logs[-1]) if logs else None
 
@@ -143,17 +125,21 @@ def _execute_cell(job: CellJob, logs_dir: str | None, rec: dict[str, Any]) -> No
     from rigctl.campaign.bench import run_cell
 
     cell = _seeded(job.cell, job.seed)
+    out = Path(logs_dir) / _safe_name(job.key) if logs_dir and job.plant == "stack" else None
     try:
-        r = run_cell(cell, job.controller, job.plant)
+        r = run_cell(cell, job.controller, job.plant, log_dir=out)
     except Exception:
         rec.update(status="error", error=traceback.format_exc(limit=20))
-        if logs_dir and job.plant == "stack":
-            rec["log"] = _cell_log(job, cell, logs_dir)
+        if out is not None:  # the runner finished the log before re-raising
+            rec["log"] = _newest_log(out)
         return
     d = dataclasses.asdict(r)
     rec.update(status="ok", result=_finite(d), **{"pass": r.passed})
-    if not r.passed and logs_dir and job.plant == "stack":
-        rec["log"] = _cell_log(job, cell, logs_dir)
+    if out is not None:
+        if r.passed:
+            shutil.rmtree(out, ignore_errors=True)  # only the logs of failed cells are kept
+        else:
+            rec["log"] = _newest_log(out)
 
 
 def _execute_run(job: RunJob, logs_dir: str | None, rec: dict[str, Any]) -> None:

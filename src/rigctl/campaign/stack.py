@@ -104,12 +104,14 @@ def run_cell_stack(
     seed: int = 0,
     max_brake_s: float = 120.0,
     log_dir: Path | None = None,
+    log_inline: bool = False,
 ) -> dict[str, Any]:
     """Run one cell on the full stack: the run summary (``s_stop_m``, ``wheel_lock_s``, ``max_creepage``,
     ``valve_travel_bar`` = Σ|Δ command|, ``pressure_travel_bar`` = Σ|Δ measured pressure| over the brake
     phase, ``v0_actual_kmh``, ``s_stop_norm_m``, …), the figures of ``figures.py``, and ``stopped`` (the
     manoeuvre ended normally; a brake phase longer than ``max_brake_s`` ends as a fault, with no stop
-    distance). ``log_dir``: write the run's MCAP there (a campaign keeps the logs of failed cells)."""
+    distance). ``log_dir``: write the run's MCAP there (a campaign keeps the logs of failed cells), in this
+    thread with ``log_inline`` (``RunOptions.log_inline``)."""
     base = load_rig_config()
     rig = cell_rig(cell, base)
     m, sc = cell_manoeuvre(cell, controller, max_brake_s)
@@ -123,6 +125,7 @@ def run_cell_stack(
             controller=m.antiskid.controller if controller != "none" else "none",
             seed=seed or cell.seed,
             log_dir=log_dir,
+            log_inline=log_inline,
         ),
     )
     s = dict(res.summary)

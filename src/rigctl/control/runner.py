@@ -65,6 +65,11 @@ class RunOptions:
     """An existing lockstep simulated plant to run on (it is not restarted or shut down by this run)."""
     truth_rate_hz: float | None = None
     """``/sim/truth`` records per simulated second (every plant frame if None or above the plant's rate)."""
+    log_inline: bool = False
+    """Lockstep on the simulated plant: encode the log in the loop's thread rather than in a writer process.
+    For campaign workers, whose cores are all busy with other cells: a writer process would only add its
+    start-up (~0.2 s CPU) and the pipe. Ignored with a live view and on a wall clock (the loop must not
+    encode there)."""
 
 
 @dataclass
@@ -142,11 +147,12 @@ def run_manoeuvre(m: Manoeuvre, rig: RigConfig, opts: RunOptions | None = None) 
         # The encoding runs in a writer process (off this process's GIL). Lockstep has no deadline to protect:
         # batches go to it from the loop's thread (no GIL hand-overs); realtime feeds it from a thread so that
         # no cycle waits for a pipe. A live Rerun view needs the encoder here: then a writer thread.
+        lockstep = opts.clock == "lockstep" and opts.backend == "sim"
         log = RunLog(
             log_path,
             rerun=rerun_spec,
-            threaded=opts.clock != "lockstep" or opts.backend != "sim",
-            process=True,
+            threaded=not lockstep,
+            process=not (opts.log_inline and lockstep),
         )
 
     clock_ref: list[Clock] = []
