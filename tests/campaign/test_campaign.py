@@ -218,7 +218,8 @@ def test_campaign_workers_use_the_compiled_stepper_where_numba_is_installed(
     from rigctl.model.compiled import ENV_VAR
 
     have_numba = importlib.util.find_spec("numba") is not None
-    monkeypatch.delenv(ENV_VAR, raising=False)
+    monkeypatch.setenv(ENV_VAR, "0")  # recorded first, so the teardown restores the variable as it was
+    monkeypatch.delenv(ENV_VAR)
     assert compiled_stepper_by_default() is have_numba
     assert (os.environ.get(ENV_VAR) == "1") is have_numba
     monkeypatch.setenv(ENV_VAR, "0")
