@@ -308,6 +308,7 @@ def test_an_interrupted_campaign_reports_the_finished_cells(
         "frozen_value:force_beam @brake mu0.4",  # repeats a live amplifier cannot show (tare noise)
         "frozen_value:drive @spinup mu0.4",  # drive speed stands while the encoder moves
         "sensor_dropout:drive @brake mu0.07",  # protected brake backs off: no lock at low adhesion
+        "frozen_value:valve @spinup mu0.4",  # brake force without the pressure a reading can lag by
     ],
 )
 def test_cells_the_old_design_failed_are_safe(name: str) -> None:

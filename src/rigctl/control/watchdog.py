@@ -535,9 +535,15 @@ class Watchdog:
             rec.popleft()
         f = r.force
         if p.brake_force_per_bar_n > 0.0 and rec and math.isfinite(f.force_n):
-            # what a healthy fast valve has made of the set-points sent may be ahead of the last reading (a
-            # reading is up to a frame and its delay old): with a very fast valve the force leads the reading
-            p_max = max(max(x for _, x in rec), self._models[1].p_bar)
+            # the pressure may be ahead of the last reading by what a healthy fast valve adds within the
+            # reading's age (a frame and its delay) toward where it is heading: with a very fast (or ideal)
+            # valve the force leads the reading; a reading frozen at vent under an applied brake does not
+            # get the whole commanded pressure as an excuse
+            p_last = rec[-1][1]
+            heading = self._models[1].p_bar
+            age = p.valve_frame_s + 0.001 + p.reading_delay_s
+            ahead = p_last + max(0.0, heading - p_last) * _lag_fraction(age, 0.5 * p.valve_time_constant_s)
+            p_max = max(max(x for _, x in rec), ahead)
             allowed = p.brake_force_per_bar_n * max(p_max, 0.0) + self._force_margin()
             if f.force_n > allowed:
                 text = f"brake force {f.force_n:.0f} N with at most {p_max:.2f} bar measured or commanded (the pads allow {allowed:.0f} N)"
