@@ -539,6 +539,21 @@ def held_up(summary: dict[str, Any], watch: StallWatch) -> bool:
     return watch.stalled or worst >= STALL_S
 
 
+def _brief(result: object) -> str:
+    """What went wrong in an attempt: its run summary's cause and the loop's worst cycle, if it has one."""
+    summary = getattr(result, "summary", None)
+    if summary is None and isinstance(result, tuple):
+        summary = next((x for x in result if isinstance(x, dict)), None)
+    if not isinstance(summary, dict):
+        return f"{result!r:.400}"
+    loop = summary.get("loop") or {}
+    return (
+        f"result {summary.get('result')}, cause {summary.get('cause')!r}, loop: worst compute "
+        f"{loop.get('compute_max_s')} s, worst lateness {loop.get('late_max_s')} s, "
+        f"{loop.get('overruns')} overruns in {loop.get('cycles')} cycles"
+    )
+
+
 def unless_stalled(
     attempt: Callable[[int], T],
     good: Callable[[T], bool],
@@ -561,6 +576,9 @@ def unless_stalled(
             if k:
                 print(f"{what}: attempt {k + 1} of {attempts} accepted ({watch.describe()})")
             return result
-        print(f"{what}: attempt {k + 1} went wrong during {watch.describe()}: {result!r:.400}; again")
+        print(
+            f"{what}: attempt {k + 1} went wrong while the machine stood still (test process's watch: "
+            f"{watch.describe()}; or the run's own statistics, see held_up): {_brief(result)}; again"
+        )
     assert result is not None
     return result
