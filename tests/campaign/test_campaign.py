@@ -218,7 +218,11 @@ def test_campaign_workers_use_the_compiled_stepper_where_numba_is_installed(
     from rigctl.model.compiled import ENV_VAR
 
     have_numba = importlib.util.find_spec("numba") is not None
-    monkeypatch.delenv(ENV_VAR, raising=False)
+    # setenv first: monkeypatch records the variable's original state only when it touches an existing one,
+    # and compiled_stepper_by_default sets it directly — without this the "1" outlived the test, and every
+    # later subprocess of this pytest worker ran the compiled stepper (scipy imported, numba's start-up)
+    monkeypatch.setenv(ENV_VAR, "")
+    monkeypatch.delenv(ENV_VAR)
     assert compiled_stepper_by_default() is have_numba
     assert (os.environ.get(ENV_VAR) == "1") is have_numba
     monkeypatch.setenv(ENV_VAR, "0")
