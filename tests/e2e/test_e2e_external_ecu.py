@@ -17,6 +17,7 @@ from typing import Any
 import cantools
 import numpy as np
 import pytest
+import yaml
 
 from rigctl.config import RigConfig, load_rig_config
 from rigctl.control.manoeuvre import Manoeuvre
@@ -147,7 +148,18 @@ def test_implausible_command_is_clamped_and_logged(tmp_path: Path) -> None:
 def test_realtime_ecu_on_the_virtual_bus(tmp_path: Path, tolerant_rig_yaml: Path) -> None:
     """Wall clock: no determinism to check, but the mechanism — the ECU's commands (answered, late or on
     time) are what the valve got, the run ends ``ok``; then the ECU goes silent and the trip names it."""
-    rig = load_rig_config(tolerant_rig_yaml)
+    # the valve 4x slower (lag and dead time): rigctl's valve-tracking watchdog allows 0.5 bar beyond a healthy
+    # valve for 20 ms, which a plant thread held back by a loaded machine crosses at the valve's real speed
+    # (the same reason the vcan tests' guest slows it; what is checked here is the ECU's path to the valve)
+    data = yaml.safe_load(tolerant_rig_yaml.read_text())
+    valve = data.setdefault("plant", {}).setdefault("valve", {})
+    valve["time_constant_s"] = 4 * float(valve.get("time_constant_s", 0.05))
+    valve["dead_time_s"] = 4 * float(valve.get("dead_time_s", 0.015))
+    sim_valve = data.setdefault("sim", {}).setdefault("valve", {})  # and the simulated valve's fault timer
+    sim_valve["tracking_timeout_s"] = 4 * float(sim_valve.get("tracking_timeout_s", 0.5))
+    slow = tmp_path / "rig-slow-valve.yaml"
+    slow.write_text(yaml.safe_dump(data))
+    rig = load_rig_config(slow)
     res, ecu = _run(tmp_path / "ok", clock="realtime", rig=rig)
     s = res.summary
     assert s["result"] == "ok", s["cause"]
