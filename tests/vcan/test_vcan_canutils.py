@@ -38,6 +38,7 @@ from vcan_helpers import (
     RUN_MESSAGES,
     VCAN0,
     Candump,
+    cantools_decode,
     need_can_utils,
     needs_vcan,
     short_manoeuvre_yaml,
@@ -45,7 +46,6 @@ from vcan_helpers import (
     unless_stalled,
 )
 
-from rigctl.base.paths import dbc_path
 from rigctl.can.dbc import bus_load
 from rigctl.can.export import export_candump
 from rigctl.config import load_rig_config
@@ -143,16 +143,7 @@ def test_candump_capture_of_a_simulated_run_decodes_completely(replay: dict[str,
     lines: list[str] = replay["lines"]  # type: ignore[assignment]
     assert not replay["drops"], replay["drops"]  # the kernel dropped none of candump's frames
     assert len(lines) == replay["frames"]
-    proc = subprocess.run(
-        ["cantools", "decode", "--single-line", str(dbc_path())],
-        input="\n".join(lines) + "\n",
-        capture_output=True,
-        text=True,
-        timeout=GUARD_S,
-    )
-    assert proc.returncode == 0, proc.stderr
-    decoded = proc.stdout.splitlines()
-    assert len(decoded) == len(lines)
+    decoded = cantools_decode(lines)
     names = set()
     for line in decoded:
         m = DUMP_LINE.match(line)

@@ -26,6 +26,7 @@ from vcan_helpers import (
     RIGCTL_IDS,
     VCAN0,
     Candump,
+    cantools_decode,
     held_up,
     hil_manoeuvre_yaml,
     need_can_utils,
@@ -36,7 +37,6 @@ from vcan_helpers import (
     wallclock_rig_yaml,
 )
 
-from rigctl.base.paths import dbc_path
 from rigctl.runlog.reader import read_run
 
 pytestmark = needs_vcan
@@ -139,16 +139,7 @@ def test_candump_of_the_run_decodes_completely_with_cantools(hil: HilRun) -> Non
     missing = logged - captured
     assert not missing, f"{sum(missing.values())} logged frames not in the capture, e.g. {list(missing)[:5]}"
     assert len(lines) >= len(f) > 1000
-    proc = subprocess.run(
-        ["cantools", "decode", "--single-line", str(dbc_path())],
-        input="\n".join(lines) + "\n",
-        capture_output=True,
-        text=True,
-        timeout=GUARD_S,
-    )
-    assert proc.returncode == 0, proc.stderr
-    decoded = proc.stdout.splitlines()
-    assert len(decoded) == len(lines)
+    decoded = cantools_decode(lines)
     names: set[str] = set()
     for line in decoded:
         m = LINE.match(line)

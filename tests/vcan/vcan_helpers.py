@@ -384,6 +384,22 @@ class Candump:
             self._fh.close()
 
 
+def cantools_decode(lines: list[str]) -> list[str]:
+    """``cantools decode --single-line`` of candump ``-L`` lines with the project's DBC: one output line per
+    input line (the tool a rig engineer would pipe a capture through)."""
+    proc = subprocess.run(
+        ["cantools", "decode", "--single-line", str(dbc_path())],
+        input="\n".join(lines) + "\n",
+        capture_output=True,
+        text=True,
+        timeout=GUARD_S,
+    )
+    assert proc.returncode == 0, proc.stderr
+    decoded = proc.stdout.splitlines()
+    assert len(decoded) == len(lines)
+    return decoded
+
+
 def need_can_utils() -> None:
     missing = [t for t in CAN_UTILS if shutil.which(t) is None]
     if missing:
