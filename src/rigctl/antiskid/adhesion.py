@@ -103,6 +103,24 @@ class AdhesionParams:
     probe_slow_per_s: float = 0.01
     """F* rate above the known peak when the creepage is not measured (wheel reference): creep up on it."""
     knee_backoff_per_s: float = 0.02
+    trend_window_s: float = 1.0
+    """Falling adhesion (slowly varying rail): two over-braking slides in a row, each less than this after the
+    one before and each with a learned peak lower by more than ``trend_min_fall``, show the rail losing
+    adhesion under the wheel. F* and the known peak then fall at the mean rate those peaks showed — in TRACK and
+    during a dump, so the re-application target has fallen too — instead of waiting for the next slide to find
+    the curve lower again (learn-then-hold on 0.4 → 0.07 over 40 m slid every 0.25 s, each a full vent).
+    Two falls, not one: one low patch among higher rail is a drop or a single over-braking, not a trend.
+    0 = off."""
+    trend_min_fall: float = 0.02
+    trend_backoff: float = 0.9
+    """F* after an over-braking slide while a trend holds (the peak goes on falling during the refill)."""
+    trend_no_probe: bool = True
+    """While a trend holds, the flat-top probes may not raise F* (they would undo the fall it follows); the
+    steep-part climb still may (σ says there is force to be had)."""
+    trend_rate_max_per_s: float = 1.0
+    trend_hold: float = 3.0
+    """A trend holds for this many times the interval between its last two slides (a next slide renews it,
+    a drop, σ reading steep at the known peak, or its expiry ends it)."""
     quiet_s: float = 1.0
     """Without a creep stiffness in the context only: above the last observed peak force, fast probing needs
     this long without a slide (it keeps a noisy creepage from pushing F* over the top)."""
@@ -182,7 +200,14 @@ class AdhesionParams:
     """Above the last observed peak force, F* moves at this rate times (``creep_ref`` − ξ/ξ*): a creepage
     regulation on the flat top, where the force says little and the creepage tells how near the cliff is."""
     creep_ref: float = 0.6
-    """Creepage aimed at on the flat top, as a fraction of the peak creepage (≥ 99 % of the peak force)."""
+    """Creepage aimed at on the flat top, as a fraction of the peak creepage (≥ 99 % of the peak force), where
+    the peak's slide velocity is small against the encoders' noise (low adhesion, low speed)."""
+    creep_ref_max: float = 0.75
+    creep_ref_margin_mps: float = 0.004
+    """The creepage aimed at is 1 − margin/(ξ*·V) of ξ*, within [``creep_ref``, ``creep_ref_max``]: a fixed
+    margin of slide velocity below the peak's. Where ξ*·V is 20–40 mm/s (dry rail, high speed) 0.6·ξ* left
+    5–7 % of the force unused (harness: dry 12 t cells 1.06–1.075 against the reference's 1.02); where it is
+    6–10 mm/s (μ0 0.07) 0.6 is all the noise allows (0.7–0.8 there: more slides, +0.01–0.03)."""
     knee_tau_s: float = 0.02
     """Filter of the creepage used by the knee test and the probing rate."""
     torque_trim_tau_s: float = 0.15
@@ -276,6 +301,12 @@ class AdhesionSeeker:
         self.drops = 0
         self.t_stiffer_s = 0.0
         self.linear = False
+        self.x_knee = 0.0
+        self.v_ref_mps = 0.0
+        self.trend_rate_per_s = 0.0
+        self.trend_until_s = 0.0
+        self.trend_last_fall_per_s = 0.0
+        self.trend_peak: tuple[float, float] = (math.nan, 0.0)
         # The stiffness test and the flat-top creepage regulation need the true creepage, which only the
         # roller's speed gives; a reference estimated from the wheel reads ~0 creepage while the wheel rolls.
         self.creep_known = p.reference == "roller"
@@ -299,10 +330,12 @@ class AdhesionSeeker:
         f_raw = observed_adhesion_force_n(self.ctx, state)
         f_n = self.force.update(f_raw, dt)
         v_ref = self.ref.update(state, f_n)
+        self.v_ref_mps = v_ref
         slide_mps = self.slide.update(v_ref - state.wheel_speed_mps, dt)
         creepage = slide_mps / v_ref if v_ref > p.min_speed_mps else 0.0
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
+        self.x_knee = creepage_slow / max(self.peak_creepage, 1e-5)
         # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
         if self.stiff_reset_pending and abs(slide_mps) < p.stiffness_reset_slide_mps:
             # The wheel rolls again after a slide: the 20 ms filter would carry the slide's creepage for
@@ -380,6 +413,9 @@ class AdhesionSeeker:
             )
             if self.slide_was_drop:
                 self.drops += 1
+                self.trend_rate_per_s = 0.0
+                self.trend_last_fall_per_s = 0.0
+                self.trend_peak = (math.nan, 0.0)
                 self.f_before_drop_n = f_peak
                 self.f_peak_n = math.inf
                 self.stiffness_at_peak = math.inf
@@ -391,7 +427,9 @@ class AdhesionSeeker:
                 self.f_peak_n = f_peak
                 if self.f11_n > 0.0:
                     self.stiffness_at_peak = 0.5 * f_peak / (self.f11_n * max(xi_peak, 1e-7))
-            self.f_target_n = p.backoff * f_peak
+                self._learn_trend(state.t_s, f_peak)
+            trending = self.trend_rate_per_s < 0.0 and not self.slide_was_drop
+            self.f_target_n = (p.trend_backoff if trending else p.backoff) * f_peak
             self.slides += 1
             self.vented = False
             self.dump_force_sum = 0.0
@@ -416,6 +454,9 @@ class AdhesionSeeker:
                     # lost adhesion under a rising brake (a drop during the demand ramp): unlearn that peak.
                     self.slide_was_drop = True
                     self.drops += 1
+                    self.trend_rate_per_s = 0.0
+                    self.trend_last_fall_per_s = 0.0
+                    self.trend_peak = (math.nan, 0.0)
                     self.f_before_drop_n = self.f_peak_n
                     self.f_peak_n, self.xi_learned, self.v_learned, self.stiffness_at_peak = (
                         self.learned_before
@@ -440,6 +481,12 @@ class AdhesionSeeker:
             self.f_target_n = f_n
             self._enter(AdhesionMode.TRACK)
 
+        if self.mode != AdhesionMode.FOLLOW and self._trending(state.t_s):
+            # Adhesion falling at the rate the last slides showed: F* and the known peak follow it down (during
+            # a dump too: the re-application target) rather than wait for the next slide to find it lower.
+            fall = math.exp(self.trend_rate_per_s * dt)
+            self.f_target_n *= fall
+            self.f_peak_n *= fall
         if self.mode == AdhesionMode.TRACK:
             linear = self._linear(f_n)
             if linear and not self.linear:
@@ -460,7 +507,11 @@ class AdhesionSeeker:
                 self.f_before_drop_n = math.nan
             cap = p.backoff * self.f_peak_n
             below_cap = self.f_target_n < cap
-            self.f_target_n *= 1.0 + self._probe_rate(creepage_slow, f_n, dt) * dt
+            rate = self._probe_rate(creepage_slow, f_n, dt)
+            if not self.linear and self._trending(state.t_s) and p.trend_no_probe:
+                # a falling trend: probing up on the flat top would only undo the fall F* follows
+                rate = min(rate, 0.0)
+            self.f_target_n *= 1.0 + rate * dt
             if self.linear and below_cap:
                 # The steep-part climb stops at the known peak (re-application after a slide); going on
                 # above it takes the stiffness test again at that force (``_probe_rate``).
@@ -507,6 +558,36 @@ class AdhesionSeeker:
         self.last_cmd_bar = cmd
         active = self.mode != AdhesionMode.FOLLOW and wanted < demand_bar - 1e-9
         return ControllerOutput(cmd, bool(active), self._internals(f_n, slide_mps, v_ref, wanted))
+
+    def _creep_ref(self, v_ref_mps: float) -> float:
+        """Creepage aimed at on the flat top (fraction of ξ*): nearer the peak where its slide velocity ξ*·V
+        stands well above the encoders' noise (dry rail, high speed), ``creep_ref`` where it does not."""
+        p = self.params
+        if p.creep_ref_max <= p.creep_ref:
+            return p.creep_ref
+        slide_peak = self.peak_creepage * v_ref_mps
+        x = 1.0 - p.creep_ref_margin_mps / max(slide_peak, 1e-6)
+        return min(max(x, p.creep_ref), p.creep_ref_max)
+
+    def _trending(self, t_s: float) -> bool:
+        return self.trend_rate_per_s < 0.0 and t_s < self.trend_until_s
+
+    def _learn_trend(self, t_s: float, f_peak_n: float) -> None:
+        """A learned peak below the one learned shortly before: adhesion is falling, at this rate."""
+        p = self.params
+        f_prev, t_prev = self.trend_peak
+        dt = t_s - t_prev
+        self.trend_rate_per_s = 0.0
+        rate = 0.0
+        if p.trend_window_s > 0.0 and math.isfinite(f_prev) and 0.0 < dt < p.trend_window_s:
+            if f_peak_n < f_prev * (1.0 - p.trend_min_fall):
+                rate = max(math.log(f_peak_n / f_prev) / dt, -p.trend_rate_max_per_s)
+        if rate < 0.0 and self.trend_last_fall_per_s < 0.0:
+            # two falls in a row (not one low patch among higher rail): a trend, at the slower of the two rates
+            self.trend_rate_per_s = 0.5 * (rate + self.trend_last_fall_per_s)
+            self.trend_until_s = t_s + p.trend_hold * dt
+        self.trend_last_fall_per_s = rate
+        self.trend_peak = (f_peak_n, t_s)
 
     def _linear(self, f_n: float) -> bool:
         """On the steep part of the curve (stiffness test), with a meaningful force."""
@@ -557,6 +638,7 @@ class AdhesionSeeker:
                 # At the force of the known peak the contact is much stiffer than it was at that peak: the
                 # curve has changed (a low-adhesion patch has ended). Forget the peak and climb.
                 self.t_stiffer_s = 0.0
+                self.trend_rate_per_s = 0.0
                 self.f_peak_n = math.inf
                 self.xi_learned = p.peak_creepage_prior
                 self.v_learned = math.nan
@@ -578,7 +660,7 @@ class AdhesionSeeker:
             return p.probe_medium_per_s
         if not self.creep_known:
             return p.probe_slow_per_s
-        rate = p.creep_regulation_per_s * (p.creep_ref - x)
+        rate = p.creep_regulation_per_s * (self._creep_ref(self.v_ref_mps) - x)
         return min(max(rate, -p.knee_backoff_per_s), p.probe_medium_per_s)
 
     def _internals(self, f_n: float, slide_mps: float, v_ref: float, wanted_bar: float) -> dict[str, float]:
@@ -589,6 +671,8 @@ class AdhesionSeeker:
             "slide_mps": slide_mps,
             "v_ref_mps": v_ref,
             "peak_creepage": self.peak_creepage,
+            "creepage_to_peak": self.x_knee,
+            "trend_rate_per_s": self.trend_rate_per_s,
             "torque_per_bar_nm": float(self.gain_nm_bar.value),
             "trim_bar": self.trim_bar,
             "wanted_bar": wanted_bar,
