@@ -139,3 +139,56 @@ def test_a_slide_with_little_sliding_force_is_unlearned_as_a_drop() -> None:
         assert m["wheel_lock_s"] < 0.1
     assert ratios["default"] < 1.11
     assert ratios["default"] < ratios["off"] - 0.02
+
+
+class _TrendWatch(_Internals):
+    """Also keeps the most negative falling-adhesion trend the controller followed."""
+
+    def __init__(self, name: str, params: dict[str, float] | None = None) -> None:
+        super().__init__(name)
+        if params:
+            self.inner = get_controller(name, params)
+        self.min_trend = 0.0
+
+    def update(self, state, demand_bar):  # type: ignore[no-untyped-def]
+        out = super().update(state, demand_bar)
+        self.min_trend = min(self.min_trend, out.internals.get("trend_rate_per_s", 0.0))
+        return out
+
+
+def _staircase(mu_from: float, mu_to: float, to_m: float, step_m: float) -> tuple[AdhesionStep, ...]:
+    n = round(to_m / step_m)
+    return tuple(
+        AdhesionStep(i * step_m, (i + 1) * step_m if i < n - 1 else None, mu_from + (mu_to - mu_from) * (i + 1) / n)
+        for i in range(n)
+    )
+
+
+def test_slowly_falling_adhesion_is_followed_down_not_found_by_a_slide_each_step() -> None:
+    """0.4 → 0.07 over 40 m: learn-then-hold slid every 0.25 s (1.36 × ideal); two falling peaks in a row now
+    arm a trend that F* and the known peak follow down."""
+    cell = BenchCell("slow", 100.0, 16.0, 0.4, adhesion=_staircase(0.4, 0.07, 40.0, 0.5))
+    ideal = ideal_stop(cell.case()).s_stop_m
+    with_trend = _TrendWatch("default")
+    m_on, _ = run_brake(cell.case(), with_trend)
+    without = _TrendWatch("default", {"trend_window_s": 0.0})
+    m_off, _ = run_brake(cell.case(), without)
+    assert with_trend.min_trend < -0.1 and without.min_trend == 0.0
+    assert with_trend.last["slides"] < without.last["slides"]
+    assert m_on["s_stop_m"] / ideal < m_off["s_stop_m"] / ideal - 0.05
+    assert m_on["wheel_lock_s"] == 0.0
+
+
+@pytest.mark.parametrize(
+    "cell",
+    [
+        BenchCell("dry", 150.0, 12.0, 0.4),
+        BenchCell("patch", 100.0, 16.0, 0.4, adhesion=(AdhesionStep(5.6, 16.9, 0.07),)),
+    ],
+    ids=["dry", "patch"],
+)
+def test_one_lower_peak_is_not_a_trend(cell: BenchCell) -> None:
+    """Over-braking on dry rail, or one patch among dry rail, must not start a falling trend."""
+    ctrl = _TrendWatch("default")
+    run_brake(cell.case(), ctrl)
+    assert ctrl.min_trend == 0.0

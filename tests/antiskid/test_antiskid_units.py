@@ -275,3 +275,20 @@ def test_valve_shaper_mean_is_exact_whatever_the_valve(wanted: float, factor: fl
     vs = ValveShaper()
     ps = np.array([valve.step(vs.command(wanted, 1e-3)) for _ in range(4000)])
     assert ps[1000:].mean() == pytest.approx(wanted, rel=0.002)
+
+
+@pytest.mark.parametrize(
+    ("peak_creepage", "v_mps", "aim"),
+    [
+        (0.0015, 20.0, 0.75),  # 30 mm/s of slide at the peak (dry, high speed): capped
+        (0.001, 13.333, 0.7),  # 13.3 mm/s: 4 mm/s below the peak's slide
+        (0.0005, 12.0, 0.6),  # 6 mm/s (μ0 0.07): the noise allows no nearer than the old 0.6
+    ],
+)
+def test_flat_top_aim_nears_the_peak_only_where_its_slide_stands_above_the_noise(
+    peak_creepage: float, v_mps: float, aim: float
+) -> None:
+    ctrl = get_controller("default")
+    ctrl.reset(CTX)
+    ctrl.peak_creepage = peak_creepage  # type: ignore[attr-defined]
+    assert ctrl._creep_ref(v_mps) == pytest.approx(aim, abs=1e-3)  # type: ignore[attr-defined]
