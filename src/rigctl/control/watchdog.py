@@ -188,83 +188,239 @@ class _ValveRateCheck:
     between the slowest move toward the lowest of those set-points and the fastest toward the highest. With
     the e-stop chain's exhaust possibly open the pressure may also fall at the exhaust's rate toward 0. A
     reading outside by more than the sensor's noise is physically impossible: a spike, a noise burst, a
-    valve stuck or moved by something else, a frozen reading while the command moves."""
+    valve stuck or moved by something else, a frozen reading while the command moves.
+
+    Hot path (it runs at every valve frame): two copies of one judgement, held equal verdict for verdict and
+    word for word by ``tests/control/test_valve_rate_fast.py`` (against the plain scan as first written):
+    ``_judge`` (the fast one) and ``_judge_plain`` (every lag its own bisect, slice, min/max and ``exp``,
+    used once the set-points stop being in time order or finite, where the fast one's shortcuts would not
+    hold). What makes ``_judge`` cheap, each exact:
+      * a reading's first set-point index is fixed once it is stored (every later set-point is commanded
+        after it), so it is found once, not at every lag of every later frame;
+      * the lags' windows share their end and reach further back with the lag, so one min/max runs on from
+        lag to lag over the set-points the next lag adds;
+      * the three lag fractions (``exp``) depend on Δt alone and are kept by Δt;
+      * before any lag: a band every lag's band contains (from the lowest/highest of the stored readings and
+        the shortest lag's set-points, see ``_judge``); a reading inside it cannot trip any lag."""
 
     LAGS = (1, 2, 3, 4, 5, 6, 8, 10, 13, 17, 25)
     """Earlier readings (frames back) each new reading is judged from: short lags see spikes and noise, long
     ones a pressure that does not move although it must."""
+
+    _CMD_KEEP = 4096
+    """Set-points kept (the check looks back well under a second); the oldest 2048 go when there are more."""
 
     def __init__(self, p: WatchdogParams) -> None:
         self.p = p
         tau, dead = p.valve_time_constant_s, p.valve_dead_time_s
         self.tau_fast, self.tau_slow = 0.5 * tau, 2.0 * tau
         self.dead_fast, self.dead_slow = 0.5 * dead, 2.0 * dead
-        self.hist: deque[tuple[float, float, int]] = deque(maxlen=max(self.LAGS) + 1)
+        self.tau_exhaust = min(self.tau_fast, p.valve_exhaust_time_constant_s)
+        self.hist: deque[tuple[float, float, int, int]] = deque(maxlen=max(self.LAGS) + 1)
+        """(t, reading, frame counter, absolute index of the last set-point at or before the reading's
+        window start − 1 … see ``_store``) of the last readings."""
+        self._p_hist: deque[float] = deque(maxlen=max(self.LAGS) + 1)
+        """The readings of ``hist`` alone (their lowest and highest bound every lag's band)."""
         self.frames = -1
+        self.cmd_t: list[float] = []
+        self.cmd_p: list[float] = []
+        """Set-points actually sent and when (``note_command``), in time order."""
+        self._cmd_base = 0
+        """Set-points dropped from the front of ``cmd_t`` so far (absolute index = list index + this)."""
+        self._a_last = -math.inf
+        """The window start of the newest stored reading: a set-point commanded at or before it would move
+        a stored reading's first index (never, in time order: then ``_plain``)."""
+        self._plain = False
+        """Set-points out of time order or not finite: the plain scan from then on."""
+        self._fractions: dict[float, tuple[float, float, float]] = {}
+        """Δt → the fast, slow and exhaust lag fractions."""
 
     def reset(self) -> None:
         self.hist.clear()
+        self._p_hist.clear()
 
-    def check(
-        self,
-        t_s: float,
-        p_bar: float,
-        frames: int,
-        cmd_t: list[float],
-        cmd_p: list[float],
-        exhaust_possible: bool,
-    ) -> Trip | None:
+    def note_command(self, t_s: float, pressure_cmd_bar: float) -> None:
+        """The set-point actually framed this cycle, and when."""
+        ct, cp = self.cmd_t, self.cmd_p
+        if not self._plain and (
+            not t_s > self._a_last  # also NaN
+            or (ct and not t_s >= ct[-1])
+            or not math.isfinite(pressure_cmd_bar)
+        ):
+            self._plain = True
+        ct.append(t_s)
+        cp.append(pressure_cmd_bar)
+        if len(ct) > self._CMD_KEEP:
+            del ct[:2048]
+            del cp[:2048]
+            self._cmd_base += 2048
+
+    def check(self, t_s: float, p_bar: float, frames: int, exhaust_possible: bool) -> Trip | None:
         if frames == self.frames:
             return None
         self.frames = frames
         if not math.isfinite(p_bar):
-            self.hist.clear()
+            self.reset()
             return None
         hist = self.hist
-        n = len(hist)
+        if not self._plain and (not math.isfinite(t_s) or (hist and t_s < hist[-1][0])):
+            self._plain = True  # readings out of time order: the stored first indices no longer hold
         out: Trip | None = None
-        if n:
-            pp = self.p
-            age = (
-                0.001 + pp.reading_delay_s
-            )  # a reading is its node's measurement when sent: one cycle old at most
-            margin = pp.valve_noise_bar
-            hi_cmd_end = t_s - self.dead_fast
-            i_end = bisect.bisect_right(cmd_t, hi_cmd_end)
-            for lag in self.LAGS:
-                if lag > n:
-                    break
-                t0, p0, f0 = hist[-lag]
-                dt = max(t_s - t0, (frames - f0) * pp.valve_frame_s)
-                if dt <= 0.0:
-                    continue
-                a = t0 - age - self.dead_slow
-                i0 = max(bisect.bisect_right(cmd_t, a) - 1, 0)
-                window = cmd_p[i0:i_end] if i_end > i0 else cmd_p[i0 : i0 + 1]
-                if window:
-                    t_lo, t_hi = min(window), max(window)
-                else:
-                    t_lo = t_hi = 0.0  # nothing commanded yet: vented
-                t_hi = min(t_hi, pp.valve_max_bar)
-                ef = _lag_fraction(dt, self.tau_fast)
-                es = _lag_fraction(dt, self.tau_slow)
-                hi = p0 + (t_hi - p0) * (ef if t_hi > p0 else es)
-                if exhaust_possible:
-                    ex = _lag_fraction(dt, min(self.tau_fast, pp.valve_exhaust_time_constant_s))
-                    lo = p0 * (1.0 - ex)
-                else:
-                    lo = p0 + (t_lo - p0) * (es if t_lo > p0 else ef)
-                if p_bar > hi + margin or p_bar < lo - margin:
-                    out = Trip(
-                        TripKind.VALVE,
-                        "valve",
-                        f"valve pressure implausible: {p_bar:.2f} bar, a healthy valve can be at "
-                        f"{lo:.2f}–{hi:.2f} bar {dt * 1e3:.0f} ms after {p0:.2f} bar "
-                        f"(set-points {t_lo:.2f}–{t_hi:.2f} bar)",
-                    )
-                    break
-        hist.append((t_s, p_bar, frames))
+        if hist:
+            if self._plain:
+                out = self._judge_plain(t_s, p_bar, frames, exhaust_possible)
+            else:
+                out = self._judge(t_s, p_bar, frames, exhaust_possible)
+        self._store(t_s, p_bar, frames)
         return out
+
+    def _store(self, t_s: float, p_bar: float, frames: int) -> None:
+        # the reading's window starts at the last set-point at or before ``a``; every set-point commanded
+        # after this one comes later than ``a`` (``note_command`` watches), so that index never moves
+        # (dropping the list's front only shifts it, and where it fell off the front the start is the
+        # list's first set-point, as ``max(… - base, 0)`` gives)
+        a = t_s - (0.001 + self.p.reading_delay_s) - self.dead_slow
+        j = bisect.bisect_right(self.cmd_t, a) - 1 + self._cmd_base
+        self.hist.append((t_s, p_bar, frames, j))
+        self._p_hist.append(p_bar)
+        self._a_last = a
+
+    def _fraction(self, dt: float) -> tuple[float, float, float]:
+        f = self._fractions.get(dt)
+        if f is None:
+            f = (
+                _lag_fraction(dt, self.tau_fast),
+                _lag_fraction(dt, self.tau_slow),
+                _lag_fraction(dt, self.tau_exhaust),
+            )
+            if len(self._fractions) >= 4096:
+                self._fractions.clear()
+            self._fractions[dt] = f
+        return f
+
+    def _judge(self, t_s: float, p_bar: float, frames: int, exhaust_possible: bool) -> Trip | None:
+        pp = self.p
+        margin = pp.valve_noise_bar
+        v_max = pp.valve_max_bar
+        cmd_p = self.cmd_p
+        base = self._cmd_base
+        hist = self.hist
+        n = len(hist)
+        i_end = bisect.bisect_right(self.cmd_t, t_s - self.dead_fast)
+        i1 = hist[-1][3] - base
+        if i1 < 0:
+            i1 = 0
+        if i_end > i1:
+            # Every lag's window holds the shortest lag's (they share the end and reach further back), so
+            # its highest set-point is at least that one's, its lowest at most. From p0 toward the highest
+            # set-point a lag's upper bound never lies below the lower of the two, and toward the lowest its
+            # lower bound never above the higher of p0 and it (with the exhaust: of p0 and 0). So a reading
+            # between the lowest and the highest of those, widened by the noise margin, is inside every
+            # lag's band (the 1e-9 relative slack covers the bounds' rounding).
+            w = cmd_p[i1:i_end]
+            w_lo, w_hi = min(w), max(w)
+            if v_max < w_hi:
+                w_hi = v_max
+            ph = self._p_hist
+            p_lo, p_hi = min(ph), max(ph)
+            up = p_lo if p_lo < w_hi else w_hi
+            down = p_hi if exhaust_possible or p_hi > w_lo else w_lo
+            if exhaust_possible and down < 0.0:
+                down = 0.0
+            slack = 1e-9 * (1.0 + max(abs(p_lo), abs(p_hi), abs(w_lo), abs(w_hi)))
+            if p_bar <= up - slack + margin and p_bar >= down + slack - margin:
+                return None
+        vf = pp.valve_frame_s
+        run_i0 = -1  # the running window [run_i0, i_end) and its lowest/highest set-point
+        r_lo = r_hi = 0.0
+        for lag in self.LAGS:
+            if lag > n:
+                break
+            t0, p0, f0, j = hist[-lag]
+            d1 = t_s - t0
+            d2 = (frames - f0) * vf
+            dt = d2 if d2 > d1 else d1  # max(d1, d2), NaN and ties alike
+            if dt <= 0.0:
+                continue
+            i0 = j - base
+            if i0 < 0:
+                i0 = 0
+            if i_end > i0:
+                if run_i0 >= 0 and i0 <= run_i0:
+                    if i0 < run_i0:  # the set-points this lag adds, ahead of the window so far
+                        seg = cmd_p[i0:run_i0]
+                        s_lo, s_hi = min(seg), max(seg)
+                        if s_lo <= r_lo:  # min() of the whole window keeps the first of equals
+                            r_lo = s_lo
+                        if s_hi >= r_hi:
+                            r_hi = s_hi
+                        run_i0 = i0
+                else:
+                    seg = cmd_p[i0:i_end]
+                    r_lo, r_hi = min(seg), max(seg)
+                    run_i0 = i0
+                t_lo, t_hi = r_lo, r_hi
+            elif i0 < len(cmd_p):
+                t_lo = t_hi = cmd_p[i0]
+            else:
+                t_lo = t_hi = 0.0  # nothing commanded yet: vented
+            if v_max < t_hi:
+                t_hi = v_max
+            ef, es, ex = self._fraction(dt)
+            hi = p0 + (t_hi - p0) * (ef if t_hi > p0 else es)
+            if exhaust_possible:
+                lo = p0 * (1.0 - ex)
+            else:
+                lo = p0 + (t_lo - p0) * (es if t_lo > p0 else ef)
+            if p_bar > hi + margin or p_bar < lo - margin:
+                return _implausible(p_bar, lo, hi, dt, p0, t_lo, t_hi)
+        return None
+
+    def _judge_plain(self, t_s: float, p_bar: float, frames: int, exhaust_possible: bool) -> Trip | None:
+        pp = self.p
+        hist = self.hist
+        n = len(hist)
+        cmd_t, cmd_p = self.cmd_t, self.cmd_p
+        age = (
+            0.001 + pp.reading_delay_s
+        )  # a reading is its node's measurement when sent: one cycle old at most
+        margin = pp.valve_noise_bar
+        i_end = bisect.bisect_right(cmd_t, t_s - self.dead_fast)
+        for lag in self.LAGS:
+            if lag > n:
+                break
+            t0, p0, f0, _ = hist[-lag]
+            dt = max(t_s - t0, (frames - f0) * pp.valve_frame_s)
+            if dt <= 0.0:
+                continue
+            a = t0 - age - self.dead_slow
+            i0 = max(bisect.bisect_right(cmd_t, a) - 1, 0)
+            window = cmd_p[i0:i_end] if i_end > i0 else cmd_p[i0 : i0 + 1]
+            if window:
+                t_lo, t_hi = min(window), max(window)
+            else:
+                t_lo = t_hi = 0.0  # nothing commanded yet: vented
+            t_hi = min(t_hi, pp.valve_max_bar)
+            ef = _lag_fraction(dt, self.tau_fast)
+            es = _lag_fraction(dt, self.tau_slow)
+            hi = p0 + (t_hi - p0) * (ef if t_hi > p0 else es)
+            if exhaust_possible:
+                lo = p0 * (1.0 - _lag_fraction(dt, self.tau_exhaust))
+            else:
+                lo = p0 + (t_lo - p0) * (es if t_lo > p0 else ef)
+            if p_bar > hi + margin or p_bar < lo - margin:
+                return _implausible(p_bar, lo, hi, dt, p0, t_lo, t_hi)
+        return None
+
+
+def _implausible(p_bar: float, lo: float, hi: float, dt: float, p0: float, t_lo: float, t_hi: float) -> Trip:
+    return Trip(
+        TripKind.VALVE,
+        "valve",
+        f"valve pressure implausible: {p_bar:.2f} bar, a healthy valve can be at "
+        f"{lo:.2f}–{hi:.2f} bar {dt * 1e3:.0f} ms after {p0:.2f} bar "
+        f"(set-points {t_lo:.2f}–{t_hi:.2f} bar)",
+    )
 
 
 class _EncoderCheck:
@@ -332,10 +488,17 @@ class Watchdog:
         self._valve_last = math.nan
         self._valve_same = 0
         self._valve_rate = _ValveRateCheck(p)
-        self._cmd_t: list[float] = []
-        self._cmd_p: list[float] = []
         self._p_recent: deque[tuple[float, float]] = deque()
         """(t, valve reading) of the last ``_P_RECENT_S``: the highest is what the brake force may follow."""
+        self._p_recent_top: deque[tuple[int, float]] = deque()
+        """(sequence number, reading) of the readings no later one exceeds, oldest first: its first is the
+        highest of ``_p_recent`` (a sliding maximum: no scan of the window every cycle)."""
+        self._p_recent_n = 0
+        """Readings put into ``_p_recent`` so far."""
+        self._ahead_fraction = _lag_fraction(
+            p.valve_frame_s + 0.001 + p.reading_delay_s, 0.5 * p.valve_time_constant_s
+        )
+        """How far a healthy fast valve gets toward its target within a reading's age (a frame and its delay)."""
         self._force_jumps: deque[tuple[int, float]] = deque()
         """(frame, signed jump) of the force beam's recent large frame-to-frame changes."""
         self.force_frozen_frames = p.stuck_force_frames
@@ -351,18 +514,13 @@ class Watchdog:
         """Feed the command actually sent this cycle, for the valve-tracking prediction."""
         hist = self._cmd_hist
         hist.append((t_s, pressure_cmd_bar))
-        ct, cp = self._cmd_t, self._cmd_p
-        ct.append(t_s)
-        cp.append(pressure_cmd_bar)
+        self._valve_rate.note_command(t_s, pressure_cmd_bar)
         if len(hist) > 8192:  # drop what every model has passed (they only look back by their dead time)
             cut = min(m.i for m in self._models) - 1
             if cut > 0:
                 del hist[:cut]
                 for m in self._models:
                     m.i -= cut
-        if len(ct) > 4096:  # the rate check looks back well under a second
-            del ct[:2048]
-            del cp[:2048]
 
     def set_force_noise(self, diff_rms_counts: float, span_n_per_count: float = 0.001) -> None:
         """The force amplifier's noise as the tare measured it (RMS of frame-to-frame raw changes at rest):
@@ -385,7 +543,12 @@ class Watchdog:
         same valve twice as fast and twice as slow (dead time and lag), so that a valve within that spread
         (wear, temperature, a different unit) never trips, and a stuck or much slower one does at once."""
         hist = self._cmd_hist
-        nominal, fast, slow = (m.advance(hist, t_s) for m in self._models)
+        m_nominal, m_fast, m_slow = self._models
+        nominal, fast, slow = (
+            m_nominal.advance(hist, t_s),
+            m_fast.advance(hist, t_s),
+            m_slow.advance(hist, t_s),
+        )
         self.p_expected_bar = nominal
         return nominal, min(fast, slow, nominal), max(fast, slow, nominal)
 
@@ -459,21 +622,37 @@ class Watchdog:
         roller_accel_mps2: float = 0.0,
     ) -> Trip | None:
         """Checks once the manoeuvre runs (after pre-flight): every input fresh, valid and plausible."""
-        for name, rd in (
-            ("wheel_encoder", r.wheel),
-            ("roller_encoder", r.roller),
-            ("force_beam", r.force),
-            ("valve", r.valve),
-            ("drive", r.drive),
+        w, rl, fb, va, dr = r.wheel, r.roller, r.force, r.valve, r.drive
+        if not (  # hot path: one test while all is well; the loop below names the first that is not
+            w.valid
+            and rl.valid
+            and fb.valid
+            and va.valid
+            and dr.valid
+            and not (w.stale or rl.stale or fb.stale or va.stale or dr.stale)
+            and not (
+                w.counter_fault
+                or rl.counter_fault
+                or fb.counter_fault
+                or va.counter_fault
+                or dr.counter_fault
+            )
         ):
-            if rd.counter_fault:
-                return Trip(
-                    TripKind.COUNTER, name, f"{name} counter fault: wrong or repeated sequence counters"
-                )
-            if rd.stale:
-                return Trip(TripKind.STALE, name, f"{name} stale")
-            if not rd.valid:
-                return Trip(TripKind.INVALID, name, f"{name} invalid")
+            for name, rd in (
+                ("wheel_encoder", w),
+                ("roller_encoder", rl),
+                ("force_beam", fb),
+                ("valve", va),
+                ("drive", dr),
+            ):
+                if rd.counter_fault:
+                    return Trip(
+                        TripKind.COUNTER, name, f"{name} counter fault: wrong or repeated sequence counters"
+                    )
+                if rd.stale:
+                    return Trip(TripKind.STALE, name, f"{name} stale")
+                if not rd.valid:
+                    return Trip(TripKind.INVALID, name, f"{name} invalid")
         if r.safety.stale:
             return Trip(TripKind.STALE, "safety", "safety node stale")
         if not r.safety.all_alive:
@@ -491,21 +670,21 @@ class Watchdog:
                 f"overspeed: roller {v_roller:.2f} m/s > {self.p.overspeed_mps:.2f} m/s",
             )
         p = self.p
-        for name, rd, limit in (
-            ("wheel_encoder", r.wheel, p.wheel_frame_accel_mps2),
-            ("roller_encoder", r.roller, p.roller_frame_accel_mps2),
-        ):
-            a = rd.accel_peak_mps2
-            if a > limit:
-                return Trip(
-                    TripKind.IMPLAUSIBLE,
-                    name,
-                    f"{name} implausible: {a:.0f} m/s² between frames (the rig's physics allows {limit:.0f})",
-                )
-        for chk, rd in ((self.wheel, r.wheel), (self.roller, r.roller)):
-            cause = chk.check(rd, t_s)
-            if cause:
-                return cause
+        if w.accel_peak_mps2 > p.wheel_frame_accel_mps2 or rl.accel_peak_mps2 > p.roller_frame_accel_mps2:
+            for name, rd, limit in (
+                ("wheel_encoder", w, p.wheel_frame_accel_mps2),
+                ("roller_encoder", rl, p.roller_frame_accel_mps2),
+            ):
+                a = rd.accel_peak_mps2
+                if a > limit:
+                    return Trip(
+                        TripKind.IMPLAUSIBLE,
+                        name,
+                        f"{name} implausible: {a:.0f} m/s² between frames (the rig's physics allows {limit:.0f})",
+                    )
+        cause = self.wheel.check(w, t_s) or self.roller.check(rl, t_s)
+        if cause:
+            return cause
         cause = (
             self._drive_rate(r, v_roller, t_s, roller_accel_mps2)
             or self._force(r)
@@ -524,15 +703,24 @@ class Watchdog:
         the valve's reading is the one the safe stop leans on, so it is the trip's source: the e-stop)."""
         v, sf = r.valve, r.safety
         exhaust = sf.exhaust_open or sf.estop or sf.stale
-        cause = self._valve_rate.check(t_s, v.pressure_bar, v.frames, self._cmd_t, self._cmd_p, exhaust)
+        cause = self._valve_rate.check(t_s, v.pressure_bar, v.frames, exhaust)
         if cause:
             return cause
         p = self.p
         rec = self._p_recent
-        if math.isfinite(v.pressure_bar):
-            rec.append((t_s, v.pressure_bar))
+        top = self._p_recent_top
+        x = v.pressure_bar
+        if math.isfinite(x):
+            rec.append((t_s, x))
+            while top and top[-1][1] < x:
+                top.pop()
+            top.append((self._p_recent_n, x))
+            self._p_recent_n += 1
         while rec and rec[0][0] < t_s - (_P_RECENT_S + p.reading_delay_s):
             rec.popleft()
+        first = self._p_recent_n - len(rec)  # rec is always the newest readings: a suffix of them
+        while top and top[0][0] < first:
+            top.popleft()
         f = r.force
         if p.brake_force_per_bar_n > 0.0 and rec and math.isfinite(f.force_n):
             # the pressure may be ahead of the last reading by what a healthy fast valve adds within the
@@ -541,9 +729,8 @@ class Watchdog:
             # get the whole commanded pressure as an excuse
             p_last = rec[-1][1]
             heading = self._models[1].p_bar
-            age = p.valve_frame_s + 0.001 + p.reading_delay_s
-            ahead = p_last + max(0.0, heading - p_last) * _lag_fraction(age, 0.5 * p.valve_time_constant_s)
-            p_max = max(max(x for _, x in rec), ahead)
+            ahead = p_last + max(0.0, heading - p_last) * self._ahead_fraction
+            p_max = max(top[0][1], ahead)  # top[0]: max(x for _, x in rec), the first of equals
             allowed = p.brake_force_per_bar_n * max(p_max, 0.0) + self._force_margin()
             if f.force_n > allowed:
                 text = f"brake force {f.force_n:.0f} N with at most {p_max:.2f} bar measured or commanded (the pads allow {allowed:.0f} N)"
