@@ -31,7 +31,7 @@ from vcan_helpers import (
     hil_manoeuvre_yaml,
     need_can_utils,
     needs_vcan,
-    rigctl,
+    run_argv,
     sim_process,
     unless_stalled,
     wallclock_rig_yaml,
@@ -65,21 +65,7 @@ def hil(tmp_path_factory: pytest.TempPathFactory) -> HilRun:
             dump.started()
             with sim_process(rig) as sim:
                 proc = subprocess.run(
-                    rigctl(
-                        "run",
-                        str(manoeuvre),
-                        "--backend",
-                        "can",
-                        "--interface",
-                        "socketcan",
-                        "--channel",
-                        VCAN0,
-                        "--rig",
-                        str(rig),
-                        "--json",
-                        "--log-dir",
-                        str(d),
-                    ),
+                    run_argv(rig, manoeuvre, d),
                     capture_output=True,
                     text=True,
                     timeout=GUARD_S * 2,

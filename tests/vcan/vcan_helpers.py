@@ -457,26 +457,33 @@ def short_manoeuvre_yaml(path: Path) -> Path:
     return path
 
 
+def run_argv(rig_yaml: Path, manoeuvre: Path, log_dir: Path, channel: str = VCAN0) -> list[str]:
+    """``rigctl run MANOEUVRE --backend can --channel CHANNEL --json``: the one command line of a rigctl
+    process against a plant on a SocketCAN bus (the HIL test runs it to the end, the fault tests in the
+    background)."""
+    return rigctl(
+        "run",
+        str(manoeuvre),
+        "--backend",
+        "can",
+        "--interface",
+        "socketcan",
+        "--channel",
+        channel,
+        "--rig",
+        str(rig_yaml),
+        "--json",
+        "--log-dir",
+        str(log_dir),
+    )
+
+
 def run_process(
     rig_yaml: Path, manoeuvre: Path, log_dir: Path, channel: str = VCAN0
 ) -> subprocess.Popen[str]:
-    """``rigctl run MANOEUVRE --backend can --channel CHANNEL --json`` as its own process."""
+    """:func:`run_argv` as its own process."""
     return subprocess.Popen(
-        rigctl(
-            "run",
-            str(manoeuvre),
-            "--backend",
-            "can",
-            "--interface",
-            "socketcan",
-            "--channel",
-            channel,
-            "--rig",
-            str(rig_yaml),
-            "--json",
-            "--log-dir",
-            str(log_dir),
-        ),
+        run_argv(rig_yaml, manoeuvre, log_dir, channel),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
