@@ -159,7 +159,9 @@ class _TrendWatch(_Internals):
 def _staircase(mu_from: float, mu_to: float, to_m: float, step_m: float) -> tuple[AdhesionStep, ...]:
     n = round(to_m / step_m)
     return tuple(
-        AdhesionStep(i * step_m, (i + 1) * step_m if i < n - 1 else None, mu_from + (mu_to - mu_from) * (i + 1) / n)
+        AdhesionStep(
+            i * step_m, (i + 1) * step_m if i < n - 1 else None, mu_from + (mu_to - mu_from) * (i + 1) / n
+        )
         for i in range(n)
     )
 
