@@ -112,6 +112,9 @@ class AdhesionParams:
     Two falls, not one: one low patch among higher rail is a drop or a single over-braking, not a trend.
     0 = off."""
     trend_min_fall: float = 0.02
+    trend_min_rate_per_s: float = 0.1
+    """…and falling faster than this: learned peaks scatter by a few % (the observer's transients), and on a
+    patch two slides 0.4 s apart 3 % apart armed a trend that held the brake down after the patch's end."""
     trend_backoff: float = 0.9
     """F* after an over-braking slide while a trend holds (the peak goes on falling during the refill)."""
     trend_no_probe: bool = True
@@ -508,8 +511,14 @@ class AdhesionSeeker:
             cap = p.backoff * self.f_peak_n
             below_cap = self.f_target_n < cap
             rate = self._probe_rate(creepage_slow, f_n, dt)
-            if not self.linear and self._trending(state.t_s) and p.trend_no_probe:
-                # a falling trend: probing up on the flat top would only undo the fall F* follows
+            if (
+                not self.linear
+                and self._trending(state.t_s)
+                and p.trend_no_probe
+                and creepage_slow >= p.linear_fraction * self.peak_creepage
+            ):
+                # a falling trend: probing up on the flat top would only undo the fall F* follows (far below
+                # the knee by creepage the rail is not at its top: the fast probe stays)
                 rate = min(rate, 0.0)
             self.f_target_n *= 1.0 + rate * dt
             if self.linear and below_cap:
@@ -580,8 +589,9 @@ class AdhesionSeeker:
         self.trend_rate_per_s = 0.0
         rate = 0.0
         if p.trend_window_s > 0.0 and math.isfinite(f_prev) and 0.0 < dt < p.trend_window_s:
-            if f_peak_n < f_prev * (1.0 - p.trend_min_fall):
-                rate = max(math.log(f_peak_n / f_prev) / dt, -p.trend_rate_max_per_s)
+            fall_rate = math.log(f_peak_n / f_prev) / dt
+            if f_peak_n < f_prev * (1.0 - p.trend_min_fall) and fall_rate < -p.trend_min_rate_per_s:
+                rate = max(fall_rate, -p.trend_rate_max_per_s)
         if rate < 0.0 and self.trend_last_fall_per_s < 0.0:
             # two falls in a row (not one low patch among higher rail): a trend, at the slower of the two rates
             self.trend_rate_per_s = 0.5 * (rate + self.trend_last_fall_per_s)
