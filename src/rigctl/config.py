@@ -90,6 +90,13 @@ class SafetyConfig(StrictModel):
         VENTED_BAR, gt=0, le=1.0, description="valve must be vented at pre-flight"
     )
     tare_s: float = Field(0.2, gt=0, le=5, description="force beam tare averaging time at zero pressure")
+    valve_noise_bar: float = Field(
+        0.1,
+        gt=0,
+        le=1.0,
+        description="valve pressure plausibility: how far a reading may leave what the valve's physics allows "
+        "(the pressure sensor's noise: 0.01 bar rms gives 0.1); a noisier sensor needs more",
+    )
     stuck_force_frames: int = Field(
         40,
         ge=0,

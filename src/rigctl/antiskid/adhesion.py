@@ -22,9 +22,14 @@ the rising side, close to the top, and get back quickly when it falls over. So t
      measured at that peak, held 50 ms and ≥ 0.3 s after the last slide (re-application transients read
      stiff), means the curve has changed — a low-adhesion patch has ended — and the peak is forgotten;
    * below the known peak: +60 %/s far below ξ* (under 0.35 ξ*), else +10 %/s;
-   * at and above it, a **creepage regulation on the flat top**: F* moves at 0.15/s × (0.6 − ξ/ξ*), where the
-     force says little but the creepage tells how near the cliff is; past the knee (0.85 ξ*) −2 %/s. ξ* is
-     carried to the current speed as ξ*·(V_learned/V)^0.3 (the peak moves to larger creepage as V falls).
+   * at and above it, a **creepage regulation on the flat top**: F* moves at 0.15/s × (x_ref − ξ/ξ*), where
+     the force says little but the creepage tells how near the cliff is; x_ref keeps a fixed 4 mm/s of slide
+     velocity below the peak's (0.6–0.75 of ξ*: nearer where ξ*·V stands above the encoders' noise); past the
+     knee (0.85 ξ*) −2 %/s. ξ* is carried to the current speed as ξ*·(V_learned/V)^0.3 (the peak moves to
+     larger creepage as V falls);
+   * **falling adhesion**: two over-braking slides in a row whose learned peaks fell (each by > 2 % and faster
+     than 0.1/s) arm a trend: F* and the known peak fall at that rate (also while dumped), the re-application
+     backs off to 0.9 × the peak, and the flat-top probes do not push F* up, for 3 × the slides' interval.
 3. **Torque and pressure.** The brake torque that transmits F* with the wheel decelerating at the roller's
    rate is T* = F*·r − J_w·a/r. It is turned into pressure with a gain learned on line (measured torque over
    measured pressure, which absorbs pad-μ and piston-area uncertainty), trimmed by an integrator on the

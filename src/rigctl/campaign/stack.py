@@ -81,6 +81,13 @@ def cell_rig(cell: BenchCell, rig: RigConfig) -> RigConfig:
     beam = sim.force_beam.model_copy(update={"noise_n": sim.force_beam.noise_n * f})
     new_sim = sim.model_copy(update={"valve": valve, "encoder": encoder, "force_beam": beam})
     update: dict[str, object] = {"sim": new_sim}
+    if f != 1.0:
+        # The rig config describes the sensors it has: the watchdog's valve-pressure plausibility allows the
+        # pressure sensor's noise (0.1 bar for the nominal 0.01 bar rms) and would trip on a sensor 3x as
+        # noisy (a 0.10 bar reading at vent) — rightly, for a sensor that is not what the config says.
+        update["safety"] = rig.safety.model_copy(
+            update={"valve_noise_bar": rig.safety.valve_noise_bar * max(f, 1.0)}
+        )
     if cell.valve_lag_factor != 1.0 or cell.valve_dead_time_factor != 1.0:
         # The rig config describes the valve it has (as after `rigctl calibrate valve`): the loop's valve-
         # tracking watchdog models the configured valve and would trip on a 2x slower one (more than 1 bar
