@@ -4,7 +4,8 @@ eleven lags): its fast judgement must give the verdicts of the plain scan as fir
 runs a rig makes and on inputs no rig makes. Healthy and faulty valves (stuck, slow, vented by the e-stop,
 spikes, noise bursts, frozen readings, dropped and bunched frames), a wall clock's stalls, set-points out of
 time order or not finite (where the check falls back to the plain scan), and runs long enough that the
-set-point lists are cut at their front."""
+set-point lists are cut at their front. And the brake-force cross-check's highest recent pressure, a sliding
+maximum, against ``max()`` of the window."""
 
 from __future__ import annotations
 
@@ -137,3 +138,32 @@ def test_long_run_cuts_the_set_point_lists() -> None:
 def test_out_of_order_or_non_finite_set_points_fall_back_to_the_plain_scan(seed: int) -> None:
     _, _, fast = _run(100 + seed, 3000, disorder=True)
     assert fast._plain
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_highest_recent_pressure_is_the_window_maximum(seed: int) -> None:
+    """The brake-force cross-check's highest recent valve reading is kept as a sliding maximum: it must be
+    ``max()`` of the readings kept (the first of equals: 0.0 and -0.0 print differently), whatever the
+    readings do (NaN, repeats, time running backwards on a wall clock)."""
+    from types import SimpleNamespace
+
+    from rigctl.control.watchdog import Watchdog
+
+    rng = random.Random(seed)
+    wd = Watchdog(replace(WatchdogParams(overspeed_mps=60.0), brake_force_per_bar_n=0.0))
+    safety = SimpleNamespace(exhaust_open=False, estop=False, stale=False)
+    force = SimpleNamespace(force_n=0.0)
+    t = 0.0
+    seen = 0
+    for frames in range(4000):
+        t += rng.choice((0.001, 0.001, 0.001, 0.0, 0.03, -0.004))
+        x = rng.choice((0.0, -0.0, 1.0, 2.5, math.nan, round(rng.uniform(-0.1, 8.0), 1)))
+        valve = SimpleNamespace(pressure_bar=x, frames=frames)
+        wd._valve_checks(SimpleNamespace(valve=valve, safety=safety, force=force), t)  # type: ignore[arg-type]
+        rec = wd._p_recent
+        if rec:
+            top = wd._p_recent_top[0][1]
+            want = max(v for _, v in rec)
+            assert top == want and math.copysign(1.0, top) == math.copysign(1.0, want), (frames, top, want)
+            seen += 1
+    assert seen > 3000

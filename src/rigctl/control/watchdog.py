@@ -503,6 +503,7 @@ class Watchdog:
         """(frame, signed jump) of the force beam's recent large frame-to-frame changes."""
         self.force_frozen_frames = p.stuck_force_frames
         """Identical raw force values in a row that mean "frozen" (``set_force_noise``)."""
+        self._force_noise_derived()
         self._drive_frames = -1
         self._drive_prev: tuple[float, float, int] | None = None
         self._drive_vals: deque[float] = deque(maxlen=3)
@@ -531,6 +532,7 @@ class Watchdog:
         p = self.p
         if math.isfinite(diff_rms_counts):
             self._force_noise_n = diff_rms_counts * abs(span_n_per_count) / math.sqrt(2.0)
+            self._force_noise_derived()
         if not (math.isfinite(diff_rms_counts) and diff_rms_counts >= 2.0) or p.stuck_force_frames <= 0:
             self.force_frozen_frames = p.stuck_force_frames
             return
@@ -731,7 +733,7 @@ class Watchdog:
             heading = self._models[1].p_bar
             ahead = p_last + max(0.0, heading - p_last) * self._ahead_fraction
             p_max = max(top[0][1], ahead)  # top[0]: max(x for _, x in rec), the first of equals
-            allowed = p.brake_force_per_bar_n * max(p_max, 0.0) + self._force_margin()
+            allowed = p.brake_force_per_bar_n * max(p_max, 0.0) + self._force_margin_n
             if f.force_n > allowed:
                 text = f"brake force {f.force_n:.0f} N with at most {p_max:.2f} bar measured or commanded (the pads allow {allowed:.0f} N)"
                 if self._force_jumped:  # the force stepped there in one frame: the beam, not the pressure
@@ -741,13 +743,18 @@ class Watchdog:
                 return Trip(TripKind.VALVE, "valve", f"valve pressure implausible: {text}", ("force_beam",))
         return None
 
-    def _force_margin(self) -> float:
+    def _force_noise_derived(self) -> None:
+        """What the force checks derive from the amplifier's noise, once per change of it, not per frame."""
         noise = self._force_noise_n
-        return (
-            max(self.p.force_noise_margin_n, 8.0 * noise)
-            if math.isfinite(noise)
-            else self.p.force_noise_margin_n
+        p = self.p
+        self._force_margin_n = (
+            max(p.force_noise_margin_n, 8.0 * noise) if math.isfinite(noise) else p.force_noise_margin_n
         )
+        """The force beam may read this much beyond what the pressure allows, and below 0."""
+        self._force_jump_limit_n = p.force_jump_n + (
+            6.0 * math.sqrt(2.0) * noise if math.isfinite(noise) else 0.0
+        )
+        """A frame-to-frame force change above this is a jump (``_force``)."""
 
     _force_noise_n: float = math.nan
     _force_jumped: bool = False
@@ -886,8 +893,7 @@ class Watchdog:
         if last is None or not (math.isfinite(last) and math.isfinite(f.force_n)):
             return None
         jump = f.force_n - last
-        noise = self._force_noise_n
-        limit = p.force_jump_n + (6.0 * math.sqrt(2.0) * noise if math.isfinite(noise) else 0.0)
+        limit = self._force_jump_limit_n
         jumps = self._force_jumps
         self._force_jumped = abs(jump) > limit
         while jumps and f.frames - jumps[0][0] > p.force_reversal_frames:
@@ -902,7 +908,7 @@ class Watchdog:
                         f"{p.force_reversal_frames} frames (the brake cannot reverse that fast)",
                     )
             jumps.append((f.frames, jump))
-        if f.force_n < -self._force_margin():
+        if f.force_n < -self._force_margin_n:
             return Trip(
                 TripKind.IMPLAUSIBLE,
                 "force_beam",
