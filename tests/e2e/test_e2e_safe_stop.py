@@ -174,6 +174,10 @@ def test_exception_in_the_cycle_writes_the_safe_command_in_that_cycle(
     same_cycle = [w for w in written if w[0] == t_bug]
     assert same_cycle, "no command written in the failing cycle"
     assert same_cycle[-1][1] <= 3.0 and same_cycle[-1][2], same_cycle
+    # the log says where it broke (once), for whoever fixes the bug
+    tracebacks = [e.text for e in res.loop.events if e.text.startswith("software fault traceback")]
+    assert len(tracebacks) == 1, tracebacks
+    assert "injected bug" in tracebacks[0] and "test_e2e_safe_stop.py" in tracebacks[0], tracebacks[0]
 
 
 def test_two_runs_in_a_row_on_one_plant_both_pass_preflight(

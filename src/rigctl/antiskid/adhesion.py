@@ -563,7 +563,12 @@ class AdhesionSeeker:
                 return p.probe_linear_per_s
         # Adhesion falling under a steady force: the contact slides towards the top of its (new, lower)
         # curve and σ falls. Back off with it before the wheel falls over, at a rate growing with the gap.
-        if self.f11_n > 0.0 and self.sigma_slow < p.sigma_top and self.t_since_slide_s > p.sigma_top_after_s:
+        if (
+            p.sigma_top > 0.0  # 0 = off: σ_slow < 0 (noise) must not divide by it
+            and self.f11_n > 0.0
+            and self.sigma_slow < p.sigma_top
+            and self.t_since_slide_s > p.sigma_top_after_s
+        ):
             return -p.sigma_top_rate_per_s * (p.sigma_top - self.sigma_slow) / p.sigma_top
         if f_n < p.probe_reached * self.f_target_n:
             return 0.0

@@ -62,7 +62,10 @@ class RecentPeak:
         if not samples:
             return (math.nan, math.nan)
         f_max = max(f for f, _ in samples)
-        xi_first = next(xi for f, xi in samples if f >= plateau * f_max)
+        # within (1 − plateau) of |f_max| below it: a negative force estimate (noise at the onset, a wheel
+        # spun up by the roller) must not put the plateau above the maximum (a StopIteration here once)
+        floor = f_max - (1.0 - plateau) * abs(f_max)
+        xi_first = next(xi for f, xi in samples if f >= floor)
         return (f_max, xi_first)
 
     def clear(self) -> None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -215,6 +216,8 @@ class ControlLoop:
         )
         self.interlocks = InterlockCounters()
         self._abort: Trip | None = None
+        self._tracebacks: set[tuple[str, ...]] = set()
+        """Software faults whose traceback is already in the log (type, place)."""
         self._reported: set[Trip] = set()
         self._tare_since: float | None = None
         self._tared = False
@@ -499,6 +502,7 @@ class ControlLoop:
                         TripKind.SOFTWARE, "antiskid", f"anti-skid controller {who!r} failed: {exc!r}"
                     )
                 self._trip(t_s, trip)
+                self._traceback(t_s, exc)
                 co = ControlOutput(
                     self.safe.command(r, st, t_s).demand, estop_request=self.safe.escalated is not None
                 )
@@ -508,8 +512,20 @@ class ControlLoop:
         except Exception as exc:  # the catch-all: whatever broke, the safe command leaves in this cycle
             self._trip(t_s, Trip(TripKind.SOFTWARE, "loop", f"control cycle failed: {exc!r}"))
             self._write_safe_fallback(r, st, t_s)
+            self._traceback(t_s, exc)
         self.cycle_index += 1
         return not self._finished(t_s)
+
+    def _traceback(self, t_s: float, exc: BaseException) -> None:
+        """A software fault's traceback into the log (after the safe command is out): the trip names the
+        exception, the engineer who fixes it needs the line. Once per exception type and place, not per cycle."""
+        where = traceback.extract_tb(exc.__traceback__)[-1:]
+        key = (type(exc).__name__, *(f"{f.filename}:{f.lineno}" for f in where))
+        if key in self._tracebacks:
+            return
+        self._tracebacks.add(key)
+        text = "".join(traceback.format_exception(exc)).rstrip()
+        self._event(t_s, "error", f"software fault traceback:\n{text}")
 
     def _write_safe_fallback(self, r: RigReadings | None, st: RigState | None, t_s: float) -> None:
         """After an exception in the cycle: the safe-state owner's command if it can still give one, else
