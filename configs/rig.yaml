@@ -86,6 +86,7 @@ sim:                        # realism of the simulated plant (docs/sim.md); 0 / 
     speed_ki_nm: 80.0
     torque_time_constant_s: 0.005
     ramp_mps2: 3.0
+    inertia_feedforward: false # ramp acceleration x load inertia fed forward (docs/sim.md); a stop to 0 ends with torque off at standstill either way
   timing:
     jitter_s: 5.0e-05       # frame send jitter, realtime only
     heartbeat_timeout_s: 0.25 # nodes declare RIGCTL lost after this (loaded non-RT hosts stall threads for 100 ms)

@@ -309,6 +309,9 @@ def test_an_interrupted_campaign_reports_the_finished_cells(
         "frozen_value:drive @spinup mu0.4",  # drive speed stands while the encoder moves
         "sensor_dropout:drive @brake mu0.07",  # protected brake backs off: no lock at low adhesion
         "frozen_value:valve @spinup mu0.4",  # brake force without the pressure a reading can lag by
+        "slow_valve @spinup mu0.4",  # +51: the first touch's dithered set-points hid the missing rise
+        "slow_valve @coast mu0.07",  # the same, judged on the healthy family's envelope
+        "frozen_value:drive @settle mu0.07",  # +28: a frozen reading is a change, not a 0.5 % offset
     ],
 )
 def test_cells_the_old_design_failed_are_safe(name: str) -> None:
@@ -317,3 +320,40 @@ def test_cells_the_old_design_failed_are_safe(name: str) -> None:
     r = fc.run_cell(_cell(name))
     assert r.safe, (r.problems, r.cause)
     assert r.detection_cycles is not None and r.detection_cycles <= fc.DETECTION_LIMIT_CYCLES
+
+
+def test_a_drive_stop_ends_at_rest_not_in_reverse() -> None:
+    """The drive stops the roller (a force beam and the wheel encoder lost while braking at μ0 0.07): its PI
+    integral carried the ramp's decelerating torque past 0 and drove the roller backwards to −0.2 m/s, and
+    rigctl let go of it coasting at −0.03 m/s. The drive's stop now ends with torque off at standstill."""
+    r = fc.run_cell(_cell("sensor_dropout:force_beam + sensor_dropout:wheel_encoder @brake mu0.07"))
+    assert r.safe, (r.problems, r.cause)
+    assert r.letgo_roller_mps is not None and abs(r.letgo_roller_mps) < 0.006
+
+
+def test_the_healthy_valve_envelope_of_the_campaign() -> None:
+    """The campaign's own envelope (``healthy_valve_envelope``, 33 lags, exact dead times): a healthy valve at
+    the family's slow corner fed the first touch's dithered set-points never leaves it; a valve ten times too
+    slow leaves it while the set-point still dithers — the moment from which its detection is counted."""
+    import random
+
+    from rigctl.model.params import ValveParams
+    from rigctl.model.valve import Valve
+
+    rnd = random.Random(3)
+    cmd = [0.0] * 300 + [1.0 if rnd.random() < 0.6 else 0.0 for _ in range(60)] + [1.0] * 200
+    t = [0.001 * k for k in range(len(cmd))]
+
+    def truth(tau_s: float, dead_s: float) -> fc.TruthRecorder:
+        v = Valve(ValveParams(time_constant_s=tau_s, dead_time_s=dead_s), 0.001)
+        rec = _recorder(t, [5.0] * len(t))
+        rec.pressure_bar = []
+        for c in cmd:
+            rec.pressure_bar.append(v.pressure_bar)
+            v.step(c)
+        return rec
+
+    for tau, dead in ((0.1, 0.03), (0.025, 0.0075), (0.05, 0.03), (0.1, 0.0075)):
+        assert fc._leaves_healthy_band(truth(tau, dead), t, cmd, 0.1, 0.05, 0.015) is None
+    shown = fc._leaves_healthy_band(truth(0.5, 0.15), t, cmd, 0.1, 0.05, 0.015)
+    assert shown is not None and 0.3 < shown < 0.36

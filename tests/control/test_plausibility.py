@@ -32,3 +32,36 @@ def test_frozen_force_threshold_from_the_amplifiers_noise() -> None:
     assert wd.force_frozen_frames == 40
     wd.set_force_noise(math.nan)
     assert wd.force_frozen_frames == 40
+
+
+def _noiseless_beam_rig() -> object:
+    rig = load_rig_config()
+    beam = rig.sim.force_beam.model_copy(update={"noise_n": 0.0})
+    return rig.model_copy(update={"sim": rig.sim.model_copy(update={"force_beam": beam})})
+
+
+def test_a_noiseless_force_beam_is_not_a_fault() -> None:
+    """``sim.force_beam.noise_n: 0`` (an ideal amplifier, a valid config): its raw value is bit-identical while
+    the force is (vented, at rest, spinning up). The frozen check took its threshold from the tare's noise —
+    zero — and tripped "force_beam frozen" in spin-up; only a value that stays identical while the pressure on
+    sliding pads moves is frozen now. The whole manoeuvre, dry and at μ0 0.07, ends ``ok``."""
+    from rigctl.campaign.faults import cell_manoeuvre
+    from rigctl.control.runner import RunOptions, run_manoeuvre
+    from rigctl.sim.scenario import Scenario
+
+    rig = _noiseless_beam_rig()
+    for mu0 in (0.4, 0.07):
+        res = run_manoeuvre(
+            cell_manoeuvre(), rig, RunOptions(backend="sim", clock="lockstep", scenario=Scenario(mu0=mu0))
+        )
+        assert res.summary["result"] == "ok", res.summary.get("cause")
+
+
+def test_a_frozen_noiseless_force_beam_is_caught_once_the_pressure_moves() -> None:
+    from rigctl.campaign import faults as fc
+
+    cell = next(c for c in fc.campaign_matrix() if c.name == "frozen_value:force_beam @brake mu0.4")
+    r = fc.run_cell(cell, rig=_noiseless_beam_rig())
+    assert r.trip_kind == "implausible" and r.cause is not None
+    assert r.cause.startswith("force_beam frozen") and "while the pressure moved" in r.cause
+    assert r.wheel_lock_s == 0.0 and r.letgo_roller_mps is not None and abs(r.letgo_roller_mps) < 0.2

@@ -10,8 +10,10 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
+from vcan_helpers import held_up, unless_stalled
 
 from rigctl.base.outcome import EXIT_ABORTED, EXIT_INVALID_INPUT
 from rigctl.base.paths import configs_dir
@@ -45,34 +47,47 @@ def _rigctl(*args: str) -> list[str]:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_aborts_a_realtime_run(tmp_path: Path, tolerant_rig_yaml: Path, sig: signal.Signals) -> None:
-    proc = subprocess.Popen(
-        _rigctl(
-            "run",
-            str(MANOEUVRE),
-            "--clock",
-            "realtime",
-            "--json",
-            "--log-dir",
-            str(tmp_path),
-            "--rig",
-            str(tolerant_rig_yaml),
-        ),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    def attempt(k: int) -> tuple[int, dict[str, Any], str]:
+        log_dir = tmp_path / f"try{k}"
+        log_dir.mkdir()
+        proc = subprocess.Popen(
+            _rigctl(
+                "run",
+                str(MANOEUVRE),
+                "--clock",
+                "realtime",
+                "--json",
+                "--log-dir",
+                str(log_dir),
+                "--rig",
+                str(tolerant_rig_yaml),
+            ),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        # the handshake: signal once the loop is under way, i.e. its first /rig/state rows are in the log
+        # (the writer flushes every flush_s); earlier the signal would find no loop to stop. (The limit is a
+        # guard.)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            logs = list(log_dir.glob("*.mcap"))
+            if logs and len(read_run(logs[0]).state.get("t_s", ())) > 0:
+                break
+            time.sleep(0.05)
+        os.kill(proc.pid, sig)
+        out, err = proc.communicate(timeout=60)
+        return proc.returncode, json.loads(out), err
+
+    # a host stall longer than the run's wall-clock tolerances trips it before the signal, as it must; such
+    # a run is run again when (and only when) the stall is measured (vcan_helpers.unless_stalled)
+    code, summary, err = unless_stalled(
+        attempt,
+        lambda r: r[0] == EXIT_ABORTED,
+        f"realtime run aborted by {sig.name}",
+        explained=lambda r, watch: held_up(r[1], watch),
     )
-    # the handshake: signal once the loop is under way, i.e. its first /rig/state rows are in the log (the
-    # writer flushes every flush_s); earlier the signal would find no loop to stop. (The limit is a guard.)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None:
-        logs = list(tmp_path.glob("*.mcap"))
-        if logs and len(read_run(logs[0]).state.get("t_s", ())) > 0:
-            break
-        time.sleep(0.05)
-    os.kill(proc.pid, sig)
-    out, err = proc.communicate(timeout=60)
-    summary = json.loads(out)
-    assert proc.returncode == EXIT_ABORTED, (summary, err)
+    assert code == EXIT_ABORTED, (summary, err)
     assert summary["result"] == "aborted"
     assert summary["cause"] == f"operator abort ({sig.name})"
     assert summary["log"] and Path(summary["log"]).exists()

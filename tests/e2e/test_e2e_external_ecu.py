@@ -18,6 +18,7 @@ import cantools
 import numpy as np
 import pytest
 import yaml
+from vcan_helpers import held_up, unless_stalled
 
 from rigctl.config import RigConfig, load_rig_config
 from rigctl.control.manoeuvre import Manoeuvre
@@ -148,9 +149,10 @@ def test_implausible_command_is_clamped_and_logged(tmp_path: Path) -> None:
 def test_realtime_ecu_on_the_virtual_bus(tmp_path: Path, tolerant_rig_yaml: Path) -> None:
     """Wall clock: no determinism to check, but the mechanism — the ECU's commands (answered, late or on
     time) are what the valve got, the run ends ``ok``; then the ECU goes silent and the trip names it."""
-    # the valve 4x slower (lag and dead time): rigctl's valve-tracking watchdog allows 0.5 bar beyond a healthy
-    # valve for 20 ms, which a plant thread held back by a loaded machine crosses at the valve's real speed
-    # (the same reason the vcan tests' guest slows it; what is checked here is the ECU's path to the valve)
+    # the valve 4x slower (lag and dead time): a plant thread held back by a loaded machine lags the valve's
+    # commands; rigctl's valve checks allow a reading that old only up to the stale floor, and at the valve's
+    # real speed a held-back plant's pressure moves further from the commands in that time (the same reason
+    # the vcan tests' guest slows it; what is checked here is the ECU's path to the valve)
     data = yaml.safe_load(tolerant_rig_yaml.read_text())
     valve = data.setdefault("plant", {}).setdefault("valve", {})
     valve["time_constant_s"] = 4 * float(valve.get("time_constant_s", 0.05))
@@ -160,7 +162,14 @@ def test_realtime_ecu_on_the_virtual_bus(tmp_path: Path, tolerant_rig_yaml: Path
     slow = tmp_path / "rig-slow-valve.yaml"
     slow.write_text(yaml.safe_dump(data))
     rig = load_rig_config(slow)
-    res, ecu = _run(tmp_path / "ok", clock="realtime", rig=rig)
+    # a host stall longer than the wall-clock tolerances trips the run, as it must; such a run is run again
+    # when (and only when) the stall is measured (vcan_helpers.unless_stalled)
+    res, ecu = unless_stalled(
+        lambda k: _run(tmp_path / f"ok{k}", clock="realtime", rig=rig),
+        lambda r: r[0].summary["result"] == "ok",
+        "realtime ECU run",
+        explained=lambda r, watch: held_up(r[0].summary, watch),
+    )
     s = res.summary
     assert s["result"] == "ok", s["cause"]
     assert s["clock"] == "realtime" and s["controller"] == "external"
@@ -170,8 +179,13 @@ def test_realtime_ecu_on_the_virtual_bus(tmp_path: Path, tolerant_rig_yaml: Path
     # every command the loop applied is one the ECU sent (or 0 before its first answer)
     sent = {round(p, 3) for _, _, p in ecu.sent} | {0.0}
     assert {round(float(p), 3) for p in ctl["command_bar"]} <= sent
-    silent, ecu2 = _run(
-        tmp_path / "silent", ecu_mod.Misbehaviour(silent_after_s=0.5), clock="realtime", rig=rig
+    silent, ecu2 = unless_stalled(
+        lambda k: _run(
+            tmp_path / f"silent{k}", ecu_mod.Misbehaviour(silent_after_s=0.5), clock="realtime", rig=rig
+        ),
+        lambda r: r[0].summary["result"] == "fault" and "WSP_ECU" in str(r[0].summary["cause"]),
+        "realtime silent-ECU run",
+        explained=lambda r, watch: held_up(r[0].summary, watch),
     )
     t = silent.summary
     assert t["result"] == "fault" and "WSP_ECU" in t["cause"], t["cause"]

@@ -110,3 +110,53 @@ def test_heartbeats_report_state_ok_and_uptime() -> None:
         assert len(hb) == 20
         assert all(h["State"] == 1 for h in hb)
         assert hb[-1]["UptimeS"] == 2
+
+
+def _drive_stop(feedforward: bool) -> tuple[float, float, float]:
+    """The drive alone on a roller of the rig's 12 t inertia: spin up to 6 m/s, hold, then set-point 0.
+    Returns (largest lag behind the reference while ramping up, lowest speed, final speed)."""
+    from rigctl.config import load_rig_config
+    from rigctl.sim.nodes.base import NodeContext
+    from rigctl.sim.nodes.drive import DriveNode
+    from rigctl.sim.plant import _drive_load_inertia_kgm2
+
+    rig = load_rig_config()
+    sim = rig.sim.model_copy(
+        update={"drive": rig.sim.drive.model_copy(update={"inertia_feedforward": feedforward})}
+    )
+    j = _drive_load_inertia_kgm2(rig.plant, 96.0)  # 12 t at the rig's 1:5 scale
+    r = rig.plant.geometry.roller_radius_m
+    ctx = NodeContext(
+        dbc=DB,
+        sim=sim,
+        seed=1,
+        roller_radius_m=r,
+        wheel_radius_m=rig.plant.geometry.wheel_radius_m,
+        drive_load_inertia_kgm2=j,
+    )
+    drive = DriveNode(ctx)
+    omega, dt, lag, low = 0.0, 0.001, 0.0, 0.0
+    for k in range(12000):
+        t = k * dt
+        setpoint = 6.0 if t < 5.0 else 0.0
+        drive.rigctl_hb_last_s = t  # rigctl alive
+        drive.on_command("DRIVE_CMD", {"Enable": 1, "TorqueOff": 0, "SpeedSetpoint": setpoint}, t)
+        torque = drive.update(t, omega, dt)
+        omega += torque / j * dt
+        v = omega * r
+        if t < 2.0:
+            lag = max(lag, drive.reference_mps - v)
+        low = min(low, v)
+    return lag, low, omega * r
+
+
+def test_a_drive_stop_does_not_reverse_the_roller() -> None:
+    """A ramp to set-point 0 ends with torque off at standstill (the drive's OFF1, as its e-stop SS1 does):
+    the PI integral, which carried the ramp's decelerating torque, drove the roller backwards to −0.2 m/s.
+    With the inertia feedforward the integral holds no ramp torque at all, and the spin-up follows the ramp
+    closely."""
+    lag_pi, low_pi, end_pi = _drive_stop(False)
+    lag_ff, low_ff, end_ff = _drive_stop(True)
+    for low, end in ((low_pi, end_pi), (low_ff, end_ff)):
+        assert low > -0.006 and abs(end) < 0.006
+    assert lag_ff < 0.5 * lag_pi

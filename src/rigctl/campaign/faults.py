@@ -323,7 +323,7 @@ def observable_t_s(
     cmd_t_s: list[float] | None,
     cmd_bar: list[float] | None,
     meas_bar: list[float] | None = None,
-    valve: tuple[float, float] | None = None,
+    valve: tuple[float, float, float] | None = None,
 ) -> float | None:
     """When the fault first shows on the bus — the earliest any design could see it — or None if it never
     did in this run. Most faults show at once; the exceptions are faults whose faulty value equals the true
@@ -363,7 +363,7 @@ def observable_t_s(
                 return ti
         return None
     if kind in ("stuck_valve", "slow_valve") and cmd_t_s and cmd_bar and rec.pressure_bar and valve:
-        return _leaves_healthy_band(rec, cmd_t_s, cmd_bar, start_s, valve[0], valve[1])
+        return _leaves_healthy_band(rec, cmd_t_s, cmd_bar, start_s, *valve)
     if kind in ("stuck_valve", "slow_valve") and cmd_t_s and cmd_bar:
         if kind == "stuck_valve" and params.get("value_bar") is not None:
             stuck = float(params["value_bar"])
@@ -378,40 +378,86 @@ def observable_t_s(
 
 
 HEALTHY_VALVE_SPREAD = 2.0
-"""A healthy valve's lag and dead time may be this many times faster or slower than the rig config's."""
+"""A healthy valve's lag and dead time may each be anywhere between this many times faster and slower than the
+rig config's (wear, temperature, another unit of the same type)."""
+HEALTHY_TAU_GRID = 33
+"""Lags of the healthy family the campaign evaluates (geometric over ×0.5 … ×2): denser than rigctl's own bank,
+so the campaign's envelope is the family's, not a copy of the detector's."""
+
+
+def healthy_valve_envelope(
+    cmd_t: list[float], cmd: list[float], t: list[float], tau_s: float, dead_s: float, min_bar: float = 1.0
+) -> tuple[Any, Any]:
+    """(lowest, highest) true pressure any healthy valve can have at each time of ``t`` after the set-points
+    ``cmd`` sent at ``cmd_t`` (vented below ``min_bar``): the rig's valve model — a first-order lag behind a
+    dead time — over every lag in ×0.5 … ×2 (``HEALTHY_TAU_GRID`` of them) and every dead time in ×0.5 … ×2.
+    The dead time is exact, not gridded: the response to the commands delayed by ``d`` is the undelayed
+    response ``d`` earlier, so over all ``d`` in [d₁, d₂] it is the undelayed response's range over
+    [t − d₂, t − d₁] (with the samples on either side: between two samples the response lies between them)."""
+    import numpy as np
+
+    ct = np.asarray(cmd_t, dtype=float)
+    u = np.where(np.asarray(cmd, dtype=float) >= min_bar, np.asarray(cmd, dtype=float), 0.0)
+    tt = np.asarray(t, dtype=float)
+    k = HEALTHY_VALVE_SPREAD
+    if tau_s > 0.0:
+        taus = tau_s * np.geomspace(1.0 / k, k, HEALTHY_TAU_GRID)
+    else:
+        taus = np.array([0.0])
+    n = len(ct)
+    ylo = np.zeros(n)
+    yhi = np.zeros(n)
+    if n:
+        dts = np.diff(ct, prepend=ct[0])
+        y = np.zeros(len(taus))  # the valve is vented before the first command
+        for i in range(n):
+            if i:
+                a = 1.0 - np.exp(-dts[i] / taus) if tau_s > 0.0 else np.ones(1)
+                y = y + (u[i - 1] - y) * a
+            ylo[i] = y.min()
+            yhi[i] = y.max()
+    lo = np.zeros(len(tt))
+    hi = np.zeros(len(tt))
+    d1, d2 = dead_s / k, dead_s * k
+    for i, ti in enumerate(tt):
+        j0 = max(int(np.searchsorted(ct, ti - d2, side="right")) - 1, 0)
+        j1 = min(int(np.searchsorted(ct, ti - d1, side="left")), n - 1)
+        if n == 0 or ti - d1 < ct[0]:
+            continue  # nothing commanded a dead time ago: vented
+        lo[i] = ylo[j0 : j1 + 1].min()
+        hi[i] = yhi[j0 : j1 + 1].max()
+        if ti - d1 > ct[j1]:  # the window reaches past the last sample: the bank there, moved on
+            if tau_s > 0.0:
+                yy_lo = ylo[j1] + (u[j1] - ylo[j1]) * (1.0 - math.exp(-(ti - d1 - ct[j1]) / taus.min()))
+                yy_hi = yhi[j1] + (u[j1] - yhi[j1]) * (1.0 - math.exp(-(ti - d1 - ct[j1]) / taus.min()))
+            else:
+                yy_lo = yy_hi = float(u[j1])
+            lo[i] = min(lo[i], yy_lo, yy_hi)
+            hi[i] = max(hi[i], yy_lo, yy_hi)
+    return lo, hi
 
 
 def _leaves_healthy_band(
-    rec: TruthRecorder, cmd_t: list[float], cmd: list[float], start_s: float, tau_s: float, dead_s: float
+    rec: TruthRecorder,
+    cmd_t: list[float],
+    cmd: list[float],
+    start_s: float,
+    tau_s: float,
+    dead_s: float,
+    min_bar: float = 1.0,
 ) -> float | None:
     """When a stuck or slow valve's true pressure first leaves what any healthy valve could show from the same
-    commands: the rig's valve model twice as fast and twice as slow (lag and dead time), started where the
-    pressure was at the fault, ± ``VALVE_NOISE_SHOW_BAR``. Until then no design that tolerates a healthy
-    valve's spread can tell (a healthy slow valve does not move for 30 ms after a command step)."""
+    commands (``healthy_valve_envelope``) by more than ``VALVE_NOISE_SHOW_BAR``. Until then no design that
+    tolerates a healthy valve's spread can tell (a healthy slow valve does not move for 30 ms after a command
+    step): a slow valve under a vent command, in spin-up, settle or coast, shows only once the brake is asked
+    for."""
     t, p_true = rec.t_s, rec.pressure_bar
     i0 = next((i for i, ti in enumerate(t) if ti >= start_s - 1e-9), None)
     if i0 is None:
         return None
-    k = HEALTHY_VALVE_SPREAD
-    p0 = p_true[max(i0 - 1, 0)]
-    params = ((tau_s / k, dead_s / k), (tau_s * k, dead_s * k))
-    idx = [0, 0]
-    pres = [p0, p0]
-    prev_t = t[max(i0 - 1, 0)]
-    for i in range(i0, len(t)):
-        ti = t[i]
-        dt = ti - prev_t
-        prev_t = ti
-        for n, (tau, dead) in enumerate(params):
-            j = idx[n]
-            while j + 1 < len(cmd_t) and cmd_t[j + 1] <= ti - dead + 1e-9:
-                j += 1
-            idx[n] = j
-            target = cmd[j] if cmd_t[j] <= ti - dead + 1e-9 else 0.0
-            if dt > 0.0:
-                pres[n] += (target - pres[n]) * (1.0 - math.exp(-dt / tau))
-        vals = pres
-        if p_true[i] < min(vals) - VALVE_NOISE_SHOW_BAR or p_true[i] > max(vals) + VALVE_NOISE_SHOW_BAR:
+    lo, hi = healthy_valve_envelope(cmd_t, cmd, t[i0:], tau_s, dead_s, min_bar)
+    for ti, p, a, b in zip(t[i0:], p_true[i0:], lo, hi, strict=False):
+        if p < a - VALVE_NOISE_SHOW_BAR or p > b + VALVE_NOISE_SHOW_BAR:
             return ti
     return None
 
@@ -683,7 +729,11 @@ def _judge(
             if i not in starts:
                 continue
             pd = dict(params)
-            valve = (float(rig.plant.valve.time_constant_s), float(rig.plant.valve.dead_time_s))
+            valve = (
+                float(rig.plant.valve.time_constant_s),
+                float(rig.plant.valve.dead_time_s),
+                float(rig.plant.valve.min_regulated_bar),
+            )
             seen = observable_t_s(kind, target, pd, starts[i], rec, cmd_t, cmd, meas, valve)
             if seen is not None:
                 shown[i] = (seen, allowance_cycles(kind, target, pd, rig))

@@ -66,7 +66,16 @@ def add_subparser(sub: Any) -> None:
     f.add_argument(
         "--from-json",
         metavar="FILE",
-        help="render (table, --markdown, exit code) the results of an earlier --json FILE without running",
+        nargs="+",
+        help="render (table, --markdown, exit code) the results of earlier --json FILEs without running "
+        "(several files, e.g. the chunks of a campaign split by --filter, are merged; a later file's cell "
+        "replaces an earlier one's)",
+    )
+    f.add_argument(
+        "--resume",
+        action="store_true",
+        help="with --json FILE: keep the cells FILE already holds and run only the others; FILE is rewritten "
+        "after every cell, so a stopped or killed campaign loses at most the cells in progress",
     )
     f.set_defaults(func=run)
 
@@ -154,16 +163,25 @@ def run(args: argparse.Namespace) -> int:
         print("rigctl bench faults: error: --max-sim-s/--max-cpu-s: must be positive", file=sys.stderr)
         return EXIT_INVALID_INPUT
     if args.from_json:
-        from rigctl.campaign.faults import results_from_json
+        merged: dict[str, Any] = {}
+        metas: list[dict[str, Any]] = []
+        for name in args.from_json:
+            loaded = _load_results(name, "--from-json")
+            if loaded is None:
+                return EXIT_INVALID_INPUT
+            rows, meta_i = loaded
+            metas.append(meta_i)
+            merged.update((r.cell, r) for r in rows)
+        meta_m = _merge_meta(metas)
+        if len(metas) > 1:
+            from rigctl.campaign.faults import campaign_matrix
 
-        try:
-            earlier, earlier_meta = results_from_json(
-                json.loads(Path(args.from_json).read_text(encoding="utf-8"))
-            )
-        except (OSError, UnicodeDecodeError, ValueError) as exc:
-            print(f"rigctl bench faults: error: --from-json: {args.from_json}: {exc}", file=sys.stderr)
-            return EXIT_INVALID_INPUT
-        return _report(args, earlier, earlier_meta)
+            full = len(campaign_matrix())
+            meta_m["interrupted"] = f"{len(merged)} of {full} cells" if len(merged) < full else None
+        return _report(args, _matrix_order(list(merged.values())), meta_m)
+    if args.resume and (not args.json or args.json == "-"):
+        print("rigctl bench faults: error: --resume: needs --json FILE", file=sys.stderr)
+        return EXIT_INVALID_INPUT
     cells = campaign_matrix(quick=args.quick)
     if args.filter:
         cells = [c for c in cells if args.filter in c.name]
@@ -173,15 +191,45 @@ def run(args: argparse.Namespace) -> int:
     total = len(cells)
     done = [0]
     finished: dict[str, Any] = {}
+    commit = _commit()  # of the code that runs: taken before the cells, not after
+    started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    kept_commits: list[str] = []
+    if args.resume and Path(args.json).exists():
+        loaded = _load_results(args.json, "--resume")
+        if loaded is None:
+            return EXIT_INVALID_INPUT
+        wanted = {c.name for c in cells}
+        for r in loaded[0]:
+            if r.cell in wanted:
+                finished[r.cell] = r
+        if loaded[1].get("commit"):
+            kept_commits.append(str(loaded[1]["commit"]))
+        print(
+            f"rigctl bench faults: resuming: {len(finished)} of {total} cells kept from {args.json}",
+            file=sys.stderr,
+        )
+    todo = [c for c in cells if c.name not in finished]
+    if kept_commits and kept_commits[0] != commit:
+        commit = f"{commit} (and {kept_commits[0]} for cells resumed)"
+
+    def _snapshot() -> None:
+        """The JSON as it stands, written after every cell (atomically: a kill never leaves half a file)."""
+        if not args.json or args.json == "-":
+            return
+        from rigctl.campaign.faults import results_json
+
+        partial = [finished[c.name] for c in cells if c.name in finished]
+        meta_now = {**meta, "interrupted": f"{len(partial)} of {total} cells (in progress)"}
+        tmp = Path(f"{args.json}.tmp")
+        tmp.write_text(json.dumps(results_json(partial, meta_now), indent=2), encoding="utf-8")
+        tmp.replace(args.json)
 
     def progress(r: Any) -> None:
         done[0] += 1
         finished[r.cell] = r
         verdict = "safe" if r.safe else "UNSAFE: " + "; ".join(r.problems)
-        print(f"[{done[0]}/{total}] {r.cell:52s} cpu {r.cpu_s:5.1f}s {verdict}"[:200], file=sys.stderr)
-
-    commit = _commit()  # of the code that runs: taken before the cells, not after
-    started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+        print(f"[{done[0]}/{len(todo)}] {r.cell:52s} cpu {r.cpu_s:5.1f}s {verdict}"[:200], file=sys.stderr)
+        _snapshot()
 
     def _sigterm(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt  # rigctl's interrupted path (exit 3); the campaign stops its workers
@@ -196,7 +244,7 @@ def run(args: argparse.Namespace) -> int:
     old_term = signal.signal(signal.SIGTERM, _sigterm)
     try:
         ran = run_campaign(
-            execution_order(cells),
+            execution_order(todo),
             jobs=args.jobs,
             max_sim_s=args.max_sim_s,
             max_cpu_s=args.max_cpu_s,
@@ -213,8 +261,40 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_ABORTED
     finally:
         signal.signal(signal.SIGTERM, old_term)
-    by_name = {r.cell: r for r in ran}
+    by_name = {**finished, **{r.cell: r for r in ran}}
     return _report(args, [by_name[c.name] for c in cells], meta)  # the matrix's order, not the run's
+
+
+def _load_results(name: str, option: str) -> tuple[list[Any], dict[str, Any]] | None:
+    from rigctl.campaign.faults import results_from_json
+
+    try:
+        return results_from_json(json.loads(Path(name).read_text(encoding="utf-8")))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        print(f"rigctl bench faults: error: {option}: {name}: {exc}", file=sys.stderr)
+        return None
+
+
+def _matrix_order(results: list[Any]) -> list[Any]:
+    """Results in the full matrix's order (case, phase, μ0), unknown cells last in their given order."""
+    from rigctl.campaign.faults import campaign_matrix
+
+    rank = {c.name: i for i, c in enumerate(campaign_matrix())}
+    return sorted(results, key=lambda r: rank.get(r.cell, len(rank)))
+
+
+def _merge_meta(metas: list[dict[str, Any]]) -> dict[str, Any]:
+    """One file's metadata as it was; several: dates and commits joined (whether the merge is partial is
+    the caller's to say: it knows how many cells it holds)."""
+    if len(metas) == 1:
+        return metas[0]
+    out = dict(metas[0])
+    for key in ("date", "commit"):
+        vals = list(dict.fromkeys(str(m.get(key)) for m in metas if m.get(key)))
+        out[key] = "; ".join(vals) if vals else None
+    out["filter"] = None
+    out["interrupted"] = None
+    return out
 
 
 def _report(args: argparse.Namespace, results: list[Any], meta: dict[str, Any]) -> int:

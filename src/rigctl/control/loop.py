@@ -194,6 +194,8 @@ class ControlLoop:
                 roller_frame_accel_mps2=lim.roller_accel_mps2,
                 drive_accel_mps2=lim.roller_accel_mps2,
                 valve_max_bar=rig.plant.valve.max_regulated_bar,
+                valve_min_bar=rig.plant.valve.min_regulated_bar,
+                cycle_s=1.0 / rig.loop.rate_hz,
                 brake_force_per_bar_n=lim.brake_force_per_bar_n,
                 force_jump_n=lim.force_jump_n,
                 valve_frame_s=hw.valve.rx.cycle_s,

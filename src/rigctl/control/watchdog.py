@@ -13,8 +13,9 @@ across signals or over time — plausibility:
   * valve pressure frame by frame against the valve's physics (lag and dead time ×0.5 … ×2 toward the
     set-points actually commanded, the e-stop exhaust where it may be open);
   * drive speed frame by frame against the roller's physics, and against the roller encoder;
-  * valve tracking: the measured pressure departs from what the valve's lag and dead time predict from the
-    commands by more than ``tracking_error_bar`` for ``tracking_time_s`` (stuck or slow valve);
+  * valve tracking: the measured pressure leaves where any healthy valve (lag and dead time ×0.5 … ×2) can
+    be after the commands actually sent by more than ``tracking_error_bar`` in ``tracking_frames`` readings
+    in a row (stuck, slow or vented by something else: ``_ValveEnvelope``);
   * overspeed, unknown-ID flood, transmit failures, bus-off / bus gone, node heartbeats, e-stop, loop lateness.
 Nothing here touches the bus or raises: it returns a :class:`~rigctl.base.trips.Trip` or None.
 """
@@ -46,10 +47,17 @@ class WatchdogParams:
     stuck_valve_min_bar: float = 0.1
     valve_time_constant_s: float = 0.05
     valve_dead_time_s: float = 0.015
-    tracking_error_bar: float = 0.5
-    """Beyond what a healthy valve (its model at ×0.5 … ×2 speed) can show, by more than this …"""
-    tracking_time_s: float = 0.02
-    """… for this long = the valve does not follow (stuck, much too slow, vented by something else)."""
+    tracking_error_bar: float = 0.1
+    """Beyond what any healthy valve (lag and dead time ×0.5 … ×2, ``_ValveEnvelope``) can show, by more than
+    this: the sensor's noise as the rate check allows it (0.01 bar rms: 10 σ). The envelope's lag grid is
+    within 0.001 bar of the continuous family (``tests/control/test_valve_envelope.py``) …"""
+    tracking_frames: int = 1
+    """… in this many valve readings in a row = the valve does not follow (stuck, much too slow, vented by
+    something else). One: outside the family by 10 σ of the sensor's noise is no healthy valve."""
+    valve_min_bar: float = 1.0
+    """Below this set-point the valve vents (its regulating range starts here)."""
+    cycle_s: float = 0.001
+    """The control period: a reading is up to one period old when it is judged (plus ``reading_delay_s``)."""
     unknown_id_window_s: float = 0.1
     unknown_id_max: int = 20
     """More frames with IDs outside the contract than this within the window = a flood (a stray frame is not)."""
@@ -97,6 +105,15 @@ class WatchdogParams:
     force_noise_margin_n: float = 20.0
     """The force beam may read this much beyond what the pressure allows (noise, tare) — at least."""
 
+
+FORCE_IDEAL_FROZEN_FRAMES = 3
+"""A noiseless force beam is frozen when its raw value stays identical (this many frames or more) while the
+valve's pressure — both ends in the regulating range, so the pads are in contact — moved by more than the
+pressure sensor's noise (``valve_noise_bar``, 0.1 bar: ~6 N of pad force at the rig's pad μ, 6000 counts) with
+the wheel turning (the pads slide: their force follows the pressure). At rest, vented or at a held pressure
+an ideal beam's value may stay identical for ever."""
+FORCE_SLIDING_MPS = 0.5
+"""The wheel turns (its pads slide on the disc) above this surface speed."""
 
 _P_RECENT_S = 0.02
 """How far back the valve's highest reading is what the brake force may still follow (the force beam's
@@ -178,6 +195,130 @@ class _ValveModel:
         if dt > 0.0:
             self.p_bar += dt / (self.tau_s + dt) * (target - self.p_bar)
         return self.p_bar
+
+
+ENVELOPE_TAU_FACTORS = (0.5, 0.5**0.75, 0.5**0.5, 0.5**0.25, 1.0, 2**0.25, 2**0.5, 2**0.75, 2.0)
+"""The lags of the healthy-valve family the envelope follows (× the rig's): geometric, ⁴√2 apart. A first-order
+lag's response to any command history moves smoothly with its lag: a valve with a lag between two of these
+(and any dead time in the range) stays within 0.001 bar of the envelope on dithered, anti-skid-like, stepped
+and ramped set-points (``tests/control/test_valve_envelope.py``)."""
+
+
+class _ValveEnvelope:
+    """Where ANY healthy valve's pressure can be now, from the set-points actually sent: the rig's valve (a
+    first-order lag behind a dead time) with its lag anywhere in ×0.5 … ×2 (``ENVELOPE_TAU_FACTORS``) and its
+    dead time anywhere in ×0.5 … ×2 — exactly, not on a grid: the response to the commands delayed by ``d`` is
+    the undelayed response ``d`` earlier, so over all dead times in [d₁, d₂] it is the undelayed response's
+    range over the window [t − d₂, t − d₁] (widened by the reading's age: the reading shows the pressure up to
+    ``age_s`` before it is judged). One bank of undelayed lags, advanced once per command, and two running
+    window extremes (monotonic queues): a few µs per cycle.
+
+    Why this and not a bound from the lowest and highest set-point in a window (``_ValveRateCheck``): a
+    controller that dithers the set-point between vent and 1 bar (anti-skid at the first touch) makes the
+    lowest set-point 0 for as long as it dithers, so such a bound cannot demand any rise — while every healthy
+    valve, fed the same pulses, does rise. The family's envelope follows the pulses themselves; a valve ten
+    times too slow leaves it as soon as the slowest healthy one has risen by the sensor's noise."""
+
+    __slots__ = (
+        "age_s",
+        "alphas",
+        "d_fast",
+        "d_slow",
+        "dt_cache",
+        "hi_q",
+        "lo_q",
+        "max_bar",
+        "min_bar",
+        "pending",
+        "t_first",
+        "t_last",
+        "target",
+        "taus",
+        "y",
+    )
+
+    def __init__(self, tau_s: float, dead_s: float, min_bar: float, max_bar: float, age_s: float) -> None:
+        self.taus = tuple(tau_s * f for f in ENVELOPE_TAU_FACTORS) if tau_s > 0.0 else (0.0,)
+        self.d_fast, self.d_slow = 0.5 * dead_s, 2.0 * dead_s
+        self.min_bar, self.max_bar = min_bar, max_bar
+        self.age_s = age_s
+        self.y = [0.0] * len(self.taus)
+        self.target = 0.0
+        self.t_last: float | None = None
+        self.t_first: float | None = None
+        """The first command: before it the valve was vented (what pre-flight checks), the bank at 0."""
+        self.dt_cache = -1.0
+        self.alphas: tuple[float, ...] = ()
+        self.pending: deque[tuple[float, float, float]] = deque()
+        """(t, lowest, highest) of the bank at each command, not yet old enough to be in the window."""
+        self.lo_q: deque[tuple[float, float]] = deque()
+        self.hi_q: deque[tuple[float, float]] = deque()
+        """Monotonic queues of the window's samples: lo_q increasing values (front = the window's lowest),
+        hi_q decreasing (front = the highest)."""
+
+    def _advance(self, t_s: float) -> None:
+        if self.t_last is not None:
+            dt = t_s - self.t_last
+            if dt > 0.0:
+                if dt != self.dt_cache:
+                    self.dt_cache = dt
+                    self.alphas = tuple(_lag_fraction(dt, tau) for tau in self.taus)
+                u, y = self.target, self.y
+                for k, a in enumerate(self.alphas):
+                    y[k] += (u - y[k]) * a
+        self.t_last = t_s
+
+    def note_command(self, t_s: float, cmd_bar: float) -> None:
+        """The set-point sent at ``t_s`` (every cycle): advance the bank to ``t_s`` on the previous one, record
+        the bank's range there, and take the new target (below the valve's regulating range it vents)."""
+        if self.t_first is None:
+            self.t_first = t_s
+        self._advance(t_s)
+        y = self.y
+        self.pending.append((t_s, min(y), max(y)))
+        if not cmd_bar >= self.min_bar:  # also NaN
+            self.target = 0.0
+        else:
+            self.target = min(cmd_bar, self.max_bar)
+
+    def bounds(self, t_s: float, slack_s: float) -> tuple[float, float]:
+        """(lowest, highest) pressure a healthy valve can show in a reading judged at ``t_s``: the bank's range
+        over [t − age − d₂, t − d₁], each edge widened by ``slack_s`` (one sample spacing: the response between
+        two samples lies between them)."""
+        end = t_s - self.d_fast + slack_s
+        start = t_s - self.age_s - self.d_slow - slack_s
+        pend, lo_q, hi_q = self.pending, self.lo_q, self.hi_q
+        while pend and pend[0][0] <= end:
+            t, lo, hi = pend.popleft()
+            while lo_q and lo_q[-1][1] >= lo:
+                lo_q.pop()
+            lo_q.append((t, lo))
+            while hi_q and hi_q[-1][1] <= hi:
+                hi_q.pop()
+            hi_q.append((t, hi))
+        while lo_q and lo_q[0][0] < start:
+            lo_q.popleft()
+        while hi_q and hi_q[0][0] < start:
+            hi_q.popleft()
+        if self.t_last is not None and end > self.t_last:
+            # the window reaches past the last command (a dead time shorter than a cycle): the bank now too
+            dt = t_s - self.t_last
+            now = [
+                yk + (self.target - yk) * _lag_fraction(dt, tau)
+                for yk, tau in zip(self.y, self.taus, strict=False)
+            ]
+            cand_lo, cand_hi = min(now), max(now)
+        else:
+            cand_lo, cand_hi = math.inf, -math.inf
+        if self.t_first is not None and start < self.t_first:
+            cand_lo, cand_hi = min(cand_lo, 0.0), max(cand_hi, 0.0)  # vented before the first command
+        lo = min(lo_q[0][1] if lo_q else math.inf, cand_lo)
+        hi = max(hi_q[0][1] if hi_q else -math.inf, cand_hi)
+        if not math.isfinite(lo) or not math.isfinite(hi):
+            # nothing in the window yet (the first cycles): the bank where it is
+            y = self.y
+            return min(y), max(y)
+        return lo, hi
 
 
 class _ValveRateCheck:
@@ -478,7 +619,15 @@ class Watchdog:
             _ValveModel(0.5 * tau, 0.5 * dead),
             _ValveModel(2 * tau, 2 * dead),
         )
-        self._track_bad_since: float | None = None
+        self._track_bad = 0
+        self._track_frames = -1
+        self._envelope = _ValveEnvelope(
+            tau,
+            dead,
+            p.valve_min_bar,
+            p.valve_max_bar,
+            p.cycle_s + p.reading_delay_s,
+        )
         self.p_expected_bar = 0.0
         self._lock_since: float | None = None
         self.wheel_lock_s = 0.0
@@ -507,12 +656,17 @@ class Watchdog:
         self._drive_frames = -1
         self._drive_prev: tuple[float, float, int] | None = None
         self._drive_vals: deque[float] = deque(maxlen=3)
+        self._drive_run: tuple[float, float, float] | None = None
+        """(drive speed, lowest encoder speed + its lag term, highest encoder speed − its lag term) since the
+        drive's reading last changed: a reading that stays bit-identical while the encoder's speed moves
+        away from where it was is frozen (``_drive_rate``)."""
         self._acc_hist: deque[float] = deque(maxlen=15)
         """|roller acceleration| at the last drive frames (~150 ms: the encoder's longest window and more)."""
 
     # ------------------------------------------------------------------ valve model
     def note_command(self, t_s: float, pressure_cmd_bar: float) -> None:
         """Feed the command actually sent this cycle, for the valve-tracking prediction."""
+        self._envelope.note_command(t_s, pressure_cmd_bar)
         hist = self._cmd_hist
         hist.append((t_s, pressure_cmd_bar))
         self._valve_rate.note_command(t_s, pressure_cmd_bar)
@@ -528,8 +682,12 @@ class Watchdog:
         a live amplifier repeats a raw value with probability about 1 / (√(2π) · that RMS) per frame, so
         ``n`` identical frames in a row (n − 1 repeats) happen by chance with probability ≈ that^(n−1). The
         frozen threshold is the smallest ``n`` with that below 1e-12 per frame (never in a rig's lifetime),
-        at least 3; an amplifier quieter than 2 counts rms keeps ``stuck_force_frames``."""
+        at least 3; an amplifier quieter than 2 counts rms keeps ``stuck_force_frames``. Below 1 count rms
+        (an ideal, noiseless amplifier is a valid config) chance says nothing — a constant force reads
+        bit-identical for ever — and only the physics does: frozen is then a raw value that stays identical
+        while the pressure moves the pads (``_force``)."""
         p = self.p
+        self._force_ideal = math.isfinite(diff_rms_counts) and diff_rms_counts < 1.0
         if math.isfinite(diff_rms_counts):
             self._force_noise_n = diff_rms_counts * abs(span_n_per_count) / math.sqrt(2.0)
             self._force_noise_derived()
@@ -757,6 +915,11 @@ class Watchdog:
         """A frame-to-frame force change above this is a jump (``_force``)."""
 
     _force_noise_n: float = math.nan
+    _force_ideal: bool = False
+    """The tare measured (almost) no amplifier noise: identical frames are no evidence by themselves."""
+    _force_run_p: tuple[float, float] = (math.inf, -math.inf)
+    """Lowest and highest valve pressure reading, with the pads in contact and sliding, since the force beam's
+    raw value last changed."""
     _force_jumped: bool = False
     """The force beam's last frame changed by more than the pressure can make it (``_force``)."""
 
@@ -768,6 +931,7 @@ class Watchdog:
         if d.stale or d.frames <= 0 or not math.isfinite(d.speed_mps):
             self._drive_prev = None
             self._drive_vals.clear()
+            self._drive_run = None
             return None
         if d.frames == self._drive_frames:
             return None
@@ -801,11 +965,30 @@ class Watchdog:
             abs(d.speed_mps - prev[1]) / max(t_s - prev[0], p.drive_frame_s) if prev is not None else 0.0
         )
         acc.append(max(abs(a_mps2) if math.isfinite(a_mps2) else 0.0, a_drive))
-        tol = (
-            p.cross_tolerance_mps
-            + p.cross_tolerance_rel * max(abs(v_roller), abs(d.speed_mps))
-            + max(acc) * lag
-        )
+        lag_mps = max(acc) * lag
+        run = self._drive_run
+        if run is None or run[0] != d.speed_mps:
+            self._drive_run = (d.speed_mps, v_roller + lag_mps, v_roller - lag_mps)
+        else:
+            # The drive's reading has not changed by one bit since this run began: a live drive's reading
+            # moves with the roller (the same shaft, 0.002 m/s per bit). What the two may disagree on is a
+            # change, not a speed: the calibration term (0.5 %) applies to how far the roller moved, not to
+            # its speed — so a frozen reading shows long before its value is off by 0.5 %. Against every
+            # encoder reading of the run, each widened by its lag term then (a stop: the encoder's window
+            # still averages 0.02 m/s of the last deceleration when the drive already reads 0) and now.
+            _, lo_ref, hi_ref = run
+            up = v_roller - lag_mps - lo_ref
+            down = hi_ref - (v_roller + lag_mps)
+            moved = max(up, down)
+            if moved > p.cross_tolerance_mps + p.cross_tolerance_rel * (moved + 2.0 * lag_mps):
+                return Trip(
+                    TripKind.IMPLAUSIBLE,
+                    "drive",
+                    f"drive implausible (frozen): {d.speed_mps:.3f} m/s unchanged while the roller encoder "
+                    f"moved {'+' if up >= down else '-'}{moved:.3f} m/s beyond its lag (to {v_roller:.3f} m/s)",
+                )
+            self._drive_run = (run[0], min(lo_ref, v_roller + lag_mps), max(hi_ref, v_roller - lag_mps))
+        tol = p.cross_tolerance_mps + p.cross_tolerance_rel * max(abs(v_roller), abs(d.speed_mps)) + lag_mps
         if diff <= tol:
             return None
         vals = self._drive_vals
@@ -876,17 +1059,39 @@ class Watchdog:
         self._force_frames = f.frames
         p = self.p
         n_frozen = self.force_frozen_frames
+        p_now = r.valve.pressure_bar
         if n_frozen > 0:
             if f.raw_counts == self._force_raw:
                 self._force_same += 1
-                if self._force_same + 1 >= n_frozen:
+                if not self._force_ideal and self._force_same + 1 >= n_frozen:
                     return Trip(
                         TripKind.IMPLAUSIBLE,
                         "force_beam",
                         f"force_beam frozen: raw value {f.raw_counts} in {self._force_same + 1} frames in a row",
                     )
+                if (
+                    self._force_ideal
+                    and not r.valve.stale
+                    and p_now >= p.valve_min_bar
+                    and r.wheel.valid
+                    and r.wheel.speed_mps > FORCE_SLIDING_MPS
+                ):
+                    # the pads are in contact and slide: their force follows the pressure
+                    lo, hi = self._force_run_p
+                    lo, hi = min(lo, p_now), max(hi, p_now)
+                    self._force_run_p = (lo, hi)
+                    if self._force_same + 1 >= FORCE_IDEAL_FROZEN_FRAMES and hi - lo > p.valve_noise_bar:
+                        # a noiseless beam: a raw value that stays bit-identical while the pressure on
+                        # sliding pads moved (by more than its sensor's noise) is frozen
+                        return Trip(
+                            TripKind.IMPLAUSIBLE,
+                            "force_beam",
+                            f"force_beam frozen: raw value {f.raw_counts} in {self._force_same + 1} frames in "
+                            f"a row while the pressure moved {lo:.2f} … {hi:.2f} bar on a turning wheel",
+                        )
             else:
                 self._force_same = 0
+                self._force_run_p = (math.inf, -math.inf)
         self._force_raw = f.raw_counts
         last = self._force_last_n
         self._force_last_n = f.force_n
@@ -917,19 +1122,29 @@ class Watchdog:
         return None
 
     def _tracking(self, r: RigReadings, t_s: float) -> Trip | None:
-        expected, low, high = self._expected_pressure(t_s)
-        meas = r.valve.pressure_bar
-        margin = self.p.tracking_error_bar
+        """Each new valve reading against the healthy-valve envelope (``_ValveEnvelope``) of the set-points
+        actually sent; with the e-stop chain's exhaust possibly open the pressure may fall to 0 at any time."""
+        expected = self._expected_pressure(t_s)[0]
+        v = r.valve
+        if v.frames == self._track_frames:
+            return None
+        self._track_frames = v.frames
+        p = self.p
+        low, high = self._envelope.bounds(t_s, p.cycle_s)
+        sf = r.safety
+        if sf.exhaust_open or sf.estop or sf.stale:
+            low = 0.0
+        meas = v.pressure_bar
+        margin = p.tracking_error_bar
         if not math.isfinite(meas) or meas < low - margin or meas > high + margin:
-            if self._track_bad_since is None:
-                self._track_bad_since = t_s
-            if t_s - self._track_bad_since >= self.p.tracking_time_s:
+            self._track_bad += 1
+            if self._track_bad >= p.tracking_frames:
                 return Trip(
                     TripKind.VALVE,
                     "valve",
-                    f"valve not tracking: measured {meas:.2f} bar, expected {expected:.2f} bar "
-                    f"(a healthy valve: {low:.2f}–{high:.2f}) for {t_s - self._track_bad_since:.3f} s",
+                    f"valve not tracking: measured {meas:.2f} bar, expected {expected:.2f} bar (a healthy "
+                    f"valve: {low:.2f}–{high:.2f}) in {self._track_bad} readings",
                 )
         else:
-            self._track_bad_since = None
+            self._track_bad = 0
         return None

@@ -76,6 +76,16 @@ class DriveRealism(StrictModel):
     """Current-loop lag of the applied torque; 0 = instantaneous."""
     ramp_mps2: float = Field(3.0, gt=0.0, le=100.0)
     """Set-point ramp of the drive (surface speed per second), as drives ramp their reference."""
+    inertia_feedforward: bool = False
+    """The drive feeds its reference ramp's acceleration × the load inertia (roller, flywheel, drive train and
+    the wheelset through the contact) forward as torque, as servo drives do once commissioning has measured
+    the inertia: the PI loop then holds only the load torque, and follows the ramp without the plain PI's lag
+    (spin-up to 100 km/h 0.7 s sooner). Off by default: the anti-skid bench's figures were measured with the
+    plain PI loop, and the ``default`` controller's patch cell (100 km/h, 16 t) brakes 20 % longer after the
+    tighter spin-up (stop distance 1.29 × the ideal instead of 1.08 — on every seed: a state the controller
+    starts from, not noise), which is the controller's to explain. The plain loop's defect this would also
+    cure — its integral carries the ramp's torque past the ramp's end, which after a stop drove the roller
+    backwards to −0.2 m/s — is handled by the stop itself (OFF1, ``nodes/drive.py``)."""
 
 
 class TimingRealism(StrictModel):

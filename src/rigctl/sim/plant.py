@@ -119,6 +119,17 @@ class _RxEntry:
         self.length = self.message.length
 
 
+def _drive_load_inertia_kgm2(plant: Any, mass_kg: float) -> float:
+    """The inertia the drive accelerates, on the roller shaft: the roller side (roller, this run's flywheel,
+    gearbox and motor) and the wheelset rolling on it, reflected through the radius ratio."""
+    from rigctl.model.plant import rig_constants
+
+    k = rig_constants(plant, mass_kg)
+    return float(
+        k.roller_inertia_kgm2 + k.wheelset_inertia_kgm2 * (k.roller_radius_m / k.wheel_radius_m) ** 2
+    )
+
+
 class SimPlant:
     """The rig's nodes in software (see the module docstring). Not thread-safe: one thread drives it."""
 
@@ -174,6 +185,7 @@ class SimPlant:
             seed=seed,
             roller_radius_m=self.roller_radius_m,
             wheel_radius_m=rig.plant.geometry.wheel_radius_m,
+            drive_load_inertia_kgm2=_drive_load_inertia_kgm2(rig.plant, mass_kg),
         )
         self.wheel_encoder = WheelEncoderNode(ctx)
         self.roller_encoder = RollerEncoderNode(ctx)

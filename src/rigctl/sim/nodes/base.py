@@ -74,6 +74,9 @@ class NodeContext:
     seed: int
     roller_radius_m: float
     wheel_radius_m: float
+    drive_load_inertia_kgm2: float = 0.0
+    """What the drive accelerates, on the roller shaft: roller, flywheel, gearbox and motor, and the wheelset
+    through the contact (the drive's commissioning measures it); 0 = unknown (no acceleration feedforward)."""
 
 
 def signal_clamps(

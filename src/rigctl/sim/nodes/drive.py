@@ -1,7 +1,8 @@
 """Motor drive on the left roller: a PI speed loop with a torque limit, acting on the roller shaft.
 
 Enable (and not TorqueOff) → the drive ramps its reference to the set-point (``ramp_mps2``) and the PI loop
-spins the roller up within ``torque_limit_nm``; TorqueOff, a lost RIGCTL (heartbeat or DRIVE_CMD older than
+spins the roller up within ``torque_limit_nm`` (with ``inertia_feedforward`` the ramp's acceleration × the load
+inertia is fed forward); a ramp to set-point 0 ends with torque removed at standstill (OFF1); TorqueOff, a lost RIGCTL (heartbeat or DRIVE_CMD older than
 the timeout) or an open e-stop chain remove the torque at once and the roller coasts. The current loop is a
 first-order lag on the applied torque. Speed is read from the drive's own motor encoder (the true roller
 speed here).
@@ -35,6 +36,8 @@ class DriveNode(SimNode):
         self.tau_s = real.torque_time_constant_s
         self.ramp_mps2 = real.ramp_mps2
         self.radius_m = ctx.roller_radius_m
+        self.ff_inertia_kgm2 = ctx.drive_load_inertia_kgm2 if real.inertia_feedforward else 0.0
+        """Load inertia for the acceleration feedforward (``DriveRealism.inertia_feedforward``)."""
         self.enable_cmd = False
         self.torque_off_cmd = True
         self.setpoint_mps = 0.0
@@ -94,6 +97,17 @@ class DriveNode(SimNode):
             run = True
         else:
             self._ss1 = False
+        if (
+            run
+            and not ss1
+            and self.setpoint_mps == 0.0
+            and self.reference_mps == 0.0
+            and abs(self.speed_mps) <= _SS1_STANDSTILL_MPS
+        ):
+            # A stop to set-point 0 ends as the e-stop's does (the drive's OFF1: ramp down, pulses off at
+            # standstill): torque is removed once the roller stands, so the integral — which carried the
+            # ramp's decelerating torque — cannot drive the roller on past 0 into reverse.
+            run = False
         if not run:
             # Safe torque off: no torque at once (STO), the loop restarts from the actual speed next time.
             self.enabled = False
@@ -106,15 +120,19 @@ class DriveNode(SimNode):
             self.reference_mps = self.speed_mps
         step = self.ramp_mps2 * dt_s
         err_ref = self.setpoint_mps - self.reference_mps
-        self.reference_mps += max(-step, min(step, err_ref))
+        d_ref = max(-step, min(step, err_ref))
+        self.reference_mps += d_ref
         err_radps = (self.reference_mps - self.speed_mps) / self.radius_m
-        demand = self.kp * err_radps + self.integral_nm
+        # the reference's acceleration × the load inertia, fed forward: the integral holds the load torque
+        # only, so nothing carries the ramp's torque past its end (no overshoot into reverse after a stop)
+        ff = self.ff_inertia_kgm2 * d_ref / (dt_s * self.radius_m) if dt_s > 0.0 else 0.0
+        demand = self.kp * err_radps + self.integral_nm + ff
         limit = self.torque_limit_nm
         # Integrate only while not saturated in the direction of the error (anti-windup by clamping).
         if not ((demand >= limit and err_radps > 0) or (demand <= -limit and err_radps < 0)):
             self.integral_nm += self.ki * err_radps * dt_s
             self.integral_nm = max(-limit, min(limit, self.integral_nm))
-        demand = max(-limit, min(limit, self.kp * err_radps + self.integral_nm))
+        demand = max(-limit, min(limit, self.kp * err_radps + self.integral_nm + ff))
         if self.tau_s > 0.0:
             if dt_s != self._lag_dt or self.tau_s != self._lag_tau:  # the same every frame: computed once
                 self._lag_dt, self._lag_tau = dt_s, self.tau_s
