@@ -94,8 +94,8 @@ class SafetyConfig(StrictModel):
         0.1,
         gt=0,
         le=1.0,
-        description="valve pressure plausibility: how far a reading may leave what the valve's physics allows "
-        "(the pressure sensor's noise: 0.01 bar rms gives 0.1); a noisier sensor needs more",
+        description="valve pressure plausibility and tracking: how far a reading may leave what the valve's "
+        "physics allows (the pressure sensor's noise: 0.01 bar rms gives 0.1); a noisier sensor needs more",
     )
     stuck_force_frames: int = Field(
         40,

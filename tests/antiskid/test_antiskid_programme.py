@@ -72,3 +72,19 @@ def test_release_dumps_and_fill_travel_on_a_synthetic_trace() -> None:
     assert figures.free_air_l(100.0) == pytest.approx(1000 * 20e-6 * 100e5 / 101325)
     f = figures.brake_figures(t, noisy, demand, np.full(t.shape, 50.0), np.full(t.shape, 100.0))
     assert f["adhesion_utilisation_pct"] == pytest.approx(50.0)
+
+
+def test_a_noise_variant_configures_the_watchdogs_pressure_noise_margin_with_the_sensor() -> None:
+    """A cell with the sensors 3x as noisy runs on a rig config that says so: the watchdog's valve-pressure
+    plausibility and tracking margin (``safety.valve_noise_bar``) grows with the pressure sensor's noise, as
+    the valve variants configure the valve they have; the nominal cells keep the config as it is."""
+    from rigctl.campaign.bench import BenchCell
+    from rigctl.campaign.stack import cell_rig
+    from rigctl.config import load_rig_config
+
+    rig = load_rig_config()
+    noisy = cell_rig(BenchCell("n", 100.0, 16.0, 0.2, noise_factor=3.0), rig)
+    assert noisy.safety.valve_noise_bar == pytest.approx(3.0 * rig.safety.valve_noise_bar)
+    assert noisy.sim.valve.pressure_noise_bar == pytest.approx(3.0 * rig.sim.valve.pressure_noise_bar)
+    assert cell_rig(BenchCell("v", 100.0, 16.0, 0.2, valve_lag_factor=2.0), rig).safety == rig.safety
+    assert cell_rig(BenchCell("d", 100.0, 16.0, 0.2), rig) is rig

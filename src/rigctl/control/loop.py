@@ -189,6 +189,7 @@ class ControlLoop:
                 valve_time_constant_s=rig.plant.valve.time_constant_s,
                 valve_dead_time_s=rig.plant.valve.dead_time_s,
                 valve_noise_bar=s.valve_noise_bar,
+                tracking_error_bar=s.valve_noise_bar,
                 stuck_force_frames=s.stuck_force_frames,
                 wheel_lock_limit_s=manoeuvre.wheel_lock_limit_s,
                 wheel_frame_accel_mps2=lim.wheel_accel_mps2,
