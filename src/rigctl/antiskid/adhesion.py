@@ -357,8 +357,13 @@ class AdhesionSeeker:
         if self.f11_n > 0.0:
             bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
             xi_true = max(creepage_stiff - bias, p.stiffness_creepage_floor)
-            self.stiffness = 0.5 * f_n / (self.f11_n * xi_true)
-            if v_ref < p.stiffness_min_speed_mps or self.stiffness > p.stiffness_max_valid:
+            denom = self.f11_n * xi_true
+            self.stiffness = 0.5 * f_n / denom if denom > 0.0 else math.nan
+            if (
+                not math.isfinite(self.stiffness)
+                or v_ref < p.stiffness_min_speed_mps
+                or self.stiffness > p.stiffness_max_valid
+            ):
                 self.stiffness = math.nan  # the creepage is lost in the encoders' noise: σ is unknown
             else:
                 self.sigma_slow = self.sigma_filter.update(min(self.stiffness, 2.0), dt)
@@ -593,7 +598,13 @@ class AdhesionSeeker:
         dt = t_s - t_prev
         self.trend_rate_per_s = 0.0
         rate = 0.0
-        if p.trend_window_s > 0.0 and math.isfinite(f_prev) and 0.0 < dt < p.trend_window_s:
+        if (
+            p.trend_window_s > 0.0
+            and math.isfinite(f_prev)
+            and f_prev > 0.0
+            and f_peak_n > 0.0
+            and 0.0 < dt < p.trend_window_s
+        ):
             fall_rate = math.log(f_peak_n / f_prev) / dt
             if f_peak_n < f_prev * (1.0 - p.trend_min_fall) and fall_rate < -p.trend_min_rate_per_s:
                 rate = max(fall_rate, -p.trend_rate_max_per_s)
