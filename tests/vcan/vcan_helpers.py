@@ -183,8 +183,9 @@ def wallclock_rig_yaml(path: Path) -> Path:
     time past rigctl's heartbeat (e-stop, "rigctl heartbeat lost"); at 4× slower, still 60 % of frames late;
     at 10× slower, the two-process run ended ``ok`` (lockstep at 10×: the paper's 50 km/h case still ``ok``,
     stop in 4.7 s instead of 2.4 s). The valve's lag and dead time are slowed ×10 as well: rigctl's
-    valve-tracking watchdog allows 0.5 bar beyond a healthy valve's envelope for 20 ms, which a plant process
-    20 ms behind the loop crossed at the valve's real speed (the step to its 1 bar regulated minimum). The stale floor at its 5 s maximum, the nodes' timeout at 5 s and 30 s
+    valve-tracking watchdog allows 0.1 bar beyond the healthy valves' envelope, the envelope widened by the
+    reading's possible age (the stale floor), and a plant process behind the loop moved further than that at
+    the valve's real speed (the step to its 1 bar regulated minimum; with the old 0.5 bar for 20 ms too). The stale floor at its 5 s maximum, the nodes' timeout at 5 s and 30 s
     for pre-flight cover the start-up of two Python processes there. What these tests check — frames on a
     real SocketCAN bus between two processes, filters, errors, the safe state and its cause, logs, can-utils
     — does not depend on the rates; the rates themselves are tested on the virtual bus and in lockstep."""
@@ -218,9 +219,9 @@ def wallclock_rig_yaml(path: Path) -> Path:
 def hil_manoeuvre_yaml(path: Path) -> Path:
     """The manoeuvre of the two-process tests: the paper's 50 km/h, 12 t case with anti-skid, but a gentler
     brake law inside the guest (4 bar over a 4 s ramp instead of 8 bar over 1 s). rigctl's valve-tracking
-    watchdog compares the measured pressure with what its valve model predicts from the commands, allowing
-    1 bar for 0.15 s; a plant process that the guest holds back 0.2 s behind the loop lags 1.6 bar on an
-    8 bar/s ramp, but 0.2 bar on a 1 bar/s one."""
+    watchdog compares the measured pressure with where the healthy valves can be after the commands (widened
+    by the reading's possible age); a plant process that the guest holds back 0.2 s behind the loop lags
+    1.6 bar on an 8 bar/s ramp, but 0.2 bar on a 1 bar/s one."""
     data: dict[str, Any] = {
         "name": "vcan-hil",
         "v0_kmh": 50,
