@@ -11,6 +11,10 @@
   see each other's frames). Every other test is independent (its own temporary directory, its own in-process
   bus channel, no fixed port, no file in the checkout written), so the suite runs in parallel:
   ``python -m pytest -n auto --dist loadgroup``.
+* The tests that use one of :data:`SHARED_FIXTURES` (module-scoped fixtures that run a whole manoeuvre,
+  install a package, build the wheel or solve the paper's tables: 4–16 s each) run on one worker: a module
+  fixture is built once per worker that runs a test using it, so spread over two workers each was built
+  twice.
 """
 
 from __future__ import annotations
@@ -39,7 +43,25 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) ->
         report.longrepr = f"vcan test skipped where RIGCTL_VCAN_REQUIRED=1 (vcan interfaces exist): {reason}"
 
 
+SHARED_FIXTURES = frozenset(
+    {
+        "plugin_env",  # antiskid/test_external_controllers.py: builds and installs a controller package
+        "ok_run",  # e2e/test_e2e_external_ecu.py: a run with the external ECU
+        "dry_run",  # runlog/test_runner_log.py: a logged run
+        "tables",  # model/test_paper_acceptance.py: the paper's tables
+        "two_runs",  # cli/test_cli_analysis.py: two logged runs
+        "run_log",  # cli/test_cli_export.py: a logged run
+        "wheel",  # test_packaging.py: builds the wheel
+    }
+)
+"""Expensive module-scoped fixtures: the tests using one are kept on one xdist worker (per module)."""
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     for item in items:
         if item.get_closest_marker("vcan") is not None or "vcan" in item.nodeid:
             item.add_marker(pytest.mark.xdist_group("vcan"))
+            continue
+        shared = SHARED_FIXTURES.intersection(getattr(item, "fixturenames", ()))
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(f"{item.nodeid.split('::')[0]}:{min(shared)}"))
