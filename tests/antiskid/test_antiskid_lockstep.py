@@ -6,6 +6,8 @@ Assertions are on what the bench judges: stop distance against the oracle's idea
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from rigctl.campaign.bench import BenchCell, patch_cell, run_cell
@@ -70,3 +72,27 @@ def test_wet_rail_at_low_speed_does_not_slide_on_a_stiffness_read_from_noise() -
     assert r.stopped and r.wheel_lock_s <= 0.1
     assert r.ratio <= 1.07
     assert r.dumps <= 3
+
+
+def test_the_last_centimetres_of_a_low_adhesion_stop_do_not_lock_the_wheel(tmp_path: Path) -> None:
+    """Below its minimum speed the controller cannot read creepage; passing the full demand there locked the
+    wheel for the stop's last 0.3 m/s (1.15 s of a sliding wheel at μ0 0.03 by the plant's truth, while the
+    summary's lock time, counted above 0.5 m/s, said 0). After a slide it now holds F*'s torque."""
+    import numpy as np
+
+    from rigctl.testing import run_lockstep
+
+    manoeuvre = {
+        "name": "low-speed-end",
+        "v0_kmh": 50,
+        "axle_load_t": 12,
+        "brake": {"pressure_bar": 8.0, "ramp_s": 1.0},
+        "antiskid": {"enabled": True, "controller": "default"},
+    }
+    run = run_lockstep(manoeuvre, {"friction_law": "fingberg", "mu0": 0.03}, log_dir=tmp_path)
+    assert run.result == "ok", run.cause
+    truth = run.log().truth
+    moving = np.asarray(truth["roller_speed_mps"]) > 0.05
+    locked = np.asarray(truth["wheel_locked"], dtype=bool)
+    dt_s = float(np.median(np.diff(np.asarray(truth["t_s"]))))
+    assert (locked & moving).sum() * dt_s <= 0.05

@@ -227,6 +227,9 @@ class AdhesionParams:
     torque_per_bar_prior_nm: float = 4.7
     """Brake torque per bar before the on-line estimate has data (2 calipers × μ_pad 0.4 × r_b 0.0725 m × one 32 mm piston: 4.66 Nm/bar)."""
     min_speed_mps: float = 0.3
+    """Below this reference speed creepage means nothing: no regulation (see ``low_speed_floor_bar``)."""
+    low_speed_floor_bar: float = 0.3
+    """Below ``min_speed_mps`` after a slide the brake holds F*'s torque, at least this (mean) pressure."""
     max_dump_s: float = 1.8
     """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force): under
     EN 15595's 2.0 s (rig scale) limit on continuous release. A deep slide at high speed on very low adhesion
@@ -384,10 +387,18 @@ class AdhesionSeeker:
         gain = max(self.gain_nm_bar.value, 0.5)
 
         if demand_bar <= 0.0 or v_ref < p.min_speed_mps:
-            # Not braking, or too slow for creepage to mean anything: the demand passes.
+            # Not braking, or too slow for creepage to mean anything. On a rail that has made the wheel
+            # slide, the full demand would lock it for the stop's last few centimetres (0.5-1.2 s of a
+            # sliding wheel at μ0 0.07-0.03: a flat on the test wheel); the rail still carries what the
+            # regulator last judged it carries, so the brake holds the torque of F* instead, never less than
+            # ``low_speed_floor_bar`` (the roller must still come to rest). Where nothing slid, the demand passes.
+            wanted = demand_bar
+            if demand_bar > 0.0 and self.slides > 0 and math.isfinite(self.f_target_n):
+                hold_bar = self.f_target_n * self.ctx.wheel_radius_m / gain
+                wanted = min(demand_bar, max(hold_bar, p.low_speed_floor_bar))
             self._enter(AdhesionMode.FOLLOW)
             self.trim_bar = 0.0
-            cmd = self.valve.command(demand_bar, dt)
+            cmd = self.valve.command(wanted, dt)
             self.last_cmd_bar = cmd
             return ControllerOutput(cmd, False, self._internals(f_n, slide_mps, v_ref, demand_bar))
 
