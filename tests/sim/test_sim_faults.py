@@ -4,6 +4,7 @@ their fail-safe when RIGCTL's heartbeat is lost."""
 from __future__ import annotations
 
 import itertools
+import math
 import statistics
 
 import pytest
@@ -136,7 +137,11 @@ def test_stuck_valve_ignores_the_command_and_reports_tracking_fault() -> None:
     assert max(abs(s["Pressure"] - 3.0) for s in status) < 0.1
     faulted = [f.t_s for f in window(run.stub.of("VALVE_STATUS"), 1.0, 2.0) if f.decode()["FaultTracking"]]
     timeout = run.plant.rig.sim.valve.tracking_timeout_s
-    assert faulted and faulted[0] == pytest.approx(1.0 + timeout, abs=0.005)  # after the 6 bar demand
+    # the board judges against where the healthy valve would be (lag and dead time lumped: 65 ms), which is
+    # more than tracking_error_bar (1 bar) above the stuck 3 bar once it has covered a third of the 3 bar step
+    tau_s = run.plant.rig.plant.valve.time_constant_s + run.plant.rig.plant.valve.dead_time_s
+    off_s = tau_s * math.log(3.0 / (3.0 - run.plant.rig.sim.valve.tracking_error_bar))
+    assert faulted and faulted[0] == pytest.approx(1.0 + off_s + timeout, abs=0.005)  # after the 6 bar demand
     healthy = run_scenario(
         "dry", 2.0, pressure_bar=lambda t: 0.0 if t < BRAKE_AT_S else (3.0 if t < 1.0 else 6.0)
     )

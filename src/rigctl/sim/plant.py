@@ -186,6 +186,9 @@ class SimPlant:
             roller_radius_m=self.roller_radius_m,
             wheel_radius_m=rig.plant.geometry.wheel_radius_m,
             drive_load_inertia_kgm2=_drive_load_inertia_kgm2(rig.plant, mass_kg),
+            valve_time_constant_s=valve.time_constant_s,
+            valve_dead_time_s=valve.dead_time_s,
+            valve_exhaust_time_constant_s=valve.exhaust_time_constant_s,
         )
         self.wheel_encoder = WheelEncoderNode(ctx)
         self.roller_encoder = RollerEncoderNode(ctx)

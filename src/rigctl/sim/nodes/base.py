@@ -77,6 +77,11 @@ class NodeContext:
     drive_load_inertia_kgm2: float = 0.0
     """What the drive accelerates, on the roller shaft: roller, flywheel, gearbox and motor, and the wheelset
     through the contact (the drive's commissioning measures it); 0 = unknown (no acceleration feedforward)."""
+    valve_time_constant_s: float = 0.0
+    valve_dead_time_s: float = 0.0
+    valve_exhaust_time_constant_s: float = 0.0
+    """The healthy valve's own dynamics (after the realism's overrides, before any injected fault): what the
+    valve board's tracking diagnosis expects the pressure to do; 0 = judge against the raw set-point."""
 
 
 def signal_clamps(

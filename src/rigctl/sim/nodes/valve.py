@@ -5,10 +5,16 @@ model's valve (``RealtimeStepper.valve``); this node is its controller board: it
 the fail-safe when RIGCTL (its heartbeat or its command) is lost or the e-stop chain is open, reports the
 pressure from its own sensor (with noise) and the status bits, including a tracking fault when the pressure
 does not follow the set-point (a stuck or slow valve).
+
+The tracking diagnosis compares the pressure with what this valve, healthy, would make of the set-points
+(its own lag and dead time lumped into one first-order response), not with the raw set-point: against the
+raw set-point a healthy valve twice as slow as nominal (100 ms lag, 30 ms dead time) stands more than 1 bar
+behind a 1 s ramp to 8 bar for most of the ramp and reported FaultTracking on an ordinary brake.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from rigctl.can.limits import VALVE
@@ -35,6 +41,11 @@ class ValveNode(SimNode):
         self._tracking_since_s: float | None = None
         self.tracking_fault = False
         self.cmd_timeout = True
+        self._tau_regulate_s = ctx.valve_time_constant_s + ctx.valve_dead_time_s
+        self._tau_exhaust_s = ctx.valve_exhaust_time_constant_s + ctx.valve_dead_time_s
+        self.expected_bar = 0.0
+        """Where this valve, healthy, would be now (the tracking diagnosis's reference)."""
+        self._expected_t_s: float | None = None
 
     def on_command(self, name: str, signals: Signals, t_s: float) -> None:
         if t_s < self.boot_t_s:
@@ -65,7 +76,14 @@ class ValveNode(SimNode):
         else:
             target = VALVE.limit(self.setpoint_bar)  # the contract's 1–8 bar: below 1 bar it vents
         self.applied_bar = target
-        if abs(caliper_pressure_bar - target) > self.tracking_error_bar:
+        dt = 0.0 if self._expected_t_s is None else t_s - self._expected_t_s
+        self._expected_t_s = t_s
+        tau = self._tau_regulate_s if target > 0.0 else self._tau_exhaust_s
+        if tau > 0.0 and dt > 0.0:
+            self.expected_bar += (target - self.expected_bar) * (1.0 - math.exp(-dt / tau))
+        elif tau <= 0.0:
+            self.expected_bar = target
+        if abs(caliper_pressure_bar - self.expected_bar) > self.tracking_error_bar:
             if self._tracking_since_s is None:
                 self._tracking_since_s = t_s
             elif t_s - self._tracking_since_s > self.tracking_timeout_s:
@@ -96,6 +114,8 @@ class ValveNode(SimNode):
         self.last_cmd_s = None
         self._tracking_since_s = None
         self.tracking_fault = False
+        self.expected_bar = 0.0
+        self._expected_t_s = None
 
     def state_and_errors(self, t_s: float) -> tuple[int, int]:
         state, errors = super().state_and_errors(t_s)
