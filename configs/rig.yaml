@@ -77,7 +77,7 @@ sim:                        # realism of the simulated plant (docs/sim.md); 0 / 
     time_constant_s: null   # null = plant.valve values
     dead_time_s: null
     pressure_noise_bar: 0.01
-    tracking_error_bar: 1.0 # FaultTracking after tracking_timeout_s further than this from the set-point
+    tracking_error_bar: 1.0 # FaultTracking after tracking_timeout_s this far from the healthy valve's response
     tracking_timeout_s: 0.5
     failsafe: vent          # on RIGCTL heartbeat/command loss: vent | hold
   drive:
