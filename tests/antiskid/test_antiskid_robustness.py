@@ -23,7 +23,7 @@ from rigctl.antiskid import controller_names, get_controller
 from rigctl.antiskid.base import ControllerContext
 from rigctl.base.state import RigState
 
-CONTROLLERS = [name for name in controller_names()]
+CONTROLLERS = controller_names()
 
 contexts = st.builds(
     ControllerContext,
@@ -66,9 +66,7 @@ def brake_like(seed: int, n: int, ctx: ControllerContext) -> list[tuple[RigState
         if rng.random() < 0.02:
             demand = float(rng.choice([0.0, 1.0, 4.0, 8.0, rng.uniform(0.0, 8.0)]))
         p = float(np.clip(demand + rng.normal(0.0, 0.1), 0.0, 8.5))
-        force = p * ctx.brake_torque_per_bar_nm / ctx.braking_radius_m * ctx.braking_radius_m + rng.normal(
-            0.0, 5.0
-        )
+        force = p * ctx.brake_torque_per_bar_nm / ctx.braking_radius_m + rng.normal(0.0, 5.0)
         accel = (v_wheel - v_wheel_prev) / dt
         v_wheel_prev = v_wheel
         cr = (v - v_wheel) / v if v > 0.1 and v_wheel > 0.0 else 0.0

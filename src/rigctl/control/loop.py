@@ -495,24 +495,27 @@ class ControlLoop:
             self._supervise(r, st, t_s, lateness_s)
             po = self._sequence(r, st, t_s)
             drive_torque_on = self._drive_torque_on(r, t_s)
+            controller_bug: Exception | None = None
             try:
                 co = self._control(r, st, po, t_s)
             except Exception as exc:  # a controller bug must not take the loop down: safe state instead
                 if isinstance(exc, TripError):  # a node judged inside the controller (the WSP ECU): its trip
                     trip = exc.trip
                 else:
+                    controller_bug = exc
                     who = self.controller.name if self.controller is not None else "safe stop"
                     trip = Trip(
                         TripKind.SOFTWARE, "antiskid", f"anti-skid controller {who!r} failed: {exc!r}"
                     )
                 self._trip(t_s, trip)
-                self._traceback(t_s, exc)
                 co = ControlOutput(
                     self.safe.command(r, st, t_s).demand, estop_request=self.safe.escalated is not None
                 )
             cmd = self._interlock(co, drive_torque_on, t_s)
             p_cmd = self._write(cmd, co.estop_request, t_s)
             self._record(r, st, po, p_cmd, co.active, t_s)
+            if controller_bug is not None:  # formatted once the safe command is on the bus
+                self._traceback(t_s, controller_bug)
         except Exception as exc:  # the catch-all: whatever broke, the safe command leaves in this cycle
             self._trip(t_s, Trip(TripKind.SOFTWARE, "loop", f"control cycle failed: {exc!r}"))
             self._write_safe_fallback(r, st, t_s)
