@@ -357,3 +357,15 @@ def test_the_healthy_valve_envelope_of_the_campaign() -> None:
         assert fc._leaves_healthy_band(truth(tau, dead), t, cmd, 0.1, 0.05, 0.015) is None
     shown = fc._leaves_healthy_band(truth(0.5, 0.15), t, cmd, 0.1, 0.05, 0.015)
     assert shown is not None and 0.3 < shown < 0.36
+
+
+def test_protected_brake_sees_a_slide_below_the_creepage_floor() -> None:
+    """Without the drive the safe state brakes with slide protection. It read the estimator's creepage, which
+    is 0 below 0.3 m/s, so the last 0.3 m/s of the stop were braked at the valve's minimum 1 bar unprotected:
+    on rail below what 1 bar carries (μ0 0.02) the wheel truly locked for 0.7 s (over the campaign's 0.5 s
+    limit), 0.26–0.39 s at μ0 0.03. The protected brake now judges the slide against a speed floor of its own,
+    so the wheel rolls to the end."""
+    r = fc.run_cell(fc.CampaignCell(fc.single_case("sensor_dropout", "drive"), "brake", 0.02))
+    assert r.safe, (r.problems, r.cause)
+    assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.1, r.wheel_lock_s
+    assert r.rest_confirmed

@@ -215,6 +215,7 @@ class ControlLoop:
                 fail_safe_pressure_bar=s.fail_safe_pressure_bar,
                 fail_safe_brake=s.fail_safe_brake,
                 min_apply_bar=rig.plant.valve.min_regulated_bar,
+                slide_floor_mps=self.est.p.creepage_speed_floor_mps,
                 max_s=safe_max_s,
             )
         )

@@ -57,6 +57,11 @@ class SafeStopParams:
     1.5 bar."""
     min_apply_bar: float = 1.0
     """The valve's lowest regulated pressure."""
+    slide_floor_mps: float = 0.3
+    """Protected brake: the slide is judged as ``slide / max(v_roller, this)``. The estimator reports creepage
+    0 below its speed floor (the ratio means nothing there), but a wheel that stops while the roller still
+    turns at 0.28 m/s is a slide all the same: at μ0 0.02 the minimum 1 bar locked the wheel for the last
+    0.7 s of a safe stop, unseen. The loop passes the estimator's floor, so both agree where creepage ends."""
     pulse_bar: float = 1.5
     pulse_on_s: float = 0.12
     pulse_off_s: float = 0.20
@@ -239,8 +244,8 @@ class SafeStop:
             return self._out(0.0, drive=True, t_s=t_s, mode="drive stop")
         if p.fail_safe_brake == "vent":
             return self._out(0.0, drive=False, t_s=t_s, mode="vent")
-        if wheel_ok and "roller_encoder" in speeds and math.isfinite(st.creepage):
-            creep = st.creepage
+        if wheel_ok and "roller_encoder" in speeds and math.isfinite(st.slide_velocity_mps):
+            creep = st.slide_velocity_mps / max(abs(st.roller_speed_mps), p.slide_floor_mps)
             if self._apply_bar is None:
                 self._apply_bar = p.fail_safe_pressure_bar
             if self._sliding and creep < p.slide_off:
