@@ -112,9 +112,12 @@ def test_heartbeats_report_state_ok_and_uptime() -> None:
         assert hb[-1]["UptimeS"] == 2
 
 
-def _drive_stop(feedforward: bool) -> tuple[float, float, float]:
-    """The drive alone on a roller of the rig's 12 t inertia: spin up to 6 m/s, hold, then set-point 0.
-    Returns (largest lag behind the reference while ramping up, lowest speed, final speed)."""
+def _drive_stop(
+    feedforward: bool, v_set_mps: float = 6.0, mass_kg: float = 96.0
+) -> tuple[float, float, float]:
+    """The drive alone on a roller of the rig's inertia (96 kg: 12 t at the rig's 1:5 scale): spin up to
+    ``v_set_mps``, hold, then set-point 0. Returns (largest lag behind the reference while ramping up, lowest
+    speed, final speed)."""
     from rigctl.config import load_rig_config
     from rigctl.sim.nodes.base import NodeContext
     from rigctl.sim.nodes.drive import DriveNode
@@ -124,7 +127,7 @@ def _drive_stop(feedforward: bool) -> tuple[float, float, float]:
     sim = rig.sim.model_copy(
         update={"drive": rig.sim.drive.model_copy(update={"inertia_feedforward": feedforward})}
     )
-    j = _drive_load_inertia_kgm2(rig.plant, 96.0)  # 12 t at the rig's 1:5 scale
+    j = _drive_load_inertia_kgm2(rig.plant, mass_kg)
     r = rig.plant.geometry.roller_radius_m
     ctx = NodeContext(
         dbc=DB,
@@ -136,9 +139,10 @@ def _drive_stop(feedforward: bool) -> tuple[float, float, float]:
     )
     drive = DriveNode(ctx)
     omega, dt, lag, low = 0.0, 0.001, 0.0, 0.0
-    for k in range(12000):
+    t_stop = 2.0 + 1.5 * v_set_mps / drive.ramp_mps2
+    for k in range(int((t_stop + 1.5 * v_set_mps / drive.ramp_mps2 + 2.0) / dt)):
         t = k * dt
-        setpoint = 6.0 if t < 5.0 else 0.0
+        setpoint = v_set_mps if t < t_stop else 0.0
         drive.rigctl_hb_last_s = t  # rigctl alive
         drive.on_command("DRIVE_CMD", {"Enable": 1, "TorqueOff": 0, "SpeedSetpoint": setpoint}, t)
         torque = drive.update(t, omega, dt)
@@ -160,3 +164,17 @@ def test_a_drive_stop_does_not_reverse_the_roller() -> None:
     for low, end in ((low_pi, end_pi), (low_ff, end_ff)):
         assert low > -0.006 and abs(end) < 0.006
     assert lag_ff < 0.5 * lag_pi
+
+
+@pytest.mark.parametrize("mass_kg", [96.0, 160.0])
+def test_a_drive_stop_ends_at_standstill_from_any_speed(mass_kg: float) -> None:
+    """Whether the speed is inside the standstill window on the frame the reference reaches 0 depends on the
+    phase of the ramp: from 100 km/h with 20 t it was not (the speed leads the reference by about a frame),
+    the torque stayed on, the roller went back to −0.3 m/s and was let go turning at −0.025 m/s. The stop now
+    ends once the speed reaches or passes 0 (12 of these 30 stops reversed to −0.2 m/s without that)."""
+    bad = []
+    for v_set_mps in [2.0 + 26.0 * i / 14 for i in range(15)]:
+        _lag, low, end = _drive_stop(False, v_set_mps, mass_kg)
+        if low < -0.01 or abs(end) > 0.01:
+            bad.append((round(v_set_mps, 3), low, end))
+    assert not bad

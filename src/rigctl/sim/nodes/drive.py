@@ -52,6 +52,8 @@ class DriveNode(SimNode):
         self._lag_dt = self._lag_tau = -1.0
         self._lag = 0.0
         self._ss1 = False
+        self._ramp_sign = 1.0
+        """Direction of the last non-zero reference: a stop to 0 ends once the speed reaches or passes 0."""
 
     def on_command(self, name: str, signals: Signals, t_s: float) -> None:
         if t_s < self.boot_t_s:
@@ -97,16 +99,21 @@ class DriveNode(SimNode):
             run = True
         else:
             self._ss1 = False
+        if self.reference_mps != 0.0:
+            self._ramp_sign = 1.0 if self.reference_mps > 0.0 else -1.0
         if (
             run
             and not ss1
             and self.setpoint_mps == 0.0
             and self.reference_mps == 0.0
-            and abs(self.speed_mps) <= _SS1_STANDSTILL_MPS
+            and self.speed_mps * self._ramp_sign <= _SS1_STANDSTILL_MPS
         ):
             # A stop to set-point 0 ends as the e-stop's does (the drive's OFF1: ramp down, pulses off at
             # standstill): torque is removed once the roller stands, so the integral — which carried the
-            # ramp's decelerating torque — cannot drive the roller on past 0 into reverse.
+            # ramp's decelerating torque — cannot drive the roller on past 0 into reverse. "Stands" is
+            # "at or past 0 in the ramp's direction", not |v| within a window: the speed leads the reference
+            # by about a frame, and when it had left the ±5 mm/s window by the frame the reference reached 0
+            # (100 km/h, 20 t) the integral drove the roller to −0.3 m/s and it was let go at −0.025 m/s.
             run = False
         if not run:
             # Safe torque off: no torque at once (STO), the loop restarts from the actual speed next time.
