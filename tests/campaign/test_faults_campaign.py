@@ -369,3 +369,17 @@ def test_protected_brake_sees_a_slide_below_the_creepage_floor() -> None:
     assert r.safe, (r.problems, r.cause)
     assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.1, r.wheel_lock_s
     assert r.rest_confirmed
+
+
+def test_a_second_fault_is_not_masked_by_the_first(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The watchdog returns the first trip it finds, so in the safe stop after a drive drop-out it returned
+    "drive stale" every cycle and never reached the valve's checks: a valve that then stuck at 6 bar was seen
+    only by the safe state's 0.25 s vent timeout, and at 150 km/h, 22.5 t, μ0 0.05 the wheel truly locked for
+    1.08 s. Distrusted or already-reported sources no longer mask the others, and a valve trip escalates to
+    the e-stop whether it comes first or second."""
+    monkeypatch.setattr(fc, "V0_KMH", 150.0)
+    monkeypatch.setattr(fc, "AXLE_LOAD_T", 22.5)
+    case = fc.pair_case(("sensor_dropout", "drive"), ("stuck_valve", None))
+    r = fc.run_cell(fc.CampaignCell(case, "settle", 0.05))
+    assert r.safe, (r.problems, r.cause)
+    assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.1, r.wheel_lock_s

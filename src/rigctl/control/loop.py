@@ -328,12 +328,26 @@ class ControlLoop:
             if phase is not Phase.SAFE:
                 trip = self.wd.loop_late(lateness_s)
             trip = trip or self.wd.armed(
-                r, t_s, braking=phase is Phase.BRAKE, roller_accel_mps2=st.roller_accel_mps2
+                r,
+                t_s,
+                braking=phase is Phase.BRAKE,
+                roller_accel_mps2=st.roller_accel_mps2,
+                skip=self._distrusted_sources() if phase is Phase.SAFE else frozenset(),
             )
         if trip is None and self.seq.fault is not None:
             trip = self.seq.fault
         if trip is not None:
             self._trip(t_s, _device_source(trip))
+
+    def _distrusted_sources(self) -> frozenset[str]:
+        """Sources whose checks must not mask the others' in the safe state: what it no longer trusts and
+        what already tripped, by device and by DBC node name (heartbeats name nodes)."""
+        s = self.safe
+        d = set(s.distrusted)
+        d.update(t.source for t in s.later_trips)
+        if s.trip is not None:
+            d.add(s.trip.source)
+        return frozenset(d).union(node for node, dev in _DEVICE_OF_NODE.items() if dev in d)
 
     def _sequence(self, r: RigReadings, st: RigState, t_s: float) -> PhaseOutput:
         preflight_ok = self._preflight(r, st, t_s) if self.seq.phase is Phase.PREFLIGHT else True

@@ -37,6 +37,10 @@ SPEED_SOURCES = ("roller_encoder", "drive", "wheel_encoder")
 """Independent measurements of the roller's motion (the wheel only while the brake is vented)."""
 
 
+def _valve_does_not_follow(trip: Trip) -> bool:
+    return trip.kind is TripKind.VALVE or (trip.kind is TripKind.DEVICE_FAULT and trip.source == "valve")
+
+
 @dataclass(frozen=True, slots=True)
 class SafeStopParams:
     stop_speed_mps: float
@@ -129,9 +133,11 @@ class SafeStop:
                 key != (t.kind, t.source, t.also) for t in self.later_trips
             ):
                 self.later_trips.append(trip)
+            if _valve_does_not_follow(trip):  # a second fault: the valve stuck while the safe state stops
+                self.escalate("valve does not follow its command")
             return False
         self.trip, self.trip_t_s, self.trip_cycle = trip, t_s, cycle
-        if trip.kind is TripKind.VALVE or (trip.kind is TripKind.DEVICE_FAULT and trip.source == "valve"):
+        if _valve_does_not_follow(trip):
             self.escalate("valve does not follow its command")
         if trip.kind is TripKind.MASQUERADE:
             # someone else commands the rig's actuators: only the hardware chain still answers to rigctl alone

@@ -780,8 +780,14 @@ class Watchdog:
         pressure_meas_ok: bool = True,
         braking: bool = False,
         roller_accel_mps2: float = 0.0,
+        skip: frozenset[str] | set[str] = frozenset(),
     ) -> Trip | None:
-        """Checks once the manoeuvre runs (after pre-flight): every input fresh, valid and plausible."""
+        """Checks once the manoeuvre runs (after pre-flight): every input fresh, valid and plausible.
+
+        ``skip``: sources already distrusted (the safe state's), whose checks must not mask the others'. The
+        checks return the first trip they find, so a dropped drive returned "drive stale" every cycle of the
+        safe stop and a valve that then stuck at 6 bar was never reported: the safe state waited its own
+        0.25 s vent timeout while the wheel locked (1.1 s at μ0 0.05, 150 km/h)."""
         w, rl, fb, va, dr = r.wheel, r.roller, r.force, r.valve, r.drive
         if not (  # hot path: one test while all is well; the loop below names the first that is not
             w.valid
@@ -805,6 +811,8 @@ class Watchdog:
                 ("valve", va),
                 ("drive", dr),
             ):
+                if name in skip:
+                    continue
                 if rd.counter_fault:
                     return Trip(
                         TripKind.COUNTER, name, f"{name} counter fault: wrong or repeated sequence counters"
@@ -813,17 +821,18 @@ class Watchdog:
                     return Trip(TripKind.STALE, name, f"{name} stale")
                 if not rd.valid:
                     return Trip(TripKind.INVALID, name, f"{name} invalid")
-        if r.safety.stale:
+        if r.safety.stale and "safety" not in skip:
             return Trip(TripKind.STALE, "safety", "safety node stale")
         if not r.safety.all_alive:
-            dead = [n for n, alive in r.safety.heartbeats.items() if not alive]
-            return Trip(TripKind.HEARTBEAT, sorted(dead)[0], f"heartbeat lost: {', '.join(sorted(dead))}")
-        if r.drive.fault:
+            dead = [n for n, alive in r.safety.heartbeats.items() if not alive and n not in skip]
+            if dead:
+                return Trip(TripKind.HEARTBEAT, sorted(dead)[0], f"heartbeat lost: {', '.join(sorted(dead))}")
+        if r.drive.fault and "drive" not in skip:
             return Trip(TripKind.DEVICE_FAULT, "drive", "drive fault")
-        if r.valve.fault:
+        if r.valve.fault and "valve" not in skip:
             return Trip(TripKind.DEVICE_FAULT, "valve", "valve fault")
         v_roller = r.roller.speed_mps
-        if v_roller > self.p.overspeed_mps:
+        if v_roller > self.p.overspeed_mps and "roller_encoder" not in skip:
             return Trip(
                 TripKind.OVERSPEED,
                 "roller",
@@ -836,12 +845,25 @@ class Watchdog:
                 ("roller_encoder", rl, p.roller_frame_accel_mps2),
             ):
                 a = rd.accel_peak_mps2
-                if a > limit:
+                if a > limit and name not in skip:
                     return Trip(
                         TripKind.IMPLAUSIBLE,
                         name,
                         f"{name} implausible: {a:.0f} m/s² between frames (the rig's physics allows {limit:.0f})",
                     )
+        if skip:  # in the safe state: every check runs, the first trip of a source still trusted counts
+            for cause in (
+                self.wheel.check(w, t_s),
+                self.roller.check(rl, t_s),
+                self._drive_rate(r, v_roller, t_s, roller_accel_mps2),
+                self._force(r),
+                self._valve_frozen(r),
+                self._valve_checks(r, t_s) if pressure_meas_ok else None,
+                self._wheel_lock(r, v_roller, t_s, braking),
+            ):
+                if cause and cause.source not in skip:
+                    return cause
+            return None
         cause = self.wheel.check(w, t_s) or self.roller.check(rl, t_s)
         if cause:
             return cause
