@@ -291,13 +291,15 @@ class ControlLoop:
         return r
 
     def _estimate(self, r: RigReadings, t_s: float) -> RigState:
+        isfinite = math.isfinite  # ``_finite`` inlined (four calls a cycle)
+        v_w, v_r, f_n, p_bar = r.wheel.speed_mps, r.roller.speed_mps, r.force.force_n, r.valve.pressure_bar
         st = self.est.update(
             t_s,
-            wheel_speed_mps=_finite(r.wheel.speed_mps),
-            roller_speed_mps=_finite(r.roller.speed_mps),
+            wheel_speed_mps=v_w if isfinite(v_w) else 0.0,
+            roller_speed_mps=v_r if isfinite(v_r) else 0.0,
             roller_angle_rad=r.roller.angle_rad,
-            brake_force_n=_finite(r.force.force_n),
-            pressure_bar=_finite(r.valve.pressure_bar),
+            brake_force_n=f_n if isfinite(f_n) else 0.0,
+            pressure_bar=p_bar if isfinite(p_bar) else 0.0,
             valid=self._inputs_trusted(r),
         )
         self.last_state = st
@@ -334,21 +336,20 @@ class ControlLoop:
         if trip is not None:
             self._trip(t_s, _device_source(trip))
 
-    def _sequence(self, r: RigReadings, st: RigState, t_s: float) -> PhaseOutput:
+    def _sequence(self, r: RigReadings, st: RigState, t_s: float, drive_torque_on: bool) -> PhaseOutput:
         preflight_ok = self._preflight(r, st, t_s) if self.seq.phase is Phase.PREFLIGHT else True
+        roller = r.roller
+        trusted = roller.valid and not roller.stale  # its distance, else NaN: the band judged on the speed
         po = self.seq.step(
             PhaseInputs(
                 t_s,
                 st.roller_speed_mps,
-                self._drive_torque_on(r, t_s),
+                drive_torque_on,
                 preflight_ok,
                 st.pressure_bar,
                 self.preflight_problem if not preflight_ok else "",
-                *(
-                    (r.roller.distance_m, r.roller.node_t_s)
-                    if r.roller.valid and not r.roller.stale
-                    else _NO_DISTANCE
-                ),
+                roller.distance_m if trusted else math.nan,
+                roller.node_t_s if trusted else math.nan,
             )
         )
         if self.seq.fault is not None and self.seq.phase is not Phase.SAFE:
@@ -493,8 +494,9 @@ class ControlLoop:
             r = self._read(t_s, lateness_s)
             st = self._estimate(r, t_s)
             self._supervise(r, st, t_s, lateness_s)
-            po = self._sequence(r, st, t_s)
+            # judged once: nothing between here and the interlocks changes what the drive reports
             drive_torque_on = self._drive_torque_on(r, t_s)
+            po = self._sequence(r, st, t_s, drive_torque_on)
             controller_bug: Exception | None = None
             try:
                 co = self._control(r, st, po, t_s)
@@ -681,9 +683,6 @@ class ControlLoop:
             events=self.events,
             safe=self.safe_report(),
         )
-
-
-_NO_DISTANCE = (math.nan, math.nan)
 
 
 def _drive_torque_max_nm(hw: RigHardware) -> float:

@@ -208,7 +208,8 @@ class Sequencer:
                     f"{self.release_timeout_s:g} s after vent",
                 )
 
-        return PhaseOutput(self._demand(t), self._brake_demand(t), transition)
+        brake_bar = self._brake_demand(t)
+        return PhaseOutput(self._demand(brake_bar), brake_bar, transition)
 
     def _brake_demand(self, t_s: float) -> float:
         if self.phase is Phase.BRAKE:
@@ -218,14 +219,11 @@ class Sequencer:
                 return self.m.brake.pressure_bar
         return 0.0
 
-    def _demand(self, t_s: float) -> Demand:
-        driving = self.phase in (Phase.SPINUP, Phase.SETTLE)
-        return Demand(
-            pressure_bar=self._brake_demand(t_s),
-            drive_enable=driving,
-            drive_speed_setpoint_mps=self.v0_mps if driving else 0.0,
-            drive_torque_off=not driving,
-        )
+    def _demand(self, brake_bar: float) -> Demand:
+        """This phase's demand, with the brake pressure ``_brake_demand`` gave for this cycle."""
+        phase = self.phase
+        driving = phase is Phase.SPINUP or phase is Phase.SETTLE
+        return Demand(brake_bar, driving, self.v0_mps if driving else 0.0, not driving)
 
     @property
     def finished(self) -> bool:

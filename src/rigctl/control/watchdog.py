@@ -224,12 +224,13 @@ class _ValveEnvelope:
         "alphas",
         "d_fast",
         "d_slow",
-        "dt_cache",
         "hi_q",
         "lo_q",
         "max_bar",
         "min_bar",
         "pending",
+        "rest",
+        "rest_range",
         "t_first",
         "t_last",
         "target",
@@ -247,8 +248,14 @@ class _ValveEnvelope:
         self.t_last: float | None = None
         self.t_first: float | None = None
         """The first command: before it the valve was vented (what pre-flight checks), the bank at 0."""
-        self.dt_cache = -1.0
-        self.alphas: tuple[float, ...] = ()
+        self.alphas: dict[float, tuple[float, ...]] = {}
+        """Δt → the bank's lag fractions (in lockstep a run has a few dozen distinct Δt: the cycle times'
+        float differences; each is an ``exp`` per lag, kept by Δt as ``_ValveRateCheck._fraction`` does)."""
+        self.rest = True
+        """Every lag of the bank stands exactly at the target (vented before the first command, and after a
+        long hold): a step moves none of them (``y + (u − y)·a`` = ``y``), so it is skipped and the bank's
+        range is ``rest_range`` — the same numbers the step would give, without the step."""
+        self.rest_range = (0.0, 0.0)
         self.pending: deque[tuple[float, float, float]] = deque()
         """(t, lowest, highest) of the bank at each command, not yet old enough to be in the window."""
         self.lo_q: deque[tuple[float, float]] = deque()
@@ -257,14 +264,17 @@ class _ValveEnvelope:
         hi_q decreasing (front = the highest)."""
 
     def _advance(self, t_s: float) -> None:
-        if self.t_last is not None:
+        if self.t_last is not None and not self.rest:
             dt = t_s - self.t_last
             if dt > 0.0:
-                if dt != self.dt_cache:
-                    self.dt_cache = dt
-                    self.alphas = tuple(_lag_fraction(dt, tau) for tau in self.taus)
+                alphas = self.alphas.get(dt)
+                if alphas is None:
+                    alphas = tuple(_lag_fraction(dt, tau) for tau in self.taus)
+                    if len(self.alphas) >= 4096:
+                        self.alphas.clear()
+                    self.alphas[dt] = alphas
                 u, y = self.target, self.y
-                for k, a in enumerate(self.alphas):
+                for k, a in enumerate(alphas):
                     y[k] += (u - y[k]) * a
         self.t_last = t_s
 
@@ -274,12 +284,22 @@ class _ValveEnvelope:
         if self.t_first is None:
             self.t_first = t_s
         self._advance(t_s)
-        y = self.y
-        self.pending.append((t_s, min(y), max(y)))
-        if not cmd_bar >= self.min_bar:  # also NaN
-            self.target = 0.0
+        if self.rest:
+            lo, hi = self.rest_range
         else:
-            self.target = min(cmd_bar, self.max_bar)
+            y = self.y
+            lo, hi = min(y), max(y)
+            if lo == hi == self.target:  # every lag exactly at the target: no later step moves one
+                self.rest = True
+                self.rest_range = (lo, hi)
+        self.pending.append((t_s, lo, hi))
+        if not cmd_bar >= self.min_bar:  # also NaN
+            target = 0.0
+        else:
+            target = min(cmd_bar, self.max_bar)
+        if target != self.target:
+            self.rest = False
+        self.target = target
 
     def bounds(self, t_s: float, slack_s: float) -> tuple[float, float]:
         """(lowest, highest) pressure a healthy valve can show in a reading judged at ``t_s``: the bank's range
@@ -573,6 +593,8 @@ class _EncoderCheck:
     def __init__(self, name: str, p: WatchdogParams) -> None:
         self.name = name
         self.p = p
+        self._min_dt_s = p.min_dt_s
+        self._max_accel = p.max_accel_mps2
         self._v: float | None = None
         self._t = 0.0
 
@@ -587,10 +609,10 @@ class _EncoderCheck:
         if self._v is None:
             self._v, self._t = v, t_s
             return None
-        dt = max(t_s - self._t, self.p.min_dt_s)
+        dt = max(t_s - self._t, self._min_dt_s)
         accel = (v - self._v) / dt
         self._v, self._t = v, t_s
-        if abs(accel) > self.p.max_accel_mps2:
+        if abs(accel) > self._max_accel:
             return Trip(
                 TripKind.IMPLAUSIBLE,
                 self.name,
@@ -610,15 +632,14 @@ class Watchdog:
         self._force_last_n: float | None = None
         self._unknown = 0
         self._unknown_hist: deque[tuple[float, int]] = deque()
+        self._unknown_win = 0
+        """The sum of ``_unknown_hist``'s counts."""
         self._tx_full = 0
         self._tx_fail_run = 0
         self._cmd_hist: list[tuple[float, float]] = []
         tau, dead = p.valve_time_constant_s, p.valve_dead_time_s
-        self._models = (
-            _ValveModel(tau, dead),
-            _ValveModel(0.5 * tau, 0.5 * dead),
-            _ValveModel(2 * tau, 2 * dead),
-        )
+        self._models = (_ValveModel(tau, dead), _ValveModel(0.5 * tau, 0.5 * dead))
+        """The nominal valve and the fast one (``_expected_pressure``)."""
         self._track_bad = 0
         self._track_frames = -1
         self._envelope = _ValveEnvelope(
@@ -698,19 +719,16 @@ class Watchdog:
         n = 1 + math.ceil(12.0 / -math.log10(rep))
         self.force_frozen_frames = max(3, min(n, p.stuck_force_frames))
 
-    def _expected_pressure(self, t_s: float) -> tuple[float, float, float]:
-        """(nominal, lowest, highest) pressure a healthy valve can show now: the rig's valve model, and the
-        same valve twice as fast and twice as slow (dead time and lag), so that a valve within that spread
-        (wear, temperature, a different unit) never trips, and a stuck or much slower one does at once."""
+    def _expected_pressure(self, t_s: float) -> float:
+        """The rig's valve model's pressure now (the tracking trip's "expected"), and the same valve twice as
+        fast (dead time and lag), whose pressure is where the valve may be heading (the brake-force check).
+        Which pressures a healthy valve can show is the envelope's (``_ValveEnvelope``)."""
         hist = self._cmd_hist
-        m_nominal, m_fast, m_slow = self._models
-        nominal, fast, slow = (
-            m_nominal.advance(hist, t_s),
-            m_fast.advance(hist, t_s),
-            m_slow.advance(hist, t_s),
-        )
+        m_nominal, m_fast = self._models
+        nominal = m_nominal.advance(hist, t_s)
+        m_fast.advance(hist, t_s)
         self.p_expected_bar = nominal
-        return nominal, min(fast, slow, nominal), max(fast, slow, nominal)
+        return nominal
 
     # ------------------------------------------------------------------ checks
     def always(self, r: RigReadings, t_s: float, estop_is_trip: bool = True) -> Trip | None:
@@ -748,16 +766,18 @@ class Watchdog:
             self._tx_fail_run += 1
         else:
             self._tx_fail_run = 0
-        self._tx_full = max(b.tx_buffer_full, b.tx_errors)
+        self._tx_full = b.tx_buffer_full if b.tx_buffer_full > b.tx_errors else b.tx_errors  # max(), inlined
         if self._tx_fail_run >= self.p.tx_fail_cycles:
             return Trip(TripKind.BUS, "bus", f"bus fault: transmit failing ({b.last_error or 'ENOBUFS'})")
         new = b.unknown_ids - self._unknown
         self._unknown = b.unknown_ids
+        hist = self._unknown_hist
         if new > 0:
-            self._unknown_hist.append((t_s, new))
-        while self._unknown_hist and self._unknown_hist[0][0] < t_s - self.p.unknown_id_window_s:
-            self._unknown_hist.popleft()
-        n_win = sum(n for _, n in self._unknown_hist)
+            hist.append((t_s, new))
+            self._unknown_win += new
+        while hist and hist[0][0] < t_s - self.p.unknown_id_window_s:
+            self._unknown_win -= hist.popleft()[1]
+        n_win = self._unknown_win  # the sum of the window's counts, kept as they come and go
         if n_win > self.p.unknown_id_max:
             return Trip(
                 TripKind.BUS,
@@ -882,7 +902,15 @@ class Watchdog:
         while top and top[0][0] < first:
             top.popleft()
         f = r.force
-        if p.brake_force_per_bar_n > 0.0 and rec and math.isfinite(f.force_n):
+        per_bar = p.brake_force_per_bar_n
+        if (
+            per_bar > 0.0
+            and rec
+            and math.isfinite(f.force_n)
+            # hot path: below what the highest recent reading alone allows, no pressure ahead of it can
+            # matter (``allowed`` only grows with ``p_max`` ≥ that reading)
+            and not f.force_n <= per_bar * max(top[0][1], 0.0) + self._force_margin_n
+        ):
             # the pressure may be ahead of the last reading by what a healthy fast valve adds within the
             # reading's age (a frame and its delay) toward where it is heading: with a very fast (or ideal)
             # valve the force leads the reading; a reading frozen at vent under an applied brake does not
@@ -1124,7 +1152,7 @@ class Watchdog:
     def _tracking(self, r: RigReadings, t_s: float) -> Trip | None:
         """Each new valve reading against the healthy-valve envelope (``_ValveEnvelope``) of the set-points
         actually sent; with the e-stop chain's exhaust possibly open the pressure may fall to 0 at any time."""
-        expected = self._expected_pressure(t_s)[0]
+        expected = self._expected_pressure(t_s)
         v = r.valve
         if v.frames == self._track_frames:
             return None
