@@ -19,7 +19,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from rigctl.campaign import faults
 from rigctl.control import loop as loop_mod
@@ -41,8 +41,8 @@ def _load_old(path: Path) -> Any:
 class ShadowWatchdog:
     """Both watchdogs, the same calls; the new one's results are returned."""
 
-    old_cls: Any = None
-    stats: dict[str, Any] = {}
+    old_cls: ClassVar[Any] = None
+    stats: ClassVar[dict[str, Any]] = {}
 
     def __init__(self, p: Any) -> None:
         self.new = new_mod.Watchdog(p)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import random
 from types import SimpleNamespace
-from typing import Any
+from typing import Any, ClassVar
 
 import pytest
 import watchdog_reference as ref
@@ -125,9 +125,9 @@ def test_force_pressure_cross_check_equals_the_reference(seed: int) -> None:
 class _Shadow:
     """This tree's watchdog (whose results the loop acts on) and the reference, fed the same calls."""
 
-    mismatches: list[str] = []
-    calls = 0
-    trips = 0
+    mismatches: ClassVar[list[str]] = []
+    calls: ClassVar[int] = 0
+    trips: ClassVar[int] = 0
 
     def __init__(self, p: Any) -> None:
         self.new = new.Watchdog(p)
