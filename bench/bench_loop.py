@@ -1,8 +1,11 @@
 """Benchmark of the control loop on the simulated plant (issues 5, 16). Prints figures; never run as a test.
 
+  compiled_modules       how many of rigctl's modules this interpreter runs compiled (the RIGCTL_MYPYC=1
+                         build, bench/README.md "Issue 16: the compiled build"; 0: pure Python)
   cycle_cpu_us_p50/p99   CPU (time.thread_time) per control cycle: read + estimate + watchdogs + phases +
-                         anti-skid + interlocks + write (the plant's frames are built in the clock's wait, and
-                         are not counted here); target p99 <= 110 µs
+                         anti-skid + interlocks + write, from the end of the clock's wait to the end of the
+                         loop's on_cycle hook (the plant's frames are built in the clock's wait, and are not
+                         counted here); target p99 <= 110 µs
   stack_realtime_factor  simulated seconds per CPU second of the whole stack in lockstep (loop + drivers +
                          CAN + plant, no log); the control process's CPU (time.process_time)
   log variants           the same with the MCAP log, each way in the same run (before/after side by side):
@@ -21,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import tempfile
 import time
@@ -29,12 +33,11 @@ from typing import Any
 
 import numpy as np
 
+from rigctl.base.build import compiled_modules
 from rigctl.base.paths import configs_dir
 from rigctl.config import load_rig_config
-from rigctl.control import loop as loop_mod
 from rigctl.control.manoeuvre import load_manoeuvre
 from rigctl.control.runner import RunOptions, run_manoeuvre
-from rigctl.runlog import writer as writer_mod
 
 
 def _children_cpu_s() -> float:
@@ -52,34 +55,35 @@ def one_run(
     timed: bool = False,
     clock: str = "lockstep",
 ) -> dict[str, float]:
+    """One run in this process. Nothing of rigctl is patched (a compiled build's classes cannot be): the log's
+    way and the numba stepper go through ``RunOptions`` and the environment, and a cycle is timed from the end
+    of the clock's wait (lockstep: after the plant's frames) to the end of the loop's ``on_cycle`` hook."""
     rig = load_rig_config()
     m = load_manoeuvre(manoeuvre)
     samples: list[float] = []
-    orig = loop_mod.ControlLoop.cycle
-    orig_init = writer_mod.RunLog.__init__
+    start = [0.0]
 
-    def timed_cycle(self: loop_mod.ControlLoop, t_s: float, late: float) -> bool:
-        c0 = time.thread_time()
-        ok = orig(self, t_s, late)
-        samples.append(time.thread_time() - c0)
-        return ok
+    def on_backend(backend: Any) -> None:
+        clk = backend.clock
+        if clk.lockstep:
+            advance = clk._advance
 
-    def init(self: writer_mod.RunLog, *args: Any, **kwargs: Any) -> None:
-        kwargs["process"] = process
-        orig_init(self, *args, **kwargs)
+            def timed_advance(t_s: float) -> None:
+                advance(t_s)
+                start[0] = time.thread_time()
 
-    if timed:
-        loop_mod.ControlLoop.cycle = timed_cycle  # type: ignore[method-assign]
-    writer_mod.RunLog.__init__ = init  # type: ignore[method-assign]
-    from rigctl.model import stepper as stepper_mod
+            clk.set_advance(timed_advance)
+        start[0] = time.thread_time()
 
-    orig_stepper_init = stepper_mod.RealtimeStepper.__init__
+    def on_cycle(_loop: Any) -> None:
+        now = time.thread_time()
+        samples.append(now - start[0])
+        start[0] = now  # realtime: the wait costs no CPU of this thread (the clock sleeps)
 
-    def stepper_init(self: Any, *args: Any, **kwargs: Any) -> None:
-        kwargs["compiled"] = compiled
-        orig_stepper_init(self, *args, **kwargs)
+    from rigctl.model.compiled import ENV_VAR as STEPPER_ENV
 
-    stepper_mod.RealtimeStepper.__init__ = stepper_init  # type: ignore[method-assign]
+    env_before = os.environ.get(STEPPER_ENV)
+    os.environ[STEPPER_ENV] = "1" if compiled else "0"
     try:
         with tempfile.TemporaryDirectory() as tmp:
             child0 = _children_cpu_s()
@@ -92,15 +96,19 @@ def one_run(
                     clock=clock,  # type: ignore[arg-type]
                     log_dir=Path(tmp) if log else None,
                     truth_rate_hz=truth_rate_hz,
+                    log_inline=not process,
+                    on_backend=on_backend if timed else None,
+                    on_cycle=on_cycle if timed else None,
                 ),
             )
             cpu = time.process_time() - cpu0
             wall = time.perf_counter() - wall0
             child = _children_cpu_s() - child0
     finally:
-        loop_mod.ControlLoop.cycle = orig  # type: ignore[method-assign]
-        writer_mod.RunLog.__init__ = orig_init  # type: ignore[method-assign]
-        stepper_mod.RealtimeStepper.__init__ = orig_stepper_init  # type: ignore[method-assign]
+        if env_before is None:
+            os.environ.pop(STEPPER_ENV, None)
+        else:
+            os.environ[STEPPER_ENV] = env_before
     sim_s = res.summary["cycles"] / rig.loop.rate_hz
     out = {
         "sim_s": sim_s,
@@ -154,6 +162,7 @@ def main() -> None:
             runs[name].append(one_run(args.manoeuvre, **kw))
     out: dict[str, Any] = {
         "manoeuvre": args.manoeuvre.name,
+        "compiled_modules": len(compiled_modules()),
         "sim_s": cycles[0]["sim_s"],
         "cycle_cpu_us_p50": min(r["cycle_p50_us"] for r in cycles),
         "cycle_cpu_us_p99": min(r["cycle_p99_us"] for r in cycles),

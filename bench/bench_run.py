@@ -5,11 +5,14 @@
                    ``python -m rigctl run MANOEUVRE --clock lockstep --json``); target >= 10 (150 km/h)
   nolog_factor     the same with ``--no-log``
 
-Each ``--tree LABEL=SRC`` runs with ``PYTHONPATH=SRC`` (e.g. a checkout of the commit before a change), the
+Each ``--tree LABEL=SRC`` runs with ``PYTHONPATH=SRC`` (e.g. a checkout of the commit before a change), each
+``--python LABEL=EXE`` with that interpreter and no ``PYTHONPATH`` (e.g. a venv holding the compiled build,
+``RIGCTL_MYPYC=1 pip install .``), the
 variants interleaved round by round so that the machine's load drifts over all of them alike. CPU time, not
 wall time: on a shared box only CPU time says anything. Prints best and median per tree and variant.
 
-Usage: python bench/bench_run.py [--manoeuvre FILE] [--repeat 3] [--tree LABEL=SRC ...] [--json]
+Usage: python bench/bench_run.py [--manoeuvre FILE] [--repeat 3] [--tree LABEL=SRC ...] [--python LABEL=EXE ...]
+       [--json]
 """
 
 from __future__ import annotations
@@ -33,12 +36,17 @@ def _children_cpu_s() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def one_process(src: Path, manoeuvre: Path, *, log: bool) -> dict[str, float]:
-    """One fresh ``rigctl run`` process; its CPU (and its children's) per simulated second."""
+def one_process(
+    src: Path | None, manoeuvre: Path, *, log: bool, python: str = sys.executable
+) -> dict[str, float]:
+    """One fresh ``rigctl run`` process; its CPU (and its children's) per simulated second. ``src`` None: the
+    rigctl that ``python`` imports without a ``PYTHONPATH`` (an installed build)."""
     with tempfile.TemporaryDirectory() as tmp:
-        args = [sys.executable, "-m", "rigctl", "run", str(manoeuvre), "--clock", "lockstep", "--json"]
+        args = [python, "-m", "rigctl", "run", str(manoeuvre), "--clock", "lockstep", "--json"]
         args += ["--log-dir", tmp] if log else ["--no-log"]
         env = dict(os.environ, PYTHONPATH=str(src))
+        if src is None:
+            env.pop("PYTHONPATH")
         cpu0 = _children_cpu_s()
         out = subprocess.run(args, env=env, cwd=tmp, capture_output=True, text=True, check=False)
         cpu = _children_cpu_s() - cpu0
@@ -56,15 +64,18 @@ def main() -> None:
     )
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--tree", action="append", default=[], metavar="LABEL=SRC")
+    ap.add_argument("--python", action="append", default=[], metavar="LABEL=EXE")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    trees = [("this", ROOT / "src")] + [(t.split("=", 1)[0], Path(t.split("=", 1)[1])) for t in args.tree]
+    trees: list[tuple[str, Path | None, str]] = [("this", ROOT / "src", sys.executable)]
+    trees += [(t.split("=", 1)[0], Path(t.split("=", 1)[1]), sys.executable) for t in args.tree]
+    trees += [(t.split("=", 1)[0], None, t.split("=", 1)[1]) for t in args.python]
     runs: dict[str, list[dict[str, float]]] = {}
     for _ in range(args.repeat):
-        for label, src in trees:
+        for label, src, python in trees:
             for log in (True, False):
                 key = f"{label}_{'process' if log else 'nolog'}"
-                runs.setdefault(key, []).append(one_process(src, args.manoeuvre, log=log))
+                runs.setdefault(key, []).append(one_process(src, args.manoeuvre, log=log, python=python))
     out: dict[str, Any] = {"manoeuvre": args.manoeuvre.name}
     for key, rs in runs.items():
         f = [r["factor"] for r in rs]

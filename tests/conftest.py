@@ -52,6 +52,7 @@ SHARED_FIXTURES = frozenset(
         "two_runs",  # cli/test_cli_analysis.py: two logged runs
         "run_log",  # cli/test_cli_export.py: a logged run
         "wheel",  # test_packaging.py: builds the wheel
+        "compiled_python",  # test_compiled_build.py: builds and installs the mypyc wheel (RIGCTL_TEST_MYPYC=1)
     }
 )
 """Expensive module-scoped fixtures: the tests using one are kept on one xdist worker (per module)."""

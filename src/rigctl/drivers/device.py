@@ -36,8 +36,10 @@ class SingleMessageDevice:
     """A device that receives one message (``self.rx``) and handles it in ``handle``."""
 
     rx: RxChannel
-    handle: FrameHandler
-    """Validates a frame of ``rx`` (``rx.accept_values``) and takes its values: each driver's own."""
+
+    def handle(self, msg: can.Message, now_s: float) -> None:
+        """Validates a frame of ``rx`` (``rx.accept_values``) and takes its values: each driver's own."""
+        raise NotImplementedError
 
     def routes(self) -> Mapping[int, FrameHandler]:
         return {self.rx.frame_id: self.handle}

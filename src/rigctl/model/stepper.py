@@ -104,9 +104,10 @@ class RealtimeStepper:
             from rigctl.model.compiled import wanted_by_environment
 
             compiled = wanted_by_environment()
+        self.compiled = False
         if compiled:
-            self.use_compiled(True)
-        self.compiled = self._kernel is not None
+            self.use_compiled(True)  # sets ``compiled`` (not read back here: after ``_kernel = None`` above,
+            # mypy, and so a mypyc build, would take ``_kernel`` for None still)
 
     def use_compiled(self, on: bool = True) -> bool:
         """Switch the sub-step loop to numba's compiled one (same floats) or back; False if numba is missing."""

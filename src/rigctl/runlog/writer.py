@@ -78,6 +78,10 @@ hot over a batch, while its records are still in the cache (~10 cycles)."""
 _CHECK_EVERY = 64
 """Messages between looks at the clock (one look costs about what one message costs)."""
 
+_CALLER_DEPTH = 1 if __file__.endswith(".py") else 0
+"""``RunLog.event``'s caller as ``sys._getframe`` counts it: compiled (``RIGCTL_MYPYC=1``), this module's
+functions have no Python frame of their own, so the caller's frame is the innermost one."""
+
 _FRAME = 0
 _STATE = 1
 _CONTROL = 2
@@ -208,23 +212,25 @@ def _frame_json(msg: can.Message, direction: str) -> bytes:
     dlc are passed as they are (a numpy int goes through ``_json_default``, giving the same number as ``int``);
     a NaN or infinite timestamp gives ``timestamp`` 0 and ``bus_timestamp_s`` null instead of failing.
     """
+    # untyped reads: compiled (RIGCTL_MYPYC=1), a numpy int would fail can.Message's declared int
+    m: Any = msg
     return _frame_fields_json(
-        msg.timestamp,
-        msg.arbitration_id,
-        msg.is_extended_id,
-        msg.dlc,
-        msg.data,
+        m.timestamp,
+        m.arbitration_id,
+        m.is_extended_id,
+        m.dlc,
+        m.data,
         direction,
-        msg.is_error_frame,
-        msg.is_remote_frame,
+        m.is_error_frame,
+        m.is_remote_frame,
     )
 
 
 def _frame_fields_json(
     stamp_s: Any,
-    arb_id: int,
-    extended: bool,
-    dlc: int,
+    arb_id: Any,  # Any, not int/bool: a numpy scalar passes as it is (a compiled build checks declared types)
+    extended: Any,
+    dlc: Any,
     data: Any,
     direction: str,
     error: bool,
@@ -268,8 +274,14 @@ def versions_metadata() -> dict[str, str]:
     from importlib import metadata as md
 
     import rigctl
+    from rigctl.base.build import compiled_modules
 
-    out = {"rigctl": rigctl.__version__, "python": sys.version.split()[0]}
+    n_compiled = len(compiled_modules())
+    out = {
+        "rigctl": rigctl.__version__,
+        "rigctl_build": f"mypyc ({n_compiled} modules)" if n_compiled else "python",
+        "python": sys.version.split()[0],
+    }
     for dist in ("numpy", "scipy", "python-can", "cantools", "mcap", "rerun-sdk", "pydantic"):
         with contextlib.suppress(md.PackageNotFoundError):
             out[dist] = md.version(dist)
@@ -774,12 +786,12 @@ class RunLog:
         except OSError as exc:
             file.close()
             raise RigctlError(f"cannot write run log {self.path}: {exc}") from exc
-        self._thread: threading.Thread | None = None
+        self._writer_thread: threading.Thread | None = None
         self._inline_lock = threading.Lock()
         if threaded:
             target = self._feed if process else self._run
-            self._thread = threading.Thread(target=target, name="rigctl-runlog", daemon=True)
-            self._thread.start()
+            self._writer_thread = threading.Thread(target=target, name="rigctl-runlog", daemon=True)
+            self._writer_thread.start()
 
     # ---- the control thread's side: enqueue only -------------------------------------------------------
     def metadata(self, name: str, data: Mapping[str, object]) -> None:
@@ -871,7 +883,7 @@ class RunLog:
 
         Events are rare, so this one also records the caller's file and line.
         """
-        frame = sys._getframe(1)
+        frame = sys._getframe(_CALLER_DEPTH)
         self._event_at(log_time_ns, level, text, name, frame.f_code.co_filename, frame.f_lineno)
 
     def _event_at(self, log_time_ns: int, level: str, text: str, name: str, file: str, line: int) -> None:
@@ -942,8 +954,8 @@ class RunLog:
         if self._log_handler is not None:
             logging.getLogger().removeHandler(self._log_handler)
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
+        if self._writer_thread is not None:
+            self._writer_thread.join()
         try:
             if self.process:
                 self._close_child()

@@ -82,7 +82,8 @@ class ForceBeamNode(SimNode):
         measured_n = self.gain * self.filtered_n + self.offset_n
         if self.noise_n > 0.0:
             measured_n += self.gauss(self.noise_n)
-        raw = self.cal.offset_counts + measured_n / self.cal.span_n_per_count
+        # float | int: whole counts once final (round); mypyc keeps a variable declared float a C double
+        raw: float | int = self.cal.offset_counts + measured_n / self.cal.span_n_per_count
         saturated = 0
         if final:
             raw = round(raw)
