@@ -48,9 +48,15 @@ class ShadowWatchdog:
         self.new = new_mod.Watchdog(p)
         self.old = type(self).old_cls(p)
         self.p = p
+        self._diverged = False
 
     def _both(self, name: str, *args: Any, **kwargs: Any) -> Any:
         a = getattr(self.new, name)(*args, **kwargs)
+        if kwargs.pop("skip", None) or self._diverged:
+            # the safe state passes the sources already reported (``skip``; older trees do not know it): from
+            # the first such call on the two differ on purpose, so the comparison of this run ends there
+            self._diverged = True
+            return a
         b = getattr(self.old, name)(*args, **kwargs)
         st = self.stats
         st["calls"] += 1
