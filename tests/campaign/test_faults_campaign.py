@@ -383,3 +383,14 @@ def test_a_second_fault_is_not_masked_by_the_first(monkeypatch: pytest.MonkeyPat
     r = fc.run_cell(fc.CampaignCell(case, "settle", 0.05))
     assert r.safe, (r.problems, r.cause)
     assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.1, r.wheel_lock_s
+
+
+def test_pulsed_brake_watches_the_roller_below_what_one_bar_carries() -> None:
+    """Without the wheel's speed and the drive the safe state brakes in pulses. At μ0 0.02 every 1.5 bar pulse
+    locked the wheel and the 0.2 s between pulses was too short for the rail to spin it back up: 2.6 s truly
+    locked. The pulses now watch the wheel's slide as the roller sees it (the brake force's impulse against
+    the roller's loss of speed): a pulse ends once the wheel slides, and the next waits until it rolls."""
+    case = fc.pair_case(("sensor_dropout", "wheel_encoder"), ("sensor_dropout", "drive"))
+    r = fc.run_cell(fc.CampaignCell(case, "brake", 0.02))
+    assert r.safe, (r.problems, r.cause)
+    assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.1, r.wheel_lock_s

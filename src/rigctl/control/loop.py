@@ -40,6 +40,7 @@ from rigctl.control.timing import DeadlineScheduler
 from rigctl.control.watchdog import Watchdog, WatchdogParams, physical_limits
 from rigctl.drivers.hardware import RigCommand, RigHardware, RigReadings
 from rigctl.drivers.safety import ControllerState
+from rigctl.model.plant import rig_constants
 
 _HB_STATE: dict[Phase, int] = {
     Phase.PREFLIGHT: int(ControllerState.PREFLIGHT),
@@ -208,6 +209,8 @@ class ControlLoop:
                 ),
             )
         )
+        k = rig_constants(rig.plant, mass_kg)
+        k_brake_lever = rig.plant.caliper.braking_radius_m / k.wheel_radius_m
         self.safe = SafeStop(
             SafeStopParams(
                 stop_speed_mps=stop_speed_mps,
@@ -216,6 +219,10 @@ class ControlLoop:
                 fail_safe_brake=s.fail_safe_brake,
                 min_apply_bar=rig.plant.valve.min_regulated_bar,
                 slide_floor_mps=self.est.p.creepage_speed_floor_mps,
+                roller_mass_kg=k.roller_inertia_kgm2 / k.roller_radius_m**2,
+                wheel_mass_kg=k.wheelset_inertia_kgm2 / k.wheel_radius_m**2,
+                brake_lever=k_brake_lever,
+                rim_force_per_bar_n=self.ctx.brake_torque_per_bar_nm / k.wheel_radius_m,
                 max_s=safe_max_s,
             )
         )

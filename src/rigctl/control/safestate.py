@@ -26,6 +26,7 @@ go. Without two sources it never claims rest: it holds, escalated, until ``max_s
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 from rigctl.base.state import RigState
@@ -69,6 +70,20 @@ class SafeStopParams:
     pulse_bar: float = 1.5
     pulse_on_s: float = 0.12
     pulse_off_s: float = 0.20
+    roller_mass_kg: float = 0.0
+    """Pulsed brake's slide observer: the roller side's inertia at the roller's surface (J / r²), …"""
+    wheel_mass_kg: float = 0.0
+    """… the wheelset's at the wheel's (I / r²; both 0 = no observer, plain pulses) …"""
+    brake_lever: float = 0.0
+    """… the force beam's brake force × this = the braking force at the wheel's rim (braking / wheel radius) …"""
+    rim_force_per_bar_n: float = 0.0
+    """… or, without a trusted force beam, the valve's pressure × this (the caliper law at the rim)."""
+    observer_window: int = 16
+    """The observer runs on moving averages of this many readings of the roller speed and the force: one
+    roller reading's noise (~2–3 mm/s) × (M + m_w) / m_w (27–50 on this rig) is ~0.1 m/s of slide."""
+    observer_floor_mps: float = 0.15
+    """Slides the observer can tell from its noise: below this it neither ends a pulse nor holds one back (at
+    low speed the pulses are the plain ones)."""
     lock_ratio: float = 0.2
     """Wheel speed below this fraction of the roller's (roller above 1 m/s) = the wheel is locked."""
     lock_limit_s: float = 0.25
@@ -117,6 +132,17 @@ class SafeStop:
     _progress_t: float | None = None
     _progress_v: float = math.inf
     _pulse_t0: float | None = None
+    _pulse_on_until: float = -math.inf
+    _pulse_off_until: float = -math.inf
+    _obs_v0: float = math.nan
+    _obs_impulse: float = 0.0
+    _obs_t: float | None = None
+    _obs_win: deque[tuple[float, float]] = field(default_factory=deque)
+    _obs_sum_v: float = 0.0
+    _obs_sum_f: float = 0.0
+    slide_est_mps: float = math.nan
+    """The pulsed brake's estimate of the wheel's slide (roller minus wheel surface speed), from the roller's
+    speed and the brake force alone (NaN: not observed)."""
     _done: bool = False
 
     @property
@@ -260,10 +286,74 @@ class SafeStop:
                 self._sliding = True
                 self._apply_bar = max(p.min_apply_bar, p.slide_backoff * self._apply_bar)
             return self._out(0.0 if self._sliding else self._apply_bar, False, t_s, "protected brake")
-        if self._pulse_t0 is None:
-            self._pulse_t0 = t_s
-        phase = (t_s - self._pulse_t0) % (p.pulse_on_s + p.pulse_off_s)
-        return self._out(p.pulse_bar if phase < p.pulse_on_s else 0.0, False, t_s, "pulsed brake")
+        slide = self._observe_slide(r, t_s, valve_ok, pressure, vented)
+        if math.isnan(slide):
+            if self._pulse_t0 is None:
+                self._pulse_t0 = t_s
+            phase = (t_s - self._pulse_t0) % (p.pulse_on_s + p.pulse_off_s)
+            return self._out(p.pulse_bar if phase < p.pulse_on_s else 0.0, False, t_s, "pulsed brake")
+        # with the roller's response watched: a pulse ends early once the wheel slides, and the next waits
+        # until the rail has spun the wheel back up (below what 1 bar carries that takes several off-times)
+        v_ref = max(speeds.get("roller_encoder", 0.0), p.slide_floor_mps)
+        if t_s < self._pulse_on_until:
+            if slide > max(p.slide_on * v_ref, p.observer_floor_mps):
+                self._pulse_on_until = t_s
+                self._pulse_off_until = t_s + p.pulse_off_s
+            else:
+                return self._out(p.pulse_bar, False, t_s, "pulsed brake")
+        elif t_s >= self._pulse_off_until and slide < max(p.slide_off * v_ref, p.observer_floor_mps):
+            self._pulse_on_until = t_s + p.pulse_on_s
+            self._pulse_off_until = self._pulse_on_until + p.pulse_off_s
+            return self._out(p.pulse_bar, False, t_s, "pulsed brake")
+        return self._out(0.0, False, t_s, "pulsed brake")
+
+    def _observe_slide(
+        self, r: RigReadings, t_s: float, valve_ok: bool, pressure: float, vented: bool
+    ) -> float:
+        """The wheel's slide from the roller alone: wheel m_w·dv_w/dt = F_c − F_b, roller M·dv_r/dt = −F_c, so
+        m_w·(v_r − v_w) = ∫F_b dt − (M + m_w)·(v_r0 − v_r) from a moment the wheel rolled (v_w = v_r0). That
+        moment is taken again whenever the brake is vented and the estimate is at or below 0 (a rolling
+        wheel), so errors of the force or the masses build up over one pulse only. NaN where it cannot be
+        seen: no observer configured, no trusted roller speed, no trusted brake force."""
+        p = self.p
+        roller = r.roller
+        if (
+            p.wheel_mass_kg <= 0.0
+            or not self._ok("roller_encoder", roller.stale, roller.valid)
+            or not math.isfinite(roller.speed_mps)
+        ):
+            self.slide_est_mps = math.nan
+            return math.nan
+        f = r.force
+        if self._ok("force_beam", f.stale, f.valid) and math.isfinite(f.force_n):
+            rim_n = max(0.0, f.force_n) * p.brake_lever
+        elif valve_ok:
+            rim_n = max(0.0, pressure) * p.rim_force_per_bar_n
+        else:
+            self.slide_est_mps = math.nan
+            return math.nan
+        # both signals through the same moving average: the relation is linear, so this is the slide's own
+        # moving average (half a window late), with the roller's noise cut by the window's square root
+        win = self._obs_win
+        win.append((roller.speed_mps, rim_n))
+        self._obs_sum_v += roller.speed_mps
+        self._obs_sum_f += rim_n
+        if len(win) > p.observer_window:
+            v_old, f_old = win.popleft()
+            self._obs_sum_v -= v_old
+            self._obs_sum_f -= f_old
+        v_r = self._obs_sum_v / len(win)
+        f_rim = self._obs_sum_f / len(win)
+        if self._obs_t is None or math.isnan(self._obs_v0):
+            self._obs_v0, self._obs_impulse = v_r, 0.0
+        else:
+            self._obs_impulse += f_rim * max(0.0, t_s - self._obs_t)
+        self._obs_t = t_s
+        deficit = self._obs_impulse - (p.roller_mass_kg + p.wheel_mass_kg) * (self._obs_v0 - v_r)
+        if deficit <= 0.0 and vented:
+            self._obs_v0, self._obs_impulse, deficit = v_r, 0.0, 0.0
+        self.slide_est_mps = max(0.0, deficit) / p.wheel_mass_kg
+        return self.slide_est_mps
 
     def _out(self, pressure_bar: float, drive: bool, t_s: float, mode: str) -> SafeCommand:
         if pressure_bar <= 0.0:
