@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from rigctl.campaign.bench import BenchCell, patch_cell, run_cell
+from rigctl.campaign.harness import AdhesionStep
 
 DRY_50 = BenchCell("mu0.4 50km/h 12t", 50.0, 12.0, 0.4)
 WET_100 = BenchCell("mu0.2 100km/h 16t", 100.0, 16.0, 0.2)
@@ -72,6 +73,26 @@ def test_wet_rail_at_low_speed_does_not_slide_on_a_stiffness_read_from_noise() -
     assert r.stopped and r.wheel_lock_s <= 0.1
     assert r.ratio <= 1.07
     assert r.dumps <= 3
+
+
+@pytest.mark.slow
+def test_a_peak_learned_on_low_rail_is_probed_away_when_the_rail_recovers_at_low_speed() -> None:
+    """μ0 0.1 → 0.4 at 8 m, 50 km/h, 22.5 t, 0.3 s ramp. At 5 m/s and 25 % of the dry peak the stack reads σ
+    0.45–0.5 on the (linear) dry contact: neither the steep part (0.7) nor a top, so the "curve has changed"
+    test never fired and the μ0 0.1 rail's peak was held on the dry rail (1.41 × ideal). The periodic probe
+    finds that the force follows past that peak, forgets it and climbs to the demand."""
+    cell = BenchCell(
+        "recovery 0.1-0.4 50km/h 22.5t ramp0.3",
+        50.0,
+        22.5,
+        0.1,
+        adhesion=(AdhesionStep(8.0, None, 0.4),),
+        ramp_s=0.3,
+        kind="recovery",
+    )
+    r = run_cell(cell, "default", plant="stack")
+    assert r.stopped and r.wheel_lock_s <= 0.1
+    assert r.ratio <= 1.12
 
 
 def test_the_last_centimetres_of_a_low_adhesion_stop_do_not_lock_the_wheel(tmp_path: Path) -> None:

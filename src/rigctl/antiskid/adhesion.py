@@ -27,6 +27,10 @@ the rising side, close to the top, and get back quickly when it falls over. So t
      velocity below the peak's (0.6–0.75 of ξ*: nearer where ξ*·V stands above the encoders' noise); past the
      knee (0.85 ξ*) −2 %/s. ξ* is carried to the current speed as ξ*·(V_learned/V)^0.3 (the peak moves to
      larger creepage as V falls);
+   * **periodic probe** where σ cannot be read (small forces at low speed): at a learned peak, after a quiet
+     time (0.3 s, doubling after each "no"), F* ramps above it; a force that follows 6 % past the peak means
+     the peak was a patch's (forgotten, F* climbs at a demand-like rate), a slide, σ at the top or the knee
+     means it was real (F* goes back);
    * **falling adhesion**: two over-braking slides in a row whose learned peaks fell (each by > 2 % and faster
      than 0.1/s) arm a trend: F* and the known peak fall at that rate (also while dumped), the re-application
      backs off to 0.9 × the peak, and the flat-top probes do not push F* up, for 3 × the slides' interval.
@@ -253,6 +257,48 @@ class AdhesionParams:
     deep_slide_multiple: float = 3.0
     partial_dump_max_s: float = 0.15
     """…and for at most this long: a wheel that has not come back by then is vented."""
+    probe_interval_s: float = 0.3
+    """Periodic probe (0 = off). At a learned peak, after this long without a slide and without a probe, F* is
+    ramped above it to ask whether the rail carries more. Where σ cannot tell a linear contact from the top
+    (small forces at low speed: the full stack reads σ 0.4–0.6 on a dry rail braked at 20 % of its peak, the
+    0.15–0.35 of a top, and the 0.7 of the steep-part test never comes) a peak learned on a patch was held on
+    the dry rail after it for the rest of the stop (0.5 m patches at 50 km/h: 2.57 × ideal). Each probe the
+    rail answers "no" (a slide, σ at the top, the knee, or a force that does not follow) multiplies the
+    interval by ``probe_interval_growth`` (up to ``probe_interval_max_s``), so a uniform rail pays a few probes
+    per stop; one the force follows resets it."""
+    probe_interval_max_s: float = 30.0
+    probe_interval_growth: float = 2.0
+    probe_ramp_per_s: float = 1.0
+    """A probe ramps F* up at this rate (a ramp, not a step: a +15 % step slid the wheel deep, 300–400 mm/s,
+    wherever the learned peak was real) …"""
+    probe_margin: float = 0.06
+    """… until the force is this fraction above the learned peak (the rail carries more: the peak is forgotten
+    and F* climbs at ``probe_climb_per_s``) …"""
+    probe_timeout_s: float = 0.4
+    """… or this long has passed, the creepage reached the knee, or σ fell under ``follow_sigma_knee`` (the top,
+    read as the first application reads it): F* goes back to where it was, before the wheel falls over."""
+    probe_creep_readable_mps: float = 0.01
+    """Probes only where the peak's slide velocity ξ*·V is under this: above it the flat-top creepage regulation
+    reads how near the top is (dry rail at speed), and a probe would only cost a slide."""
+    probe_max_speed_mps: float = 8.0
+    """…and only below this speed: above it the steep part's slide at the forces after a patch stands above the
+    encoders' noise, σ reads a patch's end (0.85–1.3 at 100–200 km/h) and the "curve has changed" test answers
+    it; a probe there, on a low rail whose top σ reads 0.45–0.7, only cost a slide (and its 0.3 s wait: matrix
+    patch 200 km/h 1.032 → 1.045, drop 100 km/h 1.099 → 1.116)."""
+    probe_creep_far: float = 0.2
+    """…or where the creepage is under this fraction of the learned peak's: far below any top, whatever that
+    learned peak says (a peak learned from a deep slide puts ξ*·V above the margin on any rail)."""
+    probe_sigma_top: float = 0.42
+    """…and only while σ (over 50 ms, readable now: above ``stiffness_min_speed_mps``) is between this and
+    ``stiffness_linear``: under it σ already reads the top (the stack's uniform μ0 0.07 rail reads 0.35–0.42
+    at its learned peak; the dry rail after a patch 0.45–0.55). Below 3 m/s σ is unknown and what is left of
+    the stop is too short for a probe the rail answers with a slide to pay (uniform 50 km/h cells +0.01)."""
+    probe_climb_per_s: float = 6.0
+    """After a probe the force followed, F* climbs at this rate (a demand-like ramp: ~8 bar/s from 1.5 bar)
+    while the force keeps up, until a slide or the creepage knee; 0.6 /s (the old climb after forgetting a
+    peak) took 2.8 s from a patch's force back to the dry rail's at 50 km/h."""
+    probe_climb_lag: float = 0.4
+    """…F* leads the force by at most this fraction during that climb (the valve's lag at that rate)."""
     recover_timeout_s: float = 0.1
     """A wheel still sliding beyond the trip this long after re-application, and not re-accelerating, has not
     recovered: it is dumped again (a locked wheel would otherwise stay locked under the re-applied brake)."""
@@ -318,6 +364,14 @@ class AdhesionSeeker:
         self.trend_until_s = 0.0
         self.trend_last_fall_per_s = 0.0
         self.trend_peak: tuple[float, float] = (math.nan, 0.0)
+        self.probe_interval_s = p.probe_interval_s
+        self.t_since_probe_s = 0.0
+        self.probing = False
+        self.t_probe_s = 0.0
+        self.probe_from: tuple[float, float] = (math.nan, math.nan)
+        self.climbing = False
+        self.probes = 0
+        self.sigma_at_slide = math.nan
         # The stiffness test and the flat-top creepage regulation need the true creepage, which only the
         # roller's speed gives; a reference estimated from the wheel reads ~0 creepage while the wheel rolls.
         self.creep_known = p.reference == "roller"
@@ -413,6 +467,7 @@ class AdhesionSeeker:
         self.window.push(state.t_s, f_n, creepage)
         self.t_mode_s += dt
         self.t_since_slide_s += dt
+        self.t_since_probe_s += dt
 
         a_rel = state.wheel_accel_mps2 - state.roller_accel_mps2
         if self.recovering and (slide_mps < p.recover_fraction * trip_mps or a_rel < -p.refall_accel_mps2):
@@ -432,6 +487,7 @@ class AdhesionSeeker:
             sigma_onset = self.sigma_before[0] if self.sigma_before else math.nan
             tb = self.torque_before
             steady = bool(tb) and tb[-1] <= tb[0] * (1.0 + p.drop_torque_rise) + p.drop_torque_rise_min_nm
+            self.sigma_at_slide = sigma_onset
             self.slide_was_drop = (
                 self.f11_n > 0.0 and math.isfinite(sigma_onset) and sigma_onset > p.drop_stiffness and steady
             )
@@ -455,6 +511,16 @@ class AdhesionSeeker:
             trending = self.trend_rate_per_s < 0.0 and not self.slide_was_drop
             self.f_target_n = (p.trend_backoff if trending else p.backoff) * f_peak
             self.slides += 1
+            if self.probing:
+                # the probe found the top (a slide): the learned peak just taken there is real
+                self.probe_interval_s = min(
+                    p.probe_interval_growth * self.probe_interval_s, p.probe_interval_max_s
+                )
+            elif self.slide_was_drop:
+                self.probe_interval_s = p.probe_interval_s
+            self.probing = False
+            self.climbing = False
+            self.t_since_probe_s = 0.0
             self.vented = False
             self.dump_force_sum = 0.0
             self.dump_force_n = 0
@@ -546,6 +612,7 @@ class AdhesionSeeker:
                 # The steep-part climb stops at the known peak (re-application after a slide); going on
                 # above it takes the stiffness test again at that force (``_probe_rate``).
                 self.f_target_n = min(self.f_target_n, cap)
+            self._periodic_probe(f_n, dt, state.t_s)
 
         if self.mode == AdhesionMode.DUMP:
             # Over-braking by a little (the wheel just fell over the top) needs the torque only a little below
@@ -599,6 +666,73 @@ class AdhesionSeeker:
         x = 1.0 - p.creep_ref_margin_mps / max(slide_peak, 1e-6)
         return min(max(x, p.creep_ref), p.creep_ref_max)
 
+    def _periodic_probe(self, f_n: float, dt: float, t_s: float) -> None:
+        """Ask the rail now and then whether it carries more than the learned peak (see ``probe_interval_s``)."""
+        p = self.params
+        if p.probe_interval_s <= 0.0:
+            return
+        f_from, f_peak_from = self.probe_from
+        if self.probing:
+            self.t_probe_s += dt
+            if f_n >= (1.0 + p.probe_margin) * f_peak_from:
+                # The force followed past the learned peak: that peak was not the rail's (a patch's, or the
+                # speed has moved it). Forget it and climb like the demand would, until the rail says stop.
+                self.probing = False
+                self.climbing = True
+                self.probe_interval_s = p.probe_interval_s
+                self.t_since_probe_s = 0.0
+                self.trend_rate_per_s = 0.0
+                self.f_peak_n = math.inf
+                self.stiffness_at_peak = math.inf
+                self.xi_learned = p.peak_creepage_prior
+                self.v_learned = math.nan
+            elif (
+                self.t_probe_s > p.probe_timeout_s
+                or self.x_knee > p.knee
+                or (math.isfinite(self.stiffness) and self.stiffness < p.follow_sigma_knee)
+            ):
+                # The force cannot follow, the creepage is at the knee, or σ reads the top (as it stops the
+                # first application): the top. Back to where F* was, before the wheel falls over.
+                self.probing = False
+                self.f_target_n, self.f_peak_n = f_from, f_peak_from
+                self.probe_interval_s = min(
+                    p.probe_interval_growth * self.probe_interval_s, p.probe_interval_max_s
+                )
+                self.t_since_probe_s = 0.0
+            return
+        # σ over 50 ms, and readable now (below 3 m/s the creepage is lost in the noise, and what is left of
+        # the stop is too short for a probe that the rail answers by a slide to pay)
+        sigma_ambiguous = (
+            math.isfinite(self.stiffness) and p.probe_sigma_top <= self.sigma_slow <= p.stiffness_linear
+        )
+        # where the peak's slide velocity stands above the noise the creepage regulation reads the top; a
+        # creepage far under the learned peak's (under ``probe_creep_far`` of it) says the rail is not at it
+        creep_unreadable = (
+            self.peak_creepage * self.v_ref_mps < p.probe_creep_readable_mps
+            or self.x_knee < p.probe_creep_far
+        )
+        if (
+            self.v_ref_mps < p.probe_max_speed_mps
+            and not self.recovering
+            and not self.linear
+            and not self.climbing
+            and not self._trending(t_s)
+            and sigma_ambiguous
+            and creep_unreadable
+            and math.isfinite(self.f_peak_n)
+            and math.isfinite(self.f_target_n)
+            and self.f_target_n >= p.backoff * self.f_peak_n * (1.0 - 1e-9)
+            and f_n >= p.probe_reached * self.f_target_n
+            and self.x_knee < p.knee
+            and self.t_since_slide_s >= self.probe_interval_s
+            and self.t_since_probe_s >= self.probe_interval_s
+        ):
+            self.probing = True
+            self.probes += 1
+            self.t_probe_s = 0.0
+            self.probe_from = (self.f_target_n, self.f_peak_n)
+            self.f_peak_n = math.inf  # no cap while the probe ramps
+
     def _trending(self, t_s: float) -> bool:
         return self.trend_rate_per_s < 0.0 and t_s < self.trend_until_s
 
@@ -649,6 +783,15 @@ class AdhesionSeeker:
         p = self.params
         if self.recovering:
             return 0.0
+        if self.probing:
+            return p.probe_ramp_per_s
+        if self.climbing and not self.linear:
+            if creepage / max(self.peak_creepage, 1e-5) > p.knee:
+                self.climbing = False
+                return -p.knee_backoff_per_s
+            if f_n < self.f_target_n * (1.0 - p.probe_climb_lag):
+                return 0.0
+            return p.probe_climb_per_s
         if self.linear:
             lead = p.linear_lead_max * min(
                 max(
@@ -720,6 +863,10 @@ class AdhesionSeeker:
             "wanted_bar": wanted_bar,
             "slides": float(self.slides),
             "drops": float(self.drops),
+            "probes": float(self.probes),
+            "sigma_slow": self.sigma_slow if math.isfinite(self.sigma_slow) else -1.0,
+            "sigma_at_slide": self.sigma_at_slide if math.isfinite(self.sigma_at_slide) else -1.0,
+            "probing": float(self.probing) + 2.0 * float(self.climbing),
             "stiffness": self.stiffness if math.isfinite(self.stiffness) else -1.0,
             "linear": float(self.linear),
             "f_peak_n": self.f_peak_n if math.isfinite(self.f_peak_n) else -1.0,
