@@ -268,13 +268,15 @@ class AdhesionParams:
     per stop; one the force follows resets it."""
     probe_interval_max_s: float = 30.0
     probe_interval_growth: float = 2.0
-    probe_ramp_per_s: float = 1.0
+    probe_ramp_per_s: float = 0.3
     """A probe ramps F* up at this rate (a ramp, not a step: a +15 % step slid the wheel deep, 300–400 mm/s,
-    wherever the learned peak was real) …"""
+    wherever the learned peak was real; and slowly: the valve's ~65 ms of dead time and lag carry the ramp's
+    last few % past the moment the top is read, and at 1 /s that was enough to slide the wheel after every
+    probe the rail answered "no" — harness, dry 50 km/h: +0.03 each cell) …"""
     probe_margin: float = 0.06
     """… until the force is this fraction above the learned peak (the rail carries more: the peak is forgotten
     and F* climbs at ``probe_climb_per_s``) …"""
-    probe_timeout_s: float = 0.4
+    probe_timeout_s: float = 0.6
     """… or this long has passed, the creepage reached the knee, or σ fell under ``follow_sigma_knee`` (the top,
     read as the first application reads it): F* goes back to where it was, before the wheel falls over."""
     probe_creep_readable_mps: float = 0.01
