@@ -20,6 +20,7 @@ from typing import Any, ClassVar
 import pytest
 import watchdog_reference as ref
 
+from rigctl.base.build import compiled_modules
 from rigctl.campaign import faults
 from rigctl.control import loop as loop_mod
 from rigctl.control import watchdog as new
@@ -178,6 +179,8 @@ class _Shadow:
 def test_watchdog_equals_the_reference_in_fault_cells(
     kind: str, target: str | None, phase: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    if "rigctl.control.loop" in compiled_modules():
+        pytest.skip("the compiled loop binds its Watchdog class at build time: no shadow can be put in")
     monkeypatch.setattr(loop_mod, "Watchdog", _Shadow)
     monkeypatch.setattr(_Shadow, "mismatches", [])
     monkeypatch.setattr(_Shadow, "calls", 0)
