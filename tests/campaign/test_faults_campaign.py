@@ -371,16 +371,16 @@ def test_protected_brake_sees_a_slide_below_the_creepage_floor() -> None:
     assert r.rest_confirmed
 
 
-def test_a_second_fault_is_not_masked_by_the_first(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_second_fault_is_not_masked_by_the_first() -> None:
     """The watchdog returns the first trip it finds, so in the safe stop after a drive drop-out it returned
     "drive stale" every cycle and never reached the valve's checks: a valve that then stuck at 6 bar was seen
     only by the safe state's 0.25 s vent timeout, and at 150 km/h, 22.5 t, μ0 0.05 the wheel truly locked for
     1.08 s. Distrusted or already-reported sources no longer mask the others, and a valve trip escalates to
     the e-stop whether it comes first or second."""
-    monkeypatch.setattr(fc, "V0_KMH", 150.0)
-    monkeypatch.setattr(fc, "AXLE_LOAD_T", 22.5)
     case = fc.pair_case(("sensor_dropout", "drive"), ("stuck_valve", None))
-    r = fc.run_cell(fc.CampaignCell(case, "settle", 0.05))
+    cell = fc.CampaignCell(case, "settle", 0.05, v0_kmh=150.0, axle_load_t=22.5)
+    assert cell.name == "sensor_dropout:drive + stuck_valve @settle mu0.05 150km/h 22.5t"
+    r = fc.run_cell(cell)
     assert r.safe, (r.problems, r.cause)
     assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.1, r.wheel_lock_s
 
@@ -394,3 +394,20 @@ def test_pulsed_brake_watches_the_roller_below_what_one_bar_carries() -> None:
     r = fc.run_cell(fc.CampaignCell(case, "brake", 0.02))
     assert r.safe, (r.problems, r.cause)
     assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.1, r.wheel_lock_s
+
+
+def test_campaign_conditions_beside_the_stored_matrix(tmp_path: Path) -> None:
+    """``--mu0/--v0-kmh/--axle-load-t`` run the same cells in other conditions (their names say which); the
+    stored matrix's names are unchanged; bad values exit 2 naming the flag."""
+    from rigctl.cli.main import main
+
+    assert fc.campaign_matrix()[0].name.endswith("mu0.4")
+    cells = fc.campaign_matrix(True, (0.02,), 100.0, 20.0)
+    assert {c.mu0 for c in cells} == {0.02} and all(c.name.endswith("mu0.02 100km/h 20t") for c in cells)
+    out = tmp_path / "c.json"
+    argv = ["bench", "faults", "--quick", "--jobs", "1", "--filter", "estop @spinup", "--json", str(out)]
+    assert main([*argv, "--mu0", "0.03", "--v0-kmh", "80"]) == 0
+    (row,) = json.loads(out.read_text())["results"]
+    assert row["cell"] == "estop @spinup mu0.03 80km/h 12t" and row["mu0"] == 0.03
+    assert main([*argv, "--mu0", "x"]) == 2
+    assert main([*argv, "--v0-kmh", "-5"]) == 2

@@ -194,13 +194,25 @@ class CampaignCell:
     case: FaultCase
     phase: str
     mu0: float
+    v0_kmh: float = V0_KMH
+    axle_load_t: float = AXLE_LOAD_T
+    """The manoeuvre's conditions: the stored campaign's by default; others (``rigctl bench faults --v0-kmh
+    --axle-load-t --mu0``) found four unsafe behaviours the default matrix never showed (docs/safety.md)."""
 
     @property
     def name(self) -> str:
-        return f"{self.case.name} @{self.phase} mu{self.mu0:g}"
+        where = ""
+        if (self.v0_kmh, self.axle_load_t) != (V0_KMH, AXLE_LOAD_T):
+            where = f" {self.v0_kmh:g}km/h {self.axle_load_t:g}t"
+        return f"{self.case.name} @{self.phase} mu{self.mu0:g}{where}"
 
 
-def campaign_matrix(quick: bool = False) -> list[CampaignCell]:
+def campaign_matrix(
+    quick: bool = False,
+    mu0s: Iterable[float] = MU0S,
+    v0_kmh: float = V0_KMH,
+    axle_load_t: float = AXLE_LOAD_T,
+) -> list[CampaignCell]:
     """Every case × phase × μ0; ``quick``: a few singles and the first two pairs, in spin-up and brake."""
     if quick:
         cases = [single_case(k, t) for k, t in QUICK_SINGLES] + pair_cases()[:2]
@@ -209,7 +221,8 @@ def campaign_matrix(quick: bool = False) -> list[CampaignCell]:
         cases = single_cases() + pair_cases()
         phases = PHASES
     phases = tuple(phases)
-    return [CampaignCell(c, ph, mu) for c in cases for ph in phases for mu in MU0S]
+    mus = tuple(mu0s)
+    return [CampaignCell(c, ph, mu, v0_kmh, axle_load_t) for c in cases for ph in phases for mu in mus]
 
 
 CONDITION_ORDER = (
@@ -250,15 +263,15 @@ def cell_scenario(cell: CampaignCell) -> Scenario:
     return Scenario(mu0=cell.mu0, faults=faults, description=cell.name)
 
 
-def cell_manoeuvre() -> Any:
+def cell_manoeuvre(v0_kmh: float = V0_KMH, axle_load_t: float = AXLE_LOAD_T) -> Any:
     """The campaign's short manoeuvre: 50 km/h, 12 t, 8 bar by the 1 s ramp, anti-skid on (the default)."""
     from rigctl.control.manoeuvre import Manoeuvre
 
     return Manoeuvre.model_validate(
         {
             "name": "fault-campaign",
-            "v0_kmh": V0_KMH,
-            "axle_load_t": AXLE_LOAD_T,
+            "v0_kmh": v0_kmh,
+            "axle_load_t": axle_load_t,
             "spinup": {"settle_s": SETTLE_S, "coast_s": COAST_S},
             "antiskid": {"enabled": True, "controller": "default"},
         }
@@ -673,7 +686,7 @@ def run_cell(
             on_backend=rec.attach,
         )
         with cell_caps(max_cpu_s, WALL_PER_CPU * max_cpu_s):
-            res = run_manoeuvre(cell_manoeuvre(), rig, opts)
+            res = run_manoeuvre(cell_manoeuvre(cell.v0_kmh, cell.axle_load_t), rig, opts)
     except BaseException as exc:  # a cell's crash is a result, not the campaign's end
         if isinstance(exc, KeyboardInterrupt):
             raise

@@ -61,6 +61,13 @@ def add_subparser(sub: Any) -> None:
     f.add_argument(
         "--max-cpu-s", type=float, default=DEFAULT_MAX_CPU_S, help="CPU-time cap per cell (reported hung)"
     )
+    f.add_argument(
+        "--mu0",
+        metavar="LIST",
+        help="comma-separated adhesion levels instead of the stored matrix's 0.4,0.07 (e.g. 0.02,0.03)",
+    )
+    f.add_argument("--v0-kmh", type=float, default=None, help="the manoeuvre's V0 (default 50 km/h)")
+    f.add_argument("--axle-load-t", type=float, default=None, help="the manoeuvre's axle load (default 12 t)")
     f.add_argument("--seed", type=int, default=0, help="plant noise seed")
     f.add_argument("--nice", type=int, default=10, help="niceness of the worker processes (default 10)")
     f.add_argument(
@@ -153,6 +160,30 @@ def print_table(results: list[Any], summary: dict[str, Any]) -> None:
     )
 
 
+def _conditions(args: argparse.Namespace) -> tuple[tuple[float, ...], float, float] | None:
+    """(μ0s, V0, axle load) of the cells, each the stored matrix's unless given; None after an error."""
+    import math
+
+    from rigctl.campaign.faults import AXLE_LOAD_T, MU0S, V0_KMH
+
+    mus: tuple[float, ...] = MU0S
+    if args.mu0:
+        try:
+            mus = tuple(float(x) for x in args.mu0.split(","))
+        except ValueError:
+            mus = ()
+        if not mus or not all(0.0 < m <= 1.0 for m in mus):
+            print(f"rigctl bench faults: error: --mu0: {args.mu0!r}: numbers in (0, 1]", file=sys.stderr)
+            return None
+    v0 = V0_KMH if args.v0_kmh is None else args.v0_kmh
+    load = AXLE_LOAD_T if args.axle_load_t is None else args.axle_load_t
+    for flag, x in (("--v0-kmh", v0), ("--axle-load-t", load)):
+        if not (math.isfinite(x) and x > 0.0):
+            print(f"rigctl bench faults: error: {flag}: must be positive", file=sys.stderr)
+            return None
+    return mus, v0, load
+
+
 def run(args: argparse.Namespace) -> int:
     from rigctl.campaign.faults import campaign_matrix, execution_order, run_campaign
 
@@ -182,7 +213,10 @@ def run(args: argparse.Namespace) -> int:
     if args.resume and (not args.json or args.json == "-"):
         print("rigctl bench faults: error: --resume: needs --json FILE", file=sys.stderr)
         return EXIT_INVALID_INPUT
-    cells = campaign_matrix(quick=args.quick)
+    conditions = _conditions(args)
+    if conditions is None:
+        return EXIT_INVALID_INPUT
+    cells = campaign_matrix(args.quick, *conditions)
     if args.filter:
         cells = [c for c in cells if args.filter in c.name]
         if not cells:
