@@ -228,6 +228,8 @@ class ControlLoop:
         )
         self.interlocks = InterlockCounters()
         self._abort: Trip | None = None
+        self._unmask_later_trips = False
+        """In the safe state, pass the watchdog the sources already reported (``_distrusted_sources``)."""
         self._tracebacks: set[tuple[str, ...]] = set()
         """Software faults whose traceback is already in the log (type, place)."""
         self._reported: set[Trip] = set()
@@ -281,7 +283,12 @@ class ControlLoop:
     def _trip(self, t_s: float, trip: Trip) -> None:
         """Every detection goes here; the safe-state owner keeps the first and distrusts each failed source."""
         escalated = self.safe.escalated
+        phase_before = self.seq.phase
         if self.safe.enter(trip, t_s, self.cycle_index):
+            # the sources were checked fresh and valid only once pre-flight passed: before that (an abort
+            # while the nodes still boot) a not-yet-fresh source is no finding, and unmasking every one of them
+            # distrusted them all, so rest could never be confirmed (a 180 s hold after a 0.6 s abort)
+            self._unmask_later_trips = phase_before is not Phase.PREFLIGHT
             self.seq.trip(t_s)
             self._event(t_s, "error", f"safe state: {trip.text}")
         elif trip not in self._reported:
@@ -341,7 +348,9 @@ class ControlLoop:
                 t_s,
                 braking=phase is Phase.BRAKE,
                 roller_accel_mps2=st.roller_accel_mps2,
-                skip=self._distrusted_sources() if phase is Phase.SAFE else frozenset(),
+                skip=self._distrusted_sources()
+                if phase is Phase.SAFE and self._unmask_later_trips
+                else frozenset(),
             )
         if trip is None and self.seq.fault is not None:
             trip = self.seq.fault
