@@ -344,7 +344,7 @@ class SafeStop:
             self._obs_sum_f -= f_old
         v_r = self._obs_sum_v / len(win)
         f_rim = self._obs_sum_f / len(win)
-        if self._obs_t is None or math.isnan(self._obs_v0):
+        if self._obs_t is None:  # the first observation: the wheel rolled when the pulses began
             self._obs_v0, self._obs_impulse = v_r, 0.0
         else:
             self._obs_impulse += f_rim * max(0.0, t_s - self._obs_t)
