@@ -385,6 +385,30 @@ def test_a_second_fault_is_not_masked_by_the_first() -> None:
     assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.1, r.wheel_lock_s
 
 
+def test_a_source_only_in_doubt_keeps_its_own_checks() -> None:
+    """A valve that sticks at 6 bar steps the brake force in one frame, so the force/pressure cross-check
+    blamed the force beam and put the valve in doubt (``also``). In the safe state the doubted valve was then
+    skipped like a blamed one: its own trip (6 bar with vent commanded) never came, nothing escalated to the
+    exhaust, and at 200 km/h, 12 t, μ0 0.03 the wheel truly locked 3.2 s (7.8 s with the wheel's encoder out
+    too) until the lock check fired. A source only in doubt now keeps its checks; its trip escalates."""
+    from rigctl.base.trips import Trip, TripKind
+    from rigctl.control.safestate import SafeStop
+
+    safe = SafeStop(p=None)  # type: ignore[arg-type]  # enter() and the sets need no parameters
+    safe.enter(Trip(TripKind.IMPLAUSIBLE, "force_beam", "force_beam implausible", ("valve",)), 1.0, 1)
+    assert safe.distrusted == {"force_beam", "valve"} and safe.blamed == {"force_beam"}
+    assert safe.escalated is None
+    safe.enter(Trip(TripKind.IMPLAUSIBLE, "valve", "valve frozen"), 1.1, 2)
+    assert safe.blamed == {"force_beam", "valve"} and not safe.doubted
+
+    for first in (None, ("sensor_dropout", "wheel_encoder")):
+        stuck = fc.single_case("stuck_valve", None) if first is None else fc.pair_case(first, ("stuck_valve", None))
+        r = fc.run_cell(fc.CampaignCell(stuck, "brake", 0.03, v0_kmh=200.0, axle_load_t=12.0))
+        assert r.safe, (r.cell, r.problems, r.cause)
+        assert r.wheel_lock_s <= 0.1, (r.cell, r.wheel_lock_s)
+        assert r.estop_at_end, r.cell
+
+
 def test_pulsed_brake_watches_the_roller_below_what_one_bar_carries() -> None:
     """Without the wheel's speed and the drive the safe state brakes in pulses. At μ0 0.02 every 1.5 bar pulse
     locked the wheel and the 0.2 s between pulses was too short for the rail to spin it back up: 2.6 s truly
@@ -407,7 +431,10 @@ def test_campaign_conditions_beside_the_stored_matrix(tmp_path: Path) -> None:
     out = tmp_path / "c.json"
     argv = ["bench", "faults", "--quick", "--jobs", "1", "--filter", "estop @spinup", "--json", str(out)]
     assert main([*argv, "--mu0", "0.03", "--v0-kmh", "80"]) == 0
-    (row,) = json.loads(out.read_text())["results"]
+    data = json.loads(out.read_text())
+    (row,) = data["results"]
     assert row["cell"] == "estop @spinup mu0.03 80km/h 12t" and row["mu0"] == 0.03
+    assert (row["v0_kmh"], row["axle_load_t"]) == (80.0, 12.0)
+    assert data["manoeuvre"]["v0_kmh"] == 80.0  # the cells' conditions, not the stored matrix's
     assert main([*argv, "--mu0", "x"]) == 2
     assert main([*argv, "--v0-kmh", "-5"]) == 2

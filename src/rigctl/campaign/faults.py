@@ -577,6 +577,9 @@ class CellResult:
     cpu_s: float = 0.0
     error: str | None = None
     problems: list[str] = field(default_factory=list)
+    v0_kmh: float = V0_KMH
+    axle_load_t: float = AXLE_LOAD_T
+    """The cell's manoeuvre conditions (the JSON's ``manoeuvre`` block reports them, not the defaults)."""
 
     @classmethod
     def of(cls, cell: CampaignCell, **kw: Any) -> CellResult:
@@ -588,6 +591,8 @@ class CellResult:
             mu0=cell.mu0,
             pair=len(cell.case.faults) > 1,
             holds_brake=cell.case.holds_brake,
+            v0_kmh=cell.v0_kmh,
+            axle_load_t=cell.axle_load_t,
             **kw,
         )
 
@@ -959,6 +964,12 @@ def results_from_json(data: Any) -> tuple[list[CellResult], dict[str, Any]]:
     return out, {k: data.get(k) for k in META_KEYS}
 
 
+def _one_or_all(values: Iterable[float]) -> float | list[float]:
+    """The one value the cells share, or every value they hold (a merged file of several conditions)."""
+    seen = sorted(set(values))
+    return seen[0] if len(seen) == 1 else seen
+
+
 def results_json(results: list[CellResult], meta: dict[str, Any] | None = None) -> dict[str, Any]:
     rows = []
     for r in results:
@@ -967,7 +978,12 @@ def results_json(results: list[CellResult], meta: dict[str, Any] | None = None) 
         rows.append(d)
     return {
         **(meta or {}),
-        "manoeuvre": {"v0_kmh": V0_KMH, "axle_load_t": AXLE_LOAD_T, "settle_s": SETTLE_S, "coast_s": COAST_S},
+        "manoeuvre": {
+            "v0_kmh": _one_or_all(r.v0_kmh for r in results) if results else V0_KMH,
+            "axle_load_t": _one_or_all(r.axle_load_t for r in results) if results else AXLE_LOAD_T,
+            "settle_s": SETTLE_S,
+            "coast_s": COAST_S,
+        },
         "phase_at_s": PHASE_AT_S,
         "pair_stagger_s": PAIR_STAGGER_S,
         "limits": {

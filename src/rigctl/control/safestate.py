@@ -116,6 +116,11 @@ class SafeStop:
     trip_t_s: float | None = None
     trip_cycle: int | None = None
     distrusted: set[str] = field(default_factory=set)
+    doubted: set[str] = field(default_factory=set)
+    """The part of ``distrusted`` that only another source's trip put in doubt (its ``also``: two
+    measurements that contradict each other), never blamed by a check of its own. Their numbers are not the
+    safe stop's, but their own checks keep running (``blamed``): a force beam blamed for a jump that a valve
+    stuck high caused must not hide the valve's own trip, which is what escalates to the exhaust."""
     later_trips: list[Trip] = field(default_factory=list)
     escalated: str | None = None
     """Why the hardware e-stop was requested (None: not requested)."""
@@ -181,7 +186,16 @@ class SafeStop:
             TripKind.MASQUERADE,
         ):
             self.distrusted.add(trip.source)
-        self.distrusted.update(trip.also)
+            self.doubted.discard(trip.source)
+        for name in trip.also:
+            if name not in self.distrusted:
+                self.doubted.add(name)
+                self.distrusted.add(name)
+
+    @property
+    def blamed(self) -> set[str]:
+        """Sources distrusted on their own evidence (or the safe state's own judgement), not only in doubt."""
+        return self.distrusted - self.doubted
 
     def escalate(self, why: str) -> None:
         if self.escalated is None:
@@ -248,6 +262,7 @@ class SafeStop:
                 if self._drive_ok(r) and "drive" not in self.distrusted:
                     # the drive does not bring the roller down: stop relying on it, brake instead
                     self.distrusted.add("drive")
+                    self.doubted.discard("drive")
                     self._progress_t, self._progress_v = t_s, v_best
                 else:
                     self.escalate("the safe stop does not progress")

@@ -875,10 +875,15 @@ class Watchdog:
             for cause in (
                 self.wheel.check(w, t_s),
                 self.roller.check(rl, t_s),
-                self._drive_rate(r, v_roller, t_s, roller_accel_mps2),
+                # against a roller encoder already blamed the drive's cross-check would blame the drive next
+                self._drive_rate(r, v_roller, t_s, roller_accel_mps2, cross="roller_encoder" not in skip),
                 self._force(r),
                 self._valve_frozen(r),
-                self._valve_checks(r, t_s) if pressure_meas_ok else None,
+                # the force/pressure cross-check says nothing once either side is blamed (a beam caught lying
+                # would blame the valve next); the valve's own physics check still runs
+                self._valve_checks(r, t_s, cross="force_beam" not in skip and "valve" not in skip)
+                if pressure_meas_ok
+                else None,
                 self._wheel_lock(r, v_roller, t_s, braking),
             ):
                 if cause and cause.source not in skip:
@@ -898,7 +903,7 @@ class Watchdog:
             return cause
         return self._tracking(r, t_s) if pressure_meas_ok else None
 
-    def _valve_checks(self, r: RigReadings, t_s: float) -> Trip | None:
+    def _valve_checks(self, r: RigReadings, t_s: float, cross: bool = True) -> Trip | None:
         """The valve's pressure against its physics (``_ValveRateCheck``), and the brake force against the
         pressure: the pads' friction cannot exceed pad μ × the piston force, so a force beam reading more than
         ``brake_force_per_bar_n`` × the highest recent pressure means one of the two lies (both are distrusted;
@@ -926,7 +931,8 @@ class Watchdog:
         f = r.force
         per_bar = p.brake_force_per_bar_n
         if (
-            per_bar > 0.0
+            cross
+            and per_bar > 0.0
             and rec
             and math.isfinite(f.force_n)
             # hot path: below what the highest recent reading alone allows, no pressure ahead of it can
@@ -973,7 +979,9 @@ class Watchdog:
     _force_jumped: bool = False
     """The force beam's last frame changed by more than the pressure can make it (``_force``)."""
 
-    def _drive_rate(self, r: RigReadings, v_roller: float, t_s: float, a_mps2: float) -> Trip | None:
+    def _drive_rate(
+        self, r: RigReadings, v_roller: float, t_s: float, a_mps2: float, cross: bool = True
+    ) -> Trip | None:
         """At each new drive frame: its speed may not have moved more than the roller's physics allows since
         the previous frame, and it must agree with the roller encoder (both measure the roller). A drive speed
         that stands still while the encoder moves is the frozen one; any other disagreement distrusts both."""
@@ -1002,7 +1010,7 @@ class Watchdog:
                     f"(the roller's physics allows {allowed:.2f} m/s)",
                 )
         rl = r.roller
-        if not (rl.valid and math.isfinite(v_roller)):
+        if not (cross and rl.valid and math.isfinite(v_roller)):
             return None
         diff = abs(v_roller - d.speed_mps)
         lag = p.cross_lag_s + 0.5 * (rl.window_s if math.isfinite(rl.window_s) else 0.0)
