@@ -197,3 +197,55 @@ def test_watchdog_equals_the_reference_in_fault_cells(
     assert res.error is None
     assert _Shadow.calls > 2000 and _Shadow.trips > 0  # the cell ran to its trip, compared call for call
     assert _Shadow.mismatches == []
+
+
+class _Twin(_Shadow):
+    """This tree's watchdog beside a twin called with a ``skip`` that names no source: the safe state's check
+    list (every check, the first trip of a source not skipped) then has to find what the hot path's ``or``
+    chain finds, call for call — the two lists are kept in the same order by hand."""
+
+    def __init__(self, p: Any) -> None:
+        self.new = new.Watchdog(p)
+        self.old = new.Watchdog(p)
+
+    def _both(self, name: str, *args: Any, **kwargs: Any) -> Any:
+        a = getattr(self.new, name)(*args, **kwargs)
+        cls = type(self)
+        if kwargs.get("skip") or cls.diverged:
+            cls.diverged = True  # the real safe state: from here the loop's skip names real sources
+            return a
+        if name == "armed":
+            kwargs["skip"] = frozenset({"no such source"})
+        b = getattr(self.old, name)(*args, **kwargs)
+        cls.calls += 1
+        cls.trips += a is not None
+        if not (a == b and (a is None or a.text == b.text)) and len(cls.mismatches) < 5:
+            cls.mismatches.append(f"{name}{args[1:2]}: {a!r} != {b!r}")
+        if a is not None and name == "armed":
+            cls.diverged = True  # after a trip the hot path stops early and the list does not: states part
+        return a
+
+
+@pytest.mark.parametrize(
+    ("kind", "target", "phase"),
+    [
+        ("slow_valve", None, "brake"),  # the tracking envelope, the last of the list
+        ("spike", "force_beam", "brake"),
+        ("frozen_value", "roller_encoder", "spinup"),
+        ("frozen_value", "drive", "brake"),
+    ],
+)
+def test_the_safe_states_check_list_is_the_hot_paths(
+    kind: str, target: str | None, phase: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    if "rigctl.control.loop" in compiled_modules():
+        pytest.skip("the compiled loop binds its Watchdog class at build time: no twin can be put in")
+    monkeypatch.setattr(loop_mod, "Watchdog", _Twin)
+    monkeypatch.setattr(_Twin, "mismatches", [])
+    monkeypatch.setattr(_Twin, "calls", 0)
+    monkeypatch.setattr(_Twin, "trips", 0)
+    monkeypatch.setattr(_Twin, "diverged", False)
+    res = faults.run_cell(faults.CampaignCell(faults.single_case(kind, target), phase, 0.07))
+    assert res.error is None
+    assert _Twin.calls > 1000 and _Twin.trips == 1  # ran to its first trip, compared call for call
+    assert _Twin.mismatches == []

@@ -871,7 +871,10 @@ class Watchdog:
                         name,
                         f"{name} implausible: {a:.0f} m/s² between frames (the rig's physics allows {limit:.0f})",
                     )
-        if skip:  # in the safe state: every check runs, the first trip of a source still trusted counts
+        # in the safe state: every check runs, the first trip of a source still trusted counts. The same checks in
+        # the same order as the hot path's chain below (which stops at the first trip):
+        # test_watchdog_fast.py::test_the_safe_states_check_list_is_the_hot_paths holds the two equal
+        if skip:
             for cause in (
                 self.wheel.check(w, t_s),
                 self.roller.check(rl, t_s),
@@ -885,6 +888,7 @@ class Watchdog:
                 if pressure_meas_ok
                 else None,
                 self._wheel_lock(r, v_roller, t_s, braking),
+                self._tracking(r, t_s) if pressure_meas_ok else None,
             ):
                 if cause and cause.source not in skip:
                     return cause
