@@ -1,5 +1,6 @@
-"""Counters enforced: a wrong or repeated counter is a fault after 3 in a row, or 4 among the last 16 frames
-(a second sender interleaving); one lost frame or a node reboot is not; 16 good counters clear it."""
+"""Counters enforced: a wrong or repeated counter is a fault after 3 in a row, or 4 among the last 16 frames, or
+two repeats within 16 frames (a second sender interleaving); one lost frame or a node reboot is not; 16 good
+counters clear it."""
 
 from __future__ import annotations
 
@@ -40,16 +41,31 @@ def test_three_wrong_counters_in_a_row_are_a_fault() -> None:
 
 def test_a_frozen_sender_repeating_its_counter_is_a_fault() -> None:
     rx = RxChannel(MSG)
-    assert _feed(rx, [4, 5, 5, 5, 5]) == [False, False, False, False, True]
+    assert _feed(rx, [4, 5, 5, 5, 5]) == [False, False, False, True, True]  # the second repeat
 
 
 def test_a_second_sender_copying_the_counters_is_a_fault() -> None:
     """A rogue that sends each counter right after the real node: good, repeated, good, repeated… never
-    three in a row, but four of the last sixteen."""
+    three in a row; the second repeat within 16 frames is the fault."""
     rx = RxChannel(MSG)
     seq = [c for k in range(8) for c in (k, k)]  # 0 0 1 1 2 2 ...
     faults = _feed(rx, seq)
-    assert not any(faults[:6]) and faults[7] and faults[-1]
+    assert not any(faults[:3]) and faults[3] and faults[-1]
+
+
+def test_a_second_sender_one_counter_ahead_is_a_fault_at_the_second_repeat() -> None:
+    """A rogue whose counters run one ahead of the node's is accepted, and every one of the node's frames
+    becomes a repeat: bad, good, bad, good — never three in a row, and four of sixteen only at the node's
+    fourth frame (40 ms of SAFETY_ESTOP: past the campaign's allowance). Two repeats within 16 frames are a
+    second sender; one repeat, a lost frame and a reboot are not."""
+    rx = RxChannel(MSG)
+    seq = [5, 6] + [c for k in range(7, 14) for c in (k, k)]  # node 5, rogue 6, node 6 (repeat), rogue 7, …
+    faults = _feed(rx, seq)
+    assert faults.index(True) == 5  # the node's second repeat (its counter 7 after the rogue's 7)
+    rx = RxChannel(MSG)
+    assert not any(_feed(rx, [0, 1, 1, 2, 3, 5, 6, 0, 1] + list(range(2, 20))))  # one repeat, a gap, a reboot
+    rx = RxChannel(MSG)
+    assert not any(_feed(rx, [0, 1, 1] + list(range(2, 20)) + [3]))  # two repeats 19 frames apart
 
 
 def test_sixteen_good_counters_clear_the_fault() -> None:

@@ -28,6 +28,12 @@ COUNTER_FAULT_WINDOW = (4, 16)
 """... and so are this many wrong or repeated counters among the last that many frames: a second sender on
 the ID interleaving with the first (a rogue node copying the counters) alternates good and bad frames and
 never makes a run of three. A lost frame or a node reboot is one bad counter, never a fault."""
+COUNTER_REPEAT_WINDOW = 16
+"""... and so are two *repeated* counters (the previous frame's value again) within this many frames. A lost
+frame jumps forward and a reboot restarts at 0; only a second sender on the ID repeats counters. One whose
+counters run one ahead of the node's is accepted and makes every one of the node's frames a repeat: bad,
+good, bad, … — four bad took 40 ms of SAFETY_ESTOP, 30 cycles past its 25 ms allowance in the fault campaign
+(`rogue_estop_clear`, 1 counter phase in 8); the second repeat comes 10 ms after the first."""
 COUNTER_FAULT_CLEAR = 16
 """A counter fault clears after this many good counters in a row (a full counter cycle)."""
 _HIST_MASK = (1 << COUNTER_FAULT_WINDOW[1]) - 1
@@ -87,6 +93,7 @@ class RxChannel:
         "_counter_idx",
         "_decode",
         "_last_counter",
+        "_last_repeat",
         "_ranged",
         "_stale_after_s",
         "_was_stale",
@@ -128,6 +135,8 @@ class RxChannel:
         ``COUNTER_FAULT_WINDOW`` among the last frames; cleared by ``COUNTER_FAULT_CLEAR`` good ones in a row.
         The drivers' readings carry it (``counter_fault``) and are not ``valid`` while it holds."""
         self._bad_run = 0
+        self._last_repeat = -COUNTER_REPEAT_WINDOW - 1
+        """``stats.frames`` at the last repeated counter."""
         self._counter_hist = 0
         """Bit i set: the i-th newest frame had a wrong or repeated counter (the last 16 frames)."""
         self.stats = RxStats()
@@ -191,7 +200,9 @@ class RxChannel:
                     st.repeated += 1
                     st.counter_errors += 1
                     st.last_error = f"counter {c} repeated"
-                    self._counter_bad()
+                    again = st.frames - self._last_repeat <= COUNTER_REPEAT_WINDOW
+                    self._last_repeat = st.frames
+                    self._counter_bad(again)
                     return None
                 if c != (last + 1) % COUNTER_MODULO:
                     st.counter_errors += 1
@@ -212,11 +223,13 @@ class RxChannel:
         self._was_stale = False
         return values
 
-    def _counter_bad(self) -> None:
+    def _counter_bad(self, repeated_again: bool = False) -> None:
         """A wrong or repeated counter: into the history; raise the counter fault by the rules above."""
         self._counter_hist = h = ((self._counter_hist << 1) | 1) & _HIST_MASK
         self._bad_run = run = self._bad_run + 1
-        if not self.counter_fault and (run >= COUNTER_FAULT_RUN or h.bit_count() >= COUNTER_FAULT_WINDOW[0]):
+        if not self.counter_fault and (
+            repeated_again or run >= COUNTER_FAULT_RUN or h.bit_count() >= COUNTER_FAULT_WINDOW[0]
+        ):
             self.counter_fault = True
             self.stats.counter_faults += 1
             self.stats.last_error += " (counter fault)"
