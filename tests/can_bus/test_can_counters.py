@@ -63,9 +63,9 @@ def test_a_second_sender_one_counter_ahead_is_a_fault_at_the_second_repeat() -> 
     faults = _feed(rx, seq)
     assert faults.index(True) == 5  # the node's second repeat (its counter 7 after the rogue's 7)
     rx = RxChannel(MSG)
-    assert not any(_feed(rx, [0, 1, 1, 2, 3, 5, 6, 0, 1] + list(range(2, 20))))  # one repeat, a gap, a reboot
+    assert not any(_feed(rx, [0, 1, 1, 2, 3, 5, 6, 0, 1, *list(range(2, 20))]))  # one repeat, a gap, a reboot
     rx = RxChannel(MSG)
-    assert not any(_feed(rx, [0, 1, 1] + list(range(2, 20)) + [3]))  # two repeats 19 frames apart
+    assert not any(_feed(rx, [0, 1, 1, *list(range(2, 20)), 3]))  # two repeats 19 frames apart
 
 
 def test_sixteen_good_counters_clear_the_fault() -> None:
