@@ -49,7 +49,9 @@ class build_py_with_data(build_py):
 
 _BUILD = runpy.run_path(str(ROOT / "src" / "rigctl" / "base" / "build.py"))
 MYPYC = os.environ.get(_BUILD["ENV_VAR"], "").strip() == "1"
-MYPYC_REQUIRES = ["mypy>=1.10", "types-PyYAML>=6.0"]
+# the compiler is a build requirement: capped at the releases tried (mypy 2.5 refused a logging.Handler subclass
+# in a compiled module, which had built with 1.x), so that a new mypy cannot break the build unseen
+MYPYC_REQUIRES = ["mypy>=1.10,<2.6", "types-PyYAML>=6.0"]
 
 
 def _mypyc_extensions() -> list:

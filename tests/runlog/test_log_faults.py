@@ -12,6 +12,7 @@ import pytest
 
 from rigctl.base.errors import RigctlError
 from rigctl.runlog import writer as writer_mod
+from rigctl.runlog.loghandler import EventHandler
 from rigctl.runlog.reader import read_run
 from rigctl.runlog.synthetic import SyntheticRun
 from rigctl.runlog.writer import RunLog
@@ -101,4 +102,4 @@ def test_python_logging_records_go_to_events(tmp_path: Path, threaded: bool, pro
         ("rigctl.test", 4, "boom: ValueError('bad')"),
     ]
     assert all(e.log_time_ns == T0_NS + 5 for e in events)
-    assert not any(isinstance(h, writer_mod._EventHandler) for h in logging.getLogger().handlers)
+    assert not any(isinstance(h, EventHandler) for h in logging.getLogger().handlers)

@@ -57,6 +57,7 @@ import orjson
 
 from rigctl.base.errors import RigctlError
 from rigctl.runlog import schemas
+from rigctl.runlog.loghandler import EventHandler
 from rigctl.runlog.mcapfile import COMPRESSIONS, McapFile
 
 if TYPE_CHECKING:
@@ -765,7 +766,7 @@ class RunLog:
         self._pipe_fd = -1
         self._status_thread: threading.Thread | None = None
         self._last_send = time.monotonic()
-        self._log_handler: _EventHandler | None = None
+        self._log_handler: EventHandler | None = None
         file = _open_log_file(self.path)
         try:
             if process:
@@ -898,7 +899,7 @@ class RunLog:
         the console), ``name`` is the logger's name, ``file``/``line`` where the record was made. ``now_ns``
         gives the log time (the run's clock mapped to the epoch; default the wall clock)."""
         if self._log_handler is None:
-            self._log_handler = _EventHandler(self, now_ns or time.time_ns, level)
+            self._log_handler = EventHandler(self, now_ns or time.time_ns, level)
             logging.getLogger().addHandler(self._log_handler)
 
     def _put(self, item: tuple[Any, ...]) -> None:
@@ -1154,37 +1155,3 @@ class RunLog:
         if child.returncode != 0 and self._error is None:
             self._set_error(RigctlError(f"run log writer process exited with {child.returncode}"))
 
-
-class _EventHandler(logging.Handler):
-    """``logging`` → ``/events``: each record becomes one ``foxglove.Log`` message (see ``capture_logging``)."""
-
-    _LEVELS = (
-        (logging.CRITICAL, "fatal"),
-        (logging.ERROR, "error"),
-        (logging.WARNING, "warning"),
-        (logging.INFO, "info"),
-    )
-
-    def __init__(self, log: RunLog, now_ns: Callable[[], int], level: int) -> None:
-        super().__init__(level)
-        self._log = log
-        self._now_ns = now_ns
-        self._busy = threading.local()
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if getattr(self._busy, "on", False):
-            return  # a record made while writing one (the writer's own libraries): never recurse
-        self._busy.on = True
-        try:
-            level = next((name for no, name in self._LEVELS if record.levelno >= no), "debug")
-            try:
-                text = record.getMessage()
-            except Exception:
-                text = str(record.msg)
-            if record.exc_info and record.exc_info[1] is not None:
-                text = f"{text}: {record.exc_info[1]!r}"
-            self._log._event_at(self._now_ns(), level, text, record.name, record.pathname, record.lineno)
-        except Exception:
-            self.handleError(record)
-        finally:
-            self._busy.on = False
