@@ -164,3 +164,24 @@ def test_printed_fingberg_runs_and_slides() -> None:
     assert any(tr.creepage > 0.05 for tr in out)
     ref = simulate_brake(P, 96.0, make_law("fingberg_printed", 0.4), 12.42, torque_nm=25.0, t_max_s=5.0)
     assert ref.slid
+
+
+@pytest.mark.parametrize("mu0", [0.05, 0.4])
+def test_written_out_default_law_equals_the_call_bit_for_bit(mu0: float) -> None:
+    """The sub-step loop writes the default law's shape (Fingberg) out instead of calling it: a spin-up, a
+    brake through a slide to a lock and a release give the same floats, frame for frame, as the loop that
+    calls ``Fingberg.f``/``Fingberg.df``."""
+    law = make_law("fingberg", mu0)
+    fast, plain = RealtimeStepper(P, 96.0, law), RealtimeStepper(P, 96.0, law)
+    plain._inline_shape = False
+    slid = False
+    for st in (fast, plain):
+        st.reset(0.0)
+    inputs = PlantInputs()
+    for k in range(6000):
+        inputs.roller_drive_torque_nm = 40.0 if k < 2000 else 0.0
+        inputs.pressure_cmd_bar = 0.0 if k < 2500 or k > 5000 else 8.0
+        a, b = fast.step(inputs), plain.step(inputs)
+        assert a == b, k
+        slid = slid or a.creepage > 0.2
+    assert slid and fast.live == plain.live

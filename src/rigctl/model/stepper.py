@@ -38,6 +38,12 @@ SECANT_BELOW_MPS = 1.0
 above, with its tangent, which integrates the onset of a slide accurately."""
 
 
+_FINGBERG = LAW_IDS["fingberg"]
+"""The default friction law (every shipped scenario's): its shape is written out in the sub-step loop, the
+same expressions as ``Fingberg.f``/``Fingberg.df`` (``tests/model/test_realtime_stepper.py`` holds the two
+paths equal bit for bit)."""
+
+
 def _law_constants(
     law: FrictionLaw,
 ) -> tuple[float, Callable[[float], float], Callable[[float], float], float]:
@@ -78,6 +84,8 @@ class RealtimeStepper:
         self.law = law
         self._law_c = _law_constants(law)
         self._law_id = LAW_IDS.get(law.name, -1)  # -1: a law registered later (no compiled shape)
+        self._inline_shape = True
+        """Write the default law's shape out in the sub-step loop (False: call it, as any other law)."""
         self._tables: dict[FrictionLaw, AdhesionTable] = {}
         self._adhesion = self._table(law)
         self._x_m = 0.0
@@ -229,6 +237,7 @@ class RealtimeStepper:
         thw, thr = self._thw, self._thr
         dfn = fn1 - fn0
         kern = self._kernel if self._law_id >= 0 else None  # a plugin law: the Python loop
+        fingberg = self._law_id == _FINGBERG and self._inline_shape
         if kern is not None:
             ww, wr, thw, thr = kern(
                 self._c_array,
@@ -255,12 +264,19 @@ class RealtimeStepper:
             d = math.sqrt(d2)
             u = f11 * s / d
             us = abs(s) / vscale
-            w = mu0 * f_shape(us) * nload
+            if fingberg:  # Fingberg.f and Fingberg.df written out (the default law: two calls less a step)
+                du = 100.0 + us * us
+                w = mu0 * (50.0 / du + 0.1 / (0.2 + us)) * nload
+            else:
+                w = mu0 * f_shape(us) * nload
             # dμ/dv · N exactly as FrictionLaw.dmu_dv_scalar (0 at v = 0, odd in v) times the load
             if s == 0.0:
                 dmu_n = 0.0 * nload
             else:
-                dm = mu0 * df_shape(us) / vscale
+                if fingberg:
+                    dm = mu0 * (-100.0 * us / (du * du) - 0.1 / ((0.2 + us) * (0.2 + us))) / vscale
+                else:
+                    dm = mu0 * df_shape(us) / vscale
                 dmu_n = (dm if s > 0.0 else -dm) * nload
             if w > 0.0:
                 ratio = abs(u / w)
