@@ -193,3 +193,53 @@ def test_stale_floor_delays_staleness(backend: Backend) -> None:
     hw.read(1.0)
     assert not hw.read(1.019).valve.stale
     assert hw.read(1.0201).valve.stale
+
+
+def test_safety_reading_equals_the_plain_judgement_on_random_traffic(backend: Backend) -> None:
+    """The safety driver keeps its heartbeat judgement and the heartbeats' part of the reading between
+    heartbeat frames (``Safety._heartbeats_alive``, ``reading``): on random traffic (heartbeats of random
+    nodes, some with wrong or repeated counters, SAFETY_ESTOP frames, gaps past the heartbeats' limit) every
+    reading equals what the channels say plainly, and each channel counts one stale event per fresh → stale
+    flip of its judgement."""
+    import random
+
+    if backend.name != "virtual":
+        pytest.skip("timing-free traffic: the virtual bus alone")
+    rng = random.Random(7)
+    hw = backend.hardware()
+    chans = hw.safety.hb
+    flips = dict.fromkeys(HEARTBEAT_NODES, 0)
+    was = dict.fromkeys(HEARTBEAT_NODES, False)
+    states = dict.fromkeys(HEARTBEAT_NODES, 0)
+    errors = dict.fromkeys(HEARTBEAT_NODES, 0)
+    t = 0.0
+    for _ in range(3000):
+        t += rng.choice((0.001, 0.001, 0.001, 0.01, 0.3))
+        for _ in range(rng.choice((0, 0, 0, 1, 2))):
+            node = rng.choice(HEARTBEAT_NODES)
+            bad = rng.random() < 0.05
+            name = heartbeat_message(node)
+            counter = backend.counters.get(name, 0) if bad else None  # a repeat: rejected
+            st, er = rng.randrange(4), rng.randrange(8)
+            backend.send_raw(backend.frame(name, counter=counter, State=st, Errors=er))
+            if not bad:
+                states[node], errors[node] = st, er
+        if rng.random() < 0.1:
+            backend.send("SAFETY_ESTOP")
+        r = hw.read(t).safety
+        for node, ch in chans.items():
+            alive = t - ch.stats.last_rx_s <= ch.stale_after_s
+            assert r.heartbeats[node] is alive, (t, node)
+            if was[node] and not alive:
+                flips[node] += 1
+            was[node] = alive
+            if ch.stats.accepted:
+                assert r.node_states[node] == states[node] and r.node_errors[node] == errors[node]
+        assert r.all_alive == all(was.values())
+        rx = hw.safety.rx
+        assert r.counter_errors == rx.stats.counter_errors + sum(c.stats.counter_errors for c in chans.values())
+        assert r.errors == rx.stats.rejected + sum(c.stats.rejected for c in chans.values())
+        assert r.counter_fault == (rx.counter_fault or any(c.counter_fault for c in chans.values()))
+    for node, ch in chans.items():
+        assert ch.stats.stale_events == flips[node], node
+    assert sum(flips.values()) > 20

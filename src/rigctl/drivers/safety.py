@@ -132,10 +132,18 @@ class Safety:
         self._hb_channels = tuple(self.hb.values())
         self._version = 0
         """Frames handled (accepted or not): what every field of the reading but the staleness depends on."""
+        self._hb_version = 0
+        """Heartbeat frames handled (accepted or not): what the heartbeats' part of the reading depends on
+        (SAFETY_ESTOP, every 10 ms, leaves it alone)."""
+        self._hb_part: tuple[dict[str, int], dict[str, int], int, int, bool] | None = None
+        self._hb_part_version = -1
+        self._hb_dict: dict[str, bool] = {}
+        self._hb_dict_alive: tuple[bool, ...] | None = None
         self._cached: SafetyReading | None = None
         self._cached_version = -1
         self._alive: tuple[bool, ...] = ()
         self._alive_version = -1
+        self._all_alive = False
         self._alive_epoch = -1
         self._alive_from_s = math.inf
         self._alive_until_s = -math.inf
@@ -180,6 +188,7 @@ class Safety:
     def handle_heartbeat(self, msg: can.Message, now_s: float) -> None:
         node, ch = self.hb_by_id[msg.arbitration_id]
         self._version += 1
+        self._hb_version += 1
         v = ch.accept_values(msg, now_s)
         if v is None:
             return
@@ -205,9 +214,11 @@ class Safety:
         """Per node (``self.hb`` order): heartbeat fresh at ``now_s``. Judged with ``RxChannel.is_stale``
         (which counts the stale events) whenever a flip is possible; in between the last judgement stands:
         without a frame a stale channel stays stale as time goes on, and a fresh one stays fresh until its
-        last frame + its limit (a microsecond's margin keeps that exact under float rounding)."""
+        last frame + its limit (a microsecond's margin keeps that exact under float rounding). Only a heartbeat
+        frame can make a stale channel fresh: while every channel was fresh at the last judgement, a frame only
+        moves a limit later, so the judgement stands until the earliest limit then (never past it)."""
         if (
-            self._alive_version == self._version
+            (self._alive_version == self._hb_version or self._all_alive)
             and self._alive_epoch == RxChannel.stale_epoch
             and self._alive_from_s <= now_s < self._alive_until_s
         ):
@@ -218,7 +229,8 @@ class Safety:
             if ok:
                 until = min(until, ch.stats.last_rx_s + ch.stale_after_s - 1e-6)
         self._alive = alive
-        self._alive_version = self._version
+        self._all_alive = all(alive)
+        self._alive_version = self._hb_version
         self._alive_epoch = RxChannel.stale_epoch
         self._alive_from_s = now_s
         self._alive_until_s = until
@@ -239,21 +251,39 @@ class Safety:
             and self._cached_alive == alive
         ):
             return cached
-        chans = self._hb_channels
         self._cached_version = self._version
         self._cached_alive = alive
+        # The heartbeats' part changes with their frames only (SAFETY_ESTOP comes every 10 ms, a heartbeat
+        # every 100 ms): kept by ``_hb_version``, and the alive map by ``alive``. Readings share these dicts
+        # (readings are read-only, see drivers/hardware.py).
+        part = self._hb_part
+        if part is None or self._hb_part_version != self._hb_version:
+            chans = self._hb_channels
+            part = self._hb_part = (
+                dict(self._states),
+                dict(self._errors),
+                sum(ch.stats.counter_errors for ch in chans),
+                sum(ch.stats.rejected for ch in chans),
+                any(ch.counter_fault for ch in chans),
+            )
+            self._hb_part_version = self._hb_version
+        if self._hb_dict_alive != alive:
+            self._hb_dict = dict(zip(self._hb_nodes, alive, strict=True))
+            self._hb_dict_alive = alive
+        states, errors, hb_counter_errors, hb_rejected, hb_counter_fault = part
+        st = rx.stats
         self._cached = r = SafetyReading(  # positionally: 3x cheaper than keywords for this many fields
-            rx.stats.last_rx_s,  # t_s
+            st.last_rx_s,  # t_s
             self._estop,  # estop
             self._sources,  # sources
             not stale and not rx.counter_fault,  # valid
             stale,  # stale
-            dict(zip(self._hb_nodes, alive, strict=True)),  # heartbeats
-            dict(self._states),  # node_states
-            dict(self._errors),  # node_errors
-            rx.stats.counter_errors + sum(ch.stats.counter_errors for ch in chans),  # counter_errors
-            rx.stats.rejected + sum(ch.stats.rejected for ch in chans),  # errors
-            rx.counter_fault or any(ch.counter_fault for ch in chans),  # counter_fault
+            self._hb_dict,  # heartbeats
+            states,  # node_states
+            errors,  # node_errors
+            st.counter_errors + hb_counter_errors,  # counter_errors
+            st.rejected + hb_rejected,  # errors
+            rx.counter_fault or hb_counter_fault,  # counter_fault
             self._exhaust_open,  # exhaust_open
             self._reset_refused,  # reset_refused
         )
