@@ -142,7 +142,7 @@ def test_encode_falls_back_to_cantools() -> None:
 
 @pytest.mark.parametrize("name", ["VALVE_CMD", "DRIVE_CMD", "RIGCTL_HEARTBEAT"])
 def test_tx_frame_is_the_keyword_built_message(name: str) -> None:
-    """TxChannel builds its can.Message positionally (cheaper): every field as the keyword form gives."""
+    """TxChannel fills its can.Message's slots directly (cheaper): every field as the keyword form gives."""
     tx = TxChannel(load_dbc().get_message_by_name(name))
     tx.counter = 7
     msg = tx.build(1.25)
@@ -205,3 +205,36 @@ def test_encode_integer_signal_given_as_float_is_cantools(message: Message) -> N
     rounds it as cantools does, so the bytes are the same."""
     values = {s.name: float(round(((s.minimum or 0) + (s.maximum or 0)) / 2)) for s in message.signals}
     assert FrameEncoder(message).encode(values) == message.encode(values, scaling=True, strict=False)
+
+
+@pytest.mark.parametrize("name", ["VALVE_CMD", "DRIVE_CMD", "RIGCTL_HEARTBEAT", "WSP_INPUTS"])
+def test_tx_payloads_kept_by_value_are_cantools_bytes(name: str) -> None:
+    """TxChannel keeps encoded payloads by their values (``FrameEncoder.exact_by_value``): on values that
+    repeat, that are equal as numbers in other types (1, 1.0, True; 0.0, -0.0) and that move, every frame's
+    payload is cantools' encoding of that frame's values, and most frames were a lookup."""
+    import random
+
+    rng = random.Random(3)
+    tx = TxChannel(load_dbc().get_message_by_name(name))
+    assert tx._cacheable
+    names = [s for s in tx.values if s != "Counter"]
+    pool: list[dict[str, float]] = []
+    frames = 0
+    for k in range(3000):
+        if pool and rng.random() < 0.7:
+            values = dict(rng.choice(pool))
+        else:
+            values = {}
+            for s in names:
+                lo, hi = tx._limits.get(s, (0.0, 1.0))
+                v = rng.choice((lo, hi, 0.0, -0.0, 1, 1.0, True, False, rng.uniform(lo, hi)))
+                values[s] = v if lo <= v <= hi else lo
+            pool.append(values)
+        for s, v in values.items():
+            tx.values[s] = v
+        tx.counter = k % 16
+        msg = tx.build(k * 1e-3)
+        ref = tx.message.encode(dict(tx.values), scaling=True, strict=False)
+        assert bytes(msg.data) == ref, (k, tx.values)
+        frames += 1
+    assert len(tx._payloads) < frames / 2

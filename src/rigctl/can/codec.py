@@ -161,7 +161,17 @@ class FrameEncoder:
     both paths equal to ``Message.encode`` on every DBC message and on a test DBC of the other layouts).
     """
 
-    __slots__ = ("_big", "_has_big", "_little", "_plan", "_scaled", "_simple", "length", "message")
+    __slots__ = (
+        "_big",
+        "_has_big",
+        "_little",
+        "_plan",
+        "_scaled",
+        "_simple",
+        "exact_by_value",
+        "length",
+        "message",
+    )
 
     def __init__(self, message: Message) -> None:
         self.message = message
@@ -191,6 +201,9 @@ class FrameEncoder:
             else None
         )
         """(name, scale, offset) of the linear signals when the fast path applies, else None."""
+        self.exact_by_value = self._scaled is not None
+        """Every signal an integer or a linear non-float one (no multiplexer): values equal as numbers (``1``,
+        ``1.0``, ``True``; ``0.0``, ``-0.0``) encode to the same bytes, so a caller may keep payloads by value."""
 
     def encode(self, values: Mapping[str, float]) -> bytes:
         scaled = self._scaled

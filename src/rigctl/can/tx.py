@@ -14,12 +14,19 @@ from cantools.database.can import Message
 
 from rigctl.can.codec import FrameEncoder
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
+from rigctl.can.frame import filled_frame
+
+_PAYLOADS_KEPT = 1024
+"""Encoded payloads a channel keeps (by its values): the commands repeat (a held set-point, the heartbeat's
+state, the counter's 16 values), so most frames are a lookup, not an encode."""
 
 
 class TxChannel:
     __slots__ = (
+        "_cacheable",
         "_encode",
         "_limits",
+        "_payloads",
         "_tol_s",
         "counter",
         "cycle_s",
@@ -37,7 +44,11 @@ class TxChannel:
         self.frame_id = message.frame_id
         self.cycle_s = cycle_time_s(message)
         self._tol_s = 0.01 * self.cycle_s
-        self._encode = FrameEncoder(message).encode
+        encoder = FrameEncoder(message)
+        self._encode = encoder.encode
+        self._cacheable = encoder.exact_by_value
+        """Equal values give equal bytes (integer and linear non-float signals only): payloads kept by value."""
+        self._payloads: dict[tuple[float, ...], bytes] = {}
         self._limits = {
             s.name: (float(s.minimum), float(s.maximum))
             for s in message.signals
@@ -58,12 +69,22 @@ class TxChannel:
         self.values[name] = lo if value < lo else hi if value > hi else value
 
     def build(self, now_s: float) -> can.Message:
-        self.values[COUNTER_SIGNAL] = self.counter
-        data = self._encode(self.values)
-        # can.Message(timestamp, arbitration_id, is_extended_id, is_remote_frame, is_error_frame, channel, dlc,
-        # data, is_fd, is_rx): positionally, 0.25 µs cheaper per frame than by keyword (test_can_codec
-        # checks every field of the result, so a reordered signature in a future python-can fails loudly)
-        return can.Message(now_s, self.frame_id, False, False, False, None, len(data), data, False, False)
+        values = self.values
+        values[COUNTER_SIGNAL] = self.counter
+        if self._cacheable:
+            key = tuple(values.values())  # the signals' order is fixed (``values`` is built once)
+            data = self._payloads.get(key)
+            if data is None:
+                data = self._encode(values)  # an error is raised, never kept
+                payloads = self._payloads
+                if len(payloads) >= _PAYLOADS_KEPT:
+                    payloads.clear()
+                payloads[key] = data
+        else:
+            data = self._encode(values)
+        # can.Message(now_s, frame_id, is_extended_id=False, channel=None, dlc=len(data), data, is_rx=False,
+        # check=False), its slots filled directly (test_can_codec checks every field of the result)
+        return filled_frame(now_s, self.frame_id, data, len(data), False, None, False)
 
     def mark_sent(self, now_s: float) -> None:
         self.counter = (self.counter + 1) % COUNTER_MODULO

@@ -29,67 +29,13 @@ from typing import Any
 
 import can
 
+from rigctl.can.frame import FAST_NEW as _FAST_NEW  # the sim nodes' too (``sim/nodes/base.py``)
+from rigctl.can.frame import filled_frame as _filled_frame
+
 _channel_counter = itertools.count(1)
-
-_FIELDS = frozenset(
-    {
-        "timestamp",
-        "arbitration_id",
-        "is_extended_id",
-        "is_remote_frame",
-        "is_error_frame",
-        "channel",
-        "dlc",
-        "data",
-        "is_fd",
-        "is_rx",
-        "bitrate_switch",
-        "error_state_indicator",
-    }
-)
-_FAST_NEW = frozenset(can.Message.__slots__) - {"__weakref__"} == _FIELDS
-"""The fields of python-can 4.x's Message; if a future version adds one, :func:`plain_data_frame` uses the
-constructor instead of filling the slots itself."""
 _new = can.Message.__new__
-
-
-def _filled_frame(
-    timestamp: float,
-    arbitration_id: int,
-    data: bytes | bytearray,
-    dlc: int,
-    is_extended_id: bool,
-    channel: can.typechecking.Channel | None,
-    is_rx: bool,
-) -> can.Message:
-    """A ``can.Message`` with its slots filled directly (the constructor's generality is most of its 0.6 µs).
-    ``rigctl.sim.nodes.base.SimNode.collect_due`` and :meth:`LeanVirtualBus.send` inline the same lines (the
-    hottest loops); ``tests/sim/test_sim_bus.py`` holds all three equal to the constructor's message."""
-    if not _FAST_NEW:
-        return can.Message(
-            timestamp=timestamp,
-            arbitration_id=arbitration_id,
-            is_extended_id=is_extended_id,
-            channel=channel,
-            dlc=dlc,
-            data=data,
-            is_rx=is_rx,
-            check=False,
-        )
-    m = _new(can.Message)
-    m.timestamp = timestamp
-    m.arbitration_id = arbitration_id
-    m.is_extended_id = is_extended_id
-    m.is_remote_frame = False
-    m.is_error_frame = False
-    m.channel = channel
-    m.dlc = dlc
-    m.data = bytearray(data)
-    m.is_fd = False
-    m.is_rx = is_rx
-    m.bitrate_switch = False
-    m.error_state_indicator = False
-    return m
+"""``can.Message.__new__`` (``LeanVirtualBus.send`` inlines :func:`~rigctl.can.frame.filled_frame`: the hottest
+loop of a received command; ``tests/sim/test_sim_bus.py`` holds it equal to the constructor's message)."""
 
 
 def plain_data_frame(
