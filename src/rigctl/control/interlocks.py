@@ -58,9 +58,4 @@ def apply_interlocks(
     if p > 0.0 and drive_driving:
         counters.blocked_by_drive += 1
         p = 0.0
-    return Demand(
-        pressure_bar=p,
-        drive_enable=drive_enable,
-        drive_speed_setpoint_mps=setpoint,
-        drive_torque_off=torque_off,
-    )
+    return Demand(p, drive_enable, setpoint, torque_off)  # positionally: every cycle

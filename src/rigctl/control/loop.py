@@ -42,6 +42,8 @@ from rigctl.drivers.hardware import RigCommand, RigHardware, RigReadings
 from rigctl.drivers.safety import ControllerState
 from rigctl.model.plant import rig_constants
 
+_PHASE_VALUE: dict[Phase, str] = {ph: ph.value for ph in Phase}
+"""``phase.value`` by a dict lookup (an enum's ``value`` is a Python-level descriptor: two calls, every cycle)."""
 _HB_STATE: dict[Phase, int] = {
     Phase.PREFLIGHT: int(ControllerState.PREFLIGHT),
     Phase.SPINUP: int(ControllerState.SPINUP),
@@ -490,7 +492,7 @@ class ControlLoop:
     ) -> None:
         row = (
             t_s,
-            self.seq.phase.value,
+            _PHASE_VALUE[self.seq.phase],
             st.roller_speed_mps,
             st.wheel_speed_mps,
             st.creepage,
