@@ -34,7 +34,16 @@ from rigctl.config import RigConfig
 from rigctl.control.estimator import Estimator, EstimatorParams
 from rigctl.control.interlocks import Demand, InterlockCounters, apply_interlocks
 from rigctl.control.manoeuvre import Manoeuvre
-from rigctl.control.phases import Phase, PhaseInputs, PhaseOutput, Sequencer
+from rigctl.control.phases import (  # the members as globals: see phases.py
+    _BRAKE,
+    _DONE,
+    _PREFLIGHT,
+    _SAFE,
+    Phase,
+    PhaseInputs,
+    PhaseOutput,
+    Sequencer,
+)
 from rigctl.control.safestate import SafeStop, SafeStopParams
 from rigctl.control.timing import DeadlineScheduler
 from rigctl.control.watchdog import Watchdog, WatchdogParams, physical_limits
@@ -42,6 +51,8 @@ from rigctl.drivers.hardware import RigCommand, RigHardware, RigReadings
 from rigctl.drivers.safety import ControllerState
 from rigctl.model.plant import rig_constants
 
+_NO_SKIP: frozenset[str] = frozenset()
+"""No source distrusted (the watchdog's ``skip`` outside the safe state)."""
 _PHASE_VALUE: dict[Phase, str] = {ph: ph.value for ph in Phase}
 """``phase.value`` by a dict lookup (an enum's ``value`` is a Python-level descriptor: two calls, every cycle)."""
 _HB_STATE: dict[Phase, int] = {
@@ -290,7 +301,7 @@ class ControlLoop:
             # the sources were checked fresh and valid only once pre-flight passed: before that (an abort
             # while the nodes still boot) a not-yet-fresh source is no finding, and unmasking every one of them
             # distrusted them all, so rest could never be confirmed (a 180 s hold after a 0.6 s abort)
-            self._unmask_later_trips = phase_before is not Phase.PREFLIGHT
+            self._unmask_later_trips = phase_before is not _PREFLIGHT
             self.seq.trip(t_s)
             self._event(t_s, "error", f"safe state: {trip.text}")
         elif trip not in self._reported:
@@ -340,19 +351,19 @@ class ControlLoop:
         """Watchdogs: the first trip puts the rig in the safe state in this very cycle; later ones (a second
         fault while stopping) still reach the safe-state owner, which stops trusting their sources."""
         phase = self.seq.phase
-        trip = self._abort if phase is not Phase.SAFE else None
-        trip = trip or self.wd.always(r, t_s, estop_is_trip=phase is not Phase.PREFLIGHT)
-        if trip is None and phase is not Phase.PREFLIGHT and phase is not Phase.DONE:
-            if phase is not Phase.SAFE:
+        trip = self._abort if phase is not _SAFE else None
+        trip = trip or self.wd.always(r, t_s, estop_is_trip=phase is not _PREFLIGHT)
+        if trip is None and phase is not _PREFLIGHT and phase is not _DONE:
+            if phase is not _SAFE:
                 trip = self.wd.loop_late(lateness_s)
             trip = trip or self.wd.armed(
                 r,
                 t_s,
-                braking=phase is Phase.BRAKE,
+                braking=phase is _BRAKE,
                 roller_accel_mps2=st.roller_accel_mps2,
                 skip=self._distrusted_sources()
-                if phase is Phase.SAFE and self._unmask_later_trips
-                else frozenset(),
+                if phase is _SAFE and self._unmask_later_trips
+                else _NO_SKIP,
             )
         if trip is None and self.seq.fault is not None:
             trip = self.seq.fault
@@ -370,7 +381,7 @@ class ControlLoop:
         return frozenset(d).union(node for node, dev in _DEVICE_OF_NODE.items() if dev in d)
 
     def _sequence(self, r: RigReadings, st: RigState, t_s: float, drive_torque_on: bool) -> PhaseOutput:
-        preflight_ok = self._preflight(r, st, t_s) if self.seq.phase is Phase.PREFLIGHT else True
+        preflight_ok = self._preflight(r, st, t_s) if self.seq.phase is _PREFLIGHT else True
         roller = r.roller
         trusted = roller.valid and not roller.stale  # its distance, else NaN: the band judged on the speed
         po = self.seq.step(
@@ -385,24 +396,24 @@ class ControlLoop:
                 roller.node_t_s if trusted else math.nan,
             )
         )
-        if self.seq.fault is not None and self.seq.phase is not Phase.SAFE:
+        if self.seq.fault is not None and self.seq.phase is not _SAFE:
             self._trip(t_s, self.seq.fault)
         if po.transition:
             self._event(t_s, "info", po.transition)
-            if self.seq.phase is Phase.BRAKE:
+            if self.seq.phase is _BRAKE:
                 self.est.mark_brake_start(r.roller.angle_rad)
                 if self.controller is not None:
                     self.controller.reset(self.ctx)
-        if self.seq.phase is Phase.PREFLIGHT and self.seq.fault is None and self.cycle_index % 500 == 499:
+        if self.seq.phase is _PREFLIGHT and self.seq.fault is None and self.cycle_index % 500 == 499:
             self._event(t_s, "warning", f"pre-flight: {self.preflight_problem}")
         return po
 
     def _control(self, r: RigReadings, st: RigState, po: PhaseOutput, t_s: float) -> ControlOutput:
-        if self.seq.phase is Phase.SAFE:
+        if self.seq.phase is _SAFE:
             sc = self.safe.command(r, st, t_s)
             return ControlOutput(sc.demand, estop_request=sc.estop_request)
         demand = po.demand
-        if self.seq.phase is not Phase.BRAKE or self.controller is None:
+        if self.seq.phase is not _BRAKE or self.controller is None:
             return ControlOutput(demand)
         out = self.controller.update(st, po.brake_demand_bar)
         if self.on_control is not None:
@@ -431,7 +442,7 @@ class ControlLoop:
         cmd = apply_interlocks(
             co.demand,
             drive_reports_torque=drive_torque_on,
-            safe_state=self.seq.phase is Phase.SAFE,
+            safe_state=self.seq.phase is _SAFE,
             counters=self.interlocks,
         )
         if cmd.drive_torque_off and self._torque_off_since is None:
@@ -442,9 +453,9 @@ class ControlLoop:
 
     def _write(self, cmd: Demand, estop_request: bool, t_s: float) -> float:
         """Frame the command; returns the valve set-point actually sent (vent = 0), the one command truth."""
-        safe = self.seq.phase is Phase.SAFE
+        safe = self.seq.phase is _SAFE
         state = self._heartbeat_state()
-        if state == ControllerState.IDLE and self.seq.phase is Phase.PREFLIGHT:
+        if self.seq.phase is _PREFLIGHT and state == ControllerState.IDLE:
             self.hw.request_estop_reset(
                 t_s
             )  # the latch reset request (RIGCTL_ESTOP_RESET, at most every 100 ms)
@@ -469,12 +480,7 @@ class ControlLoop:
         """rigctl's heartbeat state. In pre-flight with the e-stop latched and the rig at rest it reports IDLE:
         the operator starting a run is the confirmation, and IDLE is the safety chain's reset request."""
         r = self.last_readings
-        if (
-            self.seq.phase is Phase.PREFLIGHT
-            and r is not None
-            and r.safety.estop
-            and self._at_rest_for_reset()
-        ):
+        if self.seq.phase is _PREFLIGHT and r is not None and r.safety.estop and self._at_rest_for_reset():
             return int(ControllerState.IDLE)
         return _HB_STATE[self.seq.phase]
 
@@ -654,7 +660,7 @@ class ControlLoop:
     def _finished(self, t_s: float) -> bool:
         if self.seq.finished:
             return True
-        return self.seq.phase is Phase.SAFE and self.safe.finished(t_s)
+        return self.seq.phase is _SAFE and self.safe.finished(t_s)
 
     def safe_report(self) -> dict[str, Any]:
         s = self.safe
@@ -675,7 +681,7 @@ class ControlLoop:
         normal end, or the safe state's two-source check); otherwise the e-stop stays requested so that the
         chain's exhaust valve and its drive stop hold the rig safe without rigctl. Never raises: the bus may be
         gone, which may be why the run ends."""
-        done = self.seq.phase is Phase.DONE
+        done = self.seq.phase is _DONE
         at_rest = done or self.safe.rest_confirmed
         state = ControllerState.DONE if done else ControllerState.SAFE
         with contextlib.suppress(Exception):

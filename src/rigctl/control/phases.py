@@ -11,6 +11,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Final
 
 from rigctl.base.trips import Trip, TripKind
 from rigctl.can.limits import VENTED_BAR
@@ -40,6 +41,19 @@ class Phase(StrEnum):
     RELEASE = "release"
     DONE = "done"
     SAFE = "safe"
+
+
+# Phase's members as module constants, for the per-cycle tests (here and in ``control/loop.py``): an Enum
+# class's attribute look-up goes through EnumType's ``__getattr__`` hook (CPython 3.11: ~5x a module
+# global's, ~0.2 µs here), and a cycle tests the phase ~25 times.
+_PREFLIGHT: Final = Phase.PREFLIGHT
+_SPINUP: Final = Phase.SPINUP
+_SETTLE: Final = Phase.SETTLE
+_COAST: Final = Phase.COAST
+_BRAKE: Final = Phase.BRAKE
+_RELEASE: Final = Phase.RELEASE
+_DONE: Final = Phase.DONE
+_SAFE: Final = Phase.SAFE
 
 
 @dataclass(slots=True)
@@ -90,7 +104,7 @@ class Sequencer:
         self.preflight_timeout_s = preflight_timeout_s
         self.release_vented_bar = release_vented_bar
         self.release_timeout_s = release_timeout_s
-        self.phase = Phase.PREFLIGHT
+        self.phase = _PREFLIGHT
         self.t_phase_s: float | None = None
         self.brake_start_s: float | None = None
         self.stop_s: float | None = None
@@ -108,9 +122,9 @@ class Sequencer:
         return f"phase {old.value} -> {phase.value}"
 
     def trip(self, t_s: float) -> str | None:
-        if self.phase is Phase.SAFE:
+        if self.phase is _SAFE:
             return None
-        return self._enter(Phase.SAFE, t_s)
+        return self._enter(_SAFE, t_s)
 
     def brake_law_bar(self, t_s: float) -> float:
         """The manoeuvre's pressure law: linear ramp to pressure_bar over ramp_s from brake application."""
@@ -146,23 +160,23 @@ class Sequencer:
         elapsed = t - self.t_phase_s
         v = inp.roller_speed_mps
 
-        if self.phase is Phase.PREFLIGHT:
+        if self.phase is _PREFLIGHT:
             if inp.preflight_ok:
-                transition = self._enter(Phase.SPINUP, t)
+                transition = self._enter(_SPINUP, t)
             elif elapsed > self.preflight_timeout_s:
                 why = f": {inp.preflight_problem}" if inp.preflight_problem else ""
                 self.fault = Trip(TripKind.TIMEOUT, "preflight", f"pre-flight checks did not pass{why}")
-        elif self.phase is Phase.SPINUP:
+        elif self.phase is _SPINUP:
             if abs(v - self.v0_mps) <= self.m.spinup.tolerance * self.v0_mps:
                 self._band_since_s = t
-                transition = self._enter(Phase.SETTLE, t)
+                transition = self._enter(_SETTLE, t)
             elif elapsed > self.m.spinup.timeout_s:
                 self.fault = Trip(
                     TripKind.TIMEOUT,
                     "spinup",
                     f"spin-up did not reach {self.v0_mps:.2f} m/s in {self.m.spinup.timeout_s:g} s",
                 )
-        elif self.phase is Phase.SETTLE:
+        elif self.phase is _SETTLE:
             band = min(2.0 * self.m.spinup.tolerance, V0_START_BAND)
             in_band = abs(self._mean_speed_mps(inp) - self.v0_mps) <= band * self.v0_mps
             if not in_band:
@@ -170,36 +184,36 @@ class Sequencer:
             elif self._band_since_s is None:
                 self._band_since_s = t
             if self._band_since_s is not None and t - self._band_since_s >= self.m.spinup.settle_s:
-                transition = self._enter(Phase.COAST, t)
+                transition = self._enter(_COAST, t)
             elif elapsed > self.m.spinup.timeout_s:
                 self.fault = Trip(TripKind.TIMEOUT, "settle", "speed did not settle")
-        elif self.phase is Phase.COAST:
+        elif self.phase is _COAST:
             v_mean = self._mean_speed_mps(inp)
             if not inp.drive_torque_on and elapsed >= self.m.spinup.coast_s:
                 if abs(v_mean - self.v0_mps) <= 2.0 * V0_START_BAND * self.v0_mps:
                     self.brake_start_s = t
-                    transition = self._enter(Phase.BRAKE, t)
+                    transition = self._enter(_BRAKE, t)
                 else:  # drifted off V0 while coasting: the drive takes it back first
                     self._band_since_s = None
-                    transition = self._enter(Phase.SETTLE, t)
+                    transition = self._enter(_SETTLE, t)
             elif elapsed > 5.0 + self.m.spinup.coast_s:
                 self.fault = Trip(TripKind.TIMEOUT, "coast", "drive did not confirm torque off")
-        elif self.phase is Phase.BRAKE:
+        elif self.phase is _BRAKE:
             if v < self.stop_speed_mps:
                 if self._slow_since_s is None:
                     self._slow_since_s = t
                 if t - self._slow_since_s >= self.stop_hold_s:
                     self.stop_s = self._slow_since_s
-                    transition = self._enter(Phase.RELEASE, t)
+                    transition = self._enter(_RELEASE, t)
             else:
                 self._slow_since_s = None
-            if self.phase is Phase.BRAKE and elapsed > self.m.max_brake_s:
+            if self.phase is _BRAKE and elapsed > self.m.max_brake_s:
                 self.fault = Trip(
                     TripKind.TIMEOUT, "brake", f"no stop within max_brake_s = {self.m.max_brake_s:g} s"
                 )
-        elif self.phase is Phase.RELEASE:
+        elif self.phase is _RELEASE:
             if elapsed >= self.m.brake.hold_after_stop_s and inp.pressure_bar < self.release_vented_bar:
-                transition = self._enter(Phase.DONE, t)
+                transition = self._enter(_DONE, t)
             elif elapsed > self.m.brake.hold_after_stop_s + self.release_timeout_s:
                 self.fault = Trip(
                     TripKind.VALVE,
@@ -212,9 +226,9 @@ class Sequencer:
         return PhaseOutput(self._demand(brake_bar), brake_bar, transition)
 
     def _brake_demand(self, t_s: float) -> float:
-        if self.phase is Phase.BRAKE:
+        if self.phase is _BRAKE:
             return self.brake_law_bar(t_s)
-        if self.phase is Phase.RELEASE and self.t_phase_s is not None:
+        if self.phase is _RELEASE and self.t_phase_s is not None:
             if t_s - self.t_phase_s < self.m.brake.hold_after_stop_s:
                 return self.m.brake.pressure_bar
         return 0.0
@@ -222,9 +236,9 @@ class Sequencer:
     def _demand(self, brake_bar: float) -> Demand:
         """This phase's demand, with the brake pressure ``_brake_demand`` gave for this cycle."""
         phase = self.phase
-        driving = phase is Phase.SPINUP or phase is Phase.SETTLE
+        driving = phase is _SPINUP or phase is _SETTLE
         return Demand(brake_bar, driving, self.v0_mps if driving else 0.0, not driving)
 
     @property
     def finished(self) -> bool:
-        return self.phase is Phase.DONE
+        return self.phase is _DONE
