@@ -162,7 +162,7 @@ class IncrementalEncoder(SingleMessageDevice):
         arrival_dt = now_s - self._last_arrival_s
         plausible = (
             (dt_s > 0.0 or dc == 0)
-            and abs(dc) <= self._max_counts_per_s * max(dt_s, 1e-6) + 2
+            and abs(dc) <= self._max_counts_per_s * (1e-6 if dt_s < 1e-6 else dt_s) + 2  # max(dt_s, 1e-6)
             and abs(dt_s - arrival_dt) < 1.0
         )
         if not plausible:
@@ -310,14 +310,16 @@ class IncrementalEncoder(SingleMessageDevice):
         omega, window = self.estimate()
         sf, ce, ov = self._flags
         known = omega == omega
+        angle = self._unwrapped * self._rad_per_count
+        radius = self.radius_m
         self._cached_frames = st.frames
         self._cached = r = EncoderReading(  # positionally: 3x cheaper than keywords for this many fields
             st.last_rx_s,  # t_s
             self._raw_count,  # count
-            self._unwrapped * self._rad_per_count,  # angle_rad
+            angle,  # angle_rad
             omega,  # omega_radps
-            omega * self.radius_m,  # speed_mps
-            self._unwrapped * self._rad_per_count * self.radius_m,  # distance_m
+            omega * radius,  # speed_mps
+            angle * radius,  # distance_m
             self._node_t_s,  # node_t_s
             (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,  # direction
             window,  # window_s
@@ -332,7 +334,7 @@ class IncrementalEncoder(SingleMessageDevice):
             st.rejected,  # errors
             st.counter_errors,  # counter_errors
             self.resets,  # resets
-            self._accel_peak * self.radius_m,  # accel_peak_mps2
+            self._accel_peak * radius,  # accel_peak_mps2
         )
         self._accel_peak = 0.0
         return r
