@@ -98,6 +98,13 @@ class Sequencer:
         release_timeout_s: float = 5.0,
     ) -> None:
         self.m = manoeuvre
+        # what a cycle reads of the (frozen) manoeuvre, as plain attributes: a pydantic model's attribute
+        # look-up is ~5x a plain object's (its __getattr__ hook), and a cycle read ~5 of them
+        sp, br = manoeuvre.spinup, manoeuvre.brake
+        self._tolerance, self._spinup_timeout_s = sp.tolerance, sp.timeout_s
+        self._settle_s, self._coast_s = sp.settle_s, sp.coast_s
+        self._ramp_s, self._brake_bar, self._hold_s = br.ramp_s, br.pressure_bar, br.hold_after_stop_s
+        self._max_brake_s = manoeuvre.max_brake_s
         self.v0_mps = v0_mps
         self.stop_speed_mps = stop_speed_mps
         self.stop_hold_s = stop_hold_s
@@ -131,9 +138,9 @@ class Sequencer:
         if self.brake_start_s is None:
             return 0.0
         tau = t_s - self.brake_start_s
-        ramp = self.m.brake.ramp_s
+        ramp = self._ramp_s
         frac = 1.0 if ramp <= 0 else min(1.0, max(0.0, tau / ramp))
-        return self.m.brake.pressure_bar * frac
+        return self._brake_bar * frac
 
     def _mean_speed_mps(self, inp: PhaseInputs) -> float:
         """The roller's mean speed over the last :data:`MEAN_SPEED_WINDOW_S` (``roller_speed_mps`` until the
@@ -167,36 +174,36 @@ class Sequencer:
                 why = f": {inp.preflight_problem}" if inp.preflight_problem else ""
                 self.fault = Trip(TripKind.TIMEOUT, "preflight", f"pre-flight checks did not pass{why}")
         elif self.phase is _SPINUP:
-            if abs(v - self.v0_mps) <= self.m.spinup.tolerance * self.v0_mps:
+            if abs(v - self.v0_mps) <= self._tolerance * self.v0_mps:
                 self._band_since_s = t
                 transition = self._enter(_SETTLE, t)
-            elif elapsed > self.m.spinup.timeout_s:
+            elif elapsed > self._spinup_timeout_s:
                 self.fault = Trip(
                     TripKind.TIMEOUT,
                     "spinup",
-                    f"spin-up did not reach {self.v0_mps:.2f} m/s in {self.m.spinup.timeout_s:g} s",
+                    f"spin-up did not reach {self.v0_mps:.2f} m/s in {self._spinup_timeout_s:g} s",
                 )
         elif self.phase is _SETTLE:
-            band = min(2.0 * self.m.spinup.tolerance, V0_START_BAND)
+            band = min(2.0 * self._tolerance, V0_START_BAND)
             in_band = abs(self._mean_speed_mps(inp) - self.v0_mps) <= band * self.v0_mps
             if not in_band:
                 self._band_since_s = None
             elif self._band_since_s is None:
                 self._band_since_s = t
-            if self._band_since_s is not None and t - self._band_since_s >= self.m.spinup.settle_s:
+            if self._band_since_s is not None and t - self._band_since_s >= self._settle_s:
                 transition = self._enter(_COAST, t)
-            elif elapsed > self.m.spinup.timeout_s:
+            elif elapsed > self._spinup_timeout_s:
                 self.fault = Trip(TripKind.TIMEOUT, "settle", "speed did not settle")
         elif self.phase is _COAST:
             v_mean = self._mean_speed_mps(inp)
-            if not inp.drive_torque_on and elapsed >= self.m.spinup.coast_s:
+            if not inp.drive_torque_on and elapsed >= self._coast_s:
                 if abs(v_mean - self.v0_mps) <= 2.0 * V0_START_BAND * self.v0_mps:
                     self.brake_start_s = t
                     transition = self._enter(_BRAKE, t)
                 else:  # drifted off V0 while coasting: the drive takes it back first
                     self._band_since_s = None
                     transition = self._enter(_SETTLE, t)
-            elif elapsed > 5.0 + self.m.spinup.coast_s:
+            elif elapsed > 5.0 + self._coast_s:
                 self.fault = Trip(TripKind.TIMEOUT, "coast", "drive did not confirm torque off")
         elif self.phase is _BRAKE:
             if v < self.stop_speed_mps:
@@ -207,14 +214,14 @@ class Sequencer:
                     transition = self._enter(_RELEASE, t)
             else:
                 self._slow_since_s = None
-            if self.phase is _BRAKE and elapsed > self.m.max_brake_s:
+            if self.phase is _BRAKE and elapsed > self._max_brake_s:
                 self.fault = Trip(
-                    TripKind.TIMEOUT, "brake", f"no stop within max_brake_s = {self.m.max_brake_s:g} s"
+                    TripKind.TIMEOUT, "brake", f"no stop within max_brake_s = {self._max_brake_s:g} s"
                 )
         elif self.phase is _RELEASE:
-            if elapsed >= self.m.brake.hold_after_stop_s and inp.pressure_bar < self.release_vented_bar:
+            if elapsed >= self._hold_s and inp.pressure_bar < self.release_vented_bar:
                 transition = self._enter(_DONE, t)
-            elif elapsed > self.m.brake.hold_after_stop_s + self.release_timeout_s:
+            elif elapsed > self._hold_s + self.release_timeout_s:
                 self.fault = Trip(
                     TripKind.VALVE,
                     "valve",
@@ -229,8 +236,8 @@ class Sequencer:
         if self.phase is _BRAKE:
             return self.brake_law_bar(t_s)
         if self.phase is _RELEASE and self.t_phase_s is not None:
-            if t_s - self.t_phase_s < self.m.brake.hold_after_stop_s:
-                return self.m.brake.pressure_bar
+            if t_s - self.t_phase_s < self._hold_s:
+                return self._brake_bar
         return 0.0
 
     def _demand(self, brake_bar: float) -> Demand:
