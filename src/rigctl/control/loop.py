@@ -319,7 +319,7 @@ class ControlLoop:
         return r
 
     def _estimate(self, r: RigReadings, t_s: float) -> RigState:
-        isfinite = math.isfinite  # ``_finite`` inlined (four calls a cycle)
+        isfinite = math.isfinite  # a non-finite reading counts as 0 (four tests a cycle)
         v_w, v_r, f_n, p_bar = r.wheel.speed_mps, r.roller.speed_mps, r.force.force_n, r.valve.pressure_bar
         st = self.est.update(
             t_s,
@@ -496,6 +496,8 @@ class ControlLoop:
     def _record(
         self, r: RigReadings, st: RigState, po: PhaseOutput | None, p_cmd: float, active: bool, t_s: float
     ) -> None:
+        d = r.drive
+        d_speed, d_torque = d.speed_mps, d.torque_nm
         row = (
             t_s,
             _PHASE_VALUE[self.seq.phase],
@@ -514,8 +516,8 @@ class ControlLoop:
             st.adhesion_force_n,
             st.brake_torque_nm,
             st.valid,
-            _finite(r.drive.speed_mps),
-            _finite(r.drive.torque_nm),
+            d_speed if math.isfinite(d_speed) else 0.0,  # a non-finite reading is recorded as 0
+            d_torque if math.isfinite(d_torque) else 0.0,
         )
         self.rows.append(row)
         if self.on_row is not None:
@@ -732,10 +734,6 @@ def _drive_torque_max_nm(hw: RigHardware) -> float:
     except (KeyError, AttributeError):
         lims = []
     return max(lims) if lims else 300.0
-
-
-def _finite(x: float) -> float:
-    return x if math.isfinite(x) else 0.0
 
 
 def _device_source(trip: Trip) -> Trip:

@@ -53,7 +53,9 @@ class DeadlineScheduler:
 
     def start_cycle(self, now_s: float) -> float:
         """Record how late this cycle starts against its deadline; returns the lateness."""
-        late = max(0.0, now_s - self.deadline_s)
+        late = now_s - (self.t0_s + self.k * self.period_s)  # now_s - deadline_s
+        if not late > 0.0:  # max(0.0, late): 0.0 unless late is greater (NaN too)
+            late = 0.0
         self.stats.cycles += 1
         self.stats.lateness_s.append(late)
         return late
@@ -68,4 +70,4 @@ class DeadlineScheduler:
             self.stats.skipped_deadlines += k_now - nxt
             nxt = k_now
         self.k = nxt
-        return self.deadline_s
+        return self.t0_s + nxt * self.period_s  # deadline_s

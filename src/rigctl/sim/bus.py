@@ -244,7 +244,8 @@ class LeanVirtualBus(can.BusABC):
         """Every frame received so far, oldest first, that passes the filters (what ``recv(0)`` repeated until
         None returns), in one call. With ``single_thread`` the queue is taken whole; otherwise frame by frame
         (a sender may append meanwhile: what arrives during the drain is in this list or left for the next)."""
-        self._check_open()
+        if self._closed:  # _check_open's test first: a call less per frame
+            self._check_open()
         q = self._rx
         if not q:
             return []
@@ -268,7 +269,8 @@ class LeanVirtualBus(can.BusABC):
         """Send messages the caller hands over and never touches again (the plant's fresh frames), in order:
         the first receiver gets the messages themselves, every further receiver its copies, as :meth:`send`
         gives. Each receiver's queue ends up as a :meth:`send` per message would leave it."""
-        self._check_open()
+        if self._closed:  # _check_open's test first: a call less per frame
+            self._check_open()
         first = True
         stamp_now = not self.preserve_timestamps
         channel = self.channel_id
