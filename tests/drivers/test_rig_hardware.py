@@ -243,3 +243,22 @@ def test_safety_reading_equals_the_plain_judgement_on_random_traffic(backend: Ba
     for node, ch in chans.items():
         assert ch.stats.stale_events == flips[node], node
     assert sum(flips.values()) > 20
+
+
+def test_ecu_reading_without_an_ecu_is_kept_until_its_frames_come(backend: Backend) -> None:
+    """No ECU expected: the WSP ECU's reading is the same object from cycle to cycle (built once, not every
+    cycle), and a frame of the ECU's (a stray one) is in the next reading, field for field."""
+    from rigctl.drivers.wsp_ecu import EcuReading
+
+    hw = backend.hardware()
+    a, b = hw.read(0.001).ecu, hw.read(0.002).ecu
+    assert a is b and a.valid and not a.expected and a.commands == 0
+    backend.send("WSP_COMMAND", PressureCmd=2.5, Active=1)
+    backend.send("HB_WSP_ECU", State=1)
+    e = hw.ecu
+    c = hw.read(0.003).ecu
+    assert c is not a and c.commands == 1 and c.state == 1
+    assert c == EcuReading(e.last_cmd_s, e.pressure_cmd_bar, e.active, e.counter, e.commands, True, e.state,
+                           False, True, False)  # fmt: skip
+    assert c.pressure_cmd_bar == pytest.approx(2.5) and c.active
+    assert hw.read(0.004).ecu is c

@@ -68,6 +68,10 @@ class WspEcu:
         self.commands = 0
         self.state = -1
         self.last_cmd_s = math.nan
+        self._frames = 0
+        """Frames handled (accepted or not): what the reading depends on while no ECU is expected."""
+        self._idle: EcuReading | None = None
+        self._idle_frames = -1
 
     def routes(self) -> Mapping[int, FrameHandler]:
         return {self.cmd.frame_id: self.handle_command, self.hb.frame_id: self.handle_heartbeat}
@@ -80,6 +84,7 @@ class WspEcu:
         return (self.cmd, self.hb)
 
     def handle_command(self, msg: can.Message, now_s: float) -> None:
+        self._frames += 1
         v = self.cmd.accept_values(msg, now_s)
         if v is None:
             return
@@ -91,6 +96,7 @@ class WspEcu:
         self.last_cmd_s = now_s
 
     def handle_heartbeat(self, msg: can.Message, now_s: float) -> None:
+        self._frames += 1
         v = self.hb.accept_values(msg, now_s)
         if v is not None:
             self.state = int(self._hb_pick(v))
@@ -117,11 +123,15 @@ class WspEcu:
         return tx.build(now_s)
 
     def reading(self, now_s: float) -> EcuReading:
-        if not self.expected:
-            return EcuReading(
-                self.last_cmd_s, self.pressure_cmd_bar, self.active, self.counter, self.commands, True,
-                self.state, False, True, False,
-            )  # fmt: skip
+        if not self.expected:  # no ECU in this run: the same reading until a frame of it comes (every cycle)
+            idle = self._idle
+            if idle is None or self._idle_frames != self._frames:
+                idle = self._idle = EcuReading(
+                    self.last_cmd_s, self.pressure_cmd_bar, self.active, self.counter, self.commands, True,
+                    self.state, False, True, False,
+                )  # fmt: skip
+                self._idle_frames = self._frames
+            return idle
         alive = not self.hb.is_stale(now_s)
         fault = self.state == 3  # NodeState.FAULT
         return EcuReading(
