@@ -93,3 +93,17 @@ def test_valve_stuck_and_live_retuning() -> None:
     v.time_constant_s = 0.02
     # healthy again: the caliper vents from the stuck 4 bar with the new time constant
     assert v.step(0.0) == pytest.approx(4.0 * math.exp(-1e-3 / 0.02))
+
+
+def test_valve_delay_follows_a_live_dead_time() -> None:
+    """The delay in frames is rounded once per dead time (not every frame): retuned live (the fault
+    injector's slow valve), the next frame already takes the command of the new dead time."""
+    v = Valve(ValveParams(time_constant_s=0.0, dead_time_s=0.003), frame_s=1e-3)
+    cmds = [1.0 + 0.25 * i for i in range(20)]
+    for i, c in enumerate(cmds):
+        if i == 10:
+            v.dead_time_s = 0.0071
+        v.step(c)
+        k = round(v.dead_time_s / v.frame_s)
+        sent = [0.0, *cmds[: i + 1]]  # vented before the first command
+        assert v.pressure_bar == (sent[-1 - k] if k < len(sent) else sent[0]), i

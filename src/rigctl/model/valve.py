@@ -42,6 +42,9 @@ class Valve:
         self._history: deque[float] = deque([0.0], maxlen=max(2, int(1.0 / frame_s) + 2))
         self._alpha_tau = -1.0
         self._alpha = 1.0
+        self._delay_key = (math.nan, math.nan)
+        """(dead_time_s, frame_s) the delay in frames was rounded for (the fault injector changes the first)."""
+        self._delay_k = 0
 
     def reset(self, pressure_bar: float = 0.0) -> None:
         self.pressure_bar = pressure_bar
@@ -50,7 +53,11 @@ class Valve:
 
     def delayed_target_bar(self) -> float:
         """The regulated target of the command issued ``dead_time_s`` ago (rounded to whole frames)."""
-        k = round(self.dead_time_s / self.frame_s)
+        dead, frame = self.dead_time_s, self.frame_s
+        if dead != self._delay_key[0] or frame != self._delay_key[1]:  # NaN never matches: round() raises
+            self._delay_k = round(dead / frame)
+            self._delay_key = (dead, frame)
+        k = self._delay_k
         h = self._history
         return h[-1 - k] if k < len(h) else h[0]
 
