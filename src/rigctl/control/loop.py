@@ -660,9 +660,8 @@ class ControlLoop:
         return self._torque_off_since is None or t_s - self._torque_off_since < 0.02
 
     def _finished(self, t_s: float) -> bool:
-        if self.seq.finished:
-            return True
-        return self.seq.phase is _SAFE and self.safe.finished(t_s)
+        phase = self.seq.phase  # Sequencer.finished is ``phase is DONE`` (a property: a call every cycle)
+        return phase is _DONE or (phase is _SAFE and self.safe.finished(t_s))
 
     def safe_report(self) -> dict[str, Any]:
         s = self.safe
