@@ -194,3 +194,38 @@ def test_one_lower_peak_is_not_a_trend(cell: BenchCell) -> None:
     ctrl = _TrendWatch("default")
     run_brake(cell.case(), ctrl)
     assert ctrl.min_trend == 0.0
+
+
+class _ClimbWatch(_Internals):
+    """Also records whether F* climbed (the probe's 'yes' climb or the climb after a drop) at low speed."""
+
+    def __init__(self, name: str, params: dict[str, object] | None = None) -> None:
+        super().__init__(name)
+        if params:
+            self.inner = get_controller(name, params)
+        self.climbed_after_drop = False
+
+    def update(self, state, demand_bar):  # type: ignore[no-untyped-def]
+        out = super().update(state, demand_bar)
+        it = out.internals
+        if it.get("drops", 0.0) >= 1.0 and it.get("probing", 0.0) >= 2.0 and it.get("probes", 0.0) == 0.0:
+            self.climbed_after_drop = True
+        return out
+
+
+def test_after_a_drop_at_low_speed_the_brake_climbs_back_instead_of_creeping() -> None:
+    """0.5 m patches of μ0 0.05 every 2 m on μ0 0.3 rail at 50 km/h: after a slide read as a drop, σ cannot
+    read the steep part at the small force re-applied (5-6 m/s), so F* crept up at +60 %/s for the rest of the
+    dry rail. It now climbs like the demand until the rail says stop (a slide or the creepage knee)."""
+    patches = tuple(AdhesionStep(1.0 + 2.0 * k, 1.5 + 2.0 * k, 0.05) for k in range(4))
+    cell = BenchCell("short 0.5 m", 50.0, 12.0, 0.3, adhesion=patches)
+    ideal = ideal_stop(cell.case()).s_stop_m
+    ratios = {}
+    for name, params in (("on", None), ("off", {"drop_climb": False})):
+        ctrl = _ClimbWatch("default", params)
+        m, _ = run_brake(cell.case(), ctrl)
+        ratios[name] = m["s_stop_m"] / ideal
+        assert ctrl.last["drops"] >= 1
+        assert ctrl.climbed_after_drop == (name == "on")
+        assert m["wheel_lock_s"] == 0.0
+    assert ratios["on"] < ratios["off"] - 0.05  # harness: 1.39 -> 1.29

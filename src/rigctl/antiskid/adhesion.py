@@ -301,6 +301,10 @@ class AdhesionParams:
     peak) took 2.8 s from a patch's force back to the dry rail's at 50 km/h."""
     probe_climb_lag: float = 0.4
     """…F* leads the force by at most this fraction during that climb (the valve's lag at that rate)."""
+    drop_climb: bool = True
+    """After an adhesion drop below ``probe_max_speed_mps`` (where σ cannot read the steep part at the small
+    forces after a vent), F* climbs at ``probe_climb_per_s`` from the force seen at recovery until a slide or
+    the creepage knee, instead of at ``probe_fast_per_s``."""
     recover_timeout_s: float = 0.1
     """A wheel still sliding beyond the trip this long after re-application, and not re-accelerating, has not
     recovered: it is dumped again (a locked wheel would otherwise stay locked under the re-applied brake)."""
@@ -372,6 +376,7 @@ class AdhesionSeeker:
         self.t_probe_s = 0.0
         self.probe_from: tuple[float, float] = (math.nan, math.nan)
         self.climbing = False
+        self.climb_pending = False
         self.probes = 0
         self.sigma_at_slide = math.nan
         # The stiffness test and the flat-top creepage regulation need the true creepage, which only the
@@ -522,6 +527,7 @@ class AdhesionSeeker:
                 self.probe_interval_s = p.probe_interval_s
             self.probing = False
             self.climbing = False
+            self.climb_pending = False
             self.t_since_probe_s = 0.0
             self.vented = False
             self.dump_force_sum = 0.0
@@ -556,6 +562,18 @@ class AdhesionSeeker:
                 if not recovered or self.slide_was_drop:
                     # re-apply from the force the rail was seen to carry (after a drop the old one is void)
                     self.f_target_n = p.backoff * max(f_n, 0.0)
+                if (
+                    self.slide_was_drop
+                    and p.drop_climb
+                    and self.f11_n > 0.0
+                    and v_ref < p.probe_max_speed_mps
+                ):
+                    # After a drop the new rail's peak is unknown, and where σ cannot read the steep part
+                    # (small forces at low speed) nothing else would raise F* faster than the +60 %/s of
+                    # the far-below-the-peak probe: climb as after a probe the force followed, until the
+                    # rail says stop (a slide, which teaches its peak, or the creepage knee). It starts once
+                    # the creepage filter has let go of the slide (it reads past the knee until then).
+                    self.climb_pending = True
                 self.recovering = True
                 # (after a deep slide only: a shallow one, answered by a partial dump, leaves little to forget)
                 self.stiff_reset_pending = p.stiffness_reset_slide_mps > 0.0 and self.vented
@@ -597,6 +615,9 @@ class AdhesionSeeker:
                 self.f_before_drop_n = math.nan
             elif not self.recovering and self.mode == AdhesionMode.TRACK and self.t_since_slide_s > 0.5:
                 self.f_before_drop_n = math.nan
+            if self.climb_pending and not self.recovering and self.x_knee < p.knee:
+                self.climb_pending = False
+                self.climbing = not math.isfinite(self.f_peak_n)
             cap = p.backoff * self.f_peak_n
             below_cap = self.f_target_n < cap
             rate = self._probe_rate(creepage_slow, f_n, dt)
