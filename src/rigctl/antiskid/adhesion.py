@@ -31,6 +31,8 @@ the rising side, close to the top, and get back quickly when it falls over. So t
      time (0.3 s, doubling after each "no"), F* ramps above it; a force that follows 6 % past the peak means
      the peak was a patch's (forgotten, F* climbs at a demand-like rate), a slide, σ at the top or the knee
      means it was real (F* goes back);
+   * **after an adhesion drop at low speed** (below 8 m/s, where σ cannot read the steep part at the force
+     re-applied after a vent), F* climbs at the probe's demand-like rate until a slide or the knee;
    * **falling adhesion**: two over-braking slides in a row whose learned peaks fell (each by > 2 % and faster
      than 0.1/s) arm a trend: F* and the known peak fall at that rate (also while dumped), the re-application
      backs off to 0.9 × the peak, and the flat-top probes do not push F* up, for 3 × the slides' interval.
