@@ -195,6 +195,7 @@ def test_stale_floor_delays_staleness(backend: Backend) -> None:
     assert hw.read(1.0201).valve.stale
 
 
+@pytest.mark.parametrize("backend", ["virtual"], indirect=True)  # timing-free traffic: the virtual bus alone
 def test_safety_reading_equals_the_plain_judgement_on_random_traffic(backend: Backend) -> None:
     """The safety driver keeps its heartbeat judgement and the heartbeats' part of the reading between
     heartbeat frames (``Safety._heartbeats_alive``, ``reading``): on random traffic (heartbeats of random
@@ -203,8 +204,6 @@ def test_safety_reading_equals_the_plain_judgement_on_random_traffic(backend: Ba
     flip of its judgement."""
     import random
 
-    if backend.name != "virtual":
-        pytest.skip("timing-free traffic: the virtual bus alone")
     rng = random.Random(7)
     hw = backend.hardware()
     chans = hw.safety.hb
