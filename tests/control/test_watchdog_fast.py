@@ -170,6 +170,20 @@ class _Shadow:
         return self._both("set_force_noise", *a, **k)
 
 
+def _run_shadowed(
+    cls: type[_Shadow], kind: str, target: str | None, phase: str, monkeypatch: pytest.MonkeyPatch
+) -> Any:
+    """One fault cell (μ0 0.07) with the loop's watchdog replaced by ``cls``, its counts fresh."""
+    if "rigctl.control.loop" in compiled_modules():
+        pytest.skip("the compiled loop binds its Watchdog class at build time: no shadow can be put in")
+    monkeypatch.setattr(loop_mod, "Watchdog", cls)
+    monkeypatch.setattr(cls, "mismatches", [])
+    monkeypatch.setattr(cls, "calls", 0)
+    monkeypatch.setattr(cls, "trips", 0)
+    monkeypatch.setattr(cls, "diverged", False)
+    return faults.run_cell(faults.CampaignCell(faults.single_case(kind, target), phase, 0.07))
+
+
 @pytest.mark.parametrize(
     ("kind", "target", "phase"),
     [
@@ -185,15 +199,7 @@ class _Shadow:
 def test_watchdog_equals_the_reference_in_fault_cells(
     kind: str, target: str | None, phase: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    if "rigctl.control.loop" in compiled_modules():
-        pytest.skip("the compiled loop binds its Watchdog class at build time: no shadow can be put in")
-    monkeypatch.setattr(loop_mod, "Watchdog", _Shadow)
-    monkeypatch.setattr(_Shadow, "mismatches", [])
-    monkeypatch.setattr(_Shadow, "calls", 0)
-    monkeypatch.setattr(_Shadow, "trips", 0)
-    monkeypatch.setattr(_Shadow, "diverged", False)
-    cell = faults.CampaignCell(faults.single_case(kind, target), phase, 0.07)
-    res = faults.run_cell(cell)
+    res = _run_shadowed(_Shadow, kind, target, phase, monkeypatch)
     assert res.error is None
     assert _Shadow.calls > 2000 and _Shadow.trips > 0  # the cell ran to its trip, compared call for call
     assert _Shadow.mismatches == []
@@ -238,14 +244,7 @@ class _Twin(_Shadow):
 def test_the_safe_states_check_list_is_the_hot_paths(
     kind: str, target: str | None, phase: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    if "rigctl.control.loop" in compiled_modules():
-        pytest.skip("the compiled loop binds its Watchdog class at build time: no twin can be put in")
-    monkeypatch.setattr(loop_mod, "Watchdog", _Twin)
-    monkeypatch.setattr(_Twin, "mismatches", [])
-    monkeypatch.setattr(_Twin, "calls", 0)
-    monkeypatch.setattr(_Twin, "trips", 0)
-    monkeypatch.setattr(_Twin, "diverged", False)
-    res = faults.run_cell(faults.CampaignCell(faults.single_case(kind, target), phase, 0.07))
+    res = _run_shadowed(_Twin, kind, target, phase, monkeypatch)
     assert res.error is None
     assert _Twin.calls > 1000 and _Twin.trips == 1  # ran to its first trip, compared call for call
     assert _Twin.mismatches == []

@@ -374,7 +374,7 @@ class ControlLoop:
         """Sources whose checks must not mask the others' in the safe state: what it no longer trusts and
         what already tripped, by device and by DBC node name (heartbeats name nodes)."""
         s = self.safe
-        d = s.blamed  # a source only in doubt (another's trip's ``also``) keeps its checks: see SafeStop.doubted
+        d = set(s.blamed)  # a source only in doubt (another's trip's ``also``) keeps its checks
         d.update(t.source for t in s.later_trips)
         if s.trip is not None:
             d.add(s.trip.source)

@@ -116,11 +116,12 @@ class SafeStop:
     trip_t_s: float | None = None
     trip_cycle: int | None = None
     distrusted: set[str] = field(default_factory=set)
-    doubted: set[str] = field(default_factory=set)
-    """The part of ``distrusted`` that only another source's trip put in doubt (its ``also``: two
-    measurements that contradict each other), never blamed by a check of its own. Their numbers are not the
-    safe stop's, but their own checks keep running (``blamed``): a force beam blamed for a jump that a valve
-    stuck high caused must not hide the valve's own trip, which is what escalates to the exhaust."""
+    blamed: set[str] = field(default_factory=set)
+    """The part of ``distrusted`` blamed on its own evidence (or the safe state's own judgement); the rest is
+    only in doubt (``doubted``: another source's trip's ``also``, two measurements that contradict each
+    other). Neither's numbers are the safe stop's, but a doubted source's own checks keep running: a force
+    beam blamed for a jump that a valve stuck high caused must not hide the valve's own trip, which is what
+    escalates to the exhaust."""
     later_trips: list[Trip] = field(default_factory=list)
     escalated: str | None = None
     """Why the hardware e-stop was requested (None: not requested)."""
@@ -186,16 +187,13 @@ class SafeStop:
             TripKind.MASQUERADE,
         ):
             self.distrusted.add(trip.source)
-            self.doubted.discard(trip.source)
-        for name in trip.also:
-            if name not in self.distrusted:
-                self.doubted.add(name)
-                self.distrusted.add(name)
+            self.blamed.add(trip.source)
+        self.distrusted.update(trip.also)
 
     @property
-    def blamed(self) -> set[str]:
-        """Sources distrusted on their own evidence (or the safe state's own judgement), not only in doubt."""
-        return self.distrusted - self.doubted
+    def doubted(self) -> set[str]:
+        """Sources distrusted only because another source's trip put them in doubt (see ``blamed``)."""
+        return self.distrusted - self.blamed
 
     def escalate(self, why: str) -> None:
         if self.escalated is None:
@@ -262,7 +260,7 @@ class SafeStop:
                 if self._drive_ok(r) and "drive" not in self.distrusted:
                     # the drive does not bring the roller down: stop relying on it, brake instead
                     self.distrusted.add("drive")
-                    self.doubted.discard("drive")
+                    self.blamed.add("drive")
                     self._progress_t, self._progress_v = t_s, v_best
                 else:
                     self.escalate("the safe stop does not progress")
