@@ -402,7 +402,11 @@ def test_a_source_only_in_doubt_keeps_its_own_checks() -> None:
     assert safe.blamed == {"force_beam", "valve"} and not safe.doubted
 
     for first in (None, ("sensor_dropout", "wheel_encoder")):
-        stuck = fc.single_case("stuck_valve", None) if first is None else fc.pair_case(first, ("stuck_valve", None))
+        stuck = (
+            fc.single_case("stuck_valve", None)
+            if first is None
+            else fc.pair_case(first, ("stuck_valve", None))
+        )
         r = fc.run_cell(fc.CampaignCell(stuck, "brake", 0.03, v0_kmh=200.0, axle_load_t=12.0))
         assert r.safe, (r.cell, r.problems, r.cause)
         assert r.wheel_lock_s <= 0.1, (r.cell, r.wheel_lock_s)

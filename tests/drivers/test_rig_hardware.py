@@ -236,7 +236,9 @@ def test_safety_reading_equals_the_plain_judgement_on_random_traffic(backend: Ba
                 assert r.node_states[node] == states[node] and r.node_errors[node] == errors[node]
         assert r.all_alive == all(was.values())
         rx = hw.safety.rx
-        assert r.counter_errors == rx.stats.counter_errors + sum(c.stats.counter_errors for c in chans.values())
+        assert r.counter_errors == rx.stats.counter_errors + sum(
+            c.stats.counter_errors for c in chans.values()
+        )
         assert r.errors == rx.stats.rejected + sum(c.stats.rejected for c in chans.values())
         assert r.counter_fault == (rx.counter_fault or any(c.counter_fault for c in chans.values()))
     for node, ch in chans.items():

@@ -10,10 +10,11 @@ from rigctl.campaign.bench import LOCK_LIMIT_S, RATIO_AIM, RATIO_LIMIT, CellResu
 
 def print_tables(results: list[CellResult], summary: dict[str, dict[str, Any]], plant: str) -> None:
     """One row per cell, ratio / lock time / peak creepage / valve travel per controller; then a summary."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    from rigctl.base.console import table_console
+
+    console = table_console()
     table = Table(title=f"anti-skid bench ({plant} plant, demand 8 bar)")
     for col in (
         "cell",

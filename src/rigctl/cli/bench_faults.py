@@ -109,12 +109,11 @@ def _fmt(x: float | None, spec: str = ".2f") -> str:
 
 
 def print_table(results: list[Any], summary: dict[str, Any]) -> None:
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
-    if not console.is_terminal:
-        console = Console(width=220)  # a file or a pipe: one line per cell, not a wrapped column of words
+    from rigctl.base.console import table_console
+
+    console = table_console()  # a file or a pipe: one line per cell, not a wrapped column of words
     table = Table(title="fault-insertion campaign (truth from the simulated plant)")
     for col in (
         "fault case",

@@ -64,8 +64,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({**rep.as_json(), "backend": backend}, default=str))
     else:
-        from rich.console import Console
         from rich.table import Table
+
+        from rigctl.base.console import table_console
 
         t = Table(title=f"rigctl check ({where})")
         for col in ("message", "expected Hz", "measured Hz", "rejected", "counter errors", "status"):
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
                 str(m.counter_errors),
                 "[green]ok[/]" if m.ok else f"[red]{m.problem}[/]",
             )
-        c = Console()
+        c = table_console()
         c.print(t)
         for k, v in rep.values.items():
             c.print(f"  {k}: {v}")

@@ -45,8 +45,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps({"runs": reports}))
         return EXIT_OK
-    from rich.console import Console
     from rich.table import Table
+
+    from rigctl.base.console import table_console
 
     keys: list[str] = list(IDENTITY_KEYS)  # what each run was, first
     for rep in reports:
@@ -57,5 +58,5 @@ def run(args: argparse.Namespace) -> int:
         table.add_column(r.path.stem, justify="right")
     for key in keys:
         table.add_row(key, *(format_value(rep.get(key)) for rep in reports))
-    Console().print(table)
+    table_console().print(table)
     return EXIT_OK

@@ -16,6 +16,7 @@ from rich.progress_bar import ProgressBar
 from rich.table import Table
 from rich.text import Text
 
+from rigctl.base.console import table_console
 from rigctl.control.manoeuvre import Manoeuvre
 
 if TYPE_CHECKING:
@@ -107,7 +108,7 @@ class LiveConsole:
 
 
 def print_summary(summary: dict[str, Any], console: Console | None = None) -> None:
-    console = console or Console()
+    console = console or table_console()
     t = Table(title=f"summary: {summary.get('manoeuvre', '')}", show_header=False)
     t.add_column(style="bold")
     t.add_column(justify="right")

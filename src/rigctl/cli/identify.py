@@ -79,10 +79,11 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(result.as_dict()))
         return EXIT_OK
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    from rigctl.base.console import table_console
+
+    console = table_console()
     table = Table(
         title=f"friction laws, {result.n_samples} samples, v_slide "
         f"{result.v_min_mps:.3g}–{result.v_max_mps:.3g} m/s (best first)"

@@ -61,11 +61,12 @@ def _limit(acceptance: str | None) -> float | None:
 
 
 def _render(tables: list[PaperTable], elapsed_s: float) -> None:
-    from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
-    console = Console() if sys.stdout.isatty() else Console(width=200)  # piped: do not squeeze the tables
+    from rigctl.base.console import table_console
+
+    console = table_console()
     for t in tables:
         names = []
         for r in t.rows:

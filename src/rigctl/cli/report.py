@@ -58,13 +58,14 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(report))
         return EXIT_OK
-    from rich.console import Console
     from rich.table import Table
+
+    from rigctl.base.console import table_console
 
     table = Table(title=str(args.log), show_header=True)
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, value in report.items():
         table.add_row(key, format_value(value))
-    Console().print(table)
+    table_console().print(table)
     return EXIT_OK

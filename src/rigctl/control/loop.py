@@ -361,9 +361,7 @@ class ControlLoop:
                 t_s,
                 braking=phase is _BRAKE,
                 roller_accel_mps2=st.roller_accel_mps2,
-                skip=self._distrusted_sources()
-                if phase is _SAFE and self._unmask_later_trips
-                else _NO_SKIP,
+                skip=self._distrusted_sources() if phase is _SAFE and self._unmask_later_trips else _NO_SKIP,
             )
         if trip is None and self.seq.fault is not None:
             trip = self.seq.fault

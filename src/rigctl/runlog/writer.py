@@ -1154,4 +1154,3 @@ class RunLog:
             self._status_thread.join()
         if child.returncode != 0 and self._error is None:
             self._set_error(RigctlError(f"run log writer process exited with {child.returncode}"))
-
