@@ -19,7 +19,7 @@ CELLS = [
 
 @pytest.fixture
 def two_cells(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bench, "bench_cells", lambda which="all", quick=False: list(CELLS))
+    monkeypatch.setattr(bench, "bench_cells", lambda which="all", quick=False, programme=None: list(CELLS))
 
 
 ARGS = ["bench", "antiskid", "--plant", "model", "--jobs", "1", "--json", "--out", "-"]

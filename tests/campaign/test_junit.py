@@ -29,7 +29,7 @@ def schema() -> xmlschema.XMLSchema:
 
 @pytest.fixture
 def two_cells(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bench, "bench_cells", lambda which="all", quick=False: list(CELLS))
+    monkeypatch.setattr(bench, "bench_cells", lambda which="all", quick=False, programme=None: list(CELLS))
 
 
 @pytest.mark.usefixtures("two_cells")

@@ -136,13 +136,15 @@ def bench_programme(quick: bool = False, directory: Path | None = None) -> list[
 CELL_SETS = ("all", "matrix", "programme")
 
 
-def bench_cells(which: str = "all", quick: bool = False) -> list[BenchCell]:
-    """Today's matrix, the programme, or both (matrix first)."""
+def bench_cells(which: str = "all", quick: bool = False, programme: Path | None = None) -> list[BenchCell]:
+    """Today's matrix, the programme, or both (matrix first). ``programme``: a programme file or folder of
+    one's own instead of the shipped ``sim/scenarios/programme`` (same schema; ``quick`` takes its
+    ``quick: true`` cells)."""
     cells: list[BenchCell] = []
     if which in ("all", "matrix"):
         cells += bench_matrix(quick=quick)
     if which in ("all", "programme"):
-        cells += bench_programme(quick=quick)
+        cells += bench_programme(quick=quick, directory=programme)
     return cells
 
 

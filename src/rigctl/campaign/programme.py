@@ -186,11 +186,20 @@ def programme_dir() -> Path:
 
 def load_programme(directory: Path | None = None) -> list[ProgrammeCell]:
     """Every cell of every ``*.yaml`` in ``directory`` (default ``sim/scenarios/programme``), file by file in
-    name order. Invalid files raise ConfigError naming the file and field; duplicate cell names too."""
+    name order, or of one programme file. Invalid files raise ConfigError naming the file and field; duplicate
+    cell names too, and a path with no programme file in it (a bench of nothing is a mistake, not a pass)."""
     d = directory or programme_dir()
+    if d.is_file():
+        files = [d]
+    elif d.is_dir():
+        files = sorted(d.glob("*.yaml"))
+    else:
+        raise ConfigError(f"{d}: no such programme file or folder")
+    if not files:
+        raise ConfigError(f"{d}: no programme file (*.yaml) in this folder")
     cells: list[ProgrammeCell] = []
     seen: dict[str, Path] = {}
-    for path in sorted(d.glob("*.yaml")):
+    for path in files:
         prog = load_yaml(ProgrammeFile, path)
         for c in prog.cells:
             if c.name in seen:

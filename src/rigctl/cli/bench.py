@@ -70,8 +70,15 @@ def add_parser(subparsers: Any) -> None:
     a.add_argument(
         "--set",
         choices=("all", "matrix", "programme"),
-        default="all",
-        help="today's μ0 × V0 × load matrix, the EN 15595-style programme (sim/scenarios/programme), or both",
+        default=None,
+        help="today's μ0 × V0 × load matrix, the EN 15595-style programme (sim/scenarios/programme), or both "
+        "(default all; with --programme, programme)",
+    )
+    a.add_argument(
+        "--programme",
+        metavar="FILE|DIR",
+        help="programme cells from this file, or every *.yaml of this folder, instead of the shipped "
+        "sim/scenarios/programme (same schema: docs/antiskid.md)",
     )
     a.add_argument(
         "--baseline",
@@ -247,7 +254,15 @@ def run(args: argparse.Namespace) -> int:
         require_matplotlib("--plot")
     plant = args.plant
     old = load_results(args.baseline) if args.baseline else None  # bad file: exit 2 before the run
-    cells = bench_cells(args.set, quick=args.quick)
+    try:
+        cells = bench_cells(
+            args.set or ("programme" if args.programme else "all"),
+            quick=args.quick,
+            programme=Path(args.programme) if args.programme else None,
+        )
+    except ConfigError as exc:  # a programme file of one's own: file, field and rule, exit 2
+        print(f"rigctl bench antiskid: error: {exc}", file=sys.stderr)
+        return EXIT_INVALID_INPUT
     if args.cells:
         cells = select_cells(cells, args.cells)
         if not cells:

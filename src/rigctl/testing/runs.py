@@ -162,12 +162,22 @@ def cell_id(cell: BenchCell) -> str:
     return cell.name.replace(" ", "-")
 
 
-def bench_cells(quick: bool = False, select: str | Sequence[str] | None = None) -> list[BenchCell]:
-    """The bench's cells (``quick``: the 6-cell subset), optionally only those matching shell patterns
-    (``"mu0.07*"``, ``["drop*", "patch*"]``), in matrix order."""
+def bench_cells(
+    quick: bool = False,
+    select: str | Sequence[str] | None = None,
+    *,
+    cell_set: str = "matrix",
+    programme: str | Path | None = None,
+) -> list[BenchCell]:
+    """The bench's cells (``quick``: the 6-cell subset of the matrix, the programme's ``quick: true`` cells),
+    optionally only those matching shell patterns (``"mu0.07*"``, ``["drop*", "patch*"]``), in bench order.
+    ``cell_set``: ``"matrix"`` (today's μ0 × V0 × load), ``"programme"`` (the EN 15595-style programme) or
+    ``"all"``; ``programme``: a programme file or folder of one's own instead of the shipped one."""
     import fnmatch
 
-    cells = _bench.bench_matrix(quick=quick)
+    if cell_set not in _bench.CELL_SETS:
+        raise ValueError(f"cell_set must be one of {_bench.CELL_SETS}, not {cell_set!r}")
+    cells = _bench.bench_cells(cell_set, quick=quick, programme=Path(programme) if programme else None)
     if select is None:
         return cells
     pats = [select] if isinstance(select, str) else list(select)
@@ -178,12 +188,15 @@ def parametrize_cells(
     quick: bool = False,
     select: str | Sequence[str] | None = None,
     controllers: Sequence[str] | None = None,
+    *,
+    cell_set: str = "matrix",
+    programme: str | Path | None = None,
 ) -> MarkDecorator:
-    """``@parametrize_cells(...)`` over bench cells: the test takes ``cell`` (a ``BenchCell``), and with
-    ``controllers`` also ``controller``; ids are ``cell`` or ``cell[controller]``."""
+    """``@parametrize_cells(...)`` over bench cells (``bench_cells``'s arguments): the test takes ``cell``
+    (a ``BenchCell``), and with ``controllers`` also ``controller``; ids are ``cell`` or ``cell[controller]``."""
     import pytest
 
-    cells = bench_cells(quick, select)
+    cells = bench_cells(quick, select, cell_set=cell_set, programme=programme)
     if not cells:
         raise ValueError(f"no bench cell matches {select!r}")
     if controllers is None:
