@@ -292,3 +292,39 @@ def test_surface_speed_is_omega_times_the_rig_configs_radius() -> None:
         other.shutdown()
     with pytest.raises(ValueError, match="radius"):
         IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.0)
+
+
+def _first_over(peaks: list[float], start: int, limit: float) -> int:
+    return next((k - start for k in range(start, len(peaks)) if peaks[k] > limit), len(peaks))
+
+
+def test_the_wheels_acceleration_change_check_passes_physical_steps_and_sees_noise_sooner() -> None:
+    """``accel_change_check`` (the wheel's driver) holds the acceleration's frame-to-frame change to the
+    limit too. Physical steps pass: a wheel that locks from 0.9 × the limit's deceleration (the counts stop
+    at once), and a creep force that drops at once (the acceleration steps by 0.9 × the limit). A noise
+    burst of σ 50 counts at standstill against a heavy axle's 640 m/s² (22.5 t): seen within 3 frames in 93 %
+    of 300 seeded bursts, against 82 % on the second difference alone (the one check before)."""
+    db = load_dbc()
+    rad = 2 * math.pi / CPR
+    limit = 640.0
+    a = 0.9 * limit / 0.092  # rad/s²
+    t = np.arange(1, 60) * 0.001
+    t_lock = 0.0305  # decelerating at 0.9 × the limit until it stands, mid-frame: then held by the brake
+    w0 = a * t_lock
+    locking = [math.floor((w0 * min(x, t_lock) - 0.5 * a * min(x, t_lock) ** 2) / rad) for x in t]
+    stepping = [math.floor((5.0 * x + (0.5 * a * (x - 0.03) ** 2 if x > 0.03 else 0.0)) / rad) for x in t]
+    for counts in (locking, stepping):
+        peaks = _drive_encoder(
+            IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092, accel_change_check=True), counts
+        )
+        assert max(peaks) <= limit, max(peaks)
+    seen: dict[bool, int] = {}
+    for check in (False, True):
+        within = 0
+        for seed in range(300):
+            rng = np.random.default_rng(seed)
+            noisy = [1000 + (int(rng.normal(0.0, 50.0)) if k >= 30 else 0) for k in range(45)]
+            enc = IncrementalEncoder(db, "WHEEL_ENC", radius_m=0.092, accel_change_check=check)
+            within += _first_over(_drive_encoder(enc, noisy), 30, limit) <= 3
+        seen[check] = within
+    assert seen[True] >= 0.92 * 300 and seen[False] < 0.85 * 300, seen

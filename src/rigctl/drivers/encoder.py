@@ -105,7 +105,13 @@ class IncrementalEncoder(SingleMessageDevice):
         radius_m: float,
         cfg: EncoderEstimatorConfig | None = None,
         stale_factor: float = DEFAULT_STALE_FACTOR,
+        accel_change_check: bool = False,
     ) -> None:
+        """``accel_change_check``: also hold the frame-to-frame change of the acceleration to the limit (the
+        third difference, see ``handle``): true of a shaft whose torques cannot step by more than their whole
+        range within a frame — the wheelset's (brake through the valve's lag, creep force) — and not asserted
+        of the roller's, whose drive may reverse its torque within a frame on a stiff current loop."""
+        self._accel_change_check = accel_change_check
         if not (math.isfinite(radius_m) and radius_m > 0.0):
             raise ValueError(f"{message_name}: rolling radius must be > 0 m, got {radius_m!r}")
         self.radius_m = radius_m
@@ -140,6 +146,10 @@ class IncrementalEncoder(SingleMessageDevice):
         self._v_prev_cps = math.nan
         """Count rate of the previous frame (counts/s; NaN after a restart)."""
         self._dt_prev_s = 0.0
+        self._a_prev_cps2 = math.nan
+        """Count acceleration of the previous frame (counts/s², the second difference; NaN after a restart)."""
+        self._q_prev_cps2 = 0.0
+        """Its quantisation allowance (counts/s²)."""
         self._accel_peak = 0.0
         self.resets = 0
         self._cached: EncoderReading | None = None
@@ -179,11 +189,33 @@ class IncrementalEncoder(SingleMessageDevice):
         v_prev = self._v_prev_cps
         if v_prev == v_prev:  # not NaN: a frame before this one since the last restart
             dt_prev = self._dt_prev_s
-            excess = abs(v_cps - v_prev) - QUANT_COUNTS / (dt_s if dt_s < dt_prev else dt_prev)
+            quant = QUANT_COUNTS / (dt_s if dt_s < dt_prev else dt_prev)
+            dv = v_cps - v_prev
+            excess = (dv if dv >= 0.0 else -dv) - quant
+            dt_mid = 0.5 * (dt_s + dt_prev)
             if excess > 0.0:
-                a = excess * self._rad_per_count / (0.5 * (dt_s + dt_prev))
+                a = excess * self._rad_per_count / dt_mid
                 if a > self._accel_peak:
                     self._accel_peak = a
+            # With accel_change_check, the acceleration's own change between frames (the third
+            # difference) is held to the same limit: no torque on the wheelset steps by more than the whole
+            # range of its torques within a frame (the brake's follows the valve's lag; the creep force can
+            # drop at once, a lock stops the wheel at once, each by at most the limit). A noise burst makes
+            # the acceleration swing sign frame after frame: its third difference is ~1.8x its second, so
+            # it is seen a frame or two sooner at a heavy axle's wider limit (σ 50 counts at 22.5 t: 1 cell
+            # in 10 was seen 7 frames late before, tests/drivers/test_encoder_accel_change.py).
+            a_cps2 = dv / dt_mid
+            q_cps2 = quant / dt_mid
+            a_prev = self._a_prev_cps2
+            if a_prev == a_prev and self._accel_change_check:
+                da = a_cps2 - a_prev
+                jerk_excess = (da if da >= 0.0 else -da) - q_cps2 - self._q_prev_cps2
+                if jerk_excess > 0.0:
+                    a = jerk_excess * self._rad_per_count
+                    if a > self._accel_peak:
+                        self._accel_peak = a
+            self._a_prev_cps2 = a_cps2
+            self._q_prev_cps2 = q_cps2
         self._v_prev_cps = v_cps
         self._dt_prev_s = dt_s
         if dc != 0:
@@ -219,6 +251,7 @@ class IncrementalEncoder(SingleMessageDevice):
         self._t_change_s = self._node_t_s
         self._same = 1
         self._v_prev_cps = math.nan
+        self._a_prev_cps2 = math.nan
         self._push(self._node_t_s, self._unwrapped)
 
     def _push(self, t_s: float, c: int) -> None:

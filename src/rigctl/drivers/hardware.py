@@ -119,7 +119,12 @@ DEVICES: tuple[DeviceRow, ...] = (
         "wheel",
         "wheel_encoder",
         lambda s: IncrementalEncoder(
-            s.db, WHEEL_ENC, radius_m=s.geometry.wheel_radius_m, cfg=s.encoder, stale_factor=s.stale_factor
+            s.db,
+            WHEEL_ENC,
+            radius_m=s.geometry.wheel_radius_m,
+            cfg=s.encoder,
+            stale_factor=s.stale_factor,
+            accel_change_check=True,
         ),
     ),
     DeviceRow(
