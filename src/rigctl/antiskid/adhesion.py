@@ -182,6 +182,13 @@ class AdhesionParams:
     made the dry rail slide every 0.5 s (200 km/h, 12 t). (Asking σ > 0.9 instead of waiting: stack 1.068 on
     dry 150 km/h 12 t but 1.090 on the matrix patch, whose end the stack's σ reads at only 0.6–0.9; 0.7–0.8
     slid the dry 12 t rail 20 times: 1.27.)"""
+    stiffer_settled_band: float = 0.03
+    """…or, sooner than that, once the observed force has stayed within this fraction of F* for
+    ``stiffer_settled_s`` (0 = off): the refill transient that reads stiff is over when the force stands at
+    F*, and a contact that still reads steep there is not at the top of the curve it slid on (on the stack, a
+    2 m dry stretch between two μ0 0.07 patches at 100 km/h lasts 0.25 s: the 0.3 s wait held the patch's
+    peak over all of it)."""
+    stiffer_settled_s: float = 0.04
     stiffness_min_speed_mps: float = 3.0
     """Below this roller speed the stiffness test is not used: the steep part's slide at any force the rig
     carries (F/(2·f11)·V < 1 mm/s) is below the encoders' noise and bias, and σ read 'steep' on the flat top
@@ -297,6 +304,17 @@ class AdhesionParams:
     ``stiffness_linear``: under it σ already reads the top (the stack's uniform μ0 0.07 rail reads 0.35–0.42
     at its learned peak; the dry rail after a patch 0.45–0.55). Below 3 m/s σ is unknown and what is left of
     the stop is too short for a probe the rail answers with a slide to pay (uniform 50 km/h cells +0.01)."""
+    probe_low_speed_creep: float = 0.2
+    """Below ``stiffness_min_speed_mps`` (σ unknown) the probe also runs where the creepage, filtered over
+    ``probe_low_speed_creep_tau_s``, stays under this fraction of the learned peak's (0 = off): at a learned
+    peak the flat-top regulation holds the creepage near ``creep_ref`` (0.6) of it, so a contact that carries
+    that force at a small part of the peak creepage is not at its top — the peak was learned on a lower rail
+    (random rail at 50 km/h on the stack: a μ0 0.08 segment's 74 N held from 2.6 m/s to the stop over rail
+    carrying 180–250 N, 2.5 s at a third of the peak). On uniform rail the creepage stands near the aim — but
+    the stack reads it lower as the speed estimate's window grows below ~2.5 m/s (0.25–0.3 of ξ* at the top of
+    uniform μ0 0.14 rail, 50 km/h): at 0.3 a probe there slid the wheel (+0.008), at 0.2 the probe stays off
+    uniform rail. A "no" is answered by the knee or a slide, σ being unknown."""
+    probe_low_speed_creep_tau_s: float = 0.1
     probe_climb_per_s: float = 6.0
     """After a probe the force followed, F* climbs at this rate (a demand-like ramp: ~8 bar/s from 1.5 bar)
     while the force keeps up, until a slide or the creepage knee; 0.6 /s (the old climb after forgetting a
@@ -332,6 +350,7 @@ class AdhesionSeeker:
         self.slide = LowPass(p.slip_tau_s)
         self.creep_slow = LowPass(p.knee_tau_s)
         self.creep_stiff = LowPass(p.stiffness_tau_s)
+        self.x_slow = LowPass(p.probe_low_speed_creep_tau_s, 1.0)
         self.accel = LowPass(p.stiffness_tau_s)
         self.sigma_filter = LowPass(p.sigma_top_tau_s)
         self.sigma_slow = math.inf
@@ -365,6 +384,7 @@ class AdhesionSeeker:
         self.f_before_drop_n = math.nan
         self.drops = 0
         self.t_stiffer_s = 0.0
+        self.t_settled_s = 0.0
         self.linear = False
         self.x_knee = 0.0
         self.v_ref_mps = 0.0
@@ -410,6 +430,7 @@ class AdhesionSeeker:
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
         self.x_knee = creepage_slow / max(self.peak_creepage, 1e-5)
+        self.x_slow.update(min(self.x_knee, 1.0), dt)  # a slide reads hundreds: past the top is all it says
         # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
         if self.stiff_reset_pending and abs(slide_mps) < p.stiffness_reset_slide_mps:
             # The wheel rolls again after a slide: the 20 ms filter would carry the slide's creepage for
@@ -727,13 +748,21 @@ class AdhesionSeeker:
             return
         # σ over 50 ms, and readable now (below 3 m/s the creepage is lost in the noise, and what is left of
         # the stop is too short for a probe that the rail answers by a slide to pay)
-        sigma_ambiguous = (
+        # σ is not read this slow: a creepage that stays far under the learned peak's says the contact is not
+        # at that peak (``probe_low_speed_creep``)
+        low_speed_far = (
+            p.probe_low_speed_creep > 0.0
+            and self.v_ref_mps < p.stiffness_min_speed_mps
+            and self.x_slow.value < p.probe_low_speed_creep
+        )
+        sigma_ambiguous = low_speed_far or (
             math.isfinite(self.stiffness) and p.probe_sigma_top <= self.sigma_slow <= p.stiffness_linear
         )
         # where the peak's slide velocity stands above the noise the creepage regulation reads the top; a
         # creepage far under the learned peak's (under ``probe_creep_far`` of it) says the rail is not at it
         creep_unreadable = (
-            self.peak_creepage * self.v_ref_mps < p.probe_creep_readable_mps
+            low_speed_far
+            or self.peak_creepage * self.v_ref_mps < p.probe_creep_readable_mps
             or self.x_knee < p.probe_creep_far
         )
         if (
@@ -752,11 +781,14 @@ class AdhesionSeeker:
             and self.t_since_slide_s >= self.probe_interval_s
             and self.t_since_probe_s >= self.probe_interval_s
         ):
-            self.probing = True
-            self.probes += 1
-            self.t_probe_s = 0.0
-            self.probe_from = (self.f_target_n, self.f_peak_n)
-            self.f_peak_n = math.inf  # no cap while the probe ramps
+            self._start_probe()
+
+    def _start_probe(self) -> None:
+        self.probing = True
+        self.probes += 1
+        self.t_probe_s = 0.0
+        self.probe_from = (self.f_target_n, self.f_peak_n)
+        self.f_peak_n = math.inf  # no cap while the probe ramps
 
     def _trending(self, t_s: float) -> bool:
         return self.trend_rate_per_s < 0.0 and t_s < self.trend_until_s
@@ -830,12 +862,20 @@ class AdhesionSeeker:
             if not at_known_peak:
                 self.t_stiffer_s = 0.0
                 return p.probe_linear_per_s
-            if (
-                f_n >= p.stiffer_reached * self.f_target_n
-                and self.stiffness > p.stiffness_linear
-                and self.t_since_slide_s
-                > (p.stiffer_after_slide_s if self.slide_was_drop else p.stiffer_after_overbraking_s)
-            ):
+            # (counted while the contact reads steep at the known peak)
+            settled = abs(f_n - self.f_target_n) < p.stiffer_settled_band * self.f_target_n
+            if p.stiffer_settled_band > 0.0 and settled:
+                self.t_settled_s += dt
+            else:
+                self.t_settled_s = 0.0
+            waited = self.t_since_slide_s > (
+                p.stiffer_after_slide_s if self.slide_was_drop else p.stiffer_after_overbraking_s
+            ) or (
+                p.stiffer_settled_band > 0.0
+                and self.t_settled_s >= p.stiffer_settled_s
+                and self.t_since_slide_s > p.stiffer_after_slide_s
+            )
+            if f_n >= p.stiffer_reached * self.f_target_n and self.stiffness > p.stiffness_linear and waited:
                 self.t_stiffer_s += dt
             else:
                 self.t_stiffer_s = 0.0
