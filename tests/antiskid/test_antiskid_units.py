@@ -10,6 +10,7 @@ import pytest
 from antiskid_toyplant import CTX, ToyPlant, run_closed_loop
 
 from rigctl.antiskid import ControllerContext, controller_names, get_controller
+from rigctl.antiskid.adhesion import AdhesionMode, AdhesionSeeker
 from rigctl.antiskid.common import LowPass, RecentPeak, ReferenceSpeed, ValveShaper, observed_adhesion_force_n
 from rigctl.antiskid.wsp import WheelSlideProtection, WspMode
 from rigctl.base.errors import ConfigError
@@ -253,6 +254,26 @@ def test_adhesion_stiffness_test_finds_the_end_of_a_low_adhesion_patch_fast() ->
     assert without > 1.0
 
 
+@pytest.mark.parametrize("probe_low_speed_creep", [0.2, 0.0])
+def test_below_the_stiffness_speed_a_peak_carried_far_below_its_creepage_is_probed(
+    probe_low_speed_creep: float,
+) -> None:
+    """At 2.5 m/s σ is not read (``stiffness_min_speed_mps``). A peak learned on μ0 0.08 was held after the
+    rail went up to μ0 0.3, F* moving only by the flat-top regulation (≤ +10 %/s). The creepage at that force
+    is a small part of the learned peak's, so the probe now asks the rail and the force climbs to its peak."""
+    plant = ToyPlant(mu0=0.3, speed_mps=2.5, wheel_speed_mps=2.5)
+    peak = plant.peak_force_n()
+    ctrl = get_controller("default", {"probe_low_speed_creep": probe_low_speed_creep})
+    ctx = replace(CTX, creep_stiffness_n=plant.f11_n / 2)
+    tr = run_closed_loop(ctrl, plant, 4.0, 8.0, ctx=ctx, mu0_at=lambda t: 0.08 if t < 1.5 else 0.3)
+    mean_after = float(np.mean(tr.force_n[2500:]))
+    if probe_low_speed_creep > 0.0:
+        assert mean_after > 0.85 * peak  # 258 of 274 N
+    else:
+        assert mean_after < 0.5 * peak  # 85 N: the μ0 0.08 rail's peak and a slow creep
+    assert min(tr.wheel_mps[1600:]) > 0.5 * plant.speed_mps
+
+
 def test_invalid_state_holds_the_last_command() -> None:
     c = get_controller("adhesion")
     c.reset(CTX)
@@ -292,3 +313,41 @@ def test_flat_top_aim_nears_the_peak_only_where_its_slide_stands_above_the_noise
     ctrl.reset(CTX)
     ctrl.peak_creepage = peak_creepage  # type: ignore[attr-defined]
     assert ctrl._creep_ref(v_mps) == pytest.approx(aim, abs=1e-3)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("settled_band", [0.03, 0.0])
+def test_after_over_braking_a_peak_is_forgotten_once_the_force_stands_at_it_on_a_steep_contact(
+    settled_band: float,
+) -> None:
+    """After an over-braking slide the 'curve has changed' test waited 0.3 s (the refill reads stiff). On rail
+    that changes every few metres the dry stretch after a patch is shorter than that (2 m at 100 km/h: 0.25 s
+    on the stack) and the patch's peak was held over all of it. Once the force has stood at F* for 40 ms the
+    refill is over: a contact that reads steep there forgets the peak 0.1 s after the slide."""
+    c = get_controller("default", {"stiffer_settled_band": settled_band})
+    ctx = replace(CTX, creep_stiffness_n=5e5)
+    c.reset(ctx)
+    assert isinstance(c, AdhesionSeeker)
+    r = ctx.wheel_radius_m
+    # as after an over-braking slide that taught a 100 N peak: re-applied at 0.95 of it, the wheel rolling
+    c.mode, c.f_peak_n, c.f_target_n, c.slides = AdhesionMode.TRACK, 100.0, 95.0, 1
+    c.slide_was_drop, c.t_since_slide_s = False, 0.05
+    c.v_learned = 10.0
+    forgotten_at = math.nan
+    for k in range(150):  # 0.15 s at the peak's force, 0.5 mm/s of slide at 10 m/s: σ ≈ 1.9 (steep)
+        s = _state(
+            1.0 + k * 1e-3,
+            10.0,
+            9.9995,
+            brake_torque_nm=95.0 * r,
+            brake_force_n=95.0 * r / 0.0725,
+            pressure_bar=2.0,
+            pressure_cmd_bar=2.0,
+            adhesion_force_n=95.0,
+        )
+        c.update(s, 8.0)
+        if not math.isfinite(c.f_peak_n) and math.isnan(forgotten_at):
+            forgotten_at = c.t_since_slide_s
+    if settled_band > 0.0:
+        assert forgotten_at < 0.15
+    else:
+        assert math.isnan(forgotten_at)  # the old wait: not before 0.3 s after the slide

@@ -313,7 +313,9 @@ class AdhesionParams:
     carrying 180–250 N, 2.5 s at a third of the peak). On uniform rail the creepage stands near the aim — but
     the stack reads it lower as the speed estimate's window grows below ~2.5 m/s (0.25–0.3 of ξ* at the top of
     uniform μ0 0.14 rail, 50 km/h): at 0.3 a probe there slid the wheel (+0.008), at 0.2 the probe stays off
-    uniform rail. A "no" is answered by the knee or a slide, σ being unknown."""
+    uniform rail. A "no" is answered by the knee or a slide, σ being unknown. Not where the learned peak's
+    torque is under what 1 bar gives: there the force is made by pulses whose ripple the creepage reads (μ0 0.03
+    at 50 km/h: the probes slid the wheel 29 times more and locked it for 1.1 s at the end of the stop)."""
     probe_low_speed_creep_tau_s: float = 0.1
     probe_climb_per_s: float = 6.0
     """After a probe the force followed, F* climbs at this rate (a demand-like ramp: ~8 bar/s from 1.5 bar)
@@ -754,6 +756,9 @@ class AdhesionSeeker:
             p.probe_low_speed_creep > 0.0
             and self.v_ref_mps < p.stiffness_min_speed_mps
             and self.x_slow.value < p.probe_low_speed_creep
+            # not where the learned peak is made by 1-bar pulses: the creepage reads their ripple there
+            and self.f_peak_n * self.ctx.wheel_radius_m
+            > self.ctx.valve_min_bar * max(self.gain_nm_bar.value, 0.5)
         )
         sigma_ambiguous = low_speed_far or (
             math.isfinite(self.stiffness) and p.probe_sigma_top <= self.sigma_slow <= p.stiffness_linear
