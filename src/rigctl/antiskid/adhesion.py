@@ -77,6 +77,15 @@ class AdhesionMode(IntEnum):
     """Wheel fell over the peak: vented until it re-accelerates."""
 
 
+# AdhesionMode's members as module constants for the per-cycle tests (as ``control/phases.py`` does for
+# Phase): an Enum class's attribute look-up goes through EnumType's ``__getattr__`` hook (CPython 3.11, ~0.2
+# µs), a module global's is ~25 ns, and ``update`` made 6-8 of them a braking cycle. The same objects:
+# tests/antiskid/test_antiskid_fast.py holds them to the members.
+_FOLLOW = AdhesionMode.FOLLOW
+_TRACK = AdhesionMode.TRACK
+_DUMP = AdhesionMode.DUMP
+
+
 @dataclass(frozen=True)
 class AdhesionParams:
     reference: str = "roller"
@@ -341,7 +350,7 @@ class AdhesionSeeker:
         p = self.params
         self.ctx = ctx
         self.m_w_kg = effective_wheel_mass_kg(ctx)
-        self.mode = AdhesionMode.FOLLOW
+        self.mode = _FOLLOW
         self.t_mode_s = 0.0
         self.f_target_n = math.inf
         self.f_peak_n = math.inf
@@ -431,7 +440,8 @@ class AdhesionSeeker:
         creepage = slide_mps / v_ref if v_ref > p.min_speed_mps else 0.0
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
-        self.x_knee = creepage_slow / max(self.peak_creepage, 1e-5)
+        pk = self.peak_creepage
+        self.x_knee = creepage_slow / (1e-5 if pk < 1e-5 else pk)  # max(pk, 1e-5), written out (per cycle)
         self.x_slow.update(min(self.x_knee, 1.0), dt)  # a slide reads hundreds: past the top is all it says
         # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
         if self.stiff_reset_pending and abs(slide_mps) < p.stiffness_reset_slide_mps:
@@ -445,7 +455,10 @@ class AdhesionSeeker:
         a_roller = self.accel.update(state.roller_accel_mps2, dt)
         if self.f11_n > 0.0:
             bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
-            xi_true = max(creepage_stiff - bias, p.stiffness_creepage_floor)
+            xi_true = creepage_stiff - bias
+            floor = p.stiffness_creepage_floor
+            if floor > xi_true:  # max(xi_true, floor)
+                xi_true = floor
             denom = self.f11_n * xi_true
             self.stiffness = 0.5 * f_n / denom if denom > 0.0 else math.nan
             if (
@@ -455,7 +468,8 @@ class AdhesionSeeker:
             ):
                 self.stiffness = math.nan  # the creepage is lost in the encoders' noise: σ is unknown
             else:
-                self.sigma_slow = self.sigma_filter.update(min(self.stiffness, 2.0), dt)
+                s = self.stiffness
+                self.sigma_slow = self.sigma_filter.update(2.0 if s > 2.0 else s, dt)  # min(s, 2.0)
         # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
         # back at larger creepage, and only a larger estimate lets the probing climb fast again.
         relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
@@ -466,11 +480,19 @@ class AdhesionSeeker:
         if not math.isfinite(self.v_learned):
             v_scale = 1.0
         else:
-            v_scale = (self.v_learned / max(v_ref, p.min_speed_mps)) ** p.peak_creepage_speed_exponent
-        self.peak_creepage = min(max(self.xi_learned * v_scale, lo), hi)
+            v_min = p.min_speed_mps
+            v_scale = (self.v_learned / (v_min if v_min > v_ref else v_ref)) ** p.peak_creepage_speed_exponent
+        pk = self.xi_learned * v_scale
+        if lo > pk:  # min(max(pk, lo), hi)
+            pk = lo
+        if hi < pk:
+            pk = hi
+        self.peak_creepage = pk
         if state.pressure_bar > p.gain_min_bar and state.brake_torque_nm > 0.0:
             self.gain_nm_bar.update(state.brake_torque_nm / state.pressure_bar, dt)
-        gain = max(self.gain_nm_bar.value, 0.5)
+        gain = self.gain_nm_bar.value
+        if gain < 0.5:  # max(gain, 0.5)
+            gain = 0.5
 
         if demand_bar <= 0.0 or v_ref < p.min_speed_mps:
             # Not braking, or too slow for creepage to mean anything. On a rail that has made the wheel
@@ -482,7 +504,7 @@ class AdhesionSeeker:
             if demand_bar > 0.0 and self.slides > 0 and math.isfinite(self.f_target_n):
                 hold_bar = self.f_target_n * self.ctx.wheel_radius_m / gain
                 wanted = min(demand_bar, max(hold_bar, p.low_speed_floor_bar))
-            self._enter(AdhesionMode.FOLLOW)
+            self._enter(_FOLLOW)
             self.trim_bar = 0.0
             cmd = self.valve.command(wanted, dt)
             self.last_cmd_bar = cmd
@@ -490,8 +512,13 @@ class AdhesionSeeker:
 
         trip_creepage = p.trip_creepage
         if p.trip_peak_multiple > 0.0:
-            trip_creepage = min(trip_creepage, p.trip_peak_multiple * self.peak_creepage)
-        trip_mps = max(p.trip_slide_min_mps, trip_creepage * v_ref)
+            capped = p.trip_peak_multiple * self.peak_creepage
+            if capped < trip_creepage:  # min(trip_creepage, capped)
+                trip_creepage = capped
+        trip_mps = p.trip_slide_min_mps
+        x = trip_creepage * v_ref
+        if x > trip_mps:  # max(trip_slide_min_mps, x)
+            trip_mps = x
         if slide_mps < p.onset_fraction * trip_mps:
             self.t_onset_s = state.t_s
             self.sigma_before.append(self.stiffness)
@@ -505,7 +532,7 @@ class AdhesionSeeker:
         if self.recovering and (slide_mps < p.recover_fraction * trip_mps or a_rel < -p.refall_accel_mps2):
             self.recovering = False
         stuck = self.recovering and self.t_mode_s > p.recover_timeout_s and a_rel <= 0.0
-        if self.mode != AdhesionMode.DUMP and slide_mps > trip_mps and (not self.recovering or stuck):
+        if self.mode != _DUMP and slide_mps > trip_mps and (not self.recovering or stuck):
             # Fell over the peak: the largest force since the slide began is the peak of the curve.
             f_peak, xi_peak = self.window.peak_since(self.t_onset_s - p.onset_lookback_s, p.peak_plateau)
             if not math.isfinite(f_peak):
@@ -558,8 +585,8 @@ class AdhesionSeeker:
             self.dump_force_sum = 0.0
             self.dump_force_n = 0
             self.t_since_slide_s = 0.0
-            self._enter(AdhesionMode.DUMP)
-        elif self.mode == AdhesionMode.DUMP:
+            self._enter(_DUMP)
+        elif self.mode == _DUMP:
             if self.t_mode_s > p.slide_force_after_s:
                 self.dump_force_sum += f_n
                 self.dump_force_n += 1
@@ -602,8 +629,8 @@ class AdhesionSeeker:
                 self.recovering = True
                 # (after a deep slide only: a shallow one, answered by a partial dump, leaves little to forget)
                 self.stiff_reset_pending = p.stiffness_reset_slide_mps > 0.0 and self.vented
-                self._enter(AdhesionMode.TRACK)
-        elif self.mode == AdhesionMode.FOLLOW and (
+                self._enter(_TRACK)
+        elif self.mode == _FOLLOW and (
             creepage_slow > p.knee * self.peak_creepage
             or (
                 p.follow_sigma_knee > 0.0
@@ -614,15 +641,15 @@ class AdhesionSeeker:
         ):
             # Near the expected peak already on the first application: stop following the demand here.
             self.f_target_n = f_n
-            self._enter(AdhesionMode.TRACK)
+            self._enter(_TRACK)
 
-        if self.mode != AdhesionMode.FOLLOW and self._trending(state.t_s):
+        if self.mode != _FOLLOW and self._trending(state.t_s):
             # Adhesion falling at the rate the last slides showed: F* and the known peak follow it down (during
             # a dump too: the re-application target) rather than wait for the next slide to find it lower.
             fall = math.exp(self.trend_rate_per_s * dt)
             self.f_target_n *= fall
             self.f_peak_n *= fall
-        if self.mode == AdhesionMode.TRACK:
+        if self.mode == _TRACK:
             linear = self._linear(f_n)
             if linear and not self.linear:
                 self.f_linear_from_n = self.f_target_n
@@ -638,7 +665,7 @@ class AdhesionSeeker:
                 # still low, the stiffness test takes the lead back on the way up.
                 self.f_target_n = max(self.f_target_n, p.drop_return * self.f_before_drop_n)
                 self.f_before_drop_n = math.nan
-            elif not self.recovering and self.mode == AdhesionMode.TRACK and self.t_since_slide_s > 0.5:
+            elif not self.recovering and self.mode == _TRACK and self.t_since_slide_s > 0.5:
                 self.f_before_drop_n = math.nan
             if self.climb_pending and not self.recovering and self.x_knee < p.knee:
                 self.climb_pending = False
@@ -662,7 +689,7 @@ class AdhesionSeeker:
                 self.f_target_n = min(self.f_target_n, cap)
             self._periodic_probe(f_n, dt, state.t_s)
 
-        if self.mode == AdhesionMode.DUMP:
+        if self.mode == _DUMP:
             # Over-braking by a little (the wheel just fell over the top) needs the torque only a little below
             # what the contact carries, not a vent: the sliding force near the peak is most of the peak, so
             # the wheel comes back at a part of F* and the caliper has less to refill. An adhesion drop, or a
@@ -682,7 +709,7 @@ class AdhesionSeeker:
                 wanted = 0.0
                 self.vented = True
             self.trim_bar = 0.0
-        elif self.mode == AdhesionMode.FOLLOW:
+        elif self.mode == _FOLLOW:
             wanted = demand_bar
         else:
             # T* = F*·r − J_w·a/r (a ≈ the roller's deceleration: the wheel follows it while it rolls).
@@ -694,14 +721,19 @@ class AdhesionSeeker:
             settled = abs(state.pressure_bar - self.last_cmd_bar) < p.trim_settled_bar
             if settled and base_bar + self.trim_bar < demand_bar:
                 self.trim_bar += err_bar * dt / p.torque_trim_tau_s
-                self.trim_bar = max(-1.0, min(1.0, self.trim_bar))
-            wanted = min(demand_bar, max(base_bar + self.trim_bar, 0.0))
-            if wanted >= demand_bar - 1e-9 and self.f_target_n > 4.0 * max(f_n, 1.0):
+                trim = self.trim_bar
+                trim = trim if trim < 1.0 else 1.0  # min(1.0, trim)
+                self.trim_bar = trim if trim > -1.0 else -1.0  # max(-1.0, ...)
+            x = base_bar + self.trim_bar
+            if x < 0.0:  # max(x, 0.0)
+                x = 0.0
+            wanted = x if x < demand_bar else demand_bar  # min(demand_bar, x)
+            if wanted >= demand_bar - 1e-9 and self.f_target_n > 4.0 * (1.0 if f_n < 1.0 else f_n):
                 # The target runs away above what the demand delivers: keep it meaningful.
                 self.f_target_n = 4.0 * max(f_n, 1.0)
         cmd = self.valve.command(wanted, dt)
         self.last_cmd_bar = cmd
-        active = self.mode != AdhesionMode.FOLLOW and wanted < demand_bar - 1e-9
+        active = self.mode != _FOLLOW and wanted < demand_bar - 1e-9
         return ControllerOutput(cmd, bool(active), self._internals(f_n, slide_mps, v_ref, wanted))
 
     def _creep_ref(self, v_ref_mps: float) -> float:

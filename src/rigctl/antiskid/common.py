@@ -29,7 +29,8 @@ class LowPass:
         if not math.isfinite(self.value) or self.tau_s <= 0.0:
             self.value = x
         else:
-            alpha = 1.0 - math.exp(-max(dt_s, 0.0) / self.tau_s)
+            # max(dt_s, 0.0) written out (six filters a braking cycle): the same value, NaN included
+            alpha = 1.0 - math.exp(-(0.0 if dt_s < 0.0 else dt_s) / self.tau_s)
             self.value += alpha * (x - self.value)
         return self.value
 

@@ -188,7 +188,10 @@ class Valve(SingleMessageDevice):
             rx.counter_jump,  # counter_error
             rx.counter_fault,  # counter_fault
             st.frames,  # frames
-            st.rejected,  # errors
+            st.dlc_errors
+            + st.repeated
+            + st.range_errors
+            + st.decode_errors,  # errors: RxStats.rejected, written out
             st.counter_errors,  # counter_errors
         )
         return r

@@ -1,0 +1,950 @@
+"""``rigctl/antiskid/adhesion.py`` as of ``6f5d28d`` (main before issue 10's sixth pass landed), verbatim below
+this docstring's first paragraph but for its import of ``common_reference`` (``common.py`` of ``f58b2e1``, the
+same as main's then): the reference the current controller must equal update for update
+(``test_adhesion_fast.py``).
+
+``adhesion``: an adhesion-seeking regulator that brakes at the creep-force peak it observes.
+
+Why this shape. On this rig the creep force rises steeply with creepage, saturates at ~0.05 % and peaks at
+0.1–0.3 % (paper, Tables 4–5); past the peak the force falls with sliding velocity (3–4 % of μ0 per cm/s),
+which makes the wheel's slip mode *unstable* with a time constant of a few ms — far faster than the valve
+(≈10 ms dead time + 50 ms lag). No pressure loop can hold the wheel on the falling side; it can only stay on
+the rising side, close to the top, and get back quickly when it falls over. So the regulator works on the
+*force* axis, not the creepage axis:
+
+1. **Observer.** F̂ = (T_brake + J_w·dω/dt)/r from the force beam and the encoder (both wheels), low-passed
+   over a few ms. This is the contact force actually transmitted, whatever the friction law.
+2. **Peak tracking.** A force target F* (what the contact can carry) is learned. When the wheel falls over
+   the peak (slide velocity above the trip threshold: 0.6 % of V, but at most twice the learned peak
+   creepage, at least 15 mm/s), the largest F̂ seen since the slide began *is* the peak: F* is set just below
+   it, the creepage where the force reached its plateau becomes the learned peak creepage ξ*, and the
+   caliper is vented until the wheel re-accelerates. While the wheel rolls, F* moves along the curve:
+
+   * **stiffness test** (needs the contact's creep stiffness f11 from the context): σ = F̂/(f11·ξ), the
+     observed force over what a linear contact would carry at the observed creepage, is ~1 on the steep part
+     of any curve and 0.1–0.3 at its top, whatever μ0 is. On the steep part F* climbs as fast as the valve
+     follows (it may lead F̂ by up to 80 %), up to the known peak. At the known peak, a σ twice the one
+     measured at that peak, held 50 ms and ≥ 0.3 s after the last slide (re-application transients read
+     stiff), means the curve has changed — a low-adhesion patch has ended — and the peak is forgotten;
+   * below the known peak: +60 %/s far below ξ* (under 0.35 ξ*), else +10 %/s;
+   * at and above it, a **creepage regulation on the flat top**: F* moves at 0.15/s × (x_ref − ξ/ξ*), where
+     the force says little but the creepage tells how near the cliff is; x_ref keeps a fixed 4 mm/s of slide
+     velocity below the peak's (0.6–0.75 of ξ*: nearer where ξ*·V stands above the encoders' noise); past the
+     knee (0.85 ξ*) −2 %/s. ξ* is carried to the current speed as ξ*·(V_learned/V)^0.3 (the peak moves to
+     larger creepage as V falls);
+   * **periodic probe** where σ cannot be read (small forces at low speed): at a learned peak, after a quiet
+     time (0.3 s, doubling after each "no"), F* ramps above it; a force that follows 6 % past the peak means
+     the peak was a patch's (forgotten, F* climbs at a demand-like rate), a slide, σ at the top or the knee
+     means it was real (F* goes back);
+   * **after an adhesion drop at low speed** (below 8 m/s, where σ cannot read the steep part at the force
+     re-applied after a vent), F* climbs at the probe's demand-like rate until a slide or the knee;
+   * **falling adhesion**: two over-braking slides in a row whose learned peaks fell (each by > 2 % and faster
+     than 0.1/s) arm a trend: F* and the known peak fall at that rate (also while dumped), the re-application
+     backs off to 0.9 × the peak, and the flat-top probes do not push F* up, for 3 × the slides' interval.
+3. **Torque and pressure.** The brake torque that transmits F* with the wheel decelerating at the roller's
+   rate is T* = F*·r − J_w·a/r. It is turned into pressure with a gain learned on line (measured torque over
+   measured pressure, which absorbs pad-μ and piston-area uncertainty), trimmed by an integrator on the
+   measured torque.
+4. **Valve.** Below 1 bar the valve cannot regulate, so the wanted pressure is produced by pulse-density
+   modulation between vent and 1 bar (:class:`ValveShaper`); the caliper's lag averages the pulses.
+
+Before the first slide F* is unknown and the demand passes, limited by the knee test. A sudden drop of
+adhesion is just a slide that teaches a much lower F*; the end of a low-adhesion patch is found by the
+stiffness test. Without f11 in the context (0), the steep part is told by ξ < 0.35 ξ* alone and a known
+peak may be exceeded quickly only after ``quiet_s`` without a slide (the earlier, slower behaviour).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+from common_reference import (
+    LowPass,
+    RecentPeak,
+    ReferenceSpeed,
+    ValveShaper,
+    effective_wheel_mass_kg,
+    observed_adhesion_force_n,
+)
+
+from rigctl.antiskid.base import ControllerContext, ControllerOutput
+from rigctl.base.state import RigState
+
+
+class AdhesionMode(IntEnum):
+    FOLLOW = 0
+    """Demand passes (limited by the knee test) until the first slide teaches F*."""
+    TRACK = 1
+    """Braking at F*, probing upward."""
+    DUMP = 2
+    """Wheel fell over the peak: vented until it re-accelerates."""
+
+
+@dataclass(frozen=True)
+class AdhesionParams:
+    reference: str = "roller"
+    """``roller`` (the rig's roller speed) or ``wheel`` (estimated from the wheel alone)."""
+    observer_tau_s: float = 0.004
+    slip_tau_s: float = 0.003
+    trip_creepage: float = 0.006
+    """A slide is declared above max(trip_slide_min_mps, trip_creepage·v_ref) of slide velocity."""
+    trip_slide_min_mps: float = 0.015
+    trip_peak_multiple: float = 2.0
+    """Once a peak creepage ξ* is learned, the trip is also capped at this multiple of ξ*·v_ref (0 = off):
+    at low adhesion the peak is at 5–13 mm/s of slide and a trip at 0.6 %·V lets the wheel slide far."""
+    recover_fraction: float = 0.4
+    """Dump ends when the slide velocity is back under this fraction of the trip threshold."""
+    reapply_lead_s: float = 0.03
+    """Re-apply when the re-accelerating wheel will have recovered within this time (valve dead time + rise)."""
+    onset_fraction: float = 0.5
+    """A slide 'began' when the slide velocity last was under this fraction of the trip threshold."""
+    onset_lookback_s: float = 0.03
+    """The peak is searched from this long before the onset (the force peaks just before the slip grows)."""
+    peak_plateau: float = 0.99
+    """The learned peak creepage is where the force first came within this fraction of the observed peak."""
+    peak_creepage_bounds: tuple[float, float] = (0.0003, 0.006)
+    backoff: float = 0.95
+    """F* after a slide, as a fraction of the peak force just observed."""
+    refall_accel_mps2: float = 5.0
+    """While recovering, a wheel decelerating this much faster than the roller is sliding again."""
+    probe_reached: float = 0.97
+    """F* rises only once the observed force has reached this fraction of it (not during the valve's lag)."""
+    probe_fast_per_s: float = 0.6
+    """F* rate while the creepage is under ``linear_fraction`` of the peak creepage (far below the peak)."""
+    linear_fraction: float = 0.35
+    probe_medium_per_s: float = 0.1
+    """F* rate up to ``backoff`` × the last observed peak force."""
+    probe_slow_per_s: float = 0.01
+    """F* rate above the known peak when the creepage is not measured (wheel reference): creep up on it."""
+    knee_backoff_per_s: float = 0.02
+    trend_window_s: float = 1.0
+    """Falling adhesion (slowly varying rail): two over-braking slides in a row, each less than this after the
+    one before and each with a learned peak lower by more than ``trend_min_fall``, show the rail losing
+    adhesion under the wheel. F* and the known peak then fall at the mean rate those peaks showed — in TRACK and
+    during a dump, so the re-application target has fallen too — instead of waiting for the next slide to find
+    the curve lower again (learn-then-hold on 0.4 → 0.07 over 40 m slid every 0.25 s, each a full vent).
+    Two falls, not one: one low patch among higher rail is a drop or a single over-braking, not a trend.
+    0 = off."""
+    trend_min_fall: float = 0.02
+    trend_min_rate_per_s: float = 0.1
+    """…and falling faster than this: learned peaks scatter by a few % (the observer's transients), and on a
+    patch two slides 0.4 s apart 3 % apart armed a trend that held the brake down after the patch's end."""
+    trend_backoff: float = 0.9
+    """F* after an over-braking slide while a trend holds (the peak goes on falling during the refill)."""
+    trend_no_probe: bool = True
+    """While a trend holds, the flat-top probes may not raise F* (they would undo the fall it follows); the
+    steep-part climb still may (σ says there is force to be had)."""
+    trend_rate_max_per_s: float = 1.0
+    trend_hold: float = 3.0
+    """A trend holds for this many times the interval between its last two slides (a next slide renews it,
+    a drop, σ reading steep at the known peak, or its expiry ends it)."""
+    quiet_s: float = 1.0
+    """Without a creep stiffness in the context only: above the last observed peak force, fast probing needs
+    this long without a slide (it keeps a noisy creepage from pushing F* over the top)."""
+    stiffness_linear: float = 0.7
+    """Stiffness test: while σ = F̂/(f11·ξ) (observed force per wheel over what the linear contact would give at
+    the observed creepage) is above this, the contact is on the steep part of its curve whatever μ0 is. True σ
+    is 0.1–0.3 at the peak of every curve of the model and 0.4–0.6 at ~95 % of it; the encoders read a
+    decelerating wheelset's creepage high (the roller's speed is ~1.5 ms older than the wheel's), so on the
+    full stack the steep part reads σ ≈ 0.45–0.6 and the top of a low-adhesion curve 0.15–0.35."""
+    probe_linear_per_s: float = 15.0
+    """F* rate on the steep part (σ above ``stiffness_linear``): the valve, not the probe, limits the climb."""
+    linear_lead_max: float = 0.8
+    """On the steep part F* may lead the observed force by up to this fraction (from σ = ``stiffness_full_lead``
+    on, none at ``stiffness_linear``): the valve's lag needs a lead to climb at more than ~0.6 /s."""
+    drop_stiffness: float = 0.7
+    """A slide that begins with σ above this (the steep part) is an adhesion drop, not over-braking."""
+    drop_lookback_s: float = 0.03
+    """σ is taken this long before the slide's onset (the 20 ms creepage filter already feels the slide)."""
+    drop_torque_rise: float = 0.03
+    drop_torque_rise_min_nm: float = 0.3
+    """…and the brake torque rose by less than this fraction (plus this many N·m) over that time."""
+    roller_age_s: float = 0.0007
+    """How much older the roller's speed estimate is than the wheel's (the encoders' frame periods and phases):
+    the apparent slide of a rolling, decelerating wheelset is this × |a| (0.6–0.8 ms measured against the
+    truth on the full stack and on the harness). The stiffness test takes it out."""
+    stiffness_creepage_floor: float = 2e-5
+    """The corrected creepage is floored here (noise can take it to zero): σ then reads at most ~F/(f11·floor)."""
+    stiffness_tau_s: float = 0.02
+    """Filter of the creepage used by the stiffness test."""
+    stiffer_after_slide_s: float = 0.05
+    """The 'curve has changed' test waits this long after a slide (re-application transients read stiff)."""
+    stiffer: float = 2.0
+    """At the known peak force, a stiffness this many times the one measured at that peak means the curve has
+    changed (σ at the top of a low-adhesion curve reads ~0.17, the steep part of a dry one ~0.5)."""
+    stiffer_hold_s: float = 0.02
+    """… held this long at that force: while the force is still rising the filtered creepage lags and σ reads
+    high for a few tens of ms."""
+    stiffer_reached: float = 0.85
+    """…once the observed force has reached this fraction of F*: the valve's lag makes the last few % of a
+    small step take 100 ms or more, and on rail that changes every few metres that wait was the whole dry
+    stretch between two patches. σ is read at the force reached."""
+    stiffer_after_overbraking_s: float = 0.3
+    """…and, after a slide that was over-braking (its peak is real, the curve has not changed), this long: the
+    caliper refilling through the steep part reads σ steep at 85 % of F*, and forgetting the true peak there
+    made the dry rail slide every 0.5 s (200 km/h, 12 t). (Asking σ > 0.9 instead of waiting: stack 1.068 on
+    dry 150 km/h 12 t but 1.090 on the matrix patch, whose end the stack's σ reads at only 0.6–0.9; 0.7–0.8
+    slid the dry 12 t rail 20 times: 1.27.)"""
+    stiffer_settled_band: float = 0.03
+    """…or, sooner than that, once the observed force has stayed within this fraction of F* for
+    ``stiffer_settled_s`` (0 = off): the refill transient that reads stiff is over when the force stands at
+    F*, and a contact that still reads steep there is not at the top of the curve it slid on (on the stack, a
+    2 m dry stretch between two μ0 0.07 patches at 100 km/h lasts 0.25 s: the 0.3 s wait held the patch's
+    peak over all of it)."""
+    stiffer_settled_s: float = 0.04
+    stiffness_min_speed_mps: float = 3.0
+    """Below this roller speed the stiffness test is not used: the steep part's slide at any force the rig
+    carries (F/(2·f11)·V < 1 mm/s) is below the encoders' noise and bias, and σ read 'steep' on the flat top
+    (on the full stack, 50 km/h cells: repeated slides in the last third of the stop)."""
+    stiffness_reset_slide_mps: float = 0.005
+    """After a slide, the stiffness test's creepage filter restarts once the slide is back under this (0 = off)."""
+    stiffness_max_valid: float = 2.5
+    """A σ above this is not physical (σ ≤ 1 on any curve): the creepage is lost in the noise, σ is unknown."""
+    follow_sigma_knee: float = 0.3
+    """Before the first slide, σ under this (near the top of the curve, true σ 0.1–0.3 at the peak) stops the
+    demand from being followed further, at the force reached: the prior peak creepage's knee test comes too
+    late on dry rail at low speed (the peak is at 0.23 % there) and with a slow valve. 0 = off."""
+    follow_min_bar: float = 1.5
+    """…while the caliper pressure is above this (σ at the first few N is noise)."""
+    stiffness_full_lead: float = 1.0
+    """σ from which the full lead is allowed (the lead grows linearly from ``stiffness_linear``): with the
+    encoders' lag a truly linear contact reads σ ≈ 0.5–0.9, not 1."""
+    knee: float = 0.85
+    """Probing stops when creepage reaches this fraction of the learned peak creepage."""
+    peak_creepage_prior: float = 0.003
+    """Peak creepage assumed before the first slide: the dry-rail end (paper, Table 4: 0.17–0.26 %; the
+    model's heavier axles a little more). Lower real peaks are found by the first slide."""
+    peak_creepage_memory_s: float = 60.0
+    """Time constant with which a learned peak creepage relaxes back to the prior (a peak creepage learned
+    too small would otherwise keep the regulator below the top for the rest of the stop)."""
+    peak_creepage_speed_exponent: float = 0.3
+    """The peak creepage grows as the speed falls (the friction falls with sliding velocity ξ·V): the learned
+    value is carried to the current speed as ξ*·(V_learned/V)^this (the model's curves: 0.25–0.35)."""
+    creep_regulation_per_s: float = 0.15
+    """Above the last observed peak force, F* moves at this rate times (``creep_ref`` − ξ/ξ*): a creepage
+    regulation on the flat top, where the force says little and the creepage tells how near the cliff is."""
+    creep_ref: float = 0.6
+    """Creepage aimed at on the flat top, as a fraction of the peak creepage (≥ 99 % of the peak force), where
+    the peak's slide velocity is small against the encoders' noise (low adhesion, low speed)."""
+    creep_ref_max: float = 0.75
+    creep_ref_margin_mps: float = 0.004
+    """The creepage aimed at is 1 − margin/(ξ*·V) of ξ*, within [``creep_ref``, ``creep_ref_max``]: a fixed
+    margin of slide velocity below the peak's. Where ξ*·V is 20–40 mm/s (dry rail, high speed) 0.6·ξ* left
+    5–7 % of the force unused (harness: dry 12 t cells 1.06–1.075 against the reference's 1.02); where it is
+    6–10 mm/s (μ0 0.07) 0.6 is all the noise allows (0.7–0.8 there: more slides, +0.01–0.03)."""
+    knee_tau_s: float = 0.02
+    """Filter of the creepage used by the knee test and the probing rate."""
+    torque_trim_tau_s: float = 0.15
+    trim_settled_bar: float = 0.15
+    """The trim integrates only while the caliper pressure has reached the command (not during the valve's lag)."""
+    gain_tau_s: float = 0.05
+    gain_min_bar: float = 0.5
+    """Torque per bar is learned from measured torque / measured pressure above this pressure."""
+    torque_per_bar_prior_nm: float = 4.7
+    """Brake torque per bar before the on-line estimate has data (2 calipers × μ_pad 0.4 × r_b 0.0725 m × one 32 mm piston: 4.66 Nm/bar)."""
+    min_speed_mps: float = 0.3
+    """Below this reference speed creepage means nothing: no regulation (see ``low_speed_floor_bar``)."""
+    low_speed_floor_bar: float = 0.3
+    """Below ``min_speed_mps`` after a slide the brake holds F*'s torque, at least this (mean) pressure."""
+    max_dump_s: float = 1.8
+    """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force): under
+    EN 15595's 2.0 s (rig scale) limit on continuous release. A deep slide at high speed on very low adhesion
+    needs more than a second to spin the wheel back up (the sliding force is small)."""
+    drop_return: float = 0.95
+    """After an adhesion drop, once the contact reads steep again, F* returns at once to this fraction of the
+    force carried before the drop (0 = climb from the force seen)."""
+    sigma_top: float = 0.0
+    """σ (filtered over ``sigma_top_tau_s``) under this means the contact is near the top of its curve: F*
+    backs off at up to ``sigma_top_rate_per_s`` (0 = off)."""
+    sigma_top_tau_s: float = 0.05
+    sigma_top_rate_per_s: float = 1.0
+    sigma_top_after_s: float = 0.15
+    slide_force_drop: float = 0.3
+    """A slide taken for over-braking whose mean observed force while dumped (from ``slide_force_after_s`` on)
+    stays under this fraction of the peak just learned was an adhesion drop after all (0 = off)."""
+    slide_force_after_s: float = 0.03
+    partial_dump: float = 0.6
+    """After over-braking (not after an adhesion drop) the caliper is taken to this fraction of F*'s torque
+    instead of vented, while the slide stays under ``deep_slide_multiple`` × the trip (0 = always vent)."""
+    deep_slide_multiple: float = 3.0
+    partial_dump_max_s: float = 0.15
+    """…and for at most this long: a wheel that has not come back by then is vented."""
+    probe_interval_s: float = 0.3
+    """Periodic probe (0 = off). At a learned peak, after this long without a slide and without a probe, F* is
+    ramped above it to ask whether the rail carries more. Where σ cannot tell a linear contact from the top
+    (small forces at low speed: the full stack reads σ 0.4–0.6 on a dry rail braked at 20 % of its peak, the
+    0.15–0.35 of a top, and the 0.7 of the steep-part test never comes) a peak learned on a patch was held on
+    the dry rail after it for the rest of the stop (0.5 m patches at 50 km/h: 2.57 × ideal). Each probe the
+    rail answers "no" (a slide, σ at the top, the knee, or a force that does not follow) multiplies the
+    interval by ``probe_interval_growth`` (up to ``probe_interval_max_s``), so a uniform rail pays a few probes
+    per stop; one the force follows resets it."""
+    probe_interval_max_s: float = 30.0
+    probe_interval_growth: float = 2.0
+    probe_ramp_per_s: float = 0.3
+    """A probe ramps F* up at this rate (a ramp, not a step: a +15 % step slid the wheel deep, 300–400 mm/s,
+    wherever the learned peak was real; and slowly: the valve's ~65 ms of dead time and lag carry the ramp's
+    last few % past the moment the top is read, and at 1 /s that was enough to slide the wheel after every
+    probe the rail answered "no" — harness, dry 50 km/h: +0.03 each cell) …"""
+    probe_margin: float = 0.06
+    """… until the force is this fraction above the learned peak (the rail carries more: the peak is forgotten
+    and F* climbs at ``probe_climb_per_s``) …"""
+    probe_timeout_s: float = 0.6
+    """… or this long has passed, the creepage reached the knee, or σ fell under ``follow_sigma_knee`` (the top,
+    read as the first application reads it): F* goes back to where it was, before the wheel falls over."""
+    probe_creep_readable_mps: float = 0.01
+    """Probes only where the peak's slide velocity ξ*·V is under this: above it the flat-top creepage regulation
+    reads how near the top is (dry rail at speed), and a probe would only cost a slide."""
+    probe_max_speed_mps: float = 8.0
+    """…and only below this speed: above it the steep part's slide at the forces after a patch stands above the
+    encoders' noise, σ reads a patch's end (0.85–1.3 at 100–200 km/h) and the "curve has changed" test answers
+    it; a probe there, on a low rail whose top σ reads 0.45–0.7, only cost a slide (and its 0.3 s wait: matrix
+    patch 200 km/h 1.032 → 1.045, drop 100 km/h 1.099 → 1.116)."""
+    probe_creep_far: float = 0.2
+    """…or where the creepage is under this fraction of the learned peak's: far below any top, whatever that
+    learned peak says (a peak learned from a deep slide puts ξ*·V above the margin on any rail)."""
+    probe_sigma_top: float = 0.42
+    """…and only while σ (over 50 ms, readable now: above ``stiffness_min_speed_mps``) is between this and
+    ``stiffness_linear``: under it σ already reads the top (the stack's uniform μ0 0.07 rail reads 0.35–0.42
+    at its learned peak; the dry rail after a patch 0.45–0.55). Below 3 m/s σ is unknown and what is left of
+    the stop is too short for a probe the rail answers with a slide to pay (uniform 50 km/h cells +0.01)."""
+    probe_low_speed_creep: float = 0.2
+    """Below ``stiffness_min_speed_mps`` (σ unknown) the probe also runs where the creepage, filtered over
+    ``probe_low_speed_creep_tau_s``, stays under this fraction of the learned peak's (0 = off): at a learned
+    peak the flat-top regulation holds the creepage near ``creep_ref`` (0.6) of it, so a contact that carries
+    that force at a small part of the peak creepage is not at its top — the peak was learned on a lower rail
+    (random rail at 50 km/h on the stack: a μ0 0.08 segment's 74 N held from 2.6 m/s to the stop over rail
+    carrying 180–250 N, 2.5 s at a third of the peak). On uniform rail the creepage stands near the aim — but
+    the stack reads it lower as the speed estimate's window grows below ~2.5 m/s (0.25–0.3 of ξ* at the top of
+    uniform μ0 0.14 rail, 50 km/h): at 0.3 a probe there slid the wheel (+0.008), at 0.2 the probe stays off
+    uniform rail. A "no" is answered by the knee or a slide, σ being unknown. Not where the learned peak's
+    torque is under what 1 bar gives: there the force is made by pulses whose ripple the creepage reads (μ0 0.03
+    at 50 km/h: the probes slid the wheel 29 times more and locked it for 1.1 s at the end of the stop)."""
+    probe_low_speed_creep_tau_s: float = 0.1
+    probe_climb_per_s: float = 6.0
+    """After a probe the force followed, F* climbs at this rate (a demand-like ramp: ~8 bar/s from 1.5 bar)
+    while the force keeps up, until a slide or the creepage knee; 0.6 /s (the old climb after forgetting a
+    peak) took 2.8 s from a patch's force back to the dry rail's at 50 km/h."""
+    probe_climb_lag: float = 0.4
+    """…F* leads the force by at most this fraction during that climb (the valve's lag at that rate)."""
+    drop_climb: bool = True
+    """After an adhesion drop below ``probe_max_speed_mps`` (where σ cannot read the steep part at the small
+    forces after a vent), F* climbs at ``probe_climb_per_s`` from the force seen at recovery until a slide or
+    the creepage knee, instead of at ``probe_fast_per_s``."""
+    recover_timeout_s: float = 0.1
+    """A wheel still sliding beyond the trip this long after re-application, and not re-accelerating, has not
+    recovered: it is dumped again (a locked wheel would otherwise stay locked under the re-applied brake)."""
+
+
+@dataclass
+class AdhesionSeeker:
+    params: AdhesionParams = field(default_factory=AdhesionParams)
+    name: str = "adhesion"
+
+    def reset(self, ctx: ControllerContext) -> None:
+        p = self.params
+        self.ctx = ctx
+        self.m_w_kg = effective_wheel_mass_kg(ctx)
+        self.mode = AdhesionMode.FOLLOW
+        self.t_mode_s = 0.0
+        self.f_target_n = math.inf
+        self.f_peak_n = math.inf
+        self.peak_creepage = p.peak_creepage_prior
+        self.xi_learned = p.peak_creepage_prior
+        self.v_learned = math.nan
+        self.force = LowPass(p.observer_tau_s)
+        self.slide = LowPass(p.slip_tau_s)
+        self.creep_slow = LowPass(p.knee_tau_s)
+        self.creep_stiff = LowPass(p.stiffness_tau_s)
+        self.x_slow = LowPass(p.probe_low_speed_creep_tau_s, 1.0)
+        self.accel = LowPass(p.stiffness_tau_s)
+        self.sigma_filter = LowPass(p.sigma_top_tau_s)
+        self.sigma_slow = math.inf
+        self.trim_bar = 0.0
+        self.window = RecentPeak(0.5)
+        self.t_onset_s = 0.0
+        self.ref = ReferenceSpeed(source=p.reference, mass_kg=ctx.mass_kg)
+        self.valve = ValveShaper(
+            min_bar=ctx.valve_min_bar, max_bar=ctx.valve_max_bar, tau_s=ctx.valve_time_constant_s
+        )
+        self.last_cmd_bar = 0.0
+        self.slides = 0
+        self.recovering = False
+        self.stiff_reset_pending = False
+        self.f_linear_from_n = 0.0
+        self.dump_force_sum = 0.0
+        self.dump_force_n = 0
+        self.learned_before: tuple[float, float, float, float] = (
+            math.inf,
+            p.peak_creepage_prior,
+            math.nan,
+            math.inf,
+        )
+        self.vented = False
+        self.t_since_slide_s = 0.0
+        self.stiffness = math.nan
+        self.stiffness_at_peak = math.inf
+        self.sigma_before: deque[float] = deque(maxlen=max(1, round(p.drop_lookback_s * ctx.rate_hz)))
+        self.torque_before: deque[float] = deque(maxlen=max(1, round(p.drop_lookback_s * ctx.rate_hz)))
+        self.slide_was_drop = False
+        self.f_before_drop_n = math.nan
+        self.drops = 0
+        self.t_stiffer_s = 0.0
+        self.t_settled_s = 0.0
+        self.linear = False
+        self.x_knee = 0.0
+        self.v_ref_mps = 0.0
+        self.trend_rate_per_s = 0.0
+        self.trend_until_s = 0.0
+        self.trend_last_fall_per_s = 0.0
+        self.trend_peak: tuple[float, float] = (math.nan, 0.0)
+        self.probe_interval_s = p.probe_interval_s
+        self.t_since_probe_s = 0.0
+        self.probing = False
+        self.t_probe_s = 0.0
+        self.probe_from: tuple[float, float] = (math.nan, math.nan)
+        self.climbing = False
+        self.climb_pending = False
+        self.probes = 0
+        self.sigma_at_slide = math.nan
+        # The stiffness test and the flat-top creepage regulation need the true creepage, which only the
+        # roller's speed gives; a reference estimated from the wheel reads ~0 creepage while the wheel rolls.
+        self.creep_known = p.reference == "roller"
+        self.f11_n = ctx.creep_stiffness_n if self.creep_known else 0.0
+        self.gain_nm_bar = LowPass(
+            p.gain_tau_s,
+            ctx.brake_torque_per_bar_nm if ctx.brake_torque_per_bar_nm > 0 else p.torque_per_bar_prior_nm,
+        )
+
+    def _enter(self, mode: AdhesionMode) -> None:
+        if mode != self.mode:
+            self.mode = mode
+            self.t_mode_s = 0.0
+
+    def update(self, state: RigState, demand_bar: float) -> ControllerOutput:
+        p = self.params
+        dt = state.dt_s
+        if not state.valid:
+            # Hold what was last commanded; the loop's watchdogs decide about the safe state.
+            return ControllerOutput(self.last_cmd_bar, True, {"mode": float(self.mode), "valid": 0.0})
+        f_raw = observed_adhesion_force_n(self.ctx, state)
+        f_n = self.force.update(f_raw, dt)
+        v_ref = self.ref.update(state, f_n)
+        self.v_ref_mps = v_ref
+        slide_mps = self.slide.update(v_ref - state.wheel_speed_mps, dt)
+        creepage = slide_mps / v_ref if v_ref > p.min_speed_mps else 0.0
+        # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
+        creepage_slow = self.creep_slow.update(creepage, dt)
+        self.x_knee = creepage_slow / max(self.peak_creepage, 1e-5)
+        self.x_slow.update(min(self.x_knee, 1.0), dt)  # a slide reads hundreds: past the top is all it says
+        # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
+        if self.stiff_reset_pending and abs(slide_mps) < p.stiffness_reset_slide_mps:
+            # The wheel rolls again after a slide: the 20 ms filter would carry the slide's creepage for
+            # ~80 ms more and σ read 'top of the curve' right when a patch has passed. Start it afresh.
+            self.creep_stiff.value = creepage
+            self.stiff_reset_pending = False
+        creepage_stiff = self.creep_stiff.update(creepage, dt)
+        # The roller's speed reads older than the wheel's: a decelerating wheelset that rolls shows
+        # roller_age_s × |a| of slide, as much as the true slide of the steep part. Take it out for the test.
+        a_roller = self.accel.update(state.roller_accel_mps2, dt)
+        if self.f11_n > 0.0:
+            bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
+            xi_true = max(creepage_stiff - bias, p.stiffness_creepage_floor)
+            denom = self.f11_n * xi_true
+            self.stiffness = 0.5 * f_n / denom if denom > 0.0 else math.nan
+            if (
+                not math.isfinite(self.stiffness)
+                or v_ref < p.stiffness_min_speed_mps
+                or self.stiffness > p.stiffness_max_valid
+            ):
+                self.stiffness = math.nan  # the creepage is lost in the encoders' noise: σ is unknown
+            else:
+                self.sigma_slow = self.sigma_filter.update(min(self.stiffness, 2.0), dt)
+        # Forget a learned peak creepage slowly (towards the prior): after a low-adhesion patch the peak is
+        # back at larger creepage, and only a larger estimate lets the probing climb fast again.
+        relax = 1.0 - math.exp(-dt / p.peak_creepage_memory_s)
+        self.xi_learned += relax * (p.peak_creepage_prior - self.xi_learned)
+        lo, hi = p.peak_creepage_bounds
+        if not math.isfinite(self.v_learned) and v_ref > 10.0 * p.min_speed_mps:
+            self.v_learned = v_ref  # the prior holds at the speed the brake is applied at
+        if not math.isfinite(self.v_learned):
+            v_scale = 1.0
+        else:
+            v_scale = (self.v_learned / max(v_ref, p.min_speed_mps)) ** p.peak_creepage_speed_exponent
+        self.peak_creepage = min(max(self.xi_learned * v_scale, lo), hi)
+        if state.pressure_bar > p.gain_min_bar and state.brake_torque_nm > 0.0:
+            self.gain_nm_bar.update(state.brake_torque_nm / state.pressure_bar, dt)
+        gain = max(self.gain_nm_bar.value, 0.5)
+
+        if demand_bar <= 0.0 or v_ref < p.min_speed_mps:
+            # Not braking, or too slow for creepage to mean anything. On a rail that has made the wheel
+            # slide, the full demand would lock it for the stop's last few centimetres (0.5-1.2 s of a
+            # sliding wheel at μ0 0.07-0.03: a flat on the test wheel); the rail still carries what the
+            # regulator last judged it carries, so the brake holds the torque of F* instead, never less than
+            # ``low_speed_floor_bar`` (the roller must still come to rest). Where nothing slid, the demand passes.
+            wanted = demand_bar
+            if demand_bar > 0.0 and self.slides > 0 and math.isfinite(self.f_target_n):
+                hold_bar = self.f_target_n * self.ctx.wheel_radius_m / gain
+                wanted = min(demand_bar, max(hold_bar, p.low_speed_floor_bar))
+            self._enter(AdhesionMode.FOLLOW)
+            self.trim_bar = 0.0
+            cmd = self.valve.command(wanted, dt)
+            self.last_cmd_bar = cmd
+            return ControllerOutput(cmd, False, self._internals(f_n, slide_mps, v_ref, demand_bar))
+
+        trip_creepage = p.trip_creepage
+        if p.trip_peak_multiple > 0.0:
+            trip_creepage = min(trip_creepage, p.trip_peak_multiple * self.peak_creepage)
+        trip_mps = max(p.trip_slide_min_mps, trip_creepage * v_ref)
+        if slide_mps < p.onset_fraction * trip_mps:
+            self.t_onset_s = state.t_s
+            self.sigma_before.append(self.stiffness)
+            self.torque_before.append(state.brake_torque_nm)
+        self.window.push(state.t_s, f_n, creepage)
+        self.t_mode_s += dt
+        self.t_since_slide_s += dt
+        self.t_since_probe_s += dt
+
+        a_rel = state.wheel_accel_mps2 - state.roller_accel_mps2
+        if self.recovering and (slide_mps < p.recover_fraction * trip_mps or a_rel < -p.refall_accel_mps2):
+            self.recovering = False
+        stuck = self.recovering and self.t_mode_s > p.recover_timeout_s and a_rel <= 0.0
+        if self.mode != AdhesionMode.DUMP and slide_mps > trip_mps and (not self.recovering or stuck):
+            # Fell over the peak: the largest force since the slide began is the peak of the curve.
+            f_peak, xi_peak = self.window.peak_since(self.t_onset_s - p.onset_lookback_s, p.peak_plateau)
+            if not math.isfinite(f_peak):
+                f_peak, xi_peak = f_n, creepage
+            # Adhesion drop or over-braking? A wheel that was on the steep part of its curve when the slide
+            # began (σ high) did not climb over a peak: the rail under it lost adhesion. Then the force seen
+            # so far says nothing about the new curve's peak, and nothing must be learned from it.
+            # σ ~30 ms before the onset: the filtered creepage already rises as the slide starts
+            # and only if the brake was not being applied harder then (a climb through the curve also reads
+            # stiff until it falls over the top: that is over-braking, whose peak is real)
+            sigma_onset = self.sigma_before[0] if self.sigma_before else math.nan
+            tb = self.torque_before
+            steady = bool(tb) and tb[-1] <= tb[0] * (1.0 + p.drop_torque_rise) + p.drop_torque_rise_min_nm
+            self.sigma_at_slide = sigma_onset
+            self.slide_was_drop = (
+                self.f11_n > 0.0 and math.isfinite(sigma_onset) and sigma_onset > p.drop_stiffness and steady
+            )
+            if self.slide_was_drop:
+                self.drops += 1
+                self.trend_rate_per_s = 0.0
+                self.trend_last_fall_per_s = 0.0
+                self.trend_peak = (math.nan, 0.0)
+                self.f_before_drop_n = f_peak
+                self.f_peak_n = math.inf
+                self.stiffness_at_peak = math.inf
+            else:
+                self.learned_before = (self.f_peak_n, self.xi_learned, self.v_learned, self.stiffness_at_peak)
+                self.xi_learned = min(max(xi_peak, lo), hi)
+                self.v_learned = v_ref
+                self.peak_creepage = self.xi_learned
+                self.f_peak_n = f_peak
+                if self.f11_n > 0.0:
+                    self.stiffness_at_peak = 0.5 * f_peak / (self.f11_n * max(xi_peak, 1e-7))
+                self._learn_trend(state.t_s, f_peak)
+            trending = self.trend_rate_per_s < 0.0 and not self.slide_was_drop
+            self.f_target_n = (p.trend_backoff if trending else p.backoff) * f_peak
+            self.slides += 1
+            if self.probing:
+                # the probe found the top (a slide): the learned peak just taken there is real
+                self.probe_interval_s = min(
+                    p.probe_interval_growth * self.probe_interval_s, p.probe_interval_max_s
+                )
+            elif self.slide_was_drop:
+                self.probe_interval_s = p.probe_interval_s
+            self.probing = False
+            self.climbing = False
+            self.climb_pending = False
+            self.t_since_probe_s = 0.0
+            self.vented = False
+            self.dump_force_sum = 0.0
+            self.dump_force_n = 0
+            self.t_since_slide_s = 0.0
+            self._enter(AdhesionMode.DUMP)
+        elif self.mode == AdhesionMode.DUMP:
+            if self.t_mode_s > p.slide_force_after_s:
+                self.dump_force_sum += f_n
+                self.dump_force_n += 1
+            # Re-apply once the slide is gone, or will be gone before the valve can act (dead time + lag).
+            soon = a_rel > 0.0 and slide_mps < a_rel * p.reapply_lead_s
+            recovered = slide_mps < p.recover_fraction * trip_mps or soon
+            if recovered or self.t_mode_s > p.max_dump_s:
+                if (
+                    not self.slide_was_drop
+                    and self.dump_force_n > 0
+                    and self.dump_force_sum / self.dump_force_n < p.slide_force_drop * self.f_peak_n
+                ):
+                    # Taken for over-braking (the brake was being applied harder), but the sliding wheel was
+                    # pushed by a small part of the 'peak': on the same rail a slide keeps ~half of it. The rail
+                    # lost adhesion under a rising brake (a drop during the demand ramp): unlearn that peak.
+                    self.slide_was_drop = True
+                    self.drops += 1
+                    self.trend_rate_per_s = 0.0
+                    self.trend_last_fall_per_s = 0.0
+                    self.trend_peak = (math.nan, 0.0)
+                    self.f_before_drop_n = self.f_peak_n
+                    self.f_peak_n, self.xi_learned, self.v_learned, self.stiffness_at_peak = (
+                        self.learned_before
+                    )
+                if not recovered or self.slide_was_drop:
+                    # re-apply from the force the rail was seen to carry (after a drop the old one is void)
+                    self.f_target_n = p.backoff * max(f_n, 0.0)
+                if (
+                    self.slide_was_drop
+                    and p.drop_climb
+                    and self.f11_n > 0.0
+                    and v_ref < p.probe_max_speed_mps
+                ):
+                    # After a drop the new rail's peak is unknown, and where σ cannot read the steep part
+                    # (small forces at low speed) nothing else would raise F* faster than the +60 %/s of
+                    # the far-below-the-peak probe: climb as after a probe the force followed, until the
+                    # rail says stop (a slide, which teaches its peak, or the creepage knee). It starts once
+                    # the creepage filter has let go of the slide (it reads past the knee until then).
+                    self.climb_pending = True
+                self.recovering = True
+                # (after a deep slide only: a shallow one, answered by a partial dump, leaves little to forget)
+                self.stiff_reset_pending = p.stiffness_reset_slide_mps > 0.0 and self.vented
+                self._enter(AdhesionMode.TRACK)
+        elif self.mode == AdhesionMode.FOLLOW and (
+            creepage_slow > p.knee * self.peak_creepage
+            or (
+                p.follow_sigma_knee > 0.0
+                and state.pressure_bar > p.follow_min_bar
+                and math.isfinite(self.stiffness)
+                and self.stiffness < p.follow_sigma_knee
+            )
+        ):
+            # Near the expected peak already on the first application: stop following the demand here.
+            self.f_target_n = f_n
+            self._enter(AdhesionMode.TRACK)
+
+        if self.mode != AdhesionMode.FOLLOW and self._trending(state.t_s):
+            # Adhesion falling at the rate the last slides showed: F* and the known peak follow it down (during
+            # a dump too: the re-application target) rather than wait for the next slide to find it lower.
+            fall = math.exp(self.trend_rate_per_s * dt)
+            self.f_target_n *= fall
+            self.f_peak_n *= fall
+        if self.mode == AdhesionMode.TRACK:
+            linear = self._linear(f_n)
+            if linear and not self.linear:
+                self.f_linear_from_n = self.f_target_n
+            if self.linear and not linear:
+                # Leaving the steep part with F* leading: take the lead back so the valve does not overshoot —
+                # but only the lead the climb added: a target set before it (0.95 × a peak just learned, the
+                # feed-forward of a re-application) stays.
+                self.f_target_n = min(self.f_target_n, max(f_n / p.probe_reached, self.f_linear_from_n))
+            self.linear = linear
+            if linear and math.isfinite(self.f_before_drop_n):
+                # Back on a steep curve after a drop (a short patch has passed): go straight back to the
+                # force carried before it rather than climb, the valve is the only limit. If the rail is
+                # still low, the stiffness test takes the lead back on the way up.
+                self.f_target_n = max(self.f_target_n, p.drop_return * self.f_before_drop_n)
+                self.f_before_drop_n = math.nan
+            elif not self.recovering and self.mode == AdhesionMode.TRACK and self.t_since_slide_s > 0.5:
+                self.f_before_drop_n = math.nan
+            if self.climb_pending and not self.recovering and self.x_knee < p.knee:
+                self.climb_pending = False
+                self.climbing = not math.isfinite(self.f_peak_n)
+            cap = p.backoff * self.f_peak_n
+            below_cap = self.f_target_n < cap
+            rate = self._probe_rate(creepage_slow, f_n, dt)
+            if (
+                not self.linear
+                and self._trending(state.t_s)
+                and p.trend_no_probe
+                and creepage_slow >= p.linear_fraction * self.peak_creepage
+            ):
+                # a falling trend: probing up on the flat top would only undo the fall F* follows (far below
+                # the knee by creepage the rail is not at its top: the fast probe stays)
+                rate = min(rate, 0.0)
+            self.f_target_n *= 1.0 + rate * dt
+            if self.linear and below_cap:
+                # The steep-part climb stops at the known peak (re-application after a slide); going on
+                # above it takes the stiffness test again at that force (``_probe_rate``).
+                self.f_target_n = min(self.f_target_n, cap)
+            self._periodic_probe(f_n, dt, state.t_s)
+
+        if self.mode == AdhesionMode.DUMP:
+            # Over-braking by a little (the wheel just fell over the top) needs the torque only a little below
+            # what the contact carries, not a vent: the sliding force near the peak is most of the peak, so
+            # the wheel comes back at a part of F* and the caliper has less to refill. An adhesion drop, or a
+            # slide that grows on, is vented.
+            partial = (
+                p.partial_dump > 0.0
+                and not self.slide_was_drop
+                and slide_mps < p.deep_slide_multiple * trip_mps
+                and self.t_mode_s < p.partial_dump_max_s
+                and math.isfinite(self.f_target_n)
+            )
+            if partial:
+                r = self.ctx.wheel_radius_m
+                wanted = max(p.partial_dump * self.f_target_n * r / gain, 0.0)
+                wanted = min(wanted, demand_bar)
+            else:
+                wanted = 0.0
+                self.vented = True
+            self.trim_bar = 0.0
+        elif self.mode == AdhesionMode.FOLLOW:
+            wanted = demand_bar
+        else:
+            # T* = F*·r − J_w·a/r (a ≈ the roller's deceleration: the wheel follows it while it rolls).
+            t_target = self.f_target_n * self.ctx.wheel_radius_m - self.m_w_kg * state.roller_accel_mps2 * (
+                self.ctx.wheel_radius_m
+            )
+            base_bar = t_target / gain
+            err_bar = (t_target - state.brake_torque_nm) / gain
+            settled = abs(state.pressure_bar - self.last_cmd_bar) < p.trim_settled_bar
+            if settled and base_bar + self.trim_bar < demand_bar:
+                self.trim_bar += err_bar * dt / p.torque_trim_tau_s
+                self.trim_bar = max(-1.0, min(1.0, self.trim_bar))
+            wanted = min(demand_bar, max(base_bar + self.trim_bar, 0.0))
+            if wanted >= demand_bar - 1e-9 and self.f_target_n > 4.0 * max(f_n, 1.0):
+                # The target runs away above what the demand delivers: keep it meaningful.
+                self.f_target_n = 4.0 * max(f_n, 1.0)
+        cmd = self.valve.command(wanted, dt)
+        self.last_cmd_bar = cmd
+        active = self.mode != AdhesionMode.FOLLOW and wanted < demand_bar - 1e-9
+        return ControllerOutput(cmd, bool(active), self._internals(f_n, slide_mps, v_ref, wanted))
+
+    def _creep_ref(self, v_ref_mps: float) -> float:
+        """Creepage aimed at on the flat top (fraction of ξ*): nearer the peak where its slide velocity ξ*·V
+        stands well above the encoders' noise (dry rail, high speed), ``creep_ref`` where it does not."""
+        p = self.params
+        if p.creep_ref_max <= p.creep_ref:
+            return p.creep_ref
+        slide_peak = self.peak_creepage * v_ref_mps
+        x = 1.0 - p.creep_ref_margin_mps / max(slide_peak, 1e-6)
+        return min(max(x, p.creep_ref), p.creep_ref_max)
+
+    def _periodic_probe(self, f_n: float, dt: float, t_s: float) -> None:
+        """Ask the rail now and then whether it carries more than the learned peak (see ``probe_interval_s``)."""
+        p = self.params
+        if p.probe_interval_s <= 0.0:
+            return
+        f_from, f_peak_from = self.probe_from
+        if self.probing:
+            self.t_probe_s += dt
+            if f_n >= (1.0 + p.probe_margin) * f_peak_from:
+                # The force followed past the learned peak: that peak was not the rail's (a patch's, or the
+                # speed has moved it). Forget it and climb like the demand would, until the rail says stop.
+                self.probing = False
+                self.climbing = True
+                self.probe_interval_s = p.probe_interval_s
+                self.t_since_probe_s = 0.0
+                self.trend_rate_per_s = 0.0
+                self.f_peak_n = math.inf
+                self.stiffness_at_peak = math.inf
+                self.xi_learned = p.peak_creepage_prior
+                self.v_learned = math.nan
+            elif (
+                self.t_probe_s > p.probe_timeout_s
+                or self.x_knee > p.knee
+                or (math.isfinite(self.stiffness) and self.stiffness < p.follow_sigma_knee)
+            ):
+                # The force cannot follow, the creepage is at the knee, or σ reads the top (as it stops the
+                # first application): the top. Back to where F* was, before the wheel falls over.
+                self.probing = False
+                self.f_target_n, self.f_peak_n = f_from, f_peak_from
+                self.probe_interval_s = min(
+                    p.probe_interval_growth * self.probe_interval_s, p.probe_interval_max_s
+                )
+                self.t_since_probe_s = 0.0
+            return
+        # σ over 50 ms, and readable now (below 3 m/s the creepage is lost in the noise, and what is left of
+        # the stop is too short for a probe that the rail answers by a slide to pay)
+        # σ is not read this slow: a creepage that stays far under the learned peak's says the contact is not
+        # at that peak (``probe_low_speed_creep``)
+        low_speed_far = (
+            p.probe_low_speed_creep > 0.0
+            and self.v_ref_mps < p.stiffness_min_speed_mps
+            and self.x_slow.value < p.probe_low_speed_creep
+            # not where the learned peak is made by 1-bar pulses: the creepage reads their ripple there
+            and self.f_peak_n * self.ctx.wheel_radius_m
+            > self.ctx.valve_min_bar * max(self.gain_nm_bar.value, 0.5)
+        )
+        sigma_ambiguous = low_speed_far or (
+            math.isfinite(self.stiffness) and p.probe_sigma_top <= self.sigma_slow <= p.stiffness_linear
+        )
+        # where the peak's slide velocity stands above the noise the creepage regulation reads the top; a
+        # creepage far under the learned peak's (under ``probe_creep_far`` of it) says the rail is not at it
+        creep_unreadable = (
+            low_speed_far
+            or self.peak_creepage * self.v_ref_mps < p.probe_creep_readable_mps
+            or self.x_knee < p.probe_creep_far
+        )
+        if (
+            self.v_ref_mps < p.probe_max_speed_mps
+            and not self.recovering
+            and not self.linear
+            and not self.climbing
+            and not self._trending(t_s)
+            and sigma_ambiguous
+            and creep_unreadable
+            and math.isfinite(self.f_peak_n)
+            and math.isfinite(self.f_target_n)
+            and self.f_target_n >= p.backoff * self.f_peak_n * (1.0 - 1e-9)
+            and f_n >= p.probe_reached * self.f_target_n
+            and self.x_knee < p.knee
+            and self.t_since_slide_s >= self.probe_interval_s
+            and self.t_since_probe_s >= self.probe_interval_s
+        ):
+            self._start_probe()
+
+    def _start_probe(self) -> None:
+        self.probing = True
+        self.probes += 1
+        self.t_probe_s = 0.0
+        self.probe_from = (self.f_target_n, self.f_peak_n)
+        self.f_peak_n = math.inf  # no cap while the probe ramps
+
+    def _trending(self, t_s: float) -> bool:
+        return self.trend_rate_per_s < 0.0 and t_s < self.trend_until_s
+
+    def _learn_trend(self, t_s: float, f_peak_n: float) -> None:
+        """A learned peak below the one learned shortly before: adhesion is falling, at this rate."""
+        p = self.params
+        f_prev, t_prev = self.trend_peak
+        dt = t_s - t_prev
+        self.trend_rate_per_s = 0.0
+        rate = 0.0
+        if (
+            p.trend_window_s > 0.0
+            and math.isfinite(f_prev)
+            and f_prev > 0.0
+            and f_peak_n > 0.0
+            and 0.0 < dt < p.trend_window_s
+        ):
+            fall_rate = math.log(f_peak_n / f_prev) / dt
+            if f_peak_n < f_prev * (1.0 - p.trend_min_fall) and fall_rate < -p.trend_min_rate_per_s:
+                rate = max(fall_rate, -p.trend_rate_max_per_s)
+        if rate < 0.0 and self.trend_last_fall_per_s < 0.0:
+            # two falls in a row (not one low patch among higher rail): a trend, at the slower of the two rates
+            self.trend_rate_per_s = 0.5 * (rate + self.trend_last_fall_per_s)
+            self.trend_until_s = t_s + p.trend_hold * dt
+        self.trend_last_fall_per_s = rate
+        self.trend_peak = (f_peak_n, t_s)
+
+    def _linear(self, f_n: float) -> bool:
+        """On the steep part of the curve (stiffness test), with a meaningful force."""
+        return (
+            not self.recovering
+            and math.isfinite(self.stiffness)
+            and self.stiffness > self.params.stiffness_linear
+            and f_n > 0.0
+        )
+
+    def _probe_rate(self, creepage: float, f_n: float, dt: float) -> float:
+        """Relative rate (1/s) at which F* moves: the peak tracker's step along the creep-force curve.
+
+        On the steep part (stiffness test: σ = F̂/(f11·ξ) high) more torque surely buys more force: climb as
+        fast as the valve follows, letting F* lead the observed force. A known peak force F* is then already
+        above is stale (a low-adhesion patch has ended): it is forgotten. Past the knee (creepage near the
+        learned peak creepage) the gradient dF/dξ is small and the cliff is near: back away. In between, climb
+        at a medium rate up to the peak force last observed, then only slowly (the peak drifts as speed falls).
+        Without a creep stiffness, the steep part is told by the creepage alone (under ``linear_fraction`` of
+        the learned peak creepage) and above a known peak only after ``quiet_s`` without a slide.
+        """
+        p = self.params
+        if self.recovering:
+            return 0.0
+        if self.probing:
+            return p.probe_ramp_per_s
+        if self.climbing and not self.linear:
+            if creepage / max(self.peak_creepage, 1e-5) > p.knee:
+                self.climbing = False
+                return -p.knee_backoff_per_s
+            if f_n < self.f_target_n * (1.0 - p.probe_climb_lag):
+                return 0.0
+            return p.probe_climb_per_s
+        if self.linear:
+            lead = p.linear_lead_max * min(
+                max(
+                    (self.stiffness - p.stiffness_linear) / (p.stiffness_full_lead - p.stiffness_linear), 0.0
+                ),
+                1.0,
+            )
+            if f_n < self.f_target_n * min(p.probe_reached, 1.0 / (1.0 + lead)):
+                return 0.0
+            at_known_peak = self.f_target_n >= p.backoff * self.f_peak_n * (1.0 - 1e-9)
+            if not at_known_peak:
+                self.t_stiffer_s = 0.0
+                return p.probe_linear_per_s
+            # (counted while the contact reads steep at the known peak)
+            settled = abs(f_n - self.f_target_n) < p.stiffer_settled_band * self.f_target_n
+            if p.stiffer_settled_band > 0.0 and settled:
+                self.t_settled_s += dt
+            else:
+                self.t_settled_s = 0.0
+            waited = self.t_since_slide_s > (
+                p.stiffer_after_slide_s if self.slide_was_drop else p.stiffer_after_overbraking_s
+            ) or (
+                p.stiffer_settled_band > 0.0
+                and self.t_settled_s >= p.stiffer_settled_s
+                and self.t_since_slide_s > p.stiffer_after_slide_s
+            )
+            if f_n >= p.stiffer_reached * self.f_target_n and self.stiffness > p.stiffness_linear and waited:
+                self.t_stiffer_s += dt
+            else:
+                self.t_stiffer_s = 0.0
+            if self.t_stiffer_s > p.stiffer_hold_s:
+                # At the force of the known peak the contact is much stiffer than it was at that peak: the
+                # curve has changed (a low-adhesion patch has ended). Forget the peak and climb.
+                self.t_stiffer_s = 0.0
+                self.trend_rate_per_s = 0.0
+                self.f_peak_n = math.inf
+                self.xi_learned = p.peak_creepage_prior
+                self.v_learned = math.nan
+                return p.probe_linear_per_s
+        # Adhesion falling under a steady force: the contact slides towards the top of its (new, lower)
+        # curve and σ falls. Back off with it before the wheel falls over, at a rate growing with the gap.
+        if (
+            p.sigma_top > 0.0  # 0 = off: σ_slow < 0 (noise) must not divide by it
+            and self.f11_n > 0.0
+            and self.sigma_slow < p.sigma_top
+            and self.t_since_slide_s > p.sigma_top_after_s
+        ):
+            return -p.sigma_top_rate_per_s * (p.sigma_top - self.sigma_slow) / p.sigma_top
+        if f_n < p.probe_reached * self.f_target_n:
+            return 0.0
+        x = creepage / max(self.peak_creepage, 1e-5)
+        if x > p.knee:
+            return -p.knee_backoff_per_s
+        below_known_peak = self.f_target_n < p.backoff * self.f_peak_n
+        quiet = self.f11_n <= 0.0 and self.t_since_slide_s > p.quiet_s
+        if x < p.linear_fraction and (below_known_peak or quiet):
+            return p.probe_fast_per_s
+        if below_known_peak:
+            return p.probe_medium_per_s
+        if not self.creep_known:
+            return p.probe_slow_per_s
+        rate = p.creep_regulation_per_s * (self._creep_ref(self.v_ref_mps) - x)
+        return min(max(rate, -p.knee_backoff_per_s), p.probe_medium_per_s)
+
+    def _internals(self, f_n: float, slide_mps: float, v_ref: float, wanted_bar: float) -> dict[str, float]:
+        return {
+            "mode": float(self.mode),
+            "force_est_n": f_n,
+            "force_target_n": self.f_target_n if math.isfinite(self.f_target_n) else -1.0,
+            "slide_mps": slide_mps,
+            "v_ref_mps": v_ref,
+            "peak_creepage": self.peak_creepage,
+            "creepage_to_peak": self.x_knee,
+            "trend_rate_per_s": self.trend_rate_per_s,
+            "torque_per_bar_nm": float(self.gain_nm_bar.value),
+            "trim_bar": self.trim_bar,
+            "wanted_bar": wanted_bar,
+            "slides": float(self.slides),
+            "drops": float(self.drops),
+            "probes": float(self.probes),
+            "sigma_slow": self.sigma_slow if math.isfinite(self.sigma_slow) else -1.0,
+            "sigma_at_slide": self.sigma_at_slide if math.isfinite(self.sigma_at_slide) else -1.0,
+            "probing": float(self.probing) + 2.0 * float(self.climbing),
+            "stiffness": self.stiffness if math.isfinite(self.stiffness) else -1.0,
+            "linear": float(self.linear),
+            "f_peak_n": self.f_peak_n if math.isfinite(self.f_peak_n) else -1.0,
+            "stiffness_at_peak": self.stiffness_at_peak if math.isfinite(self.stiffness_at_peak) else -1.0,
+        }
