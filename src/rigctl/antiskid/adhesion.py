@@ -63,7 +63,6 @@ from rigctl.antiskid.common import (
     ReferenceSpeed,
     ValveShaper,
     effective_wheel_mass_kg,
-    observed_adhesion_force_n,
 )
 from rigctl.base.state import RigState
 
@@ -432,7 +431,8 @@ class AdhesionSeeker:
         if not state.valid:
             # Hold what was last commanded; the loop's watchdogs decide about the safe state.
             return ControllerOutput(self.last_cmd_bar, True, {"mode": float(self.mode), "valid": 0.0})
-        f_raw = observed_adhesion_force_n(self.ctx, state)
+        # observed_adhesion_force_n(self.ctx, state) with its effective_wheel_mass_kg(ctx) taken from reset
+        f_raw = state.brake_torque_nm / self.ctx.wheel_radius_m + self.m_w_kg * state.wheel_accel_mps2
         f_n = self.force.update(f_raw, dt)
         v_ref = self.ref.update(state, f_n)
         self.v_ref_mps = v_ref
@@ -643,7 +643,8 @@ class AdhesionSeeker:
             self.f_target_n = f_n
             self._enter(_TRACK)
 
-        if self.mode != _FOLLOW and self._trending(state.t_s):
+        falling = self.trend_rate_per_s < 0.0 and state.t_s < self.trend_until_s  # _trending(t_s)
+        if self.mode != _FOLLOW and falling:
             # Adhesion falling at the rate the last slides showed: F* and the known peak follow it down (during
             # a dump too: the re-application target) rather than wait for the next slide to find it lower.
             fall = math.exp(self.trend_rate_per_s * dt)
@@ -675,7 +676,8 @@ class AdhesionSeeker:
             rate = self._probe_rate(creepage_slow, f_n, dt)
             if (
                 not self.linear
-                and self._trending(state.t_s)
+                and self.trend_rate_per_s < 0.0
+                and state.t_s < self.trend_until_s  # _trending(t_s), re-read: _probe_rate may reset the trend
                 and p.trend_no_probe
                 and creepage_slow >= p.linear_fraction * self.peak_creepage
             ):

@@ -121,7 +121,8 @@ class ValveShaper:
             cmd = 0.0
             self._integral_bar = 0.0
         elif wanted_bar >= self.min_bar:
-            cmd = min(wanted_bar, self.max_bar)
+            top = self.max_bar
+            cmd = top if top < wanted_bar else wanted_bar  # min(wanted_bar, top), written out (every cycle)
             self._integral_bar = 0.0
         else:
             err = wanted_bar - self._model_bar
@@ -137,7 +138,10 @@ class ValveShaper:
         self._dwell_s += dt_s
         self._cmd_bar = cmd
         if self.tau_s > 0.0:
-            self._model_bar += (cmd - self._model_bar) * (1.0 - math.exp(-max(dt_s, 0.0) / self.tau_s))
+            # max(dt_s, 0.0) written out, as in LowPass.update
+            self._model_bar += (cmd - self._model_bar) * (
+                1.0 - math.exp(-(0.0 if dt_s < 0.0 else dt_s) / self.tau_s)
+            )
         else:  # an ideal valve (a rig config may say time_constant_s: 0): the pressure is the command
             self._model_bar = cmd
         return cmd

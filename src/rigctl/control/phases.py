@@ -139,7 +139,12 @@ class Sequencer:
             return 0.0
         tau = t_s - self.brake_start_s
         ramp = self._ramp_s
-        frac = 1.0 if ramp <= 0 else min(1.0, max(0.0, tau / ramp))
+        if ramp <= 0:
+            frac = 1.0
+        else:  # min(1.0, max(0.0, tau / ramp)), written out (every braking cycle): the same float
+            x = tau / ramp
+            x = x if x > 0.0 else 0.0
+            frac = x if x < 1.0 else 1.0
         return self._brake_bar * frac
 
     def _mean_speed_mps(self, inp: PhaseInputs) -> float:

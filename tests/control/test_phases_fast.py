@@ -1,0 +1,25 @@
+"""``Sequencer.brake_law_bar`` writes ``min(1.0, max(0.0, tau / ramp))`` out as comparisons (issue 10's sixth
+pass, every braking cycle): the same float as the builtins, before the brake, on the ramp, after it, at its
+ends and for a NaN time."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from rigctl.base.paths import data_root
+from rigctl.control.manoeuvre import load_manoeuvre
+from rigctl.control.phases import Sequencer
+
+
+@pytest.mark.parametrize("ramp_s", [0.0, 0.2, 1.0])
+def test_brake_law_equals_the_builtins(ramp_s: float) -> None:
+    m = load_manoeuvre(data_root() / "configs" / "manoeuvres" / "paper-150kmh-12t.yaml")
+    m = m.model_copy(update={"brake": m.brake.model_copy(update={"ramp_s": ramp_s})})
+    s = Sequencer(m, v0_mps=41.0, stop_speed_mps=0.05, stop_hold_s=0.2, preflight_timeout_s=10.0)
+    s.brake_start_s = 3.0
+    for t in [-1.0, 2.999, 3.0, 3.0 + 1e-12, 3.05, 3.1, 3.2, 3.2000001, 3.5, 4.0, 4.5, 100.0, math.nan]:
+        tau = t - 3.0
+        frac = 1.0 if ramp_s <= 0 else min(1.0, max(0.0, tau / ramp_s))
+        assert repr(s.brake_law_bar(t)) == repr(m.brake.pressure_bar * frac), t
