@@ -111,3 +111,29 @@ def test_random_brakes_equal_the_reference(seed: int) -> None:
             demand = float(rng.choice([math.nan, -1.0, 0.0, 1e-6, 20.0]))
         if _same(a, b, state, demand) is None:
             break  # both raised alike: what follows an exception is not a run's
+
+
+def test_lowpass_kept_fractions_equal_the_reference() -> None:
+    """``LowPass`` keeps its step fraction by dt (for its time constant): the same values as the filter that
+    computes it every step, on repeated, jittered, zero, negative and NaN dt, non-finite inputs (a restart)
+    and a time constant changed mid-run (the kept fractions must go)."""
+    import common_reference
+
+    from rigctl.antiskid.common import LowPass
+
+    rng = np.random.default_rng(5)
+    dts = [1e-3, 1e-3 + 2e-19, 0.999e-3, 0.0, -0.0, -1e-3, math.nan, 2e-3, 5e-4]
+    for tau in (0.004, 0.0, 0.05):
+        a, b = LowPass(tau), common_reference.LowPass(tau)
+        for k in range(3000):
+            if k == 1500:
+                a.tau_s = b.tau_s = 0.5 * tau + 0.001
+            x = (
+                float(rng.choice([rng.normal(0.0, 10.0), math.nan, math.inf]))
+                if rng.random() < 0.01
+                else float(rng.normal(0.0, 10.0))
+            )
+            dt = float(rng.choice(dts))
+            assert _bits(a.update(x, dt)) == _bits(b.update(x, dt)), (tau, k)
+            assert _bits(a.value) == _bits(b.value)
+        assert a == LowPass(a.tau_s, a.value)  # the kept fractions are no part of its equality

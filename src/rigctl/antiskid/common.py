@@ -24,15 +24,30 @@ class LowPass:
 
     tau_s: float
     value: float = math.nan
+    _alphas: dict[float, float] = field(default_factory=dict, init=False, repr=False, compare=False)
+    """dt → the step's fraction ``1 − exp(−max(dt, 0)/tau_s)`` (a lockstep run has a few dozen distinct float
+    dt; the adhesion controller runs seven filters a braking cycle), for ``_alphas_tau``."""
+    _alphas_tau: float = field(default=math.nan, init=False, repr=False, compare=False)
 
     def update(self, x: float, dt_s: float) -> float:
-        if not math.isfinite(self.value) or self.tau_s <= 0.0:
+        v = self.value
+        tau = self.tau_s
+        if not math.isfinite(v) or tau <= 0.0:
             self.value = x
-        else:
-            # max(dt_s, 0.0) written out (six filters a braking cycle): the same value, NaN included
-            alpha = 1.0 - math.exp(-(0.0 if dt_s < 0.0 else dt_s) / self.tau_s)
-            self.value += alpha * (x - self.value)
-        return self.value
+            return x
+        alphas = self._alphas
+        if tau != self._alphas_tau:  # a new time constant (or the first step): the fractions are its own
+            alphas.clear()
+            self._alphas_tau = tau
+        alpha = alphas.get(dt_s)  # ±0.0 share a key: both give 0.0
+        if alpha is None:
+            # max(dt_s, 0.0) written out: the same value, NaN included (never kept: NaN is no key)
+            alpha = 1.0 - math.exp(-(0.0 if dt_s < 0.0 else dt_s) / tau)
+            if dt_s == dt_s and len(alphas) < 256:
+                alphas[dt_s] = alpha
+        v += alpha * (x - v)
+        self.value = v
+        return v
 
     def reset(self) -> None:
         self.value = math.nan
