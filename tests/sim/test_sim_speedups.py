@@ -90,6 +90,17 @@ def test_node_noise_is_rng_gauss_drawn_in_batches() -> None:
     twin.setstate(node.rng.getstate())
     sigmas = [0.5, 3.0, 1e-3, 250.0] * 200  # more than one batch
     assert [node.gauss(s) for s in sigmas] == [twin.gauss(0.0, s) for s in sigmas]
+    # the batches are Random.gauss written out: a pair's second value pending across a batch's end, and one
+    # pending before the node's first draw (gauss_next), come out as Random.gauss gives them
+    for pending in (None, 0.25, -0.0):
+        node, twin = WheelEncoderNode(ctx), random.Random()
+        node._normals.clear()
+        node.rng.gauss_next = pending  # type: ignore[attr-defined]
+        twin.setstate(node.rng.getstate())
+        sigmas = [1.0, 2.0, 0.5] * 301  # batches of 256 end mid-pair
+        got = [node.gauss(s) for s in sigmas]
+        want = [twin.gauss(0.0, s) for s in sigmas]
+        assert [repr(x) for x in got] == [repr(x) for x in want]
 
 
 def _twins(make: type[SimNode]) -> tuple[SimNode, SimNode]:

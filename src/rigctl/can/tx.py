@@ -16,6 +16,9 @@ from rigctl.can.codec import FrameEncoder
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
 from rigctl.can.frame import filled_frame
 
+_NO_LIMITS = (-math.inf, math.inf)
+"""The limits of a signal the DBC gives none (one tuple, not one built per ``set``)."""
+
 _PAYLOADS_KEPT = 1024
 """Encoded payloads a channel keeps (by its values): the commands repeat (a held set-point, the heartbeat's
 state, the counter's 16 values), so most frames are a lookup, not an encode."""
@@ -63,7 +66,7 @@ class TxChannel:
         return now_s >= self.next_due_s - self._tol_s
 
     def set(self, name: str, value: float) -> None:
-        lo, hi = self._limits.get(name, (-math.inf, math.inf))
+        lo, hi = self._limits.get(name, _NO_LIMITS)
         if value != value:  # NaN: the signal's minimum (0 for every command of the contract)
             value = lo if math.isfinite(lo) else 0.0
         self.values[name] = lo if value < lo else hi if value > hi else value

@@ -433,7 +433,7 @@ class ControlLoop:
                 demand.drive_speed_setpoint_mps,
                 demand.drive_torque_off,
             ),
-            active=out.active,
+            out.active,  # positionally: every braking cycle
         )
 
     def _interlock(self, co: ControlOutput, drive_torque_on: bool, t_s: float) -> Demand:

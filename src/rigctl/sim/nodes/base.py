@@ -9,6 +9,7 @@ frames is due every 2 frames after an hour too, and two runs agree to the bit. A
 
 from __future__ import annotations
 
+import math
 import random
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -32,6 +33,8 @@ STATE_BOOT, STATE_OK, STATE_DEGRADED, STATE_FAULT = 0, 1, 2, 3
 ERR_FAULT, ERR_CMD_TIMEOUT, ERR_REBOOTED = 0x01, 0x02, 0x04
 """Heartbeat ``Errors`` bits every node uses: a status fault is set, RIGCTL lost, rebooted since power-up."""
 
+_TWO_PI = 2.0 * math.pi
+"""``random.TWOPI``."""
 _NORMALS_BATCH = 256
 """Standard normals a node draws at once (a wheel encoder uses one per frame)."""
 
@@ -169,10 +172,33 @@ class SimNode:
         anyway, and because every draw from ``rng`` after construction goes through here, in order."""
         normals = self._normals
         if not normals:
-            draw = self.rng.gauss
-            normals.extend([draw(0.0, 1.0) for _ in range(_NORMALS_BATCH)])
-            normals.reverse()
+            self._draw_normals(normals)
         return 0.0 + normals.pop() * sigma
+
+    def _draw_normals(self, normals: list[float]) -> None:
+        """``_NORMALS_BATCH`` values of ``rng.gauss(0.0, 1.0)`` into ``normals``, last first: CPython's
+        ``Random.gauss`` (Box–Muller, the pair's second value kept in ``rng.gauss_next``) written out, so a pair
+        of draws is one loop step, not two Python calls (``tests/sim/test_sim_speedups.py`` holds the values
+        to ``Random.gauss``'s, a pending ``gauss_next`` included)."""
+        rng: Any = self.rng  # ``gauss_next`` is CPython's, not in the typeshed stub
+        rand = rng.random
+        out: list[float] = []
+        z = rng.gauss_next
+        rng.gauss_next = None
+        if z is not None:
+            out.append(0.0 + z * 1.0)
+        n = _NORMALS_BATCH
+        while len(out) < n:
+            x2pi = rand() * _TWO_PI
+            g2rad = math.sqrt(-2.0 * math.log(1.0 - rand()))
+            out.append(0.0 + math.cos(x2pi) * g2rad * 1.0)
+            second = math.sin(x2pi) * g2rad
+            if len(out) < n:
+                out.append(0.0 + second * 1.0)
+            else:
+                rng.gauss_next = second
+        out.reverse()
+        normals.extend(out)
 
     # ---- RIGCTL watch -------------------------------------------------------------------------------------
     def on_rigctl_heartbeat(self, signals: Signals, t_s: float) -> None:
