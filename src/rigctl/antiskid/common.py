@@ -24,10 +24,16 @@ class LowPass:
 
     tau_s: float
     value: float = math.nan
-    _alphas: dict[float, float] = field(default_factory=dict, init=False, repr=False, compare=False)
+    _alphas: dict[float, float] = field(init=False, repr=False, compare=False)
     """dt → the step's fraction ``1 − exp(−max(dt, 0)/tau_s)`` (a lockstep run has a few dozen distinct float
     dt; the adhesion controller runs seven filters a braking cycle), for ``_alphas_tau``."""
-    _alphas_tau: float = field(default=math.nan, init=False, repr=False, compare=False)
+    _alphas_tau: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # set here, not as the fields' defaults: the compiled build (mypyc) leaves an ``init=False`` field's
+        # default unset (``AttributeError: attribute '_alphas_tau' of 'LowPass' undefined``)
+        self._alphas = {}
+        self._alphas_tau = math.nan
 
     def update(self, x: float, dt_s: float) -> float:
         v = self.value
