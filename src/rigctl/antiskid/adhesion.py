@@ -79,7 +79,7 @@ class AdhesionMode(IntEnum):
 # AdhesionMode's members as module constants for the per-cycle tests (as ``control/phases.py`` does for
 # Phase): an Enum class's attribute look-up goes through EnumType's ``__getattr__`` hook (CPython 3.11, ~0.2
 # µs), a module global's is ~25 ns, and ``update`` made 6-8 of them a braking cycle. The same objects:
-# tests/antiskid/test_antiskid_fast.py holds them to the members.
+# tests/antiskid/test_adhesion_fast.py holds them to the members.
 _FOLLOW = AdhesionMode.FOLLOW
 _TRACK = AdhesionMode.TRACK
 _DUMP = AdhesionMode.DUMP

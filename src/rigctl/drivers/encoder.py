@@ -367,7 +367,7 @@ class IncrementalEncoder(SingleMessageDevice):
             st.dlc_errors
             + st.repeated
             + st.range_errors
-            + st.decode_errors,  # errors: RxStats.rejected, written out
+            + st.decode_errors,  # errors: RxStats.rejected, written out (tests/drivers/test_reading_errors.py)
             st.counter_errors,  # counter_errors
             self.resets,  # resets
             self._accel_peak * radius,  # accel_peak_mps2

@@ -145,7 +145,7 @@ class ForceBeam(SingleMessageDevice):
             st.dlc_errors
             + st.repeated
             + st.range_errors
-            + st.decode_errors,  # errors: RxStats.rejected, written out
+            + st.decode_errors,  # errors: RxStats.rejected, written out (tests/drivers/test_reading_errors.py)
             st.counter_errors,  # counter_errors
         )
         return r
