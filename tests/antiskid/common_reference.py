@@ -61,7 +61,7 @@ class RecentPeak:
         The top of the creep-force curve is flat and the estimate noisy, so the creepage of the exact maximum
         is a poor guide; the first point on the plateau is the conservative one. NaNs if there is no sample.
         """
-        samples = [(f, xi) for t, f, xi in self._items if t >= t_from_s]
+        samples = [(f, xi) for t, f, xi in self._items if t >= t_from_s and math.isfinite(f)]
         if not samples:
             return (math.nan, math.nan)
         f_max = max(f for f, _ in samples)

@@ -351,3 +351,14 @@ def test_after_over_braking_a_peak_is_forgotten_once_the_force_stands_at_it_on_a
         assert forgotten_at < 0.15
     else:
         assert math.isnan(forgotten_at)  # the old wait: not before 0.3 s after the slide
+
+
+def test_recent_peak_passes_over_non_finite_forces() -> None:
+    """A NaN or infinite force in the window is not a peak (it made the plateau NaN: StopIteration)."""
+    rp = RecentPeak(1.0)
+    for t, f in ((0.0, 10.0), (0.1, math.nan), (0.2, 30.0), (0.3, math.inf), (0.4, 29.9)):
+        rp.push(t, f, t)
+    assert rp.peak_since(0.0) == (30.0, 0.2)
+    only_nan = RecentPeak(1.0)
+    only_nan.push(0.0, math.nan, 0.1)
+    assert all(math.isnan(x) for x in only_nan.peak_since(0.0))
