@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -28,7 +29,7 @@ def test_the_piped_width_and_columns_override(monkeypatch: pytest.MonkeyPatch) -
     assert table_console().width == 100
 
 
-def test_a_piped_bench_table_names_its_controllers_whole(tmp_path: object) -> None:
+def test_a_piped_bench_table_names_its_controllers_whole() -> None:
     """The anti-skid bench's summary through a real pipe: every controller and group name whole."""
     code = (
         "from rigctl.campaign.benchplot import print_tables\n"
@@ -36,7 +37,7 @@ def test_a_piped_bench_table_names_its_controllers_whole(tmp_path: object) -> No
         " 'max_release_s': 0.0, 'mean_utilisation_pct': 90.0, 'cells_passed': 1, 'pass': True, 'max_v0_error': 0.0,"
         " 'free_air_l': 0.1}}, 'stack')\n"
     )
-    env = {k: v for k, v in __import__("os").environ.items() if k != "COLUMNS"}
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     ).stdout

@@ -24,5 +24,5 @@ def table_console(*, stderr: bool = False) -> Console:
 
     console = Console(stderr=stderr)
     if not console.is_terminal and not os.environ.get("COLUMNS"):
-        console = Console(stderr=stderr, width=PIPED_WIDTH)
+        console.width = PIPED_WIDTH
     return console

@@ -197,25 +197,26 @@ class IncrementalEncoder(SingleMessageDevice):
                 a = excess * self._rad_per_count / dt_mid
                 if a > self._accel_peak:
                     self._accel_peak = a
-            # With accel_change_check, the acceleration's own change between frames (the third
-            # difference) is held to the same limit: no torque on the wheelset steps by more than the whole
-            # range of its torques within a frame (the brake's follows the valve's lag; the creep force can
-            # drop at once, a lock stops the wheel at once, each by at most the limit). A noise burst makes
-            # the acceleration swing sign frame after frame: its third difference is ~1.8x its second, so
-            # it is seen a frame or two sooner at a heavy axle's wider limit (σ 50 counts at 22.5 t: 1 cell
-            # in 10 was seen 7 frames late before, tests/drivers/test_encoder_accel_change.py).
-            a_cps2 = dv / dt_mid
-            q_cps2 = quant / dt_mid
-            a_prev = self._a_prev_cps2
-            if a_prev == a_prev and self._accel_change_check:
-                da = a_cps2 - a_prev
-                jerk_excess = (da if da >= 0.0 else -da) - q_cps2 - self._q_prev_cps2
-                if jerk_excess > 0.0:
-                    a = jerk_excess * self._rad_per_count
-                    if a > self._accel_peak:
-                        self._accel_peak = a
-            self._a_prev_cps2 = a_cps2
-            self._q_prev_cps2 = q_cps2
+            if self._accel_change_check:
+                # The acceleration's own change between frames (the third difference) is held to the same
+                # limit: no torque on the wheelset steps by more than the whole range of its torques within
+                # a frame (the brake's follows the valve's lag; the creep force can drop at once, a lock
+                # stops the wheel at once, each by at most the limit). A noise burst makes the acceleration
+                # swing sign frame after frame: its third difference is ~1.8x its second, so it is seen a
+                # frame or two sooner at a heavy axle's wider limit (σ 50 counts at 22.5 t: 1 cell in 10 was
+                # seen 7 frames late before; tests/drivers/test_encoder_driver.py).
+                a_cps2 = dv / dt_mid
+                q_cps2 = quant / dt_mid
+                a_prev = self._a_prev_cps2
+                if a_prev == a_prev:
+                    da = a_cps2 - a_prev
+                    jerk_excess = (da if da >= 0.0 else -da) - q_cps2 - self._q_prev_cps2
+                    if jerk_excess > 0.0:
+                        a = jerk_excess * self._rad_per_count
+                        if a > self._accel_peak:
+                            self._accel_peak = a
+                self._a_prev_cps2 = a_cps2
+                self._q_prev_cps2 = q_cps2
         self._v_prev_cps = v_cps
         self._dt_prev_s = dt_s
         if dc != 0:
