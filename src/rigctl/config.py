@@ -76,11 +76,13 @@ class SafetyConfig(StrictModel):
     max_axle_load_t: float = Field(25.0, gt=0, le=25.0, description="rig design limit, full scale")
     overspeed_margin: float = Field(0.10, ge=0.0, le=0.5, description="trip above (1+margin)·V0")
     overspeed_min_mps: float = Field(
-        0.2,
+        0.5,
         ge=0.0,
         le=5.0,
         description="… and never closer than this above V0: a drive's spin-up overshoot is about the same "
-        "in m/s at any V0, so at low V0 a relative margin alone trips on a healthy spin-up",
+        "in m/s at any V0 (it grows with the load's inertia: the simulated drive's plain PI loop overshoots "
+        "0.07-0.20 m/s at 12 t and 0.10-0.36 m/s at 25 t), so at low V0 a relative margin alone trips on a "
+        "healthy spin-up",
     )
     preflight_timeout_s: float = Field(3.0, gt=0, le=60)
     preflight_max_speed_mps: float = Field(

@@ -117,3 +117,35 @@ def test_the_last_centimetres_of_a_low_adhesion_stop_do_not_lock_the_wheel(tmp_p
     locked = np.asarray(truth["wheel_locked"], dtype=bool)
     dt_s = float(np.median(np.diff(np.asarray(truth["t_s"]))))
     assert (locked & moving).sum() * dt_s <= 0.05
+
+
+@pytest.mark.parametrize("release", [True, False], ids=["release", "no-release"])
+def test_a_lock_beginning_below_the_minimum_speed_lets_the_brake_go(tmp_path: Path, release: bool) -> None:
+    """Below ``min_speed_mps`` the controller holds F*'s torque; at μ0 0.02 that torque (0.45 bar mean, made by
+    1-bar pulses) locked the wheel from 0.24 m/s to the stop — 0.32 s above the fault campaign's 0.2 m/s, and
+    at 50 km/h 0.65 s, which the campaign judges unsafe (`rigctl bench faults --mu0 0.02`). A lock beginning
+    there now vents until the wheel turns again and takes F* down (``low_speed_release_ratio``); with it off
+    the lock is back, which is what this test guards against."""
+    import numpy as np
+
+    from rigctl.testing import run_lockstep
+
+    params = {} if release else {"low_speed_release_ratio": 0.0}
+    manoeuvre = {
+        "name": "low-speed-lock",
+        "v0_kmh": 20,
+        "axle_load_t": 12,
+        "spinup": {"settle_s": 0.2, "coast_s": 0.05},
+        "antiskid": {"enabled": True, "controller": "default", "params": params},
+    }
+    run = run_lockstep(manoeuvre, {"friction_law": "fingberg", "mu0": 0.02}, log_dir=tmp_path)
+    assert run.result == "ok", run.cause
+    truth = run.log().truth
+    moving = np.asarray(truth["roller_speed_mps"]) > 0.2
+    locked = np.asarray(truth["wheel_locked"], dtype=bool)
+    dt_s = float(np.median(np.diff(np.asarray(truth["t_s"]))))
+    lock_s = float((locked & moving).sum() * dt_s)
+    if release:
+        assert lock_s <= 0.05
+    else:
+        assert lock_s > 0.2

@@ -211,6 +211,12 @@ class AdhesionParams:
     late on dry rail at low speed (the peak is at 0.23 % there) and with a slow valve. 0 = off."""
     follow_min_bar: float = 1.5
     """…while the caliper pressure is above this (σ at the first few N is noise)."""
+    follow_knee_min_slide_mps: float = 0.005
+    """The first application's knee test (creepage past ``knee`` × ξ*) counts only where that creepage is this
+    much slide velocity or more: at 5 km/h (0.62 m/s) the knee is 1.6 mm/s, inside the encoders' noise, and the
+    noise alone ended the follow at the brake's first cycle with F* at the observed force then, −0.008 N,
+    which F*'s multiplicative climb could never leave: no brake for 120 s (16 t, dry rail). Below it the demand
+    is followed until the first slide (detected at ``trip_slide_min_mps``) or the σ knee."""
     stiffness_full_lead: float = 1.0
     """σ from which the full lead is allowed (the lead grows linearly from ``stiffness_linear``): with the
     encoders' lag a truly linear contact reads σ ≈ 0.5–0.9, not 1."""
@@ -251,6 +257,16 @@ class AdhesionParams:
     """Below this reference speed creepage means nothing: no regulation (see ``low_speed_floor_bar``)."""
     low_speed_floor_bar: float = 0.3
     """Below ``min_speed_mps`` after a slide the brake holds F*'s torque, at least this (mean) pressure."""
+    low_speed_release_ratio: float = 0.5
+    """Below ``min_speed_mps`` the brake is let go while the wheel turns slower than this fraction of the
+    reference speed (a lock beginning), until it is back above ``low_speed_reapply_ratio`` of it; each such
+    lock takes F* down to ``low_speed_backoff`` of itself (or of the largest force of the last 0.5 s where
+    nothing was learned). 0 = off: the held torque stood, and at μ0 0.02 (50 km/h, 12 t) it locked the wheel
+    from 0.28 m/s to the stop (0.65 s above 0.2 m/s, a flat on the test wheel)."""
+    low_speed_reapply_ratio: float = 0.9
+    low_speed_release_min_mps: float = 0.05
+    """No release below this reference speed (the stop speed): there the rig is at rest."""
+    low_speed_backoff: float = 0.8
     max_dump_s: float = 1.8
     """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force): under
     EN 15595's 2.0 s (rig scale) limit on continuous release. A deep slide at high speed on very low adhesion
@@ -385,6 +401,7 @@ class AdhesionSeeker:
             math.inf,
         )
         self.vented = False
+        self.low_lock = False
         self.t_since_slide_s = 0.0
         self.stiffness = math.nan
         self.stiffness_at_peak = math.inf
@@ -500,15 +517,34 @@ class AdhesionSeeker:
             # sliding wheel at μ0 0.07-0.03: a flat on the test wheel); the rail still carries what the
             # regulator last judged it carries, so the brake holds the torque of F* instead, never less than
             # ``low_speed_floor_bar`` (the roller must still come to rest). Where nothing slid, the demand passes.
+            # That torque can still lock the wheel on very low rail (μ0 0.02): a lock beginning lets the brake
+            # go until the wheel turns again, and lowers F* (``low_speed_release_ratio``).
             wanted = demand_bar
-            if demand_bar > 0.0 and self.slides > 0 and math.isfinite(self.f_target_n):
+            if demand_bar > 0.0 and p.low_speed_release_ratio > 0.0:
+                w = state.wheel_speed_mps
+                if self.low_lock:
+                    if w >= p.low_speed_reapply_ratio * v_ref:
+                        self.low_lock = False
+                elif v_ref > p.low_speed_release_min_mps and w < p.low_speed_release_ratio * v_ref:
+                    self.low_lock = True
+                    self.slides += 1
+                    f_ref = self.f_target_n
+                    if not math.isfinite(f_ref):
+                        f_ref = self.window.peak_since(state.t_s - self.window.window_s)[0]
+                    finite = math.isfinite(f_ref) and f_ref > 0.0
+                    self.f_target_n = p.low_speed_backoff * f_ref if finite else 0.0
+            else:
+                self.low_lock = False
+            if self.low_lock:
+                wanted = 0.0
+            elif demand_bar > 0.0 and self.slides > 0 and math.isfinite(self.f_target_n):
                 hold_bar = self.f_target_n * self.ctx.wheel_radius_m / gain
                 wanted = min(demand_bar, max(hold_bar, p.low_speed_floor_bar))
             self._enter(_FOLLOW)
             self.trim_bar = 0.0
             cmd = self.valve.command(wanted, dt)
             self.last_cmd_bar = cmd
-            return ControllerOutput(cmd, False, self._internals(f_n, slide_mps, v_ref, demand_bar))
+            return ControllerOutput(cmd, self.low_lock, self._internals(f_n, slide_mps, v_ref, demand_bar))
 
         trip_creepage = p.trip_creepage
         if p.trip_peak_multiple > 0.0:
@@ -631,7 +667,10 @@ class AdhesionSeeker:
                 self.stiff_reset_pending = p.stiffness_reset_slide_mps > 0.0 and self.vented
                 self._enter(_TRACK)
         elif self.mode == _FOLLOW and (
-            creepage_slow > p.knee * self.peak_creepage
+            (
+                creepage_slow > p.knee * self.peak_creepage
+                and p.knee * self.peak_creepage * v_ref >= p.follow_knee_min_slide_mps
+            )
             or (
                 p.follow_sigma_knee > 0.0
                 and state.pressure_bar > p.follow_min_bar
@@ -639,8 +678,9 @@ class AdhesionSeeker:
                 and self.stiffness < p.follow_sigma_knee
             )
         ):
-            # Near the expected peak already on the first application: stop following the demand here.
-            self.f_target_n = f_n
+            # Near the expected peak already on the first application: stop following the demand here
+            # (never from a target at or below 0 N: F* moves by factors, so it could not climb from there).
+            self.f_target_n = f_n if f_n > 1.0 else 1.0  # max(f_n, 1.0)
             self._enter(_TRACK)
 
         falling = self.trend_rate_per_s < 0.0 and state.t_s < self.trend_until_s  # _trending(t_s)
