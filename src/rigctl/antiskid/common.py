@@ -122,6 +122,12 @@ class ValveShaper:
     min_dwell_s: float = 0.002
     vent_below_bar: float = 0.03
     integral_tau_s: float = 0.05
+    integral_band_bar: float = 0.0
+    """The integral runs only while the model is within this of the wanted pressure (0 = always, as before):
+    during a fill from vent the error is large for tens of ms and the integral wound up to ~0.3 bar, so the
+    model — and the caliper — overshot the wanted level by that much before the pulses began (0.86 bar made
+    for 0.75 wanted after every vent: a slide on rail whose peak needs 0.8). The steady pulses' ripple
+    (≈ ``low_bar · min_dwell_s / tau_s``) stays within a band of 0.1 bar, so the mean stays exact."""
     _model_bar: float = 0.0
     _integral_bar: float = 0.0
     _cmd_bar: float = 0.0
@@ -151,7 +157,9 @@ class ValveShaper:
             err = wanted_bar - self._model_bar
             # integral (bar) of the model's error: bounded so that a change of the wanted level does not wind up
             lim = 0.5 * self.low_bar
-            self._integral_bar = min(max(self._integral_bar + err * dt_s / self.integral_tau_s, -lim), lim)
+            band = self.integral_band_bar
+            if band <= 0.0 or -band < err < band:
+                self._integral_bar = min(max(self._integral_bar + err * dt_s / self.integral_tau_s, -lim), lim)
             if self._dwell_s < self.min_dwell_s and self._cmd_bar in (0.0, self.low_bar):
                 cmd = self._cmd_bar
             else:
