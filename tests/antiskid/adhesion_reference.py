@@ -246,6 +246,14 @@ class AdhesionParams:
     torque_trim_tau_s: float = 0.15
     trim_settled_bar: float = 0.15
     """The trim integrates only while the caliper pressure has reached the command (not during the valve's lag)."""
+    shaper_integral_band_bar: float = 0.1
+    """``ValveShaper.integral_band_bar``: the 1-bar pulses' sigma-delta integral runs only near the wanted
+    pressure, so a refill from vent does not wind it up and overshoot (0 = as before; issue 12, seventh round)."""
+    trim_pulsed_mean: bool = True
+    """While the wanted pressure is below the valve's minimum (made by 1-bar pulses), "reached" is judged against
+    that wanted pressure — the mean the pulses make — not the pulse's 0 or 1 bar, which the measured pressure
+    never settles at. Off, the trim froze for as long as the pulses ran: a trim left at −0.06 bar held the force
+    at 93 % of F* for seconds, under the 97 % at which F* may rise (issue 12, seventh round)."""
     gain_tau_s: float = 0.05
     gain_min_bar: float = 0.5
     """Torque per bar is learned from measured torque / measured pressure above this pressure."""
@@ -383,9 +391,13 @@ class AdhesionSeeker:
         self.t_onset_s = 0.0
         self.ref = ReferenceSpeed(source=p.reference, mass_kg=ctx.mass_kg)
         self.valve = ValveShaper(
-            min_bar=ctx.valve_min_bar, max_bar=ctx.valve_max_bar, tau_s=ctx.valve_time_constant_s
+            min_bar=ctx.valve_min_bar,
+            max_bar=ctx.valve_max_bar,
+            tau_s=ctx.valve_time_constant_s,
+            integral_band_bar=p.shaper_integral_band_bar,
         )
         self.last_cmd_bar = 0.0
+        self.last_wanted_bar = 0.0
         self.slides = 0
         self.recovering = False
         self.stiff_reset_pending = False
@@ -528,6 +540,7 @@ class AdhesionSeeker:
             self.trim_bar = 0.0
             cmd = self.valve.command(wanted, dt)
             self.last_cmd_bar = cmd
+            self.last_wanted_bar = wanted
             return ControllerOutput(cmd, self.low_lock, self._internals(f_n, slide_mps, v_ref, demand_bar))
 
         trip_creepage = p.trip_creepage
@@ -737,7 +750,11 @@ class AdhesionSeeker:
             )
             base_bar = t_target / gain
             err_bar = (t_target - state.brake_torque_nm) / gain
-            settled = abs(state.pressure_bar - self.last_cmd_bar) < p.trim_settled_bar
+            made_bar = self.last_cmd_bar
+            lw = self.last_wanted_bar
+            if p.trim_pulsed_mean and self.valve.vent_below_bar <= lw < self.valve.min_bar:
+                made_bar = lw  # the pulses' mean (``ValveShaper``), not the pulse now
+            settled = abs(state.pressure_bar - made_bar) < p.trim_settled_bar
             if settled and base_bar + self.trim_bar < demand_bar:
                 self.trim_bar += err_bar * dt / p.torque_trim_tau_s
                 self.trim_bar = max(-1.0, min(1.0, self.trim_bar))
@@ -747,6 +764,7 @@ class AdhesionSeeker:
                 self.f_target_n = 4.0 * max(f_n, 1.0)
         cmd = self.valve.command(wanted, dt)
         self.last_cmd_bar = cmd
+        self.last_wanted_bar = wanted
         active = self.mode != AdhesionMode.FOLLOW and wanted < demand_bar - 1e-9
         return ControllerOutput(cmd, bool(active), self._internals(f_n, slide_mps, v_ref, wanted))
 

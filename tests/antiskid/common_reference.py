@@ -101,6 +101,7 @@ class ValveShaper:
     min_dwell_s: float = 0.002
     vent_below_bar: float = 0.03
     integral_tau_s: float = 0.05
+    integral_band_bar: float = 0.0
     _model_bar: float = 0.0
     _integral_bar: float = 0.0
     _cmd_bar: float = 0.0
@@ -129,7 +130,11 @@ class ValveShaper:
             err = wanted_bar - self._model_bar
             # integral (bar) of the model's error: bounded so that a change of the wanted level does not wind up
             lim = 0.5 * self.low_bar
-            self._integral_bar = min(max(self._integral_bar + err * dt_s / self.integral_tau_s, -lim), lim)
+            band = self.integral_band_bar
+            if band <= 0.0 or -band < err < band:
+                self._integral_bar = min(
+                    max(self._integral_bar + err * dt_s / self.integral_tau_s, -lim), lim
+                )
             if self._dwell_s < self.min_dwell_s and self._cmd_bar in (0.0, self.low_bar):
                 cmd = self._cmd_bar
             else:

@@ -75,7 +75,9 @@ CTX_STIFF = replace(CTX, creep_stiffness_n=0.5e6, normal_force_n=470.0)
         (CTX_STIFF, "roller", 0.07, 6.0, None),
         (CTX_STIFF, "roller", 0.3, 8.0, (0.3, 0.6, 0.04)),  # a low-adhesion patch: slides, a drop, recovery
         (CTX_STIFF, "wheel", 0.1, 5.0, (0.2, 0.5, 0.03)),
-        (CTX, "roller", 0.05, 0.8, None),  # below 1 bar: the shaper's pulses
+        # below 1 bar: the shaper's pulses (μ0 0.04: at 0.05 the pulses no longer overshoot into a slide since
+        # issue 12's seventh round, and every mode's branch must run)
+        (CTX, "roller", 0.04, 0.8, None),
     ],
 )
 def test_closed_loop_equals_the_reference(

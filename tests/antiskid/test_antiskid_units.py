@@ -298,6 +298,70 @@ def test_valve_shaper_mean_is_exact_whatever_the_valve(wanted: float, factor: fl
     assert ps[1000:].mean() == pytest.approx(wanted, rel=0.002)
 
 
+@pytest.mark.parametrize("factor", [0.5, 1.0, 2.0])
+@pytest.mark.parametrize("wanted", [0.3, 0.75])
+@pytest.mark.parametrize("band", [0.1, 0.0])
+def test_valve_shaper_refill_from_vent_does_not_overshoot(wanted: float, factor: float, band: float) -> None:
+    """Issue 12, seventh round: after a vent the fill runs at 1 bar for tens of ms with a large error, and the
+    sigma-delta integral wound up on it: the caliper overshot 0.75 bar wanted to 0.86 (a slide wherever the
+    rail's peak needs ~0.8 bar, every 0.15 s on μ0 0.03). With the integral kept to a band near the wanted
+    pressure the overshoot is the pulses' ripple, and the mean stays exact."""
+    from rigctl.config import load_rig_config
+    from rigctl.model.valve import Valve
+
+    valve = Valve(load_rig_config().plant.valve, 1e-3)
+    valve.time_constant_s *= factor
+    valve.dead_time_s *= factor
+    vs = ValveShaper(integral_band_bar=band)
+    peaks = []
+    means = []
+    for _ in range(3):  # vent, then refill to the wanted pressure: three times
+        for _ in range(100):
+            valve.step(vs.command(0.0, 1e-3))
+        ps = np.array([valve.step(vs.command(wanted, 1e-3)) for _ in range(1500)])
+        peaks.append(ps[:400].max())
+        means.append(ps[700:].mean())
+    assert np.mean(means) == pytest.approx(wanted, rel=0.003)
+    if factor == 1.0:  # (a faster valve than the model's shows the pulses' larger ripple either way)
+        if band > 0.0:
+            assert max(peaks) < wanted + 0.04
+        elif wanted > 0.5:
+            assert max(peaks) > wanted + 0.15  # the old wind-up: 0.95 bar made for 0.75
+
+
+def test_trim_runs_while_the_shaper_pulses() -> None:
+    """Issue 12, seventh round: below 1 bar the command is 0 or 1 bar and the measured pressure never settles
+    at it, so the torque trim froze at whatever it held (−0.06 bar held the force at 93 % of F* for seconds).
+    'Settled' is now judged against the wanted (mean) pressure while the pulses run: a torque that falls 8 %
+    short of the target at the wanted pressure is trimmed up."""
+    for on in (True, False):
+        c = get_controller("default", {"trim_pulsed_mean": on})
+        c.reset(CTX)
+        assert isinstance(c, AdhesionSeeker)
+        c.mode = AdhesionMode.TRACK
+        c.slides = 1
+        c.f_target_n = 40.0
+        c.f_peak_n = 300.0
+        r = CTX.wheel_radius_m
+        gain = CTX.brake_torque_per_bar_nm
+        wanted0 = 40.0 * r / gain
+        assert wanted0 < 1.0
+        out = None
+        trims = []
+        for k in range(600):
+            p_bar = wanted0  # the caliper sits at the pulses' mean...
+            torque = 0.92 * p_bar * gain  # ...but makes 8 % less torque than the model says
+            st = _state(k * 1e-3, 8.0, 8.0, pressure_bar=p_bar, brake_torque_nm=torque)
+            out = c.update(st, 8.0)
+            c.f_target_n = 40.0  # hold F* (this test is about the trim)
+            trims.append(c.trim_bar)
+        assert out is not None
+        if on:
+            assert trims[-1] > 0.5 * 0.08 * wanted0
+        else:
+            assert trims[-1] == 0.0
+
+
 @pytest.mark.parametrize(
     ("peak_creepage", "v_mps", "aim"),
     [

@@ -159,7 +159,9 @@ class ValveShaper:
             lim = 0.5 * self.low_bar
             band = self.integral_band_bar
             if band <= 0.0 or -band < err < band:
-                self._integral_bar = min(max(self._integral_bar + err * dt_s / self.integral_tau_s, -lim), lim)
+                self._integral_bar = min(
+                    max(self._integral_bar + err * dt_s / self.integral_tau_s, -lim), lim
+                )
             if self._dwell_s < self.min_dwell_s and self._cmd_bar in (0.0, self.low_bar):
                 cmd = self._cmd_bar
             else:
