@@ -275,6 +275,22 @@ class AdhesionParams:
     low_speed_release_min_mps: float = 0.05
     """No release below this reference speed (the stop speed): there the rig is at rest."""
     low_speed_backoff: float = 0.8
+    low_speed_hold_after_knee: bool = True
+    """…and also where no slide happened but the first application stopped following the demand (the knee
+    test): with the 1-bar pulses no longer overshooting (``shaper_integral_band_bar``) a μ0 0.03 stop may
+    never slide, and the full demand below ``min_speed_mps`` then locked the wheel for the stop's last 1.1 s
+    (issue 12, seventh round; ``test_the_last_centimetres_of_a_low_adhesion_stop_do_not_lock_the_wheel``)."""
+    low_speed_hold_trim: bool = True
+    """That hold keeps the torque trim learned above ``min_speed_mps`` (it was reset to 0: since the trim also runs
+    under the 1-bar pulses, ``trim_pulsed_mean``, a trim of −0.05 bar dropped at 0.3 m/s put the force ~9 % over
+    F* and slid the wheel), and the torque per bar is not learned below ``min_speed_mps`` (a locked wheel's
+    static pad torque reads a low gain, the hold's pressure rose with it to 5 bar: a runaway that kept the
+    wheel locked; issue 12, seventh round)."""
+    low_speed_hold_latch: bool = True
+    """Once that hold has begun it lasts to the end of the brake: the reference speed dithers around
+    ``min_speed_mps`` at the end of a stop, and a cycle back above it re-entered the first application's
+    FOLLOW mode, which passed the full demand — 8 bar for a few ms at 0.3 m/s, enough to lock the wheel for
+    the stop's last 1.1 s on μ0 0.03 (issue 12, seventh round)."""
     max_dump_s: float = 1.8
     """Safety timer: a dump never lasts longer than this (then F* restarts from the observed force): under
     EN 15595's 2.0 s (rig scale) limit on continuous release. A deep slide at high speed on very low adhesion
@@ -401,6 +417,8 @@ class AdhesionSeeker:
         self.last_cmd_bar = 0.0
         self.last_wanted_bar = 0.0
         self.slides = 0
+        self.limited = False
+        self.low_latched = False
         self.recovering = False
         self.stiff_reset_pending = False
         self.f_linear_from_n = 0.0
@@ -517,13 +535,19 @@ class AdhesionSeeker:
         if hi < pk:
             pk = hi
         self.peak_creepage = pk
-        if state.pressure_bar > p.gain_min_bar and state.brake_torque_nm > 0.0:
+        if (
+            state.pressure_bar > p.gain_min_bar
+            and state.brake_torque_nm > 0.0
+            and (v_ref >= p.min_speed_mps or not p.low_speed_hold_trim)
+        ):
             self.gain_nm_bar.update(state.brake_torque_nm / state.pressure_bar, dt)
         gain = self.gain_nm_bar.value
         if gain < 0.5:  # max(gain, 0.5)
             gain = 0.5
 
-        if demand_bar <= 0.0 or v_ref < p.min_speed_mps:
+        if demand_bar <= 0.0:
+            self.low_latched = False
+        if demand_bar <= 0.0 or v_ref < p.min_speed_mps or self.low_latched:
             # Not braking, or too slow for creepage to mean anything. On a rail that has made the wheel
             # slide, the full demand would lock it for the stop's last few centimetres (0.5-1.2 s of a
             # sliding wheel at μ0 0.07-0.03: a flat on the test wheel); the rail still carries what the
@@ -532,6 +556,7 @@ class AdhesionSeeker:
             # That torque can still lock the wheel on very low rail (μ0 0.02): a lock beginning lets the brake
             # go until the wheel turns again, and lowers F* (``low_speed_release_ratio``).
             wanted = demand_bar
+            held = self.slides > 0 or (p.low_speed_hold_after_knee and self.limited)
             if demand_bar > 0.0 and p.low_speed_release_ratio > 0.0:
                 w = state.wheel_speed_mps
                 if self.low_lock:
@@ -549,11 +574,15 @@ class AdhesionSeeker:
                 self.low_lock = False
             if self.low_lock:
                 wanted = 0.0
-            elif demand_bar > 0.0 and self.slides > 0 and math.isfinite(self.f_target_n):
+            elif demand_bar > 0.0 and held and math.isfinite(self.f_target_n):
                 hold_bar = self.f_target_n * self.ctx.wheel_radius_m / gain
+                self.low_latched = p.low_speed_hold_latch
+                if p.low_speed_hold_trim:
+                    hold_bar += self.trim_bar
                 wanted = min(demand_bar, max(hold_bar, p.low_speed_floor_bar))
             self._enter(_FOLLOW)
-            self.trim_bar = 0.0
+            if not (held and p.low_speed_hold_trim):
+                self.trim_bar = 0.0
             cmd = self.valve.command(wanted, dt)
             self.last_cmd_bar = cmd
             self.last_wanted_bar = wanted
@@ -694,6 +723,7 @@ class AdhesionSeeker:
             # Near the expected peak already on the first application: stop following the demand here
             # (never from a target at or below 0 N: F* moves by factors, so it could not climb from there).
             self.f_target_n = f_n if f_n > 1.0 else 1.0  # max(f_n, 1.0)
+            self.limited = True
             self._enter(_TRACK)
 
         falling = self.trend_rate_per_s < 0.0 and state.t_s < self.trend_until_s  # _trending(t_s)
