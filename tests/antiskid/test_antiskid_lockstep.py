@@ -119,18 +119,29 @@ def test_the_last_centimetres_of_a_low_adhesion_stop_do_not_lock_the_wheel(tmp_p
     assert (locked & moving).sum() * dt_s <= 0.05
 
 
-@pytest.mark.parametrize("release", [True, False], ids=["release", "no-release"])
-def test_a_lock_beginning_below_the_minimum_speed_lets_the_brake_go(tmp_path: Path, release: bool) -> None:
+@pytest.mark.parametrize(
+    ("release", "hold"),
+    [(True, True), (False, True), (False, False)],
+    ids=["release", "hold-only", "neither"],
+)
+def test_a_lock_beginning_below_the_minimum_speed_lets_the_brake_go(
+    tmp_path: Path, release: bool, hold: bool
+) -> None:
     """Below ``min_speed_mps`` the controller holds F*'s torque; at μ0 0.02 that torque (0.45 bar mean, made by
     1-bar pulses) locked the wheel from 0.24 m/s to the stop — 0.32 s above the fault campaign's 0.2 m/s, and
     at 50 km/h 0.65 s, which the campaign judges unsafe (`rigctl bench faults --mu0 0.02`). A lock beginning
-    there now vents until the wheel turns again and takes F* down (``low_speed_release_ratio``); with it off
-    the lock is back, which is what this test guards against."""
+    there now vents until the wheel turns again and takes F* down (``low_speed_release_ratio``). Issue 12's
+    seventh round made the hold itself keep the torque trim and last to the end of the brake
+    (``low_speed_hold_trim``, ``low_speed_hold_latch``; the lock came from the trim dropped at 0.3 m/s and a
+    cycle of full demand when the speed dithered back above it): with either safeguard the wheel turns; with
+    both off the lock is back (0.46 s), which is what this test guards against."""
     import numpy as np
 
     from rigctl.testing import run_lockstep
 
-    params = {} if release else {"low_speed_release_ratio": 0.0}
+    params: dict[str, object] = {} if release else {"low_speed_release_ratio": 0.0}
+    if not hold:
+        params.update(low_speed_hold_trim=False, low_speed_hold_latch=False)
     manoeuvre = {
         "name": "low-speed-lock",
         "v0_kmh": 20,
@@ -145,7 +156,7 @@ def test_a_lock_beginning_below_the_minimum_speed_lets_the_brake_go(tmp_path: Pa
     locked = np.asarray(truth["wheel_locked"], dtype=bool)
     dt_s = float(np.median(np.diff(np.asarray(truth["t_s"]))))
     lock_s = float((locked & moving).sum() * dt_s)
-    if release:
+    if release or hold:
         assert lock_s <= 0.05
     else:
         assert lock_s > 0.2
