@@ -9,6 +9,7 @@ maximum, against ``max()`` of the window."""
 
 from __future__ import annotations
 
+import bisect
 import math
 import random
 from dataclasses import replace
@@ -33,12 +34,14 @@ def _params(rng: random.Random) -> WatchdogParams:
     )
 
 
-def _run(seed: int, cycles: int, disorder: bool = False) -> tuple[int, int, _ValveRateCheck]:
+def _run(
+    seed: int, cycles: int, disorder: bool = False, cls: type[_ValveRateCheck] = _ValveRateCheck
+) -> tuple[int, int, _ValveRateCheck]:
     """Drive both checks with one random rig run; every verdict must be equal. Returns (frames judged,
     trips, the fast check)."""
     rng = random.Random(seed)
     p = _params(rng)
-    ref, fast = ReferenceValveRateCheck(p), _ValveRateCheck(p)
+    ref, fast = ReferenceValveRateCheck(p), cls(p)
     frame_every = max(1, round(p.valve_frame_s / 0.001))
     speed = rng.choice((1.0, 1.0, 0.7, 1.6, 0.3, 4.0))  # the plant's valve against the rig config's
     tau = max(p.valve_time_constant_s * speed, 1e-4)
@@ -138,6 +141,84 @@ def test_long_run_cuts_the_set_point_lists() -> None:
 def test_out_of_order_or_non_finite_set_points_fall_back_to_the_plain_scan(seed: int) -> None:
     _, _, fast = _run(100 + seed, 3000, disorder=True)
     assert fast._plain
+
+
+class _CheckedInputs(_ValveRateCheck):
+    """The fast check with its pre-check band's inputs (seventh speed pass) held to the plain windows after
+    every call: the sliding extremes to ``min``/``max`` of the readings ``hist`` keeps, and the run of equal
+    set-points to the list itself — every set-point from its start equals the newest, and the one before it
+    does not (the run is as long as it can be: a shorter one would only be slower, so the verdicts alone
+    would not show it)."""
+
+    checked = 0
+    passed = 0
+    lags_run = 0
+
+    def _fraction(self, dt: float) -> tuple[float, float, float]:
+        type(self).lags_run += 1  # once per lag judged (after the pre-check let the reading through)
+        return super()._fraction(dt)
+
+    def _judge(self, t_s: float, p_bar: float, frames: int, exhaust_possible: bool) -> Trip | None:
+        # the pre-check band as first written (the plain windows' min/max): the fast one must let the same
+        # readings through without a lag, and judge the others lag by lag
+        pp, hist, base = self.p, self.hist, self._cmd_base
+        i_end = bisect.bisect_right(self.cmd_t, t_s - self.dead_fast)
+        i1 = max(hist[-1][3] - base, 0)
+        inside = False
+        if i_end > i1:
+            w = self.cmd_p[i1:i_end]
+            w_lo, w_hi = min(w), min(max(w), pp.valve_max_bar)
+            readings = [h[1] for h in hist]
+            p_lo, p_hi = min(readings), max(readings)
+            up = p_lo if p_lo < w_hi else w_hi
+            down = p_hi if exhaust_possible or p_hi > w_lo else w_lo
+            if exhaust_possible and down < 0.0:
+                down = 0.0
+            slack = 1e-9 * (1.0 + max(abs(p_lo), abs(p_hi), abs(w_lo), abs(w_hi)))
+            inside = up - slack + pp.valve_noise_bar >= p_bar >= down + slack - pp.valve_noise_bar
+        any_lag = any(
+            max(t_s - hist[-lag][0], (frames - hist[-lag][2]) * pp.valve_frame_s) > 0.0
+            for lag in self.LAGS
+            if lag <= len(hist)
+        )
+        before = type(self).lags_run
+        out = super()._judge(t_s, p_bar, frames, exhaust_possible)
+        if inside:
+            assert out is None and type(self).lags_run == before
+            type(self).passed += 1
+        elif any_lag:
+            assert type(self).lags_run > before
+        return out
+
+    def check(self, t_s: float, p_bar: float, frames: int, exhaust_possible: bool) -> Trip | None:
+        out = super().check(t_s, p_bar, frames, exhaust_possible)
+        readings = [h[1] for h in self.hist]
+        if readings:
+            assert self._p_lo_q[0][1] == min(readings) and self._p_hi_q[0][1] == max(readings)
+            assert [n for n, _ in self._p_lo_q] == sorted({n for n, _ in self._p_lo_q})
+            type(self).checked += 1
+        else:
+            assert not self._p_lo_q and not self._p_hi_q
+        return out
+
+    def note_command(self, t_s: float, pressure_cmd_bar: float) -> None:
+        super().note_command(t_s, pressure_cmd_bar)
+        cp, k = self.cmd_p, self._cmd_run_from - self._cmd_base
+        assert all(x == cp[-1] for x in cp[max(k, 0) :])
+        assert k <= 0 or not cp[k - 1] == cp[-1]
+        assert k < len(cp)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_pre_check_inputs_equal_the_plain_windows(seed: int) -> None:
+    _CheckedInputs.checked = _CheckedInputs.passed = _CheckedInputs.lags_run = 0
+    judged, trips, fast = _run(300 + seed, 3000, cls=_CheckedInputs)
+    assert judged > 500 and 0 < trips < judged
+    assert _CheckedInputs.checked > 500
+    assert 0 < _CheckedInputs.passed < judged and _CheckedInputs.lags_run > 0  # both ways taken
+    if seed == 0:
+        _, _, fast = _run(1234, 12_000, cls=_CheckedInputs)  # the lists cut: the run's start follows
+        assert fast._cmd_base >= 4096
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -173,7 +173,8 @@ def _lag_fraction(dt_s: float, tau_s: float) -> float:
 
 
 class _ValveModel:
-    """First-order lag behind a dead time, fed with the commands actually sent (one per cycle)."""
+    """First-order lag behind a dead time, fed with the commands actually sent (one per cycle); advanced by
+    ``Watchdog._expected_pressure`` (both models in one loop: it runs every cycle)."""
 
     __slots__ = ("dead_s", "i", "p_bar", "t_prev", "tau_s")
 
@@ -182,19 +183,6 @@ class _ValveModel:
         self.i = 0
         self.p_bar = 0.0
         self.t_prev: float | None = None
-
-    def advance(self, hist: list[tuple[float, float]], t_s: float) -> float:
-        cutoff = t_s - self.dead_s
-        i, n = self.i, len(hist)
-        while i + 1 < n and hist[i + 1][0] <= cutoff:
-            i += 1
-        self.i = i
-        target = hist[i][1] if n and hist[i][0] <= cutoff else 0.0
-        dt = 0.0 if self.t_prev is None else t_s - self.t_prev
-        self.t_prev = t_s
-        if dt > 0.0:
-            self.p_bar += dt / (self.tau_s + dt) * (target - self.p_bar)
-        return self.p_bar
 
 
 ENVELOPE_TAU_FACTORS = (0.5, 0.5**0.75, 0.5**0.5, 0.5**0.25, 1.0, 2**0.25, 2**0.5, 2**0.75, 2.0)
@@ -263,9 +251,14 @@ class _ValveEnvelope:
         """Monotonic queues of the window's samples: lo_q increasing values (front = the window's lowest),
         hi_q decreasing (front = the highest)."""
 
-    def _advance(self, t_s: float) -> None:
-        if self.t_last is not None and not self.rest:
-            dt = t_s - self.t_last
+    def note_command(self, t_s: float, cmd_bar: float) -> None:
+        """The set-point sent at ``t_s`` (every cycle): advance the bank to ``t_s`` on the previous one, record
+        the bank's range there, and take the new target (below the valve's regulating range it vents)."""
+        t_last = self.t_last
+        if self.t_first is None:
+            self.t_first = t_s
+        if t_last is not None and not self.rest:  # the bank one step to t_s
+            dt = t_s - t_last
             if dt > 0.0:
                 alphas = self.alphas.get(dt)
                 if alphas is None:
@@ -277,13 +270,6 @@ class _ValveEnvelope:
                 for k, a in enumerate(alphas):
                     y[k] += (u - y[k]) * a
         self.t_last = t_s
-
-    def note_command(self, t_s: float, cmd_bar: float) -> None:
-        """The set-point sent at ``t_s`` (every cycle): advance the bank to ``t_s`` on the previous one, record
-        the bank's range there, and take the new target (below the valve's regulating range it vents)."""
-        if self.t_first is None:
-            self.t_first = t_s
-        self._advance(t_s)
         if self.rest:
             lo, hi = self.rest_range
         else:
@@ -362,7 +348,13 @@ class _ValveRateCheck:
         lag to lag over the set-points the next lag adds;
       * the three lag fractions (``exp``) depend on Δt alone and are kept by Δt;
       * before any lag: a band every lag's band contains (from the lowest/highest of the stored readings and
-        the shortest lag's set-points, see ``_judge``); a reading inside it cannot trip any lag."""
+        the shortest lag's set-points, see ``_judge``); a reading inside it cannot trip any lag;
+      * that band's inputs without a scan (seventh speed pass; ``test_valve_rate_fast.py`` holds them to
+        ``min``/``max`` of the plain windows): the stored readings' lowest and highest as sliding extremes
+        (monotonic queues, ``_store``), and the shortest lag's set-points as one value where they all lie in
+        the run of equal set-points the newest belongs to (``_cmd_run_from``: a held set-point — vented
+        through spin-up and settle, a held brake). Only their values enter the band (no text), so which of
+        equal values (0.0 or -0.0) stands for them cannot matter: ``±0 ∓ slack`` is the same float."""
 
     LAGS = (1, 2, 3, 4, 5, 6, 8, 10, 13, 17, 25)
     """Earlier readings (frames back) each new reading is judged from: short lags see spikes and noise, long
@@ -380,8 +372,16 @@ class _ValveRateCheck:
         self.hist: deque[tuple[float, float, int, int]] = deque(maxlen=max(self.LAGS) + 1)
         """(t, reading, frame counter, absolute index of the last set-point at or before the reading's
         window start − 1 … see ``_store``) of the last readings."""
-        self._p_hist: deque[float] = deque(maxlen=max(self.LAGS) + 1)
-        """The readings of ``hist`` alone (their lowest and highest bound every lag's band)."""
+        self._p_n = 0
+        """Readings stored so far (the sequence numbers of ``_p_lo_q``/``_p_hi_q``)."""
+        self._p_lo_q: deque[tuple[int, float]] = deque()
+        self._p_hi_q: deque[tuple[int, float]] = deque()
+        """The readings of ``hist`` (their lowest and highest bound every lag's band) as sliding extremes:
+        (sequence number, reading), ``_p_lo_q`` increasing (its first = the lowest of ``hist``'s readings),
+        ``_p_hi_q`` decreasing (its first = the highest)."""
+        self._cmd_run_from = 0
+        """Absolute index of the first set-point of the newest run of equal ones (every set-point from there
+        on equals the newest, ``==``)."""
         self.frames = -1
         self.cmd_t: list[float] = []
         self.cmd_p: list[float] = []
@@ -398,7 +398,8 @@ class _ValveRateCheck:
 
     def reset(self) -> None:
         self.hist.clear()
-        self._p_hist.clear()
+        self._p_lo_q.clear()
+        self._p_hi_q.clear()
 
     def note_command(self, t_s: float, pressure_cmd_bar: float) -> None:
         """The set-point actually framed this cycle, and when."""
@@ -409,6 +410,8 @@ class _ValveRateCheck:
             or not math.isfinite(pressure_cmd_bar)
         ):
             self._plain = True
+        if not cp or pressure_cmd_bar != cp[-1]:
+            self._cmd_run_from = len(cp) + self._cmd_base
         ct.append(t_s)
         cp.append(pressure_cmd_bar)
         if len(ct) > self._CMD_KEEP:
@@ -443,7 +446,21 @@ class _ValveRateCheck:
         a = t_s - (0.001 + self.p.reading_delay_s) - self.dead_slow
         j = bisect.bisect_right(self.cmd_t, a) - 1 + self._cmd_base
         self.hist.append((t_s, p_bar, frames, j))
-        self._p_hist.append(p_bar)
+        # the sliding extremes of the readings ``hist`` keeps (its last ``maxlen``)
+        n = self._p_n
+        self._p_n = n + 1
+        old = n - (self.hist.maxlen or 0)  # this reading's and later numbers are in; ``old`` and earlier out
+        lo_q, hi_q = self._p_lo_q, self._p_hi_q
+        while lo_q and lo_q[-1][1] >= p_bar:
+            lo_q.pop()
+        lo_q.append((n, p_bar))
+        while lo_q[0][0] <= old:
+            lo_q.popleft()
+        while hi_q and hi_q[-1][1] <= p_bar:
+            hi_q.pop()
+        hi_q.append((n, p_bar))
+        while hi_q[0][0] <= old:
+            hi_q.popleft()
         self._a_last = a
 
     def _fraction(self, dt: float) -> tuple[float, float, float]:
@@ -478,12 +495,14 @@ class _ValveRateCheck:
             # lower bound never above the higher of p0 and it (with the exhaust: of p0 and 0). So a reading
             # between the lowest and the highest of those, widened by the noise margin, is inside every
             # lag's band (the 1e-9 relative slack covers the bounds' rounding).
-            w = cmd_p[i1:i_end]
-            w_lo, w_hi = min(w), max(w)
+            if i1 + base >= self._cmd_run_from:  # all in the newest run of equal set-points
+                w_lo = w_hi = cmd_p[-1]
+            else:
+                w = cmd_p[i1:i_end]
+                w_lo, w_hi = min(w), max(w)
             if v_max < w_hi:
                 w_hi = v_max
-            ph = self._p_hist
-            p_lo, p_hi = min(ph), max(ph)
+            p_lo, p_hi = self._p_lo_q[0][1], self._p_hi_q[0][1]  # min(), max() of the stored readings
             up = p_lo if p_lo < w_hi else w_hi
             down = p_hi if exhaust_possible or p_hi > w_lo else w_lo
             if exhaust_possible and down < 0.0:
@@ -609,7 +628,9 @@ class _EncoderCheck:
         if self._v is None:
             self._v, self._t = v, t_s
             return None
-        dt = max(t_s - self._t, self._min_dt_s)
+        dt = t_s - self._t
+        if self._min_dt_s > dt:  # max(dt, min_dt_s), the builtin's rule (NaN stays)
+            dt = self._min_dt_s
         accel = (v - self._v) / dt
         self._v, self._t = v, t_s
         if abs(accel) > self._max_accel:
@@ -724,9 +745,21 @@ class Watchdog:
         fast (dead time and lag), whose pressure is where the valve may be heading (the brake-force check).
         Which pressures a healthy valve can show is the envelope's (``_ValveEnvelope``)."""
         hist = self._cmd_hist
-        m_nominal, m_fast = self._models
-        nominal = m_nominal.advance(hist, t_s)
-        m_fast.advance(hist, t_s)
+        n = len(hist)
+        for m in self._models:  # each model one step: the newest set-point past its dead time, its lag
+            cutoff = t_s - m.dead_s
+            i = m.i
+            while i + 1 < n and hist[i + 1][0] <= cutoff:
+                i += 1
+            m.i = i
+            target = hist[i][1] if n and hist[i][0] <= cutoff else 0.0
+            t_prev = m.t_prev
+            m.t_prev = t_s
+            if t_prev is not None:
+                dt = t_s - t_prev
+                if dt > 0.0:
+                    m.p_bar += dt / (m.tau_s + dt) * (target - m.p_bar)
+        nominal = self._models[0].p_bar
         self.p_expected_bar = nominal
         return nominal
 
