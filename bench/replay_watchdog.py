@@ -38,7 +38,9 @@ def _load(path: Path, name: str) -> Any:
     return mod
 
 
-def record(manoeuvre: str, scenario: str | None) -> tuple[Any, list[tuple[str, str, tuple[Any, ...], dict[str, Any], Any]]]:
+def record(
+    manoeuvre: str, scenario: str | None
+) -> tuple[Any, list[tuple[str, str, tuple[Any, ...], dict[str, Any], Any]]]:
     calls: list[tuple[str, str, tuple[Any, ...], dict[str, Any], Any]] = []
     params: list[Any] = []
     phase = ["?"]
@@ -104,7 +106,9 @@ def replay(mod: Any, p: Any, segs: list[tuple[str, list[Any]]]) -> tuple[dict[st
         c0 = tt()
         outs.extend([fn(*a, **k) for fn, a, k in bound])
         per[phase] = per.get(phase, 0.0) + tt() - c0
-    bad = sum(1 for (_, _, _, _, out), res in zip((c for _, s in segs for c in s), outs) if res != out)
+    bad = sum(
+        1 for (_, _, _, _, out), res in zip((c for _, s in segs for c in s), outs, strict=True) if res != out
+    )
     return per, bad
 
 

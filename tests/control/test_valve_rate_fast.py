@@ -205,7 +205,7 @@ class _CheckedInputs(_ValveRateCheck):
         super().note_command(t_s, pressure_cmd_bar)
         cp, k = self.cmd_p, self._cmd_run_from - self._cmd_base
         assert all(x == cp[-1] for x in cp[max(k, 0) :])
-        assert k <= 0 or not cp[k - 1] == cp[-1]
+        assert k <= 0 or cp[k - 1] != cp[-1]
         assert k < len(cp)
 
 

@@ -115,6 +115,9 @@ an ideal beam's value may stay identical for ever."""
 FORCE_SLIDING_MPS = 0.5
 """The wheel turns (its pads slide on the disc) above this surface speed."""
 
+_NO_RUN = (math.inf, -math.inf)
+"""``Watchdog._force_run_p`` with no reading in it (one tuple, not a new one per force frame)."""
+
 _P_RECENT_S = 0.02
 """How far back the valve's highest reading is what the brake force may still follow (the force beam's
 amplifier lag, the valve reading's age, the pads' release)."""
@@ -929,12 +932,29 @@ class Watchdog:
         cause = self.wheel.check(w, t_s) or self.roller.check(rl, t_s)
         if cause:
             return cause
+        # Hot path (seventh speed pass): a check whose first lines would return None at once with nothing
+        # changed is not called — the drive's and the valve's at a cycle without a new frame of theirs (the
+        # drive's every 10 ms, the valve's every 2 ms), the wheel lock's while not braking and no lock runs.
+        # Each guard is exactly that check's early return (test_watchdog_fast.py: the shadow cells against
+        # the reference watchdog and the safe state's list, which calls every check, call for call).
+        d_frames = dr.frames
         cause = (
-            self._drive_rate(r, v_roller, t_s, roller_accel_mps2)
+            (
+                self._drive_rate(r, v_roller, t_s, roller_accel_mps2)
+                if d_frames != self._drive_frames
+                or dr.stale
+                or d_frames <= 0
+                or not math.isfinite(dr.speed_mps)
+                else None
+            )
             or self._force(r)
-            or self._valve_frozen(r)
+            or (self._valve_frozen(r) if va.frames != self._valve_frames else None)
             or (self._valve_checks(r, t_s) if pressure_meas_ok else None)
-            or self._wheel_lock(r, v_roller, t_s, braking)
+            or (
+                self._wheel_lock(r, v_roller, t_s, braking)
+                if braking or self._lock_since is not None
+                else None
+            )
         )
         if cause:
             return cause
@@ -1186,19 +1206,18 @@ class Watchdog:
                         )
             else:
                 self._force_same = 0
-                self._force_run_p = (math.inf, -math.inf)
+                self._force_run_p = _NO_RUN
         self._force_raw = f.raw_counts
         last = self._force_last_n
         self._force_last_n = f.force_n
         if last is None or not (math.isfinite(last) and math.isfinite(f.force_n)):
             return None
         jump = f.force_n - last
-        limit = self._force_jump_limit_n
+        jumped = self._force_jumped = abs(jump) > self._force_jump_limit_n
         jumps = self._force_jumps
-        self._force_jumped = abs(jump) > limit
         while jumps and f.frames - jumps[0][0] > p.force_reversal_frames:
             jumps.popleft()
-        if abs(jump) > limit:
+        if jumped:
             for _, earlier in jumps:
                 if earlier * jump < 0.0:
                     return Trip(
