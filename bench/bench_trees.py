@@ -9,7 +9,7 @@ machine's load drifts over all of them alike. Only what every tree since the red
   nolog_factor                  simulated s per CPU s of the control process, no log (best over rounds)
   log_factor / log_total_factor the same with the MCAP log; ``_total`` adds the log's child process, if any
 
-Usage: python bench/bench_trees.py [--manoeuvre FILE] [--rounds 3] --tree now=src --tree before=/tmp/b/src
+Usage: python bench/bench_trees.py [--manoeuvre FILE] [--rounds 3] [--cycle-only] --tree now=src --tree before=/tmp/b/src
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -61,7 +62,10 @@ def run(log, timed):
         out["p99_us"] = samples[int(len(samples) * 0.99)] * 1e6
     return out
 
-print(json.dumps({"timed": run(False, True), "nolog": run(False, False), "log": run(True, False)}))
+if sys.argv[2:] == ["cycle"]:
+    print(json.dumps({"timed": run(False, True)}))
+else:
+    print(json.dumps({"timed": run(False, True), "nolog": run(False, False), "log": run(True, False)}))
 """
 
 
@@ -73,13 +77,25 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--tree", action="append", default=[], metavar="LABEL=SRC", required=True)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument(
+        "--cycle-only",
+        action="store_true",
+        help="only the timed run (the cycle CPU figures): more rounds in the same time; prints the lowest and "
+        "the median over rounds",
+    )
     args = ap.parse_args()
     trees = [(t.split("=", 1)[0], t.split("=", 1)[1]) for t in args.tree]
     runs: dict[str, list[dict[str, Any]]] = {label: [] for label, _ in trees}
     for rnd in range(args.rounds):
         for label, src in trees:
             env = dict(os.environ, PYTHONPATH=src)
-            cmd = [sys.executable, "-c", ONE_TREE, str(args.manoeuvre)]
+            cmd = [
+                sys.executable,
+                "-c",
+                ONE_TREE,
+                str(args.manoeuvre),
+                *(["cycle"] if args.cycle_only else []),
+            ]
             out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
             if out.returncode != 0:
                 raise SystemExit(f"{label}: {out.stderr[-2000:]}")
@@ -87,6 +103,27 @@ def main() -> None:
             if not args.json:
                 print(f"round {rnd} {label} done", file=sys.stderr)
     res: dict[str, Any] = {"manoeuvre": args.manoeuvre.name, "load_avg": os.getloadavg()}
+    if args.cycle_only:
+        for label, rs in runs.items():
+            p50 = sorted(r["timed"]["p50_us"] for r in rs)
+            p99 = sorted(r["timed"]["p99_us"] for r in rs)
+            res[label] = {
+                "cycle_p50_us": p50[0],
+                "cycle_p50_median_us": statistics.median(p50),
+                "cycle_p99_us": p99[0],
+                "cycle_p99_median_us": statistics.median(p99),
+            }
+        if args.json:
+            print(json.dumps(res))
+            return
+        print(f"{args.manoeuvre.name}, {args.rounds} rounds (timed run only), load average {res['load_avg']}")
+        for label, _ in trees:
+            r = res[label]
+            print(
+                f"{label:12s} cycle p50 lowest {r['cycle_p50_us']:6.1f} median {r['cycle_p50_median_us']:6.1f} µs"
+                f"  p99 lowest {r['cycle_p99_us']:6.1f} median {r['cycle_p99_median_us']:6.1f} µs"
+            )
+        return
     for label, rs in runs.items():
         res[label] = {
             "sim_s": rs[0]["nolog"]["sim_s"],

@@ -309,6 +309,11 @@ class _ValveEnvelope:
             lo_q.popleft()
         while hi_q and hi_q[0][0] < start:
             hi_q.popleft()
+        lo = lo_q[0][1] if lo_q else math.inf
+        hi = hi_q[0][1] if hi_q else -math.inf
+        # Candidates beyond the window's samples, rare (the first 30 ms, a dead time under a cycle): without
+        # one, the range is the samples' (``min(x, inf)`` is x and ``max(x, -inf)`` is x for every x, NaN
+        # included: the builtins keep the first unless a later one is smaller/larger)
         if self.t_last is not None and end > self.t_last:
             # the window reaches past the last command (a dead time shorter than a cycle): the bank now too
             dt = t_s - self.t_last
@@ -317,12 +322,11 @@ class _ValveEnvelope:
                 for yk, tau in zip(self.y, self.taus, strict=False)
             ]
             cand_lo, cand_hi = min(now), max(now)
-        else:
-            cand_lo, cand_hi = math.inf, -math.inf
-        if self.t_first is not None and start < self.t_first:
-            cand_lo, cand_hi = min(cand_lo, 0.0), max(cand_hi, 0.0)  # vented before the first command
-        lo = min(lo_q[0][1] if lo_q else math.inf, cand_lo)
-        hi = max(hi_q[0][1] if hi_q else -math.inf, cand_hi)
+            if self.t_first is not None and start < self.t_first:
+                cand_lo, cand_hi = min(cand_lo, 0.0), max(cand_hi, 0.0)  # vented before the first command
+            lo, hi = min(lo, cand_lo), max(hi, cand_hi)
+        elif self.t_first is not None and start < self.t_first:
+            lo, hi = min(lo, 0.0), max(hi, 0.0)  # vented before the first command (``min(inf, 0.0)`` is 0.0)
         if not math.isfinite(lo) or not math.isfinite(hi):
             # nothing in the window yet (the first cycles): the bank where it is
             y = self.y
@@ -967,9 +971,11 @@ class Watchdog:
         the valve's reading is the one the safe stop leans on, so it is the trip's source: the e-stop)."""
         v, sf = r.valve, r.safety
         exhaust = sf.exhaust_open or sf.estop or sf.stale
-        cause = self._valve_rate.check(t_s, v.pressure_bar, v.frames, exhaust)
-        if cause:
-            return cause
+        vr = self._valve_rate
+        if v.frames != vr.frames:  # its first line: no new frame, nothing to judge (every other cycle)
+            cause = vr.check(t_s, v.pressure_bar, v.frames, exhaust)
+            if cause:
+                return cause
         p = self.p
         rec = self._p_recent
         top = self._p_recent_top
