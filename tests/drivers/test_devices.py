@@ -165,3 +165,85 @@ def test_bad_calibration_names_the_field(tmp_path: Path) -> None:
     )
     with pytest.raises(ConfigError, match="increasing"):
         load_calibration(p)
+
+
+def _shape_as_before(v: Valve, p_bar: float, now_s: float) -> object:
+    """``Valve.shape`` of main before the seventh speed pass (no vent shortcut), on ``v``'s state."""
+    from rigctl.drivers.valve import MAX_PRESSURE_BAR, MIN_REGULATED_BAR, ValveSetpoint
+
+    last = v.last
+    r = v.rate_limit_bar_per_s
+    if (
+        r is None
+        and v._inv is None
+        and p_bar == last.setpoint_bar
+        and type(p_bar) is type(last.setpoint_bar)
+        and not (last.vent or last.clamped)
+    ):
+        v._last_t_s = now_s
+        return last
+    sp = clamp_pressure_command(p_bar)
+    if not sp.vent and v._inv is not None:
+        import numpy as np
+
+        meas, cmd = v._inv
+        target = float(np.interp(sp.setpoint_bar, meas, cmd))
+        sp = ValveSetpoint(min(max(target, MIN_REGULATED_BAR), MAX_PRESSURE_BAR), False, sp.clamped)
+    if r is not None and not sp.vent:
+        dt = now_s - v._last_t_s
+        prev = v.last.setpoint_bar if not v.last.vent else 0.0
+        step = r * dt if dt == dt and dt > 0.0 else 0.0
+        p = sp.setpoint_bar
+        limited = min(max(p, prev - step), prev + step)
+        if limited != p:
+            sp = ValveSetpoint(max(limited, MIN_REGULATED_BAR), False, clamped=True)
+    if sp.clamped:
+        v.clamp_events += 1
+    v.last = sp
+    v._last_t_s = now_s
+    return sp
+
+
+@pytest.mark.parametrize("config", ["plain", "rate", "characteristic"])
+def test_valve_shape_vent_shortcut_equals_the_full_law(config: str) -> None:
+    """The vent request's shortcut (seventh speed pass) gives what the whole law gives — the same set-point
+    object, clamp count and slew-limit time — whatever came before it and in every valve config."""
+    import random
+
+    cal = ValveCalibration(
+        characteristic=[
+            ValvePoint(setpoint_bar=1.0, measured_bar=0.9),
+            ValvePoint(setpoint_bar=8.0, measured_bar=7.6),
+        ]
+    )
+    kw: dict[str, object] = {"rate_limit_bar_per_s": 100.0} if config == "rate" else {}
+    fast = Valve(load_dbc(), cal if config == "characteristic" else None, **kw)  # type: ignore[arg-type]
+    ref = Valve(load_dbc(), cal if config == "characteristic" else None, **kw)  # type: ignore[arg-type]
+    rng = random.Random(7)
+    t = 0.0
+    vents = 0
+    for _ in range(3000):
+        t += rng.choice((0.001, 0.001, 0.0, 0.004))
+        p = rng.choice(
+            (
+                0.0,
+                0.0,
+                -0.0,
+                0,
+                False,
+                -3.0,
+                -math.inf,
+                0.5,
+                1.0,
+                4.0,
+                4.0,
+                9.0,
+                math.nan,
+                rng.uniform(0.0, 8.0),
+            )
+        )
+        vents += p == 0.0
+        a, b = fast.shape(p, t), _shape_as_before(ref, p, t)
+        assert a is b or a == b, (p, a, b)
+        assert (fast.last, fast._last_t_s, fast.clamp_events) == (ref.last, ref._last_t_s, ref.clamp_events)
+    assert vents > 1000

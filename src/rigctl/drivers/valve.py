@@ -117,6 +117,14 @@ class Valve(SingleMessageDevice):
     # ---- command side
     def shape(self, p_bar: float, now_s: float) -> ValveSetpoint:
         """Clamp, characteristic and slew limit: the set-point that will be sent at ``now_s``."""
+        if p_bar == 0.0:
+            # vent (spin-up, settle, coast, release: most cycles of a run): what the lines below give for it
+            # whatever the limits, the characteristic and the slew limit — the valve law vents 0 (it is
+            # below the regulating range, or 0 itself, which ``== 0.0`` takes as vent), and neither the
+            # characteristic nor the slew limit touches a vent (tests/drivers/test_devices.py)
+            self.last = _VENT
+            self._last_t_s = now_s
+            return _VENT
         last = self.last
         r = self.rate_limit_bar_per_s
         if (
