@@ -247,3 +247,15 @@ def test_valve_shape_vent_shortcut_equals_the_full_law(config: str) -> None:
         assert a is b or a == b, (p, a, b)
         assert (fast.last, fast._last_t_s, fast.clamp_events) == (ref.last, ref._last_t_s, ref.clamp_events)
     assert vents > 1000
+
+
+def test_force_status_bits_each_reach_the_reading(backend: Backend) -> None:
+    """Every combination of the force beam's three status bits, and clear again, in the reading (the clear
+    frame's shared tuple, seventh speed pass, included)."""
+    hw = backend.hardware()
+    for k, bits in enumerate([*itertools.product((0, 1), repeat=3), (0, 0, 0)]):
+        ov, af, sat = bits
+        backend.send("FORCE_BEAM", RawCounts=1000 + k, Overload=ov, AmpFault=af, AdcSaturated=sat)
+        r = hw.read(0.001 * (k + 1)).force
+        assert (r.overload, r.amp_fault, r.adc_saturated) == (bool(ov), bool(af), bool(sat))
+        assert r.valid is not any(bits)

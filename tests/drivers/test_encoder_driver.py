@@ -328,3 +328,24 @@ def test_the_wheels_acceleration_change_check_passes_physical_steps_and_sees_noi
             within += _first_over(_drive_encoder(enc, noisy), 30, limit) <= 3
         seen[check] = within
     assert seen[True] >= 0.92 * 300 and seen[False] < 0.85 * 300, seen
+
+
+def test_status_bits_each_reach_the_reading(backend: Backend) -> None:
+    """Every combination of the three status bits, and clear again: each reading's flags are the frame's
+    bits (the clear frame's shared tuple, seventh speed pass, included)."""
+    import itertools
+
+    hw = backend.hardware()
+    feed(backend, "WHEEL_ENC", [10.0] * 5, hw=hw)
+    t, angle = 0.005, 0.05
+    for bits in [*itertools.product((0, 1), repeat=3), (0, 0, 0)]:
+        t += 0.001
+        angle += 0.01
+        sf, ce, ov = bits
+        backend.send(
+            "WHEEL_ENC", t, Count=wheel_count(angle), TimestampUs=round(t * 1e6), SignalFault=sf, CountError=ce,
+            Overspeed=ov,
+        )  # fmt: skip
+        r = hw.read(t).wheel
+        assert (r.signal_fault, r.count_error, r.overspeed) == (bool(sf), bool(ce), bool(ov))
+        assert r.valid is not any(bits)

@@ -41,6 +41,8 @@ from rigctl.can.validate import RxChannel
 from rigctl.drivers.device import SingleMessageDevice
 
 _TWO_PI = 2.0 * math.pi
+_NO_FLAGS = (False, False, False)
+"""``IncrementalEncoder._flags`` with no status bit set (tests/drivers/test_encoder_driver.py)."""
 _C_MOD = 1 << 32
 _C_HALF = 1 << 31
 _T_MOD = 1 << 24
@@ -162,7 +164,8 @@ class IncrementalEncoder(SingleMessageDevice):
         count, ts, sf, ce, ov = self._pick(v)
         count = int(count)
         ts = int(ts)
-        self._flags = (bool(sf), bool(ce), bool(ov))
+        # the status bits (all clear on nearly every frame: one shared tuple, not three bool() calls)
+        self._flags = _NO_FLAGS if not (sf or ce or ov) else (bool(sf), bool(ce), bool(ov))
         if self._count0 is None:
             self._count0 = count
             self._restart(count, ts, now_s, first=True)

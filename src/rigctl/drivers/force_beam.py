@@ -22,6 +22,9 @@ from rigctl.can.limits import DEFAULT_STALE_FACTOR
 from rigctl.can.validate import RxChannel
 from rigctl.drivers.device import SingleMessageDevice
 
+_NO_FLAGS = (False, False, False)
+"""``ForceBeam._flags`` with no status bit set (tests/drivers/test_devices.py)."""
+
 
 @dataclass(slots=True)
 class ForceReading:
@@ -86,7 +89,8 @@ class ForceBeam(SingleMessageDevice):
         raw, ov, af, sat = self._pick(v)
         self._raw = raw = int(raw)
         self._force_untared_n = f = (raw - self._offset) * self._span
-        self._flags = (bool(ov), bool(af), bool(sat))
+        # the status bits (all clear on nearly every frame: one shared tuple, not three bool() calls)
+        self._flags = _NO_FLAGS if not (ov or af or sat) else (bool(ov), bool(af), bool(sat))
         if self._taring:
             self._tare_sum += f
             self._tare_n_samples += 1
