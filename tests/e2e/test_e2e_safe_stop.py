@@ -199,3 +199,24 @@ def test_two_runs_in_a_row_on_one_plant_both_pass_preflight(
     finally:
         bus.shutdown()
         plant.bus.shutdown()
+
+
+@pytest.mark.parametrize("held_s", [0.002, 0.2, None], ids=["2ms", "200ms", "held"])
+def test_an_e_stop_pressed_during_preflight_aborts_the_run(
+    run_lockstep: Callable[..., RunResult],
+    manoeuvre: Callable[..., Manoeuvre],
+    tmp_path: Path,
+    held_s: float | None,
+) -> None:
+    """In pre-flight rigctl resets a latched e-stop (the latch left by an earlier run's exit): that reset undid a
+    press made during pre-flight too, and the rig spun up as soon as the button was let go. Once the chain has read
+    clear in this pre-flight, a press is a trip: the run ends in the safe state and the roller never turns."""
+    faults = [{"at_s": 0.1, "kind": "estop", "time_base": "run", "duration_s": held_s}]
+    path = tmp_path / "estop-in-preflight.yaml"
+    path.write_text(yaml.safe_dump({"mu0": 0.4, "faults": faults}))
+    res = run_lockstep(manoeuvre(), path)
+    s = res.summary
+    assert s["result"] == "fault" and s["phase"] == "safe", s
+    assert s["trip"]["kind"] == "estop", s["trip"]
+    assert s["trip_t_s"] < 0.12, s["trip_t_s"]
+    assert max(abs(v) for v in res.loop.columns["roller_speed_mps"]) < 0.05

@@ -248,6 +248,10 @@ class ControlLoop:
         self._reported: set[Trip] = set()
         self._tare_since: float | None = None
         self._tared = False
+        self._estop_seen_clear = False
+        """The safety chain has read clear (fresh) in this run's pre-flight: an e-stop latched from before
+        is a pre-flight problem that starting the run resets; one pressed after this is a trip, never reset
+        by rigctl (it reset any latched chain in pre-flight, so a press there was undone and the rig spun up)."""
         self._torque_off_since: float | None = None
         self.rows = RowStore(STATE_FIELDS)
         """One row per cycle, in STATE_FIELDS order: appended as a tuple (the cheapest record there is), packed
@@ -352,7 +356,10 @@ class ControlLoop:
         fault while stopping) still reach the safe-state owner, which stops trusting their sources."""
         phase = self.seq.phase
         trip = self._abort if phase is not _SAFE else None
-        trip = trip or self.wd.always(r, t_s, estop_is_trip=phase is not _PREFLIGHT)
+        if phase is _PREFLIGHT and not self._estop_seen_clear:
+            sf = r.safety
+            self._estop_seen_clear = sf.valid and not sf.stale and not sf.estop
+        trip = trip or self.wd.always(r, t_s, estop_is_trip=phase is not _PREFLIGHT or self._estop_seen_clear)
         if trip is None and phase is not _PREFLIGHT and phase is not _DONE:
             if phase is not _SAFE:
                 trip = self.wd.loop_late(lateness_s)
@@ -476,9 +483,16 @@ class ControlLoop:
 
     def _heartbeat_state(self) -> int:
         """rigctl's heartbeat state. In pre-flight with the e-stop latched and the rig at rest it reports IDLE:
-        the operator starting a run is the confirmation, and IDLE is the safety chain's reset request."""
+        the operator starting a run is the confirmation, and IDLE is the safety chain's reset request — for a
+        latch left from before only: once the chain has read clear in this pre-flight, a press is a trip."""
         r = self.last_readings
-        if self.seq.phase is _PREFLIGHT and r is not None and r.safety.estop and self._at_rest_for_reset():
+        if (
+            self.seq.phase is _PREFLIGHT
+            and not self._estop_seen_clear
+            and r is not None
+            and r.safety.estop
+            and self._at_rest_for_reset()
+        ):
             return int(ControllerState.IDLE)
         return _HB_STATE[self.seq.phase]
 
