@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rigctl.base.trips import Trip, TripKind
+from rigctl.can.limits import VENTED_BAR
 from rigctl.drivers.encoder import EncoderReading
 from rigctl.drivers.hardware import RigReadings
 from rigctl.model.valve import EXHAUST_TIME_CONSTANT_S
@@ -66,6 +67,13 @@ class WatchdogParams:
     """The wheel below ``lock_ratio`` × the roller's speed this long while braking = locked: a trip."""
     lock_ratio: float = 0.2
     lock_min_speed_mps: float = 1.0
+    unbraked_follow_limit_s: float = 0.2
+    """Not braking and the caliper below ``unbraked_vented_bar``, the wheel read standing (below
+    ``unbraked_still_mps``) while the roller turns above ``lock_min_speed_mps``, this long: the wheel is not seen
+    or does not turn (``_wheel_follow``; 0 = off). Standing, not "slower than the roller": on very low rail a
+    light wheelset slips behind the spinning-up roller (1 t, μ0 0.01-0.02: 0.04-0.09 of its speed) but turns."""
+    unbraked_vented_bar: float = VENTED_BAR
+    unbraked_still_mps: float = 0.02
     cross_tolerance_mps: float = 0.02
     """Roller encoder against the drive's own speed (both measure the roller: the drive through its motor
     encoder and the gearbox): 10 LSB of DRIVE_STATUS.Speed and the encoder's quantisation …"""
@@ -679,6 +687,7 @@ class Watchdog:
         )
         self.p_expected_bar = 0.0
         self._lock_since: float | None = None
+        self._follow_since: float | None = None
         self.wheel_lock_s = 0.0
         """Longest continuous wheel lock seen so far (trusted encoders only)."""
         self._cross_since: float | None = None
@@ -928,6 +937,7 @@ class Watchdog:
                 if pressure_meas_ok
                 else None,
                 self._wheel_lock(r, v_roller, t_s, braking),
+                self._wheel_follow(r, v_roller, t_s, braking),
                 self._tracking(r, t_s) if pressure_meas_ok else None,
             ):
                 if cause and cause.source not in skip:
@@ -959,6 +969,7 @@ class Watchdog:
                 if braking or self._lock_since is not None
                 else None
             )
+            or self._wheel_follow(r, v_roller, t_s, braking)
         )
         if cause:
             return cause
@@ -1137,6 +1148,34 @@ class Watchdog:
         else:
             self._valve_same = 0
         self._valve_last = v.pressure_bar
+        return None
+
+    def _wheel_follow(self, r: RigReadings, v_roller: float, t_s: float, braking: bool) -> Trip | None:
+        """With the brake released the roller drives the wheel: a wheel read standing for
+        ``unbraked_follow_limit_s`` while the roller turns is not seen (its encoder frozen or dead: a count frozen at
+        standstill in pre-flight read 0 through the whole spin-up, and the wheel-lock check, which runs only
+        while braking, found it one second into the brake) or does not turn (no contact, a seized bearing)."""
+        p = self.p
+        v_wheel = r.wheel.speed_mps
+        apart = (
+            not braking
+            and p.unbraked_follow_limit_s > 0.0
+            and r.valve.pressure_bar < p.unbraked_vented_bar
+            and v_roller > p.lock_min_speed_mps
+            and abs(v_wheel) < p.unbraked_still_mps
+        )
+        if not apart:
+            self._follow_since = None
+            return None
+        if self._follow_since is None:
+            self._follow_since = t_s
+        if t_s - self._follow_since >= p.unbraked_follow_limit_s:
+            return Trip(
+                TripKind.IMPLAUSIBLE,
+                "wheel_encoder",
+                f"wheel_encoder implausible: {v_wheel:.2f} m/s with the brake released while the roller turns at "
+                f"{v_roller:.2f} m/s (the roller drives the wheel: its encoder frozen or dead, or it does not turn)",
+            )
         return None
 
     def _wheel_lock(self, r: RigReadings, v_roller: float, t_s: float, braking: bool) -> Trip | None:
