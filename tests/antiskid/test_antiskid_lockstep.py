@@ -7,6 +7,7 @@ Assertions are on what the bench judges: stop distance against the oracle's idea
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -99,7 +100,6 @@ def test_the_last_centimetres_of_a_low_adhesion_stop_do_not_lock_the_wheel(tmp_p
     """Below its minimum speed the controller cannot read creepage; passing the full demand there locked the
     wheel for the stop's last 0.3 m/s (1.15 s of a sliding wheel at μ0 0.03 by the plant's truth, while the
     summary's lock time, counted above 0.5 m/s, said 0). After a slide it now holds F*'s torque."""
-    import numpy as np
 
     from rigctl.testing import run_lockstep
 
@@ -112,11 +112,7 @@ def test_the_last_centimetres_of_a_low_adhesion_stop_do_not_lock_the_wheel(tmp_p
     }
     run = run_lockstep(manoeuvre, {"friction_law": "fingberg", "mu0": 0.03}, log_dir=tmp_path)
     assert run.result == "ok", run.cause
-    truth = run.log().truth
-    moving = np.asarray(truth["roller_speed_mps"]) > 0.05
-    locked = np.asarray(truth["wheel_locked"], dtype=bool)
-    dt_s = float(np.median(np.diff(np.asarray(truth["t_s"]))))
-    assert (locked & moving).sum() * dt_s <= 0.05
+    assert _truth_lock_s(run, above_mps=0.05) <= 0.05
 
 
 @pytest.mark.parametrize(
@@ -135,7 +131,6 @@ def test_a_lock_beginning_below_the_minimum_speed_lets_the_brake_go(
     (``low_speed_hold_trim``, ``low_speed_hold_latch``; the lock came from the trim dropped at 0.3 m/s and a
     cycle of full demand when the speed dithered back above it): with either safeguard the wheel turns; with
     both off the lock is back (0.46 s), which is what this test guards against."""
-    import numpy as np
 
     from rigctl.testing import run_lockstep
 
@@ -151,12 +146,19 @@ def test_a_lock_beginning_below_the_minimum_speed_lets_the_brake_go(
     }
     run = run_lockstep(manoeuvre, {"friction_law": "fingberg", "mu0": 0.02}, log_dir=tmp_path)
     assert run.result == "ok", run.cause
-    truth = run.log().truth
-    moving = np.asarray(truth["roller_speed_mps"]) > 0.2
-    locked = np.asarray(truth["wheel_locked"], dtype=bool)
-    dt_s = float(np.median(np.diff(np.asarray(truth["t_s"]))))
-    lock_s = float((locked & moving).sum() * dt_s)
+    lock_s = _truth_lock_s(run, above_mps=0.2)
     if release or hold:
         assert lock_s <= 0.05
     else:
         assert lock_s > 0.2
+
+
+def _truth_lock_s(run: Any, above_mps: float) -> float:
+    """The plant's truth: seconds of a locked wheel while the roller turns faster than ``above_mps``."""
+    import numpy as np
+
+    truth = run.log().truth
+    moving = np.asarray(truth["roller_speed_mps"]) > above_mps
+    locked = np.asarray(truth["wheel_locked"], dtype=bool)
+    dt_s = float(np.median(np.diff(np.asarray(truth["t_s"]))))
+    return float((locked & moving).sum() * dt_s)
