@@ -13,7 +13,6 @@ Usage: python bench/run_digests.py [--src SRC] [--out FILE] [--compare FILE]
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import subprocess
@@ -22,7 +21,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from mcap.reader import make_reader
+from rigctl.runlog.reader import topic_digests
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,20 +32,6 @@ RUNS: dict[str, tuple[str, ...]] = {
     "dropout": ("paper-50kmh-12t", "--scenario", "fault-sensor-dropout-wheel"),
     "stuck-valve": ("paper-50kmh-12t", "--scenario", "fault-stuck-valve"),
 }
-
-
-def topics(path: Path) -> dict[str, list[Any]]:
-    digests: dict[str, Any] = {}
-    counts: dict[str, int] = {}
-    with open(path, "rb") as f:
-        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
-            data = message.data
-            if channel.topic == "/events":
-                rec = json.loads(data)
-                data = json.dumps([rec["level"], rec["message"], rec["name"]]).encode()
-            digests.setdefault(channel.topic, hashlib.sha256()).update(data)
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-    return {t: [counts[t], d.hexdigest()] for t, d in sorted(digests.items())}
 
 
 def one(src: Path, args: tuple[str, ...]) -> dict[str, Any]:
@@ -63,7 +48,7 @@ def one(src: Path, args: tuple[str, ...]) -> dict[str, Any]:
         log = summary.pop("log", None)
         out: dict[str, Any] = {"summary": summary}
         if log:
-            out["topics"] = topics(Path(log))
+            out["topics"] = {t: list(v) for t, v in topic_digests(log).items()}
         return out
 
 

@@ -13,7 +13,6 @@ uses an interpreter that already has the compiled build instead of building one.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import subprocess
@@ -22,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from mcap.reader import make_reader
 
 from rigctl.base import build
+from rigctl.runlog.reader import topic_digests
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
@@ -197,22 +196,6 @@ def _run(python: Path, pure: bool, args: tuple[str, ...], log_dir: Path, **env: 
     return dict(json.loads(res.stdout))
 
 
-def _topics(path: Path) -> dict[str, tuple[int, str]]:
-    """Per topic: the message count and a digest of every payload in order (``/events``: without the wall
-    clock's time and the caller's file, which name the run and the install, not what happened)."""
-    digests: dict[str, Any] = {}
-    counts: dict[str, int] = {}
-    with open(path, "rb") as f:
-        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
-            data = message.data
-            if channel.topic == "/events":
-                rec = json.loads(data)
-                data = json.dumps([rec["level"], rec["message"], rec["name"]]).encode()
-            digests.setdefault(channel.topic, hashlib.sha256()).update(data)
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-    return {t: (counts[t], d.hexdigest()) for t, d in sorted(digests.items())}
-
-
 @needs_build
 @pytest.mark.parametrize("name", sorted(RUNS))
 def test_compiled_run_equals_the_pure_python_run(compiled_python: Path, tmp_path: Path, name: str) -> None:
@@ -222,7 +205,7 @@ def test_compiled_run_equals_the_pure_python_run(compiled_python: Path, tmp_path
     assert {k: v for k, v in comp.items() if k not in VOLATILE_SUMMARY} == {
         k: v for k, v in pure.items() if k not in VOLATILE_SUMMARY
     }
-    pure_topics, comp_topics = _topics(Path(pure["log"])), _topics(Path(comp["log"]))
+    pure_topics, comp_topics = topic_digests(Path(pure["log"])), topic_digests(Path(comp["log"]))
     assert {"/can/frames", "/rig/state", "/sim/truth", "/events"} <= set(pure_topics)
     assert comp_topics == pure_topics
 
@@ -239,4 +222,4 @@ def test_compiled_run_with_the_numba_stepper_equals_the_pure_python_run(
     assert {k: v for k, v in comp.items() if k not in VOLATILE_SUMMARY} == {
         k: v for k, v in pure.items() if k not in VOLATILE_SUMMARY
     }
-    assert _topics(Path(comp["log"])) == _topics(Path(pure["log"]))
+    assert topic_digests(Path(comp["log"])) == topic_digests(Path(pure["log"]))

@@ -150,3 +150,39 @@ def test_garbage_after_the_magic_is_a_truncated_log_not_a_crash(tmp_path: Path) 
     cut.write_bytes(data[: len(data) // 2] + bytes(random.Random(1).randbytes(5000)))
     run = read_run(cut)
     assert run.truncated and 0 < len(run.state["t_s"]) <= 300
+
+
+def _make_reader_digests(path: Path) -> dict[str, tuple[int, str]]:
+    """The same digest built with python mcap's reader (what the compiled build's test used before)."""
+    import hashlib
+
+    from mcap.reader import make_reader
+
+    digests: dict[str, Any] = {}
+    counts: dict[str, int] = {}
+    with open(path, "rb") as f:
+        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            data = message.data
+            if channel.topic == "/events":
+                rec = json.loads(data)
+                data = json.dumps([rec["level"], rec["message"], rec["name"]]).encode()
+            digests.setdefault(channel.topic, hashlib.sha256()).update(data)
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return {t: (counts[t], d.hexdigest()) for t, d in sorted(digests.items())}
+
+
+def test_topic_digests_equal_python_mcaps_and_ignore_the_event_clock(tmp_path: Path) -> None:
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    for path, t_event in ((a, T0_NS + 5), (b, T0_NS + 7_000_000)):
+        with RunLog(path, chunk_size=4096, threaded=False) as log:
+            for i in range(800):
+                log.state(T0_NS + i * 1_000_000, {"t_s": i * 1e-3, "v": i * 0.5})
+            log.event(t_event, "info", "brake applied")
+    digests = reader_mod.topic_digests(a)
+    assert digests == _make_reader_digests(a)
+    assert digests["/rig/state"][0] == 800 and digests["/events"][0] == 1
+    assert reader_mod.topic_digests(b) == digests  # the event's wall clock and caller do not count
+    # a run cut short: the complete chunks are digested, no exception
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(a.read_bytes()[: a.stat().st_size // 2])
+    assert 0 < reader_mod.topic_digests(cut)["/rig/state"][0] < 800

@@ -13,6 +13,7 @@ into numpy arrays at once, so memory is the columns themselves (~0.6× the file 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import struct
@@ -547,3 +548,25 @@ def read_frames(path: Path | str) -> Frames:
         direction=np.asarray(cols["direction"], dtype=str),
         data=cols["data"],
     )
+
+
+def topic_digests(path: Path | str) -> dict[str, tuple[int, str]]:
+    """Per topic: the message count and a SHA-256 of every payload in file order.
+
+    Why: "this change moved no float" is shown by two runs' logs being equal topic by topic (the compiled
+    build's test, ``bench/run_digests.py``). ``/events`` is digested without its wall-clock time and the
+    caller's file, which name the run and the install, not what happened. Works on a killed run's file.
+    """
+    digests: dict[str, Any] = {}
+    counts: dict[str, int] = {}
+
+    def on_message(topic: str, _log_time: int, data: memoryview) -> None:
+        payload: bytes = bytes(data)
+        if topic == schemas.TOPIC_EVENTS:
+            rec = json.loads(payload)
+            payload = json.dumps([rec["level"], rec["message"], rec["name"]]).encode()
+        digests.setdefault(topic, hashlib.sha256()).update(payload)
+        counts[topic] = counts.get(topic, 0) + 1
+
+    _walk(Path(path), on_message, _Walk())
+    return {t: (counts[t], d.hexdigest()) for t, d in sorted(digests.items())}
