@@ -364,13 +364,14 @@ def test_protected_brake_sees_a_slide_below_the_creepage_floor() -> None:
     is 0 below 0.3 m/s, so the last 0.3 m/s of the stop were braked at the valve's minimum 1 bar unprotected:
     on rail below what 1 bar carries (μ0 0.02) the wheel truly locked for 0.7 s (over the campaign's 0.5 s
     limit), 0.26–0.39 s at μ0 0.03. The protected brake now judges the slide against a speed floor of its own,
-    so each lock there is caught and vented: what is left is the valve's minimum 1 bar locking the wheel within
-    its dead time, 40 and 60 ms below 0.26 m/s (0.083 s in all with issue 12's sixth anti-skid round before the
-    fault, 0.101 s with the seventh's: the state the safe stop starts from moves the two slides). The limit is
-    well under the 0.26 s of the mildest case it guards against."""
+    so each lock there is caught and vented. That left the valve's minimum 1 bar sliding the wheel at every
+    application, and locking it within the valve's reaction time below 0.26 m/s (40 and 60 ms: 0.101 s in
+    all); once 1 bar has slid, the brake now backs off below it as a mean of 1-bar pulses (and climbs back
+    slowly where the rail carries more): the wheel rolls to the end (0 s; its lowest speed 0.65 of the
+    roller's), and the stop takes 40 s instead of 49 s."""
     r = fc.run_cell(fc.CampaignCell(fc.single_case("sensor_dropout", "drive"), "brake", 0.02))
     assert r.safe, (r.problems, r.cause)
-    assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.15, r.wheel_lock_s
+    assert r.wheel_lock_s is not None and r.wheel_lock_s <= 0.05, r.wheel_lock_s
     assert r.rest_confirmed
 
 

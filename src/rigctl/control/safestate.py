@@ -29,6 +29,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+from rigctl.antiskid.common import ValveShaper
 from rigctl.base.state import RigState
 from rigctl.base.trips import Trip, TripKind
 from rigctl.control.interlocks import Demand
@@ -62,6 +63,24 @@ class SafeStopParams:
     1.5 bar."""
     min_apply_bar: float = 1.0
     """The valve's lowest regulated pressure."""
+    pulsed_below_min: bool = True
+    """Protected brake: once the back-off has reached ``min_apply_bar`` and the wheel slides again, the next
+    applications go on backing off below it, as a mean pressure made by pulse-density modulation between
+    vent and ``min_apply_bar`` (:class:`~rigctl.antiskid.common.ValveShaper`). At μ0 0.02 the rail carries
+    less than 1 bar: every 1 bar application slid the wheel (every ~0.5 s through the whole stop) and, below
+    ~0.26 m/s where the wheel stops within the valve's reaction time, locked it for 40–60 ms each. False =
+    as before (never below ``min_apply_bar``)."""
+    min_mean_bar: float = 0.25
+    """… the back-off's lowest mean pressure there (the stop must still progress: the slide protection vents
+    whatever the mean if even this slides)."""
+    climb_after_s: float = 0.5
+    """… and there, once the wheel has rolled this long since the last slide, the mean climbs again …"""
+    climb_bar_per_s: float = 0.1
+    """… at this rate, up to ``slide_backoff`` × ``min_apply_bar`` (the first pulsed level): what the rail
+    carries grows as the stop slows (at 100 km/h, 20 t, μ0 0.02 the back-off reached 0.25 bar at speed and,
+    kept there, made the stop 17 % longer than the 1 bar slides had)."""
+    valve_tau_s: float = 0.05
+    """The valve's time constant (the pulse shaper's model of the caliper)."""
     slide_floor_mps: float = 0.3
     """Protected brake: the slide is judged as ``slide / max(v_roller, this)``. The estimator reports creepage
     0 below its speed floor (the ratio means nothing there), but a wheel that stops while the roller still
@@ -135,6 +154,9 @@ class SafeStop:
     _locked_since: float | None = None
     _sliding: bool = False
     _apply_bar: float | None = None
+    _shaper: ValveShaper | None = None
+    _shaper_t: float | None = None
+    _rolling_since: float | None = None
     _progress_t: float | None = None
     _progress_v: float = math.inf
     _pulse_t0: float | None = None
@@ -297,8 +319,13 @@ class SafeStop:
                 self._sliding = False
             elif not self._sliding and creep > p.slide_on:
                 self._sliding = True
-                self._apply_bar = max(p.min_apply_bar, p.slide_backoff * self._apply_bar)
-            return self._out(0.0 if self._sliding else self._apply_bar, False, t_s, "protected brake")
+                last = self._apply_bar
+                if p.pulsed_below_min and last <= p.min_apply_bar:
+                    # the valve's minimum slid too: back off further, as a mean made of pulses
+                    self._apply_bar = max(p.min_mean_bar, p.slide_backoff * last)
+                else:
+                    self._apply_bar = max(p.min_apply_bar, p.slide_backoff * last)
+            return self._out(self._protected_bar(t_s), False, t_s, "protected brake")
         slide = self._observe_slide(r, t_s, valve_ok, pressure, vented)
         if math.isnan(slide):
             if self._pulse_t0 is None:
@@ -319,6 +346,34 @@ class SafeStop:
             self._pulse_off_until = self._pulse_on_until + p.pulse_off_s
             return self._out(p.pulse_bar, False, t_s, "pulsed brake")
         return self._out(0.0, False, t_s, "pulsed brake")
+
+    def _protected_bar(self, t_s: float) -> float:
+        """The protected brake's command: vent while the wheel slides, else the application — below the
+        valve's minimum as pulses between vent and that minimum whose mean is the application."""
+        p = self.p
+        dt = 0.0 if self._shaper_t is None else max(0.0, t_s - self._shaper_t)
+        self._shaper_t = t_s
+        apply_bar = self._apply_bar
+        if self._sliding or apply_bar is None:
+            if self._shaper is not None:
+                self._shaper.reset()
+            self._rolling_since = None
+            return 0.0
+        if apply_bar >= p.min_apply_bar:
+            return apply_bar
+        if self._rolling_since is None:
+            self._rolling_since = t_s
+        top = p.slide_backoff * p.min_apply_bar
+        if t_s - self._rolling_since >= p.climb_after_s and apply_bar < top:
+            apply_bar = self._apply_bar = min(top, apply_bar + p.climb_bar_per_s * dt)
+        if self._shaper is None:
+            self._shaper = ValveShaper(
+                min_bar=p.min_apply_bar,
+                low_bar=p.min_apply_bar,
+                tau_s=p.valve_tau_s,
+                integral_band_bar=0.1,
+            )
+        return self._shaper.command(apply_bar, dt)
 
     def _observe_slide(
         self, r: RigReadings, t_s: float, valve_ok: bool, pressure: float, vented: bool
