@@ -79,3 +79,34 @@ def test_protected_brake_pulses_no_lower_than_its_floor_and_climbs_back() -> Non
     assert abs(mean - 0.5) < 0.03, mean
     mean = sum(last[-1000:]) / 1000
     assert abs(mean - 0.7) < 0.02, mean
+
+
+def test_the_safe_state_never_lets_go_of_a_moving_rig() -> None:
+    """The protected brake on rail below what 1 bar carries progresses, but slowly: from 200 km/h at μ0 0.02
+    (``sensor_dropout:drive @brake``) the roller still turned at 6.3 m/s when the safe state's 180 s ran out,
+    and rigctl let go of it. Now a stop not at rest ``stop_reserve_s`` before the limit escalates to the e-stop
+    (whose drive stop ends it), and at the limit rigctl holds while a trusted source reads motion."""
+    p = SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3, max_s=10.0, stop_reserve_s=3.0)
+    safe = SafeStop(p)
+    safe.enter(Trip(TripKind.STALE, "drive", "drive stale"), 0.0, 0)
+    t = 0.0
+    v = 8.0
+    while t < 12.0:  # slow, but progressing: the progress check stays quiet
+        st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=v)
+        safe.command(_readings(v, v, 0.5), st, t)  # type: ignore[arg-type]
+        if t < 6.99:
+            assert safe.escalated is None, (t, safe.escalated)
+        t += 1e-3
+        v -= 0.1 * 1e-3
+    assert safe.escalated is not None and "has not ended in 7 s" in safe.escalated
+    assert not safe.finished(t)  # past max_s, still moving: held
+    v = 0.0
+    for _ in range(3000):  # the e-stop's drive stop brought it to rest: confirmed by both encoders
+        st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=0.0)
+        safe.command(_readings(0.0, 0.0, 0.0), st, t)  # type: ignore[arg-type]
+        t += 1e-3
+    assert safe.finished(t) and safe.rest_confirmed
+
+    quiet = SafeStop(p)  # no trusted speed at all: the limit ends it as before (nothing to wait for)
+    quiet.enter(Trip(TripKind.STALE, "drive", "drive stale"), 0.0, 0)
+    assert quiet.finished(10.0)

@@ -116,7 +116,13 @@ class SafeStopParams:
     """With one trusted source only, rest is never "confirmed": after escalating, rigctl waits this long
     more at rest (vented, e-stop requested) before it lets go."""
     max_s: float = 180.0
-    """Hard limit of the safe state (then rigctl lets go and reports rest not confirmed)."""
+    """Hard limit of the safe state (then rigctl lets go and reports rest not confirmed) — unless a trusted
+    source still reads the rig moving: rigctl never lets go of a moving rig, it holds, escalated."""
+    stop_reserve_s: float = 30.0
+    """A safe stop not at rest this long before ``max_s`` escalates to the e-stop, whose drive stop (SS1, the
+    drive's own ramp) ends it within the reserve (48 m/s, the rig's full scale, in 16 s at 3 m/s²). The
+    protected brake on rail that carries less than the valve's 1 bar progresses, but slowly: from 200 km/h at
+    μ0 0.02 it had 6.3 m/s left when the 180 s ran out, and rigctl let go of the turning roller."""
 
 
 @dataclass(slots=True)
@@ -172,6 +178,8 @@ class SafeStop:
     """The pulsed brake's estimate of the wheel's slide (roller minus wheel surface speed), from the roller's
     speed and the brake force alone (NaN: not observed)."""
     _done: bool = False
+    _moving: bool = False
+    """The last cycle's verdict: a trusted source read the rig above the stop speed."""
 
     @property
     def active(self) -> bool:
@@ -290,6 +298,9 @@ class SafeStop:
         # rest: every trusted source at rest → vent everything (so the wheel becomes a source too) → two
         # independent sources must stay at rest through the vented check
         at_rest = bool(speeds) and all(v < p.stop_speed_mps for v in speeds.values())
+        self._moving = bool(speeds) and not at_rest
+        if self._moving and self.trip_t_s is not None and t_s - self.trip_t_s >= p.max_s - p.stop_reserve_s:
+            self.escalate(f"the safe stop has not ended in {p.max_s - p.stop_reserve_s:g} s")
         if at_rest:
             if self._rest_since is None:
                 self._rest_since = t_s
@@ -446,4 +457,9 @@ class SafeStop:
         """rigctl may let go: rest confirmed, or the hard limit of the safe state is over."""
         if self.rest_confirmed or self.single_source_rest:
             return True
-        return self.trip_t_s is not None and t_s - self.trip_t_s >= self.p.max_s
+        if self.trip_t_s is None or t_s - self.trip_t_s < self.p.max_s:
+            return False
+        if self._moving:  # never let go of a rig a trusted source reads moving: hold, escalated
+            self.escalate("still moving at the safe state's time limit")
+            return False
+        return True
