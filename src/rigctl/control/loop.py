@@ -231,6 +231,7 @@ class ControlLoop:
                 fail_safe_pressure_bar=s.fail_safe_pressure_bar,
                 fail_safe_brake=s.fail_safe_brake,
                 min_apply_bar=rig.plant.valve.min_regulated_bar,
+                valve_tau_s=rig.plant.valve.time_constant_s,
                 slide_floor_mps=self.est.p.creepage_speed_floor_mps,
                 roller_mass_kg=k.roller_inertia_kgm2 / k.roller_radius_m**2,
                 wheel_mass_kg=k.wheelset_inertia_kgm2 / k.wheel_radius_m**2,

@@ -80,7 +80,8 @@ class SafeStopParams:
     carries grows as the stop slows (at 100 km/h, 20 t, μ0 0.02 the back-off reached 0.25 bar at speed and,
     kept there, made the stop 17 % longer than the 1 bar slides had)."""
     valve_tau_s: float = 0.05
-    """The valve's time constant (the pulse shaper's model of the caliper)."""
+    """The valve's time constant (the pulse shaper's model of the caliper): the loop passes the rig config's
+    ``plant.valve.time_constant_s``, as it does to the anti-skid's and the watchdog's valve models."""
     slide_floor_mps: float = 0.3
     """Protected brake: the slide is judged as ``slide / max(v_roller, this)``. The estimator reports creepage
     0 below its speed floor (the ratio means nothing there), but a wheel that stops while the roller still
