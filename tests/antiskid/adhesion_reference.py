@@ -296,6 +296,14 @@ class AdhesionParams:
     drop_return: float = 0.95
     """After an adhesion drop, once the contact reads steep again, F* returns at once to this fraction of the
     force carried before the drop (0 = climb from the force seen)."""
+    drop_return_seen: float = 0.6
+    """…and at once, at the re-application, where the force pushing the recovering wheel is already this
+    fraction of the force carried before the drop (0 = off; issue 12, eighth round): a sliding wheel is pushed
+    by less than its rail's peak, so the rail under it carries at least that again — the patch has passed.
+    On a patch the sliding force is a small part of the pre-drop force (μ0 0.07 after dry rail: 27–50 N of
+    360 N; 0.2 after 0.4: ~0.3). Without it the refill aimed at 0.95 × the force seen (~4.5 bar) and went on
+    to the pre-drop force only once σ read steep, 30–50 ms into the refill: on 2 m patches every 5 m (100 km/h)
+    the force then reached 250 N ~30 ms later than the causal reference's, each patch."""
     sigma_top: float = 0.0
     """σ (filtered over ``sigma_top_tau_s``) under this means the contact is near the top of its curve: F*
     backs off at up to ``sigma_top_rate_per_s`` (0 = off)."""
@@ -376,6 +384,32 @@ class AdhesionParams:
     recover_timeout_s: float = 0.1
     """A wheel still sliding beyond the trip this long after re-application, and not re-accelerating, has not
     recovered: it is dumped again (a locked wheel would otherwise stay locked under the re-applied brake)."""
+    creep_fall: float = 0.65
+    """"The rail carries more", read from the creepage (issue 12, eighth round; 0 = off). At the learned peak
+    (the observed force within ``creep_fall_band`` of F*, F* at the known peak, ≥ ``creep_fall_after_slide_s``
+    after a slide, no probe or climb running), a creepage (filtered over ``creep_fall_fast_tau_s``) that falls
+    under this fraction of what it was at the same force (filtered over ``creep_fall_slow_tau_s`` since the
+    force came there, the 40 ms force not below the slow one by more than ``creep_fall_force_tol``) says the
+    curve under the wheel got stiffer: the rail improved. The learned peak is then forgotten and F* climbs as
+    after a probe the force followed (``probe_climb_per_s``, until a slide or the knee). Unlike a test against
+    the stiffness or the creepage learned at that peak, it compares the contact with itself moments before,
+    so a mislearned ξ* or the stack's σ bias at small forces does not fool it; it needs no timer and no valve
+    model, and it works where σ is unknown (below 3 m/s). On ``recovery 0.1-0.4 50km/h 22.5t ramp0.3`` the
+    creepage fell 0.50 → 0.23 of ξ* at the same 170 N when the rail recovered; the flat-top regulation alone
+    raised F* at ~5 %/s from there, the probe after its 0.3 s quiet time at 0.3 /s."""
+    creep_fall_min_speed_mps: float = 3.0
+    """…and only above this roller speed: below ~2.5 m/s the encoders' speed windows grow (``min_counts``), the
+    roller's and the wheel's at different speeds, and the creepage read at a steady force steps down by half
+    where a window lengthens (stack, uniform μ0 0.14 at 50 km/h: 0.36 → 0.20 of ξ* at 2.4 m/s; μ0 0.2: 1.0 →
+    0.23 at 0.8 m/s). Read as a better rail, each step climbed the wheel into a slide (+0.008; a 0.05 s lock)."""
+    creep_fall_band: float = 0.03
+    """(Nor where F*'s torque is under what 1 bar gives: the force is then made by pulses between vent and 1
+    bar, at the peak of a very low rail, and the creepage at the top of the curve swings with their ripple:
+    harness, μ0 0.05 50 km/h 12 t, 0.97 → 0.5 of ξ* at a steady 46 N, read as a better rail: 1.045 → 1.066.)"""
+    creep_fall_after_slide_s: float = 0.3
+    creep_fall_fast_tau_s: float = 0.04
+    creep_fall_slow_tau_s: float = 0.5
+    creep_fall_force_tol: float = 0.01
 
 
 @dataclass
@@ -456,6 +490,11 @@ class AdhesionSeeker:
         self.climb_pending = False
         self.probes = 0
         self.sigma_at_slide = math.nan
+        self.creep_fast = LowPass(p.creep_fall_fast_tau_s)
+        self.force_fast = LowPass(p.creep_fall_fast_tau_s)
+        self.creep_at_peak = LowPass(p.creep_fall_slow_tau_s)
+        self.force_at_peak = LowPass(p.creep_fall_slow_tau_s)
+        self.creep_falls = 0
         # The stiffness test and the flat-top creepage regulation need the true creepage, which only the
         # roller's speed gives; a reference estimated from the wheel reads ~0 creepage while the wheel rolls.
         self.creep_known = p.reference == "roller"
@@ -671,6 +710,18 @@ class AdhesionSeeker:
                 if not recovered or self.slide_was_drop:
                     # re-apply from the force the rail was seen to carry (after a drop the old one is void)
                     self.f_target_n = p.backoff * max(f_n, 0.0)
+                    f_before = self.f_before_drop_n
+                    if (
+                        self.slide_was_drop
+                        and p.drop_return_seen > 0.0
+                        and math.isfinite(f_before)
+                        and f_n >= p.drop_return_seen * f_before
+                    ):
+                        # The wheel spinning back up is pushed by most of what the rail carried before the
+                        # drop (a sliding wheel is pushed by less than the peak): the patch has passed. Refill
+                        # to the force carried before it now, not once σ reads steep after the refill began.
+                        self.f_target_n = max(self.f_target_n, p.drop_return * f_before)
+                        self.f_before_drop_n = math.nan
                 if (
                     self.slide_was_drop
                     and p.drop_climb
@@ -750,6 +801,8 @@ class AdhesionSeeker:
                 # above it takes the stiffness test again at that force (``_probe_rate``).
                 self.f_target_n = min(self.f_target_n, cap)
             self._periodic_probe(f_n, dt, state.t_s)
+            if p.creep_fall > 0.0:
+                self._creep_fall(f_n, creepage, dt)
 
         if self.mode == AdhesionMode.DUMP:
             # Over-braking by a little (the wheel just fell over the top) needs the torque only a little below
@@ -881,6 +934,47 @@ class AdhesionSeeker:
             and self.t_since_probe_s >= self.probe_interval_s
         ):
             self._start_probe()
+
+    def _creep_fall(self, f_n: float, creepage: float, dt: float) -> None:
+        """The rail carries more: at the learned peak the creepage fell at the same force (``creep_fall``)."""
+        p = self.params
+        c = self.creep_fast.update(creepage, dt)
+        f = self.force_fast.update(f_n, dt)
+        f_t = self.f_target_n
+        at_peak = (
+            self.v_ref_mps >= p.creep_fall_min_speed_mps
+            and not self.recovering
+            and not self.probing
+            and not self.climbing
+            and not self.linear  # σ reads the steep part: the stiffness test climbs (and stops at the top)
+            and self.t_since_slide_s >= p.creep_fall_after_slide_s
+            and math.isfinite(self.f_peak_n)
+            and math.isfinite(f_t)
+            and f_t >= p.backoff * self.f_peak_n * (1.0 - 1e-9)
+            and abs(f_n - f_t) < p.creep_fall_band * f_t
+            # not where F* is made by 1-bar pulses: the creepage reads their ripple on the flat top there
+            and f_t * self.ctx.wheel_radius_m > self.ctx.valve_min_bar * max(self.gain_nm_bar.value, 0.5)
+        )
+        if not at_peak:
+            self.creep_at_peak.reset()
+            self.force_at_peak.reset()
+            return
+        c_ref = self.creep_at_peak.update(c, dt)
+        f_ref = self.force_at_peak.update(f, dt)
+        if c_ref > 0.0 and c < p.creep_fall * c_ref and f >= (1.0 - p.creep_fall_force_tol) * f_ref:
+            # The same force at a much smaller creepage: a stiffer curve, better rail. Forget the peak and climb
+            # as after a probe the force followed (a slide or the knee ends the climb and teaches the new peak).
+            self.creep_falls += 1
+            self.creep_at_peak.reset()
+            self.force_at_peak.reset()
+            self.climbing = True
+            self.probe_interval_s = p.probe_interval_s
+            self.t_since_probe_s = 0.0
+            self.trend_rate_per_s = 0.0
+            self.f_peak_n = math.inf
+            self.stiffness_at_peak = math.inf
+            self.xi_learned = p.peak_creepage_prior
+            self.v_learned = math.nan
 
     def _start_probe(self) -> None:
         self.probing = True
@@ -1028,6 +1122,7 @@ class AdhesionSeeker:
             "slides": float(self.slides),
             "drops": float(self.drops),
             "probes": float(self.probes),
+            "creep_falls": float(self.creep_falls),
             "sigma_slow": self.sigma_slow if math.isfinite(self.sigma_slow) else -1.0,
             "sigma_at_slide": self.sigma_at_slide if math.isfinite(self.sigma_at_slide) else -1.0,
             "probing": float(self.probing) + 2.0 * float(self.climbing),

@@ -113,6 +113,44 @@ def test_repeated_patches_do_not_ratchet_the_force_down() -> None:
         assert dry and max(dry) > 200.0
 
 
+@pytest.mark.parametrize("drop_return_seen", [0.6, 0.0])
+def test_after_a_patch_the_refill_aims_at_the_pre_drop_force_at_once(drop_return_seen: float) -> None:
+    """The same 2 m patches every 5 m. The wheel that slid on a patch spins back up on the dry rail after it,
+    pushed by 250–300 N of the 360 N it carried before: the rail carries at least that again. The refill then
+    aims at the force carried before the drop at once (``drop_return_seen``, issue 12's eighth round), not at
+    0.95 × the force seen at recovery and then, once σ reads steep 30–50 ms into the refill, at the pre-drop
+    force. Harness: 1.260 → 1.229 × ideal (the causal reference: 1.22)."""
+    ctrl = _Internals("default")
+    ctrl.inner = get_controller("default", {"drop_return_seen": drop_return_seen})
+    aims: list[tuple[float, float]] = []  # (F* at the re-application after a drop, F* just before the slide)
+    inner_update = ctrl.update
+    last = {"mode": 0.0, "target": -1.0, "drops": 0.0}
+
+    def update(state, demand_bar):  # type: ignore[no-untyped-def]
+        out = inner_update(state, demand_bar)
+        i = out.internals
+        if i["mode"] == 2.0 and last["mode"] != 2.0:
+            last["before"] = last["target"]
+        if last["mode"] == 2.0 and i["mode"] == 1.0 and i["drops"] > last["drops"]:
+            aims.append((i["force_target_n"], last["before"]))
+            last["drops"] = i["drops"]
+        last["mode"], last["target"] = i["mode"], i["force_target_n"]
+        return out
+
+    ctrl.update = update  # type: ignore[method-assign]
+    ideal = ideal_stop(REPEATED.case())
+    m, _ = run_brake(REPEATED.case(), ctrl)
+    ratio = m["s_stop_m"] / ideal.s_stop_m
+    assert len(aims) >= 4 and m["wheel_lock_s"] < 0.1
+    at_once = [a >= 0.85 * b for a, b in aims[1:]]  # (the first patch comes during the demand ramp)
+    if drop_return_seen > 0.0:
+        assert sum(at_once) >= len(at_once) - 1
+        assert ratio < 1.24
+    else:
+        assert not any(at_once)
+        assert ratio > 1.24
+
+
 def test_a_slide_with_little_sliding_force_is_unlearned_as_a_drop() -> None:
     """A 2x slow valve runs onto a μ0 0.07 patch while the caliper is still filling: the torque is rising, so
     the slide was taken for over-braking and the dry rail's force learned as the peak; the wheel was then

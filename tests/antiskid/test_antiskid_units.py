@@ -274,6 +274,26 @@ def test_below_the_stiffness_speed_a_peak_carried_far_below_its_creepage_is_prob
     assert min(tr.wheel_mps[1600:]) > 0.5 * plant.speed_mps
 
 
+@pytest.mark.parametrize("creep_fall", [0.65, 0.0])
+def test_the_creepage_falling_at_the_learned_peak_says_the_rail_carries_more(creep_fall: float) -> None:
+    """μ0 0.1 → 0.3 under a wheel braked at the μ0 0.1 rail's learned peak, at 10 m/s, where σ cannot be read
+    (no f11 in the context, as on the stack where the small forces after a patch read σ 0.35–0.6 on a dry
+    contact). The same force now needs a much smaller creepage: ``creep_fall`` forgets the learned peak and
+    climbs to the new rail's (issue 12, eighth round). Without it the flat-top regulation alone raised F* by a
+    few %/s: 0.6 of the new peak 2 s later (stack, ``recovery 0.1-0.4 50km/h 22.5t ramp0.3``: 1.107 → 1.053)."""
+    plant = ToyPlant(mu0=0.3)
+    peak = plant.peak_force_n()
+    ctrl = get_controller("default", {"creep_fall": creep_fall})
+    tr = run_closed_loop(ctrl, plant, 4.0, 8.0, mu0_at=lambda t: 0.1 if t < 2.0 else 0.3)
+    mean_after = float(np.mean(tr.force_n[3000:]))
+    if creep_fall > 0.0:
+        assert mean_after > 0.9 * peak  # 250 of 263 N
+        assert ctrl.creep_falls >= 1  # type: ignore[attr-defined]
+    else:
+        assert mean_after < 0.7 * peak  # 160 N
+    assert min(tr.wheel_mps[2100:]) > 0.5 * plant.speed_mps
+
+
 def test_invalid_state_holds_the_last_command() -> None:
     c = get_controller("adhesion")
     c.reset(CTX)

@@ -405,6 +405,9 @@ class AdhesionParams:
     where a window lengthens (stack, uniform μ0 0.14 at 50 km/h: 0.36 → 0.20 of ξ* at 2.4 m/s; μ0 0.2: 1.0 →
     0.23 at 0.8 m/s). Read as a better rail, each step climbed the wheel into a slide (+0.008; a 0.05 s lock)."""
     creep_fall_band: float = 0.03
+    """(Nor where F*'s torque is under what 1 bar gives: the force is then made by pulses between vent and 1
+    bar, at the peak of a very low rail, and the creepage at the top of the curve swings with their ripple:
+    harness, μ0 0.05 50 km/h 12 t, 0.97 → 0.5 of ξ* at a steady 46 N, read as a better rail: 1.045 → 1.066.)"""
     creep_fall_after_slide_s: float = 0.3
     creep_fall_fast_tau_s: float = 0.04
     creep_fall_slow_tau_s: float = 0.5
@@ -971,11 +974,14 @@ class AdhesionSeeker:
             and not self.recovering
             and not self.probing
             and not self.climbing
+            and not self.linear  # σ reads the steep part: the stiffness test climbs (and stops at the top)
             and self.t_since_slide_s >= p.creep_fall_after_slide_s
             and math.isfinite(self.f_peak_n)
             and math.isfinite(f_t)
             and f_t >= p.backoff * self.f_peak_n * (1.0 - 1e-9)
             and abs(f_n - f_t) < p.creep_fall_band * f_t
+            # not where F* is made by 1-bar pulses: the creepage reads their ripple on the flat top there
+            and f_t * self.ctx.wheel_radius_m > self.ctx.valve_min_bar * max(self.gain_nm_bar.value, 0.5)
         )
         if not at_peak:
             self.creep_at_peak.reset()
