@@ -75,6 +75,8 @@ CTX_STIFF = replace(CTX, creep_stiffness_n=0.5e6, normal_force_n=470.0)
         (CTX_STIFF, "roller", 0.07, 6.0, None),
         (CTX_STIFF, "roller", 0.3, 8.0, (0.3, 0.6, 0.04)),  # a low-adhesion patch: slides, a drop, recovery
         (CTX_STIFF, "wheel", 0.1, 5.0, (0.2, 0.5, 0.03)),
+        # μ0 0.1 → 0.3 at 0.8 s, σ not readable: "the rail carries more" read from the creepage (``creep_fall``)
+        (CTX, "roller", 0.3, 8.0, (0.0, 0.8, 0.1)),
         # below 1 bar: the shaper's pulses (μ0 0.04: at 0.05 the pulses no longer overshoot into a slide since
         # issue 12's seventh round, and every mode's branch must run)
         (CTX, "roller", 0.04, 0.8, None),

@@ -230,13 +230,18 @@ def test_adhesion_modulates_vent_and_one_bar_where_the_optimum_is_below_one_bar(
     assert min(tr.wheel_mps) > 0.5 * plant.speed_mps
 
 
-def _patch_exit_climb_s(ctx: ControllerContext) -> float:
+def _patch_exit_climb_s(ctx: ControllerContext, **params: float) -> float:
     """Seconds after a μ0 0.07 → 0.4 step (a low-adhesion patch ends at t = 2 s) until the toy's force is
     back at 80 % of the new peak."""
     plant = ToyPlant(mu0=0.4)
     peak = plant.peak_force_n()
     tr = run_closed_loop(
-        get_controller("adhesion"), plant, 5.0, 8.0, ctx=ctx, mu0_at=lambda t: 0.07 if t < 2.0 else 0.4
+        get_controller("adhesion", params or None),
+        plant,
+        5.0,
+        8.0,
+        ctx=ctx,
+        mu0_at=lambda t: 0.07 if t < 2.0 else 0.4,
     )
     f = np.array(tr.force_n)
     assert min(tr.wheel_mps) > 0.5 * plant.speed_mps
@@ -247,10 +252,13 @@ def _patch_exit_climb_s(ctx: ControllerContext) -> float:
 def test_adhesion_stiffness_test_finds_the_end_of_a_low_adhesion_patch_fast() -> None:
     """With the creep stiffness f11 known, the steep part of the new curve is recognised at once (force over
     creepage far above what it was at the learned low peak) and the target climbs as fast as the valve
-    follows; without it, the regulator must wait ``quiet_s`` and probe at 60 %/s."""
+    follows; without it, the creepage falling at the learned peak's force says the same (``creep_fall``, issue
+    12's eighth round); without either, the regulator must wait ``quiet_s`` and probe at 60 %/s."""
     with_f11 = _patch_exit_climb_s(replace(CTX, creep_stiffness_n=ToyPlant().f11_n / 2))
-    without = _patch_exit_climb_s(CTX)
+    by_creepage = _patch_exit_climb_s(CTX)
+    without = _patch_exit_climb_s(CTX, creep_fall=0.0)
     assert with_f11 < 0.5
+    assert by_creepage < 0.5  # 0.34 s
     assert without > 1.0
 
 

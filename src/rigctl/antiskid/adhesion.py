@@ -404,10 +404,12 @@ class AdhesionParams:
     roller's and the wheel's at different speeds, and the creepage read at a steady force steps down by half
     where a window lengthens (stack, uniform μ0 0.14 at 50 km/h: 0.36 → 0.20 of ξ* at 2.4 m/s; μ0 0.2: 1.0 →
     0.23 at 0.8 m/s). Read as a better rail, each step climbed the wheel into a slide (+0.008; a 0.05 s lock)."""
+    creep_fall_pulsed: float = 0.0
+    """Where F*'s torque is under what 1 bar gives (the force made by pulses between vent and 1 bar, at the peak
+    of a very low rail or of a patch) the fall must reach this fraction instead (0 = never there): the creepage
+    at the top of the curve swings with the pulses' ripple (harness, μ0 0.05 50 km/h 12 t: 0.97 → 0.5 of ξ* at
+    a steady 46 N, read as a better rail: 1.045 → 1.066)."""
     creep_fall_band: float = 0.03
-    """(Nor where F*'s torque is under what 1 bar gives: the force is then made by pulses between vent and 1
-    bar, at the peak of a very low rail, and the creepage at the top of the curve swings with their ripple:
-    harness, μ0 0.05 50 km/h 12 t, 0.97 → 0.5 of ξ* at a steady 46 N, read as a better rail: 1.045 → 1.066.)"""
     creep_fall_after_slide_s: float = 0.3
     creep_fall_fast_tau_s: float = 0.04
     creep_fall_slow_tau_s: float = 0.5
@@ -980,8 +982,6 @@ class AdhesionSeeker:
             and math.isfinite(f_t)
             and f_t >= p.backoff * self.f_peak_n * (1.0 - 1e-9)
             and abs(f_n - f_t) < p.creep_fall_band * f_t
-            # not where F* is made by 1-bar pulses: the creepage reads their ripple on the flat top there
-            and f_t * self.ctx.wheel_radius_m > self.ctx.valve_min_bar * max(self.gain_nm_bar.value, 0.5)
         )
         if not at_peak:
             self.creep_at_peak.reset()
@@ -989,7 +989,10 @@ class AdhesionSeeker:
             return
         c_ref = self.creep_at_peak.update(c, dt)
         f_ref = self.force_at_peak.update(f, dt)
-        if c_ref > 0.0 and c < p.creep_fall * c_ref and f >= (1.0 - p.creep_fall_force_tol) * f_ref:
+        # where F* is made by 1-bar pulses the creepage at the top swings with their ripple: a deeper fall
+        pulsed = f_t * self.ctx.wheel_radius_m <= self.ctx.valve_min_bar * max(self.gain_nm_bar.value, 0.5)
+        fall = p.creep_fall_pulsed if pulsed else p.creep_fall
+        if c_ref > 0.0 and c < fall * c_ref and f >= (1.0 - p.creep_fall_force_tol) * f_ref:
             # The same force at a much smaller creepage: a stiffer curve, better rail. Forget the peak and climb
             # as after a probe the force followed (a slide or the knee ends the climb and teaches the new peak).
             self.creep_falls += 1
