@@ -944,7 +944,8 @@ class AdhesionSeeker:
         f = self.force_fast.update(f_n, dt)
         f_t = self.f_target_n
         at_peak = (
-            self.v_ref_mps >= p.creep_fall_min_speed_mps
+            self.creep_known  # a reference speed from the wheel reads ~0 creepage while it rolls
+            and self.v_ref_mps >= p.creep_fall_min_speed_mps
             and not self.recovering
             and not self.probing
             and not self.climbing

@@ -81,7 +81,9 @@ def test_a_peak_learned_on_low_rail_is_probed_away_when_the_rail_recovers_at_low
     """μ0 0.1 → 0.4 at 8 m, 50 km/h, 22.5 t, 0.3 s ramp. At 5 m/s and 25 % of the dry peak the stack reads σ
     0.45–0.5 on the (linear) dry contact: neither the steep part (0.7) nor a top, so the "curve has changed"
     test never fired and the μ0 0.1 rail's peak was held on the dry rail (1.41 × ideal). The periodic probe
-    finds that the force follows past that peak, forgets it and climbs to the demand."""
+    finds that the force follows past that peak, forgets it and climbs to the demand (1.107 × ideal); since issue
+    12's eighth round the creepage falling at the learned peak's force (0.50 → 0.23 of ξ* within 50 ms of the
+    rail's recovery, ``creep_fall``) says so at once: 1.053."""
     cell = BenchCell(
         "recovery 0.1-0.4 50km/h 22.5t ramp0.3",
         50.0,
@@ -93,7 +95,7 @@ def test_a_peak_learned_on_low_rail_is_probed_away_when_the_rail_recovers_at_low
     )
     r = run_cell(cell, "default", plant="stack")
     assert r.stopped and r.wheel_lock_s <= 0.1
-    assert r.ratio <= 1.12
+    assert r.ratio <= 1.08
 
 
 def test_the_last_centimetres_of_a_low_adhesion_stop_do_not_lock_the_wheel(tmp_path: Path) -> None:
