@@ -875,14 +875,7 @@ class AdhesionSeeker:
                 # The force followed past the learned peak: that peak was not the rail's (a patch's, or the
                 # speed has moved it). Forget it and climb like the demand would, until the rail says stop.
                 self.probing = False
-                self.climbing = True
-                self.probe_interval_s = p.probe_interval_s
-                self.t_since_probe_s = 0.0
-                self.trend_rate_per_s = 0.0
-                self.f_peak_n = math.inf
-                self.stiffness_at_peak = math.inf
-                self.xi_learned = p.peak_creepage_prior
-                self.v_learned = math.nan
+                self._forget_peak()
             elif (
                 self.t_probe_s > p.probe_timeout_s
                 or self.x_knee > p.knee
@@ -971,14 +964,20 @@ class AdhesionSeeker:
             self.creep_falls += 1
             self.creep_at_peak.reset()
             self.force_at_peak.reset()
-            self.climbing = True
-            self.probe_interval_s = p.probe_interval_s
-            self.t_since_probe_s = 0.0
-            self.trend_rate_per_s = 0.0
-            self.f_peak_n = math.inf
-            self.stiffness_at_peak = math.inf
-            self.xi_learned = p.peak_creepage_prior
-            self.v_learned = math.nan
+            self._forget_peak()
+
+    def _forget_peak(self) -> None:
+        """The learned peak was not the rail's (a probe's force followed past it, or the creepage fell at the same
+        force): forget it and climb as the demand would, until a slide or the knee teaches the new one."""
+        p = self.params
+        self.climbing = True
+        self.probe_interval_s = p.probe_interval_s
+        self.t_since_probe_s = 0.0
+        self.trend_rate_per_s = 0.0
+        self.f_peak_n = math.inf
+        self.stiffness_at_peak = math.inf
+        self.xi_learned = p.peak_creepage_prior
+        self.v_learned = math.nan
 
     def _start_probe(self) -> None:
         self.probing = True
