@@ -12,7 +12,6 @@ Usage: python bench/replay_watchdog.py [--manoeuvre NAME] [--scenario NAME] [--r
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import sys
 import time
 from pathlib import Path
@@ -23,19 +22,10 @@ from rigctl.control import loop as loop_mod
 from rigctl.control import watchdog as new_mod
 from rigctl.control.manoeuvre import load_manoeuvre
 from rigctl.control.runner import RunOptions, run_manoeuvre
+from shadow_watchdog import load_module  # bench/ is on sys.path when this runs as a script
 
 ROOT = Path(__file__).resolve().parents[1]
 CALLS = ("always", "loop_late", "armed", "note_command", "set_force_noise")
-
-
-def _load(path: Path, name: str) -> Any:
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
-        raise SystemExit(f"cannot load {path}")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def record(
@@ -125,7 +115,7 @@ def main() -> None:
         if name == "always":
             cycles[phase] = cycles.get(phase, 0) + 1
     mods = [("now", new_mod)] + [
-        (lab, _load(Path(path), f"rigctl_wd_{lab}")) for lab, path in (o.split("=", 1) for o in a.old)
+        (lab, load_module(Path(path), f"rigctl_wd_{lab}")) for lab, path in (o.split("=", 1) for o in a.old)
     ]
     segs = _segments(calls)
     res: dict[str, list[dict[str, float]]] = {lab: [] for lab, _ in mods}

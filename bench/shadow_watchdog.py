@@ -28,8 +28,9 @@ from rigctl.control import watchdog as new_mod
 WATCHED = ("p_expected_bar", "wheel_lock_s", "force_frozen_frames")
 
 
-def _load_old(path: Path) -> Any:
-    spec = importlib.util.spec_from_file_location("rigctl_old_watchdog", path)
+def load_module(path: Path, name: str = "rigctl_old_watchdog") -> Any:
+    """Another tree's ``watchdog.py`` as a module of its own (``bench/replay_watchdog.py`` loads its too)."""
+    spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise SystemExit(f"cannot load {path}")
     mod = importlib.util.module_from_spec(spec)
@@ -97,7 +98,7 @@ class ShadowWatchdog:
 
 def _cell(args: tuple[str, faults.CampaignCell]) -> dict[str, Any]:
     old_path, cell = args
-    ShadowWatchdog.old_cls = _load_old(Path(old_path)).Watchdog
+    ShadowWatchdog.old_cls = load_module(Path(old_path)).Watchdog
     ShadowWatchdog.stats = {"calls": 0, "trips": 0, "mismatches": 0, "examples": []}
     loop_mod.Watchdog = ShadowWatchdog  # type: ignore[misc, assignment]
     res = faults.run_cell(cell, max_cpu_s=600.0)
