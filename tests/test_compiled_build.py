@@ -171,36 +171,64 @@ def test_every_listed_module_loads_compiled(compiled_python: Path, tmp_path: Pat
     assert label == f"mypyc ({len(build.MYPYC_MODULES)} modules)"
 
 
-def _run(python: Path, pure: bool, args: tuple[str, ...], log_dir: Path, **env: str) -> dict[str, Any]:
+def _start(
+    python: Path, pure: bool, args: tuple[str, ...], log_dir: Path, **env: str
+) -> subprocess.Popen[str]:
     log_dir.mkdir(parents=True)
-    res = subprocess.run(
-        [
-            str(python),
-            "-m",
-            "rigctl",
-            "run",
-            *args,
-            "--clock",
-            "lockstep",
-            "--json",
-            "--log-dir",
-            str(log_dir),
-        ],
-        cwd=log_dir,
-        env=_clean_env(**({"PYTHONPATH": str(SRC)} if pure else {}), **env),
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert res.returncode in (0, 1), res.stderr[-4000:]
-    return dict(json.loads(res.stdout))
+    # files, not pipes: neither of two processes run side by side can block on a full pipe (the child keeps
+    # its own copies of the descriptors; the parent's close with the ``with``)
+    with (log_dir / "stdout.txt").open("w") as out, (log_dir / "stderr.txt").open("w") as err:
+        return subprocess.Popen(
+            [
+                str(python),
+                "-m",
+                "rigctl",
+                "run",
+                *args,
+                "--clock",
+                "lockstep",
+                "--json",
+                "--log-dir",
+                str(log_dir),
+            ],
+            cwd=log_dir,
+            env=_clean_env(**({"PYTHONPATH": str(SRC)} if pure else {}), **env),
+            stdout=out,
+            stderr=err,
+            text=True,
+        )
+
+
+def _finish(proc: subprocess.Popen[str], log_dir: Path) -> dict[str, Any]:
+    try:
+        proc.wait(timeout=900)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    assert proc.returncode in (0, 1), (log_dir / "stderr.txt").read_text()[-4000:]
+    return dict(json.loads((log_dir / "stdout.txt").read_text()))
+
+
+def _run_both(
+    compiled: Path, args: tuple[str, ...], tmp_path: Path, **env: str
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The pure-Python and the compiled run of ``args`` side by side (two processes: on a 2-core CI box
+    the pair takes the longer one's time, not the sum; lockstep runs do not depend on the machine's speed)."""
+    pure = _start(Path(sys.executable), True, args, tmp_path / "pure", **env)
+    comp = _start(compiled, False, args, tmp_path / "compiled", **env)
+    try:
+        return _finish(pure, tmp_path / "pure"), _finish(comp, tmp_path / "compiled")
+    finally:
+        for proc in (pure, comp):
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
 
 
 @needs_build
 @pytest.mark.parametrize("name", sorted(RUNS))
 def test_compiled_run_equals_the_pure_python_run(compiled_python: Path, tmp_path: Path, name: str) -> None:
-    pure = _run(Path(sys.executable), True, RUNS[name], tmp_path / "pure")
-    comp = _run(compiled_python, False, RUNS[name], tmp_path / "compiled")
+    pure, comp = _run_both(compiled_python, RUNS[name], tmp_path)
     assert pure["result"] == ("ok" if name in ("dry-150", "low-adhesion") else "fault")
     assert {k: v for k, v in comp.items() if k not in VOLATILE_SUMMARY} == {
         k: v for k, v in pure.items() if k not in VOLATILE_SUMMARY
@@ -216,8 +244,7 @@ def test_compiled_run_with_the_numba_stepper_equals_the_pure_python_run(
 ) -> None:
     pytest.importorskip("numba")
     args = ("paper-100kmh-12t",)
-    pure = _run(Path(sys.executable), True, args, tmp_path / "pure", RIGCTL_COMPILED_STEPPER="1")
-    comp = _run(compiled_python, False, args, tmp_path / "compiled", RIGCTL_COMPILED_STEPPER="1")
+    pure, comp = _run_both(compiled_python, args, tmp_path, RIGCTL_COMPILED_STEPPER="1")
     assert pure["result"] == "ok"
     assert {k: v for k, v in comp.items() if k not in VOLATILE_SUMMARY} == {
         k: v for k, v in pure.items() if k not in VOLATILE_SUMMARY

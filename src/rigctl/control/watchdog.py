@@ -278,8 +278,25 @@ class _ValveEnvelope:
                         self.alphas.clear()
                     self.alphas[dt] = alphas
                 u, y = self.target, self.y
-                for k, a in enumerate(alphas):
-                    y[k] += (u - y[k]) * a
+                if len(y) == 9:
+                    # hot path (every braking cycle): the nine lags written out, the same ``y + (u − y)·a``
+                    # per lag as the loop below, without the loop (a third of its time)
+                    y0, y1, y2, y3, y4, y5, y6, y7, y8 = y
+                    a0, a1, a2, a3, a4, a5, a6, a7, a8 = alphas
+                    self.y = y = [
+                        y0 + (u - y0) * a0,
+                        y1 + (u - y1) * a1,
+                        y2 + (u - y2) * a2,
+                        y3 + (u - y3) * a3,
+                        y4 + (u - y4) * a4,
+                        y5 + (u - y5) * a5,
+                        y6 + (u - y6) * a6,
+                        y7 + (u - y7) * a7,
+                        y8 + (u - y8) * a8,
+                    ]
+                else:
+                    for k, a in enumerate(alphas):
+                        y[k] += (u - y[k]) * a
         self.t_last = t_s
         if self.rest:
             lo, hi = self.rest_range
