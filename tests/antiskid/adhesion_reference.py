@@ -412,6 +412,21 @@ class AdhesionParams:
     creep_fall_fast_tau_s: float = 0.04
     creep_fall_slow_tau_s: float = 0.5
     creep_fall_force_tol: float = 0.01
+    exit_push: float = 1.5
+    """The rail after a patch pushes the recovering wheel back up (issue 12, ninth round; 0 = off). While the
+    wheel is dumped, the observed force F̂ = T/r + m_w·a is the force the rail under it gives a sliding wheel —
+    less than that rail's peak. Where its largest value (from ``slide_force_after_s`` on) exceeds this multiple
+    of the peak just learned, the wheel has left the rail that peak was learned on for one that carries more
+    (on the same rail a sliding wheel is pushed by less than the peak, never by 1.5 × it): the peak was a
+    patch's. It is forgotten, and the re-application aims at ``backoff`` × that push and climbs as after a
+    probe the force followed (``probe_climb_per_s``) until a slide or the knee teaches the rail's peak. Where the
+    first slide of a stop came on a patch during the demand ramp, the patch's peak (~22 N on 1 m patches at
+    80 km/h) was otherwise learned as the rail's, and every probe up after it ended on the next patch: the dry
+    rail was braked at ~16 % of what it carries."""
+    exit_push_climb: bool = True
+    """…and F* then climbs as after a probe the force followed; False: the push becomes the known peak instead."""
+    exit_push_min_n: float = 5.0
+    """…and by at least this many newtons more than that peak (the observer's noise at a few N of force)."""
 
 
 @dataclass
@@ -458,6 +473,10 @@ class AdhesionSeeker:
         self.f_linear_from_n = 0.0
         self.dump_force_sum = 0.0
         self.dump_force_n = 0
+        self.dump_force_max = -math.inf
+        self.exit_pushed = False
+        self.push_ref_n = math.inf
+        self.exit_pushes = 0
         self.learned_before: tuple[float, float, float, float] = (
             math.inf,
             p.peak_creepage_prior,
@@ -682,12 +701,18 @@ class AdhesionSeeker:
             self.vented = False
             self.dump_force_sum = 0.0
             self.dump_force_n = 0
+            self.dump_force_max = -math.inf
+            self.exit_pushed = False
+            # (a wheel that never rolled again, tripped anew, shows no peak: nothing to compare a push with)
+            self.push_ref_n = math.inf if self.recovering else f_peak
             self.t_since_slide_s = 0.0
             self._enter(AdhesionMode.DUMP)
         elif self.mode == AdhesionMode.DUMP:
             if self.t_mode_s > p.slide_force_after_s:
                 self.dump_force_sum += f_n
                 self.dump_force_n += 1
+                if f_n > self.dump_force_max:
+                    self.dump_force_max = f_n
             # Re-apply once the slide is gone, or will be gone before the valve can act (dead time + lag).
             soon = a_rel > 0.0 and slide_mps < a_rel * p.reapply_lead_s
             recovered = slide_mps < p.recover_fraction * trip_mps or soon
@@ -724,6 +749,7 @@ class AdhesionSeeker:
                         # to the force carried before it now, not once σ reads steep after the refill began.
                         self.f_target_n = max(self.f_target_n, p.drop_return * f_before)
                         self.f_before_drop_n = math.nan
+                self._exit_push()
                 if (
                     self.slide_was_drop
                     and p.drop_climb
@@ -765,6 +791,11 @@ class AdhesionSeeker:
             self.f_target_n *= fall
             self.f_peak_n *= fall
         if self.mode == AdhesionMode.TRACK:
+            if self.recovering and p.exit_push > 0.0 and not self.exit_pushed:
+                # the wheel is still coming back: what pushes it is still the rail's sliding force
+                if f_n > self.dump_force_max:
+                    self.dump_force_max = f_n
+                self._exit_push()
             linear = self._linear(f_n)
             if linear and not self.linear:
                 self.f_linear_from_n = self.f_target_n
@@ -966,6 +997,30 @@ class AdhesionSeeker:
             self.force_at_peak.reset()
             self._forget_peak()
 
+    def _exit_push(self) -> None:
+        """The rail pushes the sliding wheel back up with far more than it was thought to carry (``exit_push``)."""
+        p = self.params
+        if p.exit_push <= 0.0 or self.exit_pushed:
+            return
+        push = self.dump_force_max
+        f_ref = self.push_ref_n  # the largest force seen before the slide (a drop's, or the peak learned)
+        if math.isfinite(f_ref) and push > p.exit_push * f_ref and push > f_ref + p.exit_push_min_n:
+            # The sliding wheel is pushed back up by far more than the rail it slid on carries at its peak: it
+            # has left that rail (a patch) for one that carries more. Forget the patch's peak; refill to what
+            # this rail was seen to push with, and climb from there.
+            self.exit_pushed = True
+            self.exit_pushes += 1
+            if p.exit_push_climb:
+                self._forget_peak()
+            else:
+                self.f_peak_n = push  # what this rail was seen to carry, at least
+                self.stiffness_at_peak = math.inf
+                self.trend_rate_per_s = 0.0
+            self.f_before_drop_n = math.nan
+            target = p.backoff * push
+            if not (self.f_target_n >= target):  # also where F* is not finite
+                self.f_target_n = target
+
     def _forget_peak(self) -> None:
         """The learned peak was not the rail's (a probe's force followed past it, or the creepage fell at the same
         force): forget it and climb as the demand would, until a slide or the knee teaches the new one."""
@@ -1126,6 +1181,7 @@ class AdhesionSeeker:
             "drops": float(self.drops),
             "probes": float(self.probes),
             "creep_falls": float(self.creep_falls),
+            "exit_pushes": float(self.exit_pushes),
             "sigma_slow": self.sigma_slow if math.isfinite(self.sigma_slow) else -1.0,
             "sigma_at_slide": self.sigma_at_slide if math.isfinite(self.sigma_at_slide) else -1.0,
             "probing": float(self.probing) + 2.0 * float(self.climbing),
