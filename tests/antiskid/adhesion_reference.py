@@ -413,18 +413,20 @@ class AdhesionParams:
     creep_fall_slow_tau_s: float = 0.5
     creep_fall_force_tol: float = 0.01
     exit_push: float = 1.5
-    """The rail after a patch pushes the recovering wheel back up (issue 12, ninth round; 0 = off). While the
-    wheel is dumped, the observed force F̂ = T/r + m_w·a is the force the rail under it gives a sliding wheel —
-    less than that rail's peak. Where its largest value (from ``slide_force_after_s`` on) exceeds this multiple
-    of the peak just learned, the wheel has left the rail that peak was learned on for one that carries more
-    (on the same rail a sliding wheel is pushed by less than the peak, never by 1.5 × it): the peak was a
-    patch's. It is forgotten, and the re-application aims at ``backoff`` × that push and climbs as after a
-    probe the force followed (``probe_climb_per_s``) until a slide or the knee teaches the rail's peak. Where the
-    first slide of a stop came on a patch during the demand ramp, the patch's peak (~22 N on 1 m patches at
-    80 km/h) was otherwise learned as the rail's, and every probe up after it ended on the next patch: the dry
-    rail was braked at ~16 % of what it carries."""
+    """The rail after a patch pushes the sliding wheel back up (issue 12, ninth round; 0 = off). While the wheel is
+    dumped (from ``slide_force_after_s`` on) and until it has recovered, the observed force F̂ = T/r + m_w·a is the
+    force the rail under it gives a sliding wheel — less than that rail's peak (stack, uniform rail: ≤ 0.84 of
+    the learned peak). Where it exceeds this multiple of the largest force seen before the slide (the peak just
+    learned, or a drop's pre-drop force), the wheel has left the rail it slid on for one that carries more: that
+    peak was a patch's. It is forgotten, F* goes to ``backoff`` × the push (at least) and climbs as after a probe
+    the force followed (``probe_climb_per_s``) until a slide or the knee teaches the new rail's peak. Not after a
+    re-trip of a wheel that never rolled again (``recover_timeout_s``): its "peak" is no observation of the rail.
+    On the stack the first slides of 1 m patches every 4 m at 80 km/h taught the patch's 57 N, and on the dry
+    stretches the brake held 55 N over rail carrying 350 N (2.25 × ideal): a wheel that comes off a patch still
+    sliding is pushed by 100–160 N."""
     exit_push_climb: bool = True
-    """…and F* then climbs as after a probe the force followed; False: the push becomes the known peak instead."""
+    """…and F* then climbs as after a probe the force followed; False: the push becomes the known peak instead
+    (stack, 0.5 m patches at 50 km/h: 1.533 instead of 1.291)."""
     exit_push_min_n: float = 5.0
     """…and by at least this many newtons more than that peak (the observer's noise at a few N of force)."""
 

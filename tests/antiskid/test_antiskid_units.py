@@ -454,3 +454,57 @@ def test_recent_peak_passes_over_non_finite_forces() -> None:
     only_nan = RecentPeak(1.0)
     only_nan.push(0.0, math.nan, 0.1)
     assert all(math.isnan(x) for x in only_nan.peak_since(0.0))
+
+
+def _patch_then_dry(exit_push: float, hold_s: float) -> tuple[float, float, int]:
+    """The first application slides on a μ0 0.05 patch (learned as over-braking: without f11 no slide is a drop);
+    the patch ends ``hold_s`` after the dump began, while the wheel still slides. Returns (the dry rail's peak,
+    the mean contact force 0.3–1.0 s after the patch's end, the controller's ``exit_pushes``)."""
+    plant = ToyPlant(mu0=0.4)
+    dry = plant.peak_force_n()
+    plant.mu0 = 0.05
+    ctrl = get_controller("default", {"exit_push": exit_push})
+    ctrl.reset(CTX)
+    state = plant.step(0.0)
+    t_dump = t_exit = math.nan
+    forces = []
+    for _ in range(3000):
+        out = ctrl.update(state, 8.0)
+        if math.isnan(t_dump) and ctrl.mode == AdhesionMode.DUMP:  # type: ignore[attr-defined]
+            t_dump = plant.t_s
+        if math.isnan(t_exit) and plant.t_s >= t_dump + hold_s:
+            t_exit = plant.t_s
+            plant.mu0 = 0.4
+        state = plant.step(out.pressure_cmd_bar)
+        forces.append(state.adhesion_force_n)
+    k = round(t_exit / 1e-3)
+    return dry, float(np.mean(forces[k + 300 : k + 1000])), ctrl.exit_pushes  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("hold_s", [0.02, 0.06])
+@pytest.mark.parametrize("exit_push", [1.5, 0.0])
+def test_the_push_that_spins_the_wheel_back_up_after_a_patch_unlearns_the_patch_peak(
+    exit_push: float, hold_s: float
+) -> None:
+    """Issue 12, ninth round (``exit_push``): a patch's peak learned on the first slide capped the dry rail after
+    it — on the stack, 1 m patches every 4 m at 80 km/h held 55 N over rail carrying 350 N (2.25 × ideal). The
+    dry rail pushes the still-sliding wheel back up with several times the patch's peak: the peak is forgotten
+    and the brake climbs to the dry rail's (toy plant: 205–220 of 346 N over the next 0.7 s; 42 N without)."""
+    dry, mean_after, pushes = _patch_then_dry(exit_push, hold_s)
+    if exit_push > 0.0:
+        assert pushes == 1
+        assert mean_after > 0.5 * dry
+    else:
+        assert pushes == 0
+        assert mean_after < 0.2 * dry
+
+
+@pytest.mark.parametrize("mu0", [0.05, 0.1, 0.4])
+def test_on_uniform_rail_the_recovering_wheel_is_never_pushed_past_the_peak(mu0: float) -> None:
+    """On the rail a slide began on, the sliding wheel is pushed back by less than that rail's peak (stack:
+    ≤ 0.84 of the learned peak over 28 slides of nine uniform matrix cells): ``exit_push`` never fires."""
+    plant = ToyPlant(mu0=mu0)
+    ctrl = get_controller("default")
+    run_closed_loop(ctrl, plant, 4.0, 8.0)
+    assert ctrl.slides >= 1  # type: ignore[attr-defined]
+    assert ctrl.exit_pushes == 0  # type: ignore[attr-defined]
