@@ -168,7 +168,8 @@ def test_a_slide_with_little_sliding_force_is_unlearned_as_a_drop() -> None:
     )
     ideal = ideal_stop(cell.case())
     ratios = {}
-    for name, params in (("default", None), ("off", {"slide_force_drop": 0.0})):
+    # "off" without the ninth round's exit push too: it is another way to unlearn that peak (off alone: 1.108)
+    for name, params in (("default", None), ("off", {"slide_force_drop": 0.0, "exit_push": 0.0})):
         ctrl = _Internals("default")
         if params:
             ctrl.inner = get_controller("default", params)
@@ -259,7 +260,8 @@ def test_after_a_drop_at_low_speed_the_brake_climbs_back_instead_of_creeping() -
     cell = BenchCell("short 0.5 m", 50.0, 12.0, 0.3, adhesion=patches)
     ideal = ideal_stop(cell.case()).s_stop_m
     ratios = {}
-    for name, params in (("on", None), ("off", {"drop_climb": False})):
+    # "off" without the ninth round's exit push too: a wheel leaving a patch still sliding starts the same climb
+    for name, params in (("on", None), ("off", {"drop_climb": False, "exit_push": 0.0})):
         ctrl = _ClimbWatch("default", params)
         m, _ = run_brake(cell.case(), ctrl)
         ratios[name] = m["s_stop_m"] / ideal
