@@ -108,6 +108,13 @@ class SafeStopParams:
     """Wheel speed below this fraction of the roller's (roller above 1 m/s) = the wheel is locked."""
     lock_limit_s: float = 0.25
     """Locked this long while the brake is vented → the valve is not venting: e-stop."""
+    vented_slide_ratio: float = 0.8
+    vented_slide_limit_s: float = 0.02
+    """Where no valve reading says the brake is vented (valve distrusted: stale, frozen, blamed), a wheel below
+    ``vented_slide_ratio`` × the roller (roller above 1 m/s) for this long, its slide beginning after vent had
+    been commanded for ``vent_timeout_s``, is held by the brake → e-stop. A slide the safe state's own brake
+    made has its vent begin with it and keeps ``lock_limit_s``. A valve stuck at 6 bar after its drop-out,
+    the drive stopping the roller: 1.19 s locked, 0.114 s with a lock test of 0.03 s here."""
     vent_timeout_s: float = 0.25
     """Measured pressure above ``vented_bar`` this long after vent was commanded → e-stop."""
     progress_window_s: float = 1.5
@@ -159,6 +166,7 @@ class SafeStop:
     _vent_since: float | None = None
     _vent_cmd_since: float | None = None
     _locked_since: float | None = None
+    _slid_since: float | None = None
     _sliding: bool = False
     _apply_bar: float | None = None
     _shaper: ValveShaper | None = None
@@ -264,24 +272,46 @@ class SafeStop:
         speeds = self.speeds(r, vented)
         v_best = max(speeds.values()) if speeds else math.nan
 
-        # escalation checks (latched)
-        if valve_ok and vented_cmd_long and pressure > p.vented_bar:
-            self.escalate(f"pressure {pressure:.2f} bar with the brake vented for {p.vent_timeout_s:g} s")
+        # escalation checks (latched). The valve's reading counts here even where the valve is distrusted: its
+        # numbers never relax the safe stop, but pressure where vent was commanded is a brake that may be on,
+        # whichever of spool and sensor is wrong (a reboot's trip blames the valve; a spool stuck at 6 bar
+        # after it locked the wheel 0.32 s, until the wheel's lock escalated)
+        reading = r.valve.pressure_bar if not r.valve.stale and r.valve.valid else math.nan
+        if vented_cmd_long and reading > p.vented_bar:
+            self.escalate(f"pressure {reading:.2f} bar with the brake vented for {p.vent_timeout_s:g} s")
         wheel_ok = self._ok("wheel_encoder", r.wheel.stale, r.wheel.valid) and math.isfinite(
             r.wheel.speed_mps
         )
+        # the wheel as a witness of the brake: where no valve reading says the brake is vented, a wheel reading
+        # counts even from a distrusted encoder (the watchdog blames the encoder of a wheel that stands while
+        # the roller turns unbraked — a valve stuck after its drop-out locked the wheel 1.2 s, unseen)
+        wheel_seen = wheel_ok or (
+            not valve_ok and not r.wheel.stale and r.wheel.valid and math.isfinite(r.wheel.speed_mps)
+        )
         v_roller = speeds.get("roller_encoder", speeds.get("drive", math.nan))
-        if wheel_ok and math.isfinite(v_roller) and v_roller > 1.0:
+        if wheel_seen and math.isfinite(v_roller) and v_roller > 1.0 and self._vent_cmd_since is not None:
             v_wheel = abs(r.wheel.speed_mps)
-            if v_wheel < p.lock_ratio * v_roller and self._vent_cmd_since is not None:
+            if v_wheel < p.lock_ratio * v_roller:
                 if self._locked_since is None:
                     self._locked_since = t_s
                 if t_s - self._locked_since >= p.lock_limit_s:
                     self.escalate("wheel locked with the brake vented")
             else:
                 self._locked_since = None
+            # no valve reading vouches for the vent, and a wheel that rolled vented slides: the brake holds it
+            if not valve_ok and v_wheel < p.vented_slide_ratio * v_roller:
+                if self._slid_since is None:
+                    self._slid_since = t_s
+                if (
+                    self._slid_since - self._vent_cmd_since >= p.vent_timeout_s
+                    and t_s - self._slid_since >= p.vented_slide_limit_s
+                ):
+                    self.escalate("wheel slides with the brake vented and no valve reading")
+            else:
+                self._slid_since = None
         else:
             self._locked_since = None
+            self._slid_since = None
         if not speeds:
             self.escalate("no trusted speed measurement left")
         elif v_best > p.stop_speed_mps:
