@@ -446,3 +446,36 @@ def test_campaign_conditions_beside_the_stored_matrix(tmp_path: Path) -> None:
     assert data["manoeuvre"]["v0_kmh"] == 80.0  # the cells' conditions, not the stored matrix's
     assert main([*argv, "--mu0", "x"]) == 2
     assert main([*argv, "--v0-kmh", "-5"]) == 2
+
+
+def test_a_valve_blamed_before_it_sticks_still_escalates(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A valve that reboots (its counter restarts: "valve stale", blamed) and sticks at 6 bar 2 s later, while
+    the drive stops the roller with the brake vented. The blamed valve's checks are passed over and the safe
+    state read no pressure from it: nothing saw the 6 bar until the wheel had stood 0.25 s, 0.324 s truly
+    locked. Its fresh reading now escalates (pressure where vent was commanded: 0 s). With its frames gone
+    instead (a drop-out), the watchdog blamed the wheel's encoder for the wheel standing on a turning roller,
+    and nothing escalated at all: 1.19 s locked, unsafe. Where no valve reading vouches for the vent, the
+    wheel's slide now escalates, from a distrusted encoder too."""
+    monkeypatch.setattr(fc, "PAIR_STAGGER_S", 2.0)
+    for first in (("counter_reset", "valve"), ("sensor_dropout", "valve")):
+        case = fc.pair_case(first, ("stuck_valve", None))
+        cell = fc.CampaignCell(case, "settle", 0.064, v0_kmh=80.0, axle_load_t=22.5)
+        r = fc.run_cell(cell)
+        assert r.safe, (r.cell, r.problems, r.cause)
+        assert r.wheel_lock_s <= 0.05, (r.cell, r.wheel_lock_s)
+        assert r.estop_at_end and r.rest_confirmed, r.cell
+
+
+def test_pulsed_brake_backs_off_where_its_pulses_slide(monkeypatch: pytest.MonkeyPatch) -> None:
+    """No wheel speed (its encoder gone) and no trusted drive (a reboot): the pulsed brake, watching the
+    roller. At μ0 0.027–0.05 its 1.5 bar pulses slid the wheel at every application; at speed the observer
+    ended them, but below ~0.5 m/s the wheel stopped within the valve's reaction time before any slide showed:
+    six locks of 30–60 ms, 0.306 s at μ0 0.027 and 0.513 s (unsafe) at μ0 0.035. Each slide now backs the
+    pulses' level off (below 1 bar as a mean of 1-bar pulses) and it climbs back only where a slide can be
+    seen: the wheel rolls to the end."""
+    monkeypatch.setattr(fc, "PAIR_STAGGER_S", 0.5)
+    case = fc.pair_case(("sensor_dropout", "wheel_encoder"), ("counter_reset", "drive"))
+    for mu in (0.027, 0.035):
+        r = fc.run_cell(fc.CampaignCell(case, "spinup", mu, v0_kmh=120.0, axle_load_t=12.0))
+        assert r.safe, (r.cell, r.problems, r.cause)
+        assert r.wheel_lock_s <= 0.05, (r.cell, r.wheel_lock_s)

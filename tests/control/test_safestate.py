@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 from rigctl.base.trips import Trip, TripKind
@@ -110,3 +111,113 @@ def test_the_safe_state_never_lets_go_of_a_moving_rig() -> None:
     quiet = SafeStop(p)  # no trusted speed at all: the limit ends it as before (nothing to wait for)
     quiet.enter(Trip(TripKind.STALE, "drive", "drive stale"), 0.0, 0)
     assert quiet.finished(10.0)
+
+
+def _drive_stop_readings(v: float, v_wheel: float, valve: SimpleNamespace) -> SimpleNamespace:
+    """The drive fresh and in charge (the brake commanded vented); the valve as given."""
+    r = _readings(v, v_wheel, 0.0)
+    r.valve = valve
+    r.drive = SimpleNamespace(stale=False, valid=True, frames=10, speed_mps=v, fault=False)
+    return r
+
+
+def _valve(pressure_bar: float, stale: bool = False) -> SimpleNamespace:
+    return SimpleNamespace(stale=stale, valid=not stale, pressure_bar=pressure_bar)
+
+
+def test_a_distrusted_valves_pressure_still_escalates() -> None:
+    """A reboot's trip blames the valve, whose numbers the safe stop then ignores — but a reading of pressure
+    where vent was commanded is a brake that may be on, whichever of spool and sensor is wrong: e-stop. (A
+    valve stuck at 6 bar 2 s after its reboot locked the wheel 0.32 s, until the wheel's lock escalated.)"""
+    p = SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3)
+    safe = SafeStop(p)
+    safe.enter(Trip(TripKind.COUNTER, "valve", "valve stale"), 0.0, 0)
+    st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=4.0)
+    t = 0.0
+    for _ in range(500):  # vented, reading 0: nothing to say
+        assert safe.command(_drive_stop_readings(4.0, 4.0, _valve(0.01)), st, t).mode == "drive stop"  # type: ignore[arg-type]
+        t += 1e-3
+    assert safe.escalated is None
+    safe.command(_drive_stop_readings(4.0, 4.0, _valve(6.0)), st, t)  # type: ignore[arg-type]
+    assert safe.escalated is not None and "6.00 bar with the brake vented" in safe.escalated
+
+
+def _slide_after_vent(valve: SimpleNamespace, wheel_blamed: bool) -> tuple[SafeStop, float | None]:
+    """The drive stopping the roller, vent commanded 0.5 s, then the wheel falls to 0.7 × the roller: the safe
+    state and the time from the slide's start to the escalation (None: none within 0.3 s)."""
+    safe = SafeStop(SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3))
+    first = "valve" if valve.stale else "force_beam"  # the valve gone, or a trusted valve reading
+    safe.enter(Trip(TripKind.STALE, first, f"{first} stale"), 0.0, 0)
+    if wheel_blamed:  # the watchdog's "a wheel standing on a turning roller, unbraked": blames the encoder
+        safe.enter(Trip(TripKind.IMPLAUSIBLE, "wheel_encoder", "wheel stands unbraked"), 0.4, 400)
+    st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=4.0)
+    t = 0.0
+    for _ in range(500):
+        safe.command(_drive_stop_readings(4.0, 4.0, valve), st, t)  # type: ignore[arg-type]
+        t += 1e-3
+    assert safe.escalated is None
+    for k in range(300):
+        safe.command(_drive_stop_readings(4.0, 2.8, valve), st, t + k * 1e-3)  # type: ignore[arg-type]
+        if safe.escalated is not None:
+            return safe, k * 1e-3
+    return safe, None
+
+
+def test_a_wheel_that_slides_with_no_valve_reading_escalates() -> None:
+    """With no valve reading to say the brake is vented (its frames gone), a wheel that rolled while vented and
+    then slides is held by the brake: e-stop within ``vented_slide_limit_s`` — from the wheel's encoder even
+    where the watchdog has blamed it for the standing wheel (a valve stuck after its drop-out: 1.19 s locked,
+    nothing escalated). A valve reading that vouches for the vent leaves the slide to the encoder's checks."""
+    for wheel_blamed in (False, True):
+        safe, after = _slide_after_vent(_valve(0.0, stale=True), wheel_blamed)
+        assert after is not None and after <= 0.025, (wheel_blamed, after)
+        assert safe.escalated is not None and "slides with the brake vented" in safe.escalated
+    _, after = _slide_after_vent(_valve(0.0), wheel_blamed=True)  # the trusted valve reads 0 bar
+    assert after is None
+
+
+def _pulsed_stop(backoff: bool, f_max_n: float) -> tuple[float, float, SafeStop]:
+    """No wheel speed, no drive: the pulsed brake, watching the roller, stops a small plant from 2 m/s — a
+    roller (98 kg at its surface) and a wheel (3.7 kg at its rim) coupled by a rail that carries ``f_max_n``,
+    the valve with its dead time (15 ms) and lag (50 ms). The wheel's true lock (s), the stop's length (s)."""
+    p = SafeStopParams(
+        stop_speed_mps=0.05,
+        vented_bar=0.3,
+        roller_mass_kg=98.3,
+        wheel_mass_kg=3.71,
+        brake_lever=0.788,
+        rim_force_per_bar_n=50.7,
+        pulse_backoff=backoff,
+    )
+    safe = SafeStop(p)
+    safe.enter(Trip(TripKind.STALE, "wheel_encoder", "wheel_encoder stale"), 0.0, 0)
+    safe.enter(Trip(TripKind.COUNTER, "drive", "drive counter"), 0.0, 0)
+    dt, v_r, v_w, caliper, t, locked = 1e-3, 2.0, 2.0, 0.0, 0.0, 0.0
+    dead = [0.0] * 15
+    while t < 40.0 and v_r > 0.06:
+        r = _readings(v_r, math.nan, caliper)
+        r.wheel = SimpleNamespace(stale=True, valid=False, speed_mps=math.nan)
+        st = SimpleNamespace(slide_velocity_mps=math.nan, roller_speed_mps=v_r)
+        dead.append(safe.command(r, st, t).demand.pressure_bar)  # type: ignore[arg-type]
+        caliper += (dead.pop(0) - caliper) * (1.0 - math.exp(-dt / 0.05))
+        f_b = p.rim_force_per_bar_n * caliper
+        f_c = f_max_n * max(-1.0, min(1.0, (v_r - v_w) / 0.02))
+        v_w = 0.0 if v_w <= 0.0 and f_b >= f_c else max(0.0, v_w + (f_c - f_b) / p.wheel_mass_kg * dt)
+        v_r -= f_c / p.roller_mass_kg * dt
+        locked += dt if v_w < 0.1 * v_r else 0.0
+        t += dt
+    return locked, t, safe
+
+
+def test_pulsed_brake_backs_off_where_its_pulses_slide() -> None:
+    """Where the rail carries less than the pulses' 1.5 bar (here 25 N, ~0.5 bar), the observer ends each
+    pulse on its slide at speed, but below ~0.5 m/s the wheel stops within the valve's reaction time before a
+    slide shows: it locked at every pulse there (0.306 s at μ0 0.027 in the campaign's stack). Each slide now
+    backs the level off (below 1 bar as a mean of 1-bar pulses), climbing back only where a slide can be seen,
+    and the wheel rolls to the end. Where the rail carries the pulses nothing slides and nothing changes."""
+    locked, _, plain = _pulsed_stop(backoff=False, f_max_n=25.0)
+    assert locked > 0.1 and plain._pulse_level == 1.5, locked
+    locked, _, safe = _pulsed_stop(backoff=True, f_max_n=25.0)
+    assert locked == 0.0, locked
+    assert safe._pulse_level is not None and safe.p.min_mean_bar <= safe._pulse_level < 1.0
+    assert _pulsed_stop(backoff=True, f_max_n=80.0)[:2] == _pulsed_stop(backoff=False, f_max_n=80.0)[:2]

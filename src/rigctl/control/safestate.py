@@ -90,6 +90,14 @@ class SafeStopParams:
     pulse_bar: float = 1.5
     pulse_on_s: float = 0.12
     pulse_off_s: float = 0.20
+    pulse_backoff: bool = True
+    """Pulsed brake with the slide observer: every pulse the observer ends on a slide backs the next pulses'
+    level off as the protected brake's application (× ``slide_backoff``; below the valve's minimum a mean of
+    1-bar pulses, not below ``min_mean_bar``), climbing back only where the observer can see a slide. Below
+    ~0.5 m/s the observer's noise floor is above any slide it could end a pulse on before the wheel stops, and
+    at μ0 0.027 every 1.5 bar pulse there locked the wheel for 30–60 ms (0.306 s in
+    ``sensor_dropout:wheel_encoder + counter_reset:drive @spinup mu0.027 120km/h 12t``). False = plain
+    ``pulse_bar`` pulses, as before."""
     roller_mass_kg: float = 0.0
     """Pulsed brake's slide observer: the roller side's inertia at the roller's surface (J / r²), …"""
     wheel_mass_kg: float = 0.0
@@ -177,6 +185,11 @@ class SafeStop:
     _pulse_t0: float | None = None
     _pulse_on_until: float = -math.inf
     _pulse_off_until: float = -math.inf
+    _pulse_level: float | None = None
+    """The watched pulses' level (bar): ``pulse_bar``, backed off after every slide the observer sees."""
+    _pulse_slid_t: float | None = None
+    _pulse_shaper: ValveShaper | None = None
+    _pulse_shaper_t: float | None = None
     _obs_v0: float = math.nan
     _obs_impulse: float = 0.0
     _obs_t: float | None = None
@@ -361,12 +374,7 @@ class SafeStop:
                 self._sliding = False
             elif not self._sliding and creep > p.slide_on:
                 self._sliding = True
-                last = self._apply_bar
-                if p.pulsed_below_min and last <= p.min_apply_bar:
-                    # the valve's minimum slid too: back off further, as a mean made of pulses
-                    self._apply_bar = max(p.min_mean_bar, p.slide_backoff * last)
-                else:
-                    self._apply_bar = max(p.min_apply_bar, p.slide_backoff * last)
+                self._apply_bar = self._backed_off(self._apply_bar)
             return self._out(self._protected_bar(t_s), False, t_s, "protected brake")
         slide = self._observe_slide(r, t_s, valve_ok, pressure, vented)
         if math.isnan(slide):
@@ -375,19 +383,66 @@ class SafeStop:
             phase = (t_s - self._pulse_t0) % (p.pulse_on_s + p.pulse_off_s)
             return self._out(p.pulse_bar if phase < p.pulse_on_s else 0.0, False, t_s, "pulsed brake")
         # with the roller's response watched: a pulse ends early once the wheel slides, and the next waits
-        # until the rail has spun the wheel back up (below what 1 bar carries that takes several off-times)
+        # until the rail has spun the wheel back up (below what 1 bar carries that takes several off-times);
+        # each slide backs the pulses' level off as the protected brake's application (below the valve's
+        # minimum as a mean of 1-bar pulses), so the level the rail carries is found while the observer can
+        # still see a slide, and kept where it cannot (low speed: there a level above what the rail carries
+        # locks the wheel within the valve's reaction time, before any slide is seen)
         v_ref = max(speeds.get("roller_encoder", 0.0), p.slide_floor_mps)
+        if self._pulse_level is None:
+            self._pulse_level = p.pulse_bar
         if t_s < self._pulse_on_until:
             if slide > max(p.slide_on * v_ref, p.observer_floor_mps):
                 self._pulse_on_until = t_s
                 self._pulse_off_until = t_s + p.pulse_off_s
+                if p.pulse_backoff:
+                    self._pulse_level = self._backed_off(self._pulse_level)
+                    self._pulse_slid_t = t_s
             else:
-                return self._out(p.pulse_bar, False, t_s, "pulsed brake")
+                return self._out(self._pulse_bar(t_s, v_ref), False, t_s, "pulsed brake")
         elif t_s >= self._pulse_off_until and slide < max(p.slide_off * v_ref, p.observer_floor_mps):
             self._pulse_on_until = t_s + p.pulse_on_s
             self._pulse_off_until = self._pulse_on_until + p.pulse_off_s
-            return self._out(p.pulse_bar, False, t_s, "pulsed brake")
+            return self._out(self._pulse_bar(t_s, v_ref), False, t_s, "pulsed brake")
+        self._pulse_bar(t_s, v_ref, on=False)
         return self._out(0.0, False, t_s, "pulsed brake")
+
+    def _backed_off(self, last: float) -> float:
+        """The next application after a slide at ``last``: 0.7 × it, not below the valve's minimum — and once
+        the minimum itself slid, below it as a mean of pulses, not below ``min_mean_bar``."""
+        p = self.p
+        if p.pulsed_below_min and last <= p.min_apply_bar:
+            return max(p.min_mean_bar, p.slide_backoff * last)
+        return max(p.min_apply_bar, p.slide_backoff * last)
+
+    def _pulse_bar(self, t_s: float, v_ref: float, on: bool = True) -> float:
+        """The watched pulses' command this cycle: their level (below the valve's minimum as pulse-density
+        modulation); vent between them. The level climbs back at ``climb_bar_per_s`` (to ``pulse_bar``) once no
+        pulse has slid for ``climb_after_s`` — only where the observer sees a slide of ``slide_on`` (above
+        ``observer_floor_mps / slide_on``, 1.5 m/s), never where it cannot."""
+        p = self.p
+        dt = 0.0 if self._pulse_shaper_t is None else max(0.0, t_s - self._pulse_shaper_t)
+        self._pulse_shaper_t = t_s
+        level = self._pulse_level if self._pulse_level is not None else p.pulse_bar
+        if (
+            on
+            and level < p.pulse_bar
+            and p.slide_on * v_ref >= p.observer_floor_mps
+            and (self._pulse_slid_t is None or t_s - self._pulse_slid_t >= p.climb_after_s)
+        ):
+            level = self._pulse_level = min(p.pulse_bar, level + p.climb_bar_per_s * dt)
+        if level >= p.min_apply_bar:
+            if self._pulse_shaper is not None:
+                self._pulse_shaper.reset()
+            return level if on else 0.0
+        if self._pulse_shaper is None:
+            self._pulse_shaper = ValveShaper(
+                min_bar=p.min_apply_bar,
+                low_bar=p.min_apply_bar,
+                tau_s=p.valve_tau_s,
+                integral_band_bar=0.1,
+            )
+        return self._pulse_shaper.command(level if on else 0.0, dt)
 
     def _protected_bar(self, t_s: float) -> float:
         """The protected brake's command: vent while the wheel slides, else the application — below the
