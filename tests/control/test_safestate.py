@@ -25,7 +25,7 @@ def _run(safe: SafeStop, t0: float, n: int, slide_mps: float, v: float = 5.0) ->
     out = []
     for k in range(n):
         t = t0 + k * 1e-3
-        st = SimpleNamespace(slide_velocity_mps=slide_mps, roller_speed_mps=v)
+        st = SimpleNamespace(slide_velocity_mps=slide_mps, roller_speed_mps=v, pressure_cmd_bar=0.0)
         out.append(safe.command(_readings(v, v - slide_mps, 0.5), st, t).demand.pressure_bar)  # type: ignore[arg-type]
     return out
 
@@ -93,7 +93,7 @@ def test_the_safe_state_never_lets_go_of_a_moving_rig() -> None:
     t = 0.0
     v = 8.0
     while t < 12.0:  # slow, but progressing: the progress check stays quiet
-        st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=v)
+        st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=v, pressure_cmd_bar=0.0)
         safe.command(_readings(v, v, 0.5), st, t)  # type: ignore[arg-type]
         if t < 6.99:
             assert safe.escalated is None, (t, safe.escalated)
@@ -103,7 +103,7 @@ def test_the_safe_state_never_lets_go_of_a_moving_rig() -> None:
     assert not safe.finished(t)  # past max_s, still moving: held
     v = 0.0
     for _ in range(3000):  # the e-stop's drive stop brought it to rest: confirmed by both encoders
-        st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=0.0)
+        st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=0.0, pressure_cmd_bar=0.0)
         safe.command(_readings(0.0, 0.0, 0.0), st, t)  # type: ignore[arg-type]
         t += 1e-3
     assert safe.finished(t) and safe.rest_confirmed
@@ -132,7 +132,7 @@ def test_a_distrusted_valves_pressure_still_escalates() -> None:
     p = SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3)
     safe = SafeStop(p)
     safe.enter(Trip(TripKind.COUNTER, "valve", "valve stale"), 0.0, 0)
-    st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=4.0)
+    st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=4.0, pressure_cmd_bar=0.0)
     t = 0.0
     for _ in range(500):  # vented, reading 0: nothing to say
         assert safe.command(_drive_stop_readings(4.0, 4.0, _valve(0.01)), st, t).mode == "drive stop"  # type: ignore[arg-type]
@@ -150,7 +150,7 @@ def _slide_after_vent(valve: SimpleNamespace, wheel_blamed: bool) -> tuple[SafeS
     safe.enter(Trip(TripKind.STALE, first, f"{first} stale"), 0.0, 0)
     if wheel_blamed:  # the watchdog's "a wheel standing on a turning roller, unbraked": blames the encoder
         safe.enter(Trip(TripKind.IMPLAUSIBLE, "wheel_encoder", "wheel stands unbraked"), 0.4, 400)
-    st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=4.0)
+    st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=4.0, pressure_cmd_bar=0.0)
     t = 0.0
     for _ in range(500):
         safe.command(_drive_stop_readings(4.0, 4.0, valve), st, t)  # type: ignore[arg-type]
@@ -197,7 +197,7 @@ def _pulsed_stop(backoff: bool, f_max_n: float) -> tuple[float, float, SafeStop]
     while t < 40.0 and v_r > 0.06:
         r = _readings(v_r, math.nan, caliper)
         r.wheel = SimpleNamespace(stale=True, valid=False, speed_mps=math.nan)
-        st = SimpleNamespace(slide_velocity_mps=math.nan, roller_speed_mps=v_r)
+        st = SimpleNamespace(slide_velocity_mps=math.nan, roller_speed_mps=v_r, pressure_cmd_bar=0.0)
         dead.append(safe.command(r, st, t).demand.pressure_bar)  # type: ignore[arg-type]
         caliper += (dead.pop(0) - caliper) * (1.0 - math.exp(-dt / 0.05))
         f_b = p.rim_force_per_bar_n * caliper

@@ -123,6 +123,11 @@ class SafeStopParams:
     been commanded for ``vent_timeout_s``, is held by the brake → e-stop. A slide the safe state's own brake
     made has its vent begin with it and keeps ``lock_limit_s``. A valve stuck at 6 bar after its drop-out,
     the drive stopping the roller: 1.19 s locked, 0.114 s with a lock test of 0.03 s here."""
+    vented_force_s: float = 0.005
+    """Where no valve reading vouches for the vent, a force beam reading above ``vented_bar``'s force this long
+    with vent commanded for ``vent_timeout_s`` → e-stop (a valve stuck at 6 bar 25 ms into the safe stop of its
+    own drop-out, 200 km/h, μ0 0.05: 2.57 s locked — the wheel's slide showed only after it had slowed by
+    half, and on high slip speed the rail could not spin it back up)."""
     vent_timeout_s: float = 0.25
     """Measured pressure above ``vented_bar`` this long after vent was commanded → e-stop."""
     progress_window_s: float = 1.5
@@ -175,6 +180,8 @@ class SafeStop:
     _vent_cmd_since: float | None = None
     _locked_since: float | None = None
     _slid_since: float | None = None
+    _beam_on_since: float | None = None
+    _entered: bool = False
     _sliding: bool = False
     _apply_bar: float | None = None
     _shaper: ValveShaper | None = None
@@ -280,6 +287,17 @@ class SafeStop:
         p = self.p
         valve_ok = self._ok("valve", r.valve.stale, r.valve.valid) and math.isfinite(r.valve.pressure_bar)
         pressure = r.valve.pressure_bar if valve_ok else math.nan
+        f = r.force
+        beam = f.force_n if not f.stale and f.valid and math.isfinite(f.force_n) else math.nan
+        beam_bar = beam * p.brake_lever / p.rim_force_per_bar_n if p.rim_force_per_bar_n > 0.0 else math.nan
+        if not self._entered:
+            # the brake released before the trip (vent commanded, no pressure or force read): the vent began
+            # before the safe state, which must not wait its own vent_timeout_s to see a brake that applies
+            self._entered = True
+            reading = r.valve.pressure_bar if not r.valve.stale and r.valve.valid else math.nan
+            off = [x < p.vented_bar for x in (reading, beam_bar) if math.isfinite(x)]
+            if st.pressure_cmd_bar <= 0.0 and off and all(off):
+                self._vent_cmd_since = t_s - p.vent_timeout_s
         vented_cmd_long = self._vent_cmd_since is not None and t_s - self._vent_cmd_since >= p.vent_timeout_s
         vented = (valve_ok and pressure < p.vented_bar) or (not valve_ok and vented_cmd_long)
         speeds = self.speeds(r, vented)
@@ -292,6 +310,14 @@ class SafeStop:
         reading = r.valve.pressure_bar if not r.valve.stale and r.valve.valid else math.nan
         if vented_cmd_long and reading > p.vented_bar:
             self.escalate(f"pressure {reading:.2f} bar with the brake vented for {p.vent_timeout_s:g} s")
+        # … and where no valve reading vouches for the vent, the force beam's (distrusted or not) likewise
+        if not valve_ok and vented_cmd_long and beam_bar > p.vented_bar:
+            if self._beam_on_since is None:
+                self._beam_on_since = t_s
+            if t_s - self._beam_on_since >= p.vented_force_s:
+                self.escalate(f"brake force {beam:.0f} N with the brake vented and no valve reading")
+        else:
+            self._beam_on_since = None
         wheel_ok = self._ok("wheel_encoder", r.wheel.stale, r.wheel.valid) and math.isfinite(
             r.wheel.speed_mps
         )
