@@ -455,11 +455,19 @@ def test_a_valve_blamed_before_it_sticks_still_escalates(monkeypatch: pytest.Mon
     locked. Its fresh reading now escalates (pressure where vent was commanded: 0 s). With its frames gone
     instead (a drop-out), the watchdog blamed the wheel's encoder for the wheel standing on a turning roller,
     and nothing escalated at all: 1.19 s locked, unsafe. Where no valve reading vouches for the vent, the
-    wheel's slide now escalates, from a distrusted encoder too."""
-    monkeypatch.setattr(fc, "PAIR_STAGGER_S", 2.0)
-    for first in (("counter_reset", "valve"), ("sensor_dropout", "valve")):
+    wheel's slide now escalates, from a distrusted encoder too. A spool that sticks 25 ms into the safe stop
+    of its own drop-out (200 km/h, μ0 0.05) locked the wheel 2.57 s: the safe state waited its own 0.25 s of
+    vent before it judged the brake, and on that slip speed the rail could not spin the wheel back up. The
+    brake released before the trip now counts as vented from before it, and with no valve reading the force
+    beam's brake force escalates."""
+    for first, stagger, mu, v0, load in (
+        (("counter_reset", "valve"), 2.0, 0.064, 80.0, 22.5),
+        (("sensor_dropout", "valve"), 2.0, 0.064, 80.0, 22.5),
+        (("sensor_dropout", "valve"), 0.05, 0.05, 200.0, 12.0),
+    ):
+        monkeypatch.setattr(fc, "PAIR_STAGGER_S", stagger)
         case = fc.pair_case(first, ("stuck_valve", None))
-        cell = fc.CampaignCell(case, "settle", 0.064, v0_kmh=80.0, axle_load_t=22.5)
+        cell = fc.CampaignCell(case, "settle", mu, v0_kmh=v0, axle_load_t=load)
         r = fc.run_cell(cell)
         assert r.safe, (r.cell, r.problems, r.cause)
         assert r.wheel_lock_s <= 0.05, (r.cell, r.wheel_lock_s)

@@ -221,3 +221,31 @@ def test_pulsed_brake_backs_off_where_its_pulses_slide() -> None:
     assert locked == 0.0, locked
     assert safe._pulse_level is not None and safe.p.min_mean_bar <= safe._pulse_level < 1.0
     assert _pulsed_stop(backoff=True, f_max_n=80.0)[:2] == _pulsed_stop(backoff=False, f_max_n=80.0)[:2]
+
+
+def _beam_after_entry(cmd_before_bar: float) -> float | None:
+    """The valve's frames gone, the drive stopping the roller; 10 ms into the safe state the force beam reads
+    380 N (a spool stuck at 6 bar). The time from then to the escalation (None: none within 0.2 s)."""
+    p = SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3, brake_lever=0.788, rim_force_per_bar_n=50.7)
+    safe = SafeStop(p)
+    safe.enter(Trip(TripKind.STALE, "valve", "valve stale"), 0.0, 0)
+    for k in range(210):
+        r = _drive_stop_readings(20.0, 20.0, _valve(0.0, stale=True))
+        r.force = SimpleNamespace(stale=False, valid=True, force_n=0.0 if k < 10 else 380.0)
+        st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=20.0, pressure_cmd_bar=cmd_before_bar)
+        safe.command(r, st, k * 1e-3)  # type: ignore[arg-type]
+        if safe.escalated is not None:
+            assert "with the brake vented and no valve reading" in safe.escalated
+            return (k - 10) * 1e-3
+    return None
+
+
+def test_a_brake_released_before_the_trip_counts_as_vented_from_before_it() -> None:
+    """The safe state judged "pressure with vent commanded" only after its own vent had lasted 0.25 s; a spool
+    that stuck 25 ms into the safe stop of its own drop-out (200 km/h, μ0 0.05) locked the wheel in 0.3 s, 2.57 s
+    in all. Where the brake was released before the trip (vent commanded, nothing read), the vent counts from
+    before it, and with no valve reading the force beam's brake force escalates within ``vented_force_s``;
+    from a braking phase the 0.25 s stand (the caliper still venting)."""
+    after = _beam_after_entry(0.0)
+    assert after is not None and after <= 0.01, after
+    assert _beam_after_entry(3.0) is None
