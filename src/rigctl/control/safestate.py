@@ -195,6 +195,8 @@ class SafeStop:
     _pulse_level: float | None = None
     """The watched pulses' level (bar): ``pulse_bar``, backed off after every slide the observer sees."""
     _pulse_slid_t: float | None = None
+    _pulse_slid: bool = False
+    """The current pulse has slid (and backed the level off) already."""
     _pulse_shaper: ValveShaper | None = None
     _pulse_shaper_t: float | None = None
     _obs_v0: float = math.nan
@@ -417,18 +419,23 @@ class SafeStop:
         v_ref = max(speeds.get("roller_encoder", 0.0), p.slide_floor_mps)
         if self._pulse_level is None:
             self._pulse_level = p.pulse_bar
+        sliding = slide > max(p.slide_on * v_ref, p.observer_floor_mps)
+        if sliding and p.pulse_backoff and not self._pulse_slid:
+            # once per pulse, during it or after it (the observer's average shows a slide half a window late,
+            # and one that grows from a pulse's end shows after it)
+            self._pulse_slid = True
+            self._pulse_level = self._backed_off(self._pulse_level)
+            self._pulse_slid_t = t_s
         if t_s < self._pulse_on_until:
-            if slide > max(p.slide_on * v_ref, p.observer_floor_mps):
+            if sliding:
                 self._pulse_on_until = t_s
                 self._pulse_off_until = t_s + p.pulse_off_s
-                if p.pulse_backoff:
-                    self._pulse_level = self._backed_off(self._pulse_level)
-                    self._pulse_slid_t = t_s
             else:
                 return self._out(self._pulse_bar(t_s, v_ref), False, t_s, "pulsed brake")
         elif t_s >= self._pulse_off_until and slide < max(p.slide_off * v_ref, p.observer_floor_mps):
             self._pulse_on_until = t_s + p.pulse_on_s
             self._pulse_off_until = self._pulse_on_until + p.pulse_off_s
+            self._pulse_slid = False
             return self._out(self._pulse_bar(t_s, v_ref), False, t_s, "pulsed brake")
         self._pulse_bar(t_s, v_ref, on=False)
         return self._out(0.0, False, t_s, "pulsed brake")
