@@ -179,7 +179,8 @@ def test_a_wheel_that_slides_with_no_valve_reading_escalates() -> None:
 def _pulsed_stop(backoff: bool, f_max_n: float) -> tuple[float, float, SafeStop]:
     """No wheel speed, no drive: the pulsed brake, watching the roller, stops a small plant from 2 m/s — a
     roller (98 kg at its surface) and a wheel (3.7 kg at its rim) coupled by a rail that carries ``f_max_n``,
-    the valve with its dead time (15 ms) and lag (50 ms). The wheel's true lock (s), the stop's length (s)."""
+    the valve with its dead time (15 ms) and lag (50 ms). The wheel's true lock (s, counted as the campaign
+    does: below 0.1 × the roller, the roller above 0.2 m/s), the stop's length (s)."""
     p = SafeStopParams(
         stop_speed_mps=0.05,
         vented_bar=0.3,
@@ -204,7 +205,7 @@ def _pulsed_stop(backoff: bool, f_max_n: float) -> tuple[float, float, SafeStop]
         f_c = f_max_n * max(-1.0, min(1.0, (v_r - v_w) / 0.02))
         v_w = 0.0 if v_w <= 0.0 and f_b >= f_c else max(0.0, v_w + (f_c - f_b) / p.wheel_mass_kg * dt)
         v_r -= f_c / p.roller_mass_kg * dt
-        locked += dt if v_w < 0.1 * v_r else 0.0
+        locked += dt if v_w < 0.1 * v_r and v_r > 0.2 else 0.0  # the campaign's lock: roller above 0.2 m/s
         t += dt
     return locked, t, safe
 
