@@ -90,6 +90,12 @@ class SafeStopParams:
     pulse_bar: float = 1.5
     pulse_on_s: float = 0.12
     pulse_off_s: float = 0.20
+    pulsed_escalates: bool = True
+    """The pulsed brake with one trusted speed source (no drive, and the wheel's or the roller's speed gone:
+    always so unless an escalation passed over a working drive) requests the e-stop at once — rest cannot be
+    confirmed there, so it would be requested at rest anyway, and its drive stop is faster than any brake on
+    low rail (``sensor_dropout:wheel_encoder + counter_reset:drive @coast mu0.027 120km/h 12t``: 92.6 s with
+    the pulses backed off to what the rail carries). False = escalate only at rest, as before."""
     pulse_backoff: bool = True
     """Pulsed brake with the slide observer: every pulse the observer ends on a slide backs the next pulses'
     level off as the protected brake's application (× ``slide_backoff``; below the valve's minimum a mean of
@@ -296,9 +302,11 @@ class SafeStop:
             # the brake released before the trip (vent commanded, no pressure or force read): the vent began
             # before the safe state, which must not wait its own vent_timeout_s to see a brake that applies
             self._entered = True
+            # (the valve's pressure says so, else the force beam's force: a beam that reads force against a
+            # valve that reads none is what the escalation below judges, not a brake still venting)
             reading = r.valve.pressure_bar if not r.valve.stale and r.valve.valid else math.nan
-            off = [x < p.vented_bar for x in (reading, beam_bar) if math.isfinite(x)]
-            if st.pressure_cmd_bar <= 0.0 and off and all(off):
+            off = reading < p.vented_bar if math.isfinite(reading) else beam_bar < p.vented_bar
+            if st.pressure_cmd_bar <= 0.0 and off:
                 self._vent_cmd_since = t_s - p.vent_timeout_s
         vented_cmd_long = self._vent_cmd_since is not None and t_s - self._vent_cmd_since >= p.vent_timeout_s
         vented = (valve_ok and pressure < p.vented_bar) or (not valve_ok and vented_cmd_long)
@@ -404,6 +412,12 @@ class SafeStop:
                 self._sliding = True
                 self._apply_bar = self._backed_off(self._apply_bar)
             return self._out(self._protected_bar(t_s), False, t_s, "protected brake")
+        if p.pulsed_escalates and len(speeds) < 2:
+            # one speed source left: rest will never be confirmed, so the e-stop comes at the end anyway; asked
+            # for now, its exhaust vents the brake and its drive stop (SS1, 3 m/s²) brings the roller down at
+            # any adhesion, where the pulses below what the rail carries took up to 90 s (the pulses go on, for
+            # a chain that does not answer)
+            self.escalate("pulsed brake with one speed source: the e-stop's drive stop")
         slide = self._observe_slide(r, t_s, valve_ok, pressure, vented)
         if math.isnan(slide):
             if self._pulse_t0 is None:
