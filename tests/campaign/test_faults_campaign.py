@@ -480,10 +480,12 @@ def test_pulsed_brake_backs_off_where_its_pulses_slide(monkeypatch: pytest.Monke
     ended them, but below ~0.5 m/s the wheel stopped within the valve's reaction time before any slide showed:
     six locks of 30–60 ms, 0.306 s at μ0 0.027 and 0.513 s (unsafe) at μ0 0.035. Each slide now backs the
     pulses' level off (below 1 bar as a mean of 1-bar pulses) and it climbs back only where a slide can be
-    seen: the wheel rolls to the end."""
+    seen, and with one speed source left the e-stop is requested at once (its exhaust vents the brake, its
+    drive stop ends the stop: 3.7 s instead of 14.4 s at μ0 0.027): the wheel rolls to the end."""
     monkeypatch.setattr(fc, "PAIR_STAGGER_S", 0.5)
     case = fc.pair_case(("sensor_dropout", "wheel_encoder"), ("counter_reset", "drive"))
     for mu in (0.027, 0.035):
         r = fc.run_cell(fc.CampaignCell(case, "spinup", mu, v0_kmh=120.0, axle_load_t=12.0))
         assert r.safe, (r.cell, r.problems, r.cause)
         assert r.wheel_lock_s <= 0.05, (r.cell, r.wheel_lock_s)
+        assert r.estop_at_end, r.cell
