@@ -483,13 +483,19 @@ class SafeStop:
                 self._pulse_shaper.reset()
             return level if on else 0.0
         if self._pulse_shaper is None:
-            self._pulse_shaper = ValveShaper(
-                min_bar=p.min_apply_bar,
-                low_bar=p.min_apply_bar,
-                tau_s=p.valve_tau_s,
-                integral_band_bar=0.1,
-            )
+            self._pulse_shaper = self._new_shaper()
         return self._pulse_shaper.command(level if on else 0.0, dt)
+
+    def _new_shaper(self) -> ValveShaper:
+        """Pulses between vent and the valve's minimum whose mean is a level below it (the anti-skid's
+        shaper: its mean tracks the level through the rig's valve lag), for the protected and the pulsed brake."""
+        p = self.p
+        return ValveShaper(
+            min_bar=p.min_apply_bar,
+            low_bar=p.min_apply_bar,
+            tau_s=p.valve_tau_s,
+            integral_band_bar=0.1,
+        )
 
     def _protected_bar(self, t_s: float) -> float:
         """The protected brake's command: vent while the wheel slides, else the application — below the
@@ -511,12 +517,7 @@ class SafeStop:
         if t_s - self._rolling_since >= p.climb_after_s and apply_bar < top:
             apply_bar = self._apply_bar = min(top, apply_bar + p.climb_bar_per_s * dt)
         if self._shaper is None:
-            self._shaper = ValveShaper(
-                min_bar=p.min_apply_bar,
-                low_bar=p.min_apply_bar,
-                tau_s=p.valve_tau_s,
-                integral_band_bar=0.1,
-            )
+            self._shaper = self._new_shaper()
         return self._shaper.command(apply_bar, dt)
 
     def _observe_slide(
