@@ -298,13 +298,14 @@ class SafeStop:
         f = r.force
         beam = f.force_n if not f.stale and f.valid and math.isfinite(f.force_n) else math.nan
         beam_bar = beam * p.brake_lever / p.rim_force_per_bar_n if p.rim_force_per_bar_n > 0.0 else math.nan
+        # the valve's own reading, trusted or not (``pressure`` is the trusted one): see its two uses below
+        reading = r.valve.pressure_bar if not r.valve.stale and r.valve.valid else math.nan
         if not self._entered:
             # the brake released before the trip (vent commanded, no pressure or force read): the vent began
             # before the safe state, which must not wait its own vent_timeout_s to see a brake that applies
             self._entered = True
             # (the valve's pressure says so, else the force beam's force: a beam that reads force against a
             # valve that reads none is what the escalation below judges, not a brake still venting)
-            reading = r.valve.pressure_bar if not r.valve.stale and r.valve.valid else math.nan
             off = reading < p.vented_bar if math.isfinite(reading) else beam_bar < p.vented_bar
             if st.pressure_cmd_bar <= 0.0 and off:
                 self._vent_cmd_since = t_s - p.vent_timeout_s
@@ -317,7 +318,6 @@ class SafeStop:
         # numbers never relax the safe stop, but pressure where vent was commanded is a brake that may be on,
         # whichever of spool and sensor is wrong (a reboot's trip blames the valve; a spool stuck at 6 bar
         # after it locked the wheel 0.32 s, until the wheel's lock escalated)
-        reading = r.valve.pressure_bar if not r.valve.stale and r.valve.valid else math.nan
         if vented_cmd_long and reading > p.vented_bar:
             self.escalate(f"pressure {reading:.2f} bar with the brake vented for {p.vent_timeout_s:g} s")
         # … and where no valve reading vouches for the vent, the force beam's (distrusted or not) likewise
