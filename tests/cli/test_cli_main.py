@@ -165,3 +165,22 @@ def test_check_json_names_its_backend(
 
 def test_table_names_are_unique() -> None:
     assert len(BY_NAME) == len(SUBCOMMANDS)
+
+
+@pytest.mark.parametrize(
+    ("argv", "usage"),
+    [
+        (["report", "a.mcap", "b.mcap"], "usage: rigctl report"),
+        (["run", "paper-50kmh-12t", "--bogus"], "usage: rigctl run"),
+        (["--bogus"], "usage: rigctl [-h]"),
+    ],
+)
+def test_a_stray_argument_is_reported_by_its_command(
+    argv: list[str], usage: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(usage), err
+    assert "unrecognized arguments: " + argv[-1] in err

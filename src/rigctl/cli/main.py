@@ -83,6 +83,7 @@ class _HelpFromTable:
 
     def __init__(self, action: Any) -> None:
         self._action = action
+        self.parsers: dict[str, argparse.ArgumentParser] = {}
 
     def add_parser(self, name: str, **kw: Any) -> argparse.ArgumentParser:
         kw.setdefault("help", BY_NAME[name].help if name in BY_NAME else None)
@@ -90,7 +91,23 @@ class _HelpFromTable:
             kw["description"] = str(kw["help"]).replace("%%", "%")
         if kw.get("description"):
             kw["description"] = plain_text(kw["description"])
-        return self._action.add_parser(name, **kw)
+        sub: argparse.ArgumentParser = self._action.add_parser(name, **kw)
+        self.parsers[name] = sub
+        return sub
+
+
+class _Parser(argparse.ArgumentParser):
+    """The top-level parser, knowing its commands' parsers so that a stray argument is reported by the
+    command it was given to (its usage line, not rigctl's)."""
+
+    commands: dict[str, argparse.ArgumentParser]
+
+    def parse_args(self, args: Sequence[str] | None = None, namespace: Any = None) -> Any:  # type: ignore[override]
+        parsed, extra = self.parse_known_args(args, namespace)
+        if extra:
+            owner = self.commands.get(getattr(parsed, "command", None) or "", self)
+            owner.error("unrecognized arguments: " + " ".join(extra))
+        return parsed
 
 
 def _chosen(argv: Sequence[str]) -> str | None:
@@ -106,7 +123,7 @@ def _chosen(argv: Sequence[str]) -> str | None:
 def build_parser(argv: Sequence[str] | None = None, *, full: bool = False) -> argparse.ArgumentParser:
     """The parser; the chosen command's module (every module with ``full``) adds its own sub-parser, the
     others are listed by name and help only."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="rigctl",
         description="Control software of the 1:5 scale braking roller rig.",
         epilog=EPILOG,
@@ -116,6 +133,7 @@ def build_parser(argv: Sequence[str] | None = None, *, full: bool = False) -> ar
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     chosen = _chosen(sys.argv[1:] if argv is None else argv)
     table = _HelpFromTable(subparsers)
+    parser.commands = table.parsers
     for cmd in SUBCOMMANDS:
         if full or cmd.name == chosen:
             import_module(cmd.module_name).add_parser(table)
