@@ -269,3 +269,38 @@ def test_after_a_drop_at_low_speed_the_brake_climbs_back_instead_of_creeping() -
         assert ctrl.climbed_after_drop == (name == "on")
         assert m["wheel_lock_s"] == 0.0
     assert ratios["on"] < ratios["off"] - 0.05  # harness: 1.39 -> 1.29
+
+
+class _KnownPeakClimbWatch(_Internals):
+    """Counts the cycles of a climb after a drop while a learned peak is still known."""
+
+    def __init__(self, name: str, params: dict[str, object] | None = None) -> None:
+        super().__init__(name)
+        if params:
+            self.inner = get_controller(name, params)
+        self.climb_cycles = 0
+
+    def update(self, state, demand_bar):  # type: ignore[no-untyped-def]
+        out = super().update(state, demand_bar)
+        it = out.internals
+        if it["drops"] >= 1.0 and it["probing"] >= 2.0 and it["f_peak_n"] > 0.0:
+            self.climb_cycles += 1
+        return out
+
+
+def test_after_a_drop_found_while_dumped_the_brake_climbs_back_to_the_peak_still_known() -> None:
+    """A 1 m patch of μ0 0.06 met at ~3.5 m/s on μ0 0.35 rail (50 km/h, 12 t): below 3 m/s σ is not read, so the
+    slide is taken for over-braking, and the small force that pushes the dumped wheel shows it was a drop
+    (``slide_force_drop``), which gives back the dry peak learned before. The re-application then climbs to it
+    (``drop_climb_to_peak``); without, F* crept up from the patch's force by the 97 %-reached rule (harness:
+    1.249 -> 1.122 x ideal). The wheel locks on the patch either way (the caliper cannot vent before it stops)."""
+    cell = BenchCell("patch at 3.5 m/s", 50.0, 12.0, 0.35, adhesion=(AdhesionStep(7.5, 8.5, 0.06),))
+    ideal = ideal_stop(cell.case()).s_stop_m
+    ratios = {}
+    for name, params in (("on", None), ("off", {"drop_climb_to_peak": False})):
+        ctrl = _KnownPeakClimbWatch("default", params)
+        m, _ = run_brake(cell.case(), ctrl)
+        ratios[name] = m["s_stop_m"] / ideal
+        assert ctrl.last["drops"] >= 1.0
+        assert (ctrl.climb_cycles > 0) == (name == "on")
+    assert ratios["on"] < ratios["off"] - 0.05

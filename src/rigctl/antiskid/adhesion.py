@@ -410,7 +410,7 @@ class AdhesionParams:
     at the top of the curve swings with the pulses' ripple (harness, μ0 0.05 50 km/h 12 t: 0.97 → 0.5 of ξ* at
     a steady 46 N, read as a better rail: 1.045 → 1.066)."""
     creep_fall_band: float = 0.03
-    creep_fall_after_slide_s: float = 0.3
+    creep_fall_after_slide_s: float = 0.1
     creep_fall_fast_tau_s: float = 0.04
     creep_fall_slow_tau_s: float = 0.5
     creep_fall_force_tol: float = 0.01
@@ -431,6 +431,15 @@ class AdhesionParams:
     (stack, 0.5 m patches at 50 km/h: 1.533 instead of 1.291)."""
     exit_push_min_n: float = 5.0
     """…and by at least this many newtons more than that peak (the observer's noise at a few N of force)."""
+    drop_climb_to_peak: bool = True
+    """The climb after an adhesion drop below ``probe_max_speed_mps`` (``drop_climb``) also runs where a peak is
+    still known — a slide taken for over-braking that ``slide_force_drop`` then found to be a drop gets back the
+    peak learned before it — from the force seen at recovery up to ``backoff`` × that peak, where it ends (the
+    regulation at the known peak, its probe and ``creep_fall`` go on from there; a slide on the way teaches the
+    new rail's peak). Off, that re-application climbed by ``probe_fast_per_s`` gated by ``probe_reached``, which
+    the valve's lag and the 1-bar pulses held to ~25 %/s (issue 12, tenth round; harness ``random 0.05-0.3
+    100km/h 16t seed1``: the wheel came off a μ0 0.058 segment at 3 m/s onto μ0 0.23 rail with F* at 43 N and a
+    known 257 N peak, and took 2.2 s to climb to 140 N — 40 % of the stop's lost force in 1.7 s)."""
 
 
 @dataclass
@@ -839,7 +848,10 @@ class AdhesionSeeker:
                 self.f_before_drop_n = math.nan
             if self.climb_pending and not self.recovering and self.x_knee < p.knee:
                 self.climb_pending = False
-                self.climbing = not math.isfinite(self.f_peak_n)
+                # (a known peak: the climb stops at it, ``drop_climb_to_peak``)
+                self.climbing = not math.isfinite(self.f_peak_n) or (
+                    p.drop_climb_to_peak and self.f_target_n < p.backoff * self.f_peak_n * (1.0 - 1e-9)
+                )
             cap = p.backoff * self.f_peak_n
             below_cap = self.f_target_n < cap
             rate = self._probe_rate(creepage_slow, f_n, dt)
@@ -854,6 +866,10 @@ class AdhesionSeeker:
                 # the knee by creepage the rail is not at its top: the fast probe stays)
                 rate = min(rate, 0.0)
             self.f_target_n *= 1.0 + rate * dt
+            if self.climbing and below_cap and self.f_target_n >= cap:
+                # a climb after a drop with a peak still known (``drop_climb_to_peak``) ends at that peak
+                self.f_target_n = cap
+                self.climbing = False
             if self.linear and below_cap:
                 # The steep-part climb stops at the known peak (re-application after a slide); going on
                 # above it takes the stiffness test again at that force (``_probe_rate``).
