@@ -17,6 +17,7 @@ def _readings(v_roller: float, v_wheel: float, pressure_bar: float) -> SimpleNam
         valve=SimpleNamespace(stale=False, valid=True, pressure_bar=pressure_bar),
         drive=SimpleNamespace(stale=True, valid=False, frames=0, speed_mps=0.0, fault=False),
         force=SimpleNamespace(stale=True, valid=False, force_n=0.0),
+        safety=SimpleNamespace(stale=False, valid=True, estop=False, exhaust_open=False),
     )
 
 
@@ -250,3 +251,35 @@ def test_a_brake_released_before_the_trip_counts_as_vented_from_before_it() -> N
     after = _beam_after_entry(0.0)
     assert after is not None and after <= 0.01, after
     assert _beam_after_entry(3.0) is None
+
+
+def _rest_with_a_frozen_reading(exhaust_open: bool) -> tuple[SafeStop, float]:
+    """The rig at rest (roller encoder and drive at 0) after a valve trip whose reading froze at 6.8 bar while
+    the caliper vented: the e-stop requested, the chain's exhaust open or not. The safe state and the time
+    (s) it took to let go (``finished``), 200 s if it had not by then."""
+    p = SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3)
+    safe = SafeStop(p)
+    safe.enter(Trip(TripKind.VALVE, "valve", "valve pressure implausible: 6.78 bar"), 0.0, 0)
+    st = SimpleNamespace(slide_velocity_mps=0.0, roller_speed_mps=0.0, pressure_cmd_bar=0.0)
+    for k in range(200_000):
+        t = k * 1e-3
+        r = _drive_stop_readings(0.0, 0.0, _valve(6.78))
+        r.safety.estop = r.safety.exhaust_open = exhaust_open
+        safe.command(r, st, t)  # type: ignore[arg-type]
+        if safe.finished(t):
+            return safe, t
+    return safe, 200.0
+
+
+def test_the_chains_exhaust_vents_the_brake_for_the_rest_check() -> None:
+    """A valve trip leaves the valve's reading trusted, and the watchdog passes over its later checks (its
+    "frozen" one too): a reading frozen at 6.8 bar while the caliper vented kept the rest check waiting for a
+    vent no source could show, and rigctl held a rig at rest for the safe state's whole 180 s
+    (``frozen_value:valve @release``; past the campaign's cap at 150 km/h 22.5 t μ0 0.03). The e-stop chain's
+    exhaust dumps the caliper whatever the valve reads: with it open, rest is confirmed by the two speed
+    sources. Without it (the chain not answering) the brake's state stays unknown and rigctl holds, as before."""
+    safe, t = _rest_with_a_frozen_reading(exhaust_open=True)
+    assert safe.rest_confirmed and t < 1.0, t
+    assert safe.escalated is not None  # the e-stop stays requested: the valve does not follow
+    safe, t = _rest_with_a_frozen_reading(exhaust_open=False)
+    assert not safe.rest_confirmed and t >= safe.p.max_s

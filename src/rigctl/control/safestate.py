@@ -136,6 +136,15 @@ class SafeStopParams:
     half, and on high slip speed the rail could not spin it back up)."""
     vent_timeout_s: float = 0.25
     """Measured pressure above ``vented_bar`` this long after vent was commanded → e-stop."""
+    exhaust_vent_s: float = 0.25
+    """The rest check counts the brake as vented once the e-stop chain (fresh, valid, trusted) has reported its
+    exhaust open this long (12 × the exhaust's 20 ms: 8 bar → 0), whatever the valve's reading says: the exhaust
+    dumps the caliper independently of the proportional valve. A valve trip (its reading against its physics)
+    leaves that reading trusted and the watchdog passes over the valve's later checks, so a reading frozen at
+    6.8 bar while the caliper vented kept the rest check waiting for a vent it could not see: 180 s at rest
+    (``frozen_value:valve @release``), and at 150 km/h, 22.5 t, μ0 0.03, where the release comes 76 s into the
+    run, past the campaign's 240 s cap (hung). The wheel's encoder still counts as a speed source only where
+    the valve (or the vent command, the valve distrusted) says vented."""
     progress_window_s: float = 1.5
     progress_min_mps: float = 0.1
     """The stop must lose this much speed per window (while above stop speed), else escalate."""
@@ -187,6 +196,7 @@ class SafeStop:
     _locked_since: float | None = None
     _slid_since: float | None = None
     _beam_on_since: float | None = None
+    _exhaust_since: float | None = None
     _entered: bool = False
     _sliding: bool = False
     _apply_bar: float | None = None
@@ -312,6 +322,14 @@ class SafeStop:
         vented_cmd_long = self._vent_cmd_since is not None and t_s - self._vent_cmd_since >= p.vent_timeout_s
         vented = (valve_ok and pressure < p.vented_bar) or (not valve_ok and vented_cmd_long)
         speeds = self.speeds(r, vented)
+        sf = r.safety
+        if self._ok("safety", sf.stale, sf.valid) and sf.exhaust_open:
+            if self._exhaust_since is None:
+                self._exhaust_since = t_s
+        else:
+            self._exhaust_since = None
+        # the chain's exhaust dumps the caliper whatever the valve reads: enough for the rest check's vent
+        exhausted = self._exhaust_since is not None and t_s - self._exhaust_since >= p.exhaust_vent_s
         v_best = max(speeds.values()) if speeds else math.nan
 
         # escalation checks (latched). The valve's reading counts here even where the valve is distrusted: its
@@ -391,7 +409,7 @@ class SafeStop:
             if self._vent_since is None:
                 self._vent_since = t_s
             checked = t_s - self._vent_since
-            if vented and checked >= p.vent_confirm_s:
+            if (vented or exhausted) and checked >= p.vent_confirm_s:
                 if len(speeds) >= 2:
                     self.rest_confirmed = True
                 else:
