@@ -163,6 +163,30 @@ def test_a_hung_cell_is_capped_and_reported() -> None:
     assert fc.short_verdict(r) == "HANG"
 
 
+def test_the_hung_cap_counts_from_the_faults_start() -> None:
+    """A fault in the release of a long manoeuvre (150 km/h, μ0 0.03: 76 s into the run) may be followed by the
+    safe state's 180 s: the cap counted from the run's start reported such a cell hung. It counts from the
+    fault's start once the fault has started, from the run's start before."""
+    from types import SimpleNamespace
+
+    now = [0.0]
+    start = SimpleNamespace(action="start", index=0, t_s=0.5)
+    rec = fc.TruthRecorder(max_sim_s=1.0, wheel_radius_m=0.184)
+    rec.plant = SimpleNamespace(
+        state=SimpleNamespace(wheel_omega_radps=0.0, roller_speed_mps=0.0), estop=False
+    )
+    loop = SimpleNamespace(clock=SimpleNamespace(now_s=lambda: now[0]))
+    rec.plant.fault_events = []
+    now[0] = 1.2
+    with pytest.raises(fc.CellCap):
+        rec.on_cycle(loop)  # no fault yet: from the run's start
+    rec.plant.fault_events = [start]
+    rec.on_cycle(loop)  # 0.7 s after the fault's start
+    now[0] = 1.51
+    with pytest.raises(fc.CellCap):
+        rec.on_cycle(loop)
+
+
 def test_cli_json_and_markdown(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     doc = tmp_path / "safety.md"
     doc.write_text("# Safety\n\ntext before\n", encoding="utf-8")
@@ -489,3 +513,14 @@ def test_pulsed_brake_backs_off_where_its_pulses_slide(monkeypatch: pytest.Monke
         assert r.safe, (r.cell, r.problems, r.cause)
         assert r.wheel_lock_s <= 0.05, (r.cell, r.wheel_lock_s)
         assert r.estop_at_end, r.cell
+
+
+def test_a_frozen_valve_reading_at_rest_lets_go_once_the_exhaust_vents() -> None:
+    """The valve's reading freezes at ~7 bar in the release hold and the caliper vents: the valve trip leaves the
+    reading trusted (and the watchdog passes over its "frozen" check), so the rest check waited for a vent it
+    could not see and rigctl held the rig, at rest, the safe state's whole 180 s (at 150 km/h, 22.5 t, μ0 0.03
+    past the campaign's cap). The e-stop chain's exhaust now vouches for the vent: rest confirmed at once."""
+    r = fc.run_cell(_cell("frozen_value:valve @release mu0.07"))
+    assert r.safe, (r.problems, r.cause)
+    assert r.rest_confirmed and r.estop_at_end
+    assert r.safe_stop_s is not None and r.safe_stop_s < 2.0, r.safe_stop_s

@@ -59,9 +59,10 @@ LOCK_SPEED_RATIO = 0.1
 """Locked: the wheel's true surface speed below this fraction of the roller's, with the roller moving (above
 ``LETGO_LIMIT_MPS``: below it the rig counts as at rest)."""
 DEFAULT_MAX_SIM_S = 240.0
-"""Simulated-time cap of one cell: the manoeuvre takes ~6 s dry and ~14 s at μ0 0.07, and rigctl may hold a
-safe state it cannot confirm at rest for ``RunOptions.safe_max_s`` (180 s) before it lets go; a run past this
-is reported as hung."""
+"""Simulated-time cap of one cell, counted from the (first) fault's start once it has started (else from the
+run's start): the manoeuvre takes ~6 s dry and ~14 s at μ0 0.07 (~80 s from 150 km/h at μ0 0.03), and rigctl
+may hold a safe state it cannot confirm at rest for ``RunOptions.safe_max_s`` (180 s) before it lets go; a run
+past this is reported as hung."""
 DEFAULT_MAX_CPU_S = 300.0
 WALL_PER_CPU = 10.0
 """Wall-time cap of a cell = this × its CPU cap: a niced worker on a loaded machine gets a fraction of a core,
@@ -506,8 +507,15 @@ class TruthRecorder:
         self.roller_mps.append(live.roller_speed_mps)
         self.estop.append(bool(self.plant.estop))
         self.pressure_bar.append(float(getattr(live, "caliper_pressure_bar", math.nan)))
-        if t > self.max_sim_s:
+        if t > self.max_sim_s and t > self.max_sim_s + self._fault_start_s():
             raise CellCap(f"hung: still running after {self.max_sim_s:g} s simulated")
+
+    def _fault_start_s(self) -> float:
+        """The cap counts from the (first) fault's start where it has started, else from the run's start: the
+        safe state may hold ``safe_max_s`` after a trip, and a fault in the release of a long manoeuvre
+        (150 km/h at μ0 0.03: the release 76 s into the run) came past a cap counted from the run's start."""
+        starts = [e.t_s for e in self.plant.fault_events if e.action == "start"] if self.plant else []
+        return min(starts, default=0.0)
 
 
 @contextlib.contextmanager
