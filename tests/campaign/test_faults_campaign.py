@@ -524,3 +524,24 @@ def test_a_frozen_valve_reading_at_rest_lets_go_once_the_exhaust_vents() -> None
     assert r.safe, (r.problems, r.cause)
     assert r.rest_confirmed and r.estop_at_end
     assert r.safe_stop_s is not None and r.safe_stop_s < 2.0, r.safe_stop_s
+
+
+def test_the_protected_brake_recovers_after_a_low_adhesion_patch(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The drive's reading spikes 2.3 s into the brake at 150 km/h, 22.5 t, on μ0 0.355 with a 17 m patch of
+    μ0 0.038 ahead: the protected brake backs off on the patch (3 → 1.03 bar) and, its back-off only ever going
+    down, stayed there on the dry rail after it — 43.3 s to rest instead of 18.5 s without the patch. It now
+    climbs back while the roller is fast: ~22 s, the wheel rolling throughout."""
+    from rigctl.sim.scenario import AdhesionChange, Fault, Scenario
+
+    def scenario(cell: fc.CampaignCell) -> Scenario:
+        fault = Fault(at_s=2.308, kind="spike", target="drive", time_base="phase", phase="brake")
+        patch = AdhesionChange(from_m=104.95, to_m=121.6, mu0=0.0379)
+        return Scenario(mu0=cell.mu0, adhesion=[patch], faults=[fault], description=cell.name)
+
+    monkeypatch.setattr(fc, "cell_scenario", scenario)
+    cell = fc.CampaignCell(fc.single_case("spike", "drive"), "brake", 0.355, v0_kmh=150.0, axle_load_t=22.5)
+    r = fc.run_cell(cell)
+    assert r.safe, (r.problems, r.cause)
+    assert r.cause is not None and r.cause.startswith("drive implausible")
+    assert r.wheel_lock_s == 0.0 and r.rest_confirmed
+    assert r.safe_stop_s is not None and r.safe_stop_s < 30.0, r.safe_stop_s

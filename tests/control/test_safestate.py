@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from types import SimpleNamespace
 
@@ -33,7 +34,9 @@ def _run(safe: SafeStop, t0: float, n: int, slide_mps: float, v: float = 5.0) ->
 
 def _protected(pulsed: bool) -> tuple[SafeStop, list[float], list[float]]:
     """The drive gone, both speeds trusted; seven slides in a row: the applications and the last commands."""
-    safe = SafeStop(SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3, pulsed_below_min=pulsed))
+    # (the climb above the minimum off: this is the back-off's test; the climb has its own below)
+    p = SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3, pulsed_below_min=pulsed, climb_high_bar_per_s=0.0)
+    safe = SafeStop(p)
     safe.enter(Trip(TripKind.STALE, "drive", "drive stale"), 0.0, 0)
     t, applied = 0.0, []
     for _ in range(7):
@@ -283,3 +286,29 @@ def test_the_chains_exhaust_vents_the_brake_for_the_rest_check() -> None:
     assert safe.escalated is not None  # the e-stop stays requested: the valve does not follow
     safe, t = _rest_with_a_frozen_reading(exhaust_open=False)
     assert not safe.rest_confirmed and t >= safe.p.max_s
+
+
+def test_protected_brake_climbs_back_once_the_rail_carries_more() -> None:
+    """The protected brake's back-off only ever went down: after a low-adhesion patch (μ0 0.038 for 15 m on
+    0.355, 150 km/h, 22.5 t) it stayed at the ~1 bar it had backed off to for the rest of the stop on dry rail,
+    43.3 s instead of 18.5 s. Once the wheel has rolled ``climb_after_s``, the application now climbs back
+    toward the fail-safe pressure at ``climb_high_bar_per_s`` — only while the roller is fast (a slide there
+    is seen long before the wheel could stop); slower, the level holds."""
+    p = SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3)
+    safe = SafeStop(p)
+    safe.enter(Trip(TripKind.STALE, "drive", "drive stale"), 0.0, 0)
+    t = 0.0
+    for _ in range(3):  # the patch: three slides back 3 bar off to 2.1, 1.47, 1.03 bar
+        _run(safe, t, 300, 0.0, v=10.0)
+        t += 0.3
+        _run(safe, t, 50, 2.0, v=10.0)
+        t += 0.05
+    slow = _run(safe, t, 5000, 0.0, v=2.0)  # rolling, but below climb_min_speed_mps: holds
+    t += 5.0
+    assert abs(max(slow) - 3.0 * 0.7**3) < 1e-9
+    assert all(abs(c - slow[-1]) < 1e-9 for c in slow if c > 0.0)
+    fast = _run(safe, t, 10_000, 0.0, v=10.0)  # fast again: climbs at 0.25 bar/s to 3 bar
+    assert fast[0] < 1.1 and fast[-1] == p.fail_safe_pressure_bar
+    assert all(b >= a for a, b in itertools.pairwise(fast))
+    k = next(i for i, c in enumerate(fast) if c >= 2.0)
+    assert abs(k * 1e-3 - (2.0 - 1.029) / p.climb_high_bar_per_s) < 0.01, k

@@ -79,6 +79,19 @@ class SafeStopParams:
     """… at this rate, up to ``slide_backoff`` × ``min_apply_bar`` (the first pulsed level): what the rail
     carries grows as the stop slows (at 100 km/h, 20 t, μ0 0.02 the back-off reached 0.25 bar at speed and,
     kept there, made the stop 17 % longer than the 1 bar slides had)."""
+    climb_high_bar_per_s: float = 0.25
+    """Protected brake at or above the valve's minimum: once the wheel has rolled ``climb_after_s`` since the
+    last slide, the application climbs back at this rate, up to ``fail_safe_pressure_bar``, while the roller
+    turns above ``climb_min_speed_mps`` (a slide there is seen and vented long before the wheel could stop).
+    The back-off only ever went down: after a low-adhesion patch of 15 m (μ0 0.038 on 0.355, 150 km/h, 22.5 t,
+    the drive's reading spiking 2.3 s into the brake) the brake stayed at the 1.03 bar it had backed off to on
+    the patch for the whole stop on the dry rail after it: 43.3 s, 18.5 s without the patch; now 22.4 s. On
+    rail that stays low the climb finds the slide again: at 0.5 bar/s the drive's drop-out in coast at
+    150 km/h, 22.5 t, μ0 0.07 took 37.0 s instead of 33.2 s, at this rate 35.4 s. 0 = as before (never above
+    the minimum again)."""
+    climb_min_speed_mps: float = 3.0
+    """… and below this roller speed the level holds (where a slide locks the wheel within the valve's reaction
+    time the brake must not look for more than the rail has shown it carries)."""
     valve_tau_s: float = 0.05
     """The valve's time constant (the pulse shaper's model of the caliper): the loop passes the rig config's
     ``plant.valve.time_constant_s``, as it does to the anti-skid's and the watchdog's valve models."""
@@ -429,7 +442,9 @@ class SafeStop:
             elif not self._sliding and creep > p.slide_on:
                 self._sliding = True
                 self._apply_bar = self._backed_off(self._apply_bar)
-            return self._out(self._protected_bar(t_s), False, t_s, "protected brake")
+            return self._out(
+                self._protected_bar(t_s, speeds["roller_encoder"]), False, t_s, "protected brake"
+            )
         if p.pulsed_escalates and len(speeds) < 2:
             # one speed source left: rest will never be confirmed, so the e-stop comes at the end anyway; asked
             # for now, its exhaust vents the brake and its drive stop (SS1, 3 m/s²) brings the roller down at
@@ -515,9 +530,11 @@ class SafeStop:
             integral_band_bar=0.1,
         )
 
-    def _protected_bar(self, t_s: float) -> float:
+    def _protected_bar(self, t_s: float, v_roller: float) -> float:
         """The protected brake's command: vent while the wheel slides, else the application — below the
-        valve's minimum as pulses between vent and that minimum whose mean is the application."""
+        valve's minimum as pulses between vent and that minimum whose mean is the application. Once the wheel
+        has rolled ``climb_after_s``, the application climbs back (above the minimum toward the fail-safe
+        pressure while the roller is fast, ``climb_high_bar_per_s``; below it to 0.7 bar, ``climb_bar_per_s``)."""
         p = self.p
         dt = 0.0 if self._shaper_t is None else max(0.0, t_s - self._shaper_t)
         self._shaper_t = t_s
@@ -527,10 +544,19 @@ class SafeStop:
                 self._shaper.reset()
             self._rolling_since = None
             return 0.0
-        if apply_bar >= p.min_apply_bar:
-            return apply_bar
         if self._rolling_since is None:
             self._rolling_since = t_s
+        if apply_bar >= p.min_apply_bar:
+            if (
+                p.climb_high_bar_per_s > 0.0
+                and apply_bar < p.fail_safe_pressure_bar
+                and v_roller >= p.climb_min_speed_mps
+                and t_s - self._rolling_since >= p.climb_after_s
+            ):
+                apply_bar = self._apply_bar = min(
+                    p.fail_safe_pressure_bar, apply_bar + p.climb_high_bar_per_s * dt
+                )
+            return apply_bar
         top = p.slide_backoff * p.min_apply_bar
         if t_s - self._rolling_since >= p.climb_after_s and apply_bar < top:
             apply_bar = self._apply_bar = min(top, apply_bar + p.climb_bar_per_s * dt)
