@@ -232,6 +232,18 @@ class AdhesionParams:
     creep_regulation_per_s: float = 0.15
     """Above the last observed peak force, F* moves at this rate times (``creep_ref`` − ξ/ξ*): a creepage
     regulation on the flat top, where the force says little and the creepage tells how near the cliff is."""
+    creep_dry_min_mu: float = 0.3
+    """Where the peak learned from a slide is at least this adhesion coefficient (F_peak over both wheels' normal
+    load: dry rail) and its slide velocity ξ*·V is ``creep_dry_slide_mps`` or more, the flat-top regulation aims up to
+    ``creep_ref_max_dry`` of ξ* (still ``creep_ref_margin_mps`` under the peak) at ``creep_regulation_dry_per_s``
+    (0 = off; issue 12, tenth round). There the creepage stands far above the encoders' noise, and at 0.15 /s up to
+    0.75 ξ* the dry phase of a 200 km/h stop was braked at 0.95–0.96 of its peak, every m/s not shed there costing
+    ~5× on the low rail after a late drop (stack ``drop-late 0.4-0.07 200km/h 12t`` 1.275). Not by ξ*·V alone: on
+    the μ0 0.2 rail of a partial recovery at 13 m/s ξ*·V is ~25 mm/s too, and aiming at 0.85 ξ* there slid it four
+    times instead of two (stack, probe ``partial 0.35-0.06-0.2 120km/h 16t`` 1.090 → 1.102)."""
+    creep_dry_slide_mps: float = 0.02
+    creep_ref_max_dry: float = 0.85
+    creep_regulation_dry_per_s: float = 0.3
     creep_ref: float = 0.6
     """Creepage aimed at on the flat top, as a fraction of the peak creepage (≥ 99 % of the peak force), where
     the peak's slide velocity is small against the encoders' noise (low adhesion, low speed)."""
@@ -1179,7 +1191,19 @@ class AdhesionSeeker:
             return p.probe_medium_per_s
         if not self.creep_known:
             return p.probe_slow_per_s
-        rate = p.creep_regulation_per_s * (self._creep_ref(self.v_ref_mps) - x)
+        gain = p.creep_regulation_per_s
+        x_ref = self._creep_ref(self.v_ref_mps)
+        slide_peak = self.peak_creepage * self.v_ref_mps
+        if (
+            p.creep_dry_min_mu > 0.0
+            and slide_peak >= p.creep_dry_slide_mps
+            and self.f_peak_n >= 2.0 * p.creep_dry_min_mu * self.ctx.normal_force_n > 0.0
+        ):
+            # dry rail at speed: the creepage reads the top well, aim nearer it and get there sooner
+            gain = p.creep_regulation_dry_per_s
+            x_dry = 1.0 - p.creep_ref_margin_mps / slide_peak
+            x_ref = min(max(x_dry, x_ref), p.creep_ref_max_dry)
+        rate = gain * (x_ref - x)
         return min(max(rate, -p.knee_backoff_per_s), p.probe_medium_per_s)
 
     def _internals(self, f_n: float, slide_mps: float, v_ref: float, wanted_bar: float) -> dict[str, float]:

@@ -407,6 +407,34 @@ def test_flat_top_aim_nears_the_peak_only_where_its_slide_stands_above_the_noise
     assert ctrl._creep_ref(v_mps) == pytest.approx(aim, abs=1e-3)  # type: ignore[attr-defined]
 
 
+@pytest.mark.parametrize(("mu_peak", "dry"), [(0.35, True), (0.18, False)])
+def test_flat_top_aims_nearer_the_peak_at_speed_only_on_dry_rail(mu_peak: float, dry: bool) -> None:
+    """At the same 30 mm/s of slide at the peak (ξ* 0.15 %, 20 m/s), a learned peak of dry rail (μ 0.35) lets the
+    flat-top regulation aim up to 0.85 ξ* at 0.3 /s, one of μ0 0.2 rail (0.18) keeps the 0.75 at 0.15 /s: at 0.8 ξ*
+    the dry rail's F* still rises and the other's falls (``creep_dry_min_mu``; a partial recovery onto μ0 0.2 slid
+    twice more with the nearer aim there)."""
+    ctx = replace(CTX, creep_stiffness_n=5e5, normal_force_n=471.0)
+    c = get_controller("default")
+    c.reset(ctx)
+    assert isinstance(c, AdhesionSeeker)
+    c.mode, c.f_peak_n, c.slides = AdhesionMode.TRACK, 2.0 * mu_peak * ctx.normal_force_n, 1
+    c.f_target_n = 0.95 * c.f_peak_n
+    c.peak_creepage, c.v_ref_mps, c.t_since_slide_s = 0.0015, 20.0, 1.0
+    rates = {x: c._probe_rate(x * 0.0015, c.f_target_n, 0.001) for x in (0.7, 0.8)}
+    if dry:
+        assert rates[0.7] == pytest.approx(0.3 * (0.85 - 0.7))
+        assert rates[0.8] > 0.0
+    else:
+        assert rates[0.7] == pytest.approx(0.15 * (0.75 - 0.7))
+        assert rates[0.8] < 0.0
+    off = get_controller("default", {"creep_dry_min_mu": 0.0})
+    off.reset(ctx)
+    assert isinstance(off, AdhesionSeeker)
+    off.mode, off.f_peak_n, off.slides, off.f_target_n = c.mode, c.f_peak_n, 1, c.f_target_n
+    off.peak_creepage, off.v_ref_mps, off.t_since_slide_s = 0.0015, 20.0, 1.0
+    assert off._probe_rate(0.8 * 0.0015, off.f_target_n, 0.001) < 0.0
+
+
 @pytest.mark.parametrize("settled_band", [0.03, 0.0])
 def test_after_over_braking_a_peak_is_forgotten_once_the_force_stands_at_it_on_a_steep_contact(
     settled_band: float,
