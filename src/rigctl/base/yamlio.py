@@ -97,7 +97,9 @@ class _LimitedLoader(Composer, _Parser, SafeConstructor, Resolver):
         event = self.peek_event()
         return None if event is None else event.start_mark
 
-    def compose_node(self, parent: Node | None, index: Any) -> Node | None:
+    # -> a Node (or None); Any because types-PyYAML's stub changed its return type (Node | None until
+    # 2026-12, Node since) and the override must type-check against either stub
+    def compose_node(self, parent: Node | None, index: Any) -> Any:
         if self.check_event(yaml.AliasEvent):
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
