@@ -168,6 +168,21 @@ class AdhesionParams:
     truth on the full stack and on the harness). The stiffness test takes it out."""
     stiffness_creepage_floor: float = 2e-5
     """The corrected creepage is floored here (noise can take it to zero): σ then reads at most ~F/(f11·floor)."""
+    creep_offset_force_n: float = 10.0
+    """The stack's creepage carries an offset over what the force implies (~6.5e-5 at zero force: 0.8 mm/s of slide
+    at 12 m/s, 0.2 mm/s at 3 m/s, where it is 3–4 × the steep part's true slide at 60–70 N and σ read 0.3–0.46 on
+    rail whose σ is ~1). It is estimated online, before the first slide, as the creepage (less the roller's age
+    bias) seen while the observed force is under this (0 = off), and taken out of the creepage that σ and the
+    low-speed creepage test read (issue 12, tenth round, addendum)."""
+    creep_offset_tau_s: float = 0.2
+    creep_offset_max: float = 3e-4
+    """The estimate is held within [0, this]."""
+    creep_offset_max_speed_mps: float = 4.0
+    """…and taken out only below this reference speed (the low-speed end of the stop, where a low segment's learned
+    peak was held over better rail); above it σ's thresholds were set on the creepage as read."""
+    creep_offset_after_drop: bool = True
+    """…and only once an adhesion drop has been seen in this stop (the rail changes): at the top of uniform μ0 0.05–0.07
+    rail at 50 km/h the corrected σ reads 0.45–1.3 and the probes slid the wheel (+0.015–0.032 × ideal)."""
     stiffness_tau_s: float = 0.02
     """Filter of the creepage used by the stiffness test."""
     stiffer_after_slide_s: float = 0.05
@@ -473,6 +488,8 @@ class AdhesionSeeker:
         self.creep_slow = LowPass(p.knee_tau_s)
         self.creep_stiff = LowPass(p.stiffness_tau_s)
         self.x_slow = LowPass(p.probe_low_speed_creep_tau_s, 1.0)
+        self.creep_offset_filter = LowPass(p.creep_offset_tau_s)
+        self.creep_offset = 0.0
         self.accel = LowPass(p.stiffness_tau_s)
         self.sigma_filter = LowPass(p.sigma_top_tau_s)
         self.sigma_slow = math.inf
@@ -567,8 +584,8 @@ class AdhesionSeeker:
         creepage = slide_mps / v_ref if v_ref > p.min_speed_mps else 0.0
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
-        self.x_knee = creepage_slow / max(self.peak_creepage, 1e-5)
-        self.x_slow.update(min(self.x_knee, 1.0), dt)  # a slide reads hundreds: past the top is all it says
+        pk = self.peak_creepage
+        self.x_knee = creepage_slow / max(pk, 1e-5)
         # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
         if self.stiff_reset_pending and abs(slide_mps) < p.stiffness_reset_slide_mps:
             # The wheel rolls again after a slide: the 20 ms filter would carry the slide's creepage for
@@ -579,9 +596,32 @@ class AdhesionSeeker:
         # The roller's speed reads older than the wheel's: a decelerating wheelset that rolls shows
         # roller_age_s × |a| of slide, as much as the true slide of the steep part. Take it out for the test.
         a_roller = self.accel.update(state.roller_accel_mps2, dt)
+        # The stack's creepage at zero force (less the roller's age bias), before the first slide: an
+        # offset that is not the contact's and would make σ and the low-speed creepage test read the top.
+        if (
+            p.creep_offset_force_n > 0.0
+            and self.slides == 0
+            and v_ref > p.min_speed_mps
+            and -p.creep_offset_force_n < f_n < p.creep_offset_force_n
+        ):
+            off = self.creep_offset_filter.update(creepage + p.roller_age_s * a_roller / v_ref, dt)
+            if off < 0.0:  # min(max(off, 0), creep_offset_max)
+                off = 0.0
+            if off > p.creep_offset_max:
+                off = p.creep_offset_max
+            self.creep_offset = off
+        off_xi = 0.0
+        if (
+            self.drops > 0 or not p.creep_offset_after_drop
+        ) and p.min_speed_mps < v_ref < p.creep_offset_max_speed_mps:
+            off_xi = self.creep_offset
+        x_low = (creepage_slow - off_xi) / (1e-5 if pk < 1e-5 else pk)
+        self.x_slow.update(
+            1.0 if x_low > 1.0 else x_low, dt
+        )  # a slide reads hundreds: past the top is all it says
         if self.f11_n > 0.0:
             bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
-            xi_true = max(creepage_stiff - bias, p.stiffness_creepage_floor)
+            xi_true = max(creepage_stiff - bias - off_xi, p.stiffness_creepage_floor)
             denom = self.f11_n * xi_true
             self.stiffness = 0.5 * f_n / denom if denom > 0.0 else math.nan
             if (

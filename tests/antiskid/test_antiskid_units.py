@@ -536,3 +536,45 @@ def test_on_uniform_rail_the_recovering_wheel_is_never_pushed_past_the_peak(mu0:
     run_closed_loop(ctrl, plant, 4.0, 8.0)
     assert ctrl.slides >= 1  # type: ignore[attr-defined]
     assert ctrl.exit_pushes == 0  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(("offset_on", "drop_seen"), [(True, True), (True, False), (False, True)])
+def test_the_creepage_offset_seen_at_zero_force_is_taken_out_of_sigma_at_low_speed_after_a_drop(
+    offset_on: bool, drop_seen: bool
+) -> None:
+    """The stack's creepage carries an offset (~6.5e-5) over what the force implies; at 3–4 m/s and 60–70 N it is
+    3–4 × the steep part's true creepage and σ read "the top" on rail whose σ is ~1. Read at zero force before the
+    first slide (here 8e-5 at 10 m/s), it is taken out of σ below 4 m/s once a drop has been seen: a steep contact
+    (σ = 1) then reads ~1, not 0.44; without a drop (uniform rail) or without the estimate σ is read as before."""
+    f11 = 5e5
+    ctx = replace(CTX, creep_stiffness_n=f11)
+    c = get_controller("default", {} if offset_on else {"creep_offset_force_n": 0.0})
+    c.reset(ctx)
+    assert isinstance(c, AdhesionSeeker)
+    r = ctx.wheel_radius_m
+    offset = 8e-5
+    t = 0.0
+    for _ in range(500):  # the brake just applied: no force yet, the offset's slide only
+        t += 1e-3
+        c.update(_state(t, 10.0, 10.0 * (1.0 - offset), brake_torque_nm=0.0, adhesion_force_n=0.0), 8.0)
+    if offset_on:
+        assert c.creep_offset == pytest.approx(offset, rel=0.05)
+    else:
+        assert c.creep_offset == 0.0
+    # later in the stop, after slides: 64 N on the steep part at 3.5 m/s (true creepage 0.5·F/f11)
+    c.mode, c.slides, c.drops, c.f_peak_n, c.f_target_n = (
+        AdhesionMode.TRACK,
+        3,
+        1 if drop_seen else 0,
+        64.0,
+        61.0,
+    )
+    f_n, v = 64.0, 3.5
+    xi = 0.5 * f_n / f11 + offset
+    for _ in range(200):
+        t += 1e-3
+        c.update(_state(t, v, v * (1.0 - xi), brake_torque_nm=f_n * r, adhesion_force_n=f_n), 8.0)
+    if offset_on and drop_seen:
+        assert c.stiffness == pytest.approx(1.0, abs=0.05)
+    else:
+        assert c.stiffness == pytest.approx(0.5 * f_n / (f11 * xi), abs=0.03)
