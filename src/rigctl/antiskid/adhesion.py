@@ -588,7 +588,8 @@ class AdhesionSeeker:
         # The knee test needs the creepage's trend, not its encoder noise: a slower filter.
         creepage_slow = self.creep_slow.update(creepage, dt)
         pk = self.peak_creepage
-        self.x_knee = creepage_slow / (1e-5 if pk < 1e-5 else pk)  # max(pk, 1e-5), written out (per cycle)
+        pk_floor = 1e-5 if pk < 1e-5 else pk  # max(pk, 1e-5), written out (per cycle)
+        self.x_knee = creepage_slow / pk_floor
         # Stiffness test: how far the contact is from linear (σ ≈ 1 on the steep part, 0.1–0.3 at the top).
         if self.stiff_reset_pending and abs(slide_mps) < p.stiffness_reset_slide_mps:
             # The wheel rolls again after a slide: the 20 ms filter would carry the slide's creepage for
@@ -599,6 +600,7 @@ class AdhesionSeeker:
         # The roller's speed reads older than the wheel's: a decelerating wheelset that rolls shows
         # roller_age_s × |a| of slide, as much as the true slide of the steep part. Take it out for the test.
         a_roller = self.accel.update(state.roller_accel_mps2, dt)
+        bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
         # The stack's creepage at zero force (less the roller's age bias), before the first slide: an
         # offset that is not the contact's and would make σ and the low-speed creepage test read the top.
         if (
@@ -607,7 +609,7 @@ class AdhesionSeeker:
             and v_ref > p.min_speed_mps
             and -p.creep_offset_force_n < f_n < p.creep_offset_force_n
         ):
-            off = self.creep_offset_filter.update(creepage + p.roller_age_s * a_roller / v_ref, dt)
+            off = self.creep_offset_filter.update(creepage - bias, dt)
             if off < 0.0:  # min(max(off, 0), creep_offset_max)
                 off = 0.0
             if off > p.creep_offset_max:
@@ -618,12 +620,10 @@ class AdhesionSeeker:
             self.drops > 0 or not p.creep_offset_after_drop
         ) and p.min_speed_mps < v_ref < p.creep_offset_max_speed_mps:
             off_xi = self.creep_offset
-        x_low = (creepage_slow - off_xi) / (1e-5 if pk < 1e-5 else pk)
-        self.x_slow.update(
-            1.0 if x_low > 1.0 else x_low, dt
-        )  # a slide reads hundreds: past the top is all it says
+        x_low = (creepage_slow - off_xi) / pk_floor
+        # a slide reads hundreds: past the top is all it says
+        self.x_slow.update(1.0 if x_low > 1.0 else x_low, dt)
         if self.f11_n > 0.0:
-            bias = -p.roller_age_s * a_roller / v_ref if v_ref > p.min_speed_mps else 0.0
             xi_true = creepage_stiff - bias - off_xi
             floor = p.stiffness_creepage_floor
             if floor > xi_true:  # max(xi_true, floor)
