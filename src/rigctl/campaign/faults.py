@@ -507,6 +507,7 @@ class TruthRecorder:
         self.roller_mps.append(live.roller_speed_mps)
         self.estop.append(bool(self.plant.estop))
         self.pressure_bar.append(float(getattr(live, "caliper_pressure_bar", math.nan)))
+        # (the first test alone is cheap: the fault list is scanned only once a run is past the cap from its start)
         if t > self.max_sim_s and t > self.max_sim_s + self._fault_start_s():
             raise CellCap(f"hung: still running after {self.max_sim_s:g} s simulated")
 
