@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rigctl.base.errors import ConfigError
 from rigctl.base.yamlio import validate_data
@@ -66,9 +68,85 @@ def test_mu0_along_the_roller_distance() -> None:
     assert drop.mu0_at(1e6) == 0.07
 
 
+def _mu0_by_scan(sc: Scenario, distance_m: float) -> float:
+    """The rule as docs/sim.md states it: the last change in file order that covers the distance wins."""
+    mu0 = sc.mu0
+    for c in sc.adhesion:
+        if distance_m >= c.from_m and (c.to_m is None or distance_m < c.to_m):
+            mu0 = c.mu0
+    return mu0
+
+
+@given(
+    changes=st.lists(
+        st.tuples(
+            st.sampled_from([0.0, 0.5, 1.0, 2.0, 2.5, 4.0]),
+            st.one_of(st.none(), st.sampled_from([0.25, 0.5, 1.0, 3.0])),
+            st.sampled_from([0.03, 0.07, 0.2, 0.3]),
+        ),
+        max_size=7,
+    )
+)
+@settings(max_examples=300, deadline=None)
+def test_mu0_lookup_equals_the_rule_with_overlaps(changes: list[tuple[float, float | None, float]]) -> None:
+    sc = Scenario(
+        mu0=0.4,
+        adhesion=[{"from_m": a, "to_m": None if d is None else a + d, "mu0": m} for a, d, m in changes],
+    )
+    for x in [-1.0, *[i * 0.25 for i in range(30)], 1e4]:
+        assert sc.mu0_at(x) == _mu0_by_scan(sc, x), x
+    assert sc.mu0_at(None) == 0.4
+    # a copy with another μ0 (model_copy skips validation) resolves afresh
+    assert sc.model_copy(update={"mu0": 0.5}).mu0_at(1e4) == _mu0_by_scan(
+        sc.model_copy(update={"mu0": 0.5}), 1e4
+    )
+
+
+def test_profiles_expand_into_adhesion_changes() -> None:
+    sc = load_scenario("fluctuating-adhesion")
+    assert sc.profiles == [] and len(sc.adhesion) > 30
+    assert sc.adhesion[0].from_m == 0.0 and sc.adhesion[-1].to_m == 150.0
+    assert all(0.05 <= c.mu0 <= 0.3 for c in sc.adhesion)
+    assert all(a.to_m == b.from_m for a, b in zip(sc.adhesion, sc.adhesion[1:], strict=False))
+    assert sc.mu0_at(200.0) == 0.2
+    # the dump (what a log's config records) loads back to the same scenario, not expanded twice
+    assert Scenario.model_validate(sc.model_dump()) == sc
+    # own changes first, then each profile's steps: a later profile wins where they overlap
+    mixed = Scenario(
+        mu0=0.4,
+        adhesion=[{"from_m": 0.0, "to_m": 100.0, "mu0": 0.1}],
+        profiles=[
+            {"kind": "repeat", "from_m": 2.0, "to_m": 20.0, "mu0": 0.05, "length_m": 1.0, "period_m": 5.0}
+        ],
+    )
+    assert [mixed.mu0_at(x) for x in (1.0, 2.5, 4.0, 7.5, 50.0, 150.0)] == [0.1, 0.05, 0.1, 0.05, 0.1, 0.4]
+    # another seed is another rail; the same seed the same one
+    other = validate_data(Scenario, {"profiles": [{**sc_profile(), "seed": 2}]}, "x.yaml")
+    again = validate_data(Scenario, {"profiles": [sc_profile()]}, "x.yaml")
+    assert other.adhesion != again.adhesion
+    assert again.adhesion == validate_data(Scenario, {"profiles": [sc_profile()]}, "x.yaml").adhesion
+
+
+def sc_profile() -> dict[str, object]:
+    return {"kind": "random", "from_m": 0, "to_m": 50, "mu0_min": 0.05, "mu0_max": 0.3, "seed": 1}
+
+
 @pytest.mark.parametrize(
     ("data", "pattern"),
     [
+        (
+            {"profiles": [{"kind": "random", "from_m": 0, "to_m": 5, "mu0_min": 0.1}]},
+            r"profiles\.0: .*needs mu0_max",
+        ),
+        ({"profiles": [{"kind": "wavy", "from_m": 0, "to_m": 5}]}, r"profiles\.0\.kind: "),
+        (
+            {
+                "profiles": [
+                    {"kind": "ramp", "from_m": 0, "to_m": 1e5, "mu0_from": 0.1, "mu0_to": 0.2, "step_m": 0.5}
+                ]
+            },
+            r"x\.yaml: .*expand to 200000 adhesion changes",
+        ),
         ({"mu0": 1.5}, r"x\.yaml: mu0: .*less than or equal to 1"),
         ({"friction_law": "coulomb"}, r"x\.yaml: friction_law: .*unknown friction law"),
         (

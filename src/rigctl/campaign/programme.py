@@ -33,19 +33,17 @@ Schema of one file::
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Literal, get_args
 
-import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from rigctl.base.errors import ConfigError
 from rigctl.base.paths import sim_dir
 from rigctl.base.yamlio import StrictModel, load_yaml
 from rigctl.campaign.harness import AdhesionStep
 from rigctl.control.manoeuvre import MAX_AXLE_LOAD_T, MAX_SPEED_KMH
-from rigctl.sim.scenario import AdhesionChange, Scenario
+from rigctl.sim.scenario import AdhesionChange, Profile, Scenario
 
 Kind = Literal[
     "very_low",
@@ -63,82 +61,6 @@ Kind = Literal[
 ]
 KINDS: tuple[str, ...] = get_args(Kind)
 """The programme's kinds of cell (EN 15595's test conditions, in the rig's terms)."""
-
-
-class Profile(StrictModel):
-    """A generated adhesion profile on [from_m, to_m) of roller distance (rig scale), expanded into steps.
-
-    * ``ramp``: μ0 from ``mu0_from`` to ``mu0_to`` linearly, as a staircase of ``step_m`` (slowly varying rail);
-    * ``random``: segments of seeded random length in [``segment_min_m``, ``segment_max_m``], μ0 of each drawn
-      log-uniformly in [``mu0_min``, ``mu0_max``] (randomly fluctuating rail);
-    * ``repeat``: patches of μ0 ``mu0``, ``length_m`` long, every ``period_m`` (repeated patches).
-    """
-
-    kind: Literal["ramp", "random", "repeat"]
-    from_m: float = Field(ge=0.0)
-    to_m: float = Field(gt=0.0)
-    mu0_from: float | None = Field(None, gt=0.0, le=1.0)
-    mu0_to: float | None = Field(None, gt=0.0, le=1.0)
-    step_m: float = Field(0.5, gt=0.0)
-    mu0_min: float | None = Field(None, gt=0.0, le=1.0)
-    mu0_max: float | None = Field(None, gt=0.0, le=1.0)
-    segment_min_m: float = Field(1.0, gt=0.0)
-    segment_max_m: float = Field(5.0, gt=0.0)
-    seed: int = Field(0, ge=0)
-    mu0: float | None = Field(None, gt=0.0, le=1.0)
-    length_m: float = Field(1.0, gt=0.0)
-    period_m: float = Field(5.0, gt=0.0)
-
-    @model_validator(mode="after")
-    def _complete(self) -> Profile:
-        if self.to_m <= self.from_m:
-            raise ValueError(f"to_m ({self.to_m}) must be greater than from_m ({self.from_m})")
-        need = {
-            "ramp": ("mu0_from", "mu0_to"),
-            "random": ("mu0_min", "mu0_max"),
-            "repeat": ("mu0",),
-        }[self.kind]
-        missing = [n for n in need if getattr(self, n) is None]
-        if missing:
-            raise ValueError(f"profile kind {self.kind} needs {', '.join(missing)}")
-        if self.kind == "random" and (self.mu0_max or 0) < (self.mu0_min or 0):
-            raise ValueError("mu0_max must be at least mu0_min")
-        if self.kind == "random" and self.segment_max_m < self.segment_min_m:
-            raise ValueError("segment_max_m must be at least segment_min_m")
-        if self.kind == "repeat" and self.length_m >= self.period_m:
-            raise ValueError("length_m must be shorter than period_m")
-        return self
-
-    def steps(self) -> list[AdhesionChange]:
-        """The profile as piecewise-constant adhesion changes (deterministic)."""
-        out: list[AdhesionChange] = []
-        if self.kind == "ramp":
-            assert self.mu0_from is not None and self.mu0_to is not None
-            n = max(1, math.ceil((self.to_m - self.from_m) / self.step_m - 1e-9))
-            for i in range(n):
-                a = self.from_m + i * self.step_m
-                b = min(self.to_m, a + self.step_m)
-                frac = (i + 0.5) / n
-                mu = self.mu0_from + frac * (self.mu0_to - self.mu0_from)
-                out.append(AdhesionChange(from_m=round(a, 4), to_m=round(b, 4), mu0=round(mu, 5)))
-        elif self.kind == "random":
-            assert self.mu0_min is not None and self.mu0_max is not None
-            rng = np.random.default_rng(self.seed)
-            a = self.from_m
-            lo, hi = math.log(self.mu0_min), math.log(self.mu0_max)
-            while a < self.to_m - 1e-9:
-                b = min(self.to_m, a + float(rng.uniform(self.segment_min_m, self.segment_max_m)))
-                mu = math.exp(float(rng.uniform(lo, hi)))
-                out.append(AdhesionChange(from_m=round(a, 4), to_m=round(b, 4), mu0=round(mu, 5)))
-                a = b
-        else:
-            assert self.mu0 is not None
-            a = self.from_m
-            while a < self.to_m - 1e-9:
-                b = min(self.to_m, a + self.length_m)
-                out.append(AdhesionChange(from_m=round(a, 4), to_m=round(b, 4), mu0=self.mu0))
-                a += self.period_m
-        return out
 
 
 class Realism(StrictModel):

@@ -7,10 +7,14 @@ application (a wet patch, a sudden drop), and which faults strike when. ``docs/s
 
 from __future__ import annotations
 
+import bisect
+import heapq
+import math
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, field_validator, model_validator
+import numpy as np
+from pydantic import Field, PrivateAttr, field_validator, model_validator
 
 from rigctl.base.paths import sim_dir
 from rigctl.base.yamlio import StrictModel, load_yaml
@@ -43,6 +47,9 @@ NODE_TARGETS: tuple[str, ...] = (*SENSOR_TARGETS, "safety")
 
 MAX_FAULT_TIME_S = 3600.0
 """Fault times and durations within an hour (longer than any manoeuvre's phases together)."""
+MAX_ADHESION_CHANGES = 100_000
+"""Most adhesion changes a scenario may expand to (a 0.001 m staircase over 100 m; the plant looks them up
+in a sorted table, but a profile that would expand to millions is a typo, not a rail)."""
 MAX_AMPLITUDE = 1.0e9
 """Largest noise or spike amplitude in the target's units (far beyond every signal's range: it saturates)."""
 
@@ -65,6 +72,82 @@ class AdhesionChange(StrictModel):
         if self.to_m is not None and self.to_m <= self.from_m:
             raise ValueError(f"to_m ({self.to_m}) must be greater than from_m ({self.from_m})")
         return self
+
+
+class Profile(StrictModel):
+    """A generated adhesion profile on [from_m, to_m) of roller distance (rig scale), expanded into steps.
+
+    * ``ramp``: μ0 from ``mu0_from`` to ``mu0_to`` linearly, as a staircase of ``step_m`` (slowly varying rail);
+    * ``random``: segments of seeded random length in [``segment_min_m``, ``segment_max_m``], μ0 of each drawn
+      log-uniformly in [``mu0_min``, ``mu0_max``] (randomly fluctuating rail);
+    * ``repeat``: patches of μ0 ``mu0``, ``length_m`` long, every ``period_m`` (repeated patches).
+    """
+
+    kind: Literal["ramp", "random", "repeat"]
+    from_m: float = Field(ge=0.0)
+    to_m: float = Field(gt=0.0)
+    mu0_from: float | None = Field(None, gt=0.0, le=1.0)
+    mu0_to: float | None = Field(None, gt=0.0, le=1.0)
+    step_m: float = Field(0.5, gt=0.0)
+    mu0_min: float | None = Field(None, gt=0.0, le=1.0)
+    mu0_max: float | None = Field(None, gt=0.0, le=1.0)
+    segment_min_m: float = Field(1.0, gt=0.0)
+    segment_max_m: float = Field(5.0, gt=0.0)
+    seed: int = Field(0, ge=0)
+    mu0: float | None = Field(None, gt=0.0, le=1.0)
+    length_m: float = Field(1.0, gt=0.0)
+    period_m: float = Field(5.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _complete(self) -> Profile:
+        if self.to_m <= self.from_m:
+            raise ValueError(f"to_m ({self.to_m}) must be greater than from_m ({self.from_m})")
+        need = {
+            "ramp": ("mu0_from", "mu0_to"),
+            "random": ("mu0_min", "mu0_max"),
+            "repeat": ("mu0",),
+        }[self.kind]
+        missing = [n for n in need if getattr(self, n) is None]
+        if missing:
+            raise ValueError(f"profile kind {self.kind} needs {', '.join(missing)}")
+        if self.kind == "random" and (self.mu0_max or 0) < (self.mu0_min or 0):
+            raise ValueError("mu0_max must be at least mu0_min")
+        if self.kind == "random" and self.segment_max_m < self.segment_min_m:
+            raise ValueError("segment_max_m must be at least segment_min_m")
+        if self.kind == "repeat" and self.length_m >= self.period_m:
+            raise ValueError("length_m must be shorter than period_m")
+        return self
+
+    def steps(self) -> list[AdhesionChange]:
+        """The profile as piecewise-constant adhesion changes (deterministic)."""
+        out: list[AdhesionChange] = []
+        if self.kind == "ramp":
+            assert self.mu0_from is not None and self.mu0_to is not None
+            n = max(1, math.ceil((self.to_m - self.from_m) / self.step_m - 1e-9))
+            for i in range(n):
+                a = self.from_m + i * self.step_m
+                b = min(self.to_m, a + self.step_m)
+                frac = (i + 0.5) / n
+                mu = self.mu0_from + frac * (self.mu0_to - self.mu0_from)
+                out.append(AdhesionChange(from_m=round(a, 4), to_m=round(b, 4), mu0=round(mu, 5)))
+        elif self.kind == "random":
+            assert self.mu0_min is not None and self.mu0_max is not None
+            rng = np.random.default_rng(self.seed)
+            a = self.from_m
+            lo, hi = math.log(self.mu0_min), math.log(self.mu0_max)
+            while a < self.to_m - 1e-9:
+                b = min(self.to_m, a + float(rng.uniform(self.segment_min_m, self.segment_max_m)))
+                mu = math.exp(float(rng.uniform(lo, hi)))
+                out.append(AdhesionChange(from_m=round(a, 4), to_m=round(b, 4), mu0=round(mu, 5)))
+                a = b
+        else:
+            assert self.mu0 is not None
+            a = self.from_m
+            while a < self.to_m - 1e-9:
+                b = min(self.to_m, a + self.length_m)
+                out.append(AdhesionChange(from_m=round(a, 4), to_m=round(b, 4), mu0=self.mu0))
+                a += self.period_m
+        return out
 
 
 class Fault(StrictModel):
@@ -139,8 +222,31 @@ class Scenario(StrictModel):
     velocity_scale_mps: float | None = Field(None, gt=0.0, le=100.0)
     """Velocity scale of the friction law (``null`` = the model's documented default)."""
     adhesion: list[AdhesionChange] = Field(default_factory=list)
+    profiles: list[Profile] = Field(default_factory=list)
+    """Generated adhesion profiles (ramp, random, repeat), expanded at load into ``adhesion`` after its own
+    entries, in this order, and then emptied: the scenario the plant runs (and the log's ``config`` records)
+    holds only the concrete steps, so a dumped scenario loads back to the same one."""
     faults: list[Fault] = Field(default_factory=list)
     description: str = ""
+    _mu0_table: tuple[list[AdhesionChange], float, list[float], list[float]] | None = PrivateAttr(None)
+    """(the changes and μ0 it was resolved from, boundaries, μ0 per interval): see :meth:`mu0_at`."""
+
+    @model_validator(mode="after")
+    def _expand_profiles(self) -> Scenario:
+        if self.profiles:
+            steps = [step for prof in self.profiles for step in prof.steps()]
+            if len(self.adhesion) + len(steps) > MAX_ADHESION_CHANGES:
+                raise ValueError(
+                    f"profiles expand to {len(steps)} adhesion changes; at most {MAX_ADHESION_CHANGES} in all"
+                    " (a longer step_m or segment_min_m)"
+                )
+            # frozen model: the expansion is part of validation, so it writes the fields once, here
+            object.__setattr__(self, "adhesion", [*self.adhesion, *steps])
+            object.__setattr__(self, "profiles", [])
+        # resolved here, not on first use: a scenario's equality (which counts private attributes) must not
+        # depend on whether it has been asked for μ0 yet
+        self._mu0_table = (self.adhesion, self.mu0, *_resolve_changes(self.mu0, self.adhesion))
+        return self
 
     @field_validator("friction_law")
     @classmethod
@@ -153,15 +259,39 @@ class Scenario(StrictModel):
     def mu0_at(self, distance_m: float | None) -> float:
         """μ0 at a roller distance since brake application (``None`` = the brake is not applied yet).
 
-        Changes are looked up in file order; the last one covering the distance wins.
+        Where changes overlap, the last one in file order that covers the distance wins. The simulated plant
+        asks every frame, so the changes are resolved once into a sorted table of boundaries (bisected):
+        a random profile of thousands of segments costs what a single patch does.
         """
-        mu0 = self.mu0
-        if distance_m is None:
-            return mu0
-        for change in self.adhesion:
-            if distance_m >= change.from_m and (change.to_m is None or distance_m < change.to_m):
-                mu0 = change.mu0
-        return mu0
+        if distance_m is None or not self.adhesion:
+            return self.mu0
+        table = self._mu0_table
+        if table is None or table[0] is not self.adhesion or table[1] != self.mu0:  # a model_copy(update=)
+            table = self._mu0_table = (self.adhesion, self.mu0, *_resolve_changes(self.mu0, self.adhesion))
+        return table[3][bisect.bisect_right(table[2], distance_m)]
+
+
+def _resolve_changes(mu0: float, changes: list[AdhesionChange]) -> tuple[list[float], list[float]]:
+    """Boundaries b_0 < … < b_n of every change and μ0 on each interval: ``values[0]`` below b_0 (no change
+    starts there), ``values[i]`` on [b_(i-1), b_i). Swept once with a heap of the changes covering the current
+    interval, the highest index (last in file order) on top; ended ones are dropped as they surface."""
+    starts: dict[float, list[int]] = {}
+    for i, c in enumerate(changes):
+        starts.setdefault(c.from_m, []).append(i)
+    bounds = sorted({c.from_m for c in changes} | {c.to_m for c in changes if c.to_m is not None})
+    values = [mu0]
+    active: list[int] = []  # heap of -index
+    for b in bounds:
+        for i in starts.get(b, ()):
+            heapq.heappush(active, -i)
+        while active:
+            top = changes[-active[0]]
+            if top.to_m is not None and top.to_m <= b:
+                heapq.heappop(active)
+            else:
+                break
+        values.append(changes[-active[0]].mu0 if active else mu0)
+    return bounds, values
 
 
 def scenarios_dir() -> Path:
