@@ -145,7 +145,31 @@ def sc_profile() -> dict[str, object]:
                     {"kind": "ramp", "from_m": 0, "to_m": 1e5, "mu0_from": 0.1, "mu0_to": 0.2, "step_m": 0.5}
                 ]
             },
-            r"x\.yaml: .*expand to 200000 adhesion changes",
+            r"x\.yaml: profiles\.0: .*expands to up to 200000 adhesion changes.*step_m",
+        ),
+        (
+            {
+                "profiles": [
+                    {
+                        "kind": "random",
+                        "from_m": 0,
+                        "to_m": 10,
+                        "mu0_min": 0.1,
+                        "mu0_max": 0.2,
+                        "segment_min_m": 1e-12,
+                    }
+                ]
+            },
+            r"profiles\.0: .*segment_min_m",
+        ),
+        (
+            {
+                "profiles": [
+                    {"kind": "repeat", "from_m": 0, "to_m": 6e4, "mu0": 0.1, "length_m": 0.1, "period_m": 1}
+                ]
+                * 2
+            },
+            r"x\.yaml: .*profiles expand to up to 120000 adhesion changes",
         ),
         ({"mu0": 1.5}, r"x\.yaml: mu0: .*less than or equal to 1"),
         ({"friction_law": "coulomb"}, r"x\.yaml: friction_law: .*unknown friction law"),

@@ -116,7 +116,20 @@ class Profile(StrictModel):
             raise ValueError("segment_max_m must be at least segment_min_m")
         if self.kind == "repeat" and self.length_m >= self.period_m:
             raise ValueError("length_m must be shorter than period_m")
+        if self.max_steps() > MAX_ADHESION_CHANGES:
+            raise ValueError(
+                f"expands to up to {self.max_steps():.0f} adhesion changes, more than {MAX_ADHESION_CHANGES}"
+                f" (a longer {self._pitch_field()} or a shorter from_m..to_m)"
+            )
         return self
+
+    def _pitch_field(self) -> str:
+        return {"ramp": "step_m", "random": "segment_min_m", "repeat": "period_m"}[self.kind]
+
+    def max_steps(self) -> float:
+        """How many changes :meth:`steps` makes at most: checked before expanding, so that a typo (``step_m:
+        1e-9``) is an error naming the field, not a hang."""
+        return math.ceil((self.to_m - self.from_m) / getattr(self, self._pitch_field()))
 
     def steps(self) -> list[AdhesionChange]:
         """The profile as piecewise-constant adhesion changes (deterministic)."""
@@ -234,12 +247,13 @@ class Scenario(StrictModel):
     @model_validator(mode="after")
     def _expand_profiles(self) -> Scenario:
         if self.profiles:
-            steps = [step for prof in self.profiles for step in prof.steps()]
-            if len(self.adhesion) + len(steps) > MAX_ADHESION_CHANGES:
+            bound = len(self.adhesion) + sum(prof.max_steps() for prof in self.profiles)
+            if bound > MAX_ADHESION_CHANGES:
                 raise ValueError(
-                    f"profiles expand to {len(steps)} adhesion changes; at most {MAX_ADHESION_CHANGES} in all"
-                    " (a longer step_m or segment_min_m)"
+                    f"profiles expand to up to {bound:.0f} adhesion changes; at most {MAX_ADHESION_CHANGES} in"
+                    " all (longer steps, segments or periods)"
                 )
+            steps = [step for prof in self.profiles for step in prof.steps()]
             # frozen model: the expansion is part of validation, so it writes the fields once, here
             object.__setattr__(self, "adhesion", [*self.adhesion, *steps])
             object.__setattr__(self, "profiles", [])
