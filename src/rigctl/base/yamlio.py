@@ -286,6 +286,8 @@ def format_validation_error(err: ValidationError, source: str) -> str:
             msg = "unknown field (check the spelling; see the documented schema)"
         elif e["type"] == "finite_number":
             msg = "must be a finite number (NaN and infinity are not accepted)"
+        elif e["type"] == "value_error":
+            msg = msg.removeprefix("Value error, ")  # pydantic's label for our own validators' rules
         got = e.get("input")
         got_txt = (
             ""
