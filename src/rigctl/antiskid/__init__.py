@@ -1,4 +1,4 @@
-"""Anti-skid (wheel slide protection) controllers behind one interface, and their bench.
+"""Anti-skid (wheel slide protection) controllers behind one interface (their bench: ``rigctl.campaign``).
 
 ``get_controller(spec)`` returns a fresh controller (call ``reset(ctx)`` before the first ``update``). Built in:
 
