@@ -47,6 +47,8 @@ NODE_TARGETS: tuple[str, ...] = (*SENSOR_TARGETS, "safety")
 
 MAX_FAULT_TIME_S = 3600.0
 """Fault times and durations within an hour (longer than any manoeuvre's phases together)."""
+MAX_DISTANCE_M = 1.0e5
+"""Roller distances of adhesion changes and profiles within 100 km (rig scale; no stop is near it)."""
 MAX_ADHESION_CHANGES = 100_000
 """Most adhesion changes a scenario may expand to (a 0.001 m staircase over 100 m; the plant looks them up
 in a sorted table, but a profile that would expand to millions is a typo, not a rail)."""
@@ -63,8 +65,8 @@ class AdhesionChange(StrictModel):
     """μ0 is ``mu0`` on ``[from_m, to_m)`` of roller distance since brake application (``to_m: null`` = to
     the end of the run). Outside every change the scenario's own ``mu0`` holds."""
 
-    from_m: float = Field(ge=0.0, le=1.0e5)
-    to_m: float | None = Field(None, gt=0.0, le=1.0e5)
+    from_m: float = Field(ge=0.0, le=MAX_DISTANCE_M)
+    to_m: float | None = Field(None, gt=0.0, le=MAX_DISTANCE_M)
     mu0: float = Field(gt=0.0, le=1.0)
 
     @model_validator(mode="after")
@@ -84,8 +86,8 @@ class Profile(StrictModel):
     """
 
     kind: Literal["ramp", "random", "repeat"]
-    from_m: float = Field(ge=0.0)
-    to_m: float = Field(gt=0.0)
+    from_m: float = Field(ge=0.0, le=MAX_DISTANCE_M)
+    to_m: float = Field(gt=0.0, le=MAX_DISTANCE_M)
     mu0_from: float | None = Field(None, gt=0.0, le=1.0)
     mu0_to: float | None = Field(None, gt=0.0, le=1.0)
     step_m: float = Field(0.5, gt=0.0)
