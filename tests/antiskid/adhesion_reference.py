@@ -218,6 +218,12 @@ class AdhesionParams:
     """After a slide, the stiffness test's creepage filter restarts once the slide is back under this (0 = off)."""
     stiffness_max_valid: float = 2.5
     """A σ above this is not physical (σ ≤ 1 on any curve): the creepage is lost in the noise, σ is unknown."""
+    stiffness_over_valid_linear: bool = True
+    """…but it cannot be the top of a curve either (there the creepage is large, far above the noise): above
+    ``stiffness_min_speed_mps`` a σ too high to read counts as the steep part for the climb and for the "curve has
+    changed" test. On the stack a dry rail braked at a third of its peak after a low segment reads σ flickering
+    between 1.5 and 'too stiff' at 8 m/s; taken for 'not steep', each flicker took the climb's lead back and F*
+    stood at the low segment's force over the better rail (issue 12, eleventh round). False = the old reading."""
     follow_sigma_knee: float = 0.3
     """Before the first slide, σ under this (near the top of the curve, true σ 0.1–0.3 at the peak) stops the
     demand from being followed further, at the force reached: the prior peak creepage's knee test comes too
@@ -527,6 +533,7 @@ class AdhesionSeeker:
         self.low_lock = False
         self.t_since_slide_s = 0.0
         self.stiffness = math.nan
+        self.sigma_over = False
         self.stiffness_at_peak = math.inf
         self.sigma_before: deque[float] = deque(maxlen=max(1, round(p.drop_lookback_s * ctx.rate_hz)))
         self.torque_before: deque[float] = deque(maxlen=max(1, round(p.drop_lookback_s * ctx.rate_hz)))
@@ -624,6 +631,7 @@ class AdhesionSeeker:
             xi_true = max(creepage_stiff - bias - off_xi, p.stiffness_creepage_floor)
             denom = self.f11_n * xi_true
             self.stiffness = 0.5 * f_n / denom if denom > 0.0 else math.nan
+            self.sigma_over = v_ref >= p.stiffness_min_speed_mps and self.stiffness > p.stiffness_max_valid
             if (
                 not math.isfinite(self.stiffness)
                 or v_ref < p.stiffness_min_speed_mps
@@ -1142,8 +1150,10 @@ class AdhesionSeeker:
         """On the steep part of the curve (stiffness test), with a meaningful force."""
         return (
             not self.recovering
-            and math.isfinite(self.stiffness)
-            and self.stiffness > self.params.stiffness_linear
+            and (
+                (math.isfinite(self.stiffness) and self.stiffness > self.params.stiffness_linear)
+                or (self.sigma_over and self.params.stiffness_over_valid_linear)
+            )
             and f_n > 0.0
         )
 
@@ -1171,10 +1181,9 @@ class AdhesionSeeker:
                 return 0.0
             return p.probe_climb_per_s
         if self.linear:
+            sig = self.stiffness if math.isfinite(self.stiffness) else p.stiffness_full_lead
             lead = p.linear_lead_max * min(
-                max(
-                    (self.stiffness - p.stiffness_linear) / (p.stiffness_full_lead - p.stiffness_linear), 0.0
-                ),
+                max((sig - p.stiffness_linear) / (p.stiffness_full_lead - p.stiffness_linear), 0.0),
                 1.0,
             )
             if f_n < self.f_target_n * min(p.probe_reached, 1.0 / (1.0 + lead)):
@@ -1196,7 +1205,8 @@ class AdhesionSeeker:
                 and self.t_settled_s >= p.stiffer_settled_s
                 and self.t_since_slide_s > p.stiffer_after_slide_s
             )
-            if f_n >= p.stiffer_reached * self.f_target_n and self.stiffness > p.stiffness_linear and waited:
+            steep = self.stiffness > p.stiffness_linear or (self.sigma_over and p.stiffness_over_valid_linear)
+            if f_n >= p.stiffer_reached * self.f_target_n and steep and waited:
                 self.t_stiffer_s += dt
             else:
                 self.t_stiffer_s = 0.0

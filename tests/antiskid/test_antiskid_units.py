@@ -578,3 +578,39 @@ def test_the_creepage_offset_seen_at_zero_force_is_taken_out_of_sigma_at_low_spe
         assert c.stiffness == pytest.approx(1.0, abs=0.05)
     else:
         assert c.stiffness == pytest.approx(0.5 * f_n / (f11 * xi), abs=0.03)
+
+
+@pytest.mark.parametrize("over_valid_steep", [True, False])
+def test_a_contact_too_stiff_to_read_keeps_the_steep_part_climb(over_valid_steep: bool) -> None:
+    """σ above ``stiffness_max_valid`` (the creepage within the encoders' noise at the force carried) is unknown, but it
+    cannot be the top of a curve: there the creepage is large. On the stack that is what a dry rail braked at a
+    third of its peak reads after a low segment (σ flickering between 1.5 and 'too stiff' at 8 m/s), and taking it
+    for 'not steep' took the climb's lead back at every flicker: F* stood at the low segment's force over the
+    better rail. With ``stiffness_over_valid_linear`` it counts as the steep part: F* climbs with the lead."""
+    c = get_controller("default", {"stiffness_over_valid_linear": over_valid_steep})
+    ctx = replace(CTX, creep_stiffness_n=5e5)
+    c.reset(ctx)
+    assert isinstance(c, AdhesionSeeker)
+    r = ctx.wheel_radius_m
+    # rolling at 8 m/s after a slide on a low segment: F* at the 60 N the wheel carries, no peak known
+    c.mode, c.f_peak_n, c.f_target_n, c.slides = AdhesionMode.TRACK, math.inf, 60.0, 1
+    c.t_since_slide_s, c.v_learned = 0.5, 8.0
+    for k in range(60):  # 0.02 mm/s of slide at 60 N: σ = 30/(5e5·2e-5) = 3 > 2.5
+        s = _state(
+            1.0 + k * 1e-3,
+            8.0,
+            8.0 - 2e-5,
+            brake_torque_nm=60.0 * r,
+            brake_force_n=60.0 * r / 0.0725,
+            pressure_bar=1.5,
+            pressure_cmd_bar=1.5,
+            adhesion_force_n=60.0,
+        )
+        c.update(s, 8.0)
+    assert c.sigma_over and math.isnan(c.stiffness)
+    if over_valid_steep:
+        assert c.linear
+        assert c.f_target_n > 60.0 * 1.5  # the lead on the steep part (80 %)
+    else:
+        assert not c.linear
+        assert c.f_target_n < 60.0 * 1.1
