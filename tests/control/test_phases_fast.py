@@ -23,3 +23,30 @@ def test_brake_law_equals_the_builtins(ramp_s: float) -> None:
         tau = t - 3.0
         frac = 1.0 if ramp_s <= 0 else min(1.0, max(0.0, tau / ramp_s))
         assert repr(s.brake_law_bar(t)) == repr(m.brake.pressure_bar * frac), t
+
+
+def test_each_phases_demand_without_brake_is_built_once_and_equals_a_fresh_one() -> None:
+    """Outside braking ``_demand`` hands back one ``Demand`` per phase (built at its first cycle) instead of
+    a new one every cycle: each equals, field by field and to the bit, what ``_new_demand`` builds, and a
+    brake pressure (a positive one, or a -0.0 or an int 0 that only compare equal to 0.0) always gets a
+    fresh one that carries it as given."""
+    from rigctl.control.phases import Phase
+
+    m = load_manoeuvre(data_root() / "configs" / "manoeuvres" / "paper-150kmh-12t.yaml")
+    s = Sequencer(m, v0_mps=41.0, stop_speed_mps=0.05, stop_hold_s=0.2, preflight_timeout_s=10.0)
+
+    def bits(d: object) -> tuple[object, ...]:
+        return tuple(
+            (type(v), repr(v))
+            for v in (d.pressure_bar, d.drive_enable, d.drive_speed_setpoint_mps, d.drive_torque_off)  # type: ignore[attr-defined]
+        )
+
+    for phase in Phase:
+        s.phase = phase
+        first = s._demand(0.0)
+        assert s._demand(0.0) is first
+        assert bits(first) == bits(s._new_demand(phase, 0.0))
+        for p in (-0.0, 0, 3.5):
+            d = s._demand(p)  # type: ignore[arg-type]
+            assert d is not first and bits(d) == bits(s._new_demand(phase, p)), (phase, p)  # type: ignore[arg-type]
+            assert (type(d.pressure_bar), repr(d.pressure_bar)) == (type(p), repr(p))

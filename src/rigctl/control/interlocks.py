@@ -58,4 +58,17 @@ def apply_interlocks(
     if p > 0.0 and drive_driving:
         counters.blocked_by_drive += 1
         p = 0.0
+    # Nothing changed (nearly every cycle): the demand itself, not a copy of it (a Demand is never changed
+    # once built; building one is ~2.5k instructions). "Unchanged" is to the bit: the same float object, or
+    # both positive zeros (the zeros come from different constants), never a -0.0 or an int taken for 0.0.
+    dp, ds = demand.pressure_bar, demand.drive_speed_setpoint_mps
+    if (
+        torque_off is demand.drive_torque_off
+        and (p is dp or (p == 0.0 and dp == 0.0 and type(dp) is float and math.copysign(1.0, dp) > 0.0))
+        and (
+            setpoint is ds
+            or (setpoint == 0.0 and ds == 0.0 and type(ds) is float and math.copysign(1.0, ds) > 0.0)
+        )
+    ):
+        return demand
     return Demand(p, drive_enable, setpoint, torque_off)  # positionally: every cycle

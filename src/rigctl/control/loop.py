@@ -264,6 +264,12 @@ class ControlLoop:
         self.preflight_problem = "waiting for first readings"
         self.on_cycle: Callable[[ControlLoop], None] | None = None
         """Called after each cycle (the console's snapshot hook; must be cheap)."""
+        # The values handed from one stage to the next inside a cycle, one object each, refilled every cycle:
+        # none outlives its cycle (the sequencer, the interlocks and ``RigHardware.write`` only read them), and
+        # refilling a few fields costs a third of building the object (~2.5k instructions each, every cycle).
+        self._phase_in = PhaseInputs(0.0, 0.0, False, False, 0.0)
+        self._co = ControlOutput(Demand(0.0, False, 0.0, True))
+        self._cmd = RigCommand()
 
     # ------------------------------------------------------------------ what others read
     @property
@@ -390,18 +396,16 @@ class ControlLoop:
         preflight_ok = self._preflight(r, st, t_s) if self.seq.phase is _PREFLIGHT else True
         roller = r.roller
         trusted = roller.valid and not roller.stale  # its distance, else NaN: the band judged on the speed
-        po = self.seq.step(
-            PhaseInputs(
-                t_s,
-                st.roller_speed_mps,
-                drive_torque_on,
-                preflight_ok,
-                st.pressure_bar,
-                self.preflight_problem if not preflight_ok else "",
-                roller.distance_m if trusted else math.nan,
-                roller.node_t_s if trusted else math.nan,
-            )
-        )
+        inp = self._phase_in  # refilled (see __init__): every field, as PhaseInputs(...) would set them
+        inp.t_s = t_s
+        inp.roller_speed_mps = st.roller_speed_mps
+        inp.drive_torque_on = drive_torque_on
+        inp.preflight_ok = preflight_ok
+        inp.pressure_bar = st.pressure_bar
+        inp.preflight_problem = self.preflight_problem if not preflight_ok else ""
+        inp.roller_distance_m = roller.distance_m if trusted else math.nan
+        inp.roller_node_t_s = roller.node_t_s if trusted else math.nan
+        po = self.seq.step(inp)
         if self.seq.fault is not None and self.seq.phase is not _SAFE:
             self._trip(t_s, self.seq.fault)
         if po.transition:
@@ -415,12 +419,15 @@ class ControlLoop:
         return po
 
     def _control(self, r: RigReadings, st: RigState, po: PhaseOutput, t_s: float) -> ControlOutput:
+        co = self._co  # refilled (see __init__): every field, as ControlOutput(...) would set them
         if self.seq.phase is _SAFE:
             sc = self.safe.command(r, st, t_s)
-            return ControlOutput(sc.demand, estop_request=sc.estop_request)
+            co.demand, co.active, co.estop_request = sc.demand, False, sc.estop_request
+            return co
         demand = po.demand
         if self.seq.phase is not _BRAKE or self.controller is None:
-            return ControlOutput(demand)
+            co.demand, co.active, co.estop_request = demand, False, False
+            return co
         out = self.controller.update(st, po.brake_demand_bar)
         if self.on_control is not None:
             self.on_control(
@@ -434,15 +441,14 @@ class ControlLoop:
                     **out.internals,
                 },
             )
-        return ControlOutput(
-            Demand(
-                out.pressure_cmd_bar,
-                demand.drive_enable,
-                demand.drive_speed_setpoint_mps,
-                demand.drive_torque_off,
-            ),
-            out.active,  # positionally: every braking cycle
+        co.demand = Demand(
+            out.pressure_cmd_bar,
+            demand.drive_enable,
+            demand.drive_speed_setpoint_mps,
+            demand.drive_torque_off,
         )
+        co.active, co.estop_request = out.active, False
+        return co
 
     def _interlock(self, co: ControlOutput, drive_torque_on: bool, t_s: float) -> Demand:
         cmd = apply_interlocks(
@@ -465,18 +471,15 @@ class ControlLoop:
             self.hw.request_estop_reset(
                 t_s
             )  # the latch reset request (RIGCTL_ESTOP_RESET, at most every 100 ms)
-        sp = self.hw.write(
-            RigCommand(
-                cmd.pressure_bar,
-                cmd.drive_enable,
-                cmd.drive_speed_setpoint_mps,
-                cmd.drive_torque_off,
-                state,
-                estop_request,
-                heartbeat_bits(self.safe.trip) if safe else 0,
-            ),
-            t_s,
-        )
+        rc = self._cmd  # refilled (see __init__): every field, as RigCommand(...) would set them
+        rc.pressure_cmd_bar = cmd.pressure_bar
+        rc.drive_enable = cmd.drive_enable
+        rc.drive_speed_setpoint_mps = cmd.drive_speed_setpoint_mps
+        rc.drive_torque_off = cmd.drive_torque_off
+        rc.controller_state = state
+        rc.estop_request = estop_request
+        rc.controller_errors = heartbeat_bits(self.safe.trip) if safe else 0
+        sp = self.hw.write(rc, t_s)
         p_cmd = 0.0 if sp.vent else sp.setpoint_bar
         self.wd.note_command(t_s, p_cmd)
         self.est.pressure_cmd_bar = p_cmd

@@ -120,6 +120,8 @@ class Sequencer:
         self._distance: deque[tuple[float, float]] = deque()
         self.fault: Trip | None = None
         """Set when the sequence itself fails (pre-flight, spin-up timeout, brake too long)."""
+        self._idle_demands: dict[Phase, Demand] = {}
+        """Each phase's demand without brake pressure, built at its first cycle (``_demand``)."""
 
     # -- helpers ---------------------------------------------------------------------------------------
     def _enter(self, phase: Phase, t_s: float) -> str:
@@ -248,6 +250,16 @@ class Sequencer:
     def _demand(self, brake_bar: float) -> Demand:
         """This phase's demand, with the brake pressure ``_brake_demand`` gave for this cycle."""
         phase = self.phase
+        if brake_bar == 0.0 and type(brake_bar) is float and math.copysign(1.0, brake_bar) > 0.0:
+            # no brake (every cycle but the brake phase's): the phase's one demand, built once (a Demand is
+            # never changed once built, and building one every cycle is ~2.5k instructions)
+            d = self._idle_demands.get(phase)
+            if d is None:
+                d = self._idle_demands[phase] = self._new_demand(phase, 0.0)
+            return d
+        return self._new_demand(phase, brake_bar)
+
+    def _new_demand(self, phase: Phase, brake_bar: float) -> Demand:
         driving = phase is _SPINUP or phase is _SETTLE
         return Demand(brake_bar, driving, self.v0_mps if driving else 0.0, not driving)
 
