@@ -18,7 +18,7 @@ from rigctl.campaign import faults as fc
 from rigctl.cli.main import main
 from rigctl.config import load_rig_config
 from rigctl.runlog.reader import read_run
-from rigctl.sim.scenario import NODE_TARGETS, PHASES, FaultKind
+from rigctl.sim.scenario import NODE_TARGETS, PHASES, FaultKind, Scenario
 
 WHEEL_ENC_ID = 0x200
 
@@ -470,6 +470,37 @@ def test_campaign_conditions_beside_the_stored_matrix(tmp_path: Path) -> None:
     assert data["manoeuvre"]["v0_kmh"] == 80.0  # the cells' conditions, not the stored matrix's
     assert main([*argv, "--mu0", "x"]) == 2
     assert main([*argv, "--v0-kmh", "-5"]) == 2
+
+
+def test_campaign_cells_on_a_rail_of_changing_adhesion(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--rail SCENARIO`` lays a scenario's adhesion (profiles expanded) under every cell: the plant brakes
+    on it, the names and the JSON say so; a rail with faults, without changes or not found exits 2."""
+    from rigctl.cli.main import main
+    from rigctl.sim.scenario import load_scenario
+
+    rail = load_scenario("fluctuating-adhesion")
+    cells = fc.campaign_matrix(True, (0.1,), rail=rail, rail_name="fluctuating-adhesion")
+    assert all(c.name.endswith("mu0.1 rail=fluctuating-adhesion") for c in cells)
+    sc = fc.cell_scenario(cells[0])
+    assert sc.adhesion == rail.adhesion and sc.mu0 == 0.1 and sc.faults
+    assert sc.mu0_at(1.0) == rail.mu0_at(1.0) != 0.1 and sc.mu0_at(1e4) == 0.1
+    seen: list[Scenario] = []
+    real = fc.cell_scenario
+    monkeypatch.setattr(fc, "cell_scenario", lambda cell: seen.append(real(cell)) or seen[-1])
+    out = tmp_path / "c.json"
+    argv = ["bench", "faults", "--quick", "--jobs", "1", "--filter", "estop @brake", "--json", str(out)]
+    assert main([*argv, "--mu0", "0.1", "--rail", "fluctuating-adhesion"]) == 0
+    data = json.loads(out.read_text())
+    (row,) = data["results"]
+    assert row["cell"] == "estop @brake mu0.1 rail=fluctuating-adhesion"
+    assert data["rail"] == "fluctuating-adhesion"
+    assert seen and seen[0].adhesion == rail.adhesion  # the run's plant had the rail
+    (tmp_path / "faulty.yaml").write_text("mu0: 0.2\nfaults: [{at_s: 1, kind: estop}]\n")
+    (tmp_path / "uniform.yaml").write_text("mu0: 0.2\n")
+    for bad in (tmp_path / "faulty.yaml", tmp_path / "uniform.yaml", tmp_path / "missing.yaml"):
+        assert main([*argv, "--rail", str(bad)]) == 2
 
 
 def test_a_valve_blamed_before_it_sticks_still_escalates(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any, get_args
 
 from rigctl.analysis.metrics import STOP_SPEED_MPS
-from rigctl.sim.scenario import NODE_TARGETS, PHASES, Fault, FaultKind, Scenario
+from rigctl.sim.scenario import NODE_TARGETS, PHASES, AdhesionChange, Fault, FaultKind, Scenario
 
 MU0S = (0.4, 0.07)
 V0_KMH = 50.0
@@ -199,12 +199,18 @@ class CampaignCell:
     axle_load_t: float = AXLE_LOAD_T
     """The manoeuvre's conditions: the stored campaign's by default; others (``rigctl bench faults --v0-kmh
     --axle-load-t --mu0``) found four unsafe behaviours the default matrix never showed (docs/safety.md)."""
+    rail: str = ""
+    """Name of the rail the cell brakes on (``--rail SCENARIO``): its ``adhesion`` changes (profiles
+    expanded) along the roller distance since the brake, ``mu0`` where none covers; "" = uniform rail."""
+    adhesion: tuple[AdhesionChange, ...] = ()
 
     @property
     def name(self) -> str:
         where = ""
         if (self.v0_kmh, self.axle_load_t) != (V0_KMH, AXLE_LOAD_T):
             where = f" {self.v0_kmh:g}km/h {self.axle_load_t:g}t"
+        if self.rail:
+            where += f" rail={self.rail}"
         return f"{self.case.name} @{self.phase} mu{self.mu0:g}{where}"
 
 
@@ -213,8 +219,12 @@ def campaign_matrix(
     mu0s: Iterable[float] = MU0S,
     v0_kmh: float = V0_KMH,
     axle_load_t: float = AXLE_LOAD_T,
+    rail: Scenario | None = None,
+    rail_name: str = "",
 ) -> list[CampaignCell]:
-    """Every case × phase × μ0; ``quick``: a few singles and the first two pairs, in spin-up and brake."""
+    """Every case × phase × μ0; ``quick``: a few singles and the first two pairs, in spin-up and brake.
+    ``rail``: a scenario whose adhesion changes every cell brakes on (named ``rail_name``, by default its
+    description), the cell's μ0 outside them."""
     if quick:
         cases = [single_case(k, t) for k, t in QUICK_SINGLES] + pair_cases()[:2]
         phases: Iterable[str] = QUICK_PHASES
@@ -223,7 +233,14 @@ def campaign_matrix(
         phases = PHASES
     phases = tuple(phases)
     mus = tuple(mu0s)
-    return [CampaignCell(c, ph, mu, v0_kmh, axle_load_t) for c in cases for ph in phases for mu in mus]
+    changes = tuple(rail.adhesion) if rail is not None else ()
+    label = (rail_name or (rail.description if rail is not None else "")) if changes else ""
+    return [
+        CampaignCell(c, ph, mu, v0_kmh, axle_load_t, label, changes)
+        for c in cases
+        for ph in phases
+        for mu in mus
+    ]
 
 
 CONDITION_ORDER = (
@@ -261,7 +278,7 @@ def cell_scenario(cell: CampaignCell) -> Scenario:
                 **dict(params),
             )
         )
-    return Scenario(mu0=cell.mu0, faults=faults, description=cell.name)
+    return Scenario(mu0=cell.mu0, adhesion=list(cell.adhesion), faults=faults, description=cell.name)
 
 
 def cell_manoeuvre(v0_kmh: float = V0_KMH, axle_load_t: float = AXLE_LOAD_T) -> Any:

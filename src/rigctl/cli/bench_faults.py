@@ -68,6 +68,13 @@ def add_subparser(sub: Any) -> None:
     )
     f.add_argument("--v0-kmh", type=float, default=None, help="the manoeuvre's V0 (default 50 km/h)")
     f.add_argument("--axle-load-t", type=float, default=None, help="the manoeuvre's axle load (default 12 t)")
+    f.add_argument(
+        "--rail",
+        metavar="SCENARIO",
+        help="brake every cell on this scenario's adhesion (its changes and profiles along the roller "
+        "distance, e.g. fluctuating-adhesion; the cell's μ0 outside them; a scenario with faults is refused: "
+        "the campaign places its own)",
+    )
     f.add_argument("--seed", type=int, default=0, help="plant noise seed")
     f.add_argument("--nice", type=int, default=10, help="niceness of the worker processes (default 10)")
     f.add_argument(
@@ -215,7 +222,10 @@ def run(args: argparse.Namespace) -> int:
     conditions = _conditions(args)
     if conditions is None:
         return EXIT_INVALID_INPUT
-    cells = campaign_matrix(args.quick, *conditions)
+    rail = _rail(args.rail)
+    if rail is False:
+        return EXIT_INVALID_INPUT
+    cells = campaign_matrix(args.quick, *conditions, rail=rail or None, rail_name=_rail_name(args.rail))
     if args.filter:
         cells = [c for c in cells if args.filter in c.name]
         if not cells:
@@ -273,6 +283,7 @@ def run(args: argparse.Namespace) -> int:
         "quick": bool(args.quick),
         "filter": args.filter,
         "seed": args.seed,
+        "rail": _rail_name(args.rail) or None,
     }
     old_term = signal.signal(signal.SIGTERM, _sigterm)
     try:
@@ -296,6 +307,38 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, old_term)
     by_name = {**finished, **{r.cell: r for r in ran}}
     return _report(args, [by_name[c.name] for c in cells], meta)  # the matrix's order, not the run's
+
+
+def _rail_name(spec: str | None) -> str:
+    return Path(spec).stem if spec else ""
+
+
+def _rail(spec: str | None) -> Any:
+    """The ``--rail`` scenario (None without the option), or False after an error (printed)."""
+    if not spec:
+        return None
+    from rigctl.base.errors import ConfigError
+    from rigctl.sim.scenario import load_scenario
+
+    try:
+        sc = load_scenario(spec)
+    except ConfigError as exc:
+        print(f"rigctl bench faults: error: --rail: {exc}", file=sys.stderr)
+        return False
+    if sc.faults:
+        print(
+            f"rigctl bench faults: error: --rail: {spec}: has faults; the campaign places its own (give a "
+            "scenario with only adhesion: and profiles:)",
+            file=sys.stderr,
+        )
+        return False
+    if not sc.adhesion:
+        print(
+            f"rigctl bench faults: error: --rail: {spec}: no adhesion changes (uniform rail is --mu0)",
+            file=sys.stderr,
+        )
+        return False
+    return sc
 
 
 def _load_results(name: str, option: str) -> tuple[list[Any], dict[str, Any]] | None:
