@@ -224,6 +224,10 @@ class AdhesionParams:
     changed" test. On the stack a dry rail braked at a third of its peak after a low segment reads σ flickering
     between 1.5 and 'too stiff' at 8 m/s; taken for 'not steep', each flicker took the climb's lead back and F*
     stood at the low segment's force over the better rail (issue 12, eleventh round). False = the old reading."""
+    stiffness_over_valid_min_slide_mps: float = 0.008
+    """…only where the learned peak's slide velocity ξ*·V is at least this (4 × the encoders' ~2 mm/s of noise): at
+    3.3 m/s (ξ*·V ~6 mm/s) the stack read σ 1.5–2 and 'too stiff' at 94 % of a dry rail's peak, the peak was
+    forgotten and the climb locked the wheel 0.28 s (random μ0 0.06–0.4, 80 km/h, 20 t, seed 11)."""
     follow_sigma_knee: float = 0.3
     """Before the first slide, σ under this (near the top of the curve, true σ 0.1–0.3 at the peak) stops the
     demand from being followed further, at the force reached: the prior peak creepage's knee test comes too
@@ -631,7 +635,11 @@ class AdhesionSeeker:
             xi_true = max(creepage_stiff - bias - off_xi, p.stiffness_creepage_floor)
             denom = self.f11_n * xi_true
             self.stiffness = 0.5 * f_n / denom if denom > 0.0 else math.nan
-            self.sigma_over = v_ref >= p.stiffness_min_speed_mps and self.stiffness > p.stiffness_max_valid
+            self.sigma_over = (
+                v_ref >= p.stiffness_min_speed_mps
+                and self.stiffness > p.stiffness_max_valid
+                and self.peak_creepage * v_ref >= p.stiffness_over_valid_min_slide_mps
+            )
             if (
                 not math.isfinite(self.stiffness)
                 or v_ref < p.stiffness_min_speed_mps

@@ -580,13 +580,18 @@ def test_the_creepage_offset_seen_at_zero_force_is_taken_out_of_sigma_at_low_spe
         assert c.stiffness == pytest.approx(0.5 * f_n / (f11 * xi), abs=0.03)
 
 
-@pytest.mark.parametrize("over_valid_steep", [True, False])
-def test_a_contact_too_stiff_to_read_keeps_the_steep_part_climb(over_valid_steep: bool) -> None:
+@pytest.mark.parametrize(("over_valid_steep", "xi_peak"), [(True, 0.003), (False, 0.003), (True, 0.0005)])
+def test_a_contact_too_stiff_to_read_keeps_the_steep_part_climb(
+    over_valid_steep: bool, xi_peak: float
+) -> None:
     """σ above ``stiffness_max_valid`` (the creepage within the encoders' noise at the force carried) is unknown, but it
     cannot be the top of a curve: there the creepage is large. On the stack that is what a dry rail braked at a
     third of its peak reads after a low segment (σ flickering between 1.5 and 'too stiff' at 8 m/s), and taking it
     for 'not steep' took the climb's lead back at every flicker: F* stood at the low segment's force over the
-    better rail. With ``stiffness_over_valid_linear`` it counts as the steep part: F* climbs with the lead."""
+    better rail. With ``stiffness_over_valid_linear`` it counts as the steep part: F* climbs with the lead — only
+    where the learned peak's slide velocity ξ*·V (here 24 mm/s, or 4 mm/s) stands above the encoders' noise
+    (``stiffness_over_valid_min_slide_mps``): where the top's creepage is as small as the noise, σ reads 'too stiff'
+    at the top too."""
     c = get_controller("default", {"stiffness_over_valid_linear": over_valid_steep})
     ctx = replace(CTX, creep_stiffness_n=5e5)
     c.reset(ctx)
@@ -594,7 +599,7 @@ def test_a_contact_too_stiff_to_read_keeps_the_steep_part_climb(over_valid_steep
     r = ctx.wheel_radius_m
     # rolling at 8 m/s after a slide on a low segment: F* at the 60 N the wheel carries, no peak known
     c.mode, c.f_peak_n, c.f_target_n, c.slides = AdhesionMode.TRACK, math.inf, 60.0, 1
-    c.t_since_slide_s, c.v_learned = 0.5, 8.0
+    c.t_since_slide_s, c.v_learned, c.xi_learned = 0.5, 8.0, xi_peak
     for k in range(60):  # 0.02 mm/s of slide at 60 N: σ = 30/(5e5·2e-5) = 3 > 2.5
         s = _state(
             1.0 + k * 1e-3,
@@ -607,8 +612,9 @@ def test_a_contact_too_stiff_to_read_keeps_the_steep_part_climb(over_valid_steep
             adhesion_force_n=60.0,
         )
         c.update(s, 8.0)
-    assert c.sigma_over and math.isnan(c.stiffness)
-    if over_valid_steep:
+    assert math.isnan(c.stiffness)
+    assert c.sigma_over == (xi_peak * 8.0 >= 0.008)
+    if over_valid_steep and c.sigma_over:
         assert c.linear
         assert c.f_target_n > 60.0 * 1.5  # the lead on the steep part (80 %)
     else:
