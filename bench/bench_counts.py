@@ -93,7 +93,9 @@ def part(filename: str) -> str:
 
 
 def one(src: str, manoeuvre: Path, mode: str, valgrind: bool) -> dict:
-    env = dict(os.environ, PYTHONPATH=src)
+    # one string-hash seed for every run: with a random one, dict and set probing (and so the count) moves a
+    # little from run to run of one tree
+    env = dict(os.environ, PYTHONPATH=src, PYTHONHASHSEED=os.environ.get("PYTHONHASHSEED", "0"))
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "out.json"
         cmd = [sys.executable, "-c", ONE_RUN, str(manoeuvre), mode, str(out)]

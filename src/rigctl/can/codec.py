@@ -51,6 +51,22 @@ def _straight_line_decoder(message: Message, plan: Sequence[tuple[str, object, o
     ``raw * scale + offset`` with the conversion's own scale and offset objects. No per-call loop, no C
     extension to fault in: with the caches cold (the plant ran since the last cycle) it costs less than half
     of bitstruct's unpack. None for any other layout (the dict path handles those)."""
+    code = straight_line_expressions(message, plan)
+    if code is None:
+        return None
+    exprs, env = code
+    src = f"def decode(data):\n    x = _from_bytes(data, 'little')\n    return ({', '.join(exprs)},)\n"
+    exec(compile(src, f"<rigctl.can.codec decoder of {message.name}>", "exec"), env)
+    return cast("ValuesFn", env["decode"])
+
+
+def straight_line_expressions(
+    message: Message, plan: Sequence[tuple[str, object, object]]
+) -> tuple[list[str], dict[str, object]] | None:
+    """The generated decoder's code: one expression per signal (in signal order) of the payload read as one
+    little-endian integer ``x``, and the names they use (``_from_bytes``, each scaled signal's ``_s{i}`` and
+    ``_o{i}``: the conversion's own objects). The one source of the decoder and of the validation that
+    decodes inline (:class:`~rigctl.can.validate.RxChannel`'s ``accept_fast``). None for other layouts."""
     if not _flat_little_integer_layout(message):
         return None
     env: dict[str, object] = {"_from_bytes": int.from_bytes}
@@ -64,9 +80,7 @@ def _straight_line_decoder(message: Message, plan: Sequence[tuple[str, object, o
             env[f"_s{i}"], env[f"_o{i}"] = scale, offset
             e = f"{e} * _s{i} + _o{i}"
         exprs.append(e)
-    src = f"def decode(data):\n    x = _from_bytes(data, 'little')\n    return ({', '.join(exprs)},)\n"
-    exec(compile(src, f"<rigctl.can.codec decoder of {message.name}>", "exec"), env)
-    return cast("ValuesFn", env["decode"])
+    return exprs, env
 
 
 class FrameDecoder:
@@ -87,6 +101,7 @@ class FrameDecoder:
         "length",
         "message",
         "names",
+        "plan",
         "values_fn",
     )
 
@@ -112,6 +127,8 @@ class FrameDecoder:
             else:
                 plan.append((s.name, inner.scale, inner.offset))
         self._plan = tuple(plan)
+        self.plan = self._plan
+        """(name, scale, offset) per signal in signal order (scale None: the raw value as is)."""
         self.values_fn = _straight_line_decoder(message, plan)
         """``payload of exactly length bytes -> values in signal order``, or None for other layouts."""
 

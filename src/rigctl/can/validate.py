@@ -10,15 +10,16 @@ frame is rejected, and the caller sees ``valid``/``stale`` flags.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import types
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, cast
 
 import can
 from cantools.database.can import Message
 
 from rigctl.base.errors import ConfigError
-from rigctl.can.codec import FrameDecoder
+from rigctl.can.codec import FrameDecoder, straight_line_expressions
 from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
 from rigctl.can.limits import DEFAULT_STALE_FACTOR
 
@@ -37,6 +38,8 @@ good, bad, … — four bad took 40 ms of SAFETY_ESTOP, 30 cycles past its 25 ms
 COUNTER_FAULT_CLEAR = 16
 """A counter fault clears after this many good counters in a row (a full counter cycle)."""
 _HIST_MASK = (1 << COUNTER_FAULT_WINDOW[1]) - 1
+
+AcceptFn = Callable[[can.Message, float], Sequence[float] | None]
 
 
 @dataclass(slots=True)
@@ -97,6 +100,7 @@ class RxChannel:
         "_ranged",
         "_stale_after_s",
         "_was_stale",
+        "accept_fast",
         "counter_fault",
         "counter_jump",
         "cycle_s",
@@ -140,6 +144,10 @@ class RxChannel:
         self._counter_hist = 0
         """Bit i set: the i-th newest frame had a wrong or repeated counter (the last 16 frames)."""
         self.stats = RxStats()
+        self.accept_fast: AcceptFn = _fast_accept(self, decoder) or self.accept_values
+        """:meth:`accept_values`, the drivers' per-frame call: for the contract's layout a function generated
+        for this message that decodes inline and takes a good frame (right length, in range, the next
+        counter after good ones) in one go, and hands anything else to ``accept_values`` itself."""
 
     @property
     def stale_after_s(self) -> float:
@@ -242,3 +250,62 @@ class RxChannel:
             self.stats.stale_events += 1
         self._was_stale = stale
         return stale
+
+
+def _fast_accept(ch: RxChannel, decoder: FrameDecoder) -> AcceptFn | None:
+    """``accept_values`` for a good frame, generated for ``ch``'s message; None where the generated decoder
+    does not apply, or when this module runs compiled (its ``accept_values`` is then native code already).
+
+    Hot-path copy of :meth:`RxChannel.accept_values` (tests/can_bus/test_accept_fast.py holds the two equal,
+    values and every counter and flag, on random frame streams of every contract message): the same checks
+    in the same order, but only the outcome in which every one passes is taken here — the length right, the
+    decode (the generated decoder's own expressions, :func:`~rigctl.can.codec.straight_line_expressions`),
+    every ranged signal within its limits, the counter the previous one + 1 with no bad counter in the
+    history (or no counter) — with exactly ``accept_values``' effects on the stats and flags; any other frame
+    goes to ``accept_values`` untouched, which judges it from its first line. A frame costs one call (the
+    validation and the decoder were two, and a loop over the ranged signals)."""
+    if not isinstance(RxChannel.accept_values, types.FunctionType):
+        return None
+    code = straight_line_expressions(decoder.message, decoder.plan)
+    if code is None or decoder.length != ch.length:
+        return None
+    exprs, env = code
+    env.update(_ch=ch, _general=ch.accept_values, _MOD=COUNTER_MODULO)
+    names = [f"v{i}" for i in range(len(exprs))]
+    tests = []
+    for j, (i, _, lo, hi) in enumerate(ch._ranged):
+        env[f"_lo{j}"], env[f"_hi{j}"] = lo, hi
+        tests.append(f"_lo{j} <= v{i} <= _hi{j}")
+    body = [
+        "def accept(msg, now_s):",
+        "    good = False",
+        "    try:",
+        "        data = msg.data",
+        f"        if msg.dlc == {ch.length} and len(data) == {ch.length}:",
+        "            x = _from_bytes(data, 'little')",
+        *(f"            {n} = {e}" for n, e in zip(names, exprs, strict=True)),
+    ]
+    ci = ch._counter_idx
+    cond = list(tests)
+    if ci >= 0:
+        body += [f"            c = int(v{ci})", "            last = _ch._last_counter"]
+        cond.append("last >= 0 and c != last and c == (last + 1) % _MOD and not _ch._counter_hist")
+    body += [
+        f"            good = {' and '.join(f'({t})' for t in cond) if cond else 'True'}",
+        "    except Exception:  # whatever accept_values makes of it (a decode error is counted there)",
+        "        good = False",
+        "    if not good:",
+        "        return _general(msg, now_s)",
+        "    st = _ch.stats",
+        "    st.frames += 1",
+    ]
+    if ci >= 0:
+        body += ["    _ch.counter_jump = False", "    _ch._last_counter = c"]
+    body += [
+        "    st.accepted += 1",
+        "    st.last_rx_s = now_s",
+        "    _ch._was_stale = False",
+        f"    return ({', '.join(names)},)",
+    ]
+    exec(compile("\n".join(body) + "\n", f"<rigctl.can.validate accept of {ch.name}>", "exec"), env)
+    return cast("AcceptFn", env["accept"])

@@ -85,7 +85,7 @@ class Drive(SingleMessageDevice):
         return tx.build(now_s)
 
     def handle(self, msg: can.Message, now_s: float) -> None:
-        v = self.rx.accept_values(msg, now_s)
+        v = self.rx.accept_fast(msg, now_s)
         if v is None:
             return
         speed, torque, *bits = self._pick(v)

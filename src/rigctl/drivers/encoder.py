@@ -158,7 +158,7 @@ class IncrementalEncoder(SingleMessageDevice):
         self._cached_frames = -1
 
     def handle(self, msg: can.Message, now_s: float) -> None:
-        v = self.rx.accept_values(msg, now_s)
+        v = self.rx.accept_fast(msg, now_s)
         if v is None:
             return
         count, ts, sf, ce, ov = self._pick(v)

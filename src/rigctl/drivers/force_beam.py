@@ -83,7 +83,7 @@ class ForceBeam(SingleMessageDevice):
         self._limit_n = 1.5 * cal.rated_load_n
 
     def handle(self, msg: can.Message, now_s: float) -> None:
-        v = self.rx.accept_values(msg, now_s)
+        v = self.rx.accept_fast(msg, now_s)
         if v is None:
             return
         raw, ov, af, sat = self._pick(v)

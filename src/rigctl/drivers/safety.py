@@ -171,7 +171,7 @@ class Safety:
 
     def handle(self, msg: can.Message, now_s: float) -> None:
         self._version += 1
-        v = self.rx.accept_values(msg, now_s)
+        v = self.rx.accept_fast(msg, now_s)
         if v is None:
             return
         active, button, guard, rigctl, watchdog, exhaust, refused = self._pick(v)
@@ -189,7 +189,7 @@ class Safety:
         node, ch = self.hb_by_id[msg.arbitration_id]
         self._version += 1
         self._hb_version += 1
-        v = ch.accept_values(msg, now_s)
+        v = ch.accept_fast(msg, now_s)
         if v is None:
             return
         state, errors = self._hb_pick[msg.arbitration_id](v)

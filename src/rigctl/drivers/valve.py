@@ -164,7 +164,7 @@ class Valve(SingleMessageDevice):
 
     # ---- status side
     def handle(self, msg: can.Message, now_s: float) -> None:
-        v = self.rx.accept_values(msg, now_s)
+        v = self.rx.accept_fast(msg, now_s)
         if v is None:
             return
         p, supply, vented, coil, sensor, tracking, timeout = self._pick(v)

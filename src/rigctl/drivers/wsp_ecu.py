@@ -85,7 +85,7 @@ class WspEcu:
 
     def handle_command(self, msg: can.Message, now_s: float) -> None:
         self._frames += 1
-        v = self.cmd.accept_values(msg, now_s)
+        v = self.cmd.accept_fast(msg, now_s)
         if v is None:
             return
         p, active, counter = self._pick(v)
@@ -97,7 +97,7 @@ class WspEcu:
 
     def handle_heartbeat(self, msg: can.Message, now_s: float) -> None:
         self._frames += 1
-        v = self.hb.accept_values(msg, now_s)
+        v = self.hb.accept_fast(msg, now_s)
         if v is not None:
             self.state = int(self._hb_pick(v))
 
