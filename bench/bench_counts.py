@@ -14,6 +14,10 @@ more than any difference looked for. Two counts do not move with the load:
 
 Only what every tree since the redesign has is used (``run_manoeuvre``, ``ControlLoop.cycle``, ``seq.phase``).
 
+Every run has ``PYTHONHASHSEED=0`` unless the variable is set: with a random seed a tree's per-phase figure
+moves by up to ±9k a cycle between runs (dict/set probing and order; ``bench/README.md``, session 12), so
+compare trees on one seed and look at a few (``PYTHONHASHSEED=1 python bench/bench_counts.py ...``).
+
 Usage: python bench/bench_counts.py [--instructions] [--manoeuvre FILE] --tree e0ed4b3=/tmp/b/src --tree now=src
 """
 
