@@ -119,9 +119,11 @@ def test_after_a_patch_the_refill_aims_at_the_pre_drop_force_at_once(drop_return
     pushed by 250–300 N of the 360 N it carried before: the rail carries at least that again. The refill then
     aims at the force carried before the drop at once (``drop_return_seen``, issue 12's eighth round), not at
     0.95 × the force seen at recovery and then, once σ reads steep 30–50 ms into the refill, at the pre-drop
-    force. Harness: 1.260 → 1.229 × ideal (the causal reference: 1.22)."""
+    force. Harness: 1.260 → 1.229 × ideal (the causal reference: 1.22). Without the twelfth round's cap on rail of
+    repeated patches (``patch_cap_after_drops``), which holds the dry stretches below ~7 m/s under what the wheel
+    survives the next patch with (1.326 with it): this test is about the refill."""
     ctrl = _Internals("default")
-    ctrl.inner = get_controller("default", {"drop_return_seen": drop_return_seen})
+    ctrl.inner = get_controller("default", {"drop_return_seen": drop_return_seen, "patch_cap_after_drops": 0})
     aims: list[tuple[float, float]] = []  # (F* at the re-application after a drop, F* just before the slide)
     inner_update = ctrl.update
     last = {"mode": 0.0, "target": -1.0, "drops": 0.0}

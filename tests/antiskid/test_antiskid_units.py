@@ -620,3 +620,79 @@ def test_a_contact_too_stiff_to_read_keeps_the_steep_part_climb(
     else:
         assert not c.linear
         assert c.f_target_n < 60.0 * 1.1
+
+
+@pytest.mark.parametrize(
+    ("drops", "v_mps", "cap_on"),
+    [(3, 3.0, True), (2, 3.0, False), (3, 12.0, True), (0, 3.0, False)],
+)
+def test_after_repeated_drops_the_brake_at_low_speed_stays_under_what_survives_the_next_patch(
+    drops: int, v_mps: float, cap_on: bool
+) -> None:
+    """On a rail of repeated patches (``patch_cap_after_drops`` drops seen in the stop) F* is held under
+    f_low + m_w·V/``patch_cap_time_s``: a brake that meets the next patch at more stops the wheel before the vent
+    has taken the torque under the patch's force, and at low speed the wheel stays locked (stack, repeated patches
+    at 150 km/h: met at 8 bar at 5.3 and 0.9 m/s, locked 0.20 and 0.15 s). The cap grows with the speed: at 12 m/s it
+    is over the force asked here and does nothing; with fewer drops (one patch, one drop) it is not used."""
+    c = get_controller("default")
+    ctx = replace(CTX, creep_stiffness_n=5e5)
+    c.reset(ctx)
+    assert isinstance(c, AdhesionSeeker)
+    p = c.params
+    r = ctx.wheel_radius_m
+    f_ask = 400.0
+    c.mode, c.f_peak_n, c.f_target_n, c.slides = AdhesionMode.TRACK, math.inf, f_ask, 5
+    c.t_since_slide_s, c.drops = 0.5, drops
+    if drops:
+        c.f_low_rail_n = 30.0  # the patch's sliding force, as a dump after a drop saw it
+    for k in range(20):
+        s = _state(
+            1.0 + k * 1e-3,
+            v_mps,
+            v_mps * (1.0 - 2e-4),
+            brake_torque_nm=f_ask * r,
+            brake_force_n=f_ask * r / 0.0725,
+            pressure_bar=7.0,
+            pressure_cmd_bar=7.0,
+            adhesion_force_n=f_ask,
+        )
+        c.update(s, 8.0)
+    cap = 30.0 + c.m_w_kg * v_mps / p.patch_cap_time_s
+    if cap_on and drops >= p.patch_cap_after_drops:
+        assert c.f_target_n <= cap + 1e-9
+        assert (c.f_target_n < 0.8 * f_ask) == (cap < 0.8 * f_ask)
+    else:
+        assert c.f_target_n >= 0.99 * f_ask
+    if cap_on and v_mps < 5.0:
+        assert cap < 0.8 * f_ask  # the case the test is about: the cap bites at low speed
+
+
+@pytest.mark.parametrize(
+    ("v_mps", "min_speed", "probes"), [(2.5, 2.0, True), (1.5, 2.0, False), (1.5, 0.0, True)]
+)
+def test_no_periodic_probe_starts_below_probe_min_speed(v_mps: float, min_speed: float, probes: bool) -> None:
+    """Below ``probe_min_speed_mps`` a slide at a dry rail's force stops the wheel within the valve's reaction and
+    locks it until the caliper is nearly vented (stack, random 50 km/h: a probe begun at 1.57 m/s, its climb slid the
+    wheel at 0.89 m/s and locked it 0.114 s): no probe starts there. Above it, and with the field at 0, the same
+    state at the learned peak with a creepage far under the peak's starts one."""
+    c = get_controller("default", {"probe_min_speed_mps": min_speed})
+    ctx = replace(CTX, creep_stiffness_n=5e5)
+    c.reset(ctx)
+    assert isinstance(c, AdhesionSeeker)
+    r = ctx.wheel_radius_m
+    f = 190.0
+    c.mode, c.f_peak_n, c.f_target_n, c.slides = AdhesionMode.TRACK, f / 0.95, f, 2
+    c.t_since_slide_s, c.t_since_probe_s = 2.0, 2.0
+    for k in range(300):  # no slide at all: the creepage (filtered) stays far under the learned peak's
+        s = _state(
+            1.0 + k * 1e-3,
+            v_mps,
+            v_mps,
+            brake_torque_nm=f * r,
+            brake_force_n=f * r / 0.0725,
+            pressure_bar=4.0,
+            pressure_cmd_bar=4.0,
+            adhesion_force_n=f,
+        )
+        c.update(s, 8.0)
+    assert (c.probes > 0) == probes

@@ -477,6 +477,23 @@ class AdhesionParams:
     the valve's lag and the 1-bar pulses held to ~25 %/s (issue 12, tenth round; harness ``random 0.05-0.3
     100km/h 16t seed1``: the wheel came off a μ0 0.058 segment at 3 m/s onto μ0 0.23 rail with F* at 43 N and a
     known 257 N peak, and took 2.2 s to climb to 140 N — 40 % of the stop's lost force in 1.7 s)."""
+    probe_min_speed_mps: float = 2.0
+    """No periodic probe starts below this reference speed (0 = off; issue 12, twelfth round): below ~2 m/s a slide
+    at a dry rail's force stops the wheel within the valve's dead time and first vent (at 0.9 m/s in ~20 ms), and
+    the wheel stays locked until the caliper is under ~0.5 bar (~0.12 s from 4 bar); what is left of the stop is
+    too short for what a probe finds to pay (stack, ``random 0.05-0.4 50km/h 12t seed3 ramp0.3``: a probe begun at
+    1.57 m/s followed, its climb slid the wheel at 0.89 m/s and locked it 0.114 s)."""
+    patch_cap_after_drops: int = 3
+    """Where this many adhesion drops have been seen in the stop (the rail changes again and again: repeated patches)
+    F* is held under ``f_low + m_w·V/patch_cap_time_s`` (0 = off; issue 12, twelfth round): f_low the least force
+    the lowest rail seen pushed a dumped wheel with, m_w the wheel's effective mass. A brake meeting the next patch
+    at more than that stops the wheel before the vent has taken the torque under the patch's force, and at low speed
+    the wheel then stays locked (stack, ``repeated 0.05x3m/10m 150km/h 22.5t ramp0.3``: patches met at 8 bar at 5.3
+    and 0.9 m/s locked the wheel 0.20 and 0.15 s; the causal reference locks there too). Above ~7 m/s the cap is
+    over what 8 bar gives and does nothing."""
+    patch_cap_time_s: float = 0.07
+    """The time over which the brake's excess over the patch's force stops the wheel before the vent removes it:
+    the valve's dead time, its first lag and the trip's detection (0.02 + 0.05 s nominal)."""
 
 
 @dataclass
@@ -546,6 +563,7 @@ class AdhesionSeeker:
         self.slide_was_drop = False
         self.f_before_drop_n = math.nan
         self.drops = 0
+        self.f_low_rail_n = math.inf
         self.t_stiffer_s = 0.0
         self.t_settled_s = 0.0
         self.linear = False
@@ -833,6 +851,11 @@ class AdhesionSeeker:
                     self.f_peak_n, self.xi_learned, self.v_learned, self.stiffness_at_peak = (
                         self.learned_before
                     )
+                if self.slide_was_drop and self.dump_force_n > 0:
+                    # the force the rail under a dumped wheel pushed it with after a drop: the patch's (least)
+                    f_low = self.dump_force_sum / self.dump_force_n
+                    if f_low < self.f_low_rail_n:
+                        self.f_low_rail_n = f_low if f_low > 0.0 else 0.0
                 if not recovered or self.slide_was_drop:
                     # re-apply from the force the rail was seen to carry (after a drop the old one is void)
                     self.f_target_n = p.backoff * max(f_n, 0.0)
@@ -944,6 +967,15 @@ class AdhesionSeeker:
             self._periodic_probe(f_n, dt, state.t_s)
             if p.creep_fall > 0.0:
                 self._creep_fall(f_n, creepage, dt)
+            if (
+                p.patch_cap_after_drops > 0
+                and self.drops >= p.patch_cap_after_drops
+                and self.f_low_rail_n < math.inf
+            ):
+                # a rail of repeated patches: no more brake than the wheel survives meeting the next one with
+                cap_n = self.f_low_rail_n + self.m_w_kg * v_ref / p.patch_cap_time_s
+                if self.f_target_n > cap_n:
+                    self.f_target_n = cap_n
 
         if self.mode == _DUMP:
             # Over-braking by a little (the wheel just fell over the top) needs the torque only a little below
@@ -1058,6 +1090,7 @@ class AdhesionSeeker:
         )
         if (
             self.v_ref_mps < p.probe_max_speed_mps
+            and self.v_ref_mps >= p.probe_min_speed_mps
             and not self.recovering
             and not self.linear
             and not self.climbing
