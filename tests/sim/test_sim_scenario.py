@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -96,6 +97,7 @@ def test_mu0_lookup_equals_the_rule_with_overlaps(changes: list[tuple[float, flo
     for x in [-1.0, *[i * 0.25 for i in range(30)], 1e4]:
         assert sc.mu0_at(x) == _mu0_by_scan(sc, x), x
     assert sc.mu0_at(None) == 0.4
+    assert sc.mu0_at(math.nan) == _mu0_by_scan(sc, math.nan) == 0.4
     # a copy with another μ0 (model_copy skips validation) resolves afresh
     assert sc.model_copy(update={"mu0": 0.5}).mu0_at(1e4) == _mu0_by_scan(
         sc.model_copy(update={"mu0": 0.5}), 1e4

@@ -279,7 +279,7 @@ class Scenario(StrictModel):
         asks every frame, so the changes are resolved once into a sorted table of boundaries (bisected):
         a random profile of thousands of segments costs what a single patch does.
         """
-        if distance_m is None or not self.adhesion:
+        if distance_m is None or not self.adhesion or math.isnan(distance_m):  # NaN: no change covers it
             return self.mu0
         table = self._mu0_table
         if table is None or table[0] is not self.adhesion or table[1] != self.mu0:  # a model_copy(update=)
