@@ -37,6 +37,12 @@ class Demand:
     drive_torque_off: bool
 
 
+def is_plus_zero(x: float) -> bool:
+    """``x`` is the float +0.0 (not -0.0, not an int 0): where a reused Demand must equal, to the bit, the one a
+    fresh build would give (the interlocks' unchanged demand, the sequencer's no-brake demand per phase)."""
+    return type(x) is float and x == 0.0 and math.copysign(1.0, x) > 0.0
+
+
 def apply_interlocks(
     demand: Demand, *, drive_reports_torque: bool, safe_state: bool, counters: InterlockCounters
 ) -> Demand:
@@ -64,11 +70,8 @@ def apply_interlocks(
     dp, ds = demand.pressure_bar, demand.drive_speed_setpoint_mps
     if (
         torque_off is demand.drive_torque_off
-        and (p is dp or (p == 0.0 and dp == 0.0 and type(dp) is float and math.copysign(1.0, dp) > 0.0))
-        and (
-            setpoint is ds
-            or (setpoint == 0.0 and ds == 0.0 and type(ds) is float and math.copysign(1.0, ds) > 0.0)
-        )
+        and (p is dp or (p == 0.0 and is_plus_zero(dp)))
+        and (setpoint is ds or (setpoint == 0.0 and is_plus_zero(ds)))
     ):
         return demand
     return Demand(p, drive_enable, setpoint, torque_off)  # positionally: every cycle

@@ -15,7 +15,7 @@ from typing import Final
 
 from rigctl.base.trips import Trip, TripKind
 from rigctl.can.limits import VENTED_BAR
-from rigctl.control.interlocks import Demand
+from rigctl.control.interlocks import Demand, is_plus_zero
 from rigctl.control.manoeuvre import Manoeuvre
 
 V0_START_BAND = 0.001
@@ -250,7 +250,7 @@ class Sequencer:
     def _demand(self, brake_bar: float) -> Demand:
         """This phase's demand, with the brake pressure ``_brake_demand`` gave for this cycle."""
         phase = self.phase
-        if brake_bar == 0.0 and type(brake_bar) is float and math.copysign(1.0, brake_bar) > 0.0:
+        if is_plus_zero(brake_bar):
             # no brake (every cycle but the brake phase's): the phase's one demand, built once (a Demand is
             # never changed once built, and building one every cycle is ~2.5k instructions)
             d = self._idle_demands.get(phase)
