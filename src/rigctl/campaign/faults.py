@@ -234,7 +234,7 @@ def campaign_matrix(
     phases = tuple(phases)
     mus = tuple(mu0s)
     changes = tuple(rail.adhesion) if rail is not None else ()
-    label = (rail_name or (rail.description if rail is not None else "")) if changes else ""
+    label = (rail_name or rail.description) if rail is not None and changes else ""
     return [
         CampaignCell(c, ph, mu, v0_kmh, axle_load_t, label, changes)
         for c in cases

@@ -17,9 +17,12 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rigctl.base.outcome import EXIT_ABORTED, EXIT_INVALID_INPUT, EXIT_OK
+
+if TYPE_CHECKING:
+    from rigctl.sim.scenario import Scenario
 
 EXIT_UNSAFE = 1
 """At least one campaign cell is unsafe."""
@@ -222,10 +225,13 @@ def run(args: argparse.Namespace) -> int:
     conditions = _conditions(args)
     if conditions is None:
         return EXIT_INVALID_INPUT
-    rail = _rail(args.rail)
-    if rail is False:
+    try:
+        rail = _rail(args.rail)
+    except ValueError as exc:
+        print(f"rigctl bench faults: error: --rail: {exc}", file=sys.stderr)
         return EXIT_INVALID_INPUT
-    cells = campaign_matrix(args.quick, *conditions, rail=rail or None, rail_name=_rail_name(args.rail))
+    rail_name = Path(args.rail).stem if args.rail else ""
+    cells = campaign_matrix(args.quick, *conditions, rail=rail, rail_name=rail_name)
     if args.filter:
         cells = [c for c in cells if args.filter in c.name]
         if not cells:
@@ -283,7 +289,7 @@ def run(args: argparse.Namespace) -> int:
         "quick": bool(args.quick),
         "filter": args.filter,
         "seed": args.seed,
-        "rail": _rail_name(args.rail) or None,
+        "rail": rail_name or None,
     }
     old_term = signal.signal(signal.SIGTERM, _sigterm)
     try:
@@ -309,12 +315,8 @@ def run(args: argparse.Namespace) -> int:
     return _report(args, [by_name[c.name] for c in cells], meta)  # the matrix's order, not the run's
 
 
-def _rail_name(spec: str | None) -> str:
-    return Path(spec).stem if spec else ""
-
-
-def _rail(spec: str | None) -> Any:
-    """The ``--rail`` scenario (None without the option), or False after an error (printed)."""
+def _rail(spec: str | None) -> Scenario | None:
+    """The ``--rail`` scenario (None without the option); ValueError saying why it cannot be one."""
     if not spec:
         return None
     from rigctl.base.errors import ConfigError
@@ -323,21 +325,13 @@ def _rail(spec: str | None) -> Any:
     try:
         sc = load_scenario(spec)
     except ConfigError as exc:
-        print(f"rigctl bench faults: error: --rail: {exc}", file=sys.stderr)
-        return False
+        raise ValueError(str(exc)) from None
     if sc.faults:
-        print(
-            f"rigctl bench faults: error: --rail: {spec}: has faults; the campaign places its own (give a "
-            "scenario with only adhesion: and profiles:)",
-            file=sys.stderr,
+        raise ValueError(
+            f"{spec}: has faults; the campaign places its own (give a scenario with only adhesion: and profiles:)"
         )
-        return False
     if not sc.adhesion:
-        print(
-            f"rigctl bench faults: error: --rail: {spec}: no adhesion changes (uniform rail is --mu0)",
-            file=sys.stderr,
-        )
-        return False
+        raise ValueError(f"{spec}: no adhesion changes (uniform rail is --mu0)")
     return sc
 
 
