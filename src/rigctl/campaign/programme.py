@@ -43,7 +43,7 @@ from rigctl.base.paths import sim_dir
 from rigctl.base.yamlio import StrictModel, load_yaml
 from rigctl.campaign.harness import AdhesionStep
 from rigctl.control.manoeuvre import MAX_AXLE_LOAD_T, MAX_SPEED_KMH
-from rigctl.sim.scenario import AdhesionChange, Profile, Scenario
+from rigctl.sim.scenario import AdhesionChange, Profile, Scenario, with_profiles
 
 Kind = Literal[
     "very_low",
@@ -91,10 +91,7 @@ class ProgrammeCell(StrictModel):
 
     def adhesion(self) -> list[AdhesionChange]:
         """The scenario's changes, then each profile's steps (later ones win where they overlap)."""
-        out = list(self.scenario.adhesion)
-        for prof in self.profiles:
-            out.extend(prof.steps())
-        return out
+        return with_profiles(self.scenario.adhesion, self.profiles)
 
 
 class ProgrammeFile(StrictModel):

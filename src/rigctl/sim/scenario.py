@@ -165,6 +165,12 @@ class Profile(StrictModel):
         return out
 
 
+def with_profiles(changes: list[AdhesionChange], profiles: list[Profile]) -> list[AdhesionChange]:
+    """``changes``, then each profile's steps in order (a later one wins where they overlap): a scenario's
+    ``profiles:`` and a programme cell's are laid on the same way."""
+    return [*changes, *(step for prof in profiles for step in prof.steps())]
+
+
 class Fault(StrictModel):
     """One fault. ``at_s`` counts from brake application (the first non-vent valve command the valve node
     receives) unless ``time_base: run``, then from the start of the run (simulated or wall time 0), or
@@ -255,9 +261,8 @@ class Scenario(StrictModel):
                     f"profiles expand to up to {bound:.0f} adhesion changes; at most {MAX_ADHESION_CHANGES} in"
                     " all (longer steps, segments or periods)"
                 )
-            steps = [step for prof in self.profiles for step in prof.steps()]
             # frozen model: the expansion is part of validation, so it writes the fields once, here
-            object.__setattr__(self, "adhesion", [*self.adhesion, *steps])
+            object.__setattr__(self, "adhesion", with_profiles(self.adhesion, self.profiles))
             object.__setattr__(self, "profiles", [])
         # resolved here, not on first use: a scenario's equality (which counts private attributes) must not
         # depend on whether it has been asked for μ0 yet
