@@ -89,3 +89,30 @@ def test_compare_side_by_side(
     assert all((tmp_path / name).is_file() for name in PLOT_FILES)
     assert cli(["compare", *paths]) == 0
     assert "dry" in capsys.readouterr().out
+
+
+def test_a_nested_summary_record_is_one_table_row_per_field(
+    tmp_path: Path, cli: Cli, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The loop's timing and the interlocks' counts read as rows (`loop.overruns`), not a dict's repr
+    wrapped through one cell; the JSON keeps them nested."""
+    from rigctl.analysis.report import flat_rows
+
+    assert flat_rows({"a": 1, "loop": {"cycles": 5, "x": {"y": 2}}, "empty": {}}) == {
+        "a": 1,
+        "loop.cycles": 5,
+        "loop.x.y": 2,
+        "empty": {},
+    }
+    spec = SyntheticRun(v0_mps=6.0, decel_mps2=3.0)
+    path = tmp_path / "nested.mcap"
+    summary = {**runner_summary(spec, path), "loop": {"cycles": 1234.0, "overruns": 7.0}}
+    write_log(path, spec, T0_NS, summary=summary, frames=False)
+    assert cli(["report", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any("loop.cycles" in line and "1234" in line for line in lines), lines
+    assert not any("{'cycles'" in line for line in lines)
+    assert cli(["report", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["loop"] == {"cycles": 1234.0, "overruns": 7.0}
+    assert cli(["compare", str(path), str(path)]) == 0
+    assert "loop.overruns" in capsys.readouterr().out

@@ -77,6 +77,19 @@ def write_state_csv(run: Run, path: Path) -> None:
             writer.writerow([a[i] for a in arrays])
 
 
+def flat_rows(report: dict[str, Any]) -> dict[str, Any]:
+    """The report's rows for a table: a nested record (the loop's timing, the interlocks' counts) as one
+    row per field, ``loop.cycles``, rather than a dict's repr wrapped over several lines of one cell."""
+    rows: dict[str, Any] = {}
+    for key, value in report.items():
+        if isinstance(value, dict) and value:
+            for sub, sub_value in flat_rows(value).items():
+                rows[f"{key}.{sub}"] = sub_value
+        else:
+            rows[key] = value
+    return rows
+
+
 def format_value(value: Any) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "—"

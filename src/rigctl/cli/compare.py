@@ -28,7 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 def run(args: argparse.Namespace) -> int:
     from rigctl.analysis.compare import IDENTITY_KEYS, json_report, run_identity
-    from rigctl.analysis.report import build_report, dumps, format_value
+    from rigctl.analysis.report import build_report, dumps, flat_rows, format_value
     from rigctl.runlog.reader import read_run
 
     if args.plots:
@@ -49,14 +49,15 @@ def run(args: argparse.Namespace) -> int:
 
     from rigctl.base.console import table_console
 
+    rows = [flat_rows(rep) for rep in reports]
     keys: list[str] = list(IDENTITY_KEYS)  # what each run was, first
-    for rep in reports:
-        keys.extend(k for k in rep if k not in keys and k != "log")
+    for row in rows:
+        keys.extend(k for k in row if k not in keys and k != "log")
     table = Table(show_header=True)
     table.add_column("metric")
     for r in runs:
         table.add_column(r.path.stem, justify="right")
     for key in keys:
-        table.add_row(key, *(format_value(rep.get(key)) for rep in reports))
+        table.add_row(key, *(format_value(row.get(key)) for row in rows))
     table_console().print(table)
     return EXIT_OK

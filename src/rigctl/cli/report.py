@@ -32,7 +32,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 def run(args: argparse.Namespace) -> int:
     from rigctl.analysis.compare import json_report, run_identity
     from rigctl.analysis.metrics import METRIC_FIELDS
-    from rigctl.analysis.report import build_report, dumps, format_value, write_state_csv
+    from rigctl.analysis.report import build_report, dumps, flat_rows, format_value, write_state_csv
     from rigctl.runlog.reader import read_run
 
     if args.plots:
@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     table = Table(title=str(args.log), show_header=True)
     table.add_column("metric")
     table.add_column("value", justify="right")
-    for key, value in report.items():
+    for key, value in flat_rows(report).items():
         table.add_row(key, format_value(value))
     table_console().print(table)
     return EXIT_OK
