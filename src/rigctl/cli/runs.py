@@ -42,9 +42,39 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(rows, default=str))
     elif not args.parquet:
-        for r in rows:
-            print(
-                f"{r.get('file', '')}  {r.get('manoeuvre', '?')}  {r.get('controller', '?')}  "
-                f"{r.get('result', r.get('error', '?'))}  s_stop {r.get('s_stop_m')}  lock {r.get('wheel_lock_s')}"
-            )
+        print_runs(rows)
     return EXIT_OK
+
+
+# what an operator scans a folder of runs for; the Parquet and the JSON carry every column
+TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("file", "log"),
+    ("manoeuvre", "manoeuvre"),
+    ("controller", "controller"),
+    ("result", "result"),
+    ("v0_actual_kmh", "V0 km/h"),
+    ("s_stop_m", "s_stop m"),
+    ("s_stop_norm_m", "s_stop_norm m"),
+    ("wheel_lock_s", "lock s"),
+    ("cause", "cause"),
+)
+
+
+def print_runs(rows: list[dict[str, Any]]) -> None:
+    from rich.table import Table
+
+    from rigctl.analysis.report import format_value
+    from rigctl.base.console import table_console
+
+    table = Table(show_header=True)
+    for _, title in TABLE_COLUMNS:
+        table.add_column(
+            title,
+            justify="left" if title in ("log", "manoeuvre", "controller", "result", "cause") else "right",
+        )
+    for r in rows:
+        cells = {key: r.get(key) for key, _ in TABLE_COLUMNS}
+        if "error" in r:  # a log that could not be read at all says why in `error`
+            cells["result"], cells["cause"] = "unreadable", r["error"]
+        table.add_row(*(format_value(cells[key]) for key, _ in TABLE_COLUMNS))
+    table_console().print(table)
