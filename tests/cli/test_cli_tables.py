@@ -42,3 +42,17 @@ def test_a_piped_bench_table_names_its_controllers_whole() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     ).stdout
     assert "adhesion-wheelref" in out, out
+
+
+def test_the_run_summary_shows_the_speed_reached_and_the_normalised_distance(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 12's two figures an operator checks beside s_stop: V0 actually reached and s·(V0/V0_actual)²;
+    left out (not "None") for a run that never braked."""
+    monkeypatch.delenv("COLUMNS", raising=False)
+    print_summary({"result": "ok", "s_stop_m": 29.75, "v0_actual_kmh": 100.03, "s_stop_norm_m": 29.73})
+    out = capsys.readouterr().out
+    assert "v0_actual_kmh" in out and "100" in out and "s_stop_norm_m" in out and "29.73" in out
+    print_summary({"result": "fault", "cause": "e-stop", "v0_actual_kmh": None, "s_stop_norm_m": None})
+    out = capsys.readouterr().out
+    assert "v0_actual_kmh" not in out and "s_stop_norm_m" not in out

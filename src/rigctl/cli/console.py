@@ -117,6 +117,8 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
         "cause",
         "t_stop_s",
         "s_stop_m",
+        "v0_actual_kmh",
+        "s_stop_norm_m",
         "mean_decel_mps2",
         "max_creepage",
         "wheel_lock_s",
@@ -125,8 +127,8 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
         "log",
     ):
         v = summary.get(key)
-        if v is None and key == "cause":
-            continue
+        if v is None and key in ("cause", "v0_actual_kmh", "s_stop_norm_m"):
+            continue  # no fault, or a run that never braked: no row rather than a "None"
         txt = f"{v:.4g}" if isinstance(v, float) else str(v)
         t.add_row(key, txt)
     loop = summary.get("loop") or {}
