@@ -129,7 +129,7 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
         v = summary.get(key)
         if v is None and key in ("cause", "v0_actual_kmh", "s_stop_norm_m"):
             continue  # no fault, or a run that never braked: no row rather than a "None"
-        txt = f"{v:.4g}" if isinstance(v, float) else str(v)
+        txt = "—" if v is None else f"{v:.4g}" if isinstance(v, float) else str(v)
         t.add_row(key, txt)
     loop = summary.get("loop") or {}
     if loop and summary.get("clock") == "realtime":
