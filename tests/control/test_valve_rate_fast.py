@@ -154,9 +154,16 @@ class _CheckedInputs(_ValveRateCheck):
     passed = 0
     lags_run = 0
 
-    def _fraction(self, dt: float) -> tuple[float, float, float]:
-        type(self).lags_run += 1  # once per lag judged (after the pre-check let the reading through)
-        return super()._fraction(dt)
+    class _Counted(dict[float, tuple[float, float, float]]):
+        """The lag fractions kept by Δt, counting the look-ups: one per lag judged (after the pre-check)."""
+
+        def get(self, dt: float, default: object = None) -> object:  # type: ignore[override]
+            _CheckedInputs.lags_run += 1
+            return super().get(dt, default)
+
+    def __init__(self, p: WatchdogParams) -> None:
+        super().__init__(p)
+        self._fractions = self._Counted()
 
     def _judge(self, t_s: float, p_bar: float, frames: int, exhaust_possible: bool) -> Trip | None:
         # the pre-check band as first written (the plain windows' min/max): the fast one must let the same
@@ -223,28 +230,48 @@ def test_pre_check_inputs_equal_the_plain_windows(seed: int) -> None:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_highest_recent_pressure_is_the_window_maximum(seed: int) -> None:
-    """The brake-force cross-check's highest recent valve reading is kept as a sliding maximum: it must be
-    ``max()`` of the readings kept (the first of equals: 0.0 and -0.0 print differently), whatever the
-    readings do (NaN, repeats, time running backwards on a wall clock)."""
+    """The brake-force cross-check's highest recent valve reading is kept as a sliding maximum over runs of
+    the same reading (``Watchdog._p_recent``): the window of runs must give what the window of readings, one a
+    cycle, gave — non-empty at the same cycles, the same newest reading, and a highest equal to ``max()`` of
+    the readings kept (the first of equals: 0.0 and -0.0 print differently) — whatever the readings do (the
+    same float object again, equal values as new objects, NaN, time standing or running backwards on a wall
+    clock)."""
+    from collections import deque
     from types import SimpleNamespace
 
-    from rigctl.control.watchdog import Watchdog
+    from rigctl.control.watchdog import _P_RECENT_S, Watchdog
 
     rng = random.Random(seed)
     wd = Watchdog(replace(WatchdogParams(overspeed_mps=60.0), brake_force_per_bar_n=0.0))
     safety = SimpleNamespace(exhaust_open=False, estop=False, stale=False)
     force = SimpleNamespace(force_n=0.0)
+    plain: deque[tuple[float, float]] = deque()  # the window as first written: every cycle's reading
     t = 0.0
-    seen = 0
+    x = 0.0
+    seen = merged = 0
     for frames in range(4000):
         t += rng.choice((0.001, 0.001, 0.001, 0.0, 0.03, -0.004))
-        x = rng.choice((0.0, -0.0, 1.0, 2.5, math.nan, round(rng.uniform(-0.1, 8.0), 1)))
-        valve = SimpleNamespace(pressure_bar=x, frames=frames)
+        if rng.random() < 0.6:  # else the same object again (the cycles between two valve frames)
+            x = rng.choice((0.0, -0.0, 1.0, 2.5, math.nan, round(rng.uniform(-0.1, 8.0), 1), float("2.5")))
+        # one valve frame throughout: the rate check judges the first call only (a trip of it returns before
+        # the window is fed), so every call feeds the window
+        valve = SimpleNamespace(pressure_bar=x, frames=0)
+        last = wd._p_recent[-1] if wd._p_recent else None
         wd._valve_checks(SimpleNamespace(valve=valve, safety=safety, force=force), t)  # type: ignore[arg-type]
+        if math.isfinite(x):
+            plain.append((t, x))
+        while plain and plain[0][0] < t - _P_RECENT_S:
+            plain.popleft()
         rec = wd._p_recent
+        merged += math.isfinite(x) and last is not None and bool(rec) and rec[-1] is last  # the run went on
+        assert bool(rec) == bool(plain), frames
         if rec:
             top = wd._p_recent_top[0][1]
-            want = max(v for _, v in rec)
+            want = max(v for _, v in plain)
             assert top == want and math.copysign(1.0, top) == math.copysign(1.0, want), (frames, top, want)
+            assert max(v for _, v, _ in rec) == want
+            newest, want_newest = rec[-1][1], plain[-1][1]
+            assert newest == want_newest and math.copysign(1.0, newest) == math.copysign(1.0, want_newest)
             seen += 1
     assert seen > 3000
+    assert merged > 500  # runs were extended (not one run a reading)

@@ -185,15 +185,15 @@ def _lag_fraction(dt_s: float, tau_s: float) -> float:
 
 class _ValveModel:
     """First-order lag behind a dead time, fed with the commands actually sent (one per cycle); advanced by
-    ``Watchdog._expected_pressure`` (both models in one loop: it runs every cycle)."""
+    ``Watchdog._expected_pressure`` (both models written out there, with one previous time: it runs every
+    cycle)."""
 
-    __slots__ = ("dead_s", "i", "p_bar", "t_prev", "tau_s")
+    __slots__ = ("dead_s", "i", "p_bar", "tau_s")
 
     def __init__(self, tau_s: float, dead_s: float) -> None:
         self.tau_s, self.dead_s = tau_s, dead_s
         self.i = 0
         self.p_bar = 0.0
-        self.t_prev: float | None = None
 
 
 ENVELOPE_TAU_FACTORS = (0.5, 0.5**0.75, 0.5**0.5, 0.5**0.25, 1.0, 2**0.25, 2**0.5, 2**0.75, 2.0)
@@ -257,10 +257,10 @@ class _ValveEnvelope:
         self.rest_range = (0.0, 0.0)
         self.pending: deque[tuple[float, float, float]] = deque()
         """(t, lowest, highest) of the bank at each command, not yet old enough to be in the window."""
-        self.lo_q: deque[tuple[float, float]] = deque()
-        self.hi_q: deque[tuple[float, float]] = deque()
-        """Monotonic queues of the window's samples: lo_q increasing values (front = the window's lowest),
-        hi_q decreasing (front = the highest)."""
+        self.lo_q: deque[tuple[float, float, float]] = deque()
+        self.hi_q: deque[tuple[float, float, float]] = deque()
+        """Monotonic queues of the window's samples (``pending``'s tuples themselves): lo_q increasing lowest
+        values (front = the window's lowest), hi_q decreasing highest values (front = the highest)."""
 
     def note_command(self, t_s: float, cmd_bar: float) -> None:
         """The set-point sent at ``t_s`` (every cycle): advance the bank to ``t_s`` on the previous one, record
@@ -323,19 +323,21 @@ class _ValveEnvelope:
         start = t_s - self.age_s - self.d_slow - slack_s
         pend, lo_q, hi_q = self.pending, self.lo_q, self.hi_q
         while pend and pend[0][0] <= end:
-            t, lo, hi = pend.popleft()
+            sample = pend.popleft()  # (t, lowest, highest): the one tuple goes into both queues
+            lo = sample[1]
             while lo_q and lo_q[-1][1] >= lo:
                 lo_q.pop()
-            lo_q.append((t, lo))
-            while hi_q and hi_q[-1][1] <= hi:
+            lo_q.append(sample)
+            hi = sample[2]
+            while hi_q and hi_q[-1][2] <= hi:
                 hi_q.pop()
-            hi_q.append((t, hi))
+            hi_q.append(sample)
         while lo_q and lo_q[0][0] < start:
             lo_q.popleft()
         while hi_q and hi_q[0][0] < start:
             hi_q.popleft()
         lo = lo_q[0][1] if lo_q else math.inf
-        hi = hi_q[0][1] if hi_q else -math.inf
+        hi = hi_q[0][2] if hi_q else -math.inf
         # Candidates beyond the window's samples, rare (the first 30 ms, a dead time under a cycle): without
         # one, the range is the samples' (``min(x, inf)`` is x and ``max(x, -inf)`` is x for every x, NaN
         # included: the builtins keep the first unless a later one is smaller/larger)
@@ -543,6 +545,7 @@ class _ValveRateCheck:
             if p_bar <= up - slack + margin and p_bar >= down + slack - margin:
                 return None
         vf = pp.valve_frame_s
+        fractions = self._fractions
         run_i0 = -1  # the running window [run_i0, i_end) and its lowest/highest set-point
         r_lo = r_hi = 0.0
         for lag in self.LAGS:
@@ -578,7 +581,8 @@ class _ValveRateCheck:
                 t_lo = t_hi = 0.0  # nothing commanded yet: vented
             if v_max < t_hi:
                 t_hi = v_max
-            ef, es, ex = self._fraction(dt)
+            # ``_fraction``'s own look-up, its call only on a miss
+            ef, es, ex = fractions.get(dt) or self._fraction(dt)
             hi = p0 + (t_hi - p0) * (ef if t_hi > p0 else es)
             if exhaust_possible:
                 lo = p0 * (1.0 - ex)
@@ -665,7 +669,8 @@ class _EncoderCheck:
             dt = self._min_dt_s
         accel = (v - self._v) / dt
         self._v, self._t = v, t_s
-        if abs(accel) > self._max_accel:
+        lim = self._max_accel
+        if accel > lim or accel < -lim:  # abs(accel) > lim without the call (NaN: neither)
             return Trip(
                 TripKind.IMPLAUSIBLE,
                 self.name,
@@ -693,6 +698,8 @@ class Watchdog:
         tau, dead = p.valve_time_constant_s, p.valve_dead_time_s
         self._models = (_ValveModel(tau, dead), _ValveModel(0.5 * tau, 0.5 * dead))
         """The nominal valve and the fast one (``_expected_pressure``)."""
+        self._model_t_prev: float | None = None
+        """When both models were last stepped (``_expected_pressure`` steps them together)."""
         self._track_bad = 0
         self._track_frames = -1
         self._envelope = _ValveEnvelope(
@@ -712,13 +719,22 @@ class Watchdog:
         self._valve_last = math.nan
         self._valve_same = 0
         self._valve_rate = _ValveRateCheck(p)
-        self._p_recent: deque[tuple[float, float]] = deque()
-        """(t, valve reading) of the last ``_P_RECENT_S``: the highest is what the brake force may follow."""
-        self._p_recent_top: deque[tuple[int, float]] = deque()
-        """(sequence number, reading) of the readings no later one exceeds, oldest first: its first is the
-        highest of ``_p_recent`` (a sliding maximum: no scan of the window every cycle)."""
-        self._p_recent_n = 0
-        """Readings put into ``_p_recent`` so far."""
+        self._p_recent: deque[list[float]] = deque()
+        """The valve readings of the last ``_P_RECENT_S`` (one a cycle): the highest is what the brake force
+        may follow. Kept as runs, ``[t of the run's last reading, reading, run's sequence number]``: the cycles
+        between two valve frames see the same reading (the same float object), and a reading that ``is`` the
+        newest run's, no earlier in time, only moves the run's time on (``_valve_checks``). The window of runs
+        gives what the window of readings gave, exactly: it is non-empty at the same cycles (a run leaves from
+        the front when its last reading does: its times do not decrease), its newest reading is the newest,
+        and its highest the same value of the same run (equal readings of one run are one float)."""
+        self._p_recent_top: deque[list[float]] = deque()
+        """The runs of ``_p_recent`` no later one exceeds, oldest first: its first holds the highest reading of
+        ``_p_recent``, the first of equals (a sliding maximum: no scan of the window every cycle)."""
+        self._p_recent_n = 0.0
+        """Runs put into ``_p_recent`` so far (a float: it is a field of the runs)."""
+        self._p_recent_s = _P_RECENT_S + p.reading_delay_s
+        """How far back ``_p_recent`` reaches."""
+        self._per_bar_on = p.brake_force_per_bar_n > 0.0
         self._ahead_fraction = _lag_fraction(
             p.valve_frame_s + 0.001 + p.reading_delay_s, 0.5 * p.valve_time_constant_s
         )
@@ -777,22 +793,34 @@ class Watchdog:
         """The rig's valve model's pressure now (the tracking trip's "expected"), and the same valve twice as
         fast (dead time and lag), whose pressure is where the valve may be heading (the brake-force check).
         Which pressures a healthy valve can show is the envelope's (``_ValveEnvelope``)."""
+        # Hot path (every cycle): the two models written out, each the same step as the loop of the
+        # reference (``tests/control/watchdog_reference.py``, held call for call by test_watchdog_fast.py):
+        # the newest set-point past its dead time, then its lag. Both are stepped at every call, so they share
+        # one previous time and one Δt (each kept its own, always equal); a step with no Δt (the first call, a
+        # time not after the previous one, NaN) leaves the pressure, and its target is then not looked up.
         hist = self._cmd_hist
         n = len(hist)
-        for m in self._models:  # each model one step: the newest set-point past its dead time, its lag
-            cutoff = t_s - m.dead_s
-            i = m.i
-            while i + 1 < n and hist[i + 1][0] <= cutoff:
-                i += 1
-            m.i = i
+        m0, m1 = self._models
+        t_prev = self._model_t_prev
+        self._model_t_prev = t_s
+        dt = t_s - t_prev if t_prev is not None else 0.0
+        cutoff = t_s - m0.dead_s
+        i = m0.i
+        while i + 1 < n and hist[i + 1][0] <= cutoff:
+            i += 1
+        m0.i = i
+        if dt > 0.0:
             target = hist[i][1] if n and hist[i][0] <= cutoff else 0.0
-            t_prev = m.t_prev
-            m.t_prev = t_s
-            if t_prev is not None:
-                dt = t_s - t_prev
-                if dt > 0.0:
-                    m.p_bar += dt / (m.tau_s + dt) * (target - m.p_bar)
-        nominal = self._models[0].p_bar
+            m0.p_bar += dt / (m0.tau_s + dt) * (target - m0.p_bar)
+        cutoff = t_s - m1.dead_s
+        i = m1.i
+        while i + 1 < n and hist[i + 1][0] <= cutoff:
+            i += 1
+        m1.i = i
+        if dt > 0.0:
+            target = hist[i][1] if n and hist[i][0] <= cutoff else 0.0
+            m1.p_bar += dt / (m1.tau_s + dt) * (target - m1.p_bar)
+        nominal = m0.p_bar
         self.p_expected_bar = nominal
         return nominal
 
@@ -1004,32 +1032,39 @@ class Watchdog:
             cause = vr.check(t_s, v.pressure_bar, v.frames, exhaust)
             if cause:
                 return cause
-        p = self.p
         rec = self._p_recent
         top = self._p_recent_top
         x = v.pressure_bar
         if math.isfinite(x):
-            rec.append((t_s, x))
-            while top and top[-1][1] < x:
-                top.pop()
-            top.append((self._p_recent_n, x))
-            self._p_recent_n += 1
-        while rec and rec[0][0] < t_s - (_P_RECENT_S + p.reading_delay_s):
+            last = rec[-1] if rec else None
+            if last is not None and x is last[1] and t_s >= last[0]:
+                last[0] = t_s  # the same reading again (no new valve frame): the run goes on
+            else:
+                run = [t_s, x, self._p_recent_n]
+                rec.append(run)
+                while top and top[-1][1] < x:
+                    top.pop()
+                top.append(run)
+                self._p_recent_n += 1.0
+        if rec and rec[0][0] < t_s - self._p_recent_s:
             rec.popleft()
-        first = self._p_recent_n - len(rec)  # rec is always the newest readings: a suffix of them
-        while top and top[0][0] < first:
-            top.popleft()
+            while rec and rec[0][0] < t_s - self._p_recent_s:
+                rec.popleft()
+            first = rec[0][2] if rec else self._p_recent_n  # rec is always the newest runs: a suffix of them
+            while top and top[0][2] < first:
+                top.popleft()
         f = r.force
-        per_bar = p.brake_force_per_bar_n
         if (
             cross
-            and per_bar > 0.0
             and rec
-            and math.isfinite(f.force_n)
+            and self._per_bar_on
             # hot path: below what the highest recent reading alone allows, no pressure ahead of it can
-            # matter (``allowed`` only grows with ``p_max`` ≥ that reading)
-            and not f.force_n <= per_bar * max(top[0][1], 0.0) + self._force_margin_n
+            # matter (``allowed`` only grows with ``p_max`` ≥ that reading); a NaN force passes this test
+            # and stops at the next
+            and not f.force_n <= self.p.brake_force_per_bar_n * max(top[0][1], 0.0) + self._force_margin_n
+            and math.isfinite(f.force_n)
         ):
+            p = self.p
             # the pressure may be ahead of the last reading by what a healthy fast valve adds within the
             # reading's age (a frame and its delay) toward where it is heading: with a very fast (or ideal)
             # valve the force leads the reading; a reading frozen at vent under an applied brake does not
