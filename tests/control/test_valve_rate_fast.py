@@ -275,3 +275,25 @@ def test_highest_recent_pressure_is_the_window_maximum(seed: int) -> None:
             seen += 1
     assert seen > 3000
     assert merged > 500  # runs were extended (not one run a reading)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_min_max_is_the_builtins(seed: int) -> None:
+    """``_min_max`` (the rate check's windows; written out in the envelope's step) is ``(min(xs), max(xs))``
+    to the bit: the first of equals (0.0 and -0.0), NaN and infinities where the builtins put them."""
+    from rigctl.control.watchdog import _min_max
+
+    rng = random.Random(seed)
+    pool = (0.0, -0.0, 1.0, -1.0, 2.5, math.inf, -math.inf, math.nan)
+    for _ in range(3000):
+        xs = [
+            rng.choice(pool) if rng.random() < 0.5 else rng.uniform(-2.0, 9.0)
+            for _ in range(rng.randint(1, 9))
+        ]
+        got, want = _min_max(xs), (min(xs), max(xs))
+        for g, w in zip(got, want, strict=True):
+            assert (g == w or (g != g and w != w)) and math.copysign(1.0, g) == math.copysign(1.0, w), (
+                xs,
+                got,
+            )
+            assert g is w  # the same item, not an equal one

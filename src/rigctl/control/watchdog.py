@@ -185,7 +185,7 @@ def _lag_fraction(dt_s: float, tau_s: float) -> float:
 
 class _ValveModel:
     """First-order lag behind a dead time, fed with the commands actually sent (one per cycle); advanced by
-    ``Watchdog._expected_pressure`` (both models written out there, with one previous time: it runs every
+    ``Watchdog._expected_pressure`` (both models in one loop, with one previous time: it runs every
     cycle)."""
 
     __slots__ = ("dead_s", "i", "p_bar", "tau_s")
@@ -301,8 +301,15 @@ class _ValveEnvelope:
         if self.rest:
             lo, hi = self.rest_range
         else:
+            # min(y), max(y): ``_min_max`` written out (every braking cycle; its call costs as much as the
+            # loop), held to the builtins with the bank by test_watchdog_fast.py's envelope cells
             y = self.y
-            lo, hi = min(y), max(y)
+            lo = hi = y[0]
+            for yk in y:
+                if yk < lo:
+                    lo = yk
+                elif yk > hi:
+                    hi = yk
             if lo == hi == self.target:  # every lag exactly at the target: no later step moves one
                 self.rest = True
                 self.rest_range = (lo, hi)
@@ -310,7 +317,8 @@ class _ValveEnvelope:
         if not cmd_bar >= self.min_bar:  # also NaN
             target = 0.0
         else:
-            target = min(cmd_bar, self.max_bar)
+            top = self.max_bar
+            target = top if top < cmd_bar else cmd_bar  # min(cmd_bar, top), the builtin's rule
         if target != self.target:
             self.rest = False
         self.target = target
@@ -404,6 +412,10 @@ class _ValveRateCheck:
         self.dead_fast, self.dead_slow = 0.5 * dead, 2.0 * dead
         self.tau_exhaust = min(self.tau_fast, p.valve_exhaust_time_constant_s)
         self.hist: deque[tuple[float, float, int, int]] = deque(maxlen=max(self.LAGS) + 1)
+        self._lags_up_to = tuple(
+            tuple(lag for lag in self.LAGS if lag <= n) for n in range(max(self.LAGS) + 2)
+        )
+        """The lags a history of n readings has (n up to ``hist``'s length), in order, for ``_judge``."""
         """(t, reading, frame counter, absolute index of the last set-point at or before the reading's
         window start − 1 … see ``_store``) of the last readings."""
         self._p_n = 0
@@ -532,8 +544,7 @@ class _ValveRateCheck:
             if i1 + base >= self._cmd_run_from:  # all in the newest run of equal set-points
                 w_lo = w_hi = cmd_p[-1]
             else:
-                w = cmd_p[i1:i_end]
-                w_lo, w_hi = min(w), max(w)
+                w_lo, w_hi = _min_max(cmd_p[i1:i_end])
             if v_max < w_hi:
                 w_hi = v_max
             p_lo, p_hi = self._p_lo_q[0][1], self._p_hi_q[0][1]  # min(), max() of the stored readings
@@ -541,16 +552,25 @@ class _ValveRateCheck:
             down = p_hi if exhaust_possible or p_hi > w_lo else w_lo
             if exhaust_possible and down < 0.0:
                 down = 0.0
-            slack = 1e-9 * (1.0 + max(abs(p_lo), abs(p_hi), abs(w_lo), abs(w_hi)))
-            if p_bar <= up - slack + margin and p_bar >= down + slack - margin:
-                return None
+            # the slack only where the band without it holds the reading: the slack (> 0) narrows the band,
+            # and the roundings keep that order (``up - slack + margin`` ≤ ``up + margin``, ``down + slack -
+            # margin`` ≥ ``down - margin``), so a reading outside the wider band is outside the narrower
+            if p_bar <= up + margin and p_bar >= down - margin:
+                a, b, c, d = abs(p_lo), abs(p_hi), abs(w_lo), abs(w_hi)
+                if b > a:  # max(a, b, c, d), the builtin's rule (a later one replaces only if ``>``)
+                    a = b
+                if c > a:
+                    a = c
+                if d > a:
+                    a = d
+                slack = 1e-9 * (1.0 + a)
+                if p_bar <= up - slack + margin and p_bar >= down + slack - margin:
+                    return None
         vf = pp.valve_frame_s
         fractions = self._fractions
         run_i0 = -1  # the running window [run_i0, i_end) and its lowest/highest set-point
-        r_lo = r_hi = 0.0
-        for lag in self.LAGS:
-            if lag > n:
-                break
+        r_lo = r_hi = r_hc = 0.0  # r_hc: r_hi clamped to the valve's top
+        for lag in self._lags_up_to[n]:  # the lags up to n, in order (``if lag > n: break`` of the loop)
             t0, p0, f0, j = hist[-lag]
             d1 = t_s - t0
             d2 = (frames - f0) * vf
@@ -563,24 +583,23 @@ class _ValveRateCheck:
             if i_end > i0:
                 if run_i0 >= 0 and i0 <= run_i0:
                     if i0 < run_i0:  # the set-points this lag adds, ahead of the window so far
-                        seg = cmd_p[i0:run_i0]
-                        s_lo, s_hi = min(seg), max(seg)
+                        s_lo, s_hi = _min_max(cmd_p[i0:run_i0])
                         if s_lo <= r_lo:  # min() of the whole window keeps the first of equals
                             r_lo = s_lo
                         if s_hi >= r_hi:
                             r_hi = s_hi
+                            r_hc = v_max if v_max < s_hi else s_hi
                         run_i0 = i0
                 else:
-                    seg = cmd_p[i0:i_end]
-                    r_lo, r_hi = min(seg), max(seg)
+                    r_lo, r_hi = _min_max(cmd_p[i0:i_end])
+                    r_hc = v_max if v_max < r_hi else r_hi
                     run_i0 = i0
-                t_lo, t_hi = r_lo, r_hi
-            elif i0 < len(cmd_p):
-                t_lo = t_hi = cmd_p[i0]
+                t_lo, t_hi = r_lo, r_hc
             else:
-                t_lo = t_hi = 0.0  # nothing commanded yet: vented
-            if v_max < t_hi:
-                t_hi = v_max
+                # one set-point, or nothing commanded yet: vented
+                t_lo = t_hi = cmd_p[i0] if i0 < len(cmd_p) else 0.0
+                if v_max < t_hi:
+                    t_hi = v_max
             # ``_fraction``'s own look-up, its call only on a miss
             ef, es, ex = fractions.get(dt) or self._fraction(dt)
             hi = p0 + (t_hi - p0) * (ef if t_hi > p0 else es)
@@ -627,6 +646,20 @@ class _ValveRateCheck:
             if p_bar > hi + margin or p_bar < lo - margin:
                 return _implausible(p_bar, lo, hi, dt, p0, t_lo, t_hi)
         return None
+
+
+def _min_max(xs: list[float]) -> tuple[float, float]:
+    """``(min(xs), max(xs))`` of a non-empty list, by the builtins' own rule (a later item replaces the lowest
+    only if ``<`` it, the highest only if ``>``: the first of equals, NaN where the first is NaN) in float
+    compares: cheaper than the two generic calls on the few set-points of a window. An item below the lowest
+    cannot also be above the highest (both start at the first item; a NaN first stays both)."""
+    lo = hi = xs[0]
+    for x in xs:
+        if x < lo:
+            lo = x
+        elif x > hi:
+            hi = x
+    return lo, hi
 
 
 def _implausible(p_bar: float, lo: float, hi: float, dt: float, p0: float, t_lo: float, t_hi: float) -> Trip:
@@ -793,34 +826,24 @@ class Watchdog:
         """The rig's valve model's pressure now (the tracking trip's "expected"), and the same valve twice as
         fast (dead time and lag), whose pressure is where the valve may be heading (the brake-force check).
         Which pressures a healthy valve can show is the envelope's (``_ValveEnvelope``)."""
-        # Hot path (every cycle): the two models written out, each the same step as the loop of the
-        # reference (``tests/control/watchdog_reference.py``, held call for call by test_watchdog_fast.py):
-        # the newest set-point past its dead time, then its lag. Both are stepped at every call, so they share
-        # one previous time and one Δt (each kept its own, always equal); a step with no Δt (the first call, a
-        # time not after the previous one, NaN) leaves the pressure, and its target is then not looked up.
+        # Hot path (every cycle). Both models are stepped at every call, so they share one previous time and
+        # one Δt (each kept its own before, always equal); a step with no Δt (the first call, a time not
+        # after the previous one, NaN) leaves the pressure, and its target is then not looked up.
         hist = self._cmd_hist
         n = len(hist)
-        m0, m1 = self._models
         t_prev = self._model_t_prev
         self._model_t_prev = t_s
         dt = t_s - t_prev if t_prev is not None else 0.0
-        cutoff = t_s - m0.dead_s
-        i = m0.i
-        while i + 1 < n and hist[i + 1][0] <= cutoff:
-            i += 1
-        m0.i = i
-        if dt > 0.0:
-            target = hist[i][1] if n and hist[i][0] <= cutoff else 0.0
-            m0.p_bar += dt / (m0.tau_s + dt) * (target - m0.p_bar)
-        cutoff = t_s - m1.dead_s
-        i = m1.i
-        while i + 1 < n and hist[i + 1][0] <= cutoff:
-            i += 1
-        m1.i = i
-        if dt > 0.0:
-            target = hist[i][1] if n and hist[i][0] <= cutoff else 0.0
-            m1.p_bar += dt / (m1.tau_s + dt) * (target - m1.p_bar)
-        nominal = m0.p_bar
+        for m in self._models:  # each model one step: the newest set-point past its dead time, its lag
+            cutoff = t_s - m.dead_s
+            i = m.i
+            while i + 1 < n and hist[i + 1][0] <= cutoff:
+                i += 1
+            m.i = i
+            if dt > 0.0:
+                target = hist[i][1] if n and hist[i][0] <= cutoff else 0.0
+                m.p_bar += dt / (m.tau_s + dt) * (target - m.p_bar)
+        nominal = self._models[0].p_bar
         self.p_expected_bar = nominal
         return nominal
 
@@ -993,7 +1016,9 @@ class Watchdog:
             return cause
         # Hot path (seventh speed pass): a check whose first lines would return None at once with nothing
         # changed is not called — the drive's and the valve's at a cycle without a new frame of theirs (the
-        # drive's every 10 ms, the valve's every 2 ms), the wheel lock's while not braking and no lock runs.
+        # drive's every 10 ms, the valve's every 2 ms), the wheel lock's while not braking and no lock runs,
+        # the unbraked follow check's while braking and none runs (session 13), and of the tracking check
+        # only its first line (the valve models' step) at a cycle without a new valve frame.
         # Each guard is exactly that check's early return (test_watchdog_fast.py: the shadow cells against
         # the reference watchdog and the safe state's list, which calls every check, call for call).
         d_frames = dr.frames
@@ -1014,11 +1039,20 @@ class Watchdog:
                 if braking or self._lock_since is not None
                 else None
             )
-            or self._wheel_follow(r, v_roller, t_s, braking)
+            or (
+                self._wheel_follow(r, v_roller, t_s, braking)
+                if not braking or self._follow_since is not None
+                else None
+            )
         )
         if cause:
             return cause
-        return self._tracking(r, t_s) if pressure_meas_ok else None
+        if not pressure_meas_ok:
+            return None
+        if va.frames == self._track_frames:  # ``_tracking`` at a cycle without a new valve frame
+            self._expected_pressure(t_s)
+            return None
+        return self._tracking(r, t_s)
 
     def _valve_checks(self, r: RigReadings, t_s: float, cross: bool = True) -> Trip | None:
         """The valve's pressure against its physics (``_ValveRateCheck``), and the brake force against the
@@ -1061,8 +1095,9 @@ class Watchdog:
             # hot path: below what the highest recent reading alone allows, no pressure ahead of it can
             # matter (``allowed`` only grows with ``p_max`` ≥ that reading); a NaN force passes this test
             # and stops at the next
-            and not f.force_n <= self.p.brake_force_per_bar_n * max(top[0][1], 0.0) + self._force_margin_n
-            and math.isfinite(f.force_n)
+            and not f.force_n
+            <= self.p.brake_force_per_bar_n * (0.0 if top[0][1] < 0.0 else top[0][1]) + self._force_margin_n
+            and math.isfinite(f.force_n)  # (``0.0 if x < 0.0 else x``: max(x, 0.0), the builtin's rule)
         ):
             p = self.p
             # the pressure may be ahead of the last reading by what a healthy fast valve adds within the
@@ -1310,7 +1345,8 @@ class Watchdog:
         if last is None or not (math.isfinite(last) and math.isfinite(f.force_n)):
             return None
         jump = f.force_n - last
-        jumped = self._force_jumped = abs(jump) > self._force_jump_limit_n
+        lim = self._force_jump_limit_n
+        jumped = self._force_jumped = jump > lim or jump < -lim  # abs(jump) > lim without the call
         jumps = self._force_jumps
         while jumps and f.frames - jumps[0][0] > p.force_reversal_frames:
             jumps.popleft()
