@@ -393,7 +393,7 @@ class _ValveRateCheck:
         the shortest lag's set-points, see ``_judge``); a reading inside it cannot trip any lag;
       * that band's inputs without a scan (seventh speed pass; ``test_valve_rate_fast.py`` holds them to
         ``min``/``max`` of the plain windows): the stored readings' lowest and highest as sliding extremes
-        (monotonic queues, ``_store``), and the shortest lag's set-points as one value where they all lie in
+        (monotonic queues, kept by ``check``), and the shortest lag's set-points as one value where they all lie in
         the run of equal set-points the newest belongs to (``_cmd_run_from``: a held set-point — vented
         through spin-up and settle, a held brake). Only their values enter the band (no text), so which of
         equal values (0.0 or -0.0) stands for them cannot matter: ``±0 ∓ slack`` is the same float."""
@@ -412,12 +412,15 @@ class _ValveRateCheck:
         self.dead_fast, self.dead_slow = 0.5 * dead, 2.0 * dead
         self.tau_exhaust = min(self.tau_fast, p.valve_exhaust_time_constant_s)
         self.hist: deque[tuple[float, float, int, int]] = deque(maxlen=max(self.LAGS) + 1)
+        self._hist_len = max(self.LAGS) + 1
+        self._age_s = 0.001 + p.reading_delay_s
+        """A reading's age when judged: one cycle at most, and its delay."""
         self._lags_up_to = tuple(
             tuple(lag for lag in self.LAGS if lag <= n) for n in range(max(self.LAGS) + 2)
         )
         """The lags a history of n readings has (n up to ``hist``'s length), in order, for ``_judge``."""
         """(t, reading, frame counter, absolute index of the last set-point at or before the reading's
-        window start − 1 … see ``_store``) of the last readings."""
+        window start − 1 … see ``check``) of the last readings."""
         self._p_n = 0
         """Readings stored so far (the sequence numbers of ``_p_lo_q``/``_p_hi_q``)."""
         self._p_lo_q: deque[tuple[int, float]] = deque()
@@ -481,33 +484,32 @@ class _ValveRateCheck:
                 out = self._judge_plain(t_s, p_bar, frames, exhaust_possible)
             else:
                 out = self._judge(t_s, p_bar, frames, exhaust_possible)
-        self._store(t_s, p_bar, frames)
-        return out
-
-    def _store(self, t_s: float, p_bar: float, frames: int) -> None:
-        # the reading's window starts at the last set-point at or before ``a``; every set-point commanded
-        # after this one comes later than ``a`` (``note_command`` watches), so that index never moves
-        # (dropping the list's front only shifts it, and where it fell off the front the start is the
-        # list's first set-point, as ``max(… - base, 0)`` gives)
-        a = t_s - (0.001 + self.p.reading_delay_s) - self.dead_slow
+        # the reading stored (written here, not in a method of its own: once per valve frame). Its window
+        # starts at the last set-point at or before ``a``; every set-point commanded after this one comes
+        # later than ``a`` (``note_command`` watches), so that index never moves (dropping the list's front
+        # only shifts it, and where it fell off the front the start is the list's first set-point, as
+        # ``max(… - base, 0)`` gives)
+        a = t_s - self._age_s - self.dead_slow
         j = bisect.bisect_right(self.cmd_t, a) - 1 + self._cmd_base
-        self.hist.append((t_s, p_bar, frames, j))
+        hist.append((t_s, p_bar, frames, j))
         # the sliding extremes of the readings ``hist`` keeps (its last ``maxlen``)
         n = self._p_n
         self._p_n = n + 1
-        old = n - (self.hist.maxlen or 0)  # this reading's and later numbers are in; ``old`` and earlier out
+        old = n - self._hist_len  # this reading's and later numbers are in; ``old`` and earlier out
         lo_q, hi_q = self._p_lo_q, self._p_hi_q
+        entry = (n, p_bar)  # one tuple in both queues
         while lo_q and lo_q[-1][1] >= p_bar:
             lo_q.pop()
-        lo_q.append((n, p_bar))
+        lo_q.append(entry)
         while lo_q[0][0] <= old:
             lo_q.popleft()
         while hi_q and hi_q[-1][1] <= p_bar:
             hi_q.pop()
-        hi_q.append((n, p_bar))
+        hi_q.append(entry)
         while hi_q[0][0] <= old:
             hi_q.popleft()
         self._a_last = a
+        return out
 
     def _fraction(self, dt: float) -> tuple[float, float, float]:
         f = self._fractions.get(dt)
