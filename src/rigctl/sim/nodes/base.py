@@ -35,8 +35,10 @@ ERR_FAULT, ERR_CMD_TIMEOUT, ERR_REBOOTED = 0x01, 0x02, 0x04
 
 _TWO_PI = 2.0 * math.pi
 """``random.TWOPI``."""
-_NORMALS_BATCH = 256
-"""Standard normals a node draws at once (a wheel encoder uses one per frame)."""
+_NORMALS_BATCH = 16
+"""Standard normals a node draws at once (a wheel encoder uses one per frame). Small, so that a refill costs
+a cycle ~0.7k bytecodes, not the ~11k of 256 at once: those refills were the heaviest cycles of a run (the
+cycle CPU's p99, bench/README.md session 13); the values are the same for any batch (``gauss``)."""
 
 BOOT_STATE_S = 0.1
 """After a reboot a node reports State BOOT for this long (one heartbeat), then OK."""
