@@ -13,8 +13,10 @@ Cli = Callable[[list[str]], int]
 
 
 def test_the_runs_table_rounds_its_figures_and_marks_an_unreadable_log(
-    tmp_path: Path, cli: Cli, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, cli: Cli, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    # wide enough that no cell wraps: the error names the file's whole path (long under xdist's tmp folders)
+    monkeypatch.setenv("COLUMNS", "400")
     spec = SyntheticRun(v0_mps=6.0, decel_mps2=3.0)
     summary = {"result": "ok", "manoeuvre": "m1", "controller": "default", "s_stop_m": 6.123456789}
     write_log(tmp_path / "a.mcap", spec, 1_700_000_000_000_000_000, summary=summary, frames=False)
