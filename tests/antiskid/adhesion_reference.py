@@ -210,6 +210,17 @@ class AdhesionParams:
     2 m dry stretch between two μ0 0.07 patches at 100 km/h lasts 0.25 s: the 0.3 s wait held the patch's
     peak over all of it)."""
     stiffer_settled_s: float = 0.04
+    stiffer_after_refill: bool = True
+    """The wait after an over-braking slide (``stiffer_after_overbraking_s``) counts only once the refill is over: the
+    observed force has reached ``stiffer_refilled`` of F* since the slide (False: a timer alone, as before issue 12's
+    thirteenth round). With the ×2 slow valve the refill after an over-braking slide on uniform μ0 0.07 rail at
+    5–10 m/s was still at 85–90 % of F* 0.3 s after the slide, where the refill reads σ 0.8–2 (the stack's σ
+    over-reads a low rail's contact at low speed); the test forgot the true peak there, the climb slid the wheel
+    again, and so every 0.45 s for the stop's last 10 s (``valve-slow drop 0.4-0.07 200km/h 16t``: 28 dumps). The
+    settled-force path already waits for the force; the timer now does too."""
+    stiffer_refilled: float = 0.95
+    """The refill is over once the observed force has reached this fraction of F* (not ``probe_reached``: the force
+    often stands 3–4 % under F* after a refill, and on the harness's 2 m patches every 5 m the test then never ran)."""
     stiffness_min_speed_mps: float = 3.0
     """Below this roller speed the stiffness test is not used: the steep part's slide at any force the rig
     carries (F/(2·f11)·V < 1 mm/s) is below the encoders' noise and bias, and σ read 'steep' on the flat top
@@ -553,6 +564,7 @@ class AdhesionSeeker:
         self.vented = False
         self.low_lock = False
         self.t_since_slide_s = 0.0
+        self.refilled = False
         self.stiffness = math.nan
         self.sigma_over = False
         self.stiffness_at_peak = math.inf
@@ -803,6 +815,7 @@ class AdhesionSeeker:
             # (a wheel that never rolled again, tripped anew, shows no peak: nothing to compare a push with)
             self.push_ref_n = math.inf if self.recovering else f_peak
             self.t_since_slide_s = 0.0
+            self.refilled = False
             self._enter(AdhesionMode.DUMP)
         elif self.mode == AdhesionMode.DUMP:
             if self.t_mode_s > p.slide_force_after_s:
@@ -921,6 +934,8 @@ class AdhesionSeeker:
                 self.climbing = not math.isfinite(self.f_peak_n) or (
                     p.drop_climb_to_peak and self.f_target_n < p.backoff * self.f_peak_n * (1.0 - 1e-9)
                 )
+            if not self.recovering and f_n >= p.stiffer_refilled * self.f_target_n:
+                self.refilled = True
             cap = p.backoff * self.f_peak_n
             below_cap = self.f_target_n < cap
             rate = self._probe_rate(creepage_slow, f_n, dt)
@@ -1239,9 +1254,9 @@ class AdhesionSeeker:
                 self.t_settled_s += dt
             else:
                 self.t_settled_s = 0.0
-            waited = self.t_since_slide_s > (
-                p.stiffer_after_slide_s if self.slide_was_drop else p.stiffer_after_overbraking_s
-            ) or (
+            timer = p.stiffer_after_slide_s if self.slide_was_drop else p.stiffer_after_overbraking_s
+            refill_over = self.refilled or self.slide_was_drop or not p.stiffer_after_refill
+            waited = (self.t_since_slide_s > timer and refill_over) or (
                 p.stiffer_settled_band > 0.0
                 and self.t_settled_s >= p.stiffer_settled_s
                 and self.t_since_slide_s > p.stiffer_after_slide_s

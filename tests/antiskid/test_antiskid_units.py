@@ -696,3 +696,45 @@ def test_no_periodic_probe_starts_below_probe_min_speed(v_mps: float, min_speed:
         )
         c.update(s, 8.0)
     assert (c.probes > 0) == probes
+
+
+def _steady(c: AdhesionSeeker, t0: float, n: int, v_mps: float, f_n: float, sigma: float) -> float:
+    """``n`` cycles at ``v_mps`` with the force ``f_n`` on both wheels and the creepage at which the stiffness test
+    reads ``sigma`` (no roller acceleration: no age bias; above 4 m/s: no creepage offset taken out)."""
+    r = c.ctx.wheel_radius_m
+    xi = 0.5 * f_n / (c.ctx.creep_stiffness_n * sigma)
+    for k in range(n):
+        s = _state(
+            t0 + k * 1e-3,
+            v_mps,
+            v_mps * (1.0 - xi),
+            brake_torque_nm=f_n * r,
+            brake_force_n=f_n * r / 0.0725,
+            pressure_bar=1.5,
+            pressure_cmd_bar=1.5,
+            adhesion_force_n=f_n,
+        )
+        c.update(s, 8.0)
+    return t0 + n * 1e-3
+
+
+@pytest.mark.parametrize("after_refill", [True, False])
+def test_after_over_braking_the_curve_has_changed_test_waits_for_the_refill(after_refill: bool) -> None:
+    """After an over-braking slide the "curve has changed" test waits ``stiffer_after_overbraking_s`` (0.3 s), the
+    refill's transient reading σ steep. With a ×2 slow valve the refill was still at 85–90 % of F* by then, σ read
+    steep there, the true peak was forgotten and the climb slid the wheel again (stack, ``valve-slow drop 0.4-0.07
+    200km/h 16t``: every 0.45 s for the stop's last 10 s). Since issue 12's thirteenth round the wait also asks the
+    refill to be over (the force has reached ``stiffer_refilled`` of F* since the slide, ``stiffer_after_refill``): at
+    89 % of F* the peak is kept; once the force has reached F* a contact still steep there forgets it."""
+    c = get_controller("default", {"stiffer_after_refill": after_refill})
+    ctx = replace(CTX, creep_stiffness_n=5e5)
+    c.reset(ctx)
+    assert isinstance(c, AdhesionSeeker)
+    c.mode, c.f_peak_n, c.slides, c.slide_was_drop = AdhesionMode.TRACK, 86.0, 1, False
+    c.f_target_n = c.params.backoff * 86.0
+    c.t_since_slide_s, c.v_learned = 0.35, 10.0
+    t = _steady(c, 1.0, 80, 10.0, 73.0, 1.0)  # the refill at 89 % of F*, the contact reading steep
+    assert math.isfinite(c.f_peak_n) == after_refill
+    if after_refill:
+        _steady(c, t, 80, 10.0, 81.0, 1.0)  # the refill is over, the contact still steep at F*: better rail
+        assert not math.isfinite(c.f_peak_n)
