@@ -144,6 +144,27 @@ def test_odd_yaml(tmp_path: Path, text: str, rule: str) -> None:
     assert rule in _error(load_manoeuvre, _write(tmp_path, text))
 
 
+@pytest.mark.parametrize(
+    "value",
+    [
+        "!!float ''",
+        "!!float",
+        "!!float _",
+        "!!int +",
+        "!!int ''",
+        "!!bool maybe",
+        "!!timestamp x",
+        "!!binary 'A'",
+    ],
+)
+def test_a_scalar_its_tag_cannot_be_names_the_field(tmp_path: Path, value: str) -> None:
+    """PyYAML's constructors raise IndexError/KeyError/AttributeError (not a YAMLError) on these; random
+    fuzzing found ``? !!float`` crashing `rigctl run --scenario` with a traceback."""
+    msg = _error(load_scenario, _write(tmp_path, f"mu0: 0.4\nadhesion: []\nnoise:\n  wheel: {value}\n"))
+    assert "noise.wheel: " in msg and "is not a valid !!" in msg, msg
+    assert "not a valid !!" in _error(load_scenario, _write(tmp_path, "mu0: 0.4\n? !!float \n"))
+
+
 def test_not_a_regular_file(tmp_path: Path) -> None:
     assert "not a regular file" in _error(load_manoeuvre, tmp_path)
     fifo = tmp_path / "fifo.yaml"

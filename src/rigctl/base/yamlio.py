@@ -53,7 +53,6 @@ MAX_ALIASES = 64
 MAX_EXPANDED_NODES = 20_000
 """Most nodes the file stands for with every alias expanded (rig.yaml has ~200)."""
 
-_FLOAT_TAG = "tag:yaml.org,2002:float"
 _repr = reprlib.Repr()
 _repr.maxstring = 60
 _repr.maxother = 60
@@ -117,14 +116,32 @@ def _key_text(node: Node) -> str:
     return str(node.value) if isinstance(node, ScalarNode) else f"<{type(node).__name__}>"
 
 
-def _finite_float(loader: _LimitedLoader, node: ScalarNode) -> bool:
-    """Whether a float-tagged scalar is finite as PyYAML would construct it (``.nan``, ``!!float inf`` and
-    ``1.0e999`` are not)."""
+_SCALAR_TAGS = {
+    f"tag:yaml.org,2002:{name}": name for name in ("float", "int", "bool", "timestamp", "binary", "null")
+}
+"""The typed scalars whose PyYAML constructors can fail on their text (an explicit ``!!int +``)."""
+
+
+def _scalar_problem(loader: _LimitedLoader, node: ScalarNode) -> str | None:
+    """What is wrong with a typed scalar as PyYAML would construct it, or None: a value its explicit tag
+    cannot be (PyYAML's constructors raise plain Python errors there, not a YAMLError: ``!!float ''`` and
+    ``!!int +`` IndexError, ``!!bool x`` KeyError, ``!!timestamp x`` AttributeError), or a float that is not
+    finite (``.nan``, ``!!float inf``, ``1.0e999``)."""
+    name = _SCALAR_TAGS.get(node.tag)
+    if name is None:
+        return None
     try:
-        value = loader.construct_yaml_float(node)
-    except (ValueError, OverflowError):
-        return True  # not a number at all: the constructor reports it
-    return math.isfinite(value)
+        value = loader.construct_object(node)
+    except Exception as exc:  # whatever the constructor raises is a statement about the text
+        # a ValueError says why (``day is out of range for month``); an IndexError or KeyError only where
+        why = f" ({exc})" if isinstance(exc, ValueError | OverflowError) and str(exc) else ""
+        return f"{_repr.repr(node.value)} is not a valid !!{name}{why}"
+    if name == "float" and not math.isfinite(value):
+        return (
+            f"must be a finite number (got {node.value}; NaN and infinity are not accepted anywhere, "
+            "use null for 'none')"
+        )
+    return None
 
 
 def _check_graph(loader: _LimitedLoader, root: Node) -> None:
@@ -169,13 +186,8 @@ def _check_graph(loader: _LimitedLoader, root: Node) -> None:
                     children.append((v, f"{path}.{name}" if path else name))
             elif isinstance(node, SequenceNode):
                 children = [(v, f"{path}.{i}" if path else str(i)) for i, v in enumerate(node.value)]
-            elif isinstance(node, ScalarNode) and node.tag == _FLOAT_TAG and not _finite_float(loader, node):
-                raise _LimitError(
-                    path,
-                    f"must be a finite number (got {node.value}; NaN and infinity are not accepted anywhere, "
-                    "use null for 'none')",
-                    node.start_mark,
-                )
+            elif isinstance(node, ScalarNode) and (problem := _scalar_problem(loader, node)) is not None:
+                raise _LimitError(path, problem, node.start_mark)
             for child, child_path in children:
                 s, h = visit(child, child_path, depth + 1)
                 size += s
@@ -230,9 +242,11 @@ def parse_yaml_text(text: str, source: str) -> Any:
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{source}: {_yaml_message(exc)}") from None
-    except (RecursionError, MemoryError, OverflowError, ValueError, TypeError) as exc:
-        # belt and braces: PyYAML's constructors raise these on some malformed scalars (a timestamp with a
-        # day 0, a huge base-60 number); the limits above keep recursion and memory far from failing
+    except Exception as exc:
+        # belt and braces: PyYAML's constructors raise plain Python errors, not a YAMLError, on malformed
+        # scalars (a timestamp with a day 0, a huge base-60 number; the typed scalars are tried one by one
+        # in _check_graph first, to name the field); whatever they raise is a statement about the text, and
+        # the limits above keep recursion and memory far from failing
         raise ConfigError(
             f"{source}: <value>: not valid YAML: {type(exc).__name__}: {_repr.repr(str(exc))}"
         ) from None
