@@ -101,6 +101,10 @@ TEXT_SNIPPETS: list[bytes] = [
     b"!!python/object:os.system ",
     b"!!binary ",
     b"!!float ",
+    b"!!int +",
+    b"!!bool ",
+    b"!!timestamp ",
+    b"!!float ''",  # typed scalars PyYAML fails on with IndexError/KeyError/AttributeError
     b".nan",
     b"-.inf",
     b"<<: ",
