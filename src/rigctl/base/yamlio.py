@@ -13,7 +13,9 @@ lets anything but :class:`ConfigError` out, and never takes long, whatever the f
   424-byte "billion laughs" file stands for 10⁹ nodes), recursive aliases, duplicate keys in a mapping
   (YAML says they are an error; PyYAML silently keeps the last) and NaN/infinity in any number, wherever it
   is, named by its path (``faults.2.amplitude``). No config value has a use for NaN or infinity; ``null``
-  is how a file says "none".
+  is how a file says "none". Each typed scalar is constructed in that walk too, so one its tag cannot be
+  (``!!float ''``, ``!!int +``, ``!!bool maybe``: PyYAML raises IndexError/KeyError there, not a YAMLError)
+  is named by its path like the rest.
 
 Models derive from :class:`StrictModel`: unknown keys are errors, values are frozen and ``allow_inf_nan`` is
 off, so a NaN that reaches a model by another route (a string ``"nan"``, a dict built in code) fails there.
