@@ -135,7 +135,7 @@ def _scalar_problem(loader: _LimitedLoader, node: ScalarNode) -> str | None:
     try:
         value = loader.construct_object(node)
     except Exception as exc:  # whatever the constructor raises is a statement about the text
-        # a ValueError says why (``day is out of range for month``); an IndexError or KeyError only where
+        # a ValueError says why (``day is out of range for month``); an IndexError's text says nothing
         why = f" ({exc})" if isinstance(exc, ValueError | OverflowError) and str(exc) else ""
         return f"{_repr.repr(node.value)} is not a valid !!{name}{why}"
     if name == "float" and not math.isfinite(value):
