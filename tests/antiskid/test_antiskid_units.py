@@ -39,6 +39,28 @@ def _state(t_s: float, v_ref: float, v_wheel: float, **kw: float) -> RigState:
     return RigState(**base)  # type: ignore[arg-type]
 
 
+def _braking(
+    c: AdhesionSeeker, t0: float, n: int, v_ref: float, v_wheel: float, f_n: float, pressure_bar: float
+) -> float:
+    """``n`` cycles from ``t0`` with the roller at ``v_ref``, the wheel at ``v_wheel`` and the force ``f_n`` braked
+    and carried (torque, beam force and adhesion force agreeing), the valve steady at ``pressure_bar``; returns the
+    next cycle's time."""
+    r = c.ctx.wheel_radius_m
+    for k in range(n):
+        s = _state(
+            t0 + k * 1e-3,
+            v_ref,
+            v_wheel,
+            brake_torque_nm=f_n * r,
+            brake_force_n=f_n * r / 0.0725,
+            pressure_bar=pressure_bar,
+            pressure_cmd_bar=pressure_bar,
+            adhesion_force_n=f_n,
+        )
+        c.update(s, 8.0)
+    return t0 + n * 1e-3
+
+
 def test_registry_names_and_unknown_name() -> None:
     names = controller_names()
     assert {"none", "wsp", "adhesion", "adhesion-wheelref", "default"} <= set(names)
@@ -596,22 +618,12 @@ def test_a_contact_too_stiff_to_read_keeps_the_steep_part_climb(
     ctx = replace(CTX, creep_stiffness_n=5e5)
     c.reset(ctx)
     assert isinstance(c, AdhesionSeeker)
-    r = ctx.wheel_radius_m
     # rolling at 8 m/s after a slide on a low segment: F* at the 60 N the wheel carries, no peak known
     c.mode, c.f_peak_n, c.f_target_n, c.slides = AdhesionMode.TRACK, math.inf, 60.0, 1
     c.t_since_slide_s, c.v_learned, c.xi_learned = 0.5, 8.0, xi_peak
-    for k in range(60):  # 0.02 mm/s of slide at 60 N: σ = 30/(5e5·2e-5) = 3 > 2.5
-        s = _state(
-            1.0 + k * 1e-3,
-            8.0,
-            8.0 - 2e-5,
-            brake_torque_nm=60.0 * r,
-            brake_force_n=60.0 * r / 0.0725,
-            pressure_bar=1.5,
-            pressure_cmd_bar=1.5,
-            adhesion_force_n=60.0,
-        )
-        c.update(s, 8.0)
+    _braking(
+        c, 1.0, 60, 8.0, 8.0 - 2e-5, 60.0, 1.5
+    )  # 0.02 mm/s of slide at 60 N: σ = 30/(5e5·2e-5) = 3 > 2.5
     assert math.isnan(c.stiffness)
     assert c.sigma_over == (xi_peak * 8.0 >= 0.008)
     if over_valid_steep and c.sigma_over:
@@ -639,24 +651,12 @@ def test_after_repeated_drops_the_brake_at_low_speed_stays_under_what_survives_t
     c.reset(ctx)
     assert isinstance(c, AdhesionSeeker)
     p = c.params
-    r = ctx.wheel_radius_m
     f_ask = 400.0
     c.mode, c.f_peak_n, c.f_target_n, c.slides = AdhesionMode.TRACK, math.inf, f_ask, 5
     c.t_since_slide_s, c.drops = 0.5, drops
     if drops:
         c.f_low_rail_n = 30.0  # the patch's sliding force, as a dump after a drop saw it
-    for k in range(20):
-        s = _state(
-            1.0 + k * 1e-3,
-            v_mps,
-            v_mps * (1.0 - 2e-4),
-            brake_torque_nm=f_ask * r,
-            brake_force_n=f_ask * r / 0.0725,
-            pressure_bar=7.0,
-            pressure_cmd_bar=7.0,
-            adhesion_force_n=f_ask,
-        )
-        c.update(s, 8.0)
+    _braking(c, 1.0, 20, v_mps, v_mps * (1.0 - 2e-4), f_ask, 7.0)
     cap = 30.0 + c.m_w_kg * v_mps / p.patch_cap_time_s
     if cap_on and drops >= p.patch_cap_after_drops:
         assert c.f_target_n <= cap + 1e-9
@@ -679,43 +679,20 @@ def test_no_periodic_probe_starts_below_probe_min_speed(v_mps: float, min_speed:
     ctx = replace(CTX, creep_stiffness_n=5e5)
     c.reset(ctx)
     assert isinstance(c, AdhesionSeeker)
-    r = ctx.wheel_radius_m
     f = 190.0
     c.mode, c.f_peak_n, c.f_target_n, c.slides = AdhesionMode.TRACK, f / 0.95, f, 2
     c.t_since_slide_s, c.t_since_probe_s = 2.0, 2.0
-    for k in range(300):  # no slide at all: the creepage (filtered) stays far under the learned peak's
-        s = _state(
-            1.0 + k * 1e-3,
-            v_mps,
-            v_mps,
-            brake_torque_nm=f * r,
-            brake_force_n=f * r / 0.0725,
-            pressure_bar=4.0,
-            pressure_cmd_bar=4.0,
-            adhesion_force_n=f,
-        )
-        c.update(s, 8.0)
+    _braking(
+        c, 1.0, 300, v_mps, v_mps, f, 4.0
+    )  # no slide: the creepage (filtered) stays far under the peak's
     assert (c.probes > 0) == probes
 
 
 def _steady(c: AdhesionSeeker, t0: float, n: int, v_mps: float, f_n: float, sigma: float) -> float:
     """``n`` cycles at ``v_mps`` with the force ``f_n`` on both wheels and the creepage at which the stiffness test
     reads ``sigma`` (no roller acceleration: no age bias; above 4 m/s: no creepage offset taken out)."""
-    r = c.ctx.wheel_radius_m
     xi = 0.5 * f_n / (c.ctx.creep_stiffness_n * sigma)
-    for k in range(n):
-        s = _state(
-            t0 + k * 1e-3,
-            v_mps,
-            v_mps * (1.0 - xi),
-            brake_torque_nm=f_n * r,
-            brake_force_n=f_n * r / 0.0725,
-            pressure_bar=1.5,
-            pressure_cmd_bar=1.5,
-            adhesion_force_n=f_n,
-        )
-        c.update(s, 8.0)
-    return t0 + n * 1e-3
+    return _braking(c, t0, n, v_mps, v_mps * (1.0 - xi), f_n, 1.5)
 
 
 @pytest.mark.parametrize("after_refill", [True, False])
