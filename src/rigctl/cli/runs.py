@@ -46,17 +46,18 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-# what an operator scans a folder of runs for; the Parquet and the JSON carry every column
-TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
-    ("file", "log"),
-    ("manoeuvre", "manoeuvre"),
-    ("controller", "controller"),
-    ("result", "result"),
-    ("v0_actual_kmh", "V0 km/h"),
-    ("s_stop_m", "s_stop m"),
-    ("s_stop_norm_m", "s_stop_norm m"),
-    ("wheel_lock_s", "lock s"),
-    ("cause", "cause"),
+# what an operator scans a folder of runs for (key, title, justify: text left, figures right); the Parquet
+# and the JSON carry every column
+TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("file", "log", "left"),
+    ("manoeuvre", "manoeuvre", "left"),
+    ("controller", "controller", "left"),
+    ("result", "result", "left"),
+    ("v0_actual_kmh", "V0 km/h", "right"),
+    ("s_stop_m", "s_stop m", "right"),
+    ("s_stop_norm_m", "s_stop_norm m", "right"),
+    ("wheel_lock_s", "lock s", "right"),
+    ("cause", "cause", "left"),
 )
 
 
@@ -67,14 +68,11 @@ def print_runs(rows: list[dict[str, Any]]) -> None:
     from rigctl.base.console import table_console
 
     table = Table(show_header=True)
-    for _, title in TABLE_COLUMNS:
-        table.add_column(
-            title,
-            justify="left" if title in ("log", "manoeuvre", "controller", "result", "cause") else "right",
-        )
+    for _, title, justify in TABLE_COLUMNS:
+        table.add_column(title, justify="left" if justify == "left" else "right")
     for r in rows:
-        cells = {key: r.get(key) for key, _ in TABLE_COLUMNS}
+        cells = {key: r.get(key) for key, _, _ in TABLE_COLUMNS}
         if "error" in r:  # a log that could not be read at all says why in `error`
             cells["result"], cells["cause"] = "unreadable", r["error"]
-        table.add_row(*(format_value(cells[key]) for key, _ in TABLE_COLUMNS))
+        table.add_row(*(format_value(value) for value in cells.values()))
     table_console().print(table)
