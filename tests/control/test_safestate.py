@@ -312,3 +312,35 @@ def test_protected_brake_climbs_back_once_the_rail_carries_more() -> None:
     assert all(b >= a for a, b in itertools.pairwise(fast))
     k = next(i for i, c in enumerate(fast) if c >= 2.0)
     assert abs(k * 1e-3 - (2.0 - 1.029) / p.climb_high_bar_per_s) < 0.01, k
+
+
+def test_protected_brake_climbs_from_below_the_valves_minimum_while_the_roller_is_fast() -> None:
+    """A patch below what 1 bar carries backs the protected brake off below the valve's minimum; its mean
+    climbed back only to 0.7 bar, so the dry rail behind the patch was braked at 0.7 bar for the rest of the
+    stop (μ0 0.02 for 80 m at 150 km/h, 22.5 t: 63 s to rest against 23 s). While the roller is fast the mean
+    now climbs on to 1 bar and from there toward the fail-safe pressure; slow, it stops at 0.7 bar."""
+    p = SafeStopParams(stop_speed_mps=0.05, vented_bar=0.3)
+    for v, top in ((10.0, p.fail_safe_pressure_bar), (2.0, p.slide_backoff * p.min_apply_bar)):
+        safe = SafeStop(p)
+        safe.enter(Trip(TripKind.STALE, "drive", "drive stale"), 0.0, 0)
+        t = 0.0
+        for _ in range(5):  # 3 → 2.1 → 1.47 → 1.03 → 1.0 → 0.7 bar (a mean of 1-bar pulses)
+            _run(safe, t, 50, 2.0, v=v)
+            _run(safe, t + 0.05, 50, 0.0, v=v)
+            t += 0.1
+        assert safe._apply_bar is not None and abs(safe._apply_bar - 0.7) < 1e-9
+        cmds = _run(safe, t, 20_000, 0.0, v=v)
+        assert safe._apply_bar is not None and abs(safe._apply_bar - top) < 1e-9, (v, safe._apply_bar)
+        # below the minimum the command is pulses of vent and 1 bar, above it the application itself
+        below = [
+            c for c, a in zip(cmds, itertools.accumulate(cmds, max), strict=True) if a <= p.min_apply_bar
+        ]
+        assert set(below) <= {0.0, p.min_apply_bar}
+        if v > p.climb_min_speed_mps:
+            # rolling 0.5 s since the slide (0.05 s of it before these cycles), 3 s at 0.1 bar/s to 1 bar, then
+            # 8 s at 0.25 bar/s to 3 bar
+            k = next(i for i, c in enumerate(cmds) if c > p.min_apply_bar)
+            assert abs(k * 1e-3 - (p.climb_after_s - 0.05 + 0.3 / p.climb_bar_per_s)) < 0.01, k
+            assert cmds[-1] == p.fail_safe_pressure_bar
+        else:
+            assert max(cmds) <= p.min_apply_bar

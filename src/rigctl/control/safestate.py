@@ -78,7 +78,9 @@ class SafeStopParams:
     climb_bar_per_s: float = 0.1
     """… at this rate, up to ``slide_backoff`` × ``min_apply_bar`` (the first pulsed level): what the rail
     carries grows as the stop slows (at 100 km/h, 20 t, μ0 0.02 the back-off reached 0.25 bar at speed and,
-    kept there, made the stop 17 % longer than the 1 bar slides had)."""
+    kept there, made the stop 17 % longer than the 1 bar slides had). While the roller turns above
+    ``climb_min_speed_mps`` (and ``climb_high_bar_per_s`` is on) it climbs on to ``min_apply_bar`` and from
+    there above it: the rail behind a patch below what 1 bar carries is braked as the rail it is."""
     climb_high_bar_per_s: float = 0.25
     """Protected brake at or above the valve's minimum: once the wheel has rolled ``climb_after_s`` since the
     last slide, the application climbs back at this rate, up to ``fail_safe_pressure_bar``, while the roller
@@ -533,8 +535,9 @@ class SafeStop:
     def _protected_bar(self, t_s: float, v_roller: float) -> float:
         """The protected brake's command: vent while the wheel slides, else the application — below the
         valve's minimum as pulses between vent and that minimum whose mean is the application. Once the wheel
-        has rolled ``climb_after_s``, the application climbs back (above the minimum toward the fail-safe
-        pressure while the roller is fast, ``climb_high_bar_per_s``; below it to 0.7 bar, ``climb_bar_per_s``)."""
+        has rolled ``climb_after_s``, the application climbs back: below the minimum at ``climb_bar_per_s``, to the
+        minimum while the roller is fast and to 0.7 bar where it is not; at or above the minimum toward the
+        fail-safe pressure at ``climb_high_bar_per_s`` while the roller is fast."""
         p = self.p
         dt = 0.0 if self._shaper_t is None else max(0.0, t_s - self._shaper_t)
         self._shaper_t = t_s
@@ -557,7 +560,11 @@ class SafeStop:
                     p.fail_safe_pressure_bar, apply_bar + p.climb_high_bar_per_s * dt
                 )
             return apply_bar
-        top = p.slide_backoff * p.min_apply_bar
+        # while the roller is fast the mean climbs on to the valve's minimum (and from there, above, toward the
+        # fail-safe pressure): a patch below what 1 bar carries (μ0 0.02 for 80 m at 150 km/h, 22.5 t) left the
+        # dry rail behind it braked at 0.7 bar, 63 s to rest against 23 s; slower, only to the first pulsed level
+        fast = p.climb_high_bar_per_s > 0.0 and v_roller >= p.climb_min_speed_mps
+        top = p.min_apply_bar if fast else p.slide_backoff * p.min_apply_bar
         if t_s - self._rolling_since >= p.climb_after_s and apply_bar < top:
             apply_bar = self._apply_bar = min(top, apply_bar + p.climb_bar_per_s * dt)
         if self._shaper is None:
