@@ -8,6 +8,8 @@ machine's load drifts over all of them alike. Only what every tree since the red
   cycle_p50_us / cycle_p99_us   CPU (time.thread_time) per control cycle, no log (lowest over rounds)
   nolog_factor                  simulated s per CPU s of the control process, no log (best over rounds)
   log_factor / log_total_factor the same with the MCAP log; ``_total`` adds the log's child process, if any
+  residue_p50_us                per residue of the cycle's index modulo 10 (the 10 ms frames' alignment), the
+                                median CPU of those cycles (lowest over rounds, residue by residue; --residues)
 
 Usage: python bench/bench_trees.py [--manoeuvre FILE] [--rounds 3] [--cycle-only] --tree now=src --tree before=/tmp/b/src
 """
@@ -57,6 +59,7 @@ def run(log, timed):
     sim_s = res.summary["cycles"] / rig.loop.rate_hz
     out = {"sim_s": sim_s, "factor": sim_s / cpu, "total_factor": sim_s / (cpu + kid)}
     if samples:
+        out["residue_p50_us"] = [sorted(samples[r::10])[len(samples[r::10]) // 2] * 1e6 for r in range(10)]
         samples.sort()
         out["p50_us"] = samples[len(samples) // 2] * 1e6
         out["p99_us"] = samples[int(len(samples) * 0.99)] * 1e6
@@ -82,6 +85,9 @@ def main() -> None:
         action="store_true",
         help="only the timed run (the cycle CPU figures): more rounds in the same time; prints the lowest and "
         "the median over rounds",
+    )
+    ap.add_argument(
+        "--residues", action="store_true", help="also print the per-residue (index mod 10) medians"
     )
     args = ap.parse_args()
     trees = [(t.split("=", 1)[0], t.split("=", 1)[1]) for t in args.tree]
@@ -112,6 +118,7 @@ def main() -> None:
                 "cycle_p50_median_us": statistics.median(p50),
                 "cycle_p99_us": p99[0],
                 "cycle_p99_median_us": statistics.median(p99),
+                "residue_p50_us": [min(r["timed"]["residue_p50_us"][i] for r in rs) for i in range(10)],
             }
         if args.json:
             print(json.dumps(res))
@@ -123,12 +130,15 @@ def main() -> None:
                 f"{label:12s} cycle p50 lowest {r['cycle_p50_us']:6.1f} median {r['cycle_p50_median_us']:6.1f} µs"
                 f"  p99 lowest {r['cycle_p99_us']:6.1f} median {r['cycle_p99_median_us']:6.1f} µs"
             )
+            if args.residues:
+                print(f"{'':12s} by index mod 10: " + " ".join(f"{v:5.1f}" for v in r["residue_p50_us"]))
         return
     for label, rs in runs.items():
         res[label] = {
             "sim_s": rs[0]["nolog"]["sim_s"],
             "cycle_p50_us": min(r["timed"]["p50_us"] for r in rs),
             "cycle_p99_us": min(r["timed"]["p99_us"] for r in rs),
+            "residue_p50_us": [min(r["timed"]["residue_p50_us"][i] for r in rs) for i in range(10)],
             "nolog_factor": max(r["nolog"]["factor"] for r in rs),
             "log_factor": max(r["log"]["factor"] for r in rs),
             "log_total_factor": max(r["log"]["total_factor"] for r in rs),
@@ -144,6 +154,8 @@ def main() -> None:
             f"no log {r['nolog_factor']:5.2f}x  log {r['log_factor']:5.2f}x / {r['log_total_factor']:5.2f}x"
             f"  ({r['sim_s']:.2f} sim s)"
         )
+        if args.residues:
+            print(f"{'':12s} by index mod 10: " + " ".join(f"{v:5.1f}" for v in r["residue_p50_us"]))
 
 
 if __name__ == "__main__":

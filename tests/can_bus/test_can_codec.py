@@ -238,3 +238,21 @@ def test_tx_payloads_kept_by_value_are_cantools_bytes(name: str) -> None:
         assert bytes(msg.data) == ref, (k, tx.values)
         frames += 1
     assert len(tx._payloads) < frames / 2
+
+
+def test_tx_channel_keeps_the_dbc_phase() -> None:
+    """Every command is due at the first call; one with a ``GenMsgStartDelayTime`` (RIGCTL_HEARTBEAT, 7 ms)
+    next at its delay on the run's clock, then every cycle (its phase)."""
+    db = load_dbc()
+    hb, drive = (
+        TxChannel(db.get_message_by_name("RIGCTL_HEARTBEAT")),
+        TxChannel(db.get_message_by_name("DRIVE_CMD")),
+    )
+    assert drive.due(0.0)
+    sent = []
+    for k in range(40):
+        t = k * 0.001
+        if hb.due(t):
+            hb.mark_sent(t)
+            sent.append(k)
+    assert sent == [0, 7, 17, 27, 37]

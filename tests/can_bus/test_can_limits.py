@@ -150,7 +150,7 @@ def test_stale_factor_and_vented_threshold_have_one_home() -> None:
 def test_simulated_backend_uses_the_rigs_dbc_on_rigctls_side_too(tmp_path: Path, clock: str) -> None:
     """rig.can.dbc is the contract of both sides: with a DBC of its own (here every cycle time × 10, as the
     vcan tests' slow motion), the simulated plant's nodes and rigctl's drivers read the same file — rigctl's
-    staleness limits follow its cycle times, not the shipped DBC's."""
+    staleness limits follow its cycle times, not the shipped DBC's (the start delays scaled with them)."""
     import re
 
     from rigctl.base.paths import dbc_path
@@ -159,7 +159,7 @@ def test_simulated_backend_uses_the_rigs_dbc_on_rigctls_side_too(tmp_path: Path,
     slow = tmp_path / "slow.dbc"
     slow.write_text(
         re.sub(
-            r'^(BA_ "GenMsgCycleTime" BO_ \d+ )(\d+);',
+            r'^(BA_ "GenMsg(?:CycleTime|StartDelayTime)" BO_ \d+ )(\d+);',
             lambda m: f"{m.group(1)}{int(m.group(2)) * 10};",
             dbc_path().read_text(),
             flags=re.MULTILINE,
@@ -179,3 +179,52 @@ def test_simulated_backend_uses_the_rigs_dbc_on_rigctls_side_too(tmp_path: Path,
         assert backend.hw.wheel.rx.cycle_s == pytest.approx(10 * shipped_s)
     finally:
         backend.close()
+
+
+def test_start_delays_are_whole_frames_below_the_cycle(tmp_path: Path) -> None:
+    """``GenMsgStartDelayTime`` (a message's phase, ms): in whole model frames and shorter than its cycle,
+    else a ConfigError naming the message; absent, 0."""
+    from rigctl.can.dbc import start_delay_s
+    from rigctl.can.limits import start_delay_frames
+
+    estop = DB.get_message_by_name("SAFETY_ESTOP")
+    assert start_delay_frames(estop, 0.001) == 3
+    assert start_delay_frames(estop, 0.0005) == 6
+    assert start_delay_s(DB.get_message_by_name("DRIVE_STATUS")) == 0.0
+    assert start_delay_frames(DB.get_message_by_name("DRIVE_STATUS"), 0.001) == 0
+    with pytest.raises(
+        ConfigError, match=r"sim\.frame_s: 0\.002 s does not divide the 3 ms start delay of SAFETY_ESTOP"
+    ):
+        start_delay_frames(estop, 0.002)
+    text = (Path(__file__).resolve().parents[2] / "drivers" / "rig.dbc").read_text()
+    late = tmp_path / "late.dbc"
+    late.write_text(
+        text.replace('BA_ "GenMsgStartDelayTime" BO_ 16 3;', 'BA_ "GenMsgStartDelayTime" BO_ 16 10;')
+    )
+    db = cantools.database.load_file(str(late), database_format="dbc", strict=True)
+    with pytest.raises(
+        ConfigError, match=r"SAFETY_ESTOP: its 10 ms start delay .* not shorter than its 10 ms cycle"
+    ):
+        check_rig_against_dbc(db, loop_rate_hz=1000.0, sim_frame_s=0.001)
+    late.write_text(
+        text.replace('BA_ "GenMsgStartDelayTime" BO_ 24 7;', 'BA_ "GenMsgStartDelayTime" BO_ 24 12;')
+    )
+    db = cantools.database.load_file(str(late), database_format="dbc", strict=True)
+    with pytest.raises(ConfigError, match=r"RIGCTL_HEARTBEAT: its 12 ms start delay"):
+        check_rig_against_dbc(db, loop_rate_hz=1000.0)
+
+
+def test_the_periodic_frames_are_spread_over_the_cycles() -> None:
+    """The phases the DBC gives (bench/README.md, issue 10 session 14): of the 10 ms messages only the drive's
+    status and command share a millisecond (their timing is the drive's control, left as it was), and no two
+    node heartbeats fall in one millisecond of their 100 ms."""
+    from rigctl.can.dbc import start_delay_s
+
+    def phase_ms(name: str, period_ms: int) -> int:
+        m = DB.get_message_by_name(name)
+        return round(start_delay_s(m) * 1000.0) % period_ms
+
+    ten = {n: phase_ms(n, 10) for n in ("SAFETY_ESTOP", "RIGCTL_HEARTBEAT", "DRIVE_STATUS", "DRIVE_CMD")}
+    assert len(set(ten.values())) == 3 and ten["DRIVE_STATUS"] == ten["DRIVE_CMD"]
+    hb = [m.name for m in DB.messages if m.name.startswith("HB_")]
+    assert len({phase_ms(n, 100) for n in hb}) == len(hb) == 7

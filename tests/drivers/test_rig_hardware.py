@@ -136,7 +136,7 @@ def test_transmit_schedule_counters_and_limits(backend: Backend) -> None:
         by_name.setdefault(m.name, []).append(m.decode(f.data, decode_choices=False))
     assert len(by_name["VALVE_CMD"]) == 10  # 1 ms
     assert len(by_name["DRIVE_CMD"]) == 1  # 10 ms
-    assert len(by_name["RIGCTL_HEARTBEAT"]) == 1  # 10 ms
+    assert len(by_name["RIGCTL_HEARTBEAT"]) == 2  # 10 ms, phase 7 ms (GenMsgStartDelayTime): 0, 7 ms
     assert [v["Counter"] for v in by_name["VALVE_CMD"]] == list(range(10))
     assert all(v["PressureSetpoint"] == pytest.approx(8.0) and v["Vent"] == 0 for v in by_name["VALVE_CMD"])
     d = by_name["DRIVE_CMD"][0]

@@ -9,7 +9,7 @@ import pytest
 from sim_helpers import DB, start
 
 from rigctl.can.calibration import load_calibration
-from rigctl.can.dbc import counts_per_rev
+from rigctl.can.dbc import counts_per_rev, start_delay_s
 from rigctl.config import load_rig_config
 from rigctl.sim.scenario import load_scenario
 
@@ -106,10 +106,12 @@ def test_heartbeats_report_state_ok_and_uptime() -> None:
     finally:
         run.close()
     for node in ("WHEEL_ENC", "ROLLER_ENC", "FORCE_BEAM", "VALVE", "DRIVE", "SAFETY"):
-        hb = [f.decode() for f in run.stub.of(f"HB_{node}")]
-        assert len(hb) == 20
+        frames = run.stub.of(f"HB_{node}")
+        hb = [f.decode() for f in frames]
+        first_s = start_delay_s(DB.get_message_by_name(f"HB_{node}")) or 0.1  # its phase (the DBC's)
+        assert len(hb) == int((2.05 - first_s) / 0.1) + 1 >= 20
         assert all(h["State"] == 1 for h in hb)
-        assert hb[-1]["UptimeS"] == 2
+        assert hb[-1]["UptimeS"] == int(frames[-1].t_s + 1e-9) >= 1  # whole seconds since boot
 
 
 def _drive_stop(
@@ -178,3 +180,28 @@ def test_a_drive_stop_ends_at_standstill_from_any_speed(mass_kg: float) -> None:
         if low < -0.01 or abs(end) > 0.01:
             bad.append((round(v_set_mps, 3), low, end))
     assert not bad
+
+
+def test_each_message_goes_out_at_its_dbc_phase() -> None:
+    """``GenMsgStartDelayTime``: a node's first frame of a message at its start delay (one cycle in where it
+    has none), then one every cycle, so the 10 ms and 100 ms frames of the nodes do not all fall in one
+    millisecond (docs/sim.md)."""
+    from rigctl.can.dbc import cycle_time_s
+
+    run = start(load_scenario())
+    try:
+        run.run_until(0.35)
+    finally:
+        run.close()
+    seen = 0
+    for m in DB.messages:
+        times = [f.t_s for f in run.stub.of(m.name)]
+        if "RIGCTL" in m.senders or not times:
+            continue
+        seen += 1
+        cycle, delay = cycle_time_s(m), start_delay_s(m)
+        first = delay if delay > 0 else cycle
+        assert times == pytest.approx([first + n * cycle for n in range(len(times))], abs=1e-9), m.name
+        assert len(times) == int((0.35 - first) / cycle + 1e-9) + 1, m.name
+    assert seen >= 11  # every node's data message and heartbeat (the external ECU's are not simulated here)
+    assert start_delay_s(DB.get_message_by_name("SAFETY_ESTOP")) == pytest.approx(0.003)

@@ -154,7 +154,7 @@ control period × this (see :func:`wallclock_rig_yaml`)."""
 
 
 def slow_motion_dbc(path: Path, scale: int) -> Path:
-    """drivers/rig.dbc with every ``GenMsgCycleTime`` × ``scale`` (same messages, layouts and IDs, so
+    """drivers/rig.dbc with every ``GenMsgCycleTime`` and ``GenMsgStartDelayTime`` × ``scale`` (same messages, layouts and IDs, so
     ``cantools decode drivers/rig.dbc`` still decodes every frame)."""
     text = dbc_path().read_text()
     text, n = re.subn(
@@ -164,6 +164,12 @@ def slow_motion_dbc(path: Path, scale: int) -> Path:
         flags=re.MULTILINE,
     )
     assert n == len(DB.messages), "every message of the contract has a cycle time"
+    text = re.sub(  # the phases scale with the cycles (a start delay is a whole number of model frames)
+        r'^(BA_ "GenMsgStartDelayTime" BO_ \d+ )(\d+);',
+        lambda m: f"{m.group(1)}{int(m.group(2)) * scale};",
+        text,
+        flags=re.MULTILINE,
+    )
     path.write_text(text)
     return path
 

@@ -67,6 +67,18 @@ def cycle_time_s(message: Message) -> float:
     return float(message.cycle_time) / 1000.0
 
 
+START_DELAY_ATTRIBUTE = "GenMsgStartDelayTime"
+"""The message attribute (ms, Vector's name) of a cyclic message's phase: its first frame goes out this long
+after the sender starts, then one every cycle. Absent: 0 (the phase of the cycle itself)."""
+
+
+def start_delay_s(message: Message) -> float:
+    """The message's ``GenMsgStartDelayTime`` in seconds (0 where the DBC gives none)."""
+    attrs = message.dbc.attributes if message.dbc is not None else {}
+    attr = attrs.get(START_DELAY_ATTRIBUTE)
+    return float(attr.value) / 1000.0 if attr is not None else 0.0
+
+
 def counts_per_rev(db: Database, message_name: str) -> int:
     """Encoder resolution from the message's ``EncCountsPerRev`` attribute (WHEEL_ENC, ROLLER_ENC)."""
     msg = db.get_message_by_name(message_name)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from cantools.database.can import Database, Message
 
 from rigctl.base.errors import ConfigError
-from rigctl.can.dbc import RIGCTL_NODE, VALVE_CMD, cycle_time_s, load_dbc
+from rigctl.can.dbc import RIGCTL_NODE, VALVE_CMD, cycle_time_s, load_dbc, start_delay_s
 
 REGULATED_MIN_ATTRIBUTE = "RegulatedMin"
 """Signal attribute (``BA_DEF_ SG_``) giving the lowest value an actuator regulates; below it, it vents."""
@@ -87,6 +87,23 @@ def frames_per_cycle(message: Message, frame_s: float) -> int:
     return k
 
 
+def start_delay_frames(message: Message, frame_s: float) -> int:
+    """The message's start delay (``GenMsgStartDelayTime``) in whole frames of ``frame_s``, below its cycle;
+    a ConfigError if it is not a whole number of frames or not shorter than the cycle."""
+    delay_s = start_delay_s(message)
+    k = round(delay_s / frame_s)
+    if k < 0 or abs(k * frame_s - delay_s) > 1e-9:
+        raise ConfigError(
+            f"sim.frame_s: {frame_s} s does not divide the {delay_s * 1000.0:g} ms start delay of {message.name}"
+        )
+    if not delay_s < cycle_time_s(message):
+        raise ConfigError(
+            f"DBC message {message.name}: its {delay_s * 1000.0:g} ms start delay (GenMsgStartDelayTime) is not "
+            f"shorter than its {message.cycle_time} ms cycle"
+        )
+    return k
+
+
 def check_rig_against_dbc(
     db: Database,
     *,
@@ -101,6 +118,8 @@ def check_rig_against_dbc(
     * ``sim.frame_s`` (when the simulated plant runs): every message the plant's nodes send is published on
       whole model frames, so the frame must divide each of their cycle times.
     * ``plant.valve`` (min/max regulated bar, when given) and the contract's valve range: the same valve.
+    * every message's start delay (``GenMsgStartDelayTime``, its phase) shorter than its cycle; for the plant's
+      messages also a whole number of model frames.
     * the contract's valve range and the one rigctl's validators were built with (:data:`VALVE`, from the
       shipped DBC): a rig configured with another DBC must not change the valve under them.
     """
@@ -112,10 +131,17 @@ def check_rig_against_dbc(
                 f"loop.rate_hz: {loop_rate_hz:g} Hz is slower than the {fastest.cycle_time} ms cycle of "
                 f"{fastest.name} in the DBC (rule: at least {1.0 / cycle_time_s(fastest):g} Hz)"
             )
+    for m in db.messages:
+        if not start_delay_s(m) < cycle_time_s(m):
+            raise ConfigError(
+                f"DBC message {m.name}: its {start_delay_s(m) * 1000.0:g} ms start delay (GenMsgStartDelayTime) "
+                f"is not shorter than its {m.cycle_time} ms cycle"
+            )
     if sim_frame_s is not None:
         for m in db.messages:
             if RIGCTL_NODE not in m.senders:
                 frames_per_cycle(m, sim_frame_s)
+                start_delay_frames(m, sim_frame_s)
     dbc_valve = valve_range(db)
     if dbc_valve != VALVE:
         raise ConfigError(

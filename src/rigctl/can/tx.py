@@ -13,7 +13,7 @@ import can
 from cantools.database.can import Message
 
 from rigctl.can.codec import FrameEncoder
-from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s
+from rigctl.can.dbc import COUNTER_MODULO, COUNTER_SIGNAL, cycle_time_s, start_delay_s
 from rigctl.can.frame import filled_frame
 
 _NO_LIMITS = (-math.inf, math.inf)
@@ -59,7 +59,11 @@ class TxChannel:
         }
         self.values: dict[str, float] = {s.name: 0 for s in message.signals}
         self.counter = 0
-        self.next_due_s = -math.inf
+        delay_s = start_delay_s(message)
+        self.next_due_s = delay_s - self.cycle_s if delay_s > 0.0 else -math.inf
+        """The first frame at the first call; the next at the message's start delay on the run's clock
+        (``GenMsgStartDelayTime``: its phase, as if one had gone out a cycle before it) or one cycle after the
+        first; then one a cycle, the phase kept while each goes out in time."""
         self.sent_frames = 0
 
     def due(self, now_s: float) -> bool:

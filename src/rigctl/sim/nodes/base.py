@@ -20,7 +20,7 @@ import cantools.database
 
 from rigctl.can.codec import FrameEncoder
 from rigctl.can.dbc import COUNTER_SIGNAL
-from rigctl.can.limits import frames_per_cycle
+from rigctl.can.limits import frames_per_cycle, start_delay_frames
 from rigctl.sim.bus import _FAST_NEW, plain_data_frame
 from rigctl.sim.config import SimConfig
 
@@ -129,11 +129,12 @@ class SimNode:
             counter_sig = next((s for s in message.signals if s.name == COUNTER_SIGNAL), None)
             cmax = int(counter_sig.maximum) if counter_sig is not None and counter_sig.maximum else 15
             pk = frames_per_cycle(message, self.frame_s)
+            dk = start_delay_frames(message, self.frame_s)
             self.tx.append(
                 TxSchedule(
                     message,
                     pk,
-                    pk,
+                    dk or pk,  # the first frame at the start delay, or one cycle in (the phase of the cycle)
                     encoder=FrameEncoder(message),
                     counter_max=cmax,
                     is_heartbeat=message.name == self.heartbeat_name,
