@@ -56,6 +56,25 @@ def test_valve_never_above_8_never_between_0_and_1(p: float) -> None:
     assert (sp.vent and sp.setpoint_bar == 0.0) or (not sp.vent and 1.0 <= sp.setpoint_bar <= 8.0)
 
 
+@given(st.floats(allow_nan=True, allow_infinity=True) | st.integers(-10, 10))
+def test_valve_regulated_setpoint_built_fast_equals_the_constructor(p: float) -> None:
+    """``clamp_pressure_command``'s regulated set-point, built through the slots' setters: every field as
+    ``ValveSetpoint(p, False, False)`` gives (the same float object, eq and hash), still frozen."""
+    import dataclasses
+
+    from rigctl.drivers import valve
+
+    assert valve._FAST_SETPOINT  # the pure-Python build takes the fast path (a compiled one the constructor)
+    sp = clamp_pressure_command(p)
+    if sp.vent or sp.clamped:
+        return
+    ref = valve.ValveSetpoint(p, False, False)
+    assert sp == ref and hash(sp) == hash(ref) and type(sp) is valve.ValveSetpoint
+    assert all(getattr(sp, f.name) is getattr(ref, f.name) for f in dataclasses.fields(ref))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sp.vent = True  # type: ignore[misc]
+
+
 def test_valve_frames_on_the_bus_are_clamped(backend: Backend) -> None:
     hw = backend.hardware()
     for k, p in enumerate([9.5, 0.4, 3.3]):

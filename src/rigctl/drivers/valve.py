@@ -14,8 +14,10 @@ treat readings as read-only.
 from __future__ import annotations
 
 import math
+import types
 from dataclasses import dataclass
 from operator import itemgetter
+from typing import Any
 
 import can
 import numpy as np
@@ -70,6 +72,19 @@ _VENT_CLAMPED = ValveSetpoint(0.0, True, clamped=True)
 _MAX = ValveSetpoint(MAX_PRESSURE_BAR, False, clamped=True)
 # Frozen, so these can be shared: building a frozen dataclass costs ~0.5 µs and this runs every cycle.
 
+_SETTERS: tuple[Any, ...] = tuple(vars(ValveSetpoint).get(n) for n in ("setpoint_bar", "vent", "clamped"))
+_FAST_SETPOINT = ValveSetpoint.__new__ is object.__new__ and all(
+    type(d) is types.MemberDescriptorType for d in _SETTERS
+)
+"""A regulated set-point built through its slots' own setters (pure Python only; a compiled build's native
+class takes the constructor): a frozen dataclass's ``__init__`` sets each field through
+``object.__setattr__`` (~5.6k instructions a build, cachegrind, CPython 3.11), this ~3.0k; it runs on nearly
+every braking cycle (the anti-skid's command moves). ``tests/drivers/test_devices.py`` holds it equal to the
+constructor."""
+_SET_SETPOINT: Any = getattr(_SETTERS[0], "__set__", None)
+_SET_VENT: Any = getattr(_SETTERS[1], "__set__", None)
+_SET_CLAMPED: Any = getattr(_SETTERS[2], "__set__", None)
+
 
 def clamp_pressure_command(p_bar: float) -> ValveSetpoint:
     """The rig's valve law (:meth:`rigctl.can.limits.ValveRange.limit`), without slew limit, with whether the
@@ -79,6 +94,12 @@ def clamp_pressure_command(p_bar: float) -> ValveSetpoint:
         return _VENT if p_bar == 0.0 else _VENT_CLAMPED
     if p != p_bar:
         return _MAX
+    if _FAST_SETPOINT:  # ValveSetpoint(p_bar, False, False), through the slots' setters (see above)
+        sp = object.__new__(ValveSetpoint)
+        _SET_SETPOINT(sp, p_bar)
+        _SET_VENT(sp, False)
+        _SET_CLAMPED(sp, False)
+        return sp
     return ValveSetpoint(p_bar, False, False)
 
 
