@@ -65,3 +65,55 @@ def test_a_frozen_noiseless_force_beam_is_caught_once_the_pressure_moves() -> No
     assert r.trip_kind == "implausible" and r.cause is not None
     assert r.cause.startswith("force_beam frozen") and "while the pressure moved" in r.cause
     assert r.wheel_lock_s == 0.0 and r.letgo_roller_mps is not None and abs(r.letgo_roller_mps) < 0.2
+
+
+def _beam_frames(
+    wd: Watchdog, forces: list[float], wheel_mps: float, gaps: list[int] | None = None
+) -> str | None:
+    """Force-beam frames into the watchdog's force check (one frame apart unless ``gaps`` says how many
+    frames each one follows the last by); the first trip's detail, or None."""
+    from types import SimpleNamespace
+
+    frames = 0
+    for i, force_n in enumerate(forces):
+        frames += gaps[i] if gaps else 1
+        r = SimpleNamespace(
+            force=SimpleNamespace(
+                frames=frames, raw_counts=i, force_n=force_n, counter_error=False, valid=True, stale=False
+            ),
+            valve=SimpleNamespace(pressure_bar=6.0, stale=False),
+            wheel=SimpleNamespace(speed_mps=wheel_mps, valid=True, stale=False),
+        )
+        trip = wd._force(r)  # type: ignore[arg-type]
+        if trip is not None:
+            return trip.detail
+    return None
+
+
+def test_a_force_step_on_a_fast_wheel_is_implausible_by_itself() -> None:
+    """A noise burst on the beam whose first draws all fell one way (−138 N, then changes under the jump
+    limit for six frames) was caught only at its first reversal beyond the limit, 4.5 cycles past the
+    campaign's allowance. The one step a brake force makes beyond what the pressure can do in a frame is where
+    the pads stick or slip again — at a wheel that stops or starts turning. On a wheel turning fast at both
+    frames a step beyond the limit is now implausible at once; at a slow wheel, or across a gap of frames, a
+    single step still waits for its reversal."""
+    wd = Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0))
+    steady = [396.0 + 0.5 * (k % 3) for k in range(10)]
+    burst = [258.0, 290.0, 280.0, 255.0, 285.0]  # one step of −138 N, then changes under the 40 N limit
+    detail = _beam_frames(wd, steady + burst, wheel_mps=18.0)
+    assert detail is not None and "in one frame on a wheel turning at 18.0 m/s" in detail, detail
+    # a wheel that may stick (slow) or a reading two frames after the last: the step alone is no evidence
+    assert (
+        _beam_frames(Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0)), steady + burst, 2.0)
+        is None
+    )
+    gaps = [1] * 10 + [2] + [1] * 4
+    assert (
+        _beam_frames(
+            Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0)), steady + burst, 18.0, gaps
+        )
+        is None
+    )
+    # a genuine change at the pressure's fastest rate, on the fast wheel: no trip
+    ramp = [396.0 - 39.0 * k for k in range(10)]
+    assert _beam_frames(Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0)), ramp, 18.0) is None

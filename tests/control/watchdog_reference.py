@@ -1,6 +1,8 @@
 """The whole watchdog module as it was at 3f22e63 (before issue 16's fourth pass), verbatim below this
 docstring's first paragraph: the reference the faster ``rigctl.control.watchdog`` must equal call for call,
-Trip text included (``test_watchdog_fast.py``). Kept outside ``src``, like ``valve_rate_reference.py``.
+Trip text included (``test_watchdog_fast.py``). Kept outside ``src``, like ``valve_rate_reference.py``. A
+change of what the watchdog detects goes into both (the force beam's single step on a fast wheel,
+``FORCE_NO_STICK_MPS``, session 14); a change of how fast it runs only into ``src``.
 
 Watchdogs: every input, the bus, the e-stop and the loop itself; the first cause found trips the safe state.
 
@@ -126,6 +128,7 @@ the wheel turning (the pads slide: their force follows the pressure). At rest, v
 an ideal beam's value may stay identical for ever."""
 FORCE_SLIDING_MPS = 0.5
 """The wheel turns (its pads slide on the disc) above this surface speed."""
+FORCE_NO_STICK_MPS = 3.0
 
 _P_RECENT_S = 0.02
 """How far back the valve's highest reading is what the brake force may still follow (the force beam's
@@ -620,6 +623,7 @@ class Watchdog:
         self._force_raw: int | None = None
         self._force_same = 0
         self._force_last_n: float | None = None
+        self._force_last_wheel_mps = 0.0
         self._unknown = 0
         self._unknown_hist: deque[tuple[float, int]] = deque()
         self._tx_full = 0
@@ -1098,6 +1102,7 @@ class Watchdog:
             return None
         if f.frames == self._force_frames:
             return None
+        one_frame = f.frames == self._force_frames + 1 and not f.counter_error
         self._force_frames = f.frames
         p = self.p
         n_frozen = self.force_frozen_frames
@@ -1137,6 +1142,11 @@ class Watchdog:
         self._force_raw = f.raw_counts
         last = self._force_last_n
         self._force_last_n = f.force_n
+        w = r.wheel
+        wheel_before = self._force_last_wheel_mps
+        wheel_now = self._force_last_wheel_mps = (
+            w.speed_mps if w.valid and not w.stale and w.speed_mps > 0.0 else 0.0
+        )
         if last is None or not (math.isfinite(last) and math.isfinite(f.force_n)):
             return None
         jump = f.force_n - last
@@ -1154,6 +1164,13 @@ class Watchdog:
                         f"force_beam implausible: {earlier:+.0f} N then {jump:+.0f} N within "
                         f"{p.force_reversal_frames} frames (the brake cannot reverse that fast)",
                     )
+            if one_frame and wheel_now > FORCE_NO_STICK_MPS and wheel_before > FORCE_NO_STICK_MPS:
+                return Trip(
+                    TripKind.IMPLAUSIBLE,
+                    "force_beam",
+                    f"force_beam implausible: {jump:+.0f} N in one frame on a wheel turning at "
+                    f"{wheel_now:.1f} m/s (the pressure can change it by {limit:.0f} N)",
+                )
             jumps.append((f.frames, jump))
         if f.force_n < -self._force_margin_n:
             return Trip(

@@ -122,6 +122,10 @@ the wheel turning (the pads slide: their force follows the pressure). At rest, v
 an ideal beam's value may stay identical for ever."""
 FORCE_SLIDING_MPS = 0.5
 """The wheel turns (its pads slide on the disc) above this surface speed."""
+FORCE_NO_STICK_MPS = 3.0
+"""A wheel turning above this surface speed at two force frames in a row cannot have stuck to its pads between
+them (at the physics' largest deceleration it needs ~6 ms to stop from here): a force step there is no stick or
+slip, so one beyond what the pressure can make in a frame is implausible by itself (``Watchdog._force``)."""
 
 _NO_RUN = (math.inf, -math.inf)
 """``Watchdog._force_run_p`` with no reading in it (one tuple, not a new one per force frame)."""
@@ -723,6 +727,8 @@ class Watchdog:
         self._force_raw: int | None = None
         self._force_same = 0
         self._force_last_n: float | None = None
+        self._force_last_wheel_mps = 0.0
+        """The wheel's speed at the force frame before (0 where it was not trusted)."""
         self._unknown = 0
         self._unknown_hist: deque[tuple[float, int]] = deque()
         self._unknown_win = 0
@@ -1298,13 +1304,16 @@ class Watchdog:
         noise) followed within ``force_reversal_frames`` by one the other way. The brake force moves with the
         pressure (slowly, through the valve) and steps once where the pads stick or slip again (a wheel that
         locks or rolls again), but it cannot step there and back within a few milliseconds: reversing needs
-        the valve's dead time and lag. A spike or a noise burst does exactly that."""
+        the valve's dead time and lag. A spike or a noise burst does exactly that. And a step beyond the
+        pressure's rate with the wheel turning above ``FORCE_NO_STICK_MPS`` at both frames: no stick or slip
+        there, so such a step is implausible without waiting for its reversal."""
         f = r.force
         if self._force_frames < 0 or f.frames < self._force_frames:
             self._force_frames = f.frames
             return None
         if f.frames == self._force_frames:
             return None
+        one_frame = f.frames == self._force_frames + 1 and not f.counter_error
         self._force_frames = f.frames
         p = self.p
         n_frozen = self.force_frozen_frames
@@ -1344,6 +1353,11 @@ class Watchdog:
         self._force_raw = f.raw_counts
         last = self._force_last_n
         self._force_last_n = f.force_n
+        w = r.wheel
+        wheel_before = self._force_last_wheel_mps
+        wheel_now = self._force_last_wheel_mps = (
+            w.speed_mps if w.valid and not w.stale and w.speed_mps > 0.0 else 0.0
+        )
         if last is None or not (math.isfinite(last) and math.isfinite(f.force_n)):
             return None
         jump = f.force_n - last
@@ -1361,6 +1375,16 @@ class Watchdog:
                         f"force_beam implausible: {earlier:+.0f} N then {jump:+.0f} N within "
                         f"{p.force_reversal_frames} frames (the brake cannot reverse that fast)",
                     )
+            if one_frame and wheel_now > FORCE_NO_STICK_MPS and wheel_before > FORCE_NO_STICK_MPS:
+                # the one step a brake force makes beyond the pressure's rate is where the pads stick or slip
+                # again; on a wheel that turned fast at both frames there is none (a noise burst on the beam
+                # whose first draws all fell one way waited for a reversal 4.5 cycles past its allowance)
+                return Trip(
+                    TripKind.IMPLAUSIBLE,
+                    "force_beam",
+                    f"force_beam implausible: {jump:+.0f} N in one frame on a wheel turning at "
+                    f"{wheel_now:.1f} m/s (the pressure can change it by {lim:.0f} N)",
+                )
             jumps.append((f.frames, jump))
         if f.force_n < -self._force_margin_n:
             return Trip(
