@@ -68,10 +68,15 @@ def test_a_frozen_noiseless_force_beam_is_caught_once_the_pressure_moves() -> No
 
 
 def _beam_frames(
-    wd: Watchdog, forces: list[float], wheel_mps: float, gaps: list[int] | None = None
+    wd: Watchdog,
+    forces: list[float],
+    wheel_mps: float,
+    gaps: list[int] | None = None,
+    pressures: list[float] | None = None,
 ) -> str | None:
     """Force-beam frames into the watchdog's force check (one frame apart unless ``gaps`` says how many
-    frames each one follows the last by); the first trip's detail, or None."""
+    frames each one follows the last by; the valve reading 6 bar unless ``pressures`` gives it per frame);
+    the first trip's detail, or None."""
     from types import SimpleNamespace
 
     frames = 0
@@ -81,39 +86,41 @@ def _beam_frames(
             force=SimpleNamespace(
                 frames=frames, raw_counts=i, force_n=force_n, counter_error=False, valid=True, stale=False
             ),
-            valve=SimpleNamespace(pressure_bar=6.0, stale=False),
+            valve=SimpleNamespace(pressure_bar=pressures[i] if pressures else 6.0, stale=False),
             wheel=SimpleNamespace(speed_mps=wheel_mps, valid=True, stale=False),
         )
         trip = wd._force(r)  # type: ignore[arg-type]
         if trip is not None:
-            return trip.detail
+            return f"frame {i}: {trip.detail}"
     return None
 
 
-def test_a_force_step_on_a_fast_wheel_is_implausible_by_itself() -> None:
+def _wd() -> Watchdog:
+    return Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0, brake_force_per_bar_n=96.0))
+
+
+def test_a_force_step_on_a_fast_wheel_is_implausible_unless_the_pressure_made_it() -> None:
     """A noise burst on the beam whose first draws all fell one way (−138 N, then changes under the jump
     limit for six frames) was caught only at its first reversal beyond the limit, 4.5 cycles past the
     campaign's allowance. The one step a brake force makes beyond what the pressure can do in a frame is where
     the pads stick or slip again — at a wheel that stops or starts turning. On a wheel turning fast at both
-    frames a step beyond the limit is now implausible at once; at a slow wheel, or across a gap of frames, a
-    single step still waits for its reversal."""
-    wd = Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0))
+    frames such a step is now implausible by itself once the valve's reading (a frame period and one) has not
+    shown the pressure step that would explain it; a stuck valve's own step (0 → 6 bar at once) stays the
+    valve's checks' to judge. At a slow wheel, or across a gap of frames, a step still waits for its
+    reversal."""
     steady = [396.0 + 0.5 * (k % 3) for k in range(10)]
     burst = [258.0, 290.0, 280.0, 255.0, 285.0]  # one step of −138 N, then changes under the 40 N limit
-    detail = _beam_frames(wd, steady + burst, wheel_mps=18.0)
-    assert detail is not None and "in one frame on a wheel turning at 18.0 m/s" in detail, detail
+    detail = _beam_frames(_wd(), steady + burst, wheel_mps=18.0)
+    assert detail is not None and detail.startswith("frame 13: ") and "-138 N in one frame" in detail, detail
     # a wheel that may stick (slow) or a reading two frames after the last: the step alone is no evidence
-    assert (
-        _beam_frames(Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0)), steady + burst, 2.0)
-        is None
-    )
-    gaps = [1] * 10 + [2] + [1] * 4
-    assert (
-        _beam_frames(
-            Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0)), steady + burst, 18.0, gaps
-        )
-        is None
-    )
+    assert _beam_frames(_wd(), steady + burst, 2.0) is None
+    assert _beam_frames(_wd(), steady + burst, 18.0, gaps=[1] * 10 + [2] + [1] * 4) is None
     # a genuine change at the pressure's fastest rate, on the fast wheel: no trip
-    ramp = [396.0 - 39.0 * k for k in range(10)]
-    assert _beam_frames(Watchdog(WatchdogParams(overspeed_mps=60.0, force_jump_n=40.0)), ramp, 18.0) is None
+    assert _beam_frames(_wd(), [396.0 - 39.0 * k for k in range(10)], 18.0) is None
+    # the caliper's pressure stepped (its reading two frames behind the beam): the force followed it
+    forces = [3.0] * 10 + [264.0] * 6
+    pressures = [0.0] * 12 + [6.0] * 4
+    assert _beam_frames(_wd(), forces, 18.0, pressures=pressures) is None
+    # … but not by enough, or the other way: the beam's step is its own
+    assert _beam_frames(_wd(), forces, 18.0, pressures=[0.0] * 12 + [1.0] * 4) is not None
+    assert _beam_frames(_wd(), [300.0] * 10 + [39.0] * 6, 18.0, pressures=[3.0] * 12 + [6.0] * 4) is not None

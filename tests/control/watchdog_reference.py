@@ -624,6 +624,12 @@ class Watchdog:
         self._force_same = 0
         self._force_last_n: float | None = None
         self._force_last_wheel_mps = 0.0
+        """The wheel's speed at the force frame before (0 where it was not trusted)."""
+        self._force_step: tuple[int, float, float] | None = None
+        """A step beyond the pressure's rate on a fast wheel, waiting for the valve's reading: (frames, step,
+        the valve's reading before it)."""
+        self._force_step_frames = 1 + math.ceil((p.valve_frame_s + p.reading_delay_s) / p.cycle_s - 1e-9)
+        """How many beam frames the valve's reading may take to show a step of the caliper's own."""
         self._unknown = 0
         self._unknown_hist: deque[tuple[float, int]] = deque()
         self._tx_full = 0
@@ -1164,14 +1170,34 @@ class Watchdog:
                         f"force_beam implausible: {earlier:+.0f} N then {jump:+.0f} N within "
                         f"{p.force_reversal_frames} frames (the brake cannot reverse that fast)",
                     )
-            if one_frame and wheel_now > FORCE_NO_STICK_MPS and wheel_before > FORCE_NO_STICK_MPS:
+            if (
+                one_frame
+                and self._force_step is None
+                and wheel_now > FORCE_NO_STICK_MPS
+                and wheel_before > FORCE_NO_STICK_MPS
+            ):
+                # the one step a brake force makes beyond the pressure's rate is where the pads stick or slip
+                # again; on a wheel that turned fast at both frames there is none — unless the caliper's
+                # pressure itself stepped (a stuck or failing valve: the valve's checks judge that), which its
+                # reading shows within ``_force_step_frames``
+                self._force_step = (f.frames, jump, p_now)
+            jumps.append((f.frames, jump))
+        step = self._force_step
+        if step is not None and f.frames - step[0] >= self._force_step_frames:
+            self._force_step = None
+            moved = p_now - step[2]
+            # explained where the pressure moved the same way by what could make the step beyond the limit
+            if not (
+                moved * step[1] > 0.0
+                and abs(moved) * p.brake_force_per_bar_n >= abs(step[1]) - self._force_jump_limit_n
+            ):
                 return Trip(
                     TripKind.IMPLAUSIBLE,
                     "force_beam",
-                    f"force_beam implausible: {jump:+.0f} N in one frame on a wheel turning at "
-                    f"{wheel_now:.1f} m/s (the pressure can change it by {limit:.0f} N)",
+                    f"force_beam implausible: {step[1]:+.0f} N in one frame on a wheel turning above "
+                    f"{FORCE_NO_STICK_MPS:g} m/s, the pressure {step[2]:.2f} → {p_now:.2f} bar (it can change "
+                    f"the force by {self._force_jump_limit_n:.0f} N a frame)",
                 )
-            jumps.append((f.frames, jump))
         if f.force_n < -self._force_margin_n:
             return Trip(
                 TripKind.IMPLAUSIBLE,
