@@ -576,3 +576,23 @@ def test_the_protected_brake_recovers_after_a_low_adhesion_patch(monkeypatch: py
     assert r.cause is not None and r.cause.startswith("drive implausible")
     assert r.wheel_lock_s == 0.0 and r.rest_confirmed
     assert r.safe_stop_s is not None and r.safe_stop_s < 30.0, r.safe_stop_s
+
+
+def test_a_force_beam_noise_burst_with_a_fast_valve_is_caught_in_time(tmp_path: Path) -> None:
+    """``--valve-factor 0.5``: the campaign on a valve twice as fast as nominal, configured as such (the
+    anti-skid bench's valve variants). There the jump limit of the force beam is wider and a noise burst whose
+    first step fell one way (−138 N at a steady 6.1 bar, the next six frames under the limit) waited for its
+    reversal: 4.5 cycles past the allowance. A step beyond the pressure's rate on a wheel turning fast is now
+    implausible by itself once the valve's reading has not shown it: within the allowance."""
+    out = tmp_path / "fast.json"
+    argv = ["bench", "faults", "--jobs", "1", "--filter", "noise_burst:force_beam @brake mu0.4"]
+    argv += ["--v0-kmh", "150", "--axle-load-t", "22.5", "--valve-factor", "0.5", "--json", str(out)]
+    assert main(argv) == 0
+    data = json.loads(out.read_text())
+    assert data["valve_factor"] == 0.5
+    (cell,) = data["results"]
+    assert cell["safe"] and cell["detection_cycles"] <= fc.DETECTION_LIMIT_CYCLES, cell
+    assert "in one frame on a wheel turning" in cell["cause"], cell["cause"]
+    # a resumed file of another valve is refused, and so is a factor out of range
+    assert main([*argv[:-2], "--valve-factor", "2", "--json", str(out), "--resume"]) == 2
+    assert main(["bench", "faults", "--valve-factor", "0"]) == 2

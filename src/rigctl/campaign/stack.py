@@ -56,25 +56,37 @@ def cell_manoeuvre(
 
 
 def cell_rig(cell: BenchCell, rig: RigConfig) -> RigConfig:
-    """The rig config with the cell's realism variant in ``sim:`` (the plant), ``plant:`` untouched."""
-    if cell.valve_lag_factor == 1.0 and cell.valve_dead_time_factor == 1.0 and cell.noise_factor == 1.0:
+    """The rig config with the cell's realism variant (``realism_rig``)."""
+    return realism_rig(rig, cell.valve_lag_factor, cell.valve_dead_time_factor, cell.noise_factor)
+
+
+def realism_rig(
+    rig: RigConfig,
+    valve_lag_factor: float = 1.0,
+    valve_dead_time_factor: float = 1.0,
+    noise_factor: float = 1.0,
+) -> RigConfig:
+    """The rig config with a realism variant: the simulated valve's lag and dead time and the sensors' noise
+    scaled in ``sim:`` (the plant), and the valve's in ``plant:`` too (the rig config describes the valve it
+    has, as after ``rigctl calibrate valve``; below)."""
+    if valve_lag_factor == 1.0 and valve_dead_time_factor == 1.0 and noise_factor == 1.0:
         return rig
     sim = rig.sim
     nominal = rig.plant.valve
     valve = sim.valve.model_copy(
         update={
-            "time_constant_s": (sim.valve.time_constant_s or nominal.time_constant_s) * cell.valve_lag_factor,
+            "time_constant_s": (sim.valve.time_constant_s or nominal.time_constant_s) * valve_lag_factor,
             "dead_time_s": (
                 sim.valve.dead_time_s if sim.valve.dead_time_s is not None else nominal.dead_time_s
             )
-            * cell.valve_dead_time_factor,
-            "pressure_noise_bar": sim.valve.pressure_noise_bar * cell.noise_factor,
+            * valve_dead_time_factor,
+            "pressure_noise_bar": sim.valve.pressure_noise_bar * noise_factor,
             # the valve controller's own tracking fault is set for its valve: a slower valve, a longer time
             "tracking_timeout_s": sim.valve.tracking_timeout_s
-            * max(1.0, cell.valve_lag_factor, cell.valve_dead_time_factor),
+            * max(1.0, valve_lag_factor, valve_dead_time_factor),
         }
     )
-    f = cell.noise_factor
+    f = noise_factor
     encoder = sim.encoder.model_copy(
         update={"interpolation_noise_counts": sim.encoder.interpolation_noise_counts * f}
     )
@@ -88,7 +100,7 @@ def cell_rig(cell: BenchCell, rig: RigConfig) -> RigConfig:
         update["safety"] = rig.safety.model_copy(
             update={"valve_noise_bar": rig.safety.valve_noise_bar * max(f, 1.0)}
         )
-    if cell.valve_lag_factor != 1.0 or cell.valve_dead_time_factor != 1.0:
+    if valve_lag_factor != 1.0 or valve_dead_time_factor != 1.0:
         # The rig config describes the valve it has (as after `rigctl calibrate valve`): the loop's valve-
         # tracking watchdog models the configured valve and would trip on a 2x slower one (more than 1 bar
         # off for 0.15 s on an 8-bar step) — rightly, for a valve that is not what the config says. The
@@ -97,8 +109,8 @@ def cell_rig(cell: BenchCell, rig: RigConfig) -> RigConfig:
         # valve: there the controller is blind to the variant.)
         pv = nominal.model_copy(
             update={
-                "time_constant_s": nominal.time_constant_s * cell.valve_lag_factor,
-                "dead_time_s": nominal.dead_time_s * cell.valve_dead_time_factor,
+                "time_constant_s": nominal.time_constant_s * valve_lag_factor,
+                "dead_time_s": nominal.dead_time_s * valve_dead_time_factor,
             }
         )
         update["plant"] = rig.plant.model_copy(update={"valve": pv})

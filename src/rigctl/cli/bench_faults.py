@@ -78,6 +78,14 @@ def add_subparser(sub: Any) -> None:
         "distance, e.g. fluctuating-adhesion; the cell's μ0 outside them; a scenario with faults is refused: "
         "the campaign places its own)",
     )
+    f.add_argument(
+        "--valve-factor",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="the valve's lag and dead time × F in the simulated plant and in the rig config (a valve 2× "
+        "slower or faster than nominal, calibrated as such: the anti-skid bench's valve variants; default 1)",
+    )
     f.add_argument("--seed", type=int, default=0, help="plant noise seed")
     f.add_argument("--nice", type=int, default=10, help="niceness of the worker processes (default 10)")
     f.add_argument(
@@ -225,6 +233,11 @@ def run(args: argparse.Namespace) -> int:
     conditions = _conditions(args)
     if conditions is None:
         return EXIT_INVALID_INPUT
+    import math
+
+    if not (math.isfinite(args.valve_factor) and 0.1 <= args.valve_factor <= 10.0):
+        print("rigctl bench faults: error: --valve-factor: a number in [0.1, 10]", file=sys.stderr)
+        return EXIT_INVALID_INPUT
     try:
         rail = _rail(args.rail)
     except ValueError as exc:
@@ -251,6 +264,13 @@ def run(args: argparse.Namespace) -> int:
         for r in loaded[0]:
             if r.cell in wanted:
                 finished[r.cell] = r
+        if float(loaded[1].get("valve_factor") or 1.0) != args.valve_factor:
+            print(
+                f"rigctl bench faults: error: --resume: {args.json} ran with --valve-factor "
+                f"{loaded[1].get('valve_factor') or 1.0:g}, not {args.valve_factor:g}",
+                file=sys.stderr,
+            )
+            return EXIT_INVALID_INPUT
         if loaded[1].get("commit"):
             kept_commits.append(str(loaded[1]["commit"]))
         print(
@@ -290,7 +310,14 @@ def run(args: argparse.Namespace) -> int:
         "filter": args.filter,
         "seed": args.seed,
         "rail": rail_name or None,
+        "valve_factor": args.valve_factor,
     }
+    rig = None
+    if args.valve_factor != 1.0:
+        from rigctl.campaign.stack import realism_rig
+        from rigctl.config import load_rig_config
+
+        rig = realism_rig(load_rig_config(), args.valve_factor, args.valve_factor)
     old_term = signal.signal(signal.SIGTERM, _sigterm)
     try:
         ran = run_campaign(
@@ -301,6 +328,7 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             nice=args.nice,
             progress=progress,
+            rig=rig,
         )
     except KeyboardInterrupt:
         # Stopped (Ctrl-C, SIGTERM): the cells that finished are still results — report them, marked.
