@@ -13,7 +13,12 @@ PROBES = Path(__file__).resolve().parents[1] / "bench" / "programmes"
 
 
 @pytest.mark.parametrize(
-    ("name", "cells"), [("probe-other-parameters.yaml", 10), ("probe-random-and-repeated.yaml", 13)]
+    ("name", "cells"),
+    [
+        ("probe-other-parameters.yaml", 10),
+        ("probe-random-and-repeated.yaml", 13),
+        ("probe-random-more-seeds.yaml", 10),
+    ],
 )
 def test_a_probe_programme_loads_and_is_not_the_shipped_one(name: str, cells: int) -> None:
     probe = load_programme(PROBES / name)
@@ -22,9 +27,11 @@ def test_a_probe_programme_loads_and_is_not_the_shipped_one(name: str, cells: in
     assert {c.kind for c in probe} <= {c.kind for c in shipped}
     assert not {c.name for c in probe} & {c.name for c in shipped}
     every = {p.name for p in PROBES.glob("*.yaml")}
-    assert every == {"probe-other-parameters.yaml", "probe-random-and-repeated.yaml"}, (
-        "a new probe: add it here"
-    )
+    assert every == {
+        "probe-other-parameters.yaml",
+        "probe-random-and-repeated.yaml",
+        "probe-random-more-seeds.yaml",
+    }, "a new probe: add it here"
 
 
 def test_profiles_inside_a_cells_scenario_come_first() -> None:
