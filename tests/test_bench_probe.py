@@ -18,6 +18,7 @@ PROBES = Path(__file__).resolve().parents[1] / "bench" / "programmes"
         ("probe-other-parameters.yaml", 10),
         ("probe-random-and-repeated.yaml", 13),
         ("probe-random-more-seeds.yaml", 10),
+        ("probe-random-valve-variants.yaml", 5),
     ],
 )
 def test_a_probe_programme_loads_and_is_not_the_shipped_one(name: str, cells: int) -> None:
@@ -31,6 +32,7 @@ def test_a_probe_programme_loads_and_is_not_the_shipped_one(name: str, cells: in
         "probe-other-parameters.yaml",
         "probe-random-and-repeated.yaml",
         "probe-random-more-seeds.yaml",
+        "probe-random-valve-variants.yaml",
     }, "a new probe: add it here"
 
 
