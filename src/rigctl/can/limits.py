@@ -96,12 +96,18 @@ def start_delay_frames(message: Message, frame_s: float) -> int:
         raise ConfigError(
             f"sim.frame_s: {frame_s} s does not divide the {delay_s * 1000.0:g} ms start delay of {message.name}"
         )
+    _check_start_delay(message)
+    return k
+
+
+def _check_start_delay(message: Message) -> None:
+    """A ConfigError unless the message's start delay (``GenMsgStartDelayTime``) is shorter than its cycle."""
+    delay_s = start_delay_s(message)
     if not delay_s < cycle_time_s(message):
         raise ConfigError(
             f"DBC message {message.name}: its {delay_s * 1000.0:g} ms start delay (GenMsgStartDelayTime) is not "
             f"shorter than its {message.cycle_time} ms cycle"
         )
-    return k
 
 
 def check_rig_against_dbc(
@@ -132,11 +138,7 @@ def check_rig_against_dbc(
                 f"{fastest.name} in the DBC (rule: at least {1.0 / cycle_time_s(fastest):g} Hz)"
             )
     for m in db.messages:
-        if not start_delay_s(m) < cycle_time_s(m):
-            raise ConfigError(
-                f"DBC message {m.name}: its {start_delay_s(m) * 1000.0:g} ms start delay (GenMsgStartDelayTime) "
-                f"is not shorter than its {m.cycle_time} ms cycle"
-            )
+        _check_start_delay(m)
     if sim_frame_s is not None:
         for m in db.messages:
             if RIGCTL_NODE not in m.senders:

@@ -264,10 +264,11 @@ def run(args: argparse.Namespace) -> int:
         for r in loaded[0]:
             if r.cell in wanted:
                 finished[r.cell] = r
-        if float(loaded[1].get("valve_factor") or 1.0) != args.valve_factor:
+        resumed_factor = float(loaded[1].get("valve_factor") or 1.0)
+        if resumed_factor != args.valve_factor:
             print(
                 f"rigctl bench faults: error: --resume: {args.json} ran with --valve-factor "
-                f"{loaded[1].get('valve_factor') or 1.0:g}, not {args.valve_factor:g}",
+                f"{resumed_factor:g}, not {args.valve_factor:g}",
                 file=sys.stderr,
             )
             return EXIT_INVALID_INPUT

@@ -12,7 +12,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from rigctl.base.outcome import EXIT_INVALID_INPUT, EXIT_OK
 
@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
 
 # what an operator scans a folder of runs for (key, title, justify: text left, figures right); the Parquet
 # and the JSON carry every column
-TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
+TABLE_COLUMNS: tuple[tuple[str, str, Literal["left", "right"]], ...] = (
     ("file", "log", "left"),
     ("manoeuvre", "manoeuvre", "left"),
     ("controller", "controller", "left"),
@@ -69,7 +69,7 @@ def print_runs(rows: list[dict[str, Any]]) -> None:
 
     table = Table(show_header=True)
     for _, title, justify in TABLE_COLUMNS:
-        table.add_column(title, justify="left" if justify == "left" else "right")
+        table.add_column(title, justify=justify)
     for r in rows:
         cells = {key: r.get(key) for key, _, _ in TABLE_COLUMNS}
         if "error" in r:  # a log that could not be read at all says why in `error`
