@@ -269,6 +269,8 @@ class ControlLoop:
         # refilling a few fields costs a third of building the object (~2.5k instructions each, every cycle).
         self._phase_in = PhaseInputs(0.0, 0.0, False, False, 0.0)
         self._co = ControlOutput(Demand(0.0, False, 0.0, True))
+        self._ctl_demand = Demand(0.0, False, 0.0, True)
+        """The controller's demand (every braking cycle); the interlocks and the write only read it."""
         self._cmd = RigCommand()
 
     # ------------------------------------------------------------------ what others read
@@ -441,12 +443,12 @@ class ControlLoop:
                     **out.internals,
                 },
             )
-        co.demand = Demand(
-            out.pressure_cmd_bar,
-            demand.drive_enable,
-            demand.drive_speed_setpoint_mps,
-            demand.drive_torque_off,
-        )
+        cd = self._ctl_demand  # refilled (see __init__): every field, as Demand(...) would set them
+        cd.pressure_bar = out.pressure_cmd_bar
+        cd.drive_enable = demand.drive_enable
+        cd.drive_speed_setpoint_mps = demand.drive_speed_setpoint_mps
+        cd.drive_torque_off = demand.drive_torque_off
+        co.demand = cd
         co.active, co.estop_request = out.active, False
         return co
 

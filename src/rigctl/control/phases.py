@@ -122,6 +122,10 @@ class Sequencer:
         """Set when the sequence itself fails (pre-flight, spin-up timeout, brake too long)."""
         self._idle_demands: dict[Phase, Demand] = {}
         """Each phase's demand without brake pressure, built at its first cycle (``_demand``)."""
+        self._brake_demand = Demand(0.0, False, 0.0, True)
+        """The demand with brake pressure, refilled by ``_demand`` every braking cycle (see there)."""
+        self._out = PhaseOutput(self._brake_demand, 0.0, None)
+        """What :meth:`step` returns, refilled every cycle: valid until the next ``step``."""
 
     # -- helpers ---------------------------------------------------------------------------------------
     def _enter(self, phase: Phase, t_s: float) -> str:
@@ -167,6 +171,8 @@ class Sequencer:
 
     # -- one cycle -------------------------------------------------------------------------------------
     def step(self, inp: PhaseInputs) -> PhaseOutput:
+        """One cycle of the phase logic. The :class:`PhaseOutput` (and a braking demand in it) is the
+        sequencer's own, refilled at every call: read it before the next ``step``."""
         t = inp.t_s
         if self.t_phase_s is None:
             self.t_phase_s = t
@@ -236,10 +242,15 @@ class Sequencer:
                     f"{self.release_timeout_s:g} s after vent",
                 )
 
-        brake_bar = self._brake_demand(t)
-        return PhaseOutput(self._demand(brake_bar), brake_bar, transition)
+        brake_bar = self._brake_demand_bar(t)
+        # refilled, not built (~2k instructions a build, every cycle): the loop reads it within the cycle
+        out = self._out
+        out.demand = self._demand(brake_bar)
+        out.brake_demand_bar = brake_bar
+        out.transition = transition
+        return out
 
-    def _brake_demand(self, t_s: float) -> float:
+    def _brake_demand_bar(self, t_s: float) -> float:
         if self.phase is _BRAKE:
             return self.brake_law_bar(t_s)
         if self.phase is _RELEASE and self.t_phase_s is not None:
@@ -248,7 +259,7 @@ class Sequencer:
         return 0.0
 
     def _demand(self, brake_bar: float) -> Demand:
-        """This phase's demand, with the brake pressure ``_brake_demand`` gave for this cycle."""
+        """This phase's demand, with the brake pressure ``_brake_demand_bar`` gave for this cycle."""
         phase = self.phase
         if is_plus_zero(brake_bar):
             # no brake (every cycle but the brake phase's): the phase's one demand, built once (a Demand is
@@ -257,7 +268,15 @@ class Sequencer:
             if d is None:
                 d = self._idle_demands[phase] = self._new_demand(phase, 0.0)
             return d
-        return self._new_demand(phase, brake_bar)
+        # with brake pressure (every braking cycle): the sequencer's one such demand, refilled with every field
+        # as ``_new_demand`` sets them (the loop reads it within the cycle and keeps it no longer)
+        d = self._brake_demand
+        driving = phase is _SPINUP or phase is _SETTLE
+        d.pressure_bar = brake_bar
+        d.drive_enable = driving
+        d.drive_speed_setpoint_mps = self.v0_mps if driving else 0.0
+        d.drive_torque_off = not driving
+        return d
 
     def _new_demand(self, phase: Phase, brake_bar: float) -> Demand:
         driving = phase is _SPINUP or phase is _SETTLE
