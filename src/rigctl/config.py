@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, PrivateAttr, model_validator
 
 from rigctl.base.paths import CALIBRATION_FILE, rig_config_file
 from rigctl.base.yamlio import StrictModel, load_yaml
@@ -140,6 +140,14 @@ class RigConfig(StrictModel):
     safety: SafetyConfig = Field(default_factory=SafetyConfig)
     sim: SimConfig = Field(default_factory=SimConfig)
 
+    _source: Path | None = PrivateAttr(default=None)
+
+    @property
+    def source(self) -> Path | None:
+        """The file this configuration was loaded from (None when built in code): the checks made later,
+        at start-up, against its DBC name it, as a load error does."""
+        return self._source
+
 
 def load_rig_config(path: str | Path | None = None) -> RigConfig:
     """Load the rig configuration: ``path`` (a file, or a rig folder holding ``rig.yaml``), else the user's
@@ -150,8 +158,9 @@ def load_rig_config(path: str | Path | None = None) -> RigConfig:
     ``calibration.yaml`` when there is one (else the shipped default).
     """
     file = rig_config_file(path)
-    cfg = load_yaml(RigConfig, file)
-    return resolve_rig_files(cfg, file.parent)
+    cfg = resolve_rig_files(load_yaml(RigConfig, file), file.parent)
+    cfg._source = file
+    return cfg
 
 
 def resolve_rig_files(cfg: RigConfig, folder: Path) -> RigConfig:

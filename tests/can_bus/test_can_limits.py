@@ -132,6 +132,24 @@ def test_open_backend_runs_the_check() -> None:
         open_backend(rig, kind="sim", clock="lockstep")
 
 
+def test_the_start_up_check_names_the_rig_file(tmp_path: Path) -> None:
+    """A rig file that loads but contradicts its DBC is refused at start-up; the error names the file, as a
+    load error does (a config fuzz found this message without it)."""
+    import yaml
+
+    from rigctl.config import load_rig_config
+    from rigctl.control.backend import open_backend
+
+    file = tmp_path / "rig.yaml"
+    file.write_text(yaml.safe_dump({"plant": {"valve": {"min_regulated_bar": 0.5}}}))
+    rig = load_rig_config(file)
+    assert rig.source == file
+    with pytest.raises(ConfigError) as e:
+        open_backend(rig, kind="sim", clock="lockstep")
+    assert str(e.value).startswith(f"{file}: plant.valve: min_regulated_bar/max_regulated_bar 0.5/8 bar")
+    assert RigConfig().source is None  # built in code: no file to name
+
+
 def test_stale_factor_and_vented_threshold_have_one_home() -> None:
     import inspect
 

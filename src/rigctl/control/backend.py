@@ -111,14 +111,17 @@ def open_backend(
     sim = kind == "sim"
     db = load_dbc(rig.can.dbc)
     # the rig config against its DBC: loop rate, plant frame and valve (rigctl.can.limits)
-    check_rig_against_dbc(
-        db,
-        loop_rate_hz=rig.loop.rate_hz,
-        sim_frame_s=rig.sim.frame_s if sim else None,
-        plant_valve_bar=(rig.plant.valve.min_regulated_bar, rig.plant.valve.max_regulated_bar)
-        if sim
-        else None,
-    )
+    try:
+        check_rig_against_dbc(
+            db,
+            loop_rate_hz=rig.loop.rate_hz,
+            sim_frame_s=rig.sim.frame_s if sim else None,
+            plant_valve_bar=(rig.plant.valve.min_regulated_bar, rig.plant.valve.max_regulated_bar)
+            if sim
+            else None,
+        )
+    except ConfigError as e:  # name the rig file, as every other config error does
+        raise ConfigError(f"{rig.source}: {e}" if rig.source is not None else str(e)) from None
     if kind == "can":
         if clock == "lockstep":
             raise ConfigError("--clock lockstep needs the simulated plant (--backend sim)")
