@@ -107,3 +107,21 @@ def test_valve_delay_follows_a_live_dead_time() -> None:
         k = round(v.dead_time_s / v.frame_s)
         sent = [0.0, *cmds[: i + 1]]  # vented before the first command
         assert v.pressure_bar == (sent[-1 - k] if k < len(sent) else sent[0]), i
+
+
+def test_regulated_target_is_the_builtin_min_to_the_bit() -> None:
+    """``regulated_target_bar`` writes ``min(cmd_bar, max_bar)`` out as one compare (every frame): the same
+    object the builtin gives, at the range's ends, for signed zeros, ±inf and NaN."""
+    import math
+
+    from rigctl.model.valve import regulated_target_bar
+
+    for max_bar in (8.0, 0.0, -0.0, math.inf):
+        for cmd in (1.0, 7.999, 8.0, 8.5, math.inf, -0.0, 0.0, math.nan, 1e300):
+            got = regulated_target_bar(cmd, 0.0, max_bar)
+            want = 0.0 if not cmd >= 0.0 else min(cmd, max_bar)
+            assert got is want or (type(got), repr(got), math.copysign(1.0, got)) == (
+                type(want),
+                repr(want),
+                math.copysign(1.0, want),
+            ), (cmd, max_bar)

@@ -1173,7 +1173,10 @@ class Watchdog:
         self._drive_prev = (t_s, d.speed_mps, d.frames)
         self._drive_vals.append(d.speed_mps)
         if prev is not None:
-            dt = max(t_s - prev[0], (d.frames - prev[2]) * p.drive_frame_s)
+            # the two-value max()s of this check written out as the builtin decides (the first unless the
+            # second is ``>`` it: the same object, NaN and signed zeros included; a call is ~1.3k instructions)
+            dt_t, dt_f = t_s - prev[0], (d.frames - prev[2]) * p.drive_frame_s
+            dt = dt_f if dt_f > dt_t else dt_t  # max(dt_t, dt_f)
             step = abs(d.speed_mps - prev[1])
             allowed = p.drive_accel_mps2 * dt + p.drive_speed_allowance_mps
             if dt > 0.0 and step > allowed:
@@ -1193,10 +1196,13 @@ class Watchdog:
         # the roller's acceleration over the encoder's window (its speed is an average over it): the largest
         # of the estimator's and the drive's own frame-to-frame change over the last drive frames
         acc = self._acc_hist
-        a_drive = (
-            abs(d.speed_mps - prev[1]) / max(t_s - prev[0], p.drive_frame_s) if prev is not None else 0.0
-        )
-        acc.append(max(abs(a_mps2) if math.isfinite(a_mps2) else 0.0, a_drive))
+        if prev is not None:
+            dt_t, dt_f = t_s - prev[0], p.drive_frame_s
+            a_drive = abs(d.speed_mps - prev[1]) / (dt_f if dt_f > dt_t else dt_t)  # max(dt_t, dt_f)
+        else:
+            a_drive = 0.0
+        a_est = abs(a_mps2) if math.isfinite(a_mps2) else 0.0
+        acc.append(a_drive if a_drive > a_est else a_est)  # max(a_est, a_drive)
         lag_mps = max(acc) * lag
         run = self._drive_run
         if run is None or run[0] != d.speed_mps:
@@ -1220,7 +1226,8 @@ class Watchdog:
                     f"moved {'+' if up >= down else '-'}{moved:.3f} m/s beyond its lag (to {v_roller:.3f} m/s)",
                 )
             self._drive_run = (run[0], min(lo_ref, v_roller + lag_mps), max(hi_ref, v_roller - lag_mps))
-        tol = p.cross_tolerance_mps + p.cross_tolerance_rel * max(abs(v_roller), abs(d.speed_mps)) + lag_mps
+        av_r, av_d = abs(v_roller), abs(d.speed_mps)
+        tol = p.cross_tolerance_mps + p.cross_tolerance_rel * (av_d if av_d > av_r else av_r) + lag_mps
         if diff <= tol:
             return None
         vals = self._drive_vals

@@ -192,17 +192,19 @@ class RealtimeStepper:
             pressure = self.valve.step(inputs.pressure_cmd_bar)
             # caliper.piston_step inlined, its frame constants precomputed (same expressions, same floats)
             area, a_c, kgap, den_c, k_pad, c_pad, gap, a_f, den_f = self._pc
-            drive = area * max(pressure, 0.0) * BAR_PA
+            # max(v, 0.0) written out as the builtin decides it (v unless v < 0.0, i.e. 0.0 > v: the same object, NaN and
+            # signed zeros included): a call of the builtin is ~1.3k instructions, every frame
+            drive = area * (0.0 if pressure < 0.0 else pressure) * BAR_PA
             x0 = self._x_m
             x1 = (a_c * x0 + drive + kgap) / den_c
             if x1 > gap:
                 fn1 = k_pad * (x1 - gap) + c_pad * (x1 - x0) / h_frame
-                fn1 = max(fn1, 0.0)
+                fn1 = 0.0 if fn1 < 0.0 else fn1  # max(fn1, 0.0), as above
             else:
                 x1 = (a_f * x0 + drive) / den_f
                 if x1 > gap:  # the free step would pass the gap but the contact step would not
                     x1 = gap
-                x1 = max(x1, 0.0)
+                x1 = 0.0 if x1 < 0.0 else x1  # max(x1, 0.0), as above
                 fn1 = 0.0
             self._x_m = x1
         fn0 = self._fn

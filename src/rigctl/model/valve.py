@@ -19,7 +19,9 @@ def regulated_target_bar(cmd_bar: float, min_bar: float, max_bar: float) -> floa
     """What the valve regulates to: a command below ``min_bar`` vents (0), others clamp to ``max_bar``."""
     if not cmd_bar >= min_bar:  # also catches NaN
         return 0.0
-    return min(cmd_bar, max_bar)
+    # min(cmd_bar, max_bar) as the builtin decides it (cmd_bar unless max_bar < cmd_bar: the same object):
+    # a call of the builtin is ~1.3k instructions, and this runs every frame
+    return max_bar if max_bar < cmd_bar else cmd_bar
 
 
 EXHAUST_TIME_CONSTANT_S = 0.02
