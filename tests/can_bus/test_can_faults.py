@@ -166,3 +166,17 @@ def test_snapshot_copies_every_field() -> None:
     h.frames_rx += 1
     h.note("more")
     assert s.frames_rx == 5 and s.last_errors == ["a"]
+
+
+def test_snapshot_is_the_generated_copy_where_the_class_is_plain() -> None:
+    """Pure Python: ``snapshot`` is the copy generated from the fields (``object.__new__`` and slot stores),
+    and it equals what the constructor-based copy gives, its error list a new list."""
+    from rigctl.base.build import compiled_modules
+    from rigctl.can import faults
+
+    if "rigctl.can.faults" in compiled_modules():  # pragma: no cover - never compiled today
+        return
+    assert faults._SNAPSHOT is not None and BusHealth.snapshot is faults._SNAPSHOT
+    h = BusHealth(frames_rx=7, masquerade_ids=(0x10,), last_unknown_id=3, last_errors=["a", "b"])
+    s = h.snapshot()
+    assert type(s) is BusHealth and s == h and s.last_errors is not h.last_errors

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 from drivers_backend import Backend
@@ -278,3 +279,30 @@ def test_force_status_bits_each_reach_the_reading(backend: Backend) -> None:
         r = hw.read(0.001 * (k + 1)).force
         assert (r.overload, r.amp_fault, r.adc_saturated) == (bool(ov), bool(af), bool(sat))
         assert r.valid is not any(bits)
+
+
+def test_readings_builder_equals_the_constructor() -> None:
+    """The generated readings builder (``object.__new__`` and slot stores where ``RigReadings`` is a plain slots
+    class, the constructor in a compiled build) gives what ``RigReadings(...)`` gives, the readers called once
+    each, in field order."""
+    from rigctl.base.build import compiled_modules
+    from rigctl.can.faults import BusHealth
+    from rigctl.drivers import hardware as hwmod
+
+    if "rigctl.drivers.hardware" in compiled_modules():
+        pytest.skip("a compiled build's native RigReadings takes typed fields only")
+    calls: list[int] = []
+
+    def reader(i: int) -> Any:
+        def read(now_s: float) -> object:
+            calls.append(i)
+            return ("reading", i, now_s)
+
+        return read
+
+    readers = tuple(reader(i) for i in range(len(hwmod._DEVICE_FIELDS)))
+    bus = BusHealth(frames_rx=3)
+    rr = hwmod._build_readings(1.5, readers, bus, 4)
+    assert calls == list(range(len(readers)))
+    want = hwmod.RigReadings(1.5, *(("reading", i, 1.5) for i in range(len(readers))), bus, 4)  # type: ignore[arg-type, misc]
+    assert type(rr) is hwmod.RigReadings and rr == want and rr.bus is bus

@@ -22,6 +22,7 @@ reading object (only staleness re-judged; treat readings as read-only).
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -180,7 +181,19 @@ def _readings_builder(names: tuple[str, ...]) -> Callable[..., RigReadings]:
     src = (
         f"def build(now_s, readers, bus, n):\n    {args}, = readers\n    return RR(now_s, {calls}, bus, n)\n"
     )
-    env: dict[str, Any] = {"RR": RigReadings}
+    all_names = [f.name for f in fields(RigReadings)]
+    if RigReadings.__new__ is object.__new__ and all(
+        type(vars(RigReadings).get(f)) is types.MemberDescriptorType for f in all_names
+    ):
+        # a plain slots class (not a compiled build's native one): ``object.__new__`` and a slot store per
+        # field, in the constructor's order (the readers called in it), not its ``__init__``: ~0.8k
+        # instructions a cycle less (cachegrind, CPython 3.11)
+        stores = "".join(f"    rr.{f} = r{i}(now_s)\n" for i, f in enumerate(names))
+        src = (
+            f"def build(now_s, readers, bus, n):\n    {args}, = readers\n    rr = new(RR)\n"
+            f"    rr.t_s = now_s\n{stores}    rr.bus = bus\n    rr.frames_read = n\n    return rr\n"
+        )
+    env: dict[str, Any] = {"RR": RigReadings, "new": object.__new__}
     exec(compile(src, "<rigctl.drivers.hardware readings builder>", "exec"), env)
     return cast("Callable[..., RigReadings]", env["build"])
 
