@@ -10,9 +10,20 @@ J_w·dω_w/dt = F_x·r − T_b, so F_x = (T_b + J_w·dω_w/dt) / r with dω_w/dt
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import types
+from dataclasses import dataclass, fields
+from typing import Any
 
 from rigctl.base.state import RigState
+
+_STATE_FIELDS = tuple(f.name for f in fields(RigState))
+_FAST_STATE = RigState.__new__ is object.__new__ and all(
+    type(vars(RigState).get(n)) is types.MemberDescriptorType for n in _STATE_FIELDS
+)
+"""``RigState`` is a plain slots class (pure Python; a compiled build's is native): :meth:`Estimator.update`
+builds it by ``object.__new__`` and a slot store per field, ~1k instructions a cycle less than the dataclass's
+``__init__`` (cachegrind, CPython 3.11). ``tests/control/test_estimator.py`` holds the two builds equal."""
+_new: Any = object.__new__
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,6 +84,24 @@ class Estimator:
             0.0 if self._brake_angle0 is None else (roller_angle_rad - self._brake_angle0) * p.roller_radius_m
         )
         ok = valid and math.isfinite(v_w + v_r + brake_force_n + pressure_bar)
+        if _FAST_STATE:  # RigState(...) below, by slot stores in its field order (see _FAST_STATE)
+            st: RigState = _new(RigState)
+            st.t_s = t_s
+            st.dt_s = dt
+            st.wheel_speed_mps = v_w
+            st.roller_speed_mps = v_r
+            st.wheel_accel_mps2 = self._a_wheel
+            st.roller_accel_mps2 = self._a_roller
+            st.creepage = creep
+            st.slide_velocity_mps = slide
+            st.brake_force_n = brake_force_n
+            st.brake_torque_nm = torque
+            st.pressure_bar = pressure_bar
+            st.pressure_cmd_bar = self.pressure_cmd_bar
+            st.adhesion_force_n = f_adh
+            st.distance_m = dist
+            st.valid = ok
+            return st
         # positional: this runs every cycle, and keyword construction of 15 fields costs noticeably more
         return RigState(
             t_s,
