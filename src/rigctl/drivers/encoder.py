@@ -28,8 +28,10 @@ moves. The watchdog judges it against the rig's physics.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import types
+from dataclasses import dataclass, fields
 from operator import itemgetter
+from typing import Any
 
 import can
 from cantools.database.can import Database
@@ -94,6 +96,16 @@ class EncoderReading:
     accel_peak_mps2: float = 0.0
     """Largest frame-to-frame surface acceleration beyond quantisation (:data:`QUANT_COUNTS`) among the
     frames since the previous reading, m/s² (0 when every frame was consistent with a smooth motion)."""
+
+
+_FAST_READING = EncoderReading.__new__ is object.__new__ and all(
+    type(vars(EncoderReading).get(f.name)) is types.MemberDescriptorType for f in fields(EncoderReading)
+)
+"""``EncoderReading`` is a plain slots class (pure Python; a compiled build's is native):
+``IncrementalEncoder.reading`` builds it by ``object.__new__`` and a slot store per field, not the dataclass's
+``__init__`` (~1k instructions less a reading, 1.5 a cycle). ``tests/drivers/test_fast_readings.py`` holds
+the two builds equal."""
+_new: Any = object.__new__
 
 
 class IncrementalEncoder(SingleMessageDevice):
@@ -350,6 +362,32 @@ class IncrementalEncoder(SingleMessageDevice):
         angle = self._unwrapped * self._rad_per_count
         radius = self.radius_m
         self._cached_frames = st.frames
+        if _FAST_READING:  # EncoderReading(...) below, by slot stores in its field order (see _FAST_READING)
+            r = _new(EncoderReading)
+            r.t_s = st.last_rx_s
+            r.count = self._raw_count
+            r.angle_rad = angle
+            r.omega_radps = omega
+            r.speed_mps = omega * radius
+            r.distance_m = angle * radius
+            r.node_t_s = self._node_t_s
+            r.direction = (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0
+            r.window_s = window
+            r.valid = known and not stale and not (sf or ce or ov or rx.counter_fault)
+            r.stale = stale
+            r.signal_fault = sf
+            r.count_error = ce
+            r.overspeed = ov
+            r.counter_error = rx.counter_jump
+            r.counter_fault = rx.counter_fault
+            r.frames = st.frames
+            r.errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
+            r.counter_errors = st.counter_errors
+            r.resets = self.resets
+            r.accel_peak_mps2 = self._accel_peak * radius
+            self._cached = r
+            self._accel_peak = 0.0
+            return r
         self._cached = r = EncoderReading(  # positionally: 3x cheaper than keywords for this many fields
             st.last_rx_s,  # t_s
             self._raw_count,  # count

@@ -10,8 +10,10 @@ staleness re-judged, so treat readings as read-only.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import types
+from dataclasses import dataclass, fields
 from operator import itemgetter
+from typing import Any
 
 import can
 from cantools.database.can import Database
@@ -46,6 +48,15 @@ class ForceReading:
     frames: int
     errors: int
     counter_errors: int
+
+
+_FAST_READING = ForceReading.__new__ is object.__new__ and all(
+    type(vars(ForceReading).get(f.name)) is types.MemberDescriptorType for f in fields(ForceReading)
+)
+"""``ForceReading`` is a plain slots class (pure Python; a compiled build's is native): ``ForceBeam.reading``
+builds it by ``object.__new__`` and a slot store per field, not the dataclass's ``__init__`` (~1k instructions
+less, every cycle). ``tests/drivers/test_fast_readings.py`` holds the two builds equal."""
+_new: Any = object.__new__
 
 
 class ForceBeam(SingleMessageDevice):
@@ -132,6 +143,25 @@ class ForceBeam(SingleMessageDevice):
         f = self._force_untared_n - self.tare_n
         implausible = not abs(f) <= self._limit_n
         self._cached_key = key
+        if _FAST_READING:  # ForceReading(...) below, by slot stores in its field order (see _FAST_READING)
+            r = _new(ForceReading)
+            r.t_s = st.last_rx_s
+            r.force_n = f
+            r.raw_counts = self._raw
+            r.tare_n = self.tare_n
+            r.valid = not (stale or ov or af or sat or implausible or rx.counter_fault)
+            r.stale = stale
+            r.overload = ov
+            r.amp_fault = af
+            r.adc_saturated = sat
+            r.implausible = implausible and f == f
+            r.counter_error = rx.counter_jump
+            r.counter_fault = rx.counter_fault
+            r.frames = st.frames
+            r.errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
+            r.counter_errors = st.counter_errors
+            self._cached = r
+            return r
         self._cached = r = ForceReading(  # positionally: 3x cheaper than keywords for this many fields
             st.last_rx_s,  # t_s
             f,  # force_n
