@@ -155,6 +155,9 @@ class Safety:
         self._exhaust_open = False
         self._reset_refused = False
         self._sources = EstopSources()
+        self._sources_key = (False, False, False, False)
+        """``_sources``' fields: a frame with the same sources keeps the object (a frozen build is ~4.5k
+        instructions)."""
         self._states = dict.fromkeys(HEARTBEAT_NODES, int(NodeState.BOOT))
         self._errors = dict.fromkeys(HEARTBEAT_NODES, 0)
         self.last_sent: tuple[int, bool] = (int(ControllerState.IDLE), False)
@@ -183,7 +186,10 @@ class Safety:
         self._estop = bool(active)
         self._exhaust_open = bool(exhaust)
         self._reset_refused = bool(refused)
-        self._sources = EstopSources(bool(button), bool(guard), bool(rigctl), bool(watchdog))
+        key = (bool(button), bool(guard), bool(rigctl), bool(watchdog))
+        if key != self._sources_key:  # frozen, so the last one serves while the sources stay (every 10 ms)
+            self._sources_key = key
+            self._sources = EstopSources(*key)
 
     def handle_heartbeat(self, msg: can.Message, now_s: float) -> None:
         node, ch = self.hb_by_id[msg.arbitration_id]

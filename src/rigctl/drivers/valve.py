@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import types
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from operator import itemgetter
 from typing import Any
 
@@ -56,6 +56,15 @@ class ValveReading:
     frames: int
     errors: int
     counter_errors: int
+
+
+_FAST_READING = ValveReading.__new__ is object.__new__ and all(
+    type(vars(ValveReading).get(f.name)) is types.MemberDescriptorType for f in fields(ValveReading)
+)
+"""``ValveReading`` is a plain slots class (pure Python; a compiled build's is native): ``Valve.reading``
+builds it by ``object.__new__`` and a slot store per field, not the dataclass's ``__init__`` (~1k instructions
+less, every valve frame). ``tests/drivers/test_fast_readings.py`` holds the two builds equal."""
+_new: Any = object.__new__
 
 
 @dataclass(frozen=True, slots=True)
@@ -202,6 +211,26 @@ class Valve(SingleMessageDevice):
         supply, vented, coil, sensor, tracking, timeout = self._flags
         fault = coil or sensor or tracking or timeout
         self._cached_frames = st.frames
+        if _FAST_READING:  # ValveReading(...) below, by slot stores in its field order (see _FAST_READING)
+            r = _new(ValveReading)
+            r.t_s = st.last_rx_s
+            r.pressure_bar = self._p
+            r.supply_ok = supply
+            r.vented = vented
+            r.fault = fault
+            r.fault_coil = coil
+            r.fault_sensor = sensor
+            r.fault_tracking = tracking
+            r.cmd_timeout = timeout
+            r.valid = not stale and not coil and not sensor and not rx.counter_fault
+            r.stale = stale
+            r.counter_error = rx.counter_jump
+            r.counter_fault = rx.counter_fault
+            r.frames = st.frames
+            r.errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
+            r.counter_errors = st.counter_errors
+            self._cached = r
+            return r
         self._cached = r = ValveReading(  # positionally: 3x cheaper than keywords for this many fields
             st.last_rx_s,  # t_s
             self._p,  # pressure_bar
