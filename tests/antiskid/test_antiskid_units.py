@@ -715,3 +715,66 @@ def test_after_over_braking_the_curve_has_changed_test_waits_for_the_refill(afte
     if after_refill:
         _steady(c, t, 80, 10.0, 81.0, 1.0)  # the refill is over, the contact still steep at F*: better rail
         assert not math.isfinite(c.f_peak_n)
+
+
+def _dip_after_changing_rail(
+    c: AdhesionSeeker, drops: int, carried_n: float, v_mps: float = 10.0, peak_n: float = math.inf
+) -> tuple[float, float]:
+    """A wheel rolling on a better segment after low ones (``drops`` drops seen, ``carried_n`` carried 0.5 s before): the
+    steep part reads σ 0.9 at 60 N (F* climbs with a lead), then σ dips to 0.65. F* before and after the dip."""
+    c.mode, c.f_peak_n, c.f_target_n, c.slides, c.drops = AdhesionMode.TRACK, peak_n, 60.0, 1, drops
+    c.t_since_slide_s, c.v_learned = 0.5, v_mps
+    c.carried_buckets.append((0.0, carried_n))  # the force the rail was last seen to carry, 0.5 s before
+    t = _steady(c, 0.5, 80, v_mps, 60.0, 0.9)  # on the steep part at 60 N: F* climbs with a lead
+    assert c.linear
+    led = c.f_target_n
+    _steady(c, t, 60, v_mps, 60.0, 0.65)  # σ dips under 0.7, not under 0.6
+    assert not c.linear
+    return led, c.f_target_n
+
+
+@pytest.mark.parametrize(
+    ("params", "drops", "carried_n", "v_mps", "peak_n", "kept"),
+    [
+        (
+            {},
+            1,
+            300.0,
+            10.0,
+            math.inf,
+            True,
+        ),  # rail seen changing, F* far under what it carried: the lead stays
+        (
+            {"stiffness_lead_exit": 0.7},
+            1,
+            300.0,
+            10.0,
+            math.inf,
+            False,
+        ),  # the old rule: the dip takes the lead back
+        ({}, 0, 300.0, 10.0, math.inf, False),  # no drop seen (uniform rail): as before
+        ({}, 1, 75.0, 10.0, math.inf, False),  # F* over the force carried: as before
+        ({}, 1, 300.0, 6.0, math.inf, False),  # under 8 m/s: as before
+        ({}, 1, 300.0, 10.0, 95.0, False),  # F* near a known peak (over 0.9 of its cap): as before
+        ({"lead_keep_below_peak": 0.0}, 1, 300.0, 10.0, 95.0, True),  # …without that gate: kept
+    ],
+)
+def test_on_rail_seen_changing_the_steep_part_climb_keeps_its_lead_through_a_dip_of_sigma(
+    params: dict[str, float], drops: int, carried_n: float, v_mps: float, peak_n: float, kept: bool
+) -> None:
+    """On the stack a dry rail braked at a third of its peak at 10–12 m/s reads σ 0.62–0.74 (the creepage offset),
+    around the steep part's 0.7: each dip under 0.7 took the climb's lead back and F* crept up behind the force over
+    rail carrying three times as much (issue 12, thirteenth round). Since the fifteenth round the lead goes on a dip
+    only once σ is under ``stiffness_lead_exit`` (0.6) where the rail has been seen changing (``lead_keep_after_drops``
+    drops), F* is under the largest force of the last ``lead_carried_window_s`` (``lead_keep_carried``) and under
+    ``lead_keep_below_peak`` of a known peak, at or above 8 m/s; elsewhere the dip takes it back to the force / 0.97."""
+    c = get_controller("default", params)
+    ctx = replace(CTX, creep_stiffness_n=5e5)
+    c.reset(ctx)
+    assert isinstance(c, AdhesionSeeker)
+    led, after = _dip_after_changing_rail(c, drops, carried_n, v_mps, peak_n)
+    assert led > 60.0 * 1.3
+    if kept:
+        assert after >= 0.99 * led
+    else:
+        assert after < 60.0 / 0.97 * 1.01

@@ -152,6 +152,30 @@ class AdhesionParams:
     is 0.1–0.3 at the peak of every curve of the model and 0.4–0.6 at ~95 % of it; the encoders read a
     decelerating wheelset's creepage high (the roller's speed is ~1.5 ms older than the wheel's), so on the
     full stack the steep part reads σ ≈ 0.45–0.6 and the top of a low-adhesion curve 0.15–0.35."""
+    stiffness_lead_exit: float = 0.6
+    """Leaving the steep part (σ under ``stiffness_linear``) takes the climb's lead back only once σ is under this
+    too, or unknown, or a slide — where the rail has been seen changing and F* is still under what it carried (the
+    ``lead_keep_*`` gates below); ``stiffness_linear`` (0.7) = at once, as before issue 12's fifteenth round. On the
+    stack a dry rail braked at a third of its peak at 10–12 m/s reads σ 0.62–0.74 (the creepage offset of round 6),
+    around the threshold: each dip under 0.7 for a few ms took the lead back and F* crept up at ~1 /s behind the
+    force over rail carrying three times as much (random μ0 0.04–0.4 at 200 km/h: 0.6 s at 25–35 % of a μ0 0.3
+    segment; round 13). Kept everywhere (round 13's build) it also perturbed single drops and patches (the matrix's
+    ``drop 100km/h 16t`` over its 1.10) and the recovered rail of the partial-recovery cells."""
+    stiffness_lead_exit_min_speed_mps: float = 8.0
+    """…only at or above this reference speed: ``probe_max_speed_mps``, above which the steep part's slide at the
+    forces after a low segment stands above the encoders' noise."""
+    lead_keep_after_drops: int = 1
+    """…only once this many adhesion drops have been seen in the stop: the rail has been seen changing (on rail that
+    has not, the lead goes at once as before: uniform rail, the first application's climb)."""
+    lead_keep_carried: float = 1.0
+    """…only while F* is under this multiple of the force the rail was last seen to carry, the largest observed force
+    of the last ``lead_carried_window_s`` (0 = no such bound): the lead is kept on the way back to a force the rail
+    has just shown it carries, not over it onto an unknown top."""
+    lead_carried_window_s: float = 2.0
+    """The window of ``lead_keep_carried`` (kept in ten buckets): a few of random rail's 1–10 m segments at 8–25 m/s."""
+    lead_keep_below_peak: float = 0.9
+    """…and only while F* is under this fraction of the known peak's cap (``backoff`` × the learned peak; no known
+    peak: kept; 0 = no such bound): at the top of a curve already learned the lead goes as before."""
     probe_linear_per_s: float = 15.0
     """F* rate on the steep part (σ above ``stiffness_linear``): the valve, not the probe, limits the climb."""
     linear_lead_max: float = 0.8
@@ -579,6 +603,9 @@ class AdhesionSeeker:
         self.t_stiffer_s = 0.0
         self.t_settled_s = 0.0
         self.linear = False
+        self.lead_pending = False
+        self.f_carried_n = 0.0
+        self.carried_buckets: deque[tuple[float, float]] = deque()
         self.x_knee = 0.0
         self.v_ref_mps = 0.0
         self.trend_rate_per_s = 0.0
@@ -836,6 +863,7 @@ class AdhesionSeeker:
             self.push_ref_n = math.inf if self.recovering else f_peak
             self.t_since_slide_s = 0.0
             self.refilled = False
+            self.lead_pending = False
             self._enter(_DUMP)
         elif self.mode == _DUMP:
             if self.t_mode_s > p.slide_force_after_s:
@@ -932,10 +960,31 @@ class AdhesionSeeker:
                 if f_n > self.dump_force_max:
                     self.dump_force_max = f_n
                 self._exit_push()
+            if p.lead_keep_carried > 0.0:
+                self._carry(state.t_s, f_n)
             linear = self._linear(f_n)
-            if linear and not self.linear:
+            if linear and not self.linear and not self.lead_pending:
                 self.f_linear_from_n = self.f_target_n
-            if self.linear and not linear:
+            if linear:
+                self.lead_pending = False
+            keep_lead = (
+                p.stiffness_lead_exit < p.stiffness_linear
+                and not linear
+                and not self.recovering
+                and v_ref >= p.stiffness_lead_exit_min_speed_mps
+                and self.stiffness > p.stiffness_lead_exit  # (NaN: not kept)
+                and self.drops >= p.lead_keep_after_drops
+                and (p.lead_keep_carried <= 0.0 or self.f_target_n < p.lead_keep_carried * self.f_carried_n)
+                and (
+                    p.lead_keep_below_peak <= 0.0
+                    or self.f_target_n < p.lead_keep_below_peak * p.backoff * self.f_peak_n
+                )
+            )
+            if (self.linear or self.lead_pending) and keep_lead:
+                # σ dipped under the steep part's threshold but not under the lead's exit: keep the lead for now
+                self.lead_pending = True
+            elif (self.linear or self.lead_pending) and not linear:
+                self.lead_pending = False
                 # Leaving the steep part with F* leading: take the lead back so the valve does not overshoot —
                 # but only the lead the climb added: a target set before it (0.95 × a peak just learned, the
                 # feed-forward of a re-application) stays.
@@ -1228,6 +1277,20 @@ class AdhesionSeeker:
             self.trend_until_s = t_s + p.trend_hold * dt
         self.trend_last_fall_per_s = rate
         self.trend_peak = (f_peak_n, t_s)
+
+    def _carry(self, t_s: float, f_n: float) -> None:
+        """The largest observed force over the last ``lead_carried_window_s`` (in tenths of it) → ``f_carried_n``."""
+        p = self.params
+        w = p.lead_carried_window_s
+        b = self.carried_buckets
+        if b and t_s - b[-1][0] < 0.1 * w:
+            if f_n > b[-1][1]:
+                b[-1] = (b[-1][0], f_n)
+        else:
+            b.append((t_s, f_n))
+        while b and t_s - b[0][0] > w:
+            b.popleft()
+        self.f_carried_n = max(v for _, v in b)
 
     def _linear(self, f_n: float) -> bool:
         """On the steep part of the curve (stiffness test), with a meaningful force."""
