@@ -725,6 +725,7 @@ def _dip_after_changing_rail(
     c.mode, c.f_peak_n, c.f_target_n, c.slides, c.drops = AdhesionMode.TRACK, peak_n, 60.0, 1, drops
     c.t_since_slide_s, c.v_learned = 0.5, v_mps
     c.carried_buckets.append((0.0, carried_n))  # the force the rail was last seen to carry, 0.5 s before
+    c.f_carried_n = carried_n  # (_carry keeps the buckets' max running)
     t = _steady(c, 0.5, 80, v_mps, 60.0, 0.9)  # on the steep part at 60 N: F* climbs with a lead
     assert c.linear
     led = c.f_target_n
@@ -778,3 +779,20 @@ def test_on_rail_seen_changing_the_steep_part_climb_keeps_its_lead_through_a_dip
         assert after >= 0.99 * led
     else:
         assert after < 60.0 / 0.97 * 1.01
+
+
+def test_the_force_carried_is_the_max_of_the_window_s_buckets() -> None:
+    """``_carry`` keeps the largest force of the last ``lead_carried_window_s`` as a running max, taken afresh only
+    when a bucket leaves the window: held equal to the plain max over the buckets on every call of a random series
+    (forces rising and falling, gaps longer than the window, a NaN)."""
+    c = get_controller("default")
+    c.reset(CTX)
+    assert isinstance(c, AdhesionSeeker)
+    rng = np.random.default_rng(7)
+    t = 0.0
+    for i in range(5000):
+        t += float(rng.choice([0.001, 0.001, 0.01, 0.3, 2.5]))
+        f = float(rng.uniform(-5.0, 400.0)) if i != 1234 else math.nan
+        c._carry(t, f)
+        want = max(v for _, v in c.carried_buckets)
+        assert c.f_carried_n == want or (math.isnan(want) and math.isnan(c.f_carried_n)), i

@@ -1283,14 +1283,19 @@ class AdhesionSeeker:
         p = self.params
         w = p.lead_carried_window_s
         b = self.carried_buckets
+        # f_carried_n is kept as the running max of the buckets (only raised here), taken afresh only when a
+        # bucket leaves the window: the same value as max() over the buckets every cycle, without the scan
+        carried = f_n if not b or f_n > self.f_carried_n else self.f_carried_n
         if b and t_s - b[-1][0] < 0.1 * w:
             if f_n > b[-1][1]:
                 b[-1] = (b[-1][0], f_n)
         else:
             b.append((t_s, f_n))
-        while b and t_s - b[0][0] > w:
-            b.popleft()
-        self.f_carried_n = max(v for _, v in b)
+        if t_s - b[0][0] > w:  # a bucket left the window: the max of those left, afresh
+            while b and t_s - b[0][0] > w:
+                b.popleft()
+            carried = max(v for _, v in b)
+        self.f_carried_n = carried
 
     def _linear(self, f_n: float) -> bool:
         """On the steep part of the curve (stiffness test), with a meaningful force."""
