@@ -9,12 +9,13 @@ the transmit queue is full (returned at once), ENETDOWN / ENODEV / ENXIO when th
 from __future__ import annotations
 
 import errno
-import types
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from typing import Any, cast
 
 import can
+
+from rigctl.base.slots import plain_slots
 
 # Error classes (can_id of an error frame), linux/can/error.h
 CAN_ERR_TX_TIMEOUT = 0x001
@@ -292,9 +293,7 @@ def _fast_snapshot() -> Callable[[BusHealth], BusHealth] | None:
     error list copied), not the dataclass's ``__init__`` — ~0.8k instructions a copy less (cachegrind, CPython
     3.11), every cycle. None where the class is not a plain slots class (its fields not member descriptors)."""
     names = [f.name for f in fields(BusHealth)]
-    if BusHealth.__new__ is not object.__new__ or not all(
-        type(vars(BusHealth).get(n)) is types.MemberDescriptorType for n in names
-    ):
+    if not plain_slots(BusHealth):
         return None
     body = "".join(
         f"    s.{n} = list(self.{n})\n" if n == "last_errors" else f"    s.{n} = self.{n}\n" for n in names

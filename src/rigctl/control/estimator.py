@@ -10,16 +10,14 @@ J_w·dω_w/dt = F_x·r − T_b, so F_x = (T_b + J_w·dω_w/dt) / r with dω_w/dt
 from __future__ import annotations
 
 import math
-import types
 from dataclasses import dataclass, fields
 from typing import Any
 
+from rigctl.base.slots import plain_slots
 from rigctl.base.state import RigState
 
 _STATE_FIELDS = tuple(f.name for f in fields(RigState))
-_FAST_STATE = RigState.__new__ is object.__new__ and all(
-    type(vars(RigState).get(n)) is types.MemberDescriptorType for n in _STATE_FIELDS
-)
+_FAST_STATE = plain_slots(RigState)
 """``RigState`` is a plain slots class (pure Python; a compiled build's is native): :meth:`Estimator.update`
 builds it by ``object.__new__`` and a slot store per field, ~1k instructions a cycle less than the dataclass's
 ``__init__`` (cachegrind, CPython 3.11). ``tests/control/test_estimator.py`` holds the two builds equal."""

@@ -28,14 +28,14 @@ moves. The watchdog judges it against the rig's physics.
 from __future__ import annotations
 
 import math
-import types
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from operator import itemgetter
 from typing import Any
 
 import can
 from cantools.database.can import Database
 
+from rigctl.base.slots import plain_slots
 from rigctl.can.config import EncoderEstimatorConfig
 from rigctl.can.dbc import counts_per_rev
 from rigctl.can.limits import DEFAULT_STALE_FACTOR
@@ -98,9 +98,7 @@ class EncoderReading:
     frames since the previous reading, m/s² (0 when every frame was consistent with a smooth motion)."""
 
 
-_FAST_READING = EncoderReading.__new__ is object.__new__ and all(
-    type(vars(EncoderReading).get(f.name)) is types.MemberDescriptorType for f in fields(EncoderReading)
-)
+_FAST_READING = plain_slots(EncoderReading)
 """``EncoderReading`` is a plain slots class (pure Python; a compiled build's is native):
 ``IncrementalEncoder.reading`` builds it by ``object.__new__`` and a slot store per field, not the dataclass's
 ``__init__`` (~1k instructions less a reading, 1.5 a cycle). ``tests/drivers/test_fast_readings.py`` holds

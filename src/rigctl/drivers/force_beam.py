@@ -10,14 +10,14 @@ staleness re-judged, so treat readings as read-only.
 from __future__ import annotations
 
 import math
-import types
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from operator import itemgetter
 from typing import Any
 
 import can
 from cantools.database.can import Database
 
+from rigctl.base.slots import plain_slots
 from rigctl.can.calibration import ForceBeamCalibration
 from rigctl.can.dbc import FORCE_BEAM
 from rigctl.can.limits import DEFAULT_STALE_FACTOR
@@ -50,9 +50,7 @@ class ForceReading:
     counter_errors: int
 
 
-_FAST_READING = ForceReading.__new__ is object.__new__ and all(
-    type(vars(ForceReading).get(f.name)) is types.MemberDescriptorType for f in fields(ForceReading)
-)
+_FAST_READING = plain_slots(ForceReading)
 """``ForceReading`` is a plain slots class (pure Python; a compiled build's is native): ``ForceBeam.reading``
 builds it by ``object.__new__`` and a slot store per field, not the dataclass's ``__init__`` (~1k instructions
 less, every cycle). ``tests/drivers/test_fast_readings.py`` holds the two builds equal."""

@@ -22,7 +22,6 @@ reading object (only staleness re-judged; treat readings as read-only).
 
 from __future__ import annotations
 
-import types
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -32,6 +31,7 @@ import can
 from cantools.database.can import Database
 
 from rigctl.base.errors import ConfigError
+from rigctl.base.slots import plain_slots
 from rigctl.can.calibration import Calibration, load_calibration
 from rigctl.can.config import BusConfig, EncoderEstimatorConfig
 from rigctl.can.dbc import RIGCTL_NODE, ROLLER_ENC, WHEEL_ENC, load_dbc
@@ -181,10 +181,7 @@ def _readings_builder(names: tuple[str, ...]) -> Callable[..., RigReadings]:
     src = (
         f"def build(now_s, readers, bus, n):\n    {args}, = readers\n    return RR(now_s, {calls}, bus, n)\n"
     )
-    all_names = [f.name for f in fields(RigReadings)]
-    if RigReadings.__new__ is object.__new__ and all(
-        type(vars(RigReadings).get(f)) is types.MemberDescriptorType for f in all_names
-    ):
+    if plain_slots(RigReadings):
         # a plain slots class (not a compiled build's native one): ``object.__new__`` and a slot store per
         # field, in the constructor's order (the readers called in it), not its ``__init__``: ~0.8k
         # instructions a cycle less (cachegrind, CPython 3.11)

@@ -14,8 +14,7 @@ treat readings as read-only.
 from __future__ import annotations
 
 import math
-import types
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from operator import itemgetter
 from typing import Any
 
@@ -23,6 +22,7 @@ import can
 import numpy as np
 from cantools.database.can import Database
 
+from rigctl.base.slots import plain_slots
 from rigctl.can.calibration import ValveCalibration
 from rigctl.can.dbc import VALVE_CMD, VALVE_STATUS
 from rigctl.can.limits import DEFAULT_STALE_FACTOR, VALVE
@@ -58,9 +58,7 @@ class ValveReading:
     counter_errors: int
 
 
-_FAST_READING = ValveReading.__new__ is object.__new__ and all(
-    type(vars(ValveReading).get(f.name)) is types.MemberDescriptorType for f in fields(ValveReading)
-)
+_FAST_READING = plain_slots(ValveReading)
 """``ValveReading`` is a plain slots class (pure Python; a compiled build's is native): ``Valve.reading``
 builds it by ``object.__new__`` and a slot store per field, not the dataclass's ``__init__`` (~1k instructions
 less, every valve frame). ``tests/drivers/test_fast_readings.py`` holds the two builds equal."""
@@ -82,9 +80,7 @@ _MAX = ValveSetpoint(MAX_PRESSURE_BAR, False, clamped=True)
 # Frozen, so these can be shared: building a frozen dataclass costs ~0.5 µs and this runs every cycle.
 
 _SETTERS: tuple[Any, ...] = tuple(vars(ValveSetpoint).get(n) for n in ("setpoint_bar", "vent", "clamped"))
-_FAST_SETPOINT = ValveSetpoint.__new__ is object.__new__ and all(
-    type(d) is types.MemberDescriptorType for d in _SETTERS
-)
+_FAST_SETPOINT = plain_slots(ValveSetpoint, ("setpoint_bar", "vent", "clamped"))
 """A regulated set-point built through its slots' own setters (pure Python only; a compiled build's native
 class takes the constructor): a frozen dataclass's ``__init__`` sets each field through
 ``object.__setattr__`` (~5.6k instructions a build, cachegrind, CPython 3.11), this ~3.0k; it runs on nearly
