@@ -359,6 +359,10 @@ class IncrementalEncoder(SingleMessageDevice):
         known = omega == omega
         angle = self._unwrapped * self._rad_per_count
         radius = self.radius_m
+        # the derived fields once, for either build below (the two list the fields, not the rules)
+        direction = (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0
+        valid = known and not stale and not (sf or ce or ov or rx.counter_fault)
+        errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
         self._cached_frames = st.frames
         if _FAST_READING:  # EncoderReading(...) below, by slot stores in its field order (see _FAST_READING)
             r = _new(EncoderReading)
@@ -369,9 +373,9 @@ class IncrementalEncoder(SingleMessageDevice):
             r.speed_mps = omega * radius
             r.distance_m = angle * radius
             r.node_t_s = self._node_t_s
-            r.direction = (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0
+            r.direction = direction
             r.window_s = window
-            r.valid = known and not stale and not (sf or ce or ov or rx.counter_fault)
+            r.valid = valid
             r.stale = stale
             r.signal_fault = sf
             r.count_error = ce
@@ -379,7 +383,7 @@ class IncrementalEncoder(SingleMessageDevice):
             r.counter_error = rx.counter_jump
             r.counter_fault = rx.counter_fault
             r.frames = st.frames
-            r.errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
+            r.errors = errors
             r.counter_errors = st.counter_errors
             r.resets = self.resets
             r.accel_peak_mps2 = self._accel_peak * radius
@@ -394,9 +398,9 @@ class IncrementalEncoder(SingleMessageDevice):
             omega * radius,  # speed_mps
             angle * radius,  # distance_m
             self._node_t_s,  # node_t_s
-            (1 if omega > 0 else -1 if omega < 0 else 0) if known else 0,  # direction
+            direction,  # direction
             window,  # window_s
-            known and not stale and not (sf or ce or ov or rx.counter_fault),  # valid
+            valid,  # valid
             stale,  # stale
             sf,  # signal_fault
             ce,  # count_error
@@ -404,10 +408,7 @@ class IncrementalEncoder(SingleMessageDevice):
             rx.counter_jump,  # counter_error
             rx.counter_fault,  # counter_fault
             st.frames,  # frames
-            st.dlc_errors
-            + st.repeated
-            + st.range_errors
-            + st.decode_errors,  # errors: RxStats.rejected, written out (tests/drivers/test_reading_errors.py)
+            errors,  # errors (tests/drivers/test_reading_errors.py)
             st.counter_errors,  # counter_errors
             self.resets,  # resets
             self._accel_peak * radius,  # accel_peak_mps2

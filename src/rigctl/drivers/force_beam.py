@@ -140,6 +140,10 @@ class ForceBeam(SingleMessageDevice):
         ov, af, sat = self._flags
         f = self._force_untared_n - self.tare_n
         implausible = not abs(f) <= self._limit_n
+        # the derived fields once, for either build below (the two list the fields, not the rules)
+        valid = not (stale or ov or af or sat or implausible or rx.counter_fault)
+        errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
+        implausible = implausible and f == f  # the flag: a NaN force is not "implausible", only not valid
         self._cached_key = key
         if _FAST_READING:  # ForceReading(...) below, by slot stores in its field order (see _FAST_READING)
             r = _new(ForceReading)
@@ -147,16 +151,16 @@ class ForceBeam(SingleMessageDevice):
             r.force_n = f
             r.raw_counts = self._raw
             r.tare_n = self.tare_n
-            r.valid = not (stale or ov or af or sat or implausible or rx.counter_fault)
+            r.valid = valid
             r.stale = stale
             r.overload = ov
             r.amp_fault = af
             r.adc_saturated = sat
-            r.implausible = implausible and f == f
+            r.implausible = implausible
             r.counter_error = rx.counter_jump
             r.counter_fault = rx.counter_fault
             r.frames = st.frames
-            r.errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
+            r.errors = errors
             r.counter_errors = st.counter_errors
             self._cached = r
             return r
@@ -165,19 +169,16 @@ class ForceBeam(SingleMessageDevice):
             f,  # force_n
             self._raw,  # raw_counts
             self.tare_n,  # tare_n
-            not (stale or ov or af or sat or implausible or rx.counter_fault),  # valid
+            valid,  # valid
             stale,  # stale
             ov,  # overload
             af,  # amp_fault
             sat,  # adc_saturated
-            implausible and f == f,  # implausible
+            implausible,  # implausible
             rx.counter_jump,  # counter_error
             rx.counter_fault,  # counter_fault
             st.frames,  # frames
-            st.dlc_errors
-            + st.repeated
-            + st.range_errors
-            + st.decode_errors,  # errors: RxStats.rejected, written out (tests/drivers/test_reading_errors.py)
+            errors,  # errors (tests/drivers/test_reading_errors.py)
             st.counter_errors,  # counter_errors
         )
         return r

@@ -206,6 +206,9 @@ class Valve(SingleMessageDevice):
             return cached  # no frame since: the same reading (see the module docstring)
         supply, vented, coil, sensor, tracking, timeout = self._flags
         fault = coil or sensor or tracking or timeout
+        # the derived fields once, for either build below (the two list the fields, not the rules)
+        valid = not stale and not coil and not sensor and not rx.counter_fault
+        errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
         self._cached_frames = st.frames
         if _FAST_READING:  # ValveReading(...) below, by slot stores in its field order (see _FAST_READING)
             r = _new(ValveReading)
@@ -218,12 +221,12 @@ class Valve(SingleMessageDevice):
             r.fault_sensor = sensor
             r.fault_tracking = tracking
             r.cmd_timeout = timeout
-            r.valid = not stale and not coil and not sensor and not rx.counter_fault
+            r.valid = valid
             r.stale = stale
             r.counter_error = rx.counter_jump
             r.counter_fault = rx.counter_fault
             r.frames = st.frames
-            r.errors = st.dlc_errors + st.repeated + st.range_errors + st.decode_errors  # RxStats.rejected
+            r.errors = errors
             r.counter_errors = st.counter_errors
             self._cached = r
             return r
@@ -237,15 +240,12 @@ class Valve(SingleMessageDevice):
             sensor,  # fault_sensor
             tracking,  # fault_tracking
             timeout,  # cmd_timeout
-            not stale and not coil and not sensor and not rx.counter_fault,  # valid
+            valid,  # valid
             stale,  # stale
             rx.counter_jump,  # counter_error
             rx.counter_fault,  # counter_fault
             st.frames,  # frames
-            st.dlc_errors
-            + st.repeated
-            + st.range_errors
-            + st.decode_errors,  # errors: RxStats.rejected, written out (tests/drivers/test_reading_errors.py)
+            errors,  # errors (tests/drivers/test_reading_errors.py)
             st.counter_errors,  # counter_errors
         )
         return r
